@@ -1,0 +1,108 @@
+"""What every adaptation law shares: settings, the stride data it sees, the fit, the Z factors.
+
+A law's role signature is ``adapt(stride_data) -> (new_params, diagnostics)``: it is stateless; the
+only state that carries from stride to stride is the trajectory parameters themselves, passed in
+``StrideData.params`` and returned. Fits are incremental: each starts from the current parameters
+(the seed starts from (1, 1, 0), which is the same thing when the current reference is nominal) and
+seeks the *change* of the reference that the current estimate asks for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cogait.adaptation.bounds import ParameterBounds
+from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
+from cogait.adaptation.steepest_descent import steepest_descent
+from cogait.errors import check_choice, check_range
+from cogait.gait.nominal import NominalGait
+from cogait.gait.parameterisation import TrajectoryParams
+
+OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
+
+
+@dataclass(frozen=True)
+class AdaptationSettings:
+    """How far and how each stride's fit goes.
+
+    ``extent_w`` is the seed's w (eqs. 12, 19; it scales the target of eq. 6 for the inverse law);
+    ``optimiser`` the seed's steepest descent (eqs. 8-9: ``iterations`` K, ``step_scale`` and
+    ``step_decay`` q) or Levenberg-Marquardt; ``period_weights`` the w1, w2 of the coupled period.
+    """
+
+    extent_w: float = 1.0
+    optimiser: str = "levenberg_marquardt"
+    iterations: int = 10
+    step_scale: float = 0.5
+    step_decay: float = 0.8
+    damping0: float = 1e-3
+    bounds: ParameterBounds = field(default_factory=ParameterBounds)
+    period_weights: tuple[float, float] = (0.5, 0.5)
+
+    def __post_init__(self):
+        check_range("extent_w", self.extent_w, 0.0, 10.0)
+        check_choice("optimiser", self.optimiser, OPTIMISERS)
+        check_range("iterations", self.iterations, 1, 1000)
+        check_range("step_scale", self.step_scale, 0.0, 10.0, low_open=True)
+        check_range("step_decay", self.step_decay, 0.0, 1.0, low_open=True)
+        w1, w2 = self.period_weights
+        check_range("period_weights[0]", w1, 0.0, 1.0)
+        check_range("period_weights[1]", w2, 0.0, 1.0)
+        if abs(w1 + w2 - 1.0) > 1e-9:
+            check_range("sum(period_weights)", w1 + w2, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class StrideData:
+    """One stride as the adaptation sees it.
+
+    ``times_s`` (m,) sample times from heel strike [s], ``tau_hat`` (m, 2) the estimated active torque
+    [N m] (hip, knee; positive toward flexion), ``params`` (6,) the reference parameters that were in
+    force, ``stride_duration_s`` the stride's duration [s].
+    """
+
+    times_s: np.ndarray
+    tau_hat: np.ndarray
+    params: np.ndarray
+    stride_duration_s: float
+
+
+def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, scale: np.ndarray,
+        settings: AdaptationSettings, gait: NominalGait, model: np.ndarray) -> np.ndarray:
+    """Run the chosen optimiser from the current parameters; returns the fitted (uncoupled) (6,)."""
+    lower, upper = settings.bounds.arrays()
+    p0 = np.minimum(np.maximum(data.params, lower), upper)
+    if settings.optimiser == "steepest_descent":
+        return steepest_descent(algorithm, p0, lower, upper, settings.iterations, settings.step_scale,
+                                settings.step_decay, data.times_s, target, base, scale, gait.pack(),
+                                gait.stride_period_s, model)
+    return levenberg_marquardt(algorithm, p0, lower, upper, settings.iterations, settings.damping0,
+                               data.times_s, target, base, scale, gait.pack(), gait.stride_period_s, model)
+
+
+def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:
+    """Replace c1, c2 by their weighted sum (section II-C), then keep inside the bounds."""
+    w1, w2 = settings.period_weights
+    out = p.copy()
+    out[1] = out[4] = w1 * p[1] + w2 * p[4]
+    lower, upper = settings.bounds.arrays()
+    return np.minimum(np.maximum(out, lower), upper)
+
+
+def z_factor(target_change: np.ndarray, achieved_change: np.ndarray) -> np.ndarray:
+    """Normalised residual per joint, eqs. (10) and (14): |t - a| / sqrt(|t|^2 + |a|^2), in [0, sqrt 2].
+
+    0 is a perfect fit of the asked-for change. Columns are joints. For eq. (14) the seed's printed
+    |q_NEW| in the denominator is read as |q_ddot_NEW| (SEED-NOTES), and both eq. (14) and its analogue
+    for the impedance law are taken on the changes, as eq. (10) is.
+    """
+    num = np.linalg.norm(target_change - achieved_change, axis=0)
+    den = np.sqrt(np.sum(target_change**2, axis=0) + np.sum(achieved_change**2, axis=0))
+    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+
+
+def as_params(p: np.ndarray) -> TrajectoryParams:
+    """TrajectoryParams from a (6,) array."""
+    return TrajectoryParams.from_array(p)

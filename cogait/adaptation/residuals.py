@@ -1,0 +1,76 @@
+"""Residuals and Jacobians of the three adaptation functionals, for the optimisers.
+
+All three fit the trajectory parameters p = (a1, c1, d1, a2, c2, d2) of eq. (5) on the sample times of
+one stride; each joint uses its own c during the fit (c1 and c2 are coupled afterwards, section II-C).
+Rows are ordered sample-major (row 2k + j is sample k, joint j).
+
+- INVERSE (eq. 6-7): r = w tau_hat - [tau(p) - tau(p_old)], tau the PAT+ORT inverse dynamics.
+- DIRECT (eq. 12-13 for a, c; eq. 6 for d): acceleration rows r = q_ddot(p) - q_ddot_new act on a and
+  c only, torque rows as INVERSE act on d only (the accelerations carry no information on d). Each
+  block is divided by a scale so the cost is dimensionless.
+- IMPEDANCE (eq. 19-20): r = q(p) - q_REF,NEW.
+
+``target`` holds the fixed part of each residual and ``base`` the profile at p_old (see the laws).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from cogait.models.reference_torque import reference_profile, torque_profile
+
+INVERSE = 0
+DIRECT = 1
+IMPEDANCE = 2
+
+
+@numba.njit(cache=True, nogil=True)
+def n_rows(algorithm, m):
+    """Number of residual rows for ``m`` samples."""
+    return 4 * m if algorithm == DIRECT else 2 * m
+
+
+@numba.njit(cache=True, nogil=True)
+def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, r, jac):
+    """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``."""
+    m = times.shape[0]
+    jac[:, :] = 0.0
+    if algorithm == IMPEDANCE:
+        q = np.empty((m, 2))
+        q_jac = np.empty((m, 2, 6))
+        qdd = np.empty((m, 2))
+        qdd_jac = np.empty((m, 2, 6))
+        reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac)
+        for k in range(m):
+            for j in range(2):
+                r[2 * k + j] = q[k, j] - target[k, j]
+                jac[2 * k + j, :] = q_jac[k, j, :]
+        return
+    tau = np.empty((m, 2))
+    tau_jac = np.empty((m, 2, 6))
+    torque_profile(times, p, coeffs, period, model, tau, tau_jac)
+    if algorithm == INVERSE:
+        for k in range(m):
+            for j in range(2):
+                r[2 * k + j] = target[k, j] - (tau[k, j] - base[k, j])
+                jac[2 * k + j, :] = -tau_jac[k, j, :]
+        return
+    # DIRECT: acceleration rows (a, c columns), then torque rows (d columns)
+    q = np.empty((m, 2))
+    q_jac = np.empty((m, 2, 6))
+    qdd = np.empty((m, 2))
+    qdd_jac = np.empty((m, 2, 6))
+    reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac)
+    acc_scale = 1.0 / scale[0]
+    torque_scale = 1.0 / scale[1]
+    for k in range(m):
+        for j in range(2):
+            row = 2 * k + j
+            r[row] = (qdd[k, j] - target[k, j]) * acc_scale
+            for col in (0, 1, 3, 4):
+                jac[row, col] = qdd_jac[k, j, col] * acc_scale
+            row2 = 2 * m + row
+            r[row2] = (target[k, 2 + j] - (tau[k, j] - base[k, 2 + j])) * torque_scale
+            for col in (2, 5):
+                jac[row2, col] = -tau_jac[k, j, col] * torque_scale

@@ -1,0 +1,133 @@
+"""Configuration of a simulated Lokomat trial: hardware, controller, sensors, patient, protocol.
+
+Numbers the seed prints are used as printed (K_T ranges, the 10.6 % / 6.4 % rule, 1 ms loop, 2-s
+stride, 30 following strides). Numbers it does not print are cogait's assumptions, chosen to be
+physically plausible for a Lokomat-class orthosis, and say so:
+- orthosis segment masses (thigh 4.5 kg, shank 2.5 kg),
+- the drive: 2-mm-lead ball screw, 60 mN m/A motor limited to 10 A, linkage triangles fitted so that
+  K_T spans 297-325 (hip, over -12..33 deg) and 194-246 (knee, over 0..75 deg),
+- joint and drive friction, sensor noise (potentiometer 0.05 deg, force sensor 5 N, 1 sigma),
+- controller gains (hip ~1500 N m/rad, knee ~800 N m/rad position stiffness).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from cogait.adaptation.base import AdaptationSettings
+from cogait.body.segments import LegSegments, Segment
+from cogait.control.impedance import ImpedanceGains
+from cogait.control.pd import PositionGains
+from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
+from cogait.estimation.active_torque import ESTIMATORS
+from cogait.models.drive import BallScrewLinkage, DcMotor, JointFriction, LinearDrive
+from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.virtual_patient import VirtualPatient
+
+ALGORITHMS = ("none", "inverse", "direct", "impedance")
+MODEL_RULES = ("seed", "winter")
+
+#: K_T linkage geometry, fitted once (scipy least squares) to the seed's ranges; tests re-check them.
+HIP_LINKAGE = BallScrewLinkage(0.002, 0.25, 0.103451, 0.974297)
+KNEE_LINKAGE = BallScrewLinkage(0.002, 0.25, 0.078304, 0.658966)
+HIP_DRIVE_ROM_DEG = (-12.0, 33.0)
+KNEE_DRIVE_ROM_DEG = (0.0, 75.0)
+
+
+def _orthosis_segments() -> LegSegments:
+    # Lokomat-class leg: aluminium tubes, braces, drives; lengths are set to the patient's.
+    return LegSegments(Segment(4.5, 0.43, 0.20, 0.08), Segment(2.5, 0.43, 0.20, 0.04))
+
+
+@dataclass(frozen=True)
+class LokomatHardware:
+    """Orthosis segments (without patient), drives and joint friction of one leg (both legs alike)."""
+
+    orthosis: LegSegments = field(default_factory=_orthosis_segments)
+    hip_drive: LinearDrive = LinearDrive(HIP_LINKAGE, DcMotor())
+    knee_drive: LinearDrive = LinearDrive(KNEE_LINKAGE, DcMotor())
+    hip_friction: JointFriction = JointFriction()
+    knee_friction: JointFriction = JointFriction()
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """1-sigma white noise on potentiometer angles [deg] and drive force sensors [N]."""
+
+    angle_sd_deg: float = 0.05
+    force_sd_n: float = 5.0
+    velocity_filter_hz: float = 40.0
+
+    def __post_init__(self):
+        check_nonnegative("angle_sd_deg", self.angle_sd_deg, "deg")
+        check_nonnegative("force_sd_n", self.force_sd_n, "N")
+        check_range("velocity_filter_hz", self.velocity_filter_hz, 1.0, 500.0, "Hz")
+
+
+@dataclass(frozen=True)
+class LokomatConfig:
+    """One closed-loop trial.
+
+    ``algorithm``: none, inverse, direct or impedance (the last runs the impedance controller, the
+    others PD position control). ``estimator``: see :mod:`cogait.estimation.active_torque`.
+    ``adaptation`` None picks the per-algorithm default of :func:`default_adaptation`.
+    ``model_rule``: the controller's patient model, the seed's 10.6 %/6.4 % rule or the Winter table.
+    """
+
+    algorithm: str = "impedance"
+    estimator: str = "compensated_baseline"
+    patient: VirtualPatient = field(default_factory=VirtualPatient)
+    strides: int = 100
+    stride_period_s: float = 2.0
+    sample_time_s: float = 0.001
+    substeps: int = 1
+    baseline_strides: int = 30
+    adaptation: AdaptationSettings | None = None
+    position_gains: PositionGains = field(default_factory=PositionGains)
+    impedance_gains: ImpedanceGains = field(default_factory=ImpedanceGains)
+    hardware: LokomatHardware = field(default_factory=LokomatHardware)
+    model_rule: str = "seed"
+    noise: SensorNoise = field(default_factory=SensorNoise)
+    treadmill: TreadmillContact = field(default_factory=TreadmillContact)
+    seed: int = 0
+    phase_bins: int = 100
+    record_every: int = 10
+    blend_fraction: float = 0.1
+
+    def __post_init__(self):
+        check_choice("algorithm", self.algorithm, ALGORITHMS)
+        check_choice("estimator", self.estimator, ESTIMATORS)
+        check_choice("model_rule", self.model_rule, MODEL_RULES)
+        _check_int("strides", self.strides, 1, 100_000)
+        check_range("stride_period_s", self.stride_period_s, 0.5, 10.0, "s")
+        check_range("sample_time_s", self.sample_time_s, 1e-5, 0.01, "s")
+        _check_int("substeps", self.substeps, 1, 100)
+        _check_int("baseline_strides", self.baseline_strides, 1, 10_000)
+        _check_int("seed", self.seed, 0, 2**63 - 1)
+        _check_int("phase_bins", self.phase_bins, 8, 1000)
+        _check_int("record_every", self.record_every, 1, 100_000)
+        check_range("blend_fraction", self.blend_fraction, 0.0, 0.5, low_open=True)
+        if self.stride_period_s / self.sample_time_s < 4 * self.phase_bins:
+            raise ConfigError("phase_bins", self.phase_bins, "at most a quarter of the samples per stride")
+
+    def adaptation_settings(self) -> AdaptationSettings:
+        """The adaptation settings in force (the per-algorithm default when none were given)."""
+        return self.adaptation if self.adaptation is not None else default_adaptation(self.algorithm)
+
+
+def default_adaptation(algorithm: str) -> AdaptationSettings:
+    """cogait's defaults: Levenberg-Marquardt and an extent w per algorithm."""
+    extent = {"inverse": 0.5, "direct": 0.5, "impedance": 0.6}.get(algorithm, 1.0)
+    return AdaptationSettings(extent_w=extent, optimiser="levenberg_marquardt")
+
+
+def seed_adaptation() -> AdaptationSettings:
+    """The seed's method: steepest descent with geometric step decay, K = 10, q = 0.8, w = 1."""
+    return AdaptationSettings(extent_w=1.0, optimiser="steepest_descent", iterations=10,
+                              step_scale=0.5, step_decay=0.8)
+
+
+def _check_int(field_name: str, value, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(field_name, value, f"an integer in [{low}, {high}]")
+    return value

@@ -1,0 +1,93 @@
+"""The result of a simulated Lokomat trial: time-major arrays, per-stride arrays, metrics."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+CHANNELS = ("right_hip", "right_knee", "left_hip", "left_knee")
+
+
+@dataclass
+class LokomatResult:
+    """Arrays are time-major. ``record`` columns: time [s], then per leg (right, left) and joint (hip,
+    knee) measured angle [rad], reference [rad], true active torque [N m], measured drive torque [N m].
+    ``params`` (strides + 1, 6): row s is the parameter set in force during stride s, the last row the
+    final one. ``z_factors`` (strides, 4): Z1..Z4 of the fit after each stride (NaN where not used).
+    ``active_torque_rms_nm`` and ``estimate_rms_nm`` (strides, 2): per stride, hip and knee.
+    """
+
+    config: object
+    record: np.ndarray
+    params: np.ndarray
+    z_factors: np.ndarray
+    active_torque_rms_nm: np.ndarray
+    estimate_rms_nm: np.ndarray
+    metrics: dict
+
+    def _column(self, offset: int) -> np.ndarray:
+        cols = [1 + 8 * leg + 4 * joint + offset for leg in range(2) for joint in range(2)]
+        return self.record[:, cols]
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Sample times of the record [s]."""
+        return self.record[:, 0]
+
+    @property
+    def angle_rad(self) -> np.ndarray:
+        """Measured joint angles (T, 4) in CHANNELS order [rad]."""
+        return self._column(0)
+
+    @property
+    def reference_rad(self) -> np.ndarray:
+        """Reference joint angles (T, 4) [rad]."""
+        return self._column(1)
+
+    @property
+    def active_torque_nm(self) -> np.ndarray:
+        """True active patient torque, the interaction torque (T, 4) [N m]."""
+        return self._column(2)
+
+    @property
+    def measured_torque_nm(self) -> np.ndarray:
+        """Measured drive torque tau_BS (T, 4) [N m]."""
+        return self._column(3)
+
+    def to_json(self, path: str | os.PathLike) -> None:
+        """Write the metrics as JSON, atomically (a failure leaves no half-written file)."""
+        write_json_atomic(path, self.metrics)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write all arrays and the metrics to an .npz file."""
+        np.savez_compressed(path, time_s=self.time_s, angle_rad=self.angle_rad,
+                            reference_rad=self.reference_rad, active_torque_nm=self.active_torque_nm,
+                            measured_torque_nm=self.measured_torque_nm, params=self.params,
+                            z_factors=self.z_factors, active_torque_rms_nm=self.active_torque_rms_nm,
+                            estimate_rms_nm=self.estimate_rms_nm, metrics=json.dumps(self.metrics))
+
+    def plot(self, out_dir: str | os.PathLike, prefix: str = "") -> list[Path]:
+        """Paper-style figures (Fig. 5-7 of the seed) as PNG files; returns their paths."""
+        from cogait.devices.lokomat.figures import trial_figures
+
+        return trial_figures(self, Path(out_dir), prefix)
+
+
+def write_json_atomic(path: str | os.PathLike, payload: dict) -> None:
+    """Serialise first, then write to a temporary file beside ``path`` and rename it into place."""
+    text = json.dumps(payload, indent=2, allow_nan=True)
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,221 @@
+"""The bilateral Lokomat trial: the 1-kHz kernel per stride, estimation and adaptation between strides.
+
+``simulate(config)`` is the one entry used by the CLI, the reproduction, the tests and the benchmark.
+Per stride (Python, about 1 per 2 s of simulated time): run the kernel, average each leg's phase bins
+(both legs share one set of parameters, so their profiles are averaged), estimate the active torque,
+adapt, record. Left and right legs walk half a stride apart; the stride boundary is the right heel
+strike.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
+from cogait.adaptation.impedance import ImpedanceLaw
+from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw, model_torque
+from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
+from cogait.body.segments import LegSegments
+from cogait.devices.lokomat import kernel as K
+from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.result import LokomatResult
+from cogait.estimation.active_torque import make_estimator
+from cogait.gait.metrics import relative_error_change
+from cogait.gait.nominal import NominalGait
+from cogait.gait.parameterisation import TrajectoryParams
+from cogait.models import noise
+from cogait.units import RAD_PER_DEG
+
+_compiled = False
+
+
+def _patient_legs(config: LokomatConfig, rng: np.random.Generator) -> list[LegSegments]:
+    patient = config.patient
+    nominal = leg_segments(patient.person, patient.segment_table)
+    return [scattered(nominal, rng, patient.segment_scatter) for _ in range(2)]
+
+
+def _model_leg(config: LokomatConfig) -> LegSegments:
+    person = config.patient.person
+    patient = seed_rule_leg_segments(person) if config.model_rule == "seed" else leg_segments(person)
+    return _fit_orthosis(config, patient).combined_with(patient)
+
+
+def _fit_orthosis(config: LokomatConfig, patient: LegSegments) -> LegSegments:
+    """The orthosis segments adjusted to the patient's segment lengths (as the Lokomat is)."""
+    o = config.hardware.orthosis
+    return LegSegments(type(o.thigh)(o.thigh.mass_kg, patient.thigh.length_m, o.thigh.com_from_proximal_m,
+                                     o.thigh.inertia_com_kgm2),
+                       type(o.shank)(o.shank.mass_kg, patient.shank.length_m, o.shank.com_from_proximal_m,
+                                     o.shank.inertia_com_kgm2), o.gravity_m_s2)
+
+
+def _controller_array(config: LokomatConfig) -> np.ndarray:
+    c = np.zeros(K.N_CTRL)
+    c[K.MODE] = K.MODE_IMPEDANCE if config.algorithm == "impedance" else K.MODE_POSITION
+    c[K.KP_H:K.KD_K + 1] = config.position_gains.pack()
+    c[K.IMP_K_H:K.FEEDFORWARD + 1] = config.impedance_gains.pack()
+    c[K.VEL_ALPHA] = np.exp(-2.0 * np.pi * config.noise.velocity_filter_hz * config.sample_time_s)
+    return c
+
+
+def _law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
+    settings = config.adaptation_settings()
+    if config.algorithm == "inverse":
+        return InverseDynamicsLaw(model, gait, settings)
+    if config.algorithm == "direct":
+        return DirectDynamicsLaw(model, gait, settings)
+    if config.algorithm == "impedance":
+        g = config.impedance_gains
+        return ImpedanceLaw(g.stiffness(), g.damping(), model, gait, settings)
+    return None
+
+
+def _initial_state(gait: NominalGait, params: TrajectoryParams, config: LokomatConfig) -> np.ndarray:
+    state = np.zeros((2, K.N_STATE))
+    period = gait.stride_period_s * params.c1
+    for leg in range(2):
+        t = np.array([0.5 * leg * period])
+        q = params.angles(gait, t)[0]
+        dq = (params.angles(gait, t + 1e-6)[0] - params.angles(gait, t - 1e-6)[0]) / 2e-6
+        state[leg, [K.Q1, K.Q2]] = q
+        state[leg, [K.QD1, K.QD2]] = dq
+        state[leg, [K.QM1_PREV, K.QM2_PREV]] = q
+        state[leg, [K.VF1, K.VF2]] = dq
+    return state
+
+
+def compile_kernels() -> float:
+    """Compile (or load from the cache) every kernel once by a one-stride run; returns seconds spent."""
+    global _compiled
+    if _compiled:
+        return 0.0
+    start = time.perf_counter()
+    for algorithm in ("impedance", "inverse", "direct"):
+        for optimiser in ("levenberg_marquardt", "steepest_descent"):
+            from cogait.adaptation.base import AdaptationSettings
+
+            _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1,
+                               adaptation=AdaptationSettings(optimiser=optimiser, iterations=1),
+                               patient=type(LokomatConfig().patient)(onset_stride=1)), timed=False)
+    _compiled = True
+    return time.perf_counter() - start
+
+
+def simulate(config: LokomatConfig) -> LokomatResult:
+    """Run one closed-loop trial; the result's metrics include wall_s (simulation) and compile_s (JIT)."""
+    compile_s = compile_kernels()
+    result = _run(config, timed=True)
+    result.metrics["compile_s"] = compile_s
+    return result
+
+
+def _run(config: LokomatConfig, timed: bool) -> LokomatResult:
+    start = time.perf_counter()
+    rng = np.random.default_rng(config.seed)
+    gait = NominalGait(config.stride_period_s)
+    coeffs = gait.pack()
+    dt = config.sample_time_s
+    period = gait.stride_period_s
+    patient = config.patient
+    hw = config.hardware
+    patient_legs = _patient_legs(config, rng)
+    legs_true = np.stack([_fit_orthosis(config, leg).combined_with(leg).pack() for leg in patient_legs])
+    model = _model_leg(config).pack()
+    drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
+    joint_fric = np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()])
+    ctrl = _controller_array(config)
+    patient_array = patient.pack()
+    treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
+    sigma = np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n])
+    table = noise.normal_table(rng)
+    rng_state = noise.initial_state(rng)
+    estimator = make_estimator(config.estimator, config.baseline_strides)
+    law = _law(config, gait, model)
+    settings = config.adaptation_settings()
+
+    nominal = TrajectoryParams()
+    params = nominal.pack()
+    state = _initial_state(gait, nominal, config)
+    n_bins = config.phase_bins
+    est_state = estimator.init_state((n_bins, 2))
+    strides = config.strides
+    max_samples = int(round(settings.bounds.hip_c[1] * period / dt)) + 2
+    rows_per_stride = max_samples // config.record_every + 2
+    record = np.empty((strides * rows_per_stride, K.N_RECORD_COLUMNS))
+    params_hist = np.empty((strides + 1, 6))
+    z_hist = np.full((strides, 4), np.nan)
+    act_rms = np.empty((strides, 2))
+    est_rms = np.empty((strides, 2))
+    bins = np.empty((K.N_BIN_QUANTITIES, 2, n_bins, 2))
+    counts = np.empty((2, n_bins))
+    act_sq = np.empty((2, 2))
+    adapt_time = 0.0
+    rows_total = 0
+    k0 = 0
+    prev = params.copy()
+    for stride in range(strides):
+        params_hist[stride] = params
+        n = int(round(params[1] * period / dt))
+        bins[:] = 0.0
+        counts[:] = 0.0
+        act_sq[:] = 0.0
+        active = stride >= patient.onset_stride
+        rows = K.run_stride(n, dt, config.substeps, max(1, int(config.blend_fraction * n)), prev, params,
+                            coeffs, period, legs_true, model, drives, joint_fric, ctrl, patient_array,
+                            active, treadmill, sigma, table, rng_state, state, bins, counts, act_sq,
+                            record[rows_total:], config.record_every, k0)
+        rows_total += rows
+        k0 += n
+        act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
+        t_adapt = time.perf_counter()
+        means = bins / counts[None, :, :, None]
+        measured = means[K.BIN_TAU_MEAS].mean(axis=0)  # both legs share the parameters
+        duration = n * dt
+        times = (np.arange(n_bins) + 0.5) * (duration / n_bins)
+        reference_torque = model_torque(times, params, gait, model)
+        tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
+        est_rms[stride] = np.sqrt(np.mean(tau_hat**2, axis=0))
+        prev = params
+        if law is not None and stride + 1 >= config.baseline_strides and stride + 1 < strides:
+            new, diag = law.adapt(StrideData(times, tau_hat, params, duration))
+            z_hist[stride] = [diag.get(key, np.nan) for key in ("z1", "z2", "z3", "z4")]
+            params = new
+        adapt_time += time.perf_counter() - t_adapt
+    params_hist[strides] = params
+    wall = time.perf_counter() - start
+
+    desired = patient.desired
+    final = TrajectoryParams.from_array(params)
+    error_change = relative_error_change(nominal, final, desired, gait)
+    onset = patient.onset_stride
+    first = act_rms[onset] if onset < strides else np.full(2, np.nan)
+    last = np.sqrt(np.mean(act_rms[max(onset, strides - 10):] ** 2, axis=0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        torque_change = np.where(first > 0, (last - first) / first, np.nan)
+    simulated = k0 * dt
+    metrics = {
+        "algorithm": config.algorithm,
+        "estimator": config.estimator,
+        "optimiser": settings.optimiser if law is not None else "none",
+        "extent_w": settings.extent_w,
+        "hip_error_change": float(error_change[0]),
+        "knee_error_change": float(error_change[1]),
+        "hip_torque_change": float(torque_change[0]),
+        "knee_torque_change": float(torque_change[1]),
+        "final_params": final.to_degrees(),
+        "desired_params": desired.to_degrees(),
+        "strides": strides,
+        "simulated_s": simulated,
+        "wall_s": wall,
+        "real_time_factor": simulated / wall if wall > 0 else float("inf"),
+        "adaptation_ms_per_stride": 1e3 * adapt_time / strides,
+        "compile_s": 0.0,
+        "seed": config.seed,
+    }
+    return LokomatResult(config=config, record=record[:rows_total].copy(), params=params_hist,
+                         z_factors=z_hist, active_torque_rms_nm=act_rms, estimate_rms_nm=est_rms,
+                         metrics=metrics)

@@ -1,0 +1,129 @@
+"""Stride-synchronous estimates of the active patient torque tau_PAT,ACT (Jezernik 2004, section II-D).
+
+Each stride the device hands over the measured drive-torque profile (phase bins x hip/knee, the mean
+of tau_BS in each bin) and the model torque of the current reference (eq. 3, PAT+ORT model). Every
+estimator returns a profile of the same shape.
+
+Sign convention (SEED-NOTES): eq. (4) has tau_BS = ... - tau_PAT,ACT, so a patient pushing toward
+flexion *lowers* the measured torque. All estimators here return the active torque itself,
+tau_hat = -(measured - baseline): positive when the patient pushes toward flexion. The adaptation
+laws are written for this sign.
+
+- :class:`DoubleMovingAverage` - the seed's choice: the moving average of the last N strides minus
+  that of strides N+1..2N back, both recursive with exponential forgetting. It sees *changes*: once the
+  adaptation itself changes the torque, the estimate sees that too.
+- :class:`PassiveBaseline` - the measured torque minus the average recorded while the patient was
+  passive (strides ``skip`` .. ``baseline_strides``). With ``compensate_reference`` the baseline follows
+  the model-predicted torque change of the adapted reference (baseline + tau_model(q_r) -
+  tau_model(q_r at baseline)); without it this is the seed's "initially averaged baseline".
+- :class:`ModelBaseline` - the measured torque minus the model torque of the reference (eq. 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogait.errors import check_range
+
+
+@dataclass(frozen=True)
+class DoubleMovingAverage:
+    """Recursive double moving average over ``window`` strides with forgetting factor ``forgetting``."""
+
+    window: int = 5
+    forgetting: float = 0.9
+
+    def __post_init__(self):
+        check_range("window", self.window, 1, 50, "strides")
+        check_range("forgetting", self.forgetting, 0.0, 1.0)
+
+    def init_state(self, shape: tuple[int, ...]) -> dict:
+        """Empty state: ring buffer of the last 2N profiles and the two recursive sums."""
+        n = int(self.window)
+        return {"buffer": np.zeros((2 * n, *shape)), "seen": 0, "recent": np.zeros(shape),
+                "old": np.zeros(shape)}
+
+    def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
+        """(tau_hat, new_state) for one stride; zero until 2N strides have been seen."""
+        n = int(self.window)
+        lam = self.forgetting
+        lam_n = lam**n
+        buf = state["buffer"]
+        seen = state["seen"]
+        # ring buffer slot of the profile N and 2N strides back
+        back_n = buf[(seen - n) % (2 * n)] if seen >= n else 0.0
+        back_2n = buf[seen % (2 * n)] if seen >= 2 * n else 0.0
+        recent = lam * state["recent"] + measured - lam_n * back_n
+        old = lam * state["old"] + back_n - lam_n * back_2n
+        new_buf = buf.copy()
+        new_buf[seen % (2 * n)] = measured
+        norm = (1.0 - lam_n) / (1.0 - lam) if lam < 1.0 else float(n)
+        new_state = {"buffer": new_buf, "seen": seen + 1, "recent": recent, "old": old}
+        if seen + 1 < 2 * n:
+            return np.zeros_like(measured), new_state
+        return -(recent - old) / norm, new_state
+
+
+@dataclass(frozen=True)
+class PassiveBaseline:
+    """Measured minus the passive-phase average (optionally following the reference's model torque)."""
+
+    baseline_strides: int = 30
+    skip_strides: int = 5
+    compensate_reference: bool = True
+
+    def __post_init__(self):
+        check_range("baseline_strides", self.baseline_strides, 1, 10_000, "strides")
+        check_range("skip_strides", self.skip_strides, 0, self.baseline_strides - 1, "strides")
+
+    def init_state(self, shape: tuple[int, ...]) -> dict:
+        """Empty state: running sums of the passive phase."""
+        return {"seen": 0, "sum": np.zeros(shape), "model_sum": np.zeros(shape), "count": 0}
+
+    def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
+        """(tau_hat, new_state); zero while the baseline is being recorded."""
+        seen = state["seen"]
+        new_state = dict(state, seen=seen + 1)
+        if seen < self.baseline_strides:
+            if seen >= self.skip_strides:
+                new_state["sum"] = state["sum"] + measured
+                new_state["model_sum"] = state["model_sum"] + reference_torque
+                new_state["count"] = state["count"] + 1
+            return np.zeros_like(measured), new_state
+        count = state["count"]
+        baseline = state["sum"] / count
+        if self.compensate_reference:
+            baseline = baseline + reference_torque - state["model_sum"] / count
+        return -(measured - baseline), new_state
+
+
+@dataclass(frozen=True)
+class ModelBaseline:
+    """Measured minus the model torque of the current reference (eq. 3 with the PAT+ORT model)."""
+
+    def init_state(self, shape: tuple[int, ...]) -> dict:
+        """No state is needed."""
+        return {}
+
+    def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
+        """(tau_hat, state)."""
+        return -(measured - reference_torque), state
+
+
+ESTIMATORS = ("double_moving_average", "passive_baseline", "compensated_baseline", "model_baseline")
+
+
+def make_estimator(name: str, baseline_strides: int = 30):
+    """An estimator by name; ``compensated_baseline`` is the passive baseline that follows the reference."""
+    from cogait.errors import check_choice
+
+    check_choice("estimator", name, ESTIMATORS)
+    if name == "double_moving_average":
+        return DoubleMovingAverage()
+    if name == "model_baseline":
+        return ModelBaseline()
+    return PassiveBaseline(baseline_strides=baseline_strides,
+                           skip_strides=min(5, baseline_strides - 1),
+                           compensate_reference=name == "compensated_baseline")

@@ -1,0 +1,1 @@
+"""Rigid-body dynamics kernels and drive models."""

@@ -1,0 +1,145 @@
+"""A ball-screw linear drive acting on a joint through a linkage, and the friction terms of
+Jezernik 2004, eq. (1):
+
+    tau_BS = K_T(q) tau_DC(i_DC) - tau_FRICT,BS+DC                           (1b)
+
+The motor turns a ball screw of lead p: a motor torque tau makes an axial force 2 pi tau / p. The
+screw spans a triangle between a frame mount at distance a from the joint and a segment mount at
+distance b; the angle between the two mount directions is psi = psi0 + q. Its length is
+L = sqrt(a^2 + b^2 - 2ab cos psi) and its moment arm about the joint r = dL/dpsi = ab sin(psi) / L, so
+
+    K_T(q) = (2 pi / p) * a b sin(psi) / L            [N m of joint torque per N m of motor torque]
+
+the dimensionless "torque transmission gain with a nonlinear geometrical dependency" of section II-B.
+By power balance the motor turns at omega_m = K_T(q) q_dot. Motor and screw friction (Coulomb, smoothed
+by tanh, plus viscous) act at the motor and reach the joint multiplied by K_T; joint friction acts at
+the joint. Both oppose motion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from cogait.errors import check_nonnegative, check_positive, check_range
+
+LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S = range(9)
+N_DRIVE_PARAMS = 9
+JC, JV, JS = range(3)
+N_JOINT_FRICTION_PARAMS = 3
+
+
+@dataclass(frozen=True)
+class BallScrewLinkage:
+    """Ball-screw lead [m] and the linkage triangle: frame mount a [m], segment mount b [m], psi0 [rad]."""
+
+    screw_lead_m: float
+    frame_mount_m: float
+    segment_mount_m: float
+    angle_offset_rad: float
+
+    def __post_init__(self):
+        check_positive("screw_lead_m", self.screw_lead_m, "m")
+        check_positive("frame_mount_m", self.frame_mount_m, "m")
+        check_positive("segment_mount_m", self.segment_mount_m, "m")
+        check_range("angle_offset_rad", self.angle_offset_rad, 0.0, math.pi, "rad", low_open=True)
+
+    def transmission_gain(self, q_rad):
+        """K_T(q), dimensionless, for a joint angle or an array of them [rad]."""
+        a, b = self.frame_mount_m, self.segment_mount_m
+        psi = self.angle_offset_rad + np.asarray(q_rad, dtype=np.float64)
+        length = np.sqrt(a * a + b * b - 2.0 * a * b * np.cos(psi))
+        return 2.0 * np.pi / self.screw_lead_m * a * b * np.sin(psi) / length
+
+    def screw_length_m(self, q_rad):
+        """Length L of the screw between its mounts [m]."""
+        a, b = self.frame_mount_m, self.segment_mount_m
+        psi = self.angle_offset_rad + np.asarray(q_rad, dtype=np.float64)
+        return np.sqrt(a * a + b * b - 2.0 * a * b * np.cos(psi))
+
+
+@dataclass(frozen=True)
+class DcMotor:
+    """A current-controlled DC motor with its ball-screw friction, all on the motor side.
+
+    torque constant k_m [N m / A], current limit [A], Coulomb friction [N m], viscous friction
+    [N m s / rad], and the motor speed [rad/s] over which Coulomb friction is smoothed.
+    """
+
+    torque_constant_nm_per_a: float = 0.06
+    current_limit_a: float = 10.0
+    coulomb_friction_nm: float = 0.004
+    viscous_friction_nm_s_per_rad: float = 1.5e-6
+    friction_smoothing_rad_s: float = 5.0
+
+    def __post_init__(self):
+        check_positive("torque_constant_nm_per_a", self.torque_constant_nm_per_a, "N m/A")
+        check_positive("current_limit_a", self.current_limit_a, "A")
+        check_nonnegative("coulomb_friction_nm", self.coulomb_friction_nm, "N m")
+        check_nonnegative("viscous_friction_nm_s_per_rad", self.viscous_friction_nm_s_per_rad, "N m s/rad")
+        check_positive("friction_smoothing_rad_s", self.friction_smoothing_rad_s, "rad/s")
+
+
+@dataclass(frozen=True)
+class LinearDrive:
+    """Motor + ball screw + linkage driving one joint."""
+
+    linkage: BallScrewLinkage
+    motor: DcMotor = DcMotor()
+
+    def pack(self) -> np.ndarray:
+        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s]."""
+        lk, m = self.linkage, self.motor
+        return np.array([lk.screw_lead_m, lk.frame_mount_m, lk.segment_mount_m, lk.angle_offset_rad,
+                         m.torque_constant_nm_per_a, m.current_limit_a, m.coulomb_friction_nm,
+                         m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s])
+
+
+@dataclass(frozen=True)
+class JointFriction:
+    """tau_FRICT,JOINTS of eq. (1a): Coulomb [N m] (tanh-smoothed over [rad/s]) plus viscous [N m s/rad]."""
+
+    coulomb_nm: float = 0.5
+    viscous_nm_s_per_rad: float = 0.3
+    smoothing_rad_s: float = 0.02
+
+    def __post_init__(self):
+        check_nonnegative("coulomb_nm", self.coulomb_nm, "N m")
+        check_nonnegative("viscous_nm_s_per_rad", self.viscous_nm_s_per_rad, "N m s/rad")
+        check_positive("smoothing_rad_s", self.smoothing_rad_s, "rad/s")
+
+    def pack(self) -> np.ndarray:
+        """[coulomb, viscous, smoothing]."""
+        return np.array([self.coulomb_nm, self.viscous_nm_s_per_rad, self.smoothing_rad_s])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def transmission_gain(q, p):
+    """K_T(q) of a packed :class:`LinearDrive` (dimensionless)."""
+    a = p[FRAME_MOUNT]
+    b = p[SEGMENT_MOUNT]
+    psi = p[PSI0] + q
+    length = math.sqrt(a * a + b * b - 2.0 * a * b * math.cos(psi))
+    return 2.0 * math.pi / p[LEAD] * a * b * math.sin(psi) / length
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def drive_torque(current_a, q, qd, p):
+    """Ball-screw torque on the joint, eq. (1b) [N m], for a commanded current [A].
+
+    The current saturates at the motor's limit; motor + screw friction is reflected by K_T.
+    """
+    k_t = transmission_gain(q, p)
+    i = min(max(current_a, -p[I_MAX]), p[I_MAX])
+    omega_m = k_t * qd
+    friction = p[TAU_C] * math.tanh(omega_m / p[OMEGA_S]) + p[VISC] * omega_m
+    return k_t * (p[KM] * i - friction)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def joint_friction_torque(qd, p):
+    """tau_FRICT,JOINTS [N m] for a packed :class:`JointFriction`."""
+    return p[JC] * math.tanh(qd / p[JS]) + p[JV] * qd

@@ -1,0 +1,62 @@
+"""Joint profiles of a parameterised reference and the model torque needed to follow it.
+
+For sample times t_m [s] from heel strike and trajectory parameters p = (a1, c1, d1, a2, c2, d2)
+(eq. 5, each joint with its own c during a fit) these kernels give q, q_ddot and the inverse-dynamics
+torque tau(p) = M q_ddot + C + G (eq. 3 with the PAT+ORT model), with analytic Jacobians with respect
+to p. They serve the torque variation of eq. (7), the acceleration fit of eq. (13), the position fit
+of eq. (20) and the model-based torque baselines.
+"""
+
+from __future__ import annotations
+
+import numba
+
+from cogait.gait.parameterisation import reference_with_jacobian
+from cogait.models.two_link import inverse_dynamics, inverse_dynamics_partials, mass_matrix_entries
+
+
+@numba.njit(cache=True, nogil=True)
+def reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac):
+    """Fill q, q_ddot (m, 2) and their Jacobians (m, 2, 6) for the parameters ``p`` (6,)."""
+    for k in range(times.shape[0]):
+        for j in range(2):
+            a = p[3 * j]
+            c = p[3 * j + 1]
+            d = p[3 * j + 2]
+            r = reference_with_jacobian(times[k], a, c, d, coeffs[j], period)
+            q[k, j] = r[0]
+            qdd[k, j] = r[2]
+            for m in range(6):
+                q_jac[k, j, m] = 0.0
+                qdd_jac[k, j, m] = 0.0
+            q_jac[k, j, 3 * j] = r[3]
+            q_jac[k, j, 3 * j + 1] = r[4]
+            q_jac[k, j, 3 * j + 2] = 1.0
+            qdd_jac[k, j, 3 * j] = r[7]
+            qdd_jac[k, j, 3 * j + 1] = r[8]
+
+
+@numba.njit(cache=True, nogil=True)
+def torque_profile(times, p, coeffs, period, model, tau, tau_jac):
+    """Fill the model torque tau(p) (m, 2) [N m] along the reference and d tau / d p (m, 2, 6)."""
+    for k in range(times.shape[0]):
+        r1 = reference_with_jacobian(times[k], p[0], p[1], p[2], coeffs[0], period)
+        r2 = reference_with_jacobian(times[k], p[3], p[4], p[5], coeffs[1], period)
+        q1, qd1, qdd1 = r1[0], r1[1], r1[2]
+        q2, qd2, qdd2 = r2[0], r2[1], r2[2]
+        t1, t2 = inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, model)
+        tau[k, 0] = t1
+        tau[k, 1] = t2
+        dq, dqd = inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, model)
+        m11, m12, m22 = mass_matrix_entries(q2, model)
+        # joint j's reference depends on its own (a, c, d) only: chain rule per joint column block
+        for j in range(2):
+            r = r1 if j == 0 else r2
+            dq_dp = (r[3], r[4], 1.0)
+            dqd_dp = (r[5], r[6], 0.0)
+            dqdd_dp = (r[7], r[8], 0.0)
+            mi0 = m11 if j == 0 else m12
+            mi1 = m12 if j == 0 else m22
+            for m in range(3):
+                tau_jac[k, 0, 3 * j + m] = dq[j] * dq_dp[m] + dqd[j] * dqd_dp[m] + mi0 * dqdd_dp[m]
+                tau_jac[k, 1, 3 * j + m] = dq[2 + j] * dq_dp[m] + dqd[2 + j] * dqd_dp[m] + mi1 * dqdd_dp[m]

@@ -1,0 +1,48 @@
+"""An optional stance-phase treadmill torque tau_TM (Jezernik 2004, eq. 1a).
+
+In stance (leg phase u < stance_fraction) the belt carries part of the body weight that the harness
+does not: a half-sine vertical force F_z peaking at (1 - unloading) * m g * peak_share, and a belt
+drag F_x = -mu F_z pulling the foot backward. The force acts at the ankle; its joint torque is
+J(q)^T F, and tau_TM of eq. (1a) is its negative (the torque the leg exerts on the treadmill).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from cogait.errors import check_range
+
+
+@dataclass(frozen=True)
+class TreadmillContact:
+    """Stance-phase ground force on the ankle; off unless ``enabled``."""
+
+    enabled: bool = False
+    body_weight_unloading: float = 0.5
+    stance_fraction: float = 0.6
+    peak_share_of_weight: float = 1.0
+    belt_friction: float = 0.1
+
+    def __post_init__(self):
+        check_range("body_weight_unloading", self.body_weight_unloading, 0.0, 1.0)
+        check_range("stance_fraction", self.stance_fraction, 0.3, 0.8)
+        check_range("peak_share_of_weight", self.peak_share_of_weight, 0.0, 1.5)
+        check_range("belt_friction", self.belt_friction, 0.0, 1.0)
+
+    def pack(self, body_mass_kg: float, gravity_m_s2: float) -> np.ndarray:
+        """[peak vertical force N (0 when disabled), stance fraction, belt friction]."""
+        peak = (1.0 - self.body_weight_unloading) * body_mass_kg * gravity_m_s2 * self.peak_share_of_weight
+        return np.array([peak if self.enabled else 0.0, self.stance_fraction, self.belt_friction])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def ground_force(u, p):
+    """(F_x, F_z) on the ankle [N] at leg phase u [cycles]; zero in swing."""
+    if p[0] == 0.0 or u >= p[1]:
+        return 0.0, 0.0
+    fz = p[0] * math.sin(math.pi * u / p[1])
+    return -p[2] * fz, fz
