@@ -21,6 +21,8 @@ from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
+TORQUE_MODELS = ("full", "quasi_static")
+ACCELERATION_MODELS = ("open_loop", "closed_loop")
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,15 @@ class AdaptationSettings:
     ``extent_w`` is the seed's w (eqs. 12, 19; it scales the target of eq. 6 for the inverse law);
     ``optimiser`` the seed's steepest descent (eqs. 8-9: ``iterations`` K, ``step_scale`` and
     ``step_decay`` q) or Levenberg-Marquardt; ``period_weights`` the w1, w2 of the coupled period.
+
+    ``torque_model`` is the model behind the torque functional of eq. (6): the whole of eq. (7)
+    ("full", the seed) or its quasi-static part, the gravity torque change only ("quasi_static"). The
+    quasi-static Jacobian dG/dq is symmetric positive definite over the gait's range, so a patient's
+    spring-like push always moves the reference toward what the patient wants; the inertial part of
+    the full model reverses that for the knee's faster harmonics (Mw^2 > dG/dq).
+    ``acceleration_model`` (direct law): the seed's open-loop reading of eq. (11), dq_ddot = M^-1 tau_hat,
+    or the acceleration that tau_hat causes in the position-controlled orthosis ("closed_loop").
+    ``offset_extent_w`` is the w of the direct law's offset (eq. 6) part; None means ``extent_w``.
     """
 
     extent_w: float = 1.0
@@ -40,8 +51,20 @@ class AdaptationSettings:
     damping0: float = 1e-3
     bounds: ParameterBounds = field(default_factory=ParameterBounds)
     period_weights: tuple[float, float] = (0.5, 0.5)
+    torque_model: str = "full"
+    acceleration_model: str = "open_loop"
+    offset_extent_w: float | None = None
+
+    @property
+    def dynamic(self) -> float:
+        """1.0 for the full inverse dynamics, 0.0 for its quasi-static part."""
+        return 1.0 if self.torque_model == "full" else 0.0
 
     def __post_init__(self):
+        check_choice("torque_model", self.torque_model, TORQUE_MODELS)
+        check_choice("acceleration_model", self.acceleration_model, ACCELERATION_MODELS)
+        if self.offset_extent_w is not None:
+            check_range("offset_extent_w", self.offset_extent_w, 0.0, 10.0)
         check_range("extent_w", self.extent_w, 0.0, 10.0)
         check_choice("optimiser", self.optimiser, OPTIMISERS)
         check_range("iterations", self.iterations, 1, 1000)
@@ -77,9 +100,10 @@ def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, 
     if settings.optimiser == "steepest_descent":
         return steepest_descent(algorithm, p0, lower, upper, settings.iterations, settings.step_scale,
                                 settings.step_decay, data.times_s, target, base, scale, gait.pack(),
-                                gait.stride_period_s, model)
+                                gait.stride_period_s, model, settings.dynamic)
     return levenberg_marquardt(algorithm, p0, lower, upper, settings.iterations, settings.damping0,
-                               data.times_s, target, base, scale, gait.pack(), gait.stride_period_s, model)
+                               data.times_s, target, base, scale, gait.pack(), gait.stride_period_s, model,
+                               settings.dynamic)
 
 
 def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:

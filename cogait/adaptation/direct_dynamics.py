@@ -7,6 +7,14 @@ The active torque is read as a wish for another acceleration (eq. 11-12, cogait'
 a and c are fitted to q_ddot_NEW (eq. 13); accelerations carry no information on the offsets, so d is
 fitted with the torque functional of eq. (6) as in the inverse law. Only M is needed for a and c.
 Z1, Z2 (eq. 10) rate the d fit, Z3, Z4 (eq. 14) the acceleration fit.
+
+``acceleration_model = "closed_loop"`` (cogait's option) reads eq. (11) for the orthosis as it runs: the
+drive torque tau_BS answers the patient through the position loop, so the motion the estimated
+torque would cause is the periodic solution of (K_c + D_c s + M s^2) delta q = tau_hat per joint
+(K_c, D_c the loop's joint stiffness and damping, M the stride-mean diagonal inertia), and
+delta q_ddot = s^2 delta q. For a spring-like patient the open-loop reading points the amplitude the
+wrong way (M^-1 tau_hat is in phase with the angle error, an amplitude change's acceleration is in
+anti-phase); the closed-loop reading does not.
 """
 
 from __future__ import annotations
@@ -21,6 +29,19 @@ from cogait.adaptation.residuals import DIRECT
 from cogait.gait.nominal import NominalGait
 from cogait.models.reference_torque import reference_profile
 from cogait.models.two_link import mass_matrix_batch
+
+HARMONICS = 4
+
+
+def closed_loop_acceleration(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                             inertia: np.ndarray, duration_s: float) -> np.ndarray:
+    """s^2 (K + D s + M s^2)^-1 tau_hat, periodic over one stride, per joint (m, 2) [rad/s^2]."""
+    m = tau_hat.shape[0]
+    spectrum = np.fft.rfft(tau_hat, axis=0)
+    omega = 2.0 * np.pi * np.fft.rfftfreq(m, d=duration_s / m)[:, None]  # [rad/s]
+    response = stiffness[None, :] + 1j * omega * damping[None, :] - omega**2 * inertia[None, :]
+    spectrum[HARMONICS + 1:] = 0.0
+    return np.fft.irfft(-(omega**2) * spectrum / response, n=m, axis=0)
 
 
 def reference_accelerations(times, p, gait: NominalGait):
@@ -43,19 +64,37 @@ def inertia_solve(q: np.ndarray, tau: np.ndarray, model: np.ndarray) -> np.ndarr
 
 @dataclass(frozen=True)
 class DirectDynamicsLaw:
-    """Eqs. (11)-(14) with the PAT+ORT ``model`` (packed two-link parameters)."""
+    """Eqs. (11)-(14) with the PAT+ORT ``model`` (packed two-link parameters).
+
+    ``loop_stiffness`` [N m/rad] and ``loop_damping`` [N m s/rad] per joint describe the position loop
+    for the closed-loop acceleration model.
+    """
 
     model: np.ndarray
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
+    loop_stiffness: np.ndarray = field(default_factory=lambda: np.array([1500.0, 800.0]))
+    loop_damping: np.ndarray = field(default_factory=lambda: np.array([50.0, 25.0]))
+
+    def acceleration_change(self, q: np.ndarray, data: StrideData) -> np.ndarray:
+        """delta q_ddot (m, 2) that the estimated active torque asks for (eq. 12, before w)."""
+        if self.settings.acceleration_model == "open_loop":
+            return inertia_solve(q, data.tau_hat, self.model)
+        m11, _, m22 = mass_matrix_batch(q[:, 1], self.model)
+        inertia = np.array([m11.mean(), m22.mean()])
+        return closed_loop_acceleration(data.tau_hat, self.loop_stiffness, self.loop_damping, inertia,
+                                        data.stride_duration_s)
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1..Z4)."""
-        w = self.settings.extent_w
+        settings = self.settings
+        w = settings.extent_w
+        w_offset = w if settings.offset_extent_w is None else settings.offset_extent_w
+        dynamic = settings.dynamic
         q, qdd_old = reference_accelerations(data.times_s, data.params, self.gait)
-        delta_qdd = w * inertia_solve(q, data.tau_hat, self.model)  # eq. (12)
-        torque_base = model_torque(data.times_s, data.params, self.gait, self.model)
-        torque_target = w * data.tau_hat
+        delta_qdd = w * self.acceleration_change(q, data)  # eq. (12)
+        torque_base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
+        torque_target = w_offset * data.tau_hat
         target = np.hstack([qdd_old + delta_qdd, torque_target])
         base = np.hstack([np.zeros_like(qdd_old), torque_base])
         scale = np.array([max(np.sqrt(np.mean(qdd_old**2)), 1e-9),
@@ -63,7 +102,8 @@ class DirectDynamicsLaw:
         p = fit(DIRECT, data, target, base, scale, self.settings, self.gait, self.model)
         _, qdd_new = reference_accelerations(data.times_s, p, self.gait)
         z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
-        z_tau = z_factor(torque_target, model_torque(data.times_s, p, self.gait, self.model) - torque_base)
+        achieved = model_torque(data.times_s, p, self.gait, self.model, dynamic) - torque_base
+        z_tau = z_factor(torque_target, achieved)
         diagnostics = {"z1": float(z_tau[0]), "z2": float(z_tau[1]), "z3": float(z_acc[0]),
                        "z4": float(z_acc[1])}
         return couple(p, self.settings), diagnostics

@@ -21,11 +21,12 @@ from cogait.gait.nominal import NominalGait
 from cogait.models.reference_torque import torque_profile
 
 
-def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.ndarray) -> np.ndarray:
-    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p."""
+def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.ndarray,
+                 dynamic: float = 1.0) -> np.ndarray:
+    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3)."""
     m = times.shape[0]
     tau = np.empty((m, 2))
-    torque_profile(times, p, gait.pack(), gait.stride_period_s, model, tau, np.empty((m, 2, 6)))
+    torque_profile(times, p, gait.pack(), gait.stride_period_s, model, dynamic, tau, np.empty((m, 2, 6)))
     return tau
 
 
@@ -39,9 +40,10 @@ class InverseDynamicsLaw:
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1, Z2)."""
-        base = model_torque(data.times_s, data.params, self.gait, self.model)
+        dynamic = self.settings.dynamic
+        base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
         target = self.settings.extent_w * data.tau_hat
         p = fit(INVERSE, data, target, base, np.ones(2), self.settings, self.gait, self.model)
-        achieved = model_torque(data.times_s, p, self.gait, self.model) - base
+        achieved = model_torque(data.times_s, p, self.gait, self.model, dynamic) - base
         z = z_factor(target, achieved)
         return couple(p, self.settings), {"z1": float(z[0]), "z2": float(z[1])}

@@ -10,7 +10,8 @@ Rows are ordered sample-major (row 2k + j is sample k, joint j).
   block is divided by a scale so the cost is dimensionless.
 - IMPEDANCE (eq. 19-20): r = q(p) - q_REF,NEW.
 
-``target`` holds the fixed part of each residual and ``base`` the profile at p_old (see the laws).
+``dynamic`` (1.0 or 0.0) chooses the whole inverse dynamics or its quasi-static part for the torque
+rows. ``target`` holds the fixed part of each residual and ``base`` the profile at p_old (see the laws).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def n_rows(algorithm, m):
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, r, jac):
+def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, dynamic, r, jac):
     """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``."""
     m = times.shape[0]
     jac[:, :] = 0.0
@@ -49,7 +50,7 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, r,
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
-    torque_profile(times, p, coeffs, period, model, tau, tau_jac)
+    torque_profile(times, p, coeffs, period, model, dynamic, tau, tau_jac)
     if algorithm == INVERSE:
         for k in range(m):
             for j in range(2):

@@ -37,13 +37,17 @@ def reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac):
 
 
 @numba.njit(cache=True, nogil=True)
-def torque_profile(times, p, coeffs, period, model, tau, tau_jac):
-    """Fill the model torque tau(p) (m, 2) [N m] along the reference and d tau / d p (m, 2, 6)."""
+def torque_profile(times, p, coeffs, period, model, dynamic, tau, tau_jac):
+    """Fill the model torque tau(p) (m, 2) [N m] along the reference and d tau / d p (m, 2, 6).
+
+    ``dynamic`` 1.0 keeps the whole of eq. (3); 0.0 keeps its quasi-static part G(q) only (velocities
+    and accelerations of the reference are set to zero).
+    """
     for k in range(times.shape[0]):
         r1 = reference_with_jacobian(times[k], p[0], p[1], p[2], coeffs[0], period)
         r2 = reference_with_jacobian(times[k], p[3], p[4], p[5], coeffs[1], period)
-        q1, qd1, qdd1 = r1[0], r1[1], r1[2]
-        q2, qd2, qdd2 = r2[0], r2[1], r2[2]
+        q1, qd1, qdd1 = r1[0], dynamic * r1[1], dynamic * r1[2]
+        q2, qd2, qdd2 = r2[0], dynamic * r2[1], dynamic * r2[2]
         t1, t2 = inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, model)
         tau[k, 0] = t1
         tau[k, 1] = t2
@@ -53,8 +57,8 @@ def torque_profile(times, p, coeffs, period, model, tau, tau_jac):
         for j in range(2):
             r = r1 if j == 0 else r2
             dq_dp = (r[3], r[4], 1.0)
-            dqd_dp = (r[5], r[6], 0.0)
-            dqdd_dp = (r[7], r[8], 0.0)
+            dqd_dp = (dynamic * r[5], dynamic * r[6], 0.0)
+            dqdd_dp = (dynamic * r[7], dynamic * r[8], 0.0)
             mi0 = m11 if j == 0 else m12
             mi1 = m12 if j == 0 else m22
             for m in range(3):

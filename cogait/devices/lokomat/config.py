@@ -116,15 +116,32 @@ class LokomatConfig:
 
 
 def default_adaptation(algorithm: str) -> AdaptationSettings:
-    """cogait's defaults: Levenberg-Marquardt and an extent w per algorithm."""
-    extent = {"inverse": 0.5, "direct": 0.5, "impedance": 0.6}.get(algorithm, 1.0)
-    return AdaptationSettings(extent_w=extent, optimiser="levenberg_marquardt")
+    """cogait's defaults: Levenberg-Marquardt, and per law the models and extent w that converge.
+
+    inverse: quasi-static torque model, w = 0.15; direct: closed-loop acceleration model, w = 3 for
+    a and c, quasi-static offsets with w = 0.15; impedance: w = 0.6. (Each w keeps the stride-to-stride
+    loop gain w K_patient / K_model well inside (0, 2) for patient stiffnesses up to about twice the
+    default.)
+    """
+    if algorithm == "inverse":
+        return AdaptationSettings(extent_w=0.15, torque_model="quasi_static")
+    if algorithm == "direct":
+        return AdaptationSettings(extent_w=3.0, offset_extent_w=0.15, torque_model="quasi_static",
+                                  acceleration_model="closed_loop")
+    return AdaptationSettings(extent_w=0.6)
 
 
-def seed_adaptation() -> AdaptationSettings:
-    """The seed's method: steepest descent with geometric step decay, K = 10, q = 0.8, w = 1."""
-    return AdaptationSettings(extent_w=1.0, optimiser="steepest_descent", iterations=10,
-                              step_scale=0.5, step_decay=0.8)
+SEED_EXTENT_W = {"inverse": 0.1, "direct": 0.1, "impedance": 1.0}
+
+
+def seed_adaptation(algorithm: str) -> AdaptationSettings:
+    """The seed's method: eq. (7)/(11) as printed, steepest descent K = 10, q = 0.8.
+
+    The seed prints no w; 0.1 is the largest that keeps its inverse law stable with the double moving
+    average here, 1 is the impedance law's natural value.
+    """
+    return AdaptationSettings(extent_w=SEED_EXTENT_W.get(algorithm, 1.0), optimiser="steepest_descent",
+                              iterations=10, step_scale=0.5, step_decay=0.8)
 
 
 def _check_int(field_name: str, value, low: int, high: int) -> int:

@@ -62,12 +62,22 @@ def _controller_array(config: LokomatConfig) -> np.ndarray:
     return c
 
 
+def _position_loop_impedance(config: LokomatConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Joint stiffness [N m/rad] and damping [N m s/rad] of the PD loop, K_T(0) k_m K_P and K_T(0) k_m K_D."""
+    hw = config.hardware
+    gains = config.position_gains.pack()
+    per_amp = np.array([float(d.linkage.transmission_gain(0.0)) * d.motor.torque_constant_nm_per_a
+                        for d in (hw.hip_drive, hw.knee_drive)])
+    return per_amp * gains[:2], per_amp * gains[2:]
+
+
 def _law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
     settings = config.adaptation_settings()
     if config.algorithm == "inverse":
         return InverseDynamicsLaw(model, gait, settings)
     if config.algorithm == "direct":
-        return DirectDynamicsLaw(model, gait, settings)
+        stiffness, damping = _position_loop_impedance(config)
+        return DirectDynamicsLaw(model, gait, settings, stiffness, damping)
     if config.algorithm == "impedance":
         g = config.impedance_gains
         return ImpedanceLaw(g.stiffness(), g.damping(), model, gait, settings)

@@ -1,0 +1,49 @@
+"""``cogait demo``: the default bilateral trial, impedance algorithm, on the seed's Fig. 5 patient.
+
+The patient wants a1 = 1.05, c1 = 1, d1 = -4 deg, a2 = 0.95, c2 = 1, d2 = -4 deg (Jezernik 2004,
+section III); 100 strides. Prints the summary, writes ``<out>/demo.json`` and ``<out>/demo_fig*.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cogait.cli.lokomat import format_summary
+from cogait.cli.parsing import int_at_least
+from cogait.gait.parameterisation import TrajectoryParams
+
+#: The desired motion of the seed's Fig. 5 example (d in degrees).
+FIG5_PATIENT_DEG = {"a1": 1.05, "c1": 1.0, "d1": -4.0, "a2": 0.95, "c2": 1.0, "d2": -4.0}
+DEMO_STRIDES = 100
+
+
+def register(subparsers) -> None:
+    """Add ``demo``."""
+    d = subparsers.add_parser("demo", help="run the default trial and write its figures",
+                              description="Impedance-control adaptation, 100 strides, on the seed's "
+                                          "Fig. 5 patient; writes <out>/demo.json and the figures.")
+    d.add_argument("--out", type=Path, default=Path("out"), metavar="DIR",
+                   help="output folder (default: out)")
+    d.add_argument("--seed", type=int_at_least("--seed", 0), default=0, metavar="N",
+                   help="random seed (default: 0)")
+    d.set_defaults(handler=run_demo)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Simulate, print the summary, write JSON and figures."""
+    from cogait.devices.lokomat.config import LokomatConfig
+    from cogait.devices.lokomat.simulate import simulate
+    from cogait.patient.virtual_patient import VirtualPatient
+
+    desired = TrajectoryParams.from_degrees(**FIG5_PATIENT_DEG)
+    config = LokomatConfig(algorithm="impedance", patient=VirtualPatient(desired=desired),
+                           strides=DEMO_STRIDES, seed=args.seed)
+    result = simulate(config)
+    print(format_summary(result.metrics))
+    json_path = args.out / "demo.json"
+    result.to_json(json_path)
+    print(f"wrote {json_path}")
+    for path in result.plot(args.out, prefix="demo_"):
+        print(f"wrote {path}")
+    return 0

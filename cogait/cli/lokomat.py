@@ -1,0 +1,155 @@
+"""``cogait lokomat simulate``: one closed-loop trial of the Lokomat-style orthosis.
+
+    cogait lokomat simulate --algorithm impedance \\
+        --patient "a1=1.05,c1=1.0,d1=-4,a2=0.95,c2=1.0,d2=-4" --strides 100 --seed 0 --json out.json
+
+prints a summary of the metrics; ``--json`` writes ``result.metrics`` and ``--figures DIR`` the trial
+figures (PNG).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+
+from cogait.adaptation.base import OPTIMISERS
+from cogait.cli.parsing import choice, finite_float, int_at_least, patient_type
+from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig, default_adaptation
+from cogait.errors import ConfigError
+from cogait.estimation.active_torque import ESTIMATORS
+from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
+from cogait.patient.virtual_patient import VirtualPatient
+
+#: LokomatConfig / AdaptationSettings field -> the option a user typed, for error messages.
+_OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period", "seed": "--seed",
+                    "extent_w": "--extent", "algorithm": "--algorithm", "estimator": "--estimator",
+                    "optimiser": "--optimiser"}
+
+
+def _metavar(choices: tuple[str, ...]) -> str:
+    return "{" + ",".join(choices) + "}"
+
+
+def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
+    """Options shared by ``lokomat simulate`` (and usable by other trial commands)."""
+    p.add_argument("--algorithm", type=choice("--algorithm", ALGORITHMS), default="impedance",
+                   metavar=_metavar(ALGORITHMS), help="adaptation algorithm (default: impedance)")
+    p.add_argument("--patient", type=patient_type, default=TrajectoryParams(), metavar="a1=..,c1=..,d1=..",
+                   help="the patient's desired gait, comma-separated a1,c1,d1,a2,c2,d2 (d in deg; "
+                        "keys left out stay nominal 1, 1, 0)")
+    p.add_argument("--strides", type=int_at_least("--strides", 1), default=strides, metavar="N",
+                   help=f"number of strides (default: {strides})")
+    p.add_argument("--seed", type=int_at_least("--seed", 0), default=0, metavar="N",
+                   help="random seed: patient's segments and sensor noise (default: 0)")
+    p.add_argument("--estimator", type=choice("--estimator", ESTIMATORS), default=None,
+                   metavar=_metavar(ESTIMATORS),
+                   help=f"interaction-torque estimator (default: {LokomatConfig.estimator})")
+    p.add_argument("--optimiser", type=choice("--optimiser", OPTIMISERS), default=None,
+                   metavar=_metavar(OPTIMISERS),
+                   help="per-stride minimiser (default: "
+                        + ", ".join(sorted({default_adaptation(a).optimiser for a in ALGORITHMS[1:]})) + ")")
+    p.add_argument("--extent", type=finite_float("--extent", nonnegative=True), default=None, metavar="W",
+                   help="extent of adaptation w (for direct, of a and c; default per algorithm: "
+                        + ", ".join(f"{a} {default_adaptation(a).extent_w:g}" for a in ALGORITHMS[1:]) + ")")
+    p.add_argument("--stride-period", type=finite_float("--stride-period", "s", positive=True), default=2.0,
+                   metavar="SECONDS", help="nominal stride period in s (default: 2.0)")
+
+
+def register(subparsers) -> None:
+    """Add ``lokomat`` with its verb ``simulate``."""
+    device = subparsers.add_parser("lokomat", help="Lokomat-style orthosis (Jezernik et al. 2004)",
+                                   description="Lokomat-style 4-DOF treadmill orthosis.")
+    verbs = device.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sim = verbs.add_parser("simulate", help="simulate one trial with gait-pattern adaptation",
+                           description="Simulate one bilateral trial: 1-kHz control, an estimate of the "
+                                       "patient's interaction torque and an adaptation of the reference "
+                                       "trajectory after every stride.")
+    add_trial_options(sim)
+    sim.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the metrics as JSON")
+    sim.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                     help="write the trial figures (PNG) into DIR")
+    sim.set_defaults(handler=run_simulate)
+
+
+def build_config(args: argparse.Namespace) -> LokomatConfig:
+    """The LokomatConfig the options describe; ConfigError names the option at fault."""
+    try:
+        adaptation = None
+        if args.optimiser is not None or args.extent is not None:
+            changes = {}
+            if args.optimiser is not None:
+                changes["optimiser"] = args.optimiser
+            if args.extent is not None:
+                changes["extent_w"] = args.extent
+            adaptation = dataclasses.replace(default_adaptation(args.algorithm), **changes)
+        extra = {"estimator": args.estimator} if args.estimator is not None else {}
+        return LokomatConfig(algorithm=args.algorithm, patient=VirtualPatient(desired=args.patient),
+                             strides=args.strides, stride_period_s=args.stride_period, seed=args.seed,
+                             adaptation=adaptation, **extra)
+    except ConfigError as e:
+        option = _OPTION_OF_FIELD.get(e.field)
+        if option is None:
+            raise
+        raise ConfigError(option, e.value, e.allowed, e.unit) from None
+
+
+def _percent(x) -> str:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return "n/a"
+    return f"{100.0 * x:+.1f} %" if math.isfinite(x) else "n/a"
+
+
+def _number(x, fmt: str) -> str:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return "n/a"
+    return format(x, fmt) if math.isfinite(x) else "n/a"
+
+
+def format_summary(metrics: dict) -> str:
+    """A short plain-text table of a trial's metrics (changes in %, d in deg, timing)."""
+    from cogait.devices.lokomat.figures import describe
+
+    lines = [describe(metrics)]
+    lines.append(f"{metrics.get('strides', '?')} strides, {_number(metrics.get('simulated_s'), '.1f')} s "
+                 f"simulated in {_number(metrics.get('wall_s'), '.3f')} s "
+                 f"(real-time factor {_number(metrics.get('real_time_factor'), '.0f')}x; "
+                 f"JIT compile {_number(metrics.get('compile_s'), '.2f')} s)")
+    lines.append("")
+    lines.append(f"{'change':<42}{'hip':>9}{'knee':>9}")
+    rows = (("  error to desired, adapted vs. initial", "error_change"),
+            ("  torque RMS, last 10 vs. first active", "torque_change"))
+    for label, key in rows:
+        hip, knee = (_percent(metrics.get(f"{joint}_{key}")) for joint in ("hip", "knee"))
+        lines.append(f"{label:<42}{hip:>9}{knee:>9}")
+    lines.append("")
+    header = "".join(f"{name + (' [deg]' if name.startswith('d') else ''):>11}" for name in PARAM_NAMES)
+    lines.append(f"{'params':<9}{header}")
+    for label, key in (("desired", "desired_params"), ("final", "final_params")):
+        values = metrics.get(key)
+        if isinstance(values, dict):
+            row = "".join(f"{_number(values.get(name), '.3f' if name[0] != 'd' else '.2f'):>11}"
+                          for name in PARAM_NAMES)
+            lines.append(f"{label:<9}{row}")
+    return "\n".join(lines)
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """Build the config (errors before any work), simulate, print, then write JSON and figures."""
+    from cogait.devices.lokomat.simulate import simulate
+
+    config = build_config(args)
+    result = simulate(config)
+    print(format_summary(result.metrics))
+    if args.json is not None:
+        result.to_json(args.json)
+        print(f"wrote {args.json}")
+    if args.figures is not None:
+        for path in result.plot(args.figures):
+            print(f"wrote {path}")
+    return 0

@@ -1,0 +1,158 @@
+"""Argument types and the one-line error policy of the cogait command line.
+
+Every bad value is reported as ``cogait: error: <field>: got <value>; allowed: <what> [unit]`` on one
+stderr line with exit code 2 (the format of :class:`cogait.errors.ConfigError`). The argparse types
+here raise :class:`argparse.ArgumentTypeError` carrying such a message, and :class:`CliParser` prints
+argparse's own errors (unknown options, missing arguments) as one line too, without the usage block.
+Degrees are converted to radians here, at the edge, and nowhere else in the CLI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Callable
+
+from cogait.errors import ConfigError
+from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
+
+PROG = "cogait"
+EXIT_USAGE = 2
+
+
+def one_line(text: object) -> str:
+    """``text`` as a single line (newlines and runs of spaces collapsed)."""
+    return " ".join(str(text).split())
+
+
+def print_error(message: object) -> None:
+    """Write ``cogait: error: <message>`` as exactly one line on stderr."""
+    print(f"{PROG}: error: {one_line(message)}", file=sys.stderr)
+
+
+_ARGUMENT_PREFIX = re.compile(r"^argument [^:]+: (?=.*; allowed: )")
+_INVALID_CHOICE = re.compile(r"^argument ([^:]+): invalid choice: (.+?) \(choose from (.+)\)$")
+
+
+def _tidy(message: str) -> str:
+    message = one_line(message)
+    # Our types already name the option: drop argparse's "argument --x: " in front of them.
+    message = _ARGUMENT_PREFIX.sub("", message, count=1)
+    m = _INVALID_CHOICE.match(message)
+    if m:  # subcommand names: argparse's own choices check
+        field, value, allowed = m.groups()
+        allowed = ", ".join(part.strip(" '\"") for part in allowed.split(","))
+        message = f"{field}: got {value}; allowed: one of {allowed}"
+    return message
+
+
+class CliParser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one stderr line and exit code 2 (no usage block)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        print_error(_tidy(message))
+        self.exit(EXIT_USAGE)
+
+
+def _fail(error: ConfigError):
+    raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def choice(option: str, choices: tuple[str, ...]) -> Callable[[str], str]:
+    """Type: one of ``choices``, reported as ``<option>: got 'x'; allowed: one of ...``."""
+
+    def convert(text: str) -> str:
+        if text not in choices:
+            _fail(ConfigError(option, text, "one of " + ", ".join(choices)))
+        return text
+
+    convert.__name__ = option.lstrip("-").replace("-", "_")
+    return convert
+
+
+def int_at_least(option: str, low: int, unit: str = "") -> Callable[[str], int]:
+    """Type: an integer >= ``low`` (no fractions, no NaN)."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            value = None
+        if value is None or value < low:
+            _fail(ConfigError(option, text, f"an integer >= {low}", unit))
+        return value
+
+    convert.__name__ = option.lstrip("-").replace("-", "_")
+    return convert
+
+
+def finite_float(option: str, unit: str = "", positive: bool = False,
+                 nonnegative: bool = False) -> Callable[[str], float]:
+    """Type: a finite float; with ``positive`` (> 0) or ``nonnegative`` (>= 0)."""
+    if positive:
+        allowed = "a finite number > 0"
+    elif nonnegative:
+        allowed = "a finite number >= 0"
+    else:
+        allowed = "a finite number"
+
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        bad = not math.isfinite(value) or (positive and value <= 0.0) or (nonnegative and value < 0.0)
+        if bad:
+            _fail(ConfigError(option, text, allowed, unit))
+        return value
+
+    convert.__name__ = option.lstrip("-").replace("-", "_")
+    return convert
+
+
+def parse_patient(text: str, option: str = "--patient") -> TrajectoryParams:
+    """``"a1=1.05,c1=1,d1=-4,a2=0.95,c2=1,d2=-4"`` -> the patient's desired TrajectoryParams.
+
+    d is in degrees; keys left out stay nominal (a = c = 1, d = 0). Raises ConfigError naming the key,
+    the value received and what is allowed for a malformed pair, an unknown or repeated key, a value
+    that is not a finite number, or a value outside TrajectoryParams' limits.
+    """
+    keys = ", ".join(PARAM_NAMES)
+    values: dict[str, float] = {}
+    for item in str(text).split(","):
+        item = item.strip()
+        if not item:
+            continue
+        parts = item.split("=")
+        if len(parts) != 2 or not parts[0].strip():
+            raise ConfigError(option, item, f"comma-separated key=value pairs, keys {keys} (d in deg)")
+        key, raw = parts[0].strip(), parts[1].strip()
+        if key not in PARAM_NAMES:
+            raise ConfigError(f"{option} key", key, f"one of {keys}")
+        if key in values:
+            raise ConfigError(f"{option} {key}", raw, "each key at most once")
+        unit = "deg" if key.startswith("d") else ""
+        try:
+            value = float(raw)
+        except ValueError:
+            raise ConfigError(f"{option} {key}", raw, "a finite number", unit) from None
+        if not math.isfinite(value):
+            raise ConfigError(f"{option} {key}", raw, "a finite number", unit)
+        values[key] = value
+    try:
+        return TrajectoryParams.from_degrees(**values)
+    except ConfigError as e:
+        raise ConfigError(f"{option} {e.field}", e.value, e.allowed, e.unit) from None
+
+
+def patient_type(text: str) -> TrajectoryParams:
+    """argparse type for ``--patient`` (see :func:`parse_patient`)."""
+    try:
+        return parse_patient(text)
+    except ConfigError as e:
+        _fail(e)
+
+
+patient_type.__name__ = "patient"

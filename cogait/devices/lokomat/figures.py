@@ -1,0 +1,187 @@
+"""Paper-style figures of one simulated Lokomat trial (after Jezernik, Colombo, Morari 2004, Figs. 5-7).
+
+- ``fig5``: interaction (active patient) torque RMS per stride, hip and knee, and the Z factors of each
+  stride's fit (Z1, Z2 in one panel; Z3, Z4 in another where the algorithm computes them).
+- ``fig6``: initial, desired and adapted hip and knee trajectories over one nominal stride (solid,
+  dashed, dash-dot, as the seed's Fig. 6).
+- ``fig7``: the six trajectory parameters over strides, the patient's desired values dashed.
+
+Stride numbers on the axes count from 1. Figures are drawn on :class:`matplotlib.figure.Figure`
+directly (Agg canvas), so no window is ever opened and pyplot's global state is not touched.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from cogait.gait.nominal import NominalGait
+from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
+from cogait.units import DEG_PER_RAD
+
+DPI = 120
+JOINT_LABELS = ("hip", "knee")
+_COLOURS = ("tab:blue", "tab:orange")
+
+
+def trial_figures(result, out_dir: Path, prefix: str = "") -> list[Path]:
+    """Write ``{prefix}fig5.png``, ``{prefix}fig6.png`` and ``{prefix}fig7.png`` under ``out_dir``.
+
+    ``result`` is a :class:`cogait.devices.lokomat.result.LokomatResult`. Returns the written paths.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    writers = (("fig5", _fig5_torques_and_z), ("fig6", _fig6_trajectories), ("fig7", _fig7_parameters))
+    paths = []
+    for name, draw in writers:
+        fig = draw(result)
+        path = out / f"{prefix}{name}.png"
+        _save(fig, path)
+        paths.append(path)
+    return paths
+
+
+def describe(metrics: dict) -> str:
+    """One line naming the algorithm, the minimiser, the estimator and the extent w of a trial."""
+    algorithm = metrics.get("algorithm", "?")
+    optimiser = metrics.get("optimiser", "?")
+    text = f"{algorithm} algorithm"
+    if algorithm != "none":
+        text += f", {optimiser.replace('_', '-')}"
+        w = metrics.get("extent_w")
+        if w is not None:
+            text += f", w = {w:g}"
+        w_offset = metrics.get("offset_extent_w")
+        if w_offset is not None and w_offset != w:
+            text += f" (offsets {w_offset:g})"
+    return text + f"; estimator: {metrics.get('estimator', '?').replace('_', ' ')}"
+
+
+def _save(fig: Figure, path: Path) -> None:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=DPI)
+
+
+def _stride_markers(ax, result) -> None:
+    """Dotted vertical lines where the patient starts acting and where adaptation starts."""
+    config = result.config
+    n = result.active_torque_rms_nm.shape[0]
+    onset = getattr(getattr(config, "patient", None), "onset_stride", None)
+    baseline = getattr(config, "baseline_strides", None)
+    if onset is not None and 0 < onset < n:
+        ax.axvline(onset + 0.5, color="0.5", linestyle=":", linewidth=1.0, label="patient active")
+    if (baseline is not None and result.metrics.get("algorithm") != "none" and 0 < baseline < n
+            and baseline != onset):
+        ax.axvline(baseline + 0.5, color="0.3", linestyle="-.", linewidth=0.8, label="adaptation starts")
+
+
+def _fig5_torques_and_z(result) -> Figure:
+    rms = np.asarray(result.active_torque_rms_nm)
+    z = np.asarray(result.z_factors)
+    strides = np.arange(1, rms.shape[0] + 1)
+    has_z34 = bool(np.isfinite(z[:, 2:4]).any())
+    has_z12 = bool(np.isfinite(z[:, 0:2]).any())
+    n_panels = 1 + has_z12 + has_z34
+    fig = Figure(figsize=(7.5, 2.4 + 1.9 * n_panels))
+    axes = fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0]
+
+    ax = axes[0]
+    for j, joint in enumerate(JOINT_LABELS):
+        ax.plot(strides, rms[:, j], color=_COLOURS[j], linewidth=1.4, label=joint)
+    _stride_markers(ax, result)
+    ax.set_ylabel("interaction torque\nRMS per stride [N m]")
+    ax.set_title("A: interaction torques", loc="left", fontsize=10)
+    ax.legend(loc="best", fontsize=8, frameon=False)
+
+    panels = []
+    if has_z12:
+        panels.append(("B: Z factors of the torque / angle fit", (0, 1)))
+    if has_z34:
+        panels.append(("C: Z factors of the acceleration fit", (2, 3)))
+    for ax, (title, cols) in zip(axes[1:], panels, strict=True):
+        for k, col in enumerate(cols):
+            ax.plot(strides, z[:, col], marker=".", markersize=3, linewidth=1.0, color=_COLOURS[k],
+                    label=f"Z{col + 1} ({JOINT_LABELS[k]})")
+        ax.axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
+        ax.set_ylabel("Z [-]")
+        ax.set_title(title, loc="left", fontsize=10)
+        ax.legend(loc="best", fontsize=8, frameon=False)
+        ax.set_ylim(bottom=0.0)
+    axes[-1].set_xlabel("stride")
+    axes[-1].set_xlim(0.5, strides[-1] + 0.5)
+    fig.suptitle("Interaction torques and Z factors\n" + describe(result.metrics), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _degrees_to_params(values: dict) -> TrajectoryParams:
+    return TrajectoryParams.from_degrees(**{k: float(values[k]) for k in PARAM_NAMES})
+
+
+def _fig6_trajectories(result) -> Figure:
+    period = float(getattr(result.config, "stride_period_s", 2.0))
+    gait = NominalGait(period)
+    initial = TrajectoryParams.from_array(np.asarray(result.params[0], dtype=float))
+    desired = _degrees_to_params(result.metrics["desired_params"])
+    adapted = _degrees_to_params(result.metrics["final_params"])
+    t = np.linspace(0.0, period, 401)
+    curves = (("initial", initial, "-", "0.35"), ("desired", desired, "--", "tab:green"),
+              ("adapted", adapted, "-.", "tab:red"))
+    fig = Figure(figsize=(7.5, 6.0))
+    axes = fig.subplots(2, 1, sharex=True)
+    for j, (ax, joint) in enumerate(zip(axes, JOINT_LABELS, strict=True)):
+        for label, params, style, colour in curves:
+            ax.plot(t, params.angles(gait, t)[:, j] * DEG_PER_RAD, linestyle=style, color=colour,
+                    linewidth=1.5, label=label)
+        ax.set_ylabel(f"{joint} flexion [deg]")
+        ax.set_title(f"{'AB'[j]}: {joint}", loc="left", fontsize=10)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.legend(loc="best", fontsize=8, frameon=False)
+    axes[-1].set_xlabel(f"time from heel strike [s] (nominal stride {period:g} s)")
+    axes[-1].set_xlim(0.0, period)
+    fig.suptitle("Initial, desired and adapted trajectories\n" + describe(result.metrics), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _min_span(ax, span: float) -> None:
+    low, high = ax.get_ylim()
+    if high - low < span:
+        mid = 0.5 * (low + high)
+        ax.set_ylim(mid - 0.5 * span, mid + 0.5 * span)
+    ax.ticklabel_format(axis="y", useOffset=False)
+
+
+def _fig7_parameters(result) -> Figure:
+    params = np.array(result.params, dtype=float)
+    params[:, [2, 5]] *= DEG_PER_RAD
+    desired = result.metrics["desired_params"]
+    x = np.arange(1, params.shape[0] + 1)  # row s is in force during stride s + 1; the last is final
+    fig = Figure(figsize=(9.0, 7.0))
+    axes = fig.subplots(3, 2, sharex=True)
+    # (letter, unit, smallest y span shown: tiny changes are not blown up to the full panel)
+    quantities = (("a", "-", 0.04), ("c", "-", 0.04), ("d", "deg", 2.0))
+    for j, joint in enumerate(JOINT_LABELS):
+        for row, (letter, unit, min_span) in enumerate(quantities):
+            name = f"{letter}{j + 1}"
+            col = PARAM_NAMES.index(name)
+            ax = axes[row, j]
+            ax.plot(x, params[:, col], drawstyle="steps-post", color=_COLOURS[j], linewidth=1.4,
+                    label="adapted")
+            ax.axhline(float(desired[name]), color="tab:green", linestyle="--", linewidth=1.2,
+                       label="desired")
+            _stride_markers(ax, result)
+            ax.set_ylabel(f"{name} [{unit}]")
+            _min_span(ax, min_span)
+            ax.grid(True, linewidth=0.4, alpha=0.5)
+            if row == 0:
+                ax.set_title(f"{joint} ({letter}{j + 1}, c{j + 1}, d{j + 1})", fontsize=10)
+                ax.legend(loc="best", fontsize=8, frameon=False)
+        axes[-1, j].set_xlabel("stride")
+    axes[-1, 0].set_xlim(0.5, x[-1] + 0.5)
+    fig.suptitle("Trajectory parameters over strides\n" + describe(result.metrics), fontsize=10)
+    fig.tight_layout()
+    return fig

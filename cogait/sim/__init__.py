@@ -1,0 +1,1 @@
+"""Offline studies: reproductions of the seeds' experiments, cohorts of virtual patients."""

@@ -1,0 +1,161 @@
+"""Reproduction of Jezernik 2004, Table I: the three algorithms adapting to 10/10/7 desired gaits.
+
+Protocol (section II-G/I): each trial walks 100 strides of 2 s; the patient follows the reference for
+30 strides, then pushes toward its desired trajectory; adaptation runs every stride. The seed does not
+list its desired trajectories; cogait's ten are below, the Fig. 5 example first, spanning amplitude
++-10 %, period +-5 % and offsets +-5 deg. The impedance algorithm uses the first seven, as the seed
+tested seven.
+
+Two configurations are run closed loop on the same patients (the seed ran its inverse and direct laws
+open loop, on interaction torques alone; SEED-NOTES):
+- ``cogait``: cogait's defaults (compensated passive baseline, Levenberg-Marquardt, the models of
+  :func:`cogait.devices.lokomat.config.default_adaptation`);
+- ``seed_method``: the seed's choices (double moving average, steepest descent, eqs. 7 and 11 as
+  printed).
+Columns are fractions (-0.41 is the seed's -41 %): relative error change at hip and knee and relative
+interaction-torque change at hip and knee, as defined in :mod:`cogait.devices.lokomat.simulate`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
+from cogait.devices.lokomat.result import LokomatResult
+from cogait.devices.lokomat.simulate import simulate
+from cogait.gait.parameterisation import TrajectoryParams
+from cogait.patient.virtual_patient import VirtualPatient
+
+ALGORITHMS = ("inverse", "direct", "impedance")
+COLUMNS = ("hip_error_change", "knee_error_change", "hip_torque_change", "knee_torque_change")
+TRIALS_PER_ALGORITHM = {"inverse": 10, "direct": 10, "impedance": 7}
+
+#: Jezernik 2004, Table I (mean, SD) as fractions.
+SEED_TABLE1 = {
+    "inverse": {"hip_error_change": (-0.411, 0.249), "knee_error_change": (-0.115, 0.150),
+                "hip_torque_change": (-0.559, 0.147), "knee_torque_change": (-0.476, 0.176)},
+    "direct": {"hip_error_change": (-0.612, 0.148), "knee_error_change": (-0.252, 0.200),
+               "hip_torque_change": (-0.556, 0.055), "knee_torque_change": (-0.528, 0.050)},
+    "impedance": {"hip_error_change": (-0.425, 0.160), "knee_error_change": (-0.204, 0.165),
+                  "hip_torque_change": (-0.487, 0.052), "knee_torque_change": (-0.485, 0.088)},
+}
+SEED_WILCOXON_P_MIN = 0.14  # "p > 0.14" between the inverse and direct laws
+
+#: Desired trajectories (d in degrees); the first is the seed's Fig. 5 example.
+DESIRED_TRAJECTORIES = (
+    {"a1": 1.05, "c1": 1.0, "d1": -4.0, "a2": 0.95, "c2": 1.0, "d2": -4.0},
+    {"a1": 0.95, "c1": 1.0, "d1": 3.0, "a2": 1.05, "c2": 1.0, "d2": 2.0},
+    {"a1": 1.10, "c1": 1.0, "d1": 0.0, "a2": 1.00, "c2": 1.0, "d2": -3.0},
+    {"a1": 0.90, "c1": 1.0, "d1": -2.0, "a2": 1.10, "c2": 1.0, "d2": 3.0},
+    {"a1": 1.00, "c1": 0.95, "d1": 2.0, "a2": 0.95, "c2": 0.95, "d2": 0.0},
+    {"a1": 1.05, "c1": 1.05, "d1": -3.0, "a2": 1.05, "c2": 1.05, "d2": -2.0},
+    {"a1": 0.92, "c1": 1.0, "d1": 4.0, "a2": 0.92, "c2": 1.0, "d2": 4.0},
+    {"a1": 1.08, "c1": 0.97, "d1": -5.0, "a2": 1.08, "c2": 0.97, "d2": 1.0},
+    {"a1": 0.97, "c1": 1.03, "d1": 5.0, "a2": 0.90, "c2": 1.03, "d2": -5.0},
+    {"a1": 1.03, "c1": 1.0, "d1": -1.0, "a2": 1.12, "c2": 1.0, "d2": 5.0},
+)
+CONFIGURATIONS = ("cogait", "seed_method")
+
+
+def trial_config(algorithm: str, desired: dict, configuration: str, seed: int) -> LokomatConfig:
+    """The LokomatConfig of one Table I trial."""
+    patient = VirtualPatient(desired=TrajectoryParams.from_degrees(**desired))
+    if configuration == "seed_method":
+        return LokomatConfig(algorithm=algorithm, estimator="double_moving_average", patient=patient,
+                             adaptation=seed_adaptation(algorithm), seed=seed)
+    return LokomatConfig(algorithm=algorithm, patient=patient, seed=seed)
+
+
+def summarise(rows: list[dict]) -> dict:
+    """{column: {"mean", "sd"}} over trials (sample SD)."""
+    out = {}
+    for col in COLUMNS:
+        x = np.array([r[col] for r in rows], dtype=float)
+        out[col] = {"mean": float(np.mean(x)), "sd": float(np.std(x, ddof=1)) if x.size > 1 else 0.0}
+    return out
+
+
+def wilcoxon_by_column(inverse: list[dict], direct: list[dict]) -> dict:
+    """Wilcoxon signed-rank p-value per column between paired inverse and direct trials."""
+    out = {}
+    for col in COLUMNS:
+        x = np.array([r[col] for r in inverse])
+        y = np.array([r[col] for r in direct])
+        out[col] = float(stats.wilcoxon(x, y).pvalue) if np.any(x != y) else 1.0
+    return out
+
+
+@dataclass
+class Table1Report:
+    """Per configuration and algorithm, the metrics of every trial; the Fig. 5 example's results."""
+
+    rows: dict = field(default_factory=dict)  # rows[configuration][algorithm] -> list of metric dicts
+    examples: dict = field(default_factory=dict)  # examples[configuration][algorithm] -> LokomatResult
+    seed: int = 0
+
+    def block(self, configuration: str) -> dict:
+        """{algorithm: summary, "wilcoxon_p": min over columns, "wilcoxon_p_by_column": {...}}."""
+        rows = self.rows[configuration]
+        out = {alg: summarise(rows[alg]) for alg in ALGORITHMS}
+        by_col = wilcoxon_by_column(rows["inverse"], rows["direct"])
+        out["wilcoxon_p"] = min(by_col.values())
+        out["wilcoxon_p_by_column"] = by_col
+        return out
+
+    def to_dict(self) -> dict:
+        """The JSON contract: cogait's results per algorithm at the top, plus the seed-method run,
+        the seed's printed numbers and the protocol."""
+        top = self.block("cogait")
+        top["seed_method"] = self.block("seed_method")
+        top["seed_table1"] = {alg: {c: {"mean": m, "sd": s} for c, (m, s) in cols.items()}
+                              for alg, cols in SEED_TABLE1.items()}
+        top["protocol"] = {"strides": 100, "stride_period_s": 2.0, "onset_stride": 30,
+                           "trials": dict(TRIALS_PER_ALGORITHM), "desired_trajectories_deg": DESIRED_TRAJECTORIES,
+                           "seed": self.seed,
+                           "wilcoxon_p": "smallest p over the four columns (inverse vs direct, paired)"}
+        return top
+
+    def format_table(self) -> str:
+        """Table I: cogait, the seed's method run here, and the seed's printed numbers (mean +- SD, %)."""
+        head = ["algorithm", "source", "hip error", "knee error", "hip torque", "knee torque"]
+        lines = [" | ".join(f"{h:>14s}" for h in head)]
+        lines.append("-" * len(lines[0]))
+        blocks = {"cogait": self.block("cogait"), "seed method": self.block("seed_method")}
+        for alg in ALGORITHMS:
+            for source, block in blocks.items():
+                cells = [f"{100 * block[alg][c]['mean']:+6.1f}±{100 * block[alg][c]['sd']:4.1f}%"
+                         for c in COLUMNS]
+                lines.append(" | ".join(f"{x:>14s}" for x in [alg, source, *cells]))
+            cells = [f"{100 * m:+6.1f}±{100 * s:4.1f}%" for m, s in SEED_TABLE1[alg].values()]
+            lines.append(" | ".join(f"{x:>14s}" for x in [alg, "seed (paper)", *cells]))
+        lines.append("")
+        lines.append(f"Wilcoxon signed-rank, inverse vs direct (smallest p of the 4 columns): "
+                     f"cogait p = {blocks['cogait']['wilcoxon_p']:.3f}, seed method "
+                     f"p = {blocks['seed method']['wilcoxon_p']:.3f}, paper p > {SEED_WILCOXON_P_MIN}")
+        return "\n".join(lines)
+
+    def plot(self, out_dir) -> list[Path]:
+        """Figures like the seed's Fig. 5 (direct law), Fig. 6 (impedance law) and Fig. 7, plus Table I."""
+        from cogait.sim.reproduce_figures import table1_figures
+
+        return table1_figures(self, Path(out_dir))
+
+
+def reproduce_jezernik2004(seed: int = 0, progress: bool = False) -> Table1Report:
+    """Run every Table I trial in both configurations (54 trials of 200 s)."""
+    from tqdm import tqdm
+
+    jobs = [(conf, alg, i) for conf in CONFIGURATIONS for alg in ALGORITHMS
+            for i in range(TRIALS_PER_ALGORITHM[alg])]
+    report = Table1Report(rows={c: {a: [] for a in ALGORITHMS} for c in CONFIGURATIONS},
+                          examples={c: {} for c in CONFIGURATIONS}, seed=seed)
+    for conf, alg, i in tqdm(jobs, desc="Table I trials", unit="trial", disable=not progress):
+        result: LokomatResult = simulate(trial_config(alg, DESIRED_TRAJECTORIES[i], conf, seed + i))
+        report.rows[conf][alg].append(result.metrics)
+        if i == 0:
+            report.examples[conf][alg] = result
+    return report

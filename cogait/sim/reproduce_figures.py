@@ -1,0 +1,54 @@
+"""Figures of the Table I reproduction: the seed-style trial figures of the Fig. 5 example for each
+algorithm and configuration, and Table I as grouped bars beside the seed's numbers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cogait.devices.lokomat.figures import trial_figures  # noqa: E402
+
+LABELS = {"hip_error_change": "hip error", "knee_error_change": "knee error",
+          "hip_torque_change": "hip torque", "knee_torque_change": "knee torque"}
+
+
+def table1_figures(report, out_dir: Path) -> list[Path]:
+    """Write all figures under ``out_dir``; returns their paths."""
+    from cogait.sim.reproduce import ALGORITHMS, COLUMNS, SEED_TABLE1
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    for conf, results in report.examples.items():
+        for alg, result in results.items():
+            paths += trial_figures(result, out_dir, prefix=f"{conf}_{alg}_")
+    blocks = {"cogait (LM, compensated baseline)": report.block("cogait"),
+              "seed method run here": report.block("seed_method")}
+    fig, axes = plt.subplots(1, len(ALGORITHMS), figsize=(13, 4), sharey=True)
+    x = np.arange(len(COLUMNS))
+    width = 0.27
+    for ax, alg in zip(axes, ALGORITHMS, strict=True):
+        for i, (name, block) in enumerate(blocks.items()):
+            means = [100 * block[alg][c]["mean"] for c in COLUMNS]
+            sds = [100 * block[alg][c]["sd"] for c in COLUMNS]
+            ax.bar(x + (i - 1) * width, means, width, yerr=sds, capsize=3, label=name)
+        seed_means = [100 * SEED_TABLE1[alg][c][0] for c in COLUMNS]
+        seed_sds = [100 * SEED_TABLE1[alg][c][1] for c in COLUMNS]
+        ax.bar(x + width, seed_means, width, yerr=seed_sds, capsize=3, label="Jezernik 2004, Table I",
+               color="0.6")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_xticks(x, [LABELS[c] for c in COLUMNS], rotation=20)
+        ax.set_title(f"{alg} dynamics" if alg != "impedance" else "impedance control")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("relative change [%] (mean ± SD)")
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.suptitle("Table I: relative change of trajectory error and interaction torque")
+    fig.tight_layout()
+    path = out_dir / "table1.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [*paths, path]
