@@ -53,6 +53,35 @@ def fourier_series(u, coeffs):
     return f, df, d2f, d3f
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def fourier_pair(c1, s1, coeffs_a, coeffs_b):
+    """Two series (e.g. hip and knee) at one phase, from cos and sin of 2 pi u, with their first two
+    phase derivatives: (f_a, df_a, d2f_a, f_b, df_b, d2f_b). No trigonometric call: the 1-kHz loop
+    passes cos/sin it already has (the left leg's are the right leg's negated)."""
+    ck = 1.0
+    sk = 0.0
+    fa = coeffs_a[0, 0]
+    dfa = 0.0
+    d2fa = 0.0
+    fb = coeffs_b[0, 0]
+    dfb = 0.0
+    d2fb = 0.0
+    for k in range(1, coeffs_a.shape[1]):
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        w = TWO_PI * k
+        ca = coeffs_a[0, k] * ck + coeffs_a[1, k] * sk
+        sa = coeffs_a[1, k] * ck - coeffs_a[0, k] * sk
+        cb = coeffs_b[0, k] * ck + coeffs_b[1, k] * sk
+        sb = coeffs_b[1, k] * ck - coeffs_b[0, k] * sk
+        fa += ca
+        dfa += w * sa
+        d2fa -= w * w * ca
+        fb += cb
+        dfb += w * sb
+        d2fb -= w * w * cb
+    return fa, dfa, d2fa, fb, dfb, d2fb
+
+
 def _load_winter_coefficients() -> np.ndarray:
     table = load_table(FOURIER_FILE)
     n_harm = 1 + max(int(k) for k in table.column("harmonic_k"))

@@ -119,11 +119,20 @@ class JointFriction:
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain(q, p):
     """K_T(q) of a packed :class:`LinearDrive` (dimensionless)."""
+    return transmission_gain_trig(math.cos(q), math.sin(q), p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def transmission_gain_trig(cos_q, sin_q, p):
+    """K_T from the joint angle's cosine and sine (psi = psi0 + q by angle addition)."""
     a = p[FRAME_MOUNT]
     b = p[SEGMENT_MOUNT]
-    psi = p[PSI0] + q
-    length = math.sqrt(a * a + b * b - 2.0 * a * b * math.cos(psi))
-    return 2.0 * math.pi / p[LEAD] * a * b * math.sin(psi) / length
+    c0 = math.cos(p[PSI0])
+    s0 = math.sin(p[PSI0])
+    cos_psi = c0 * cos_q - s0 * sin_q
+    sin_psi = s0 * cos_q + c0 * sin_q
+    length = math.sqrt(a * a + b * b - 2.0 * a * b * cos_psi)
+    return 2.0 * math.pi / p[LEAD] * a * b * sin_psi / length
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -132,7 +141,12 @@ def drive_torque(current_a, q, qd, p):
 
     The current saturates at the motor's limit; motor + screw friction is reflected by K_T.
     """
-    k_t = transmission_gain(q, p)
+    return drive_torque_gain(current_a, transmission_gain(q, p), qd, p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def drive_torque_gain(current_a, k_t, qd, p):
+    """:func:`drive_torque` for a K_T already evaluated at the joint angle."""
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
     omega_m = k_t * qd
     friction = p[TAU_C] * math.tanh(omega_m / p[OMEGA_S]) + p[VISC] * omega_m

@@ -63,13 +63,28 @@ def inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, p):
     """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11)."""
-    m11, m12, m22 = mass_matrix_entries(q2, p)
-    c1, c2 = coriolis_vector(q2, qd1, qd2, p)
-    g1, g2 = gravity_vector(q1, q2, p)
-    r1 = tau1 - c1 - g1
-    r2 = tau2 - c2 - g2
-    inv_det = 1.0 / (m11 * m22 - m12 * m12)
-    return (m22 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+    return forward_dynamics_trig(math.sin(q1), math.cos(q2), math.sin(q2), math.sin(q1 - q2), qd1, qd2,
+                                 tau1, tau2, p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, p):
+    """:func:`forward_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2).
+
+    The 1-kHz loop computes each angle's sine and cosine once and shares them with the drives.
+    """
+    a = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2
+    b = p[I2] + p[M2] * p[R2] ** 2
+    k = p[M2] * p[L1] * p[R2]
+    h = k * cos_q2
+    s = k * sin_q2
+    m11 = a + b + 2.0 * h
+    m12 = -(b + h)
+    shank = p[GRAV] * p[M2] * p[R2] * sin_q12
+    r1 = tau1 - s * (qd2 * qd2 - 2.0 * qd1 * qd2) - p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]) * sin_q1 - shank
+    r2 = tau2 - s * qd1 * qd1 + shank
+    inv_det = 1.0 / (m11 * b - m12 * m12)
+    return (b * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

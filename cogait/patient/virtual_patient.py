@@ -11,7 +11,8 @@ Timing choice: the patient's clock restarts at each heel strike of the leg, so i
 exactly a phi(t / c) + d from heel strike (the curve the error metric compares against). When its
 preferred period differs from the robot's, the last ``resync_fraction`` of the robot's stride warps
 the patient's phase smoothly (C1) back to heel strike, as a person walking in a driven orthosis
-re-synchronises at heel strike; without the warp the desired angle would jump there.
+re-synchronises at heel strike; without the warp the desired angle would jump there. A leg walks
+one stride period, so the desired c1 and c2 are coupled as the reference's are (:attr:`walked`).
 """
 
 from __future__ import annotations
@@ -58,10 +59,15 @@ class VirtualPatient:
         check_choice("segment_table", self.segment_table, TABLES)
         check_range("segment_scatter", self.segment_scatter, 0.0, 0.5)
 
+    @property
+    def walked(self) -> TrajectoryParams:
+        """The desired gait as the patient can walk it: one stride period, c = (c1 + c2) / 2."""
+        return self.desired.coupled()
+
     def pack(self) -> np.ndarray:
-        """[a1, c1, d1, a2, c2, d2 (desired), K_hip, K_knee, D_hip, D_knee, resync_fraction]."""
+        """[a1, c, d1, a2, c, d2 (walked), K_hip, K_knee, D_hip, D_knee, resync_fraction]."""
         return np.concatenate([
-            self.desired.pack(),
+            self.walked.pack(),
             [self.hip_stiffness_nm_per_rad, self.knee_stiffness_nm_per_rad,
              self.hip_damping_nm_s_per_rad, self.knee_damping_nm_s_per_rad, self.resync_fraction],
         ])

@@ -18,16 +18,23 @@ import numpy as np
 
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
-from cogait.gait.nominal import fourier_series
-from cogait.models.drive import KM, LEAD, drive_torque, joint_friction_torque, transmission_gain
+from cogait.devices.lokomat.phase_tables import interpolate
+from cogait.models.drive import (
+    KM,
+    LEAD,
+    drive_torque_gain,
+    joint_friction_torque,
+    transmission_gain,
+    transmission_gain_trig,
+)
 from cogait.models.noise import standard_normal
-from cogait.models.two_link import ankle_jacobian, forward_dynamics, inverse_dynamics
+from cogait.models.two_link import ankle_jacobian, forward_dynamics_trig, inverse_dynamics
 from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import patient_phase
 
 # controller array layout
-MODE, KP_H, KP_K, KD_H, KD_K, IMP_K_H, IMP_K_K, IMP_D_H, IMP_D_K, FORCE_KP, FORCE_KI, FEEDFORWARD, VEL_ALPHA = (
-    range(13))
+(MODE, KP_H, KP_K, KD_H, KD_K, IMP_K_H, IMP_K_K, IMP_D_H, IMP_D_K, FORCE_KP, FORCE_KI, FEEDFORWARD,
+ VEL_ALPHA) = range(13)
 N_CTRL = 13
 MODE_POSITION = 0.0
 MODE_IMPEDANCE = 1.0
@@ -44,12 +51,13 @@ N_BIN_QUANTITIES = 4
 N_RECORD_COLUMNS = 17
 
 
-@numba.njit(cache=True, nogil=True)
-def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, coeffs, period, legs_true, leg_model, drives,
-               joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state,
-               state, bins, counts, act_sq, record, record_every, k0):
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives, joint_fric,
+               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state, state, bins,
+               counts, act_sq, record, record_every, k0):
     """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
 
+    ``table`` is the nominal gait's phase table of :mod:`.phase_tables`.
     ``state`` (2, N_STATE) is read and updated; ``bins`` (N_BIN_QUANTITIES, 2, n_bins, 2) and
     ``counts`` (2, n_bins) receive per-bin sums (divide by counts for means); ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
@@ -59,23 +67,32 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, coeffs, period, legs_tru
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     h = dt / n_sub
     inv_blend = 1.0 / (blend_n * dt)
-    rows = 0
-    q_ref = np.empty(2)
-    qd_ref = np.empty(2)
-    qdd_ref = np.empty(2)
-    q_des = np.empty(2)
-    qd_des = np.empty(2)
-    current = np.empty(2)
-    tau_bs = np.empty(2)
-    tau_act = np.empty(2)
+    ratio = n * dt / patient[11]  # robot stride / patient's preferred stride duration
+    window = patient[10]
     sigma_q = noise_sigma[0]
     sigma_f = noise_sigma[1]
+    alpha = ctrl[VEL_ALPHA]
+    position_mode = ctrl[MODE] == MODE_POSITION
+    treadmill_on = treadmill[0] != 0.0
+    lead_h = drives[0][LEAD] / (2.0 * np.pi)
+    lead_k = drives[1][LEAD] / (2.0 * np.pi)
+    km_h = drives[0][KM]
+    km_k = drives[1][KM]
+    da_h = ref_new[0] - ref_old[0]
+    dd_h = ref_new[2] - ref_old[2]
+    da_k = ref_new[3] - ref_old[3]
+    dd_k = ref_new[5] - ref_old[5]
+    rows = 0
     for k in range(n):
         s = k / n
         x = min(k / blend_n, 1.0)
         blend = x * x * (3.0 - 2.0 * x)
-        dblend = 6.0 * x * (1.0 - x) * inv_blend if x < 1.0 else 0.0
+        dblend = 6.0 * x * (1.0 - x) * inv_blend
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
+        a_h = ref_old[0] + da_h * blend
+        a_k = ref_old[3] + da_k * blend
+        d_h = ref_old[2] + dd_h * blend
+        d_k = ref_old[5] + dd_k * blend
         kg = k0 + k
         do_record = kg % record_every == 0 and rows < record.shape[0]
         if do_record:
@@ -87,91 +104,94 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, coeffs, period, legs_tru
             b = min(int(u * n_bins), n_bins - 1)
             lp = legs_true[leg]
             st = state[leg]
-            for j in range(2):
-                # reference, eq. (5), with the blended parameters
-                a_old = ref_old[3 * j]
-                d_old = ref_old[3 * j + 2]
-                da = ref_new[3 * j] - a_old
-                dd = ref_new[3 * j + 2] - d_old
-                a = a_old + da * blend
-                f, df, d2f, _ = fourier_series(u, coeffs[j])
-                q_ref[j] = a * f + d_old + dd * blend
-                qd_ref[j] = a * df * rate + da * dblend * f + dd * dblend
-                qdd_ref[j] = a * d2f * rate * rate + 2.0 * da * dblend * df * rate + (da * f + dd) * ddblend
-                # the patient's desired motion (own a, c, d), re-synchronised at heel strike
-                ratio = n * dt / (patient[3 * j + 1] * period)
-                v, dv = patient_phase(u, ratio, patient[10])
-                fp, dfp, _, _ = fourier_series(v, coeffs[j])
-                q_des[j] = patient[3 * j] * fp + patient[3 * j + 2]
-                qd_des[j] = patient[3 * j] * dfp * dv * rate
+            # reference, eq. (5), with the parameters blended over the first samples of the stride
+            i, w = interpolate(table, u)
+            fh = table[i, 0] + w * (table[i + 1, 0] - table[i, 0])
+            dfh = table[i, 1] + w * (table[i + 1, 1] - table[i, 1])
+            d2fh = table[i, 2] + w * (table[i + 1, 2] - table[i, 2])
+            fk = table[i, 3] + w * (table[i + 1, 3] - table[i, 3])
+            dfk = table[i, 4] + w * (table[i + 1, 4] - table[i, 4])
+            d2fk = table[i, 5] + w * (table[i + 1, 5] - table[i, 5])
+            qr_h = a_h * fh + d_h
+            qr_k = a_k * fk + d_k
+            qdr_h = a_h * dfh * rate + (da_h * fh + dd_h) * dblend
+            qdr_k = a_k * dfk * rate + (da_k * fk + dd_k) * dblend
+            # the patient's desired motion, re-synchronised at heel strike
+            v, dv = patient_phase(u, ratio, window)
+            i, w = interpolate(table, v if v < 1.0 else v - 1.0)
+            qdes_h = patient[0] * (table[i, 0] + w * (table[i + 1, 0] - table[i, 0])) + patient[2]
+            qdes_k = patient[3] * (table[i, 3] + w * (table[i + 1, 3] - table[i, 3])) + patient[5]
+            qddes_h = patient[0] * (table[i, 1] + w * (table[i + 1, 1] - table[i, 1])) * dv * rate
+            qddes_k = patient[3] * (table[i, 4] + w * (table[i + 1, 4] - table[i, 4])) * dv * rate
             # sensors: potentiometer angles with noise, filtered finite-difference velocity
             qm1 = st[Q1] + sigma_q * standard_normal(noise_table, rng_state)
             qm2 = st[Q2] + sigma_q * standard_normal(noise_table, rng_state)
-            alpha = ctrl[VEL_ALPHA]
             st[VF1] = alpha * st[VF1] + (1.0 - alpha) * (qm1 - st[QM1_PREV]) / dt
             st[VF2] = alpha * st[VF2] + (1.0 - alpha) * (qm2 - st[QM2_PREV]) / dt
             st[QM1_PREV] = qm1
             st[QM2_PREV] = qm2
             # controller -> motor current (held over the control period)
-            if ctrl[MODE] == MODE_POSITION:
-                current[0] = pd_current(q_ref[0], qd_ref[0], qm1, st[VF1], ctrl[KP_H], ctrl[KD_H])
-                current[1] = pd_current(q_ref[1], qd_ref[1], qm2, st[VF2], ctrl[KP_K], ctrl[KD_K])
+            if position_mode:
+                i_h = pd_current(qr_h, qdr_h, qm1, st[VF1], ctrl[KP_H], ctrl[KD_H])
+                i_k = pd_current(qr_k, qdr_k, qm2, st[VF2], ctrl[KP_K], ctrl[KD_K])
             else:
                 ff1 = 0.0
                 ff2 = 0.0
                 if ctrl[FEEDFORWARD] != 0.0:
-                    ff1, ff2 = inverse_dynamics(q_ref[0], q_ref[1], qd_ref[0], qd_ref[1], qdd_ref[0],
-                                                qdd_ref[1], leg_model)
-                tpa1 = transmission_gain(qm1, drives[0]) * drives[0][KM]
-                tpa2 = transmission_gain(qm2, drives[1]) * drives[1][KM]
-                current[0], st[INT1] = impedance_current(ff1, q_ref[0], qd_ref[0], qm1, st[VF1], st[TAUM1],
-                                                         st[INT1], ctrl[IMP_K_H], ctrl[IMP_D_H],
-                                                         ctrl[FORCE_KP], ctrl[FORCE_KI], tpa1, dt)
-                current[1], st[INT2] = impedance_current(ff2, q_ref[1], qd_ref[1], qm2, st[VF2], st[TAUM2],
-                                                         st[INT2], ctrl[IMP_K_K], ctrl[IMP_D_K],
-                                                         ctrl[FORCE_KP], ctrl[FORCE_KI], tpa2, dt)
-            # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
+                    qddr_h = a_h * d2fh * rate * rate + 2.0 * da_h * dblend * dfh * rate + (da_h * fh + dd_h) * ddblend
+                    qddr_k = a_k * d2fk * rate * rate + 2.0 * da_k * dblend * dfk * rate + (da_k * fk + dd_k) * ddblend
+                    ff1, ff2 = inverse_dynamics(qr_h, qr_k, qdr_h, qdr_k, qddr_h, qddr_k, leg_model)
+                tpa1 = transmission_gain(qm1, drives[0]) * km_h
+                tpa2 = transmission_gain(qm2, drives[1]) * km_k
+                i_h, st[INT1] = impedance_current(ff1, qr_h, qdr_h, qm1, st[VF1], st[TAUM1], st[INT1],
+                                                  ctrl[IMP_K_H], ctrl[IMP_D_H], ctrl[FORCE_KP], ctrl[FORCE_KI],
+                                                  tpa1, dt)
+                i_k, st[INT2] = impedance_current(ff2, qr_k, qdr_k, qm2, st[VF2], st[TAUM2], st[INT2],
+                                                  ctrl[IMP_K_K], ctrl[IMP_D_K], ctrl[FORCE_KP], ctrl[FORCE_KI],
+                                                  tpa2, dt)
             fx, fz = ground_force(u, treadmill)
             act1 = 0.0
             act2 = 0.0
             for sub in range(n_sub):
+                # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
                 q1 = st[Q1]
                 q2 = st[Q2]
                 qd1 = st[QD1]
                 qd2 = st[QD2]
-                tau_bs[0] = drive_torque(current[0], q1, qd1, drives[0])
-                tau_bs[1] = drive_torque(current[1], q2, qd2, drives[1])
+                s1 = np.sin(q1)
+                c1 = np.cos(q1)
+                s2 = np.sin(q2)
+                c2 = np.cos(q2)
+                s12 = s1 * c2 - c1 * s2
+                kt_h = transmission_gain_trig(c1, s1, drives[0])
+                kt_k = transmission_gain_trig(c2, s2, drives[1])
+                tau_bs1 = drive_torque_gain(i_h, kt_h, qd1, drives[0])
+                tau_bs2 = drive_torque_gain(i_k, kt_k, qd2, drives[1])
                 if patient_active:
-                    tau_act[0] = patient[6] * (q_des[0] - q1) + patient[8] * (qd_des[0] - qd1)
-                    tau_act[1] = patient[7] * (q_des[1] - q2) + patient[9] * (qd_des[1] - qd2)
-                else:
-                    tau_act[0] = 0.0
-                    tau_act[1] = 0.0
-                jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, lp)
-                tau1 = (tau_bs[0] + tau_act[0] + jx1 * fx + jz1 * fz
-                        - joint_friction_torque(qd1, joint_fric[0]))
-                tau2 = (tau_bs[1] + tau_act[1] + jx2 * fx + jz2 * fz
-                        - joint_friction_torque(qd2, joint_fric[1]))
-                qdd1, qdd2 = forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, lp)
+                    act1 = patient[6] * (qdes_h - q1) + patient[8] * (qddes_h - qd1)
+                    act2 = patient[7] * (qdes_k - q2) + patient[9] * (qddes_k - qd2)
+                tau1 = tau_bs1 + act1 - joint_friction_torque(qd1, joint_fric[0])
+                tau2 = tau_bs2 + act2 - joint_friction_torque(qd2, joint_fric[1])
+                if treadmill_on:
+                    jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, lp)
+                    tau1 += jx1 * fx + jz1 * fz
+                    tau2 += jx2 * fx + jz2 * fz
+                qdd1, qdd2 = forward_dynamics_trig(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lp)
                 st[QD1] = qd1 + h * qdd1
                 st[QD2] = qd2 + h * qdd2
                 st[Q1] = q1 + h * st[QD1]
                 st[Q2] = q2 + h * st[QD2]
                 if sub == 0:
                     # force sensors in series with the drives: axial force noise through the lever arm
-                    lever1 = transmission_gain(q1, drives[0]) * drives[0][LEAD] / (2.0 * np.pi)
-                    lever2 = transmission_gain(q2, drives[1]) * drives[1][LEAD] / (2.0 * np.pi)
-                    st[TAUM1] = tau_bs[0] + sigma_f * lever1 * standard_normal(noise_table, rng_state)
-                    st[TAUM2] = tau_bs[1] + sigma_f * lever2 * standard_normal(noise_table, rng_state)
-                    act1 = tau_act[0]
-                    act2 = tau_act[1]
+                    st[TAUM1] = tau_bs1 + sigma_f * kt_h * lead_h * standard_normal(noise_table, rng_state)
+                    st[TAUM2] = tau_bs2 + sigma_f * kt_k * lead_k * standard_normal(noise_table, rng_state)
             counts[leg, b] += 1.0
             bins[BIN_TAU_MEAS, leg, b, 0] += st[TAUM1]
             bins[BIN_TAU_MEAS, leg, b, 1] += st[TAUM2]
             bins[BIN_Q_MEAS, leg, b, 0] += qm1
             bins[BIN_Q_MEAS, leg, b, 1] += qm2
-            bins[BIN_Q_REF, leg, b, 0] += q_ref[0]
-            bins[BIN_Q_REF, leg, b, 1] += q_ref[1]
+            bins[BIN_Q_REF, leg, b, 0] += qr_h
+            bins[BIN_Q_REF, leg, b, 1] += qr_k
             bins[BIN_TAU_ACT, leg, b, 0] += act1
             bins[BIN_TAU_ACT, leg, b, 1] += act2
             act_sq[leg, 0] += act1 * act1
@@ -179,11 +199,11 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, coeffs, period, legs_tru
             if do_record:
                 base = 1 + 8 * leg
                 record[rows, base] = qm1
-                record[rows, base + 1] = q_ref[0]
+                record[rows, base + 1] = qr_h
                 record[rows, base + 2] = act1
                 record[rows, base + 3] = st[TAUM1]
                 record[rows, base + 4] = qm2
-                record[rows, base + 5] = q_ref[1]
+                record[rows, base + 5] = qr_k
                 record[rows, base + 6] = act2
                 record[rows, base + 7] = st[TAUM2]
         if do_record:

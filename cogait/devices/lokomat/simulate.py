@@ -21,6 +21,7 @@ from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_seg
 from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.phase_tables import phase_table
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.metrics import relative_error_change
@@ -110,20 +111,28 @@ def compile_kernels() -> float:
 
             _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1,
                                adaptation=AdaptationSettings(optimiser=optimiser, iterations=1),
-                               patient=type(LokomatConfig().patient)(onset_stride=1)), timed=False)
+                               patient=type(LokomatConfig().patient)(onset_stride=1)), K.run_stride)
     _compiled = True
     return time.perf_counter() - start
 
 
-def simulate(config: LokomatConfig) -> LokomatResult:
-    """Run one closed-loop trial; the result's metrics include wall_s (simulation) and compile_s (JIT)."""
-    compile_s = compile_kernels()
-    result = _run(config, timed=True)
+def simulate(config: LokomatConfig, stride_runner=None) -> LokomatResult:
+    """Run one closed-loop trial; the result's metrics include wall_s (simulation) and compile_s (JIT).
+
+    ``stride_runner`` replaces the 1-kHz kernel :func:`kernel.run_stride` by another implementation of
+    the same signature (the benchmark's MuJoCo loop); estimation, adaptation and metrics stay the same.
+    """
+    if stride_runner is None:
+        compile_s = compile_kernels()
+        result = _run(config, K.run_stride)
+    else:
+        compile_s = 0.0
+        result = _run(config, stride_runner)
     result.metrics["compile_s"] = compile_s
     return result
 
 
-def _run(config: LokomatConfig, timed: bool) -> LokomatResult:
+def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     start = time.perf_counter()
     rng = np.random.default_rng(config.seed)
     gait = NominalGait(config.stride_period_s)
@@ -138,15 +147,16 @@ def _run(config: LokomatConfig, timed: bool) -> LokomatResult:
     drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
     joint_fric = np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()])
     ctrl = _controller_array(config)
-    patient_array = patient.pack()
+    patient_array = np.append(patient.pack(), patient.walked.c1 * period)  # [11]: preferred stride [s]
     treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
     sigma = np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n])
-    table = noise.normal_table(rng)
+    noise_table = noise.normal_table(rng)
     rng_state = noise.initial_state(rng)
     estimator = make_estimator(config.estimator, config.baseline_strides)
     law = _law(config, gait, model)
     settings = config.adaptation_settings()
 
+    gait_table = phase_table(coeffs)
     nominal = TrajectoryParams()
     params = nominal.pack()
     state = _initial_state(gait, nominal, config)
@@ -174,10 +184,10 @@ def _run(config: LokomatConfig, timed: bool) -> LokomatResult:
         counts[:] = 0.0
         act_sq[:] = 0.0
         active = stride >= patient.onset_stride
-        rows = K.run_stride(n, dt, config.substeps, max(1, int(config.blend_fraction * n)), prev, params,
-                            coeffs, period, legs_true, model, drives, joint_fric, ctrl, patient_array,
-                            active, treadmill, sigma, table, rng_state, state, bins, counts, act_sq,
-                            record[rows_total:], config.record_every, k0)
+        rows = stride_runner(n, dt, config.substeps, max(1, int(config.blend_fraction * n)), prev, params,
+                             gait_table, legs_true, model, drives, joint_fric, ctrl, patient_array,
+                             active, treadmill, sigma, noise_table, rng_state, state, bins, counts, act_sq,
+                             record[rows_total:], config.record_every, k0)
         rows_total += rows
         k0 += n
         act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
@@ -198,7 +208,7 @@ def _run(config: LokomatConfig, timed: bool) -> LokomatResult:
     params_hist[strides] = params
     wall = time.perf_counter() - start
 
-    desired = patient.desired
+    desired = patient.walked
     final = TrajectoryParams.from_array(params)
     error_change = relative_error_change(nominal, final, desired, gait)
     onset = patient.onset_stride

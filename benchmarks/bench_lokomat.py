@@ -1,0 +1,57 @@
+"""`make bench`: a 100-stride bilateral closed-loop trial with adaptation, cogait's kernel against the
+same plant stepped by MuJoCo from a Python loop with the same controller, in one process.
+
+Prints wall time, real-time factor, adaptation time per stride and the ratio to the baseline. Goals
+(issue): >= 10,000x real time for one trial on one core, >= 40x the MuJoCo-loop baseline.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from mujoco_baseline import MujocoStrideRunner  # noqa: E402
+
+from cogait.devices.lokomat import LokomatConfig, simulate  # noqa: E402
+from cogait.gait.parameterisation import TrajectoryParams  # noqa: E402
+from cogait.patient.virtual_patient import VirtualPatient  # noqa: E402
+
+FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)
+
+
+def main(repeats: int = 7, baseline_strides: int = 100) -> int:
+    rows = []
+    for algorithm in ("impedance", "inverse", "direct"):
+        config = LokomatConfig(algorithm=algorithm, patient=VirtualPatient(desired=FIG5), strides=100)
+        first = simulate(config)
+        walls = [first.metrics["wall_s"]] + [simulate(config).metrics["wall_s"] for _ in range(repeats - 1)]
+        wall = statistics.median(walls)
+        m = first.metrics
+        rows.append((algorithm, m, wall, min(walls)))
+    base_config = LokomatConfig(algorithm="impedance", patient=VirtualPatient(desired=FIG5),
+                                strides=baseline_strides)
+    t = time.perf_counter()
+    base = simulate(base_config, stride_runner=MujocoStrideRunner())
+    base_wall = time.perf_counter() - t
+    base_rtf = base.metrics["simulated_s"] / base_wall
+    print(f"compile (first call, numba cache): {rows[0][1]['compile_s']:.2f} s")
+    print(f"{'trial (100 strides)':28s} {'wall ms':>9s} {'best ms':>9s} {'x real time':>12s} "
+          f"{'adapt ms/stride':>16s} {'x MuJoCo loop':>14s}")
+    for algorithm, m, wall, best in rows:
+        rtf = m["simulated_s"] / wall
+        print(f"{'cogait ' + algorithm:28s} {1e3 * wall:9.1f} {1e3 * best:9.1f} {rtf:12.0f} "
+              f"{m['adaptation_ms_per_stride']:16.3f} {rtf / base_rtf:14.1f}")
+    print(f"{'MuJoCo Python loop impedance':28s} {1e3 * base_wall:9.0f} {'':>9s} {base_rtf:12.0f} "
+          f"{base.metrics['adaptation_ms_per_stride']:16.3f} {1.0:14.1f}")
+    agree = abs(base.metrics["hip_error_change"] - rows[0][1]["hip_error_change"])
+    print(f"baseline vs cogait hip error change: {base.metrics['hip_error_change']:+.3f} vs "
+          f"{rows[0][1]['hip_error_change']:+.3f} (|diff| {agree:.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

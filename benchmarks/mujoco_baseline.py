@@ -1,0 +1,152 @@
+"""The benchmark's baseline: the same Lokomat plant stepped by MuJoCo from a Python loop.
+
+:class:`MujocoStrideRunner` has the signature of :func:`cogait.devices.lokomat.kernel.run_stride`, so
+``simulate(config, stride_runner=runner)`` runs the same trial (same estimator, adaptation, metrics)
+with the per-sample work done the way a Python user of MuJoCo would: a Python loop over samples that
+evaluates the same controller, drive, friction and patient functions (cogait's own, called from
+Python) and hands the joint torques to ``mujoco.mj_step``. MuJoCo integrates the four hinges of the
+two legs (same segments, semi-implicit Euler at the same 1 ms). The treadmill torque is not modelled
+here (it is off by default).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from cogait.control.impedance import impedance_current
+from cogait.control.pd import pd_current
+from cogait.devices.lokomat import kernel as K
+from cogait.models.drive import KM, LEAD, drive_torque_gain, joint_friction_torque, transmission_gain
+from cogait.models.two_link import inverse_dynamics
+
+
+def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
+    """Two planar two-link legs hanging from fixed hips (hinge about -y for the hip, +y for the knee)."""
+    bodies = []
+    for i, p in enumerate(legs):
+        m1, l1, r1, i1, m2, l2, r2, i2, _ = (float(x) for x in p)
+        bodies.append(f"""
+    <body name="thigh{i}" pos="0 {0.2 * i} 0">
+      <joint name="hip{i}" type="hinge" axis="0 -1 0"/>
+      <inertial pos="0 0 {-r1!r}" mass="{m1!r}" diaginertia="{i1!r} {i1!r} {i1!r}"/>
+      <body name="shank{i}" pos="0 0 {-l1!r}">
+        <joint name="knee{i}" type="hinge" axis="0 1 0"/>
+        <inertial pos="0 0 {-r2!r}" mass="{m2!r}" diaginertia="{i2!r} {i2!r} {i2!r}"/>
+      </body>
+    </body>""")
+    g = float(legs[0][8])
+    return f"""<mujoco model="lokomat_two_legs">
+  <option gravity="0 0 {-g!r}" timestep="{dt!r}" integrator="Euler">
+    <flag contact="disable"/>
+  </option>
+  <worldbody>{''.join(bodies)}
+  </worldbody>
+</mujoco>"""
+
+
+class MujocoStrideRunner:
+    """A drop-in for ``kernel.run_stride`` that steps MuJoCo from Python, one sample at a time."""
+
+    def __init__(self, seed: int = 0):
+        self._model = None
+        self._data = None
+        self._rng = np.random.default_rng(seed)
+
+    def _ensure_model(self, legs, dt, state):
+        if self._model is None:
+            self._model = mujoco.MjModel.from_xml_string(two_legs_mjcf(legs, dt))
+            self._data = mujoco.MjData(self._model)
+            self._data.qpos[:] = state[:, [K.Q1, K.Q2]].ravel()
+            self._data.qvel[:] = state[:, [K.QD1, K.QD2]].ravel()
+
+    def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, ref_table, patient_table, legs_true,
+                 leg_model, drives, joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma,
+                 noise_table, rng_state, state, bins, counts, act_sq, record, record_every, k0):
+        self._ensure_model(legs_true, dt, state)
+        model, data = self._model, self._data
+        n_bins = counts.shape[1]
+        rate = 1.0 / (n * dt)
+        inv_blend = 1.0 / (blend_n * dt)
+        alpha = ctrl[K.VEL_ALPHA]
+        position_mode = ctrl[K.MODE] == K.MODE_POSITION
+        sigma_q, sigma_f = float(noise_sigma[0]), float(noise_sigma[1])
+        tau = np.zeros(4)
+        rows = 0
+        for k in range(n):
+            s = k / n
+            x = min(k / blend_n, 1.0)
+            blend = x * x * (3.0 - 2.0 * x)
+            dblend = 6.0 * x * (1.0 - x) * inv_blend
+            ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
+            kg = k0 + k
+            do_record = kg % record_every == 0 and rows < record.shape[0]
+            noise = self._rng.standard_normal(8)
+            qpos = data.qpos
+            qvel = data.qvel
+            acts = []
+            for leg in range(2):
+                st = state[leg]
+                u = (s + 0.5 * leg) % 1.0
+                b = min(int(u * n_bins), n_bins - 1)
+                rt = ref_table[k, leg]
+                pt = patient_table[k, leg]
+                q_ref, qd_ref, qdd_ref, q_des, qd_des = [], [], [], [], []
+                for j in range(2):
+                    a = ref_old[3 * j] + (ref_new[3 * j] - ref_old[3 * j]) * blend
+                    da = ref_new[3 * j] - ref_old[3 * j]
+                    dd = ref_new[3 * j + 2] - ref_old[3 * j + 2]
+                    f, df, d2f = rt[3 * j], rt[3 * j + 1], rt[3 * j + 2]
+                    q_ref.append(a * f + ref_old[3 * j + 2] + dd * blend)
+                    qd_ref.append(a * df * rate + (da * f + dd) * dblend)
+                    qdd_ref.append(a * d2f * rate * rate + 2.0 * da * dblend * df * rate
+                                   + (da * f + dd) * ddblend)
+                    q_des.append(patient[3 * j] * pt[2 * j] + patient[3 * j + 2])
+                    qd_des.append(patient[3 * j] * pt[2 * j + 1] * rate)
+                q = (qpos[2 * leg], qpos[2 * leg + 1])
+                qd = (qvel[2 * leg], qvel[2 * leg + 1])
+                qm = (q[0] + sigma_q * noise[4 * leg], q[1] + sigma_q * noise[4 * leg + 1])
+                st[K.VF1] = alpha * st[K.VF1] + (1.0 - alpha) * (qm[0] - st[K.QM1_PREV]) / dt
+                st[K.VF2] = alpha * st[K.VF2] + (1.0 - alpha) * (qm[1] - st[K.QM2_PREV]) / dt
+                st[K.QM1_PREV], st[K.QM2_PREV] = qm
+                vf = (st[K.VF1], st[K.VF2])
+                if position_mode:
+                    current = [pd_current(q_ref[0], qd_ref[0], qm[0], vf[0], ctrl[K.KP_H], ctrl[K.KD_H]),
+                               pd_current(q_ref[1], qd_ref[1], qm[1], vf[1], ctrl[K.KP_K], ctrl[K.KD_K])]
+                else:
+                    ff = (inverse_dynamics(q_ref[0], q_ref[1], qd_ref[0], qd_ref[1], qdd_ref[0], qdd_ref[1],
+                                           leg_model) if ctrl[K.FEEDFORWARD] else (0.0, 0.0))
+                    current = []
+                    for j, (kk, dk, integ, taum) in enumerate(((K.IMP_K_H, K.IMP_D_H, K.INT1, K.TAUM1),
+                                                               (K.IMP_K_K, K.IMP_D_K, K.INT2, K.TAUM2))):
+                        per_amp = transmission_gain(qm[j], drives[j]) * drives[j][KM]
+                        i, st[integ] = impedance_current(ff[j], q_ref[j], qd_ref[j], qm[j], vf[j], st[taum],
+                                                         st[integ], ctrl[kk], ctrl[dk], ctrl[K.FORCE_KP],
+                                                         ctrl[K.FORCE_KI], per_amp, dt)
+                        current.append(i)
+                for j in range(2):
+                    k_t = transmission_gain(q[j], drives[j])
+                    tau_bs = drive_torque_gain(current[j], k_t, qd[j], drives[j])
+                    act = (patient[6 + j] * (q_des[j] - q[j]) + patient[8 + j] * (qd_des[j] - qd[j])
+                           if patient_active else 0.0)
+                    tau[2 * leg + j] = tau_bs + act - joint_friction_torque(qd[j], joint_fric[j])
+                    taum = tau_bs + sigma_f * k_t * drives[j][LEAD] / (2 * np.pi) * noise[4 * leg + 2 + j]
+                    st[K.TAUM1 + j] = taum
+                    bins[K.BIN_TAU_MEAS, leg, b, j] += taum
+                    bins[K.BIN_Q_MEAS, leg, b, j] += qm[j]
+                    bins[K.BIN_Q_REF, leg, b, j] += q_ref[j]
+                    bins[K.BIN_TAU_ACT, leg, b, j] += act
+                    act_sq[leg, j] += act * act
+                    acts.append((qm[j], q_ref[j], act, taum))
+                counts[leg, b] += 1.0
+            data.qfrc_applied[:] = tau
+            mujoco.mj_step(model, data)
+            if do_record:
+                record[rows, 0] = kg * dt
+                record[rows, 1:] = np.ravel(acts)
+                rows += 1
+        state[:, K.Q1] = data.qpos[0::2]
+        state[:, K.Q2] = data.qpos[1::2]
+        state[:, K.QD1] = data.qvel[0::2]
+        state[:, K.QD2] = data.qvel[1::2]
+        return rows

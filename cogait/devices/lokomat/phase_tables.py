@@ -1,0 +1,49 @@
+"""A fine phase table of the nominal gait for the 1-kHz kernel.
+
+Evaluating the 8-harmonic series of phi_gen (and its derivatives) at every sample was most of the
+kernel's time. The table holds the analytic phi, dphi/du and d2phi/du2 of hip and knee at
+``TABLE_SIZE`` equally spaced phases; the kernel interpolates linearly. With 8192 nodes the
+interpolation error is below 1e-5 of each quantity's range (checked by a test), far under the
+sensors' noise, and the table (400 kB) stays in cache.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from cogait.gait.nominal import TWO_PI, fourier_pair
+
+TABLE_SIZE = 8192
+N_COLUMNS = 6  # phi, dphi/du, d2phi/du2 for hip, then knee
+
+
+@numba.njit(cache=True, nogil=True)
+def fill_phase_table(coeffs, table):
+    """Fill ``table`` (TABLE_SIZE + 1, 6); the last row repeats the first (periodic)."""
+    size = table.shape[0] - 1
+    for i in range(size + 1):
+        u = i / size
+        fh, dfh, d2fh, fk, dfk, d2fk = fourier_pair(np.cos(TWO_PI * u), np.sin(TWO_PI * u), coeffs[0],
+                                                     coeffs[1])
+        table[i, 0] = fh
+        table[i, 1] = dfh
+        table[i, 2] = d2fh
+        table[i, 3] = fk
+        table[i, 4] = dfk
+        table[i, 5] = d2fk
+
+
+def phase_table(coeffs: np.ndarray, size: int = TABLE_SIZE) -> np.ndarray:
+    """The table for a gait's Fourier coefficients (2, 2, K+1)."""
+    table = np.empty((size + 1, N_COLUMNS))
+    fill_phase_table(coeffs, table)
+    return table
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def interpolate(table, u):
+    """Row index and weight of phase u in [0, 1): values are (1 - w) table[i] + w table[i + 1]."""
+    x = u * (table.shape[0] - 1)
+    i = min(int(x), table.shape[0] - 2)
+    return i, x - i

@@ -1,0 +1,132 @@
+"""Ball-screw drive, linkage gain K_T(q) and friction (cogait.models.drive)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cogait.devices.lokomat.config import HIP_DRIVE_ROM_DEG, HIP_LINKAGE, KNEE_DRIVE_ROM_DEG, KNEE_LINKAGE
+from cogait.errors import ConfigError
+from cogait.models.drive import (
+    I_MAX,
+    KM,
+    BallScrewLinkage,
+    DcMotor,
+    JointFriction,
+    LinearDrive,
+    drive_torque,
+    joint_friction_torque,
+    transmission_gain,
+)
+
+DRIVES = {"hip": (HIP_LINKAGE, HIP_DRIVE_ROM_DEG), "knee": (KNEE_LINKAGE, KNEE_DRIVE_ROM_DEG)}
+drives = pytest.mark.parametrize("linkage, rom_deg", list(DRIVES.values()), ids=list(DRIVES))
+
+
+@pytest.mark.parametrize("joint, k_min, k_max", [("hip", 297.0, 325.0), ("knee", 194.0, 246.0)])
+def test_kt_spans_seed_range_over_drive_rom(joint, k_min, k_max):
+    """K_T(q) over the drive's range of motion spans the seed's printed range (hip 297-325, knee 194-246)."""
+    linkage, rom_deg = DRIVES[joint]
+    k = linkage.transmission_gain(np.radians(np.linspace(*rom_deg, 4001)))
+    assert k.min() == pytest.approx(k_min, abs=0.5)
+    assert k.max() == pytest.approx(k_max, abs=0.5)
+
+
+@drives
+def test_kt_is_virtual_work_moment_arm(linkage, rom_deg):
+    """K_T = (2 pi / lead) dL/dq: the screw's moment arm is the derivative of its length (virtual work)."""
+    q = np.radians(np.linspace(*rom_deg, 31))
+    h = 1e-6
+    dl_dq = (linkage.screw_length_m(q + h) - linkage.screw_length_m(q - h)) / (2 * h)
+    np.testing.assert_allclose(linkage.transmission_gain(q), 2 * np.pi / linkage.screw_lead_m * dl_dq,
+                               rtol=1e-7)
+
+
+def test_screw_length_law_of_cosines():
+    """screw_length_m is the third side of the mount triangle: L = a - b at psi = 0, a + b at psi = pi."""
+    lk = BallScrewLinkage(0.002, 0.25, 0.1, 0.5)
+    assert lk.screw_length_m(-0.5) == pytest.approx(0.15, abs=1e-7)
+    assert lk.screw_length_m(np.pi - 0.5) == pytest.approx(0.35, rel=1e-12)
+    assert lk.screw_length_m(np.pi / 2 - 0.5) == pytest.approx(math.hypot(0.25, 0.1), rel=1e-12)
+
+
+@drives
+def test_numba_gain_equals_dataclass_gain(linkage, rom_deg):
+    """The packed numba transmission_gain equals BallScrewLinkage.transmission_gain."""
+    p = LinearDrive(linkage).pack()
+    for q in np.radians(np.linspace(*rom_deg, 19)):
+        assert transmission_gain(q, p) == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-13)
+
+
+@drives
+@pytest.mark.parametrize("qd", [0.0, 0.5, -2.0])
+def test_drive_torque_saturates_at_current_limit(linkage, rom_deg, qd):
+    """Currents beyond +-i_max give the torque of +-i_max; inside the limit torque is linear in current."""
+    motor = DcMotor()
+    p = LinearDrive(linkage, motor).pack()
+    q = math.radians(sum(rom_deg) / 2)
+    i_max = p[I_MAX]
+    kt = transmission_gain(q, p)
+    at_limit = drive_torque(i_max, q, qd, p)
+    for i in (1.01 * i_max, 3.0 * i_max, 1e6):
+        assert drive_torque(i, q, qd, p) == at_limit
+        assert drive_torque(-i, q, qd, p) == drive_torque(-i_max, q, qd, p)
+    zero = drive_torque(0.0, q, qd, p)
+    for i in np.linspace(-i_max, i_max, 9):
+        assert drive_torque(i, q, qd, p) - zero == pytest.approx(kt * p[KM] * i, rel=1e-12, abs=1e-9)
+    # the seed's scale: 10 A x 60 mN m/A x K_T ~ 300 -> ~180 N m at the hip
+    assert at_limit - zero == pytest.approx(kt * motor.torque_constant_nm_per_a * motor.current_limit_a)
+
+
+@drives
+def test_drive_friction_opposes_motion(linkage, rom_deg):
+    """At zero current the drive's friction torque opposes joint velocity: power -tau qd >= 0, odd in qd."""
+    p = LinearDrive(linkage).pack()
+    for q in np.radians(np.linspace(*rom_deg, 7)):
+        for qd in np.linspace(-3.0, 3.0, 25):
+            tau = drive_torque(0.0, q, qd, p)
+            assert -tau * qd >= 0.0
+            if qd != 0.0:
+                assert -tau * qd > 0.0
+            assert drive_torque(0.0, q, -qd, p) == pytest.approx(-tau, rel=1e-12, abs=1e-15)
+        assert drive_torque(0.0, q, 0.0, p) == 0.0
+
+
+def test_drive_friction_reflected_through_kt():
+    """Motor-side friction reaches the joint multiplied by K_T at the motor speed K_T qd (power balance)."""
+    motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5,
+                    friction_smoothing_rad_s=3.0)
+    p = LinearDrive(HIP_LINKAGE, motor).pack()
+    q, qd = 0.2, 0.7
+    kt = float(HIP_LINKAGE.transmission_gain(q))
+    omega = kt * qd
+    expected = -kt * (0.01 * math.tanh(omega / 3.0) + 2e-5 * omega)
+    assert drive_torque(0.0, q, qd, p) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("friction", [JointFriction(), JointFriction(1.0, 0.0, 0.1), JointFriction(0.0, 2.0)],
+                         ids=["default", "coulomb_only", "viscous_only"])
+def test_joint_friction_opposes_motion(friction):
+    """Joint friction (subtracted from the joint torque) has the sign of qd, is odd and non-decreasing."""
+    p = friction.pack()
+    qd = np.linspace(-5.0, 5.0, 201)
+    f = np.array([joint_friction_torque(x, p) for x in qd])
+    assert np.all(f * qd >= 0.0)
+    np.testing.assert_allclose(f, -f[::-1], atol=1e-15)
+    assert np.all(np.diff(f) >= 0.0)
+    assert joint_friction_torque(0.0, p) == 0.0
+    assert joint_friction_torque(100.0, p) == pytest.approx(friction.coulomb_nm + 100.0
+                                                            * friction.viscous_nm_s_per_rad, rel=1e-12)
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"screw_lead_m": 0.0}, {"frame_mount_m": -0.1}, {"segment_mount_m": float("nan")},
+    {"angle_offset_rad": 0.0}, {"angle_offset_rad": 3.5},
+])
+def test_linkage_rejects_bad_geometry(kwargs):
+    """BallScrewLinkage rejects a non-positive lead or mount and an offset outside (0, pi] (ConfigError)."""
+    args = {"screw_lead_m": 0.002, "frame_mount_m": 0.25, "segment_mount_m": 0.1, "angle_offset_rad": 1.0}
+    with pytest.raises(ConfigError):
+        BallScrewLinkage(**(args | kwargs))

@@ -1,0 +1,139 @@
+"""Reference profiles and model torques along a parameterised reference (cogait.models.reference_torque)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cogait.body.anthropometry import Person, leg_segments, seed_rule_leg_segments
+from cogait.body.segments import LegSegments, Segment
+from cogait.gait.nominal import NominalGait
+from cogait.models import two_link as tl
+from cogait.models.reference_torque import reference_profile, torque_profile
+
+GAIT = NominalGait()
+COEFFS = GAIT.pack()
+PERIOD = GAIT.stride_period_s
+TIMES = np.linspace(0.0, 2.4, 49)
+
+_ORTHOSIS = LegSegments(Segment(4.5, 0.43, 0.20, 0.08), Segment(2.5, 0.43, 0.20, 0.04))
+MODELS = {
+    "winter_75kg": leg_segments(Person()).pack(),
+    "seed_rule_plus_orthosis": seed_rule_leg_segments(Person(80.0, 1.80)).combined_with(_ORTHOSIS).pack(),
+}
+PARAMS = {
+    "nominal": np.array([1.0, 1.0, 0.0, 1.0, 1.0, 0.0]),
+    "adapted": np.array([1.2, 0.9, 0.08, 0.85, 1.15, -0.05]),
+    "slow_small": np.array([0.6, 1.6, -0.15, 0.7, 1.3, 0.2]),
+}
+models = pytest.mark.parametrize("model", list(MODELS.values()), ids=list(MODELS))
+dynamics = pytest.mark.parametrize("dynamic", [1.0, 0.0], ids=["dynamic", "quasi_static"])
+params = pytest.mark.parametrize("p", list(PARAMS.values()), ids=list(PARAMS))
+
+
+def _torque(p, model, dynamic=1.0):
+    m = TIMES.shape[0]
+    tau, jac = np.zeros((m, 2)), np.zeros((m, 2, 6))
+    torque_profile(TIMES, p, COEFFS, PERIOD, model, dynamic, tau, jac)
+    return tau, jac
+
+
+def _reference(p):
+    m = TIMES.shape[0]
+    q, q_jac, qdd, qdd_jac = np.zeros((m, 2)), np.zeros((m, 2, 6)), np.zeros((m, 2)), np.zeros((m, 2, 6))
+    reference_profile(TIMES, p, COEFFS, PERIOD, q, q_jac, qdd, qdd_jac)
+    return q, q_jac, qdd, qdd_jac
+
+
+def _reference_states(p):
+    """q, qd, qdd of eq. (5) from NominalGait.derivatives and the chain rule (independent of the kernels)."""
+    q, qd, qdd = np.zeros((len(TIMES), 2)), np.zeros((len(TIMES), 2)), np.zeros((len(TIMES), 2))
+    for j in range(2):
+        a, c, d = p[3 * j:3 * j + 3]
+        f, df, d2f = GAIT.derivatives(TIMES / c)
+        q[:, j] = a * f[:, j] + d
+        qd[:, j] = a * df[:, j] / c
+        qdd[:, j] = a * d2f[:, j] / c**2
+    return q, qd, qdd
+
+
+@models
+@params
+def test_torque_is_inverse_dynamics_at_reference_states(model, p):
+    """torque_profile's tau (dynamic = 1) equals M qdd + C qd + G at the eq. (5) reference states."""
+    tau, _ = _torque(p, model)
+    q, qd, qdd = _reference_states(p)
+    for k in range(len(TIMES)):
+        expected = (tl.mass_matrix(q[k], model) @ qdd[k] + tl.coriolis_matrix(q[k], qd[k], model) @ qd[k]
+                    + np.array(tl.gravity_vector(q[k, 0], q[k, 1], model)))
+        np.testing.assert_allclose(tau[k], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+
+
+@models
+@params
+def test_quasi_static_torque_is_gravity(model, p):
+    """torque_profile with dynamic = 0 gives G(q) at the reference angles, whatever the velocities."""
+    tau, _ = _torque(p, model, dynamic=0.0)
+    q, _, _ = _reference_states(p)
+    for k in range(len(TIMES)):
+        expected = np.array(tl.gravity_vector(q[k, 0], q[k, 1], model))
+        np.testing.assert_allclose(tau[k], expected, rtol=1e-9, atol=1e-9 * (np.abs(expected).max() + 1.0))
+
+
+@params
+def test_reference_profile_states(p):
+    """reference_profile's q and qdd equal the eq. (5) reference built from NominalGait."""
+    q, _, qdd, _ = _reference(p)
+    q_ref, _, qdd_ref = _reference_states(p)
+    np.testing.assert_allclose(q, q_ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-9, atol=1e-9 * np.abs(qdd_ref).max())
+
+
+@dynamics
+@models
+@params
+@pytest.mark.parametrize("m", range(6), ids=["a1", "c1", "d1", "a2", "c2", "d2"])
+def test_torque_jacobian_matches_finite_differences(model, p, m, dynamic):
+    """d tau / d p_m of torque_profile equals the central difference of tau wrt p_m."""
+    h = 1e-6
+    e = np.zeros(6)
+    e[m] = h
+    tau, jac = _torque(p, model, dynamic)
+    fd = (_torque(p + e, model, dynamic)[0] - _torque(p - e, model, dynamic)[0]) / (2 * h)
+    scale = np.abs(jac[:, :, m]).max() + np.abs(tau).max() * 1e-3
+    np.testing.assert_allclose(jac[:, :, m], fd, rtol=1e-5, atol=1e-6 * scale)
+
+
+@params
+@pytest.mark.parametrize("m", range(6), ids=["a1", "c1", "d1", "a2", "c2", "d2"])
+def test_reference_jacobians_match_finite_differences(p, m):
+    """dq/dp_m and dqdd/dp_m of reference_profile equal central differences; the other joint's are 0."""
+    h = 1e-6
+    e = np.zeros(6)
+    e[m] = h
+    q, q_jac, qdd, qdd_jac = _reference(p)
+    hi, lo = _reference(p + e), _reference(p - e)
+    fd_q = (hi[0] - lo[0]) / (2 * h)
+    fd_qdd = (hi[2] - lo[2]) / (2 * h)
+    np.testing.assert_allclose(q_jac[:, :, m], fd_q, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(qdd_jac[:, :, m], fd_qdd, rtol=1e-5, atol=1e-6 * np.abs(qdd).max())
+    other = 1 - m // 3
+    np.testing.assert_array_equal(q_jac[:, other, m], 0.0)
+    np.testing.assert_array_equal(qdd_jac[:, other, m], 0.0)
+
+
+def test_profiles_overwrite_output_buffers():
+    """The kernels fully overwrite their output arrays (stale values in the buffers do not leak through)."""
+    p = PARAMS["adapted"]
+    model = MODELS["winter_75kg"]
+    m = TIMES.shape[0]
+    tau, jac = np.full((m, 2), np.nan), np.full((m, 2, 6), np.nan)
+    torque_profile(TIMES, p, COEFFS, PERIOD, model, 1.0, tau, jac)
+    ref_tau, ref_jac = _torque(p, model)
+    np.testing.assert_array_equal(tau, ref_tau)
+    np.testing.assert_array_equal(jac, ref_jac)
+    bufs = [np.full((m, 2), np.nan), np.full((m, 2, 6), np.nan), np.full((m, 2), np.nan),
+            np.full((m, 2, 6), np.nan)]
+    reference_profile(TIMES, p, COEFFS, PERIOD, *bufs)
+    for got, want in zip(bufs, _reference(p), strict=True):
+        np.testing.assert_array_equal(got, want)
