@@ -132,10 +132,7 @@ class MujocoStrideRunner:
                     tau[2 * leg + j] = tau_bs + act - joint_friction_torque(qd[j], joint_fric[j])
                     taum = tau_bs + sigma_f * k_t * drives[j][LEAD] / (2 * np.pi) * noise[4 * leg + 2 + j]
                     st[K.TAUM1 + j] = taum
-                    bins[K.BIN_TAU_MEAS, leg, b, j] += taum
-                    bins[K.BIN_Q_MEAS, leg, b, j] += qm[j]
-                    bins[K.BIN_Q_REF, leg, b, j] += q_ref[j]
-                    bins[K.BIN_TAU_ACT, leg, b, j] += act
+                    bins[leg, b, j] += taum
                     act_sq[leg, j] += act * act
                     acts.append((qm[j], q_ref[j], act, taum))
                 counts[leg, b] += 1.0

@@ -102,7 +102,7 @@ def test_drive_friction_reflected_through_kt():
     q, qd = 0.2, 0.7
     kt = float(HIP_LINKAGE.transmission_gain(q))
     omega = kt * qd
-    expected = -kt * (0.01 * math.tanh(omega / 3.0) + 2e-5 * omega)
+    expected = -kt * (0.01 * omega / math.sqrt(omega**2 + 3.0**2) + 2e-5 * omega)
     assert drive_torque(0.0, q, qd, p) == pytest.approx(expected, rel=1e-12)
 
 
@@ -118,7 +118,7 @@ def test_joint_friction_opposes_motion(friction):
     assert np.all(np.diff(f) >= 0.0)
     assert joint_friction_torque(0.0, p) == 0.0
     assert joint_friction_torque(100.0, p) == pytest.approx(friction.coulomb_nm + 100.0
-                                                            * friction.viscous_nm_s_per_rad, rel=1e-12)
+                                                            * friction.viscous_nm_s_per_rad, rel=1e-6)
 
 
 @pytest.mark.parametrize("kwargs", [

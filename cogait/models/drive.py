@@ -12,7 +12,7 @@ L = sqrt(a^2 + b^2 - 2ab cos psi) and its moment arm about the joint r = dL/dpsi
 
 the dimensionless "torque transmission gain with a nonlinear geometrical dependency" of section II-B.
 By power balance the motor turns at omega_m = K_T(q) q_dot. Motor and screw friction (Coulomb, smoothed
-by tanh, plus viscous) act at the motor and reach the joint multiplied by K_T; joint friction acts at
+by x / sqrt(x^2 + eps^2), plus viscous) act at the motor and reach the joint multiplied by K_T; joint friction acts at
 the joint. Both oppose motion.
 """
 
@@ -26,8 +26,8 @@ import numpy as np
 
 from cogait.errors import check_nonnegative, check_positive, check_range
 
-LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S = range(9)
-N_DRIVE_PARAMS = 9
+LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0 = range(11)
+N_DRIVE_PARAMS = 11
 JC, JV, JS = range(3)
 N_JOINT_FRICTION_PARAMS = 3
 
@@ -91,16 +91,17 @@ class LinearDrive:
     motor: DcMotor = DcMotor()
 
     def pack(self) -> np.ndarray:
-        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s]."""
+        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0]."""
         lk, m = self.linkage, self.motor
         return np.array([lk.screw_lead_m, lk.frame_mount_m, lk.segment_mount_m, lk.angle_offset_rad,
                          m.torque_constant_nm_per_a, m.current_limit_a, m.coulomb_friction_nm,
-                         m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s])
+                         m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s,
+                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad)])
 
 
 @dataclass(frozen=True)
 class JointFriction:
-    """tau_FRICT,JOINTS of eq. (1a): Coulomb [N m] (tanh-smoothed over [rad/s]) plus viscous [N m s/rad]."""
+    """tau_FRICT,JOINTS of eq. (1a): Coulomb [N m] (smoothed over [rad/s]) plus viscous [N m s/rad]."""
 
     coulomb_nm: float = 0.5
     viscous_nm_s_per_rad: float = 0.3
@@ -117,6 +118,15 @@ class JointFriction:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def smooth_sign(x, width):
+    """x / sqrt(x^2 + width^2): sign(x) smoothed over |x| ~ width, for Coulomb friction.
+
+    Odd, monotonic, within 1 % of sign(x) beyond 7 widths; a square root is cheaper than tanh in the
+    1-kHz loop."""
+    return x / math.sqrt(x * x + width * width)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain(q, p):
     """K_T(q) of a packed :class:`LinearDrive` (dimensionless)."""
     return transmission_gain_trig(math.cos(q), math.sin(q), p)
@@ -127,8 +137,8 @@ def transmission_gain_trig(cos_q, sin_q, p):
     """K_T from the joint angle's cosine and sine (psi = psi0 + q by angle addition)."""
     a = p[FRAME_MOUNT]
     b = p[SEGMENT_MOUNT]
-    c0 = math.cos(p[PSI0])
-    s0 = math.sin(p[PSI0])
+    c0 = p[COS_PSI0]
+    s0 = p[SIN_PSI0]
     cos_psi = c0 * cos_q - s0 * sin_q
     sin_psi = s0 * cos_q + c0 * sin_q
     length = math.sqrt(a * a + b * b - 2.0 * a * b * cos_psi)
@@ -149,11 +159,11 @@ def drive_torque_gain(current_a, k_t, qd, p):
     """:func:`drive_torque` for a K_T already evaluated at the joint angle."""
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
     omega_m = k_t * qd
-    friction = p[TAU_C] * math.tanh(omega_m / p[OMEGA_S]) + p[VISC] * omega_m
+    friction = p[TAU_C] * smooth_sign(omega_m, p[OMEGA_S]) + p[VISC] * omega_m
     return k_t * (p[KM] * i - friction)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def joint_friction_torque(qd, p):
     """tau_FRICT,JOINTS [N m] for a packed :class:`JointFriction`."""
-    return p[JC] * math.tanh(qd / p[JS]) + p[JV] * qd
+    return p[JC] * smooth_sign(qd, p[JS]) + p[JV] * qd

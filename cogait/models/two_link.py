@@ -61,6 +61,21 @@ def inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, p):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def inverse_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, p):
+    """:func:`inverse_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2)."""
+    b = p[I2] + p[M2] * p[R2] ** 2
+    k = p[M2] * p[L1] * p[R2]
+    h = k * cos_q2
+    s = k * sin_q2
+    m11 = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2 + b + 2.0 * h
+    m12 = -(b + h)
+    shank = p[GRAV] * p[M2] * p[R2] * sin_q12
+    g1 = p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]) * sin_q1 + shank
+    return (m11 * qdd1 + m12 * qdd2 + s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g1,
+            m12 * qdd1 + b * qdd2 + s * qd1 * qd1 - shank)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, p):
     """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11)."""
     return forward_dynamics_trig(math.sin(q1), math.cos(q2), math.sin(q2), math.sin(q1 - q2), qd1, qd2,

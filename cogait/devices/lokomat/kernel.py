@@ -4,11 +4,14 @@ Per sample and leg: reference of eq. (5) (parameters blended smoothly from the p
 over the first ``blend_n`` samples so that an update never steps the reference), the virtual patient's
 desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control, the
 drive of eq. (1b), joint friction, optional treadmill torque, and the true orthosis + patient dynamics
-of eq. (1a), integrated by semi-implicit Euler with ``n_sub`` substeps per control sample.
+of eq. (1a), integrated by semi-implicit Euler with ``n_sub`` substeps per control sample. Each
+angle's sine and cosine are carried in the state and rotated by each step's small increment
+(:mod:`cogait.models.rotation`), re-anchored exactly at the stride start; the controller's angles
+(measured, reference) are reached from them the same way.
 
 Time on the grid is t_k = k dt from the right heel strike; the right leg's phase is u = k / n and the
-left leg's u + 0.5 (mod 1). Outputs are per-phase-bin means in each leg's own phase (for estimation
-and adaptation), the sum of squared true active torque (for metrics) and a decimated time-major record.
+left leg's u + 0.5 (mod 1). Outputs are per-phase-bin sums of the measured drive torque in each leg's
+own phase (for estimation and adaptation), the sum of squared true active torque (for metrics) and a decimated time-major record.
 """
 
 from __future__ import annotations
@@ -24,11 +27,11 @@ from cogait.models.drive import (
     LEAD,
     drive_torque_gain,
     joint_friction_torque,
-    transmission_gain,
     transmission_gain_trig,
 )
 from cogait.models.noise import standard_normal
-from cogait.models.two_link import ankle_jacobian, forward_dynamics_trig, inverse_dynamics
+from cogait.models.rotation import rotate
+from cogait.models.two_link import ankle_jacobian, forward_dynamics_trig, inverse_dynamics_trig
 from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import patient_phase
 
@@ -40,12 +43,9 @@ MODE_POSITION = 0.0
 MODE_IMPEDANCE = 1.0
 
 # state layout per leg
-Q1, Q2, QD1, QD2, QM1_PREV, QM2_PREV, VF1, VF2, INT1, INT2, TAUM1, TAUM2 = range(12)
-N_STATE = 12
+Q1, Q2, QD1, QD2, QM1_PREV, QM2_PREV, VF1, VF2, INT1, INT2, TAUM1, TAUM2, SIN1, COS1, SIN2, COS2 = range(16)
+N_STATE = 16
 
-# bin quantities
-BIN_TAU_MEAS, BIN_Q_MEAS, BIN_Q_REF, BIN_TAU_ACT = range(4)
-N_BIN_QUANTITIES = 4
 
 # record columns: time, then for leg l, joint j: base 1 + 8 l + 4 j + (q, q_ref, tau_act, tau_meas)
 N_RECORD_COLUMNS = 17
@@ -58,8 +58,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
 
     ``table`` is the nominal gait's phase table of :mod:`.phase_tables`.
-    ``state`` (2, N_STATE) is read and updated; ``bins`` (N_BIN_QUANTITIES, 2, n_bins, 2) and
-    ``counts`` (2, n_bins) receive per-bin sums (divide by counts for means); ``act_sq`` (2, 2) the
+    ``state`` (2, N_STATE) is read and updated; ``bins`` (2, n_bins, 2) receives per-phase-bin sums of
+    the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
     the global index of this stride's first sample).
     """
@@ -72,6 +72,7 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     sigma_q = noise_sigma[0]
     sigma_f = noise_sigma[1]
     alpha = ctrl[VEL_ALPHA]
+    beta = (1.0 - alpha) / dt  # first-order low-pass of the finite-difference velocity
     position_mode = ctrl[MODE] == MODE_POSITION
     treadmill_on = treadmill[0] != 0.0
     lead_h = drives[0][LEAD] / (2.0 * np.pi)
@@ -83,6 +84,12 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     da_k = ref_new[3] - ref_old[3]
     dd_k = ref_new[5] - ref_old[5]
     rows = 0
+    for leg in range(2):
+        st = state[leg]
+        st[SIN1] = np.sin(st[Q1])
+        st[COS1] = np.cos(st[Q1])
+        st[SIN2] = np.sin(st[Q2])
+        st[COS2] = np.cos(st[Q2])
     for k in range(n):
         s = k / n
         x = min(k / blend_n, 1.0)
@@ -126,8 +133,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             # sensors: potentiometer angles with noise, filtered finite-difference velocity
             qm1 = st[Q1] + sigma_q * standard_normal(noise_table, rng_state)
             qm2 = st[Q2] + sigma_q * standard_normal(noise_table, rng_state)
-            st[VF1] = alpha * st[VF1] + (1.0 - alpha) * (qm1 - st[QM1_PREV]) / dt
-            st[VF2] = alpha * st[VF2] + (1.0 - alpha) * (qm2 - st[QM2_PREV]) / dt
+            st[VF1] = alpha * st[VF1] + beta * (qm1 - st[QM1_PREV])
+            st[VF2] = alpha * st[VF2] + beta * (qm2 - st[QM2_PREV])
             st[QM1_PREV] = qm1
             st[QM2_PREV] = qm2
             # controller -> motor current (held over the control period)
@@ -140,9 +147,14 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 if ctrl[FEEDFORWARD] != 0.0:
                     qddr_h = a_h * d2fh * rate * rate + 2.0 * da_h * dblend * dfh * rate + (da_h * fh + dd_h) * ddblend
                     qddr_k = a_k * d2fk * rate * rate + 2.0 * da_k * dblend * dfk * rate + (da_k * fk + dd_k) * ddblend
-                    ff1, ff2 = inverse_dynamics(qr_h, qr_k, qdr_h, qdr_k, qddr_h, qddr_k, leg_model)
-                tpa1 = transmission_gain(qm1, drives[0]) * km_h
-                tpa2 = transmission_gain(qm2, drives[1]) * km_k
+                    sr1, cr1 = rotate(st[SIN1], st[COS1], st[Q1], qr_h - st[Q1])
+                    sr2, cr2 = rotate(st[SIN2], st[COS2], st[Q2], qr_k - st[Q2])
+                    ff1, ff2 = inverse_dynamics_trig(sr1, cr2, sr2, sr1 * cr2 - cr1 * sr2, qdr_h, qdr_k, qddr_h,
+                                                     qddr_k, leg_model)
+                sm1, cm1 = rotate(st[SIN1], st[COS1], st[Q1], qm1 - st[Q1])
+                sm2, cm2 = rotate(st[SIN2], st[COS2], st[Q2], qm2 - st[Q2])
+                tpa1 = transmission_gain_trig(cm1, sm1, drives[0]) * km_h
+                tpa2 = transmission_gain_trig(cm2, sm2, drives[1]) * km_k
                 i_h, st[INT1] = impedance_current(ff1, qr_h, qdr_h, qm1, st[VF1], st[TAUM1], st[INT1],
                                                   ctrl[IMP_K_H], ctrl[IMP_D_H], ctrl[FORCE_KP], ctrl[FORCE_KI],
                                                   tpa1, dt)
@@ -158,10 +170,10 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 q2 = st[Q2]
                 qd1 = st[QD1]
                 qd2 = st[QD2]
-                s1 = np.sin(q1)
-                c1 = np.cos(q1)
-                s2 = np.sin(q2)
-                c2 = np.cos(q2)
+                s1 = st[SIN1]
+                c1 = st[COS1]
+                s2 = st[SIN2]
+                c2 = st[COS2]
                 s12 = s1 * c2 - c1 * s2
                 kt_h = transmission_gain_trig(c1, s1, drives[0])
                 kt_k = transmission_gain_trig(c2, s2, drives[1])
@@ -181,19 +193,15 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 st[QD2] = qd2 + h * qdd2
                 st[Q1] = q1 + h * st[QD1]
                 st[Q2] = q2 + h * st[QD2]
+                st[SIN1], st[COS1] = rotate(s1, c1, q1, h * st[QD1])
+                st[SIN2], st[COS2] = rotate(s2, c2, q2, h * st[QD2])
                 if sub == 0:
                     # force sensors in series with the drives: axial force noise through the lever arm
                     st[TAUM1] = tau_bs1 + sigma_f * kt_h * lead_h * standard_normal(noise_table, rng_state)
                     st[TAUM2] = tau_bs2 + sigma_f * kt_k * lead_k * standard_normal(noise_table, rng_state)
             counts[leg, b] += 1.0
-            bins[BIN_TAU_MEAS, leg, b, 0] += st[TAUM1]
-            bins[BIN_TAU_MEAS, leg, b, 1] += st[TAUM2]
-            bins[BIN_Q_MEAS, leg, b, 0] += qm1
-            bins[BIN_Q_MEAS, leg, b, 1] += qm2
-            bins[BIN_Q_REF, leg, b, 0] += qr_h
-            bins[BIN_Q_REF, leg, b, 1] += qr_k
-            bins[BIN_TAU_ACT, leg, b, 0] += act1
-            bins[BIN_TAU_ACT, leg, b, 1] += act2
+            bins[leg, b, 0] += st[TAUM1]
+            bins[leg, b, 1] += st[TAUM2]
             act_sq[leg, 0] += act1 * act1
             act_sq[leg, 1] += act2 * act2
             if do_record:

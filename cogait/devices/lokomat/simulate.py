@@ -170,7 +170,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     z_hist = np.full((strides, 4), np.nan)
     act_rms = np.empty((strides, 2))
     est_rms = np.empty((strides, 2))
-    bins = np.empty((K.N_BIN_QUANTITIES, 2, n_bins, 2))
+    bins = np.empty((2, n_bins, 2))
     counts = np.empty((2, n_bins))
     act_sq = np.empty((2, 2))
     adapt_time = 0.0
@@ -192,8 +192,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         k0 += n
         act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
         t_adapt = time.perf_counter()
-        means = bins / counts[None, :, :, None]
-        measured = means[K.BIN_TAU_MEAS].mean(axis=0)  # both legs share the parameters
+        measured = (bins / counts[:, :, None]).mean(axis=0)  # both legs share the parameters
         duration = n * dt
         times = (np.arange(n_bins) + 0.5) * (duration / n_bins)
         reference_torque = model_torque(times, params, gait, model)
