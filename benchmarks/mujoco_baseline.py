@@ -17,8 +17,10 @@ import numpy as np
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
 from cogait.devices.lokomat import kernel as K
+from cogait.devices.lokomat.phase_tables import interpolate
 from cogait.models.drive import KM, LEAD, drive_torque_gain, joint_friction_torque, transmission_gain
 from cogait.models.two_link import inverse_dynamics
+from cogait.patient.virtual_patient import patient_phase
 
 
 def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
@@ -45,6 +47,11 @@ def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
 </mujoco>"""
 
 
+def _lerp(table, u):
+    i, w = interpolate(table, u)
+    return table[i] + w * (table[i + 1] - table[i])
+
+
 class MujocoStrideRunner:
     """A drop-in for ``kernel.run_stride`` that steps MuJoCo from Python, one sample at a time."""
 
@@ -60,13 +67,14 @@ class MujocoStrideRunner:
             self._data.qpos[:] = state[:, [K.Q1, K.Q2]].ravel()
             self._data.qvel[:] = state[:, [K.QD1, K.QD2]].ravel()
 
-    def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, ref_table, patient_table, legs_true,
-                 leg_model, drives, joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma,
-                 noise_table, rng_state, state, bins, counts, act_sq, record, record_every, k0):
+    def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives,
+                 joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state,
+                 state, bins, counts, act_sq, record, record_every, k0):
         self._ensure_model(legs_true, dt, state)
         model, data = self._model, self._data
         n_bins = counts.shape[1]
         rate = 1.0 / (n * dt)
+        ratio = n * dt / patient[11]
         inv_blend = 1.0 / (blend_n * dt)
         alpha = ctrl[K.VEL_ALPHA]
         position_mode = ctrl[K.MODE] == K.MODE_POSITION
@@ -89,8 +97,10 @@ class MujocoStrideRunner:
                 st = state[leg]
                 u = (s + 0.5 * leg) % 1.0
                 b = min(int(u * n_bins), n_bins - 1)
-                rt = ref_table[k, leg]
-                pt = patient_table[k, leg]
+                rt = _lerp(table, u)
+                v, dv = patient_phase(u, ratio, patient[10])
+                pv = _lerp(table, v % 1.0)
+                pt = (pv[0], pv[1] * dv, pv[3], pv[4] * dv)
                 q_ref, qd_ref, qdd_ref, q_des, qd_des = [], [], [], [], []
                 for j in range(2):
                     a = ref_old[3 * j] + (ref_new[3 * j] - ref_old[3 * j]) * blend

@@ -80,3 +80,10 @@ def check_choice(field: str, value: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise ConfigError(field, value, "one of " + ", ".join(choices))
     return value
+
+
+def check_integer(field: str, value, low: int, high: int, unit: str = "") -> int:
+    """Return ``value`` when it is an integer (not a bool) inside [low, high]."""
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(field, value, f"an integer in [{low}, {high}]", unit)
+    return value

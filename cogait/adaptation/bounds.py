@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,10 +34,16 @@ class ParameterBounds:
                                       f"low <= high within [{lo_lim:g}, {hi_lim:g}]")
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) as (6,) arrays in PARAM_NAMES order, d in radians."""
+        """(lower, upper) as read-only (6,) arrays in PARAM_NAMES order, d in radians."""
+        return self._arrays
+
+    @cached_property
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
         rows = [self.hip_a, self.hip_c, self.hip_d_deg, self.knee_a, self.knee_c, self.knee_d_deg]
         lower = np.array([r[0] for r in rows], dtype=np.float64)
         upper = np.array([r[1] for r in rows], dtype=np.float64)
         lower[[2, 5]] *= RAD_PER_DEG
         upper[[2, 5]] *= RAD_PER_DEG
+        lower.setflags(write=False)
+        upper.setflags(write=False)
         return lower, upper

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cogait.errors import check_range
+from cogait.errors import check_choice, check_integer, check_range
 
 
 @dataclass(frozen=True)
@@ -36,18 +36,18 @@ class DoubleMovingAverage:
     forgetting: float = 0.9
 
     def __post_init__(self):
-        check_range("window", self.window, 1, 50, "strides")
+        check_integer("window", self.window, 1, 50, "strides")
         check_range("forgetting", self.forgetting, 0.0, 1.0)
 
     def init_state(self, shape: tuple[int, ...]) -> dict:
         """Empty state: ring buffer of the last 2N profiles and the two recursive sums."""
-        n = int(self.window)
+        n = self.window
         return {"buffer": np.zeros((2 * n, *shape)), "seen": 0, "recent": np.zeros(shape),
                 "old": np.zeros(shape)}
 
     def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
         """(tau_hat, new_state) for one stride; zero until 2N strides have been seen."""
-        n = int(self.window)
+        n = self.window
         lam = self.forgetting
         lam_n = lam**n
         buf = state["buffer"]
@@ -75,8 +75,8 @@ class PassiveBaseline:
     compensate_reference: bool = True
 
     def __post_init__(self):
-        check_range("baseline_strides", self.baseline_strides, 1, 10_000, "strides")
-        check_range("skip_strides", self.skip_strides, 0, self.baseline_strides - 1, "strides")
+        check_integer("baseline_strides", self.baseline_strides, 1, 10_000, "strides")
+        check_integer("skip_strides", self.skip_strides, 0, self.baseline_strides - 1, "strides")
 
     def init_state(self, shape: tuple[int, ...]) -> dict:
         """Empty state: running sums of the passive phase."""
@@ -117,8 +117,6 @@ ESTIMATORS = ("double_moving_average", "passive_baseline", "compensated_baseline
 
 def make_estimator(name: str, baseline_strides: int = 30):
     """An estimator by name; ``compensated_baseline`` is the passive baseline that follows the reference."""
-    from cogait.errors import check_choice
-
     check_choice("estimator", name, ESTIMATORS)
     if name == "double_moving_average":
         return DoubleMovingAverage()

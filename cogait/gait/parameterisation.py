@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from cogait.errors import ConfigError, check_range
+from cogait.errors import ConfigError, check_finite, check_range
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.units import DEG_PER_RAD, RAD_PER_DEG
 
@@ -62,7 +62,7 @@ class TrajectoryParams:
             key = sorted(unknown)[0]
             raise ConfigError(f"parameter '{key}'", key, "one of " + ", ".join(PARAM_NAMES))
         p = dict.fromkeys(PARAM_NAMES, 0.0) | {"a1": 1.0, "c1": 1.0, "a2": 1.0, "c2": 1.0}
-        p.update(values)
+        p.update({key: check_finite(key, value) for key, value in values.items()})
         return cls(p["a1"], p["c1"], p["d1"] * RAD_PER_DEG, p["a2"], p["c2"], p["d2"] * RAD_PER_DEG)
 
     def pack(self) -> np.ndarray:

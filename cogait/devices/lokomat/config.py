@@ -18,7 +18,7 @@ from cogait.adaptation.base import AdaptationSettings
 from cogait.body.segments import LegSegments, Segment
 from cogait.control.impedance import ImpedanceGains
 from cogait.control.pd import PositionGains
-from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
+from cogait.errors import ConfigError, check_choice, check_integer, check_nonnegative, check_range
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.models.drive import BallScrewLinkage, DcMotor, JointFriction, LinearDrive
 from cogait.patient.treadmill import TreadmillContact
@@ -98,14 +98,14 @@ class LokomatConfig:
         check_choice("algorithm", self.algorithm, ALGORITHMS)
         check_choice("estimator", self.estimator, ESTIMATORS)
         check_choice("model_rule", self.model_rule, MODEL_RULES)
-        _check_int("strides", self.strides, 1, 100_000)
+        check_integer("strides", self.strides, 1, 100_000)
         check_range("stride_period_s", self.stride_period_s, 0.5, 10.0, "s")
         check_range("sample_time_s", self.sample_time_s, 1e-5, 0.01, "s")
-        _check_int("substeps", self.substeps, 1, 100)
-        _check_int("baseline_strides", self.baseline_strides, 1, 10_000)
-        _check_int("seed", self.seed, 0, 2**63 - 1)
-        _check_int("phase_bins", self.phase_bins, 8, 1000)
-        _check_int("record_every", self.record_every, 1, 100_000)
+        check_integer("substeps", self.substeps, 1, 100)
+        check_integer("baseline_strides", self.baseline_strides, 1, 10_000)
+        check_integer("seed", self.seed, 0, 2**63 - 1)
+        check_integer("phase_bins", self.phase_bins, 8, 1000)
+        check_integer("record_every", self.record_every, 1, 100_000)
         check_range("blend_fraction", self.blend_fraction, 0.0, 0.5, low_open=True)
         if self.stride_period_s / self.sample_time_s < 4 * self.phase_bins:
             raise ConfigError("phase_bins", self.phase_bins, "at most a quarter of the samples per stride")
@@ -144,7 +144,3 @@ def seed_adaptation(algorithm: str) -> AdaptationSettings:
                               iterations=10, step_scale=0.5, step_decay=0.8)
 
 
-def _check_int(field_name: str, value, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ConfigError(field_name, value, f"an integer in [{low}, {high}]")
-    return value

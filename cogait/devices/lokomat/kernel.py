@@ -11,7 +11,8 @@ angle's sine and cosine are carried in the state and rotated by each step's smal
 
 Time on the grid is t_k = k dt from the right heel strike; the right leg's phase is u = k / n and the
 left leg's u + 0.5 (mod 1). Outputs are per-phase-bin sums of the measured drive torque in each leg's
-own phase (for estimation and adaptation), the sum of squared true active torque (for metrics) and a decimated time-major record.
+own phase (for estimation and adaptation), the sum of squared true active torque (for metrics) and a
+decimated time-major record.
 """
 
 from __future__ import annotations

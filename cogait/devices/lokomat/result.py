@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -78,9 +79,20 @@ class LokomatResult:
         return trial_figures(self, Path(out_dir), prefix)
 
 
+def _strict(value):
+    """NaN and infinities become null (strict JSON); containers are walked."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
+    return value
+
+
 def write_json_atomic(path: str | os.PathLike, payload: dict) -> None:
-    """Serialise first, then write to a temporary file beside ``path`` and rename it into place."""
-    text = json.dumps(payload, indent=2, allow_nan=True)
+    """Serialise first (NaN as null), then write a temporary file beside ``path`` and rename it into place."""
+    text = json.dumps(_strict(payload), indent=2, allow_nan=False)
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
