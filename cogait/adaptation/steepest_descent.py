@@ -26,7 +26,7 @@ def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay,
     evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, dynamic, r, jac)
     eta = np.empty(6)
     for i in range(6):
-        curvature = 2.0 * np.dot(jac[:, i], jac[:, i])
+        curvature = 2.0 * np.sum(jac[:, i] ** 2)
         eta[i] = step_scale / curvature if curvature > 1e-300 else 0.0
     for _ in range(iterations):
         grad = 2.0 * (jac.T @ r)  # dJ/dp

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from cogait.devices.lokomat.figures import trial_figures  # noqa: E402
 
+Y_LIMITS = (-110.0, 60.0)
 LABELS = {"hip_error_change": "hip error", "knee_error_change": "knee error",
           "hip_torque_change": "hip torque", "knee_torque_change": "knee torque"}
 
@@ -35,19 +36,25 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
         for i, (name, block) in enumerate(blocks.items()):
             means = [100 * block[alg][c]["mean"] for c in COLUMNS]
             sds = [100 * block[alg][c]["sd"] for c in COLUMNS]
-            ax.bar(x + (i - 1) * width, means, width, yerr=sds, capsize=3, label=name)
+            ax.bar(x + (i - 1) * width, np.clip(means, *Y_LIMITS), width, yerr=sds, capsize=3, label=name)
+            for xi, mean in zip(x + (i - 1) * width, means, strict=True):
+                if mean > Y_LIMITS[1]:  # off the scale: say by how much
+                    ax.text(xi, Y_LIMITS[1] * 0.95, f"{mean:+.0f}%", ha="center", va="top", rotation=90,
+                            fontsize=8, color="white")
         seed_means = [100 * SEED_TABLE1[alg][c][0] for c in COLUMNS]
         seed_sds = [100 * SEED_TABLE1[alg][c][1] for c in COLUMNS]
         ax.bar(x + width, seed_means, width, yerr=seed_sds, capsize=3, label="Jezernik 2004, Table I",
                color="0.6")
         ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_ylim(Y_LIMITS[0], Y_LIMITS[1])
         ax.set_xticks(x, [LABELS[c] for c in COLUMNS], rotation=20)
         ax.set_title(f"{alg} dynamics" if alg != "impedance" else "impedance control")
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("relative change [%] (mean ± SD)")
-    axes[0].legend(fontsize=8, loc="lower left")
-    fig.suptitle("Table I: relative change of trajectory error and interaction torque")
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9)
+    fig.suptitle("Table I: relative change of trajectory error and interaction torque (negative is better)")
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     path = out_dir / "table1.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
