@@ -4,6 +4,10 @@ In stance (leg phase u < stance_fraction) the belt carries part of the body weig
 does not: a half-sine vertical force F_z peaking at (1 - unloading) * m g * peak_share, and a belt
 drag F_x = -mu F_z pulling the foot backward. The force acts at the ankle; its joint torque is
 J(q)^T F, and tau_TM of eq. (1a) is its negative (the torque the leg exerts on the treadmill).
+
+The virtual patient has no extensor tone of its own, so the orthosis carries the whole load: the
+default unloading is 80 % (the seed unloaded its SCI patients by 50-90 %); with the impedance
+controller's default stiffness a limp leg under 50 % of body weight collapses.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ class TreadmillContact:
     """Stance-phase ground force on the ankle; off unless ``enabled``."""
 
     enabled: bool = False
-    body_weight_unloading: float = 0.5
+    body_weight_unloading: float = 0.8
     stance_fraction: float = 0.6
     peak_share_of_weight: float = 1.0
     belt_friction: float = 0.1

@@ -52,7 +52,7 @@ N_STATE = 16
 N_RECORD_COLUMNS = 17
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives, joint_fric,
                ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state, state, bins,
                counts, act_sq, record, record_every, k0):

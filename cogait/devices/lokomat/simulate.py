@@ -23,6 +23,7 @@ from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.phase_tables import phase_table
 from cogait.devices.lokomat.result import LokomatResult
+from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.metrics import relative_error_change
 from cogait.gait.nominal import NominalGait
@@ -188,6 +189,10 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
                              gait_table, legs_true, model, drives, joint_fric, ctrl, patient_array,
                              active, treadmill, sigma, noise_table, rng_state, state, bins, counts, act_sq,
                              record[rows_total:], config.record_every, k0)
+        if not np.all(np.isfinite(state[:, :4])):
+            raise ModelError(f"stride {stride}: the simulated leg diverged (joint angles or velocities are no "
+                             "longer finite); lower the treadmill load (raise body_weight_unloading) or stiffen "
+                             "the controller")
         rows_total += rows
         k0 += n
         act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
