@@ -16,12 +16,12 @@ import numpy as np
 from cogait.adaptation.bounds import ParameterBounds
 from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
-from cogait.errors import check_choice, check_range
+from cogait.errors import check_choice, check_integer, check_range
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
-TORQUE_MODELS = ("full", "quasi_static")
+TORQUE_MODELS = ("full", "quasi_static", "quasi_static_per_joint")
 ACCELERATION_MODELS = ("open_loop", "closed_loop")
 
 
@@ -38,6 +38,9 @@ class AdaptationSettings:
     quasi-static Jacobian dG/dq is symmetric positive definite over the gait's range, so a patient's
     spring-like push always moves the reference toward what the patient wants; the inertial part of
     the full model reverses that for the knee's faster harmonics (Mw^2 > dG/dq).
+    "quasi_static_per_joint" also drops the gravity coupling between the joints: each joint's torque
+    change comes from its own parameters only, so a joint held at the therapist's bound does not push
+    the other joint to make up for it.
     ``acceleration_model`` (direct law): the seed's open-loop reading of eq. (11), dq_ddot = M^-1 tau_hat,
     or the acceleration that tau_hat causes in the position-controlled orthosis ("closed_loop").
     ``offset_extent_w`` is the w of the direct law's offset (eq. 6) part; None means ``extent_w``.
@@ -60,6 +63,11 @@ class AdaptationSettings:
         """1.0 for the full inverse dynamics, 0.0 for its quasi-static part."""
         return 1.0 if self.torque_model == "full" else 0.0
 
+    @property
+    def model_options(self) -> np.ndarray:
+        """[dynamic, coupled] as the residual kernels take them."""
+        return np.array([self.dynamic, 0.0 if self.torque_model == "quasi_static_per_joint" else 1.0])
+
     def __post_init__(self):
         check_choice("torque_model", self.torque_model, TORQUE_MODELS)
         check_choice("acceleration_model", self.acceleration_model, ACCELERATION_MODELS)
@@ -67,7 +75,7 @@ class AdaptationSettings:
             check_range("offset_extent_w", self.offset_extent_w, 0.0, 10.0)
         check_range("extent_w", self.extent_w, 0.0, 10.0)
         check_choice("optimiser", self.optimiser, OPTIMISERS)
-        check_range("iterations", self.iterations, 1, 1000)
+        check_integer("iterations", self.iterations, 1, 1000)
         check_range("step_scale", self.step_scale, 0.0, 10.0, low_open=True)
         check_range("step_decay", self.step_decay, 0.0, 1.0, low_open=True)
         w1, w2 = self.period_weights
@@ -100,10 +108,10 @@ def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, 
     if settings.optimiser == "steepest_descent":
         return steepest_descent(algorithm, p0, lower, upper, settings.iterations, settings.step_scale,
                                 settings.step_decay, data.times_s, target, base, scale, gait.pack(),
-                                gait.stride_period_s, model, settings.dynamic)
+                                gait.stride_period_s, model, settings.model_options)
     return levenberg_marquardt(algorithm, p0, lower, upper, settings.iterations, settings.damping0,
                                data.times_s, target, base, scale, gait.pack(), gait.stride_period_s, model,
-                               settings.dynamic)
+                               settings.model_options)
 
 
 def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
-from cogait.adaptation.inverse_dynamics import model_torque
+from cogait.adaptation.inverse_dynamics import fitted_torque_change, model_torque
 from cogait.adaptation.residuals import DIRECT
 from cogait.gait.nominal import NominalGait
 from cogait.models.reference_torque import reference_profile
@@ -102,7 +102,7 @@ class DirectDynamicsLaw:
         p = fit(DIRECT, data, target, base, scale, self.settings, self.gait, self.model)
         _, qdd_new = reference_accelerations(data.times_s, p, self.gait)
         z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
-        achieved = model_torque(data.times_s, p, self.gait, self.model, dynamic) - torque_base
+        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, settings)
         z_tau = z_factor(torque_target, achieved)
         diagnostics = {"z1": float(z_tau[0]), "z2": float(z_tau[1]), "z3": float(z_acc[0]),
                        "z4": float(z_acc[1])}

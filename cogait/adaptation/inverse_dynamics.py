@@ -18,16 +18,31 @@ import numpy as np
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
 from cogait.adaptation.residuals import INVERSE
 from cogait.gait.nominal import NominalGait
-from cogait.models.reference_torque import torque_profile
+from cogait.models.reference_torque import joint_torque_profile, torque_profile
 
 
 def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.ndarray,
-                 dynamic: float = 1.0) -> np.ndarray:
-    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3)."""
+                 dynamic: float = 1.0, hold: np.ndarray | None = None) -> np.ndarray:
+    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3).
+
+    With ``hold``, each joint's torque sees only its own parameters from p (the other joint's come from
+    ``hold``), as the per-joint torque model of :class:`AdaptationSettings` fits it.
+    """
     m = times.shape[0]
     tau = np.empty((m, 2))
-    torque_profile(times, p, gait.pack(), gait.stride_period_s, model, dynamic, tau, np.empty((m, 2, 6)))
+    jac = np.empty((m, 2, 6))
+    if hold is None:
+        torque_profile(times, p, gait.pack(), gait.stride_period_s, model, dynamic, tau, jac)
+    else:
+        joint_torque_profile(times, p, hold, gait.pack(), gait.stride_period_s, model, dynamic, tau, jac)
     return tau
+
+
+def fitted_torque_change(times, p_new, p_old, gait, model, settings: AdaptationSettings) -> np.ndarray:
+    """The torque change the fit's own model attributes to p_old -> p_new (for the Z factors)."""
+    hold = p_old if settings.model_options[1] == 0.0 else None
+    dynamic = settings.dynamic
+    return model_torque(times, p_new, gait, model, dynamic, hold) - model_torque(times, p_old, gait, model, dynamic)
 
 
 @dataclass(frozen=True)
@@ -44,6 +59,6 @@ class InverseDynamicsLaw:
         base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
         target = self.settings.extent_w * data.tau_hat
         p = fit(INVERSE, data, target, base, np.ones(2), self.settings, self.gait, self.model)
-        achieved = model_torque(data.times_s, p, self.gait, self.model, dynamic) - base
+        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, self.settings)
         z = z_factor(target, achieved)
         return couple(p, self.settings), {"z1": float(z[0]), "z2": float(z[1])}

@@ -16,7 +16,7 @@ from cogait.adaptation.residuals import evaluate, n_rows
 
 @numba.njit(cache=True, nogil=True)
 def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times, target, base, scale,
-                        coeffs, period, model, dynamic):
+                        coeffs, period, model, options):
     """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,)."""
     rows = n_rows(algorithm, times.shape[0])
     r = np.empty(rows)
@@ -24,7 +24,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
     r_try = np.empty(rows)
     jac_try = np.empty((rows, 6))
     p = p0.copy()
-    evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, dynamic, r, jac)
+    evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, options, p0, r, jac)
     cost = np.dot(r, r)
     lam = damping0
     for _ in range(iterations):
@@ -35,7 +35,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             lhs[i, i] += lam * a[i, i] + 1e-12
         delta = np.linalg.solve(lhs, -g)
         p_try = np.minimum(np.maximum(p + delta, lower), upper)
-        evaluate(algorithm, p_try, times, target, base, scale, coeffs, period, model, dynamic, r_try, jac_try)
+        evaluate(algorithm, p_try, times, target, base, scale, coeffs, period, model, options, p0, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
         if cost_try < cost:
             converged = cost - cost_try <= 1e-12 * cost

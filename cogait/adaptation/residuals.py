@@ -10,8 +10,10 @@ Rows are ordered sample-major (row 2k + j is sample k, joint j).
   block is divided by a scale so the cost is dimensionless.
 - IMPEDANCE (eq. 19-20): r = q(p) - q_REF,NEW.
 
-``dynamic`` (1.0 or 0.0) chooses the whole inverse dynamics or its quasi-static part for the torque
-rows. ``target`` holds the fixed part of each residual and ``base`` the profile at p_old (see the laws).
+``options`` = [dynamic, coupled]: dynamic 1.0 keeps the whole inverse dynamics in the torque rows,
+0.0 its quasi-static part; coupled 0.0 lets each joint's torque row see only its own parameters
+change (the other joint held at ``hold``, the current parameters). ``target`` holds the fixed part
+of each residual and ``base`` the profile at p_old (see the laws).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.models.reference_torque import reference_profile, torque_profile
+from cogait.models.reference_torque import joint_torque_profile, reference_profile, torque_profile
 
 INVERSE = 0
 DIRECT = 1
@@ -33,7 +35,7 @@ def n_rows(algorithm, m):
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, dynamic, r, jac):
+def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, options, hold, r, jac):
     """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``."""
     m = times.shape[0]
     jac[:, :] = 0.0
@@ -50,7 +52,10 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, dy
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
-    torque_profile(times, p, coeffs, period, model, dynamic, tau, tau_jac)
+    if options[1] != 0.0:
+        torque_profile(times, p, coeffs, period, model, options[0], tau, tau_jac)
+    else:
+        joint_torque_profile(times, p, hold, coeffs, period, model, options[0], tau, tau_jac)
     if algorithm == INVERSE:
         for k in range(m):
             for j in range(2):

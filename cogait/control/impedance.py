@@ -18,19 +18,24 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from cogait.errors import check_nonnegative, check_positive
+from cogait.errors import check_nonnegative, check_positive, check_range
 
 
 @dataclass(frozen=True)
 class ImpedanceGains:
-    """Outer impedance K [N m/rad], D [N m s/rad] per joint, inner PI force loop gains."""
+    """Outer impedance K [N m/rad], D [N m s/rad] per joint, inner PI force loop gains.
+
+    The force loop acts on the previous sample's measured torque and the drive answers the current at
+    once, so its error obeys z^2 + (kp - 1 + ki dt) z - kp = 0: kp must stay below 1. The defaults
+    (kp = 0.3, ki = 20/s) put the poles at about 0.985 and -0.30.
+    """
 
     hip_stiffness_nm_per_rad: float = 400.0
     hip_damping_nm_s_per_rad: float = 20.0
     knee_stiffness_nm_per_rad: float = 250.0
     knee_damping_nm_s_per_rad: float = 10.0
-    force_kp: float = 1.0
-    force_ki_per_s: float = 40.0
+    force_kp: float = 0.3
+    force_ki_per_s: float = 20.0
     model_feedforward: bool = True
 
     def __post_init__(self):
@@ -38,7 +43,7 @@ class ImpedanceGains:
         check_positive("knee_stiffness_nm_per_rad", self.knee_stiffness_nm_per_rad, "N m/rad")
         check_nonnegative("hip_damping_nm_s_per_rad", self.hip_damping_nm_s_per_rad, "N m s/rad")
         check_nonnegative("knee_damping_nm_s_per_rad", self.knee_damping_nm_s_per_rad, "N m s/rad")
-        check_nonnegative("force_kp", self.force_kp)
+        check_range("force_kp", self.force_kp, 0.0, 0.9)
         check_nonnegative("force_ki_per_s", self.force_ki_per_s, "1/s")
 
     def stiffness(self) -> np.ndarray:

@@ -10,6 +10,7 @@ of eq. (20) and the model-based torque baselines.
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 from cogait.gait.parameterisation import reference_with_jacobian
 from cogait.models.two_link import inverse_dynamics, inverse_dynamics_partials, mass_matrix_entries
@@ -34,6 +35,29 @@ def reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac):
             q_jac[k, j, 3 * j + 2] = 1.0
             qdd_jac[k, j, 3 * j] = r[7]
             qdd_jac[k, j, 3 * j + 1] = r[8]
+
+
+@numba.njit(cache=True, nogil=True)
+def joint_torque_profile(times, p, hold, coeffs, period, model, dynamic, tau, tau_jac):
+    """Like :func:`torque_profile`, but each joint's torque sees only its own parameters change.
+
+    Joint i's torque is evaluated with joint i's reference from ``p`` and the other joint's from
+    ``hold``; its Jacobian has joint i's three columns only. A fit on it cannot move one joint to make
+    up for a torque the other joint's bound leaves unmet.
+    """
+    m = times.shape[0]
+    mixed = np.empty(6)
+    tau_tmp = np.empty((m, 2))
+    jac_tmp = np.empty((m, 2, 6))
+    tau_jac[:, :, :] = 0.0
+    for j in range(2):
+        for i in range(6):
+            mixed[i] = p[i] if i // 3 == j else hold[i]
+        torque_profile(times, mixed, coeffs, period, model, dynamic, tau_tmp, jac_tmp)
+        for k in range(m):
+            tau[k, j] = tau_tmp[k, j]
+            for c in range(3 * j, 3 * j + 3):
+                tau_jac[k, j, c] = jac_tmp[k, j, c]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -118,15 +118,15 @@ class LokomatConfig:
 def default_adaptation(algorithm: str) -> AdaptationSettings:
     """cogait's defaults: Levenberg-Marquardt, and per law the models and extent w that converge.
 
-    inverse: quasi-static torque model, w = 0.15; direct: closed-loop acceleration model, w = 3 for
-    a and c, quasi-static offsets with w = 0.15; impedance: w = 0.6. (Each w keeps the stride-to-stride
-    loop gain w K_patient / K_model well inside (0, 2) for patient stiffnesses up to about twice the
-    default.)
+    inverse: per-joint quasi-static torque model, w = 0.15; direct: closed-loop acceleration model,
+    w = 3 for a and c, per-joint quasi-static offsets with w = 0.15; impedance: w = 0.6. (Each w
+    keeps the stride-to-stride loop gain w K_patient / K_model well inside (0, 2) for patient
+    stiffnesses up to about twice the default.)
     """
     if algorithm == "inverse":
-        return AdaptationSettings(extent_w=0.15, torque_model="quasi_static")
+        return AdaptationSettings(extent_w=0.15, torque_model="quasi_static_per_joint")
     if algorithm == "direct":
-        return AdaptationSettings(extent_w=3.0, offset_extent_w=0.15, torque_model="quasi_static",
+        return AdaptationSettings(extent_w=3.0, offset_extent_w=0.15, torque_model="quasi_static_per_joint",
                                   acceleration_model="closed_loop")
     return AdaptationSettings(extent_w=0.6)
 

@@ -216,10 +216,13 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     final = TrajectoryParams.from_array(params)
     error_change = relative_error_change(nominal, final, desired, gait)
     onset = patient.onset_stride
-    first = act_rms[onset] if onset < strides else np.full(2, np.nan)
-    last = np.sqrt(np.mean(act_rms[max(onset, strides - 10):] ** 2, axis=0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        torque_change = np.where(first > 0, (last - first) / first, np.nan)
+    if onset < strides:
+        first = act_rms[onset]
+        last = np.sqrt(np.mean(act_rms[max(onset, strides - 10):] ** 2, axis=0))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            torque_change = np.where(first > 0, (last - first) / first, np.nan)
+    else:  # the patient never acted
+        torque_change = np.full(2, np.nan)
     simulated = k0 * dt
     metrics = {
         "algorithm": config.algorithm,

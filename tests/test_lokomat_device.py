@@ -1,0 +1,335 @@
+"""The bilateral Lokomat closed loop (cogait.devices.lokomat): kernel, sensors, protocol, adaptation."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cogait.adaptation.bounds import ParameterBounds
+from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
+from cogait.devices.lokomat.phase_tables import TABLE_SIZE, interpolate, phase_table
+from cogait.devices.lokomat.simulate import simulate
+from cogait.gait.nominal import NominalGait, fourier_series
+from cogait.gait.parameterisation import TrajectoryParams
+from cogait.models import noise
+from cogait.models.noise import standard_normal
+from cogait.patient.virtual_patient import VirtualPatient
+from cogait.units import RAD_PER_DEG
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+ADAPTING = ("inverse", "direct", "impedance")
+COLUMNS = ("hip_error_change", "knee_error_change", "hip_torque_change", "knee_torque_change")
+NO_NOISE = SensorNoise(angle_sd_deg=0.0, force_sd_n=0.0)
+HIP = [0, 2]  # right and left hip columns of the (T, 4) record arrays
+
+
+#: The desired gait of the seed's Fig. 5 example.
+FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)
+
+
+def _fig5_config(algorithm: str, **kwargs) -> LokomatConfig:
+    return LokomatConfig(algorithm=algorithm, patient=VirtualPatient(desired=FIG5), **kwargs)
+
+
+def _short_config(algorithm: str, desired: TrajectoryParams, strides: int = 12, onset: int = 4,
+                  **kwargs) -> LokomatConfig:
+    """A short trial: passive for ``onset`` strides (the baseline), then the patient acts and adaptation runs."""
+    return LokomatConfig(algorithm=algorithm, strides=strides, baseline_strides=onset,
+                         patient=VirtualPatient(desired=desired, onset_stride=onset), **kwargs)
+
+
+# --- the MuJoCo Python-loop runner: a second implementation of the 1-kHz stride kernel -------------------------
+
+def _mujoco_runner_class():
+    pytest.importorskip("mujoco")
+    if str(BENCHMARKS) not in sys.path:
+        sys.path.insert(0, str(BENCHMARKS))
+    from mujoco_baseline import MujocoStrideRunner
+
+    return MujocoStrideRunner
+
+
+@pytest.mark.parametrize("algorithm", ["impedance", "inverse"])
+def test_kernel_matches_mujoco_python_loop(algorithm, run_trial):
+    """Without sensor noise the numba kernel and the MuJoCo loop (a drop-in stride runner) give the same trial."""
+    config = _short_config(algorithm, FIG5, noise=NO_NOISE)
+    kernel = run_trial(config)
+    mujoco = simulate(config, stride_runner=_mujoco_runner_class()())
+    assert mujoco.record.shape == kernel.record.shape
+    angle_rms_deg = np.degrees(np.sqrt(np.mean((kernel.angle_rad - mujoco.angle_rad) ** 2, axis=0)))
+    assert np.all(angle_rms_deg < 0.01), angle_rms_deg
+    torque_rms = np.sqrt(np.mean((kernel.active_torque_nm - mujoco.active_torque_nm) ** 2, axis=0))
+    assert np.all(torque_rms < 0.05), torque_rms
+    np.testing.assert_allclose(kernel.params, mujoco.params, atol=1e-3)
+    # the adaptation has done something in these strides, so agreeing metrics are informative
+    assert kernel.metrics["hip_error_change"] < -0.3
+    for col in COLUMNS:
+        assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], abs=0.01), col
+
+
+def test_kernel_and_mujoco_loop_noise_agree(run_trial):
+    """With default noise (independent draws: numpy vs the kernel's table) angles differ by ~ sqrt 2 x 0.05 deg RMS
+    and the metrics stay within 0.02."""
+    config = _short_config("impedance", FIG5)
+    kernel = run_trial(config)
+    mujoco = simulate(config, stride_runner=_mujoco_runner_class()())
+    angle_rms_deg = np.degrees(np.sqrt(np.mean((kernel.angle_rad - mujoco.angle_rad) ** 2, axis=0)))
+    expected = np.sqrt(2.0) * config.noise.angle_sd_deg
+    assert np.all((angle_rms_deg > 0.8 * expected) & (angle_rms_deg < 1.6 * expected)), angle_rms_deg
+    for col in COLUMNS:
+        assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], abs=0.02), col
+
+
+# --- integration, reproducibility, noise ------------------------------------------------------------------------
+
+def test_plant_integration_converges_first_order(run_trial):
+    """Semi-implicit Euler substeps converge at first order: the angle error vs 32 substeps halves per doubling."""
+    runs = {n: run_trial(_short_config("none", FIG5, strides=6, onset=3, noise=NO_NOISE, substeps=n))
+            for n in (1, 2, 4, 32)}
+    ref = runs[32].angle_rad
+    err = {n: np.sqrt(np.mean((runs[n].angle_rad - ref) ** 2)) for n in (1, 2, 4)}
+    assert np.degrees(err[1]) < 0.05
+    # exact first order against a finer reference: e(n) ~ C (1/n - 1/32)
+    expected = (1 / 1 - 1 / 32) / (1 / 2 - 1 / 32), (1 / 2 - 1 / 32) / (1 / 4 - 1 / 32)
+    for got, want in zip((err[1] / err[2], err[2] / err[4]), expected, strict=True):
+        assert got == pytest.approx(want, rel=0.25)
+
+
+def test_same_seed_is_bit_identical(run_trial):
+    """The same config and seed give bit-identical records, parameters and metrics (no hidden state)."""
+    config = _fig5_config("impedance", seed=3)
+    a = run_trial(config)
+    b = simulate(config)
+    np.testing.assert_array_equal(a.record, b.record)
+    np.testing.assert_array_equal(a.params, b.params)
+    np.testing.assert_array_equal(a.z_factors, b.z_factors)
+    for key, value in a.metrics.items():
+        if key not in ("wall_s", "real_time_factor", "adaptation_ms_per_stride", "compile_s"):
+            assert b.metrics[key] == value, key
+
+
+def test_other_seed_changes_noise_not_conclusions(run_trial):
+    """Another seed draws other noise (the record differs) but the Table I conclusions stay (metrics within 0.1)."""
+    a = run_trial(_fig5_config("impedance", seed=3))
+    b = run_trial(_fig5_config("impedance", seed=4))
+    assert not np.array_equal(a.record, b.record)
+    for col in COLUMNS:
+        assert a.metrics[col] == pytest.approx(b.metrics[col], abs=0.1), col
+        assert b.metrics[col] < -0.5, col
+
+
+def test_default_sensor_noise_is_nonzero_and_realistic(run_trial):
+    """Default noise is nonzero and shows in the record: noisy minus noise-free angles have RMS ~ 0.05 deg."""
+    default = SensorNoise()
+    assert default.angle_sd_deg > 0.0 and default.force_sd_n > 0.0
+    assert LokomatConfig().noise == default
+    patient = VirtualPatient(onset_stride=3)
+    noisy = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient))
+    clean = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient, noise=NO_NOISE))
+    rms_deg = np.degrees(np.sqrt(np.mean((noisy.angle_rad - clean.angle_rad) ** 2, axis=0)))
+    np.testing.assert_allclose(rms_deg, default.angle_sd_deg, rtol=0.25)
+
+
+def _xorshift_indices(state: int, count: int, size: int) -> list[int]:
+    """xorshift64* table indices, in plain Python integers (a second implementation of the kernel's generator)."""
+    mask = (1 << 64) - 1
+    out = []
+    x = state
+    for _ in range(count):
+        x ^= x >> 12
+        x ^= (x << 25) & mask
+        x ^= x >> 27
+        out.append((((x * 2685821657736338717) & mask) >> 40) & (size - 1))
+    return out
+
+
+def test_noise_draws_follow_xorshift64_star():
+    """standard_normal returns table[xorshift64* index] and advances the state (checked by a Python xorshift64*)."""
+    rng = np.random.default_rng(7)
+    table = noise.normal_table(rng)
+    state = noise.initial_state(rng)
+    start = int(state[0])
+    assert start != 0
+    draws = [standard_normal(table, state) for _ in range(500)]
+    np.testing.assert_array_equal(draws, table[_xorshift_indices(start, 500, table.size)])
+    assert int(state[0]) != start
+
+
+def test_noise_draws_are_standard_normal_and_reproducible():
+    """Many kernel draws have mean ~ 0 and SD ~ 1; the same state gives the same sequence."""
+    rng = np.random.default_rng(11)
+    table = noise.normal_table(rng)
+    state = noise.initial_state(rng)
+    copy = state.copy()
+    x = np.array([standard_normal(table, state) for _ in range(40_000)])
+    assert abs(x.mean()) < 0.03
+    assert x.std() == pytest.approx(1.0, abs=0.03)
+    again = np.array([standard_normal(table, copy) for _ in range(1000)])
+    np.testing.assert_array_equal(again, x[:1000])
+    with pytest.raises(ValueError, match="power of two"):
+        noise.normal_table(rng, 1000)
+
+
+def test_phase_table_matches_fourier_series():
+    """Interpolating the phase table gives phi within 1e-5 rad and its derivatives within 1e-4 of their range."""
+    coeffs = NominalGait().pack()
+    table = phase_table(coeffs)
+    assert table.shape == (TABLE_SIZE + 1, 6)
+    np.testing.assert_allclose(table[-1], table[0], rtol=1e-12, atol=1e-12)  # periodic
+    rng = np.random.default_rng(0)
+    for u in rng.uniform(0.0, 1.0, 400):
+        i, w = interpolate(table, u)
+        assert 0 <= i < TABLE_SIZE and 0.0 <= w <= 1.0
+        value = (1.0 - w) * table[i] + w * table[i + 1]
+        for joint in range(2):
+            f, df, d2f, _ = fourier_series(u, coeffs[joint])
+            got = value[3 * joint: 3 * joint + 3]
+            assert got[0] == pytest.approx(f, abs=1e-5)
+            span = np.ptp(table[:, 3 * joint: 3 * joint + 3], axis=0)
+            np.testing.assert_array_less(np.abs(got[1:] - [df, d2f]), 1e-4 * span[1:])
+
+
+# --- the protocol: passive patient, no adaptation, the sign of eq. (4) ---------------------------------------------
+
+_PASSIVE_WARNINGS = pytest.mark.filterwarnings(  # torque-change metrics of a trial without onset are NaN
+    "ignore:Mean of empty slice:RuntimeWarning", "ignore:invalid value encountered:RuntimeWarning")
+
+
+@_PASSIVE_WARNINGS
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_passive_patient_leaves_parameters_nominal(algorithm, run_trial):
+    """Without noise, a patient who never acts has zero active torque, zero estimates, and nominal parameters."""
+    config = LokomatConfig(algorithm=algorithm, strides=45, noise=NO_NOISE,
+                           patient=VirtualPatient(desired=FIG5, onset_stride=1000))
+    result = run_trial(config)
+    assert np.all(result.active_torque_nm == 0.0)
+    assert np.all(result.active_torque_rms_nm == 0.0)
+    assert result.estimate_rms_nm.max() < 1e-9  # N m: the estimator sees no active torque
+    np.testing.assert_allclose(result.params, np.tile(TrajectoryParams().pack(), (46, 1)), rtol=0, atol=1e-9)
+
+
+@_PASSIVE_WARNINGS
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_passive_patient_noise_only_jitters_parameters(algorithm, run_trial):
+    """With default sensor noise a passive patient's parameters only jitter: 30 adapting strides stay within
+    0.05 of nominal a, c and 1 deg of nominal d."""
+    config = LokomatConfig(algorithm=algorithm, strides=60, patient=VirtualPatient(desired=FIG5, onset_stride=1000))
+    result = run_trial(config)
+    assert np.all(result.active_torque_nm == 0.0)
+    drift = np.abs(result.params - TrajectoryParams().pack())
+    assert drift[:, [0, 1, 3, 4]].max() < 0.05  # a and c
+    assert drift[:, [2, 5]].max() < 1.0 * RAD_PER_DEG  # d
+
+
+def test_no_adaptation_keeps_parameters_and_torque(run_trial):
+    """algorithm 'none' never changes the parameters, fits nothing, and the interaction torque stays."""
+    result = run_trial(_fig5_config("none"))
+    np.testing.assert_array_equal(result.params, np.tile(TrajectoryParams().pack(), (101, 1)))
+    assert np.all(np.isnan(result.z_factors))
+    assert result.metrics["hip_error_change"] == 0.0 and result.metrics["knee_error_change"] == 0.0
+    assert abs(result.metrics["hip_torque_change"]) < 0.02
+    assert abs(result.metrics["knee_torque_change"]) < 0.02
+    assert np.all(result.active_torque_rms_nm[30:] > 1.0)  # the patient does push
+
+
+def test_measured_torque_falls_when_patient_pushes_along(run_trial):
+    """Eq. (4): tau_BS = ... - tau_PAT,ACT, so a patient wanting more hip flexion lowers the measured hip torque by
+    about the mean active torque (position control, no adaptation)."""
+    config = LokomatConfig(algorithm="none", strides=40,
+                           patient=VirtualPatient(desired=TrajectoryParams.from_degrees(d1=5.0)))
+    result = run_trial(config)
+    t = result.time_s
+    passive = (t >= 10.0) & (t < 60.0)  # strides 5-29
+    active = (t >= 62.0) & (t < 80.0)  # strides 31-39
+    measured = result.measured_torque_nm[:, HIP]
+    change = measured[active].mean() - measured[passive].mean()
+    act = result.active_torque_nm[active][:, HIP].mean()
+    assert act > 5.0  # flexion
+    assert change < 0.0
+    assert -change == pytest.approx(act, rel=0.2)
+
+
+def test_impedance_force_loop_is_smooth(run_trial):
+    """In impedance mode without noise the measured drive torque stays off the current limit and smooth."""
+    result = run_trial(LokomatConfig(algorithm="impedance", strides=2, noise=NO_NOISE, record_every=1,
+                                     patient=VirtualPatient(onset_stride=1)))
+    hip = result.measured_torque_nm[:, 0]
+    saturation = 10.0 * 0.06 * 300.0  # I_max k_m K_T(hip) ~ 180 N m
+    assert np.abs(hip).max() < 0.5 * saturation
+    assert np.abs(np.diff(hip)).max() < 10.0  # N m per 1-ms sample
+
+
+# --- adaptation in the closed loop: Table I's claim and the therapist's bounds -----------------------------------
+
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_adaptation_moves_toward_patient_and_torque_falls(algorithm, run_trial):
+    """Seed's central claim (Table I): on the Fig. 5 patient errors fall by > 60 % and interaction torques by > 50 %."""
+    m = run_trial(_fig5_config(algorithm)).metrics
+    assert m["hip_error_change"] < -0.6 and m["knee_error_change"] < -0.6
+    assert m["hip_torque_change"] < -0.5 and m["knee_torque_change"] < -0.5
+
+
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_per_stride_history_invariants(algorithm, run_trial):
+    """Per stride: c1 = c2 (coupled period), parameters fixed before adaptation starts, Z factors in [0, sqrt 2]."""
+    config = _fig5_config(algorithm)
+    result = run_trial(config)
+    params, z = result.params, result.z_factors
+    np.testing.assert_array_equal(params[:, 1], params[:, 4])
+    first = config.baseline_strides - 1  # the fit after this stride is the first
+    np.testing.assert_array_equal(params[: first + 1], np.tile(TrajectoryParams().pack(), (first + 1, 1)))
+    assert np.all(np.isnan(z[:first]))
+    used = z[first:-1, :2] if algorithm != "direct" else z[first:-1]
+    assert np.all(np.isfinite(used))
+    assert np.all((used >= 0.0) & (used <= np.sqrt(2.0) + 1e-12))
+    assert result.metrics["final_params"] == pytest.approx(TrajectoryParams.from_array(params[-1]).to_degrees())
+
+
+def _bounded_config(algorithm: str, bounds: ParameterBounds, desired: TrajectoryParams) -> LokomatConfig:
+    settings = dataclasses.replace(default_adaptation(algorithm), bounds=bounds)
+    return LokomatConfig(algorithm=algorithm, adaptation=settings, patient=VirtualPatient(desired=desired))
+
+
+BOUND_CASES = {
+    "wish_beyond_default_bound": (ParameterBounds(), {"d1": -25.0}, -15.0),
+    "tightened_hip_offset": (ParameterBounds(hip_d_deg=(-2.0, 2.0)), None, -2.0),
+}
+
+
+@pytest.mark.parametrize("case", list(BOUND_CASES))
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_parameters_stay_inside_therapist_bounds(algorithm, case, run_trial):
+    """A patient wanting more than the bounds allow gets every per-stride parameter inside them, d1 at its bound."""
+    bounds, wish, d1_bound_deg = BOUND_CASES[case]
+    desired = FIG5 if wish is None else TrajectoryParams.from_degrees(**wish)
+    result = run_trial(_bounded_config(algorithm, bounds, desired))
+    lower, upper = bounds.arrays()
+    assert np.all(result.params >= lower - 1e-12) and np.all(result.params <= upper + 1e-12)
+    assert result.metrics["final_params"]["d1"] == pytest.approx(d1_bound_deg, abs=0.2)
+    assert result.metrics["hip_error_change"] < 0.0  # still closer than the nominal gait
+
+
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_hip_wish_beyond_bound_leaves_knee_offset(algorithm, run_trial):
+    """A wish only in d1 beyond the hip bound does not drive the knee offset d2 more than 5 deg from the wish (0)."""
+    bounds, wish, _ = BOUND_CASES["wish_beyond_default_bound"]
+    result = run_trial(_bounded_config(algorithm, bounds, TrajectoryParams.from_degrees(**wish)))
+    assert abs(result.metrics["final_params"]["d2"]) < 5.0
+
+
+def test_config_rejects_bad_values():
+    """LokomatConfig and SensorNoise reject out-of-range values with ConfigError naming the field."""
+    from cogait.errors import ConfigError
+
+    for kwargs, field in (({"algorithm": "pid"}, "algorithm"), ({"strides": 0}, "strides"),
+                          ({"substeps": 1.5}, "substeps"), ({"phase_bins": 600}, "phase_bins"),
+                          ({"estimator": "oracle"}, "estimator")):
+        with pytest.raises(ConfigError, match=re.escape(field)):
+            LokomatConfig(**kwargs)
+    with pytest.raises(ConfigError, match="angle_sd_deg"):
+        SensorNoise(angle_sd_deg=-0.1)
