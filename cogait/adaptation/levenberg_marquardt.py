@@ -3,7 +3,7 @@
 cogait's alternative to the seed's steepest descent: each step solves
 (J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free), projects p + delta
 onto the bounds, and keeps it only when the cost falls (lambda shrinks on success, grows on failure).
-It stops early once a step no longer lowers the cost by a relative 1e-12.
+It stops early once a step no longer lowers the cost by a relative 1e-9.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
         evaluate(algorithm, p_try, times, target, base, scale, coeffs, period, model, options, p0, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
         if cost_try < cost:
-            converged = cost - cost_try <= 1e-12 * cost
+            converged = cost - cost_try <= 1e-9 * cost
             p = p_try
             cost = cost_try
             r[:] = r_try

@@ -10,17 +10,16 @@ figures (PNG).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 from pathlib import Path
 
 from cogait.adaptation.base import OPTIMISERS
+from cogait.cli import scenario
 from cogait.cli.parsing import choice, finite_float, int_at_least, patient_type
 from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
-from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
-from cogait.patient.virtual_patient import VirtualPatient
+from cogait.gait.parameterisation import PARAM_NAMES
 
 #: LokomatConfig / AdaptationSettings field -> the option a user typed, for error messages.
 _OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period", "seed": "--seed",
@@ -33,15 +32,23 @@ def _metavar(choices: tuple[str, ...]) -> str:
 
 
 def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
-    """Options shared by ``lokomat simulate`` (and usable by other trial commands)."""
-    p.add_argument("--algorithm", type=choice("--algorithm", ALGORITHMS), default="impedance",
-                   metavar=_metavar(ALGORITHMS), help="adaptation algorithm (default: impedance)")
-    p.add_argument("--patient", type=patient_type, default=TrajectoryParams(), metavar="a1=..,c1=..,d1=..",
+    """Options shared by ``lokomat simulate`` (and usable by other trial commands).
+
+    Options left out keep what the ``--config`` file (or LokomatConfig's defaults) says; ``--set``
+    overrides come last."""
+    p.add_argument("--config", type=Path, default=None, metavar="TOML",
+                   help="scenario file (TOML) with any LokomatConfig fields; see cogait.cli.scenario")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one scenario field, e.g. --set patient.hip_stiffness_nm_per_rad=200 "
+                        "(repeatable; applied last)")
+    p.add_argument("--algorithm", type=choice("--algorithm", ALGORITHMS), default=None,
+                   metavar=_metavar(ALGORITHMS), help=f"adaptation algorithm (default: {LokomatConfig.algorithm})")
+    p.add_argument("--patient", type=patient_type, default=None, metavar="a1=..,c1=..,d1=..",
                    help="the patient's desired gait, comma-separated a1,c1,d1,a2,c2,d2 (d in deg; "
                         "keys left out stay nominal 1, 1, 0)")
-    p.add_argument("--strides", type=int_at_least("--strides", 1), default=strides, metavar="N",
+    p.add_argument("--strides", type=int_at_least("--strides", 1), default=None, metavar="N",
                    help=f"number of strides (default: {strides})")
-    p.add_argument("--seed", type=int_at_least("--seed", 0), default=0, metavar="N",
+    p.add_argument("--seed", type=int_at_least("--seed", 0), default=None, metavar="N",
                    help="random seed: patient's segments and sensor noise (default: 0)")
     p.add_argument("--estimator", type=choice("--estimator", ESTIMATORS), default=None,
                    metavar=_metavar(ESTIMATORS),
@@ -53,7 +60,7 @@ def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
     p.add_argument("--extent", type=finite_float("--extent", nonnegative=True), default=None, metavar="W",
                    help="extent of adaptation w (for direct, of a and c; default per algorithm: "
                         + ", ".join(f"{a} {default_adaptation(a).extent_w:g}" for a in ALGORITHMS[1:]) + ")")
-    p.add_argument("--stride-period", type=finite_float("--stride-period", "s", positive=True), default=2.0,
+    p.add_argument("--stride-period", type=finite_float("--stride-period", "s", positive=True), default=None,
                    metavar="SECONDS", help="nominal stride period in s (default: 2.0)")
 
 
@@ -73,24 +80,30 @@ def register(subparsers) -> None:
     sim.set_defaults(handler=run_simulate)
 
 
+def scenario_mapping(args: argparse.Namespace) -> dict:
+    """The scenario as a mapping: the --config file, then the explicit options, then --set."""
+    data = scenario.read_toml(args.config) if getattr(args, "config", None) is not None else {}
+    for option, key in (("algorithm", "algorithm"), ("strides", "strides"), ("seed", "seed"),
+                        ("stride_period", "stride_period_s"), ("estimator", "estimator")):
+        value = getattr(args, option, None)
+        if value is not None:
+            data[key] = value
+    if getattr(args, "patient", None) is not None:
+        data.setdefault("patient", {})["desired"] = args.patient.to_degrees()
+    for option, key in (("optimiser", "optimiser"), ("extent", "extent_w")):
+        value = getattr(args, option, None)
+        if value is not None:
+            data.setdefault("adaptation", {})[key] = value
+    return scenario.apply_overrides(data, getattr(args, "overrides", []))
+
+
 def build_config(args: argparse.Namespace) -> LokomatConfig:
     """The LokomatConfig the options describe; ConfigError names the option at fault."""
     try:
-        adaptation = None
-        if args.optimiser is not None or args.extent is not None:
-            changes = {}
-            if args.optimiser is not None:
-                changes["optimiser"] = args.optimiser
-            if args.extent is not None:
-                changes["extent_w"] = args.extent
-            adaptation = dataclasses.replace(default_adaptation(args.algorithm), **changes)
-        extra = {"estimator": args.estimator} if args.estimator is not None else {}
-        return LokomatConfig(algorithm=args.algorithm, patient=VirtualPatient(desired=args.patient),
-                             strides=args.strides, stride_period_s=args.stride_period, seed=args.seed,
-                             adaptation=adaptation, **extra)
+        return scenario.lokomat_config(scenario_mapping(args))
     except ConfigError as e:
-        option = _OPTION_OF_FIELD.get(e.field)
-        if option is None:
+        option = _OPTION_OF_FIELD.get(e.field.removeprefix("adaptation."))
+        if option is None or getattr(args, "config", None) is not None or args.overrides:
             raise
         raise ConfigError(option, e.value, e.allowed, e.unit) from None
 

@@ -1,0 +1,184 @@
+"""Scenario files: a trial's configuration as TOML, with ``--set key=value`` overrides.
+
+Every field of :class:`cogait.devices.lokomat.config.LokomatConfig` can be written in a TOML file;
+nested dataclasses are tables, named by their field (``[patient]``, ``[patient.desired]``,
+``[adaptation.bounds]``, ``[noise]`` ...). Units are those in the field names; the one exception is
+the patient's desired gait, written as at the command line: a1..d2 with d in degrees. An
+``[adaptation]`` table starts from the algorithm's default settings and changes only what it names.
+
+    algorithm = "inverse"
+    strides = 100
+    [patient]
+    hip_stiffness_nm_per_rad = 200.0
+    [patient.desired]
+    a1 = 1.05
+    d1 = -4.0
+    [adaptation]
+    extent_w = 0.1
+    [adaptation.bounds]
+    hip_d_deg = [-10.0, 10.0]
+
+``--set patient.desired.d1=-4`` overrides one field (the value is read as a TOML value, or taken as a
+string when it is not one). Unknown keys and values of the wrong type are ConfigErrors naming the
+dotted field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+
+from cogait.devices.lokomat.config import LokomatConfig, default_adaptation
+from cogait.errors import ConfigError
+from cogait.gait.parameterisation import TrajectoryParams
+
+
+def read_toml(path: Path) -> dict:
+    """The TOML file as a dict; unreadable or malformed files are ConfigErrors."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except OSError as e:
+        raise ConfigError("--config", str(path), f"a readable TOML file ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError("--config", str(path), f"valid TOML ({e})") from None
+
+
+def parse_override(text: str) -> tuple[list[str], object]:
+    """``"a.b.c=value"`` -> (["a", "b", "c"], value)."""
+    key, sep, raw = text.partition("=")
+    path = [part.strip() for part in key.split(".")]
+    if not sep or not all(path):
+        raise ConfigError("--set", text, "key=value with a dotted key, e.g. patient.desired.d1=-4")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """A copy of ``data`` with each ``--set`` override written into its nested table."""
+    out = _deep_copy(data)
+    for text in overrides:
+        path, value = parse_override(text)
+        node = out
+        for part in path[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError("--set", text, f"'{part}' is a value, not a table")
+            node = child
+        node[path[-1]] = value
+    return out
+
+
+def _deep_copy(data):
+    return {k: _deep_copy(v) for k, v in data.items()} if isinstance(data, dict) else data
+
+
+def lokomat_config(data: dict) -> LokomatConfig:
+    """A LokomatConfig from a scenario mapping (TOML tables as dicts)."""
+    data = dict(data)
+    adaptation = data.pop("adaptation", None)
+    config = build(LokomatConfig, data, "")
+    if adaptation is not None:
+        if not isinstance(adaptation, dict):
+            raise ConfigError("adaptation", adaptation, "a table")
+        base = config.adaptation or default_adaptation(config.algorithm)
+        settings = build(type(base), adaptation, "adaptation.", base)
+        config = dataclasses.replace(config, adaptation=settings)
+    return config
+
+
+def build(cls, data: dict, prefix: str, base=None):
+    """An instance of the dataclass ``cls`` from ``data``; fields left out keep ``base``'s or the default."""
+    if cls is TrajectoryParams:
+        return _trajectory(data, prefix)
+    if not isinstance(data, dict):
+        raise ConfigError(prefix.rstrip(".") or "scenario", data, "a table")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values = {}
+    for key, value in data.items():
+        if key not in fields:
+            raise ConfigError(f"{prefix}{key}", key, "one of " + ", ".join(fields))
+        current = getattr(base, key) if base is not None else _default(fields[key])
+        values[key] = _convert(hints[key], value, f"{prefix}{key}", current)
+    if base is not None:
+        return dataclasses.replace(base, **values)
+    return cls(**values)
+
+
+def _default(field: dataclasses.Field):
+    if field.default is not dataclasses.MISSING:
+        return field.default
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return None
+
+
+def _trajectory(data, prefix: str) -> TrajectoryParams:
+    if not isinstance(data, dict):
+        raise ConfigError(prefix.rstrip("."), data, "a table of a1, c1, d1, a2, c2, d2 (d in deg)")
+    try:
+        return TrajectoryParams.from_degrees(**{k: _number(v, f"{prefix}{k}") for k, v in data.items()})
+    except ConfigError as e:
+        field = e.field if e.field.startswith(prefix) else f"{prefix}{e.field}"
+        raise ConfigError(field, e.value, e.allowed, e.unit) from None
+
+
+def _number(value, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ConfigError(field, value, "a finite number")
+    return float(value)
+
+
+def _convert(hint, value, field: str, current=None):
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        return _convert(options[0], value, field, current)
+    if dataclasses.is_dataclass(hint):
+        return build(hint, value, field + ".", current if dataclasses.is_dataclass(current) else None)
+    if origin is tuple:
+        if not isinstance(value, list | tuple) or len(value) != len(args):
+            raise ConfigError(field, value, f"an array of {len(args)} values")
+        return tuple(_convert(a, v, f"{field}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(field, value, "true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(field, value, "an integer")
+        return value
+    if hint is float:
+        return _number(value, field)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(field, value, "a string")
+        return value
+    raise ConfigError(field, value, f"a value of type {hint}")
+
+
+def to_mapping(obj) -> dict:
+    """The scenario mapping of a config (the inverse of :func:`lokomat_config`; d in degrees)."""
+    if isinstance(obj, TrajectoryParams):
+        return obj.to_degrees()
+    out = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_mapping(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        else:
+            out[f.name] = value
+    return out
