@@ -126,7 +126,7 @@ def test_trial_config_follows_configuration(configuration):
     assert config.seed == 5
     assert config.patient.desired == TrajectoryParams.from_degrees(**DESIRED_TRAJECTORIES[1])
     settings = config.adaptation_settings()
-    if configuration == "seed_method":
+    if configuration in ("seed_method", "seed_protocol"):
         assert config.estimator == "double_moving_average" and settings.optimiser == "steepest_descent"
         assert settings.iterations == 10 and settings.step_decay == 0.8  # K = 10, q = 0.8 (eqs. 8-9)
     else:

@@ -27,6 +27,9 @@ _OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period"
                     "optimiser": "--optimiser"}
 
 
+PROTOCOLS = ("closed_loop", "open_loop")
+
+
 def _metavar(choices: tuple[str, ...]) -> str:
     return "{" + ",".join(choices) + "}"
 
@@ -74,6 +77,11 @@ def register(subparsers) -> None:
                                        "patient's interaction torque and an adaptation of the reference "
                                        "trajectory after every stride.")
     add_trial_options(sim)
+    sim.add_argument("--protocol", type=choice("--protocol", PROTOCOLS), default="closed_loop",
+                     metavar=_metavar(PROTOCOLS),
+                     help="closed_loop (default): orthosis, controller, sensors and estimator simulated at 1 kHz; "
+                          "open_loop: the seed's protocol for its inverse and direct laws, the true interaction "
+                          "torque fed to the law each stride")
     sim.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the metrics as JSON")
     sim.add_argument("--figures", type=Path, default=None, metavar="DIR",
                      help="write the trial figures (PNG) into DIR")
@@ -154,10 +162,11 @@ def format_summary(metrics: dict) -> str:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Build the config (errors before any work), simulate, print, then write JSON and figures."""
+    from cogait.devices.lokomat.open_loop import simulate_open_loop
     from cogait.devices.lokomat.simulate import simulate
 
     config = build_config(args)
-    result = simulate(config)
+    result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config)
     print(format_summary(result.metrics))
     if args.json is not None:
         result.to_json(args.json)

@@ -88,3 +88,13 @@ def patient_phase(u, ratio, window):
     blend = x * x * (3.0 - 2.0 * x)
     dblend = 6.0 * x * (1.0 - x) / window
     return ratio * u + (1.0 - ratio) * blend, ratio + (1.0 - ratio) * dblend
+
+
+@numba.njit(cache=True, nogil=True)
+def patient_phases(u, ratio, window):
+    """:func:`patient_phase` for an array of leg phases: (v, dv/du) arrays."""
+    v = np.empty_like(u)
+    dv = np.empty_like(u)
+    for i in range(u.shape[0]):
+        v[i], dv[i] = patient_phase(u[i], ratio, window)
+    return v, dv

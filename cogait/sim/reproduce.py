@@ -6,12 +6,14 @@ list its desired trajectories; cogait's ten are below, the Fig. 5 example first,
 +-10 %, period +-5 % and offsets +-5 deg. The impedance algorithm uses the first seven, as the seed
 tested seven.
 
-Two configurations are run closed loop on the same patients (the seed ran its inverse and direct laws
-open loop, on interaction torques alone; SEED-NOTES):
-- ``cogait``: cogait's defaults (compensated passive baseline, Levenberg-Marquardt, the models of
-  :func:`cogait.devices.lokomat.config.default_adaptation`);
-- ``seed_method``: the seed's choices (double moving average, steepest descent, eqs. 7 and 11 as
-  printed).
+Three configurations run on the same patients:
+- ``cogait``: closed loop, cogait's defaults (compensated passive baseline, Levenberg-Marquardt, the
+  models of :func:`cogait.devices.lokomat.config.default_adaptation`);
+- ``seed_method``: closed loop, the seed's choices (double moving average, steepest descent, eqs. 7
+  and 12 as printed);
+- ``seed_protocol``: the seed's own protocol for the inverse and direct laws, open loop on the true
+  interaction torques (:mod:`cogait.devices.lokomat.open_loop`), with the seed's method. (The seed ran
+  only its impedance law closed loop; that row is ``seed_method``'s.)
 Columns are fractions (-0.41 is the seed's -41 %): relative error change at hip and knee and relative
 interaction-torque change at hip and knee, as defined in :mod:`cogait.devices.lokomat.simulate`.
 """
@@ -25,6 +27,7 @@ import numpy as np
 from scipy import stats
 
 from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
+from cogait.devices.lokomat.open_loop import simulate_open_loop
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.parameterisation import TrajectoryParams
@@ -58,13 +61,14 @@ DESIRED_TRAJECTORIES = (
     {"a1": 0.97, "c1": 1.03, "d1": 5.0, "a2": 0.90, "c2": 1.03, "d2": -5.0},
     {"a1": 1.03, "c1": 1.0, "d1": -1.0, "a2": 1.12, "c2": 1.0, "d2": 5.0},
 )
-CONFIGURATIONS = ("cogait", "seed_method")
+CONFIGURATIONS = ("cogait", "seed_method", "seed_protocol")
+OPEN_LOOP_ALGORITHMS = ("inverse", "direct")
 
 
 def trial_config(algorithm: str, desired: dict, configuration: str, seed: int) -> LokomatConfig:
     """The LokomatConfig of one Table I trial."""
     patient = VirtualPatient(desired=TrajectoryParams.from_degrees(**desired))
-    if configuration == "seed_method":
+    if configuration in ("seed_method", "seed_protocol"):
         return LokomatConfig(algorithm=algorithm, estimator="double_moving_average", patient=patient,
                              adaptation=seed_adaptation(algorithm), seed=seed)
     return LokomatConfig(algorithm=algorithm, patient=patient, seed=seed)
@@ -100,7 +104,7 @@ class Table1Report:
     def block(self, configuration: str) -> dict:
         """{algorithm: summary, "wilcoxon_p": min over columns, "wilcoxon_p_by_column": {...}}."""
         rows = self.rows[configuration]
-        out = {alg: summarise(rows[alg]) for alg in ALGORITHMS}
+        out = {alg: summarise(rows[alg]) for alg in ALGORITHMS if rows.get(alg)}
         by_col = wilcoxon_by_column(rows["inverse"], rows["direct"])
         out["wilcoxon_p"] = min(by_col.values())
         out["wilcoxon_p_by_column"] = by_col
@@ -111,6 +115,8 @@ class Table1Report:
         the seed's printed numbers and the protocol."""
         top = self.block("cogait")
         top["seed_method"] = self.block("seed_method")
+        if self.rows.get("seed_protocol"):
+            top["seed_protocol"] = self.block("seed_protocol")
         top["seed_table1"] = {alg: {c: {"mean": m, "sd": s} for c, (m, s) in cols.items()}
                               for alg, cols in SEED_TABLE1.items()}
         top["protocol"] = {"strides": 100, "stride_period_s": 2.0, "onset_stride": 30,
@@ -125,17 +131,21 @@ class Table1Report:
         lines = [" | ".join(f"{h:>14s}" for h in head)]
         lines.append("-" * len(lines[0]))
         blocks = {"cogait": self.block("cogait"), "seed method": self.block("seed_method")}
+        if self.rows.get("seed_protocol"):
+            blocks["seed open loop"] = self.block("seed_protocol")
         for alg in ALGORITHMS:
             for source, block in blocks.items():
+                if alg not in block:
+                    continue
                 cells = [f"{100 * block[alg][c]['mean']:+6.1f}±{100 * block[alg][c]['sd']:4.1f}%"
                          for c in COLUMNS]
                 lines.append(" | ".join(f"{x:>14s}" for x in [alg, source, *cells]))
             cells = [f"{100 * m:+6.1f}±{100 * s:4.1f}%" for m, s in SEED_TABLE1[alg].values()]
             lines.append(" | ".join(f"{x:>14s}" for x in [alg, "seed (paper)", *cells]))
         lines.append("")
-        lines.append(f"Wilcoxon signed-rank, inverse vs direct (smallest p of the 4 columns): "
-                     f"cogait p = {blocks['cogait']['wilcoxon_p']:.3f}, seed method "
-                     f"p = {blocks['seed method']['wilcoxon_p']:.3f}, paper p > {SEED_WILCOXON_P_MIN}")
+        lines.append("Wilcoxon signed-rank, inverse vs direct (smallest p of the 4 columns): "
+                     + ", ".join(f"{name} p = {block['wilcoxon_p']:.3f}" for name, block in blocks.items())
+                     + f"; paper p > {SEED_WILCOXON_P_MIN}")
         return "\n".join(lines)
 
     def plot(self, out_dir) -> list[Path]:
@@ -146,15 +156,17 @@ class Table1Report:
 
 
 def reproduce_jezernik2004(seed: int = 0, progress: bool = False) -> Table1Report:
-    """Run every Table I trial in both configurations (54 trials of 200 s)."""
+    """Run every Table I trial in the three configurations (74 trials of 200 s)."""
     from tqdm import tqdm
 
-    jobs = [(conf, alg, i) for conf in CONFIGURATIONS for alg in ALGORITHMS
+    jobs = [(conf, alg, i) for conf in CONFIGURATIONS
+            for alg in (OPEN_LOOP_ALGORITHMS if conf == "seed_protocol" else ALGORITHMS)
             for i in range(TRIALS_PER_ALGORITHM[alg])]
     report = Table1Report(rows={c: {a: [] for a in ALGORITHMS} for c in CONFIGURATIONS},
                           examples={c: {} for c in CONFIGURATIONS}, seed=seed)
     for conf, alg, i in tqdm(jobs, desc="Table I trials", unit="trial", disable=not progress):
-        result: LokomatResult = simulate(trial_config(alg, DESIRED_TRAJECTORIES[i], conf, seed + i))
+        config = trial_config(alg, DESIRED_TRAJECTORIES[i], conf, seed + i)
+        result: LokomatResult = simulate_open_loop(config) if conf == "seed_protocol" else simulate(config)
         report.rows[conf][alg].append(result.metrics)
         if i == 0:
             report.examples[conf][alg] = result

@@ -28,23 +28,29 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
         for alg, result in results.items():
             paths += trial_figures(result, out_dir, prefix=f"{conf}_{alg}_")
     blocks = {"cogait (LM, compensated baseline)": report.block("cogait"),
-              "seed method run here": report.block("seed_method")}
+              "seed method, closed loop": report.block("seed_method")}
+    if report.rows.get("seed_protocol"):
+        blocks["seed method, open loop (seed's protocol)"] = report.block("seed_protocol")
     fig, axes = plt.subplots(1, len(ALGORITHMS), figsize=(13, 4), sharey=True)
     x = np.arange(len(COLUMNS))
-    width = 0.27
+    width = 0.8 / (len(blocks) + 1)
     for ax, alg in zip(axes, ALGORITHMS, strict=True):
         for i, (name, block) in enumerate(blocks.items()):
+            if alg not in block:
+                continue
             means = [100 * block[alg][c]["mean"] for c in COLUMNS]
-            sds = [100 * block[alg][c]["sd"] for c in COLUMNS]
-            ax.bar(x + (i - 1) * width, np.clip(means, *Y_LIMITS), width, yerr=sds, capsize=3, label=name)
-            for xi, mean in zip(x + (i - 1) * width, means, strict=True):
+            sds = [100 * block[alg][c]["sd"] if mean <= Y_LIMITS[1] else 0.0  # no bar for off-scale means
+                   for c, mean in zip(COLUMNS, means, strict=True)]
+            ax.bar(x + (i - len(blocks) / 2) * width, np.clip(means, *Y_LIMITS), width, yerr=sds, capsize=3,
+                   label=name)
+            for xi, mean in zip(x + (i - len(blocks) / 2) * width, means, strict=True):
                 if mean > Y_LIMITS[1]:  # off the scale: say by how much
                     ax.text(xi, Y_LIMITS[1] * 0.95, f"{mean:+.0f}%", ha="center", va="top", rotation=90,
                             fontsize=8, color="white")
         seed_means = [100 * SEED_TABLE1[alg][c][0] for c in COLUMNS]
         seed_sds = [100 * SEED_TABLE1[alg][c][1] for c in COLUMNS]
-        ax.bar(x + width, seed_means, width, yerr=seed_sds, capsize=3, label="Jezernik 2004, Table I",
-               color="0.6")
+        ax.bar(x + len(blocks) / 2 * width, seed_means, width, yerr=seed_sds, capsize=3,
+               label="Jezernik 2004, Table I", color="0.6")
         ax.axhline(0.0, color="k", lw=0.8)
         ax.set_ylim(Y_LIMITS[0], Y_LIMITS[1])
         ax.set_xticks(x, [LABELS[c] for c in COLUMNS], rotation=20)
@@ -52,7 +58,7 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("relative change [%] (mean ± SD)")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9)
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=9)
     fig.suptitle("Table I: relative change of trajectory error and interaction torque (negative is better)")
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     path = out_dir / "table1.png"

@@ -21,11 +21,11 @@ from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_seg
 from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.phase_tables import phase_table
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
-from cogait.gait.metrics import relative_error_change
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.models import noise
@@ -40,7 +40,8 @@ def _patient_legs(config: LokomatConfig, rng: np.random.Generator) -> list[LegSe
     return [scattered(nominal, rng, patient.segment_scatter) for _ in range(2)]
 
 
-def _model_leg(config: LokomatConfig) -> LegSegments:
+def controller_model(config: LokomatConfig) -> LegSegments:
+    """The controller's orthosis + passive patient model (PAT+ORT, section II-B)."""
     person = config.patient.person
     patient = seed_rule_leg_segments(person) if config.model_rule == "seed" else leg_segments(person)
     return _fit_orthosis(config, patient).combined_with(patient)
@@ -73,7 +74,8 @@ def _position_loop_impedance(config: LokomatConfig) -> tuple[np.ndarray, np.ndar
     return per_amp * gains[:2], per_amp * gains[2:]
 
 
-def _law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
+def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
+    """The adaptation law the config names (None for 'none')."""
     settings = config.adaptation_settings()
     if config.algorithm == "inverse":
         return InverseDynamicsLaw(model, gait, settings)
@@ -144,7 +146,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     hw = config.hardware
     patient_legs = _patient_legs(config, rng)
     legs_true = np.stack([_fit_orthosis(config, leg).combined_with(leg).pack() for leg in patient_legs])
-    model = _model_leg(config).pack()
+    model = controller_model(config).pack()
     drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
     joint_fric = np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()])
     ctrl = _controller_array(config)
@@ -154,7 +156,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     noise_table = noise.normal_table(rng)
     rng_state = noise.initial_state(rng)
     estimator = make_estimator(config.estimator, config.baseline_strides)
-    law = _law(config, gait, model)
+    law = build_law(config, gait, model)
     settings = config.adaptation_settings()
 
     gait_table = phase_table(coeffs)
@@ -212,37 +214,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     params_hist[strides] = params
     wall = time.perf_counter() - start
 
-    desired = patient.walked
-    final = TrajectoryParams.from_array(params)
-    error_change = relative_error_change(nominal, final, desired, gait)
-    onset = patient.onset_stride
-    if onset < strides:
-        first = act_rms[onset]
-        last = np.sqrt(np.mean(act_rms[max(onset, strides - 10):] ** 2, axis=0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            torque_change = np.where(first > 0, (last - first) / first, np.nan)
-    else:  # the patient never acted
-        torque_change = np.full(2, np.nan)
-    simulated = k0 * dt
-    metrics = {
-        "algorithm": config.algorithm,
-        "estimator": config.estimator,
-        "optimiser": settings.optimiser if law is not None else "none",
-        "extent_w": settings.extent_w,
-        "hip_error_change": float(error_change[0]),
-        "knee_error_change": float(error_change[1]),
-        "hip_torque_change": float(torque_change[0]),
-        "knee_torque_change": float(torque_change[1]),
-        "final_params": final.to_degrees(),
-        "desired_params": desired.to_degrees(),
-        "strides": strides,
-        "simulated_s": simulated,
-        "wall_s": wall,
-        "real_time_factor": simulated / wall if wall > 0 else float("inf"),
-        "adaptation_ms_per_stride": 1e3 * adapt_time / strides,
-        "compile_s": 0.0,
-        "seed": config.seed,
-    }
+    metrics = trial_metrics(config, law is not None, params, act_rms, k0 * dt, wall, adapt_time)
     return LokomatResult(config=config, record=record[:rows_total].copy(), params=params_hist,
                          z_factors=z_hist, active_torque_rms_nm=act_rms, estimate_rms_nm=est_rms,
                          metrics=metrics)

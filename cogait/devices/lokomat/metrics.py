@@ -1,0 +1,59 @@
+"""The metrics of a trial, as the issue defines them (and Table I of the seed reports them).
+
+- error change, per joint: (RMS(adapted - desired) - RMS(initial - desired)) / RMS(initial - desired)
+  over one nominal stride from heel strike, adapted = the final stride's reference, initial = nominal;
+- torque change, per joint: (RMS of the true interaction torque over the last 10 strides - RMS over
+  the first stride after the patient starts acting) / the latter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cogait.devices.lokomat.config import LokomatConfig
+from cogait.gait.metrics import relative_error_change
+from cogait.gait.nominal import NominalGait
+from cogait.gait.parameterisation import TrajectoryParams
+
+
+def torque_change(active_torque_rms: np.ndarray, onset: int) -> np.ndarray:
+    """Relative change of the per-stride RMS interaction torque (strides, 2) -> (2,); NaN if never active."""
+    strides = active_torque_rms.shape[0]
+    if onset >= strides:
+        return np.full(2, np.nan)
+    first = active_torque_rms[onset]
+    last = np.sqrt(np.mean(active_torque_rms[max(onset, strides - 10):] ** 2, axis=0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(first > 0, (last - first) / first, np.nan)
+
+
+def trial_metrics(config: LokomatConfig, adapting: bool, final_params: np.ndarray, active_torque_rms: np.ndarray,
+                  simulated_s: float, wall_s: float, adaptation_s: float, protocol: str = "closed_loop") -> dict:
+    """The metrics dict of a trial (plain floats and dicts, JSON-ready)."""
+    settings = config.adaptation_settings()
+    gait = NominalGait(config.stride_period_s)
+    desired = config.patient.walked
+    final = TrajectoryParams.from_array(final_params)
+    error = relative_error_change(TrajectoryParams(), final, desired, gait)
+    torque = torque_change(active_torque_rms, config.patient.onset_stride)
+    strides = active_torque_rms.shape[0]
+    return {
+        "algorithm": config.algorithm,
+        "protocol": protocol,
+        "estimator": config.estimator if protocol == "closed_loop" else "true interaction torque",
+        "optimiser": settings.optimiser if adapting else "none",
+        "extent_w": settings.extent_w,
+        "hip_error_change": float(error[0]),
+        "knee_error_change": float(error[1]),
+        "hip_torque_change": float(torque[0]),
+        "knee_torque_change": float(torque[1]),
+        "final_params": final.to_degrees(),
+        "desired_params": desired.to_degrees(),
+        "strides": strides,
+        "simulated_s": simulated_s,
+        "wall_s": wall_s,
+        "real_time_factor": simulated_s / wall_s if wall_s > 0 else float("inf"),
+        "adaptation_ms_per_stride": 1e3 * adaptation_s / strides,
+        "compile_s": 0.0,
+        "seed": config.seed,
+    }
