@@ -82,11 +82,12 @@ def patient_phase(u, ratio, window):
     ends, so the desired motion is continuous in angle and velocity across heel strike.
     """
     start = 1.0 - window
-    if u <= start:
+    if u <= start or ratio == 1.0:
         return ratio * u, ratio
-    x = (u - start) / window
+    inv_window = 1.0 / window
+    x = (u - start) * inv_window
     blend = x * x * (3.0 - 2.0 * x)
-    dblend = 6.0 * x * (1.0 - x) / window
+    dblend = 6.0 * x * (1.0 - x) * inv_window
     return ratio * u + (1.0 - ratio) * blend, ratio + (1.0 - ratio) * dblend
 
 

@@ -91,9 +91,12 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
         st[COS1] = np.cos(st[Q1])
         st[SIN2] = np.sin(st[Q2])
         st[COS2] = np.cos(st[Q2])
+    inv_n = 1.0 / n
+    inv_blend_n = 1.0 / blend_n
+    until_record = (record_every - k0 % record_every) % record_every  # samples to the next record row
     for k in range(n):
-        s = k / n
-        x = min(k / blend_n, 1.0)
+        s = k * inv_n
+        x = min(k * inv_blend_n, 1.0)
         blend = x * x * (3.0 - 2.0 * x)
         dblend = 6.0 * x * (1.0 - x) * inv_blend
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
@@ -101,10 +104,10 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
         a_k = ref_old[3] + da_k * blend
         d_h = ref_old[2] + dd_h * blend
         d_k = ref_old[5] + dd_k * blend
-        kg = k0 + k
-        do_record = kg % record_every == 0 and rows < record.shape[0]
+        do_record = until_record == 0 and rows < record.shape[0]
+        until_record = record_every - 1 if until_record == 0 else until_record - 1
         if do_record:
-            record[rows, 0] = kg * dt
+            record[rows, 0] = (k0 + k) * dt
         for leg in range(2):
             u = s + 0.5 * leg
             if u >= 1.0:
