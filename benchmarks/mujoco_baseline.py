@@ -17,10 +17,10 @@ import numpy as np
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
 from cogait.devices.lokomat import kernel as K
-from cogait.devices.lokomat.phase_tables import interpolate
+from cogait.gait.phase_table import interpolate
 from cogait.models.drive import KM, LEAD, drive_torque_gain, joint_friction_torque, transmission_gain
 from cogait.models.two_link import inverse_dynamics
-from cogait.patient.virtual_patient import patient_phase
+from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_motion
 
 
 def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
@@ -74,7 +74,7 @@ class MujocoStrideRunner:
         model, data = self._model, self._data
         n_bins = counts.shape[1]
         rate = 1.0 / (n * dt)
-        ratio = n * dt / patient[11]
+        ratio = n * dt / patient[PREFERRED_STRIDE]
         inv_blend = 1.0 / (blend_n * dt)
         alpha = ctrl[K.VEL_ALPHA]
         position_mode = ctrl[K.MODE] == K.MODE_POSITION
@@ -98,10 +98,10 @@ class MujocoStrideRunner:
                 u = (s + 0.5 * leg) % 1.0
                 b = min(int(u * n_bins), n_bins - 1)
                 rt = _lerp(table, u)
-                v, dv = patient_phase(u, ratio, patient[10])
-                pv = _lerp(table, v % 1.0)
-                pt = (pv[0], pv[1] * dv, pv[3], pv[4] * dv)
-                q_ref, qd_ref, qdd_ref, q_des, qd_des = [], [], [], [], []
+                q_des = [0.0, 0.0]
+                qd_des = [0.0, 0.0]
+                q_des[0], q_des[1], qd_des[0], qd_des[1] = desired_motion(u, rate, ratio, table, patient)
+                q_ref, qd_ref, qdd_ref = [], [], []
                 for j in range(2):
                     a = ref_old[3 * j] + (ref_new[3 * j] - ref_old[3 * j]) * blend
                     da = ref_new[3 * j] - ref_old[3 * j]
@@ -111,8 +111,6 @@ class MujocoStrideRunner:
                     qd_ref.append(a * df * rate + (da * f + dd) * dblend)
                     qdd_ref.append(a * d2f * rate * rate + 2.0 * da * dblend * df * rate
                                    + (da * f + dd) * ddblend)
-                    q_des.append(patient[3 * j] * pt[2 * j] + patient[3 * j + 2])
-                    qd_des.append(patient[3 * j] * pt[2 * j + 1] * rate)
                 q = (qpos[2 * leg], qpos[2 * leg + 1])
                 qd = (qvel[2 * leg], qvel[2 * leg + 1])
                 qm = (q[0] + sigma_q * noise[4 * leg], q[1] + sigma_q * noise[4 * leg + 1])

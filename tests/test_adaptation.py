@@ -117,7 +117,8 @@ def _laws(settings_for=default_adaptation) -> dict:
     gains = ImpedanceGains()
     return {
         "inverse": InverseDynamicsLaw(MODEL, GAIT, settings_for("inverse")),
-        "direct": DirectDynamicsLaw(MODEL, GAIT, settings_for("direct")),
+        "direct": DirectDynamicsLaw(MODEL, GAIT, settings_for("direct"), np.array([1500.0, 800.0]),
+                                    np.array([50.0, 25.0])),
         "impedance": ImpedanceLaw(gains.stiffness(), gains.damping(), MODEL, GAIT, settings_for("impedance")),
     }
 

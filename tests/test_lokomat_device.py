@@ -12,10 +12,10 @@ import pytest
 
 from cogait.adaptation.bounds import ParameterBounds
 from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
-from cogait.devices.lokomat.phase_tables import TABLE_SIZE, interpolate, phase_table
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
+from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
 from cogait.models import noise
 from cogait.models.noise import standard_normal
 from cogait.patient.virtual_patient import VirtualPatient

@@ -23,8 +23,8 @@ def test_interaction_torque_is_the_spring_on_an_offset():
     gait = NominalGait()
     times = (np.arange(100) + 0.5) * 0.02
     tau = interaction_torque(config, gait, TrajectoryParams().pack(), times, 2.0)
-    np.testing.assert_allclose(tau[:, 0], 150.0 * math.radians(-4.0), rtol=1e-9)
-    np.testing.assert_allclose(tau[:, 1], 80.0 * math.radians(3.0), rtol=1e-9)
+    np.testing.assert_allclose(tau[:, 0], 150.0 * math.radians(-4.0), rtol=1e-5)  # phase-table accuracy
+    np.testing.assert_allclose(tau[:, 1], 80.0 * math.radians(3.0), rtol=1e-5)
 
 
 @pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])

@@ -18,7 +18,6 @@ from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.errors import check_choice, check_integer, check_range
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
 TORQUE_MODELS = ("full", "quasi_static", "quasi_static_per_joint")
@@ -78,6 +77,7 @@ class AdaptationSettings:
         check_integer("iterations", self.iterations, 1, 1000)
         check_range("step_scale", self.step_scale, 0.0, 10.0, low_open=True)
         check_range("step_decay", self.step_decay, 0.0, 1.0, low_open=True)
+        check_range("damping0", self.damping0, 0.0, 1e6, low_open=True)
         w1, w2 = self.period_weights
         check_range("period_weights[0]", w1, 0.0, 1.0)
         check_range("period_weights[1]", w2, 0.0, 1.0)
@@ -115,12 +115,13 @@ def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, 
 
 
 def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:
-    """Replace c1, c2 by their weighted sum (section II-C), then keep inside the bounds."""
+    """Replace c1, c2 by their weighted sum (section II-C), kept inside both joints' c bounds."""
     w1, w2 = settings.period_weights
-    out = p.copy()
-    out[1] = out[4] = w1 * p[1] + w2 * p[4]
     lower, upper = settings.bounds.arrays()
-    return np.minimum(np.maximum(out, lower), upper)
+    out = np.minimum(np.maximum(p, lower), upper)
+    c_low, c_high = settings.bounds.shared_period_range()
+    out[1] = out[4] = min(max(w1 * p[1] + w2 * p[4], c_low), c_high)
+    return out
 
 
 def z_factor(target_change: np.ndarray, achieved_change: np.ndarray) -> np.ndarray:
@@ -135,6 +136,3 @@ def z_factor(target_change: np.ndarray, achieved_change: np.ndarray) -> np.ndarr
     return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
 
 
-def as_params(p: np.ndarray) -> TrajectoryParams:
-    """TrajectoryParams from a (6,) array."""
-    return TrajectoryParams.from_array(p)

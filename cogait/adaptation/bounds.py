@@ -32,10 +32,17 @@ class ParameterBounds:
                 if not (lo_lim <= lo <= hi <= hi_lim):
                     raise ConfigError(f"bounds.{name}", (lo, hi),
                                       f"low <= high within [{lo_lim:g}, {hi_lim:g}]")
+        if max(self.hip_c[0], self.knee_c[0]) > min(self.hip_c[1], self.knee_c[1]):
+            raise ConfigError("bounds.knee_c", self.knee_c,
+                              f"a range that overlaps hip_c {self.hip_c} (hip and knee share one period)")
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) as read-only (6,) arrays in PARAM_NAMES order, d in radians."""
         return self._arrays
+
+    def shared_period_range(self) -> tuple[float, float]:
+        """The c both joints may take: the intersection of hip_c and knee_c."""
+        return max(self.hip_c[0], self.knee_c[0]), min(self.hip_c[1], self.knee_c[1])
 
     @cached_property
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:

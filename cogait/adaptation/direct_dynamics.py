@@ -26,6 +26,7 @@ import numpy as np
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
 from cogait.adaptation.inverse_dynamics import fitted_torque_change, model_torque
 from cogait.adaptation.residuals import DIRECT
+from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.models.reference_torque import reference_profile
 from cogait.models.two_link import mass_matrix_batch
@@ -73,8 +74,14 @@ class DirectDynamicsLaw:
     model: np.ndarray
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
-    loop_stiffness: np.ndarray = field(default_factory=lambda: np.array([1500.0, 800.0]))
-    loop_damping: np.ndarray = field(default_factory=lambda: np.array([50.0, 25.0]))
+    loop_stiffness: np.ndarray | None = None
+    loop_damping: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.settings.acceleration_model == "closed_loop" and (self.loop_stiffness is None
+                                                                 or self.loop_damping is None):
+            raise ConfigError("loop_stiffness", None, "the position loop's joint stiffness and damping "
+                              "(needed by the closed-loop acceleration model)", "N m/rad, N m s/rad")
 
     def acceleration_change(self, q: np.ndarray, data: StrideData) -> np.ndarray:
         """delta q_ddot (m, 2) that the estimated active torque asks for (eq. 12, before w)."""
@@ -102,7 +109,9 @@ class DirectDynamicsLaw:
         p = fit(DIRECT, data, target, base, scale, self.settings, self.gait, self.model)
         _, qdd_new = reference_accelerations(data.times_s, p, self.gait)
         z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
-        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, settings)
+        offsets_only = data.params.copy()
+        offsets_only[[2, 5]] = p[[2, 5]]
+        achieved = fitted_torque_change(data.times_s, offsets_only, data.params, self.gait, self.model, settings)
         z_tau = z_factor(torque_target, achieved)
         diagnostics = {"z1": float(z_tau[0]), "z2": float(z_tau[1]), "z3": float(z_acc[0]),
                        "z4": float(z_acc[1])}

@@ -6,8 +6,9 @@ Rows are ordered sample-major (row 2k + j is sample k, joint j).
 
 - INVERSE (eq. 6-7): r = w tau_hat - [tau(p) - tau(p_old)], tau the PAT+ORT inverse dynamics.
 - DIRECT (eq. 12-13 for a, c; eq. 6 for d): acceleration rows r = q_ddot(p) - q_ddot_new act on a and
-  c only, torque rows as INVERSE act on d only (the accelerations carry no information on d). Each
-  block is divided by a scale so the cost is dimensionless.
+  c only; torque rows as INVERSE, evaluated with a and c held at their old values, act on d only (the
+  accelerations carry no information on d). Each block is divided by a scale so the cost is
+  dimensionless, and the two blocks are independent problems sharing one optimiser run.
 - IMPEDANCE (eq. 19-20): r = q(p) - q_REF,NEW.
 
 ``options`` = [dynamic, coupled]: dynamic 1.0 keeps the whole inverse dynamics in the torque rows,
@@ -52,10 +53,15 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, op
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
+    p_tau = p
+    if algorithm == DIRECT:  # eq. (6) over the offsets alone: a and c stay at their old values
+        p_tau = hold.copy()
+        p_tau[2] = p[2]
+        p_tau[5] = p[5]
     if options[1] != 0.0:
-        torque_profile(times, p, coeffs, period, model, options[0], tau, tau_jac)
+        torque_profile(times, p_tau, coeffs, period, model, options[0], tau, tau_jac)
     else:
-        joint_torque_profile(times, p, hold, coeffs, period, model, options[0], tau, tau_jac)
+        joint_torque_profile(times, p_tau, hold, coeffs, period, model, options[0], tau, tau_jac)
     if algorithm == INVERSE:
         for k in range(m):
             for j in range(2):

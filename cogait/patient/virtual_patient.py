@@ -25,6 +25,10 @@ import numpy as np
 from cogait.body.anthropometry import TABLES, Person
 from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
 from cogait.gait.parameterisation import TrajectoryParams
+from cogait.gait.phase_table import interpolate
+
+# packed array layout (see VirtualPatient.pack)
+STIFFNESS_HIP, STIFFNESS_KNEE, DAMPING_HIP, DAMPING_KNEE, WINDOW, PREFERRED_STRIDE = range(6, 12)
 
 
 @dataclass(frozen=True)
@@ -33,8 +37,8 @@ class VirtualPatient:
 
     Stiffness [N m/rad] and damping [N m s/rad] per joint set the magnitude of the active torque; the
     defaults give 5-15 N m for the seed's Fig. 5 example, the order of what Lokomat users produce.
-    The true leg segments come from ``segment_table`` for ``person``, scattered per patient by
-    +-``segment_scatter`` (uniform) with the seed ``seed``, so a controller's model never matches.
+    The true leg segments come from ``segment_table`` for ``person``, scattered per leg by
+    +-``segment_scatter`` (uniform, drawn from the trial's seed), so a controller's model never matches.
     """
 
     desired: TrajectoryParams = field(default_factory=TrajectoryParams)
@@ -64,13 +68,18 @@ class VirtualPatient:
         """The desired gait as the patient can walk it: one stride period, c = (c1 + c2) / 2."""
         return self.desired.coupled()
 
-    def pack(self) -> np.ndarray:
-        """[a1, c, d1, a2, c, d2 (walked), K_hip, K_knee, D_hip, D_knee, resync_fraction]."""
+    def pack(self, stride_period_s: float) -> np.ndarray:
+        """[a1, c, d1, a2, c, d2 (walked), K_hip, K_knee, D_hip, D_knee, resync_fraction, preferred
+        stride duration [s]] for a nominal stride period [s]."""
         return np.concatenate([
             self.walked.pack(),
             [self.hip_stiffness_nm_per_rad, self.knee_stiffness_nm_per_rad,
-             self.hip_damping_nm_s_per_rad, self.knee_damping_nm_s_per_rad, self.resync_fraction],
+             self.hip_damping_nm_s_per_rad, self.knee_damping_nm_s_per_rad, self.resync_fraction,
+             self.walked.c1 * stride_period_s],
         ])
+
+
+MAX_RATIO = 3.0  # above this no smooth, monotone re-synchronisation exists within one stride
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -79,10 +88,18 @@ def patient_phase(u, ratio, window):
 
     ``ratio`` = robot stride duration / patient's preferred stride duration; v = ratio * u until the
     last ``window`` of the stride, then a smoothstep blend makes v(1) = 1 with dv/du = ratio at both
-    ends, so the desired motion is continuous in angle and velocity across heel strike.
+    ends, so the desired motion is continuous in angle and velocity across heel strike. A patient
+    faster than the robot (ratio > 1) slows down in the window; the window widens to
+    1.5 (1 - 1/ratio) when needed so that v never runs backwards (dv/du >= 0), and ratio is capped at
+    MAX_RATIO, where the window is the whole stride.
     """
+    if ratio == 1.0:
+        return u, 1.0
+    ratio = min(ratio, MAX_RATIO)
+    if ratio > 1.0:
+        window = min(max(window, 1.5 * (1.0 - 1.0 / ratio)), 1.0)
     start = 1.0 - window
-    if u <= start or ratio == 1.0:
+    if u <= start:
         return ratio * u, ratio
     inv_window = 1.0 / window
     x = (u - start) * inv_window
@@ -91,11 +108,30 @@ def patient_phase(u, ratio, window):
     return ratio * u + (1.0 - ratio) * blend, ratio + (1.0 - ratio) * dblend
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def desired_motion(u, rate, ratio, table, patient):
+    """The patient's desired hip and knee angle [rad] and velocity [rad/s] at leg phase u.
+
+    ``rate`` is du/dt [1/s] of the robot's stride, ``ratio`` as in :func:`patient_phase`, ``table`` the
+    nominal gait's phase table, ``patient`` the array of :meth:`VirtualPatient.pack`. Returns
+    (q_hip, q_knee, qd_hip, qd_knee).
+    """
+    v, dv = patient_phase(u, ratio, patient[WINDOW])
+    i, w = interpolate(table, v if v < 1.0 else v - 1.0)
+    f_h = table[i, 0] + w * (table[i + 1, 0] - table[i, 0])
+    f_k = table[i, 3] + w * (table[i + 1, 3] - table[i, 3])
+    df_h = table[i, 1] + w * (table[i + 1, 1] - table[i, 1])
+    df_k = table[i, 4] + w * (table[i + 1, 4] - table[i, 4])
+    scale = dv * rate
+    return (patient[0] * f_h + patient[2], patient[3] * f_k + patient[5], patient[0] * df_h * scale,
+            patient[3] * df_k * scale)
+
+
 @numba.njit(cache=True, nogil=True)
-def patient_phases(u, ratio, window):
-    """:func:`patient_phase` for an array of leg phases: (v, dv/du) arrays."""
-    v = np.empty_like(u)
-    dv = np.empty_like(u)
-    for i in range(u.shape[0]):
-        v[i], dv[i] = patient_phase(u[i], ratio, window)
-    return v, dv
+def desired_profile(u, rate, ratio, table, patient):
+    """:func:`desired_motion` for an array of leg phases: (q, q_dot) arrays of shape (m, 2)."""
+    q = np.empty((u.shape[0], 2))
+    qd = np.empty((u.shape[0], 2))
+    for k in range(u.shape[0]):
+        q[k, 0], q[k, 1], qd[k, 0], qd[k, 1] = desired_motion(u[k], rate, ratio, table, patient)
+    return q, qd

@@ -22,7 +22,7 @@ import numpy as np
 
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
-from cogait.devices.lokomat.phase_tables import interpolate
+from cogait.gait.phase_table import interpolate
 from cogait.models.drive import (
     KM,
     LEAD,
@@ -34,7 +34,14 @@ from cogait.models.noise import standard_normal
 from cogait.models.rotation import rotate
 from cogait.models.two_link import ankle_jacobian, forward_dynamics_trig, inverse_dynamics_trig
 from cogait.patient.treadmill import ground_force
-from cogait.patient.virtual_patient import patient_phase
+from cogait.patient.virtual_patient import (
+    DAMPING_HIP,
+    DAMPING_KNEE,
+    PREFERRED_STRIDE,
+    STIFFNESS_HIP,
+    STIFFNESS_KNEE,
+    desired_motion,
+)
 
 # controller array layout
 (MODE, KP_H, KP_K, KD_H, KD_K, IMP_K_H, IMP_K_K, IMP_D_H, IMP_D_K, FORCE_KP, FORCE_KI, FEEDFORWARD,
@@ -68,8 +75,7 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     h = dt / n_sub
     inv_blend = 1.0 / (blend_n * dt)
-    ratio = n * dt / patient[11]  # robot stride / patient's preferred stride duration
-    window = patient[10]
+    ratio = n * dt / patient[PREFERRED_STRIDE]  # robot stride / patient's preferred stride duration
     sigma_q = noise_sigma[0]
     sigma_f = noise_sigma[1]
     alpha = ctrl[VEL_ALPHA]
@@ -128,12 +134,7 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             qdr_h = a_h * dfh * rate + (da_h * fh + dd_h) * dblend
             qdr_k = a_k * dfk * rate + (da_k * fk + dd_k) * dblend
             # the patient's desired motion, re-synchronised at heel strike
-            v, dv = patient_phase(u, ratio, window)
-            i, w = interpolate(table, v if v < 1.0 else v - 1.0)
-            qdes_h = patient[0] * (table[i, 0] + w * (table[i + 1, 0] - table[i, 0])) + patient[2]
-            qdes_k = patient[3] * (table[i, 3] + w * (table[i + 1, 3] - table[i, 3])) + patient[5]
-            qddes_h = patient[0] * (table[i, 1] + w * (table[i + 1, 1] - table[i, 1])) * dv * rate
-            qddes_k = patient[3] * (table[i, 4] + w * (table[i + 1, 4] - table[i, 4])) * dv * rate
+            qdes_h, qdes_k, qdotdes_h, qdotdes_k = desired_motion(u, rate, ratio, table, patient)
             # sensors: potentiometer angles with noise, filtered finite-difference velocity
             qm1 = st[Q1] + sigma_q * standard_normal(noise_table, rng_state)
             qm2 = st[Q2] + sigma_q * standard_normal(noise_table, rng_state)
@@ -184,8 +185,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 tau_bs1 = drive_torque_gain(i_h, kt_h, qd1, drives[0])
                 tau_bs2 = drive_torque_gain(i_k, kt_k, qd2, drives[1])
                 if patient_active:
-                    act1 = patient[6] * (qdes_h - q1) + patient[8] * (qddes_h - qd1)
-                    act2 = patient[7] * (qdes_k - q2) + patient[9] * (qddes_k - qd2)
+                    act1 = patient[STIFFNESS_HIP] * (qdes_h - q1) + patient[DAMPING_HIP] * (qdotdes_h - qd1)
+                    act2 = patient[STIFFNESS_KNEE] * (qdes_k - q2) + patient[DAMPING_KNEE] * (qdotdes_k - qd2)
                 tau1 = tau_bs1 + act1 - joint_friction_torque(qd1, joint_fric[0])
                 tau2 = tau_bs2 + act2 - joint_friction_torque(qd2, joint_fric[1])
                 if treadmill_on:

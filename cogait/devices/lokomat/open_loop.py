@@ -25,7 +25,15 @@ from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import build_law, compile_kernels, controller_model
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
-from cogait.patient.virtual_patient import patient_phases
+from cogait.gait.phase_table import phase_table
+from cogait.patient.virtual_patient import (
+    DAMPING_HIP,
+    DAMPING_KNEE,
+    PREFERRED_STRIDE,
+    STIFFNESS_HIP,
+    STIFFNESS_KNEE,
+    desired_profile,
+)
 
 
 def _reference(gait: NominalGait, p: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -43,18 +51,13 @@ def _reference(gait: NominalGait, p: np.ndarray, times: np.ndarray) -> tuple[np.
 def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, times: np.ndarray,
                        duration_s: float) -> np.ndarray:
     """The patient's spring-damper torque (m, 2) [N m] along the reference p, the orthosis following it."""
-    patient = config.patient
-    walked = patient.walked.pack()
+    patient = config.patient.pack(gait.stride_period_s)
     q_ref, qd_ref = _reference(gait, p, times)
-    ratio = duration_s / (walked[1] * gait.stride_period_s)
-    u = times / duration_s
-    v, dv_du = patient_phases(u, ratio, patient.resync_fraction)
-    f, df, _ = gait.derivatives(v * gait.stride_period_s)  # at the patient's own time in its stride [s]
-    dv_dt = dv_du / duration_s * gait.stride_period_s
-    q_des = walked[[0, 3]] * f + walked[[2, 5]]
-    qd_des = walked[[0, 3]] * df * dv_dt[:, None]
-    stiffness = np.array([patient.hip_stiffness_nm_per_rad, patient.knee_stiffness_nm_per_rad])
-    damping = np.array([patient.hip_damping_nm_s_per_rad, patient.knee_damping_nm_s_per_rad])
+    ratio = duration_s / patient[PREFERRED_STRIDE]
+    q_des, qd_des = desired_profile(times / duration_s, 1.0 / duration_s, ratio, phase_table(gait.pack()),
+                                    patient)
+    stiffness = patient[[STIFFNESS_HIP, STIFFNESS_KNEE]]
+    damping = patient[[DAMPING_HIP, DAMPING_KNEE]]
     return stiffness * (q_des - q_ref) + damping * (qd_des - qd_ref)
 
 

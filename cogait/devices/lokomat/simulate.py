@@ -22,12 +22,12 @@ from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.metrics import trial_metrics
-from cogait.devices.lokomat.phase_tables import phase_table
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
+from cogait.gait.phase_table import phase_table
 from cogait.models import noise
 from cogait.units import RAD_PER_DEG
 
@@ -150,7 +150,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
     joint_fric = np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()])
     ctrl = _controller_array(config)
-    patient_array = np.append(patient.pack(), patient.walked.c1 * period)  # [11]: preferred stride [s]
+    patient_array = patient.pack(period)
     treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
     sigma = np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n])
     noise_table = noise.normal_table(rng)
