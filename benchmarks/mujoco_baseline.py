@@ -70,6 +70,8 @@ class MujocoStrideRunner:
     def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives,
                  joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state,
                  state, bins, counts, act_sq, record, record_every, k0):
+        if k0 == 0:  # a new trial: its own legs and initial state
+            self._model = None
         self._ensure_model(legs_true, dt, state)
         model, data = self._model, self._data
         n_bins = counts.shape[1]

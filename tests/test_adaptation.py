@@ -266,3 +266,25 @@ def test_bounds_reject_inverted_or_unphysical(kwargs):
     """ParameterBounds rejects low > high and ranges beyond the physical limits with ConfigError."""
     with pytest.raises(ConfigError, match="bounds"):
         ParameterBounds(**kwargs)
+
+
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+@pytest.mark.parametrize("c_wish", [0.96, 1.04])
+def test_each_law_moves_c_toward_a_period_wish(algorithm, c_wish):
+    """A patient wanting another period (both c) gets a coupled c moved toward it, c1 = c2 afterwards."""
+    desired = TrajectoryParams.from_degrees(c1=c_wish, c2=c_wish)
+    new, _ = _laws()[algorithm].adapt(_spring_stride(desired))
+    assert new[1] == new[4]
+    assert (new[1] - 1.0) * (c_wish - 1.0) > 0.0
+
+
+def test_coupled_period_stays_inside_both_joints_bounds():
+    """With different hip and knee c bounds the shared c is clipped to their intersection."""
+    from cogait.adaptation.base import AdaptationSettings, couple
+
+    settings = AdaptationSettings(bounds=ParameterBounds(hip_c=(0.8, 1.5), knee_c=(0.8, 1.25)))
+    p = np.array([1.0, 1.4, 0.0, 1.0, 1.4, 0.0])
+    out = couple(p, settings)
+    assert out[1] == out[4] == 1.25
+    with pytest.raises(ConfigError, match="knee_c"):
+        ParameterBounds(hip_c=(0.8, 0.9), knee_c=(1.0, 1.2))

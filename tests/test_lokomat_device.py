@@ -129,8 +129,9 @@ def test_default_sensor_noise_is_nonzero_and_realistic(run_trial):
     assert default.angle_sd_deg > 0.0 and default.force_sd_n > 0.0
     assert LokomatConfig().noise == default
     patient = VirtualPatient(onset_stride=3)
-    noisy = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient))
-    clean = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient, noise=NO_NOISE))
+    noisy = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient, baseline_strides=3))
+    clean = run_trial(LokomatConfig(algorithm="none", strides=6, patient=patient, baseline_strides=3,
+                                    noise=NO_NOISE))
     rms_deg = np.degrees(np.sqrt(np.mean((noisy.angle_rad - clean.angle_rad) ** 2, axis=0)))
     np.testing.assert_allclose(rms_deg, default.angle_sd_deg, rtol=0.25)
 
@@ -257,7 +258,7 @@ def test_measured_torque_falls_when_patient_pushes_along(run_trial):
 def test_impedance_force_loop_is_smooth(run_trial):
     """In impedance mode without noise the measured drive torque stays off the current limit and smooth."""
     result = run_trial(LokomatConfig(algorithm="impedance", strides=2, noise=NO_NOISE, record_every=1,
-                                     patient=VirtualPatient(onset_stride=1)))
+                                     baseline_strides=1, patient=VirtualPatient(onset_stride=1)))
     hip = result.measured_torque_nm[:, 0]
     saturation = 10.0 * 0.06 * 300.0  # I_max k_m K_T(hip) ~ 180 N m
     assert np.abs(hip).max() < 0.5 * saturation
@@ -333,3 +334,27 @@ def test_config_rejects_bad_values():
             LokomatConfig(**kwargs)
     with pytest.raises(ConfigError, match="angle_sd_deg"):
         SensorNoise(angle_sd_deg=-0.1)
+
+
+def test_passive_baseline_must_end_before_the_patient_acts():
+    """A passive baseline recorded while the patient already acts is refused (ConfigError naming it)."""
+    from cogait.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="baseline_strides"):
+        LokomatConfig(patient=VirtualPatient(onset_stride=10))
+    LokomatConfig(patient=VirtualPatient(onset_stride=10), estimator="double_moving_average")  # no baseline
+
+
+def test_save_writes_every_array(run_trial, tmp_path):
+    """LokomatResult.save() writes the record, per-stride arrays and metrics that np.load reads back."""
+    import json
+
+    result = run_trial(LokomatConfig(algorithm="impedance", strides=35, patient=VirtualPatient(
+        desired=TrajectoryParams.from_degrees(d1=-4.0))))
+    path = tmp_path / "trial.npz"
+    result.save(path)
+    with np.load(path) as data:
+        np.testing.assert_array_equal(data["angle_rad"], result.angle_rad)
+        np.testing.assert_array_equal(data["params"], result.params)
+        np.testing.assert_array_equal(data["active_torque_rms_nm"], result.active_torque_rms_nm)
+        assert json.loads(str(data["metrics"]))["hip_error_change"] == result.metrics["hip_error_change"]

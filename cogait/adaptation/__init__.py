@@ -6,7 +6,5 @@ from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
 from cogait.adaptation.impedance import ImpedanceLaw
 from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
 
-ALGORITHMS = ("none", "inverse", "direct", "impedance")
-
-__all__ = ["ALGORITHMS", "OPTIMISERS", "AdaptationSettings", "DirectDynamicsLaw", "ImpedanceLaw",
+__all__ = ["OPTIMISERS", "AdaptationSettings", "DirectDynamicsLaw", "ImpedanceLaw",
            "InverseDynamicsLaw", "ParameterBounds", "StrideData"]

@@ -53,6 +53,9 @@ class LegSegments:
     shank: Segment
     gravity_m_s2: float = GRAVITY_M_S2
 
+    def __post_init__(self):
+        check_nonnegative("gravity_m_s2", self.gravity_m_s2, "m/s^2")
+
     def combined_with(self, other: LegSegments) -> LegSegments:
         """Segment-wise rigid union (orthosis + patient, Jezernik 2004 section II-B)."""
         return LegSegments(self.thigh.combined_with(other.thigh),

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from cogait.cli.lokomat import format_summary
-from cogait.cli.parsing import int_at_least
+from cogait.cli.parsing import check_output_paths, int_at_least
 from cogait.gait.parameterisation import TrajectoryParams
 
 #: The desired motion of the seed's Fig. 5 example (d in degrees).
@@ -32,6 +32,7 @@ def register(subparsers) -> None:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Simulate, print the summary, write JSON and figures."""
+    check_output_paths(args.out / "demo.json", args.out)
     from cogait.devices.lokomat.config import LokomatConfig
     from cogait.devices.lokomat.simulate import simulate
     from cogait.patient.virtual_patient import VirtualPatient

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from cogait.adaptation.base import OPTIMISERS
 from cogait.cli import scenario
-from cogait.cli.parsing import choice, finite_float, int_at_least, patient_type
+from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_least, patient_type
 from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
@@ -166,6 +166,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from cogait.devices.lokomat.simulate import simulate
 
     config = build_config(args)
+    check_output_paths(args.json, args.figures)
     result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config)
     print(format_summary(result.metrics))
     if args.json is not None:

@@ -41,7 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return stop.code if isinstance(stop.code, int) else (0 if stop.code is None else EXIT_USAGE)
     try:
         return int(args.handler(args))
-    except (CogaitError, ValueError) as e:
+    except CogaitError as e:
         print_error(e)
         return EXIT_USAGE
     except OSError as e:

@@ -14,6 +14,7 @@ import math
 import re
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from cogait.errors import ConfigError
 from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
@@ -141,6 +142,8 @@ def parse_patient(text: str, option: str = "--patient") -> TrajectoryParams:
         if not math.isfinite(value):
             raise ConfigError(f"{option} {key}", raw, "a finite number", unit)
         values[key] = value
+    if not values:
+        raise ConfigError(option, text, f"at least one key=value pair, keys {keys} (d in deg)")
     try:
         return TrajectoryParams.from_degrees(**values)
     except ConfigError as e:
@@ -156,3 +159,19 @@ def patient_type(text: str) -> TrajectoryParams:
 
 
 patient_type.__name__ = "patient"
+
+
+def check_output_paths(json_path=None, figures_dir=None) -> None:
+    """Refuse, before any work, output paths that cannot be written: a --json that is a folder or whose
+    parent is a file, a --figures that is a file."""
+    if json_path is not None:
+        path = Path(json_path)
+        if path.is_dir():
+            raise ConfigError("--json", str(path), "a file path, not a folder")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ConfigError("--json", str(path), f"a path inside a folder ({parent} is a file)")
+                break
+    if figures_dir is not None and Path(figures_dir).exists() and not Path(figures_dir).is_dir():
+        raise ConfigError("--figures", str(figures_dir), "a folder (this is a file)")

@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cogait.cli.parsing import int_at_least
+from cogait.cli.parsing import check_output_paths, int_at_least
 from cogait.devices.lokomat.result import write_json_atomic
 
 PAPERS = ("jezernik2004",)
@@ -36,6 +36,7 @@ def register(subparsers) -> None:
 
 def run_jezernik2004(args: argparse.Namespace) -> int:
     """Run the reproduction, print the table, then write the JSON and the figures."""
+    check_output_paths(args.json, args.figures)
     from cogait.sim.reproduce import reproduce_jezernik2004
 
     report = reproduce_jezernik2004(seed=args.seed, progress=sys.stderr.isatty())

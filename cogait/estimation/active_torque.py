@@ -115,11 +115,11 @@ class ModelBaseline:
 ESTIMATORS = ("double_moving_average", "passive_baseline", "compensated_baseline", "model_baseline")
 
 
-def make_estimator(name: str, baseline_strides: int = 30):
+def make_estimator(name: str, baseline_strides: int = 30, window: int = 5, forgetting: float = 0.9):
     """An estimator by name; ``compensated_baseline`` is the passive baseline that follows the reference."""
     check_choice("estimator", name, ESTIMATORS)
     if name == "double_moving_average":
-        return DoubleMovingAverage()
+        return DoubleMovingAverage(window, forgetting)
     if name == "model_baseline":
         return ModelBaseline()
     return PassiveBaseline(baseline_strides=baseline_strides,

@@ -135,3 +135,13 @@ def desired_profile(u, rate, ratio, table, patient):
     for k in range(u.shape[0]):
         q[k, 0], q[k, 1], qd[k, 0], qd[k, 1] = desired_motion(u[k], rate, ratio, table, patient)
     return q, qd
+
+
+@numba.njit(cache=True, nogil=True)
+def patient_phases(u, ratio, window):
+    """:func:`patient_phase` for an array of leg phases: (v, dv/du) arrays."""
+    v = np.empty_like(u)
+    dv = np.empty_like(u)
+    for i in range(u.shape[0]):
+        v[i], dv[i] = patient_phase(u[i], ratio, window)
+    return v, dv

@@ -15,7 +15,7 @@ Three configurations run on the same patients:
   interaction torques (:mod:`cogait.devices.lokomat.open_loop`), with the seed's method. (The seed ran
   only its impedance law closed loop; that row is ``seed_method``'s.)
 Columns are fractions (-0.41 is the seed's -41 %): relative error change at hip and knee and relative
-interaction-torque change at hip and knee, as defined in :mod:`cogait.devices.lokomat.simulate`.
+interaction-torque change at hip and knee, as defined in :mod:`cogait.devices.lokomat.metrics`.
 """
 
 from __future__ import annotations
@@ -119,7 +119,9 @@ class Table1Report:
             top["seed_protocol"] = self.block("seed_protocol")
         top["seed_table1"] = {alg: {c: {"mean": m, "sd": s} for c, (m, s) in cols.items()}
                               for alg, cols in SEED_TABLE1.items()}
-        top["protocol"] = {"strides": 100, "stride_period_s": 2.0, "onset_stride": 30,
+        example = trial_config("inverse", DESIRED_TRAJECTORIES[0], "cogait", self.seed)
+        top["protocol"] = {"strides": example.strides, "stride_period_s": example.stride_period_s,
+                           "onset_stride": example.patient.onset_stride,
                            "trials": dict(TRIALS_PER_ALGORITHM), "desired_trajectories_deg": DESIRED_TRAJECTORIES,
                            "seed": self.seed,
                            "wilcoxon_p": "smallest p over the four columns (inverse vs direct, paired)"}

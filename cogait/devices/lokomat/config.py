@@ -25,6 +25,7 @@ from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
 
 ALGORITHMS = ("none", "inverse", "direct", "impedance")
+BASELINE_ESTIMATORS = ("passive_baseline", "compensated_baseline")
 MODEL_RULES = ("seed", "winter")
 
 #: K_T linkage geometry, fitted once (scipy least squares) to the seed's ranges; tests re-check them.
@@ -76,6 +77,8 @@ class LokomatConfig:
 
     algorithm: str = "impedance"
     estimator: str = "compensated_baseline"
+    estimator_window: int = 5
+    estimator_forgetting: float = 0.9
     patient: VirtualPatient = field(default_factory=VirtualPatient)
     strides: int = 100
     stride_period_s: float = 2.0
@@ -103,6 +106,12 @@ class LokomatConfig:
         check_range("sample_time_s", self.sample_time_s, 1e-5, 0.01, "s")
         check_integer("substeps", self.substeps, 1, 100)
         check_integer("baseline_strides", self.baseline_strides, 1, 10_000)
+        check_integer("estimator_window", self.estimator_window, 1, 50, "strides")
+        check_range("estimator_forgetting", self.estimator_forgetting, 0.0, 1.0)
+        if self.estimator in BASELINE_ESTIMATORS and self.baseline_strides > self.patient.onset_stride:
+            raise ConfigError("baseline_strides", self.baseline_strides,
+                              f"<= patient.onset_stride ({self.patient.onset_stride}): the passive baseline "
+                              "must be recorded before the patient acts", "strides")
         check_integer("seed", self.seed, 0, 2**63 - 1)
         check_integer("phase_bins", self.phase_bins, 8, 1000)
         check_integer("record_every", self.record_every, 1, 100_000)

@@ -112,7 +112,7 @@ def compile_kernels() -> float:
         for optimiser in ("levenberg_marquardt", "steepest_descent"):
             from cogait.adaptation.base import AdaptationSettings
 
-            _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1,
+            _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1, estimator="compensated_baseline",
                                adaptation=AdaptationSettings(optimiser=optimiser, iterations=1),
                                patient=type(LokomatConfig().patient)(onset_stride=1)), K.run_stride)
     _compiled = True
@@ -155,7 +155,8 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     sigma = np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n])
     noise_table = noise.normal_table(rng)
     rng_state = noise.initial_state(rng)
-    estimator = make_estimator(config.estimator, config.baseline_strides)
+    estimator = make_estimator(config.estimator, config.baseline_strides, config.estimator_window,
+                               config.estimator_forgetting)
     law = build_law(config, gait, model)
     settings = config.adaptation_settings()
 
@@ -166,7 +167,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     n_bins = config.phase_bins
     est_state = estimator.init_state((n_bins, 2))
     strides = config.strides
-    max_samples = int(round(settings.bounds.hip_c[1] * period / dt)) + 2
+    max_samples = int(round(max(1.0, settings.bounds.shared_period_range()[1]) * period / dt)) + 2
     rows_per_stride = max_samples // config.record_every + 2
     record = np.empty((strides * rows_per_stride, K.N_RECORD_COLUMNS))
     params_hist = np.empty((strides + 1, 6))
@@ -192,9 +193,10 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
                              active, treadmill, sigma, noise_table, rng_state, state, bins, counts, act_sq,
                              record[rows_total:], config.record_every, k0)
         if not np.all(np.isfinite(state[:, :4])):
+            advice = ("lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
+                      if config.treadmill.enabled else "check the controller gains and the sample time")
             raise ModelError(f"stride {stride}: the simulated leg diverged (joint angles or velocities are no "
-                             "longer finite); lower the treadmill load (raise body_weight_unloading) or stiffen "
-                             "the controller")
+                             f"longer finite); {advice}")
         rows_total += rows
         k0 += n
         act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
