@@ -1,10 +1,11 @@
 """Sine and cosine of an angle that moved a little, without calling sin and cos.
 
 The 1-kHz loop needs sin and cos of every joint angle each step, and the angle moves by
-delta = h * q_dot (a few milliradians). Rotating the previous pair by delta with a fifth-order Taylor
-series of sin/cos(delta) costs a dozen multiplications instead of two transcendental calls; its
-truncation error is below delta^6 / 720 (1e-15 for delta = 0.01 rad). Larger steps fall back to the
-exact functions, and the kernel re-anchors the pair exactly at every stride start.
+delta = h * q_dot (a few milliradians); the controller needs them at the measured and reference
+angles, a few degrees away. Rotating a known pair by delta with the Taylor series of sin/cos(delta) to
+order 8 costs a dozen multiplications instead of two transcendental calls; its truncation error is
+below delta^9 / 9! (1e-11 at the 0.25-rad limit, 1e-24 for a 1-kHz step). Larger deltas fall back to
+the exact functions, and the kernel re-anchors the pair exactly at every stride start.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import math
 
 import numba
 
-SMALL_ANGLE_RAD = 0.05
+SMALL_ANGLE_RAD = 0.25
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -22,6 +23,6 @@ def rotate(sin_a, cos_a, a, delta):
     if abs(delta) > SMALL_ANGLE_RAD:
         return math.sin(a + delta), math.cos(a + delta)
     d2 = delta * delta
-    sd = delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * 0.05))
-    cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)))
+    sd = delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0))))
+    cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) * (1.0 - d2 * (1.0 / 56.0))))
     return sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd

@@ -93,7 +93,7 @@ class LokomatConfig:
     noise: SensorNoise = field(default_factory=SensorNoise)
     treadmill: TreadmillContact = field(default_factory=TreadmillContact)
     seed: int = 0
-    phase_bins: int = 100
+    phase_bins: int = 50
     record_every: int = 10
     blend_fraction: float = 0.1
 
