@@ -90,45 +90,66 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     dd_h = ref_new[2] - ref_old[2]
     da_k = ref_new[3] - ref_old[3]
     dd_k = ref_new[5] - ref_old[5]
-    rows = 0
-    for leg in range(2):
-        st = state[leg]
-        st[SIN1] = np.sin(st[Q1])
-        st[COS1] = np.cos(st[Q1])
-        st[SIN2] = np.sin(st[Q2])
-        st[COS2] = np.cos(st[Q2])
+    kp_h = ctrl[KP_H]
+    kp_k = ctrl[KP_K]
+    kd_h = ctrl[KD_H]
+    kd_k = ctrl[KD_K]
+    imp_k_h = ctrl[IMP_K_H]
+    imp_k_k = ctrl[IMP_K_K]
+    imp_d_h = ctrl[IMP_D_H]
+    imp_d_k = ctrl[IMP_D_K]
+    force_kp = ctrl[FORCE_KP]
+    force_ki = ctrl[FORCE_KI]
+    feedforward = ctrl[FEEDFORWARD] != 0.0
+    k_pat_h = patient[STIFFNESS_HIP]
+    k_pat_k = patient[STIFFNESS_KNEE]
+    d_pat_h = patient[DAMPING_HIP]
+    d_pat_k = patient[DAMPING_KNEE]
     inv_n = 1.0 / n
     inv_blend_n = 1.0 / blend_n
-    until_record = (record_every - k0 % record_every) % record_every  # samples to the next record row
-    for k in range(n):
-        s = k * inv_n
-        x = min(k * inv_blend_n, 1.0)
-        blend = x * x * (3.0 - 2.0 * x)
-        dblend = 6.0 * x * (1.0 - x) * inv_blend
-        ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
-        a_h = ref_old[0] + da_h * blend
-        a_k = ref_old[3] + da_k * blend
-        d_h = ref_old[2] + dd_h * blend
-        d_k = ref_old[5] + dd_k * blend
-        do_record = until_record == 0 and rows < record.shape[0]
-        until_record = record_every - 1 if until_record == 0 else until_record - 1
-        if do_record:
-            record[rows, 0] = (k0 + k) * dt
-        for leg in range(2):
-            u = s + 0.5 * leg
+    first_record = (record_every - k0 % record_every) % record_every  # first sample with a record row
+    rows = 0
+    # The legs are independent systems that share the reference parameters: each leg runs the whole
+    # stride with its state in local variables (registers), then the next.
+    for leg in range(2):
+        lp = legs_true[leg]
+        st = state[leg]
+        q1 = st[Q1]
+        q2 = st[Q2]
+        qd1 = st[QD1]
+        qd2 = st[QD2]
+        qm1_prev = st[QM1_PREV]
+        qm2_prev = st[QM2_PREV]
+        vf1 = st[VF1]
+        vf2 = st[VF2]
+        int1 = st[INT1]
+        int2 = st[INT2]
+        taum1 = st[TAUM1]
+        taum2 = st[TAUM2]
+        s1 = np.sin(q1)
+        c1 = np.cos(q1)
+        s2 = np.sin(q2)
+        c2 = np.cos(q2)
+        until_record = first_record
+        rows = 0
+        for k in range(n):
+            x = min(k * inv_blend_n, 1.0)
+            blend = x * x * (3.0 - 2.0 * x)
+            dblend = 6.0 * x * (1.0 - x) * inv_blend
+            a_h = ref_old[0] + da_h * blend
+            a_k = ref_old[3] + da_k * blend
+            d_h = ref_old[2] + dd_h * blend
+            d_k = ref_old[5] + dd_k * blend
+            u = k * inv_n + 0.5 * leg
             if u >= 1.0:
                 u -= 1.0
             b = min(int(u * n_bins), n_bins - 1)
-            lp = legs_true[leg]
-            st = state[leg]
             # reference, eq. (5), with the parameters blended over the first samples of the stride
             i, w = interpolate(table, u)
             fh = table[i, 0] + w * (table[i + 1, 0] - table[i, 0])
             dfh = table[i, 1] + w * (table[i + 1, 1] - table[i, 1])
-            d2fh = table[i, 2] + w * (table[i + 1, 2] - table[i, 2])
             fk = table[i, 3] + w * (table[i + 1, 3] - table[i, 3])
             dfk = table[i, 4] + w * (table[i + 1, 4] - table[i, 4])
-            d2fk = table[i, 5] + w * (table[i + 1, 5] - table[i, 5])
             qr_h = a_h * fh + d_h
             qr_k = a_k * fk + d_k
             qdr_h = a_h * dfh * rate + (da_h * fh + dd_h) * dblend
@@ -136,57 +157,50 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             # the patient's desired motion, re-synchronised at heel strike
             qdes_h, qdes_k, qdotdes_h, qdotdes_k = desired_motion(u, rate, ratio, table, patient)
             # sensors: potentiometer angles with noise, filtered finite-difference velocity
-            qm1 = st[Q1] + sigma_q * standard_normal(noise_table, rng_state)
-            qm2 = st[Q2] + sigma_q * standard_normal(noise_table, rng_state)
-            st[VF1] = alpha * st[VF1] + beta * (qm1 - st[QM1_PREV])
-            st[VF2] = alpha * st[VF2] + beta * (qm2 - st[QM2_PREV])
-            st[QM1_PREV] = qm1
-            st[QM2_PREV] = qm2
+            qm1 = q1 + sigma_q * standard_normal(noise_table, rng_state)
+            qm2 = q2 + sigma_q * standard_normal(noise_table, rng_state)
+            vf1 = alpha * vf1 + beta * (qm1 - qm1_prev)
+            vf2 = alpha * vf2 + beta * (qm2 - qm2_prev)
+            qm1_prev = qm1
+            qm2_prev = qm2
             # controller -> motor current (held over the control period)
             if position_mode:
-                i_h = pd_current(qr_h, qdr_h, qm1, st[VF1], ctrl[KP_H], ctrl[KD_H])
-                i_k = pd_current(qr_k, qdr_k, qm2, st[VF2], ctrl[KP_K], ctrl[KD_K])
+                i_h = pd_current(qr_h, qdr_h, qm1, vf1, kp_h, kd_h)
+                i_k = pd_current(qr_k, qdr_k, qm2, vf2, kp_k, kd_k)
             else:
                 ff1 = 0.0
                 ff2 = 0.0
-                if ctrl[FEEDFORWARD] != 0.0:
+                if feedforward:
+                    d2fh = table[i, 2] + w * (table[i + 1, 2] - table[i, 2])
+                    d2fk = table[i, 5] + w * (table[i + 1, 5] - table[i, 5])
+                    ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
                     qddr_h = a_h * d2fh * rate * rate + 2.0 * da_h * dblend * dfh * rate + (da_h * fh + dd_h) * ddblend
                     qddr_k = a_k * d2fk * rate * rate + 2.0 * da_k * dblend * dfk * rate + (da_k * fk + dd_k) * ddblend
-                    sr1, cr1 = rotate(st[SIN1], st[COS1], st[Q1], qr_h - st[Q1])
-                    sr2, cr2 = rotate(st[SIN2], st[COS2], st[Q2], qr_k - st[Q2])
+                    sr1, cr1 = rotate(s1, c1, q1, qr_h - q1)
+                    sr2, cr2 = rotate(s2, c2, q2, qr_k - q2)
                     ff1, ff2 = inverse_dynamics_trig(sr1, cr2, sr2, sr1 * cr2 - cr1 * sr2, qdr_h, qdr_k, qddr_h,
                                                      qddr_k, leg_model)
-                sm1, cm1 = rotate(st[SIN1], st[COS1], st[Q1], qm1 - st[Q1])
-                sm2, cm2 = rotate(st[SIN2], st[COS2], st[Q2], qm2 - st[Q2])
+                sm1, cm1 = rotate(s1, c1, q1, qm1 - q1)
+                sm2, cm2 = rotate(s2, c2, q2, qm2 - q2)
                 tpa1 = transmission_gain_trig(cm1, sm1, drives[0]) * km_h
                 tpa2 = transmission_gain_trig(cm2, sm2, drives[1]) * km_k
-                i_h, st[INT1] = impedance_current(ff1, qr_h, qdr_h, qm1, st[VF1], st[TAUM1], st[INT1],
-                                                  ctrl[IMP_K_H], ctrl[IMP_D_H], ctrl[FORCE_KP], ctrl[FORCE_KI],
-                                                  tpa1, dt)
-                i_k, st[INT2] = impedance_current(ff2, qr_k, qdr_k, qm2, st[VF2], st[TAUM2], st[INT2],
-                                                  ctrl[IMP_K_K], ctrl[IMP_D_K], ctrl[FORCE_KP], ctrl[FORCE_KI],
-                                                  tpa2, dt)
+                i_h, int1 = impedance_current(ff1, qr_h, qdr_h, qm1, vf1, taum1, int1, imp_k_h, imp_d_h,
+                                              force_kp, force_ki, tpa1, dt)
+                i_k, int2 = impedance_current(ff2, qr_k, qdr_k, qm2, vf2, taum2, int2, imp_k_k, imp_d_k,
+                                              force_kp, force_ki, tpa2, dt)
             fx, fz = ground_force(u, treadmill)
             act1 = 0.0
             act2 = 0.0
             for sub in range(n_sub):
                 # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
-                q1 = st[Q1]
-                q2 = st[Q2]
-                qd1 = st[QD1]
-                qd2 = st[QD2]
-                s1 = st[SIN1]
-                c1 = st[COS1]
-                s2 = st[SIN2]
-                c2 = st[COS2]
                 s12 = s1 * c2 - c1 * s2
                 kt_h = transmission_gain_trig(c1, s1, drives[0])
                 kt_k = transmission_gain_trig(c2, s2, drives[1])
                 tau_bs1 = drive_torque_gain(i_h, kt_h, qd1, drives[0])
                 tau_bs2 = drive_torque_gain(i_k, kt_k, qd2, drives[1])
                 if patient_active:
-                    act1 = patient[STIFFNESS_HIP] * (qdes_h - q1) + patient[DAMPING_HIP] * (qdotdes_h - qd1)
-                    act2 = patient[STIFFNESS_KNEE] * (qdes_k - q2) + patient[DAMPING_KNEE] * (qdotdes_k - qd2)
+                    act1 = k_pat_h * (qdes_h - q1) + d_pat_h * (qdotdes_h - qd1)
+                    act2 = k_pat_k * (qdes_k - q2) + d_pat_k * (qdotdes_k - qd2)
                 tau1 = tau_bs1 + act1 - joint_friction_torque(qd1, joint_fric[0])
                 tau2 = tau_bs2 + act2 - joint_friction_torque(qd2, joint_fric[1])
                 if treadmill_on:
@@ -194,31 +208,48 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                     tau1 += jx1 * fx + jz1 * fz
                     tau2 += jx2 * fx + jz2 * fz
                 qdd1, qdd2 = forward_dynamics_trig(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lp)
-                st[QD1] = qd1 + h * qdd1
-                st[QD2] = qd2 + h * qdd2
-                st[Q1] = q1 + h * st[QD1]
-                st[Q2] = q2 + h * st[QD2]
-                st[SIN1], st[COS1] = rotate(s1, c1, q1, h * st[QD1])
-                st[SIN2], st[COS2] = rotate(s2, c2, q2, h * st[QD2])
+                qd1 = qd1 + h * qdd1
+                qd2 = qd2 + h * qdd2
+                s1, c1 = rotate(s1, c1, q1, h * qd1)
+                s2, c2 = rotate(s2, c2, q2, h * qd2)
+                q1 = q1 + h * qd1
+                q2 = q2 + h * qd2
                 if sub == 0:
                     # force sensors in series with the drives: axial force noise through the lever arm
-                    st[TAUM1] = tau_bs1 + sigma_f * kt_h * lead_h * standard_normal(noise_table, rng_state)
-                    st[TAUM2] = tau_bs2 + sigma_f * kt_k * lead_k * standard_normal(noise_table, rng_state)
+                    taum1 = tau_bs1 + sigma_f * kt_h * lead_h * standard_normal(noise_table, rng_state)
+                    taum2 = tau_bs2 + sigma_f * kt_k * lead_k * standard_normal(noise_table, rng_state)
             counts[leg, b] += 1.0
-            bins[leg, b, 0] += st[TAUM1]
-            bins[leg, b, 1] += st[TAUM2]
+            bins[leg, b, 0] += taum1
+            bins[leg, b, 1] += taum2
             act_sq[leg, 0] += act1 * act1
             act_sq[leg, 1] += act2 * act2
-            if do_record:
+            if until_record == 0 and rows < record.shape[0]:
                 base = 1 + 8 * leg
+                record[rows, 0] = (k0 + k) * dt
                 record[rows, base] = qm1
                 record[rows, base + 1] = qr_h
                 record[rows, base + 2] = act1
-                record[rows, base + 3] = st[TAUM1]
+                record[rows, base + 3] = taum1
                 record[rows, base + 4] = qm2
                 record[rows, base + 5] = qr_k
                 record[rows, base + 6] = act2
-                record[rows, base + 7] = st[TAUM2]
-        if do_record:
-            rows += 1
+                record[rows, base + 7] = taum2
+                rows += 1
+            until_record = record_every - 1 if until_record == 0 else until_record - 1
+        st[Q1] = q1
+        st[Q2] = q2
+        st[QD1] = qd1
+        st[QD2] = qd2
+        st[QM1_PREV] = qm1_prev
+        st[QM2_PREV] = qm2_prev
+        st[VF1] = vf1
+        st[VF2] = vf2
+        st[INT1] = int1
+        st[INT2] = int2
+        st[TAUM1] = taum1
+        st[TAUM2] = taum2
+        st[SIN1] = s1
+        st[COS1] = c1
+        st[SIN2] = s2
+        st[COS2] = c2
     return rows
