@@ -1,11 +1,11 @@
 """The bilateral Lokomat closed loop at 1 kHz for one stride: a numba kernel.
 
-Per sample and leg: reference of eq. (5) (parameters blended smoothly from the previous stride's set
-over the first ``blend_n`` samples so that an update never steps the reference), the virtual patient's
+Per sample and leg: reference of eq. (5) (a and d blended smoothly from the previous stride's set over
+the first ``blend_n`` samples so that an update never steps the reference angle), the virtual patient's
 desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control, the
 drive of eq. (1b), joint friction, optional treadmill torque, and the true orthosis + patient dynamics
 of eq. (1a), integrated by semi-implicit Euler with ``n_sub`` substeps per control sample. Each
-angle's sine and cosine are carried in the state and rotated by each step's small increment
+angle's sine and cosine are carried along and rotated by each step's small increment
 (:mod:`cogait.models.rotation`), re-anchored exactly at the stride start; the controller's angles
 (measured, reference) are reached from them the same way.
 
@@ -65,7 +65,7 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                counts, act_sq, record, record_every, k0):
     """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
 
-    ``table`` is the nominal gait's phase table of :mod:`.phase_tables`.
+    ``table`` is the nominal gait's phase table (:mod:`cogait.gait.phase_table`).
     ``state`` (2, N_STATE) is read and updated; ``bins`` (2, n_bins, 2) receives per-phase-bin sums of
     the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
