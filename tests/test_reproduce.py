@@ -167,3 +167,16 @@ def test_format_table_prints_seed_numbers():
     text = _synthetic_report().format_table()
     assert "-41.1±24.9%" in text and "-61.2±14.8%" in text and "-48.5± 8.8%" in text
     assert text.count("seed (paper)") == 3
+
+
+def test_cogait_configuration_meets_the_issue_goals():
+    """On the Table I protocol cogait's three laws reach the issue's goals: mean error change <= -80 % (hip),
+    <= -60 % (knee), interaction-torque change <= -70 % (hip and knee)."""
+    from cogait.sim.reproduce import reproduce_jezernik2004
+
+    block = reproduce_jezernik2004(configurations=("cogait",)).block("cogait")
+    for algorithm in ("inverse", "direct", "impedance"):
+        assert block[algorithm]["hip_error_change"]["mean"] <= -0.80, algorithm
+        assert block[algorithm]["knee_error_change"]["mean"] <= -0.60, algorithm
+        assert block[algorithm]["hip_torque_change"]["mean"] <= -0.70, algorithm
+        assert block[algorithm]["knee_torque_change"]["mean"] <= -0.70, algorithm

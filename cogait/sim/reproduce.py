@@ -30,6 +30,7 @@ from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
 from cogait.devices.lokomat.open_loop import simulate_open_loop
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import simulate
+from cogait.errors import ConfigError
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
@@ -157,15 +158,19 @@ class Table1Report:
         return table1_figures(self, Path(out_dir))
 
 
-def reproduce_jezernik2004(seed: int = 0, progress: bool = False) -> Table1Report:
-    """Run every Table I trial in the three configurations (74 trials of 200 s)."""
+def reproduce_jezernik2004(seed: int = 0, progress: bool = False,
+                           configurations: tuple[str, ...] = CONFIGURATIONS) -> Table1Report:
+    """Run every Table I trial in the given configurations (74 trials of 200 s for all three)."""
     from tqdm import tqdm
 
-    jobs = [(conf, alg, i) for conf in CONFIGURATIONS
+    for conf in configurations:
+        if conf not in CONFIGURATIONS:
+            raise ConfigError("configurations", conf, "one of " + ", ".join(CONFIGURATIONS))
+    jobs = [(conf, alg, i) for conf in configurations
             for alg in (OPEN_LOOP_ALGORITHMS if conf == "seed_protocol" else ALGORITHMS)
             for i in range(TRIALS_PER_ALGORITHM[alg])]
-    report = Table1Report(rows={c: {a: [] for a in ALGORITHMS} for c in CONFIGURATIONS},
-                          examples={c: {} for c in CONFIGURATIONS}, seed=seed)
+    report = Table1Report(rows={c: {a: [] for a in ALGORITHMS} for c in configurations},
+                          examples={c: {} for c in configurations}, seed=seed)
     for conf, alg, i in tqdm(jobs, desc="Table I trials", unit="trial", disable=not progress):
         config = trial_config(alg, DESIRED_TRAJECTORIES[i], conf, seed + i)
         result: LokomatResult = simulate_open_loop(config) if conf == "seed_protocol" else simulate(config)
