@@ -9,6 +9,7 @@ strike.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -20,7 +21,7 @@ from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw, model_torque
 from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
 from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
-from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, seed_adaptation
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.errors import ModelError
@@ -29,6 +30,7 @@ from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table
 from cogait.models import noise
+from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
 _compiled = False
@@ -50,10 +52,8 @@ def controller_model(config: LokomatConfig) -> LegSegments:
 def _fit_orthosis(config: LokomatConfig, patient: LegSegments) -> LegSegments:
     """The orthosis segments adjusted to the patient's segment lengths (as the Lokomat is)."""
     o = config.hardware.orthosis
-    return LegSegments(type(o.thigh)(o.thigh.mass_kg, patient.thigh.length_m, o.thigh.com_from_proximal_m,
-                                     o.thigh.inertia_com_kgm2),
-                       type(o.shank)(o.shank.mass_kg, patient.shank.length_m, o.shank.com_from_proximal_m,
-                                     o.shank.inertia_com_kgm2), o.gravity_m_s2)
+    return LegSegments(dataclasses.replace(o.thigh, length_m=patient.thigh.length_m),
+                       dataclasses.replace(o.shank, length_m=patient.shank.length_m), o.gravity_m_s2)
 
 
 def _controller_array(config: LokomatConfig) -> np.ndarray:
@@ -109,12 +109,10 @@ def compile_kernels() -> float:
         return 0.0
     start = time.perf_counter()
     for algorithm in ("impedance", "inverse", "direct"):
-        for optimiser in ("levenberg_marquardt", "steepest_descent"):
-            from cogait.adaptation.base import AdaptationSettings
-
-            _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1, estimator="compensated_baseline",
-                               adaptation=AdaptationSettings(optimiser=optimiser, iterations=1),
-                               patient=type(LokomatConfig().patient)(onset_stride=1)), K.run_stride)
+        for settings in (default_adaptation(algorithm), seed_adaptation(algorithm)):
+            _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1,
+                               adaptation=dataclasses.replace(settings, iterations=1),
+                               patient=VirtualPatient(onset_stride=1)), K.run_stride)
     _compiled = True
     return time.perf_counter() - start
 
