@@ -16,7 +16,7 @@ run: $(STAMP)
 	$(BIN)/cogait demo
 
 lint: $(STAMP)
-	$(BIN)/ruff check cogait tests benchmarks
+	$(BIN)/ruff check cogait tests benchmarks examples
 
 test: lint
 	$(BIN)/python -m pytest -q
