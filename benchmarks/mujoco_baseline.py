@@ -5,11 +5,14 @@
 with the per-sample work done the way a Python user of MuJoCo would: a Python loop over samples that
 evaluates the same controller, drive, friction and patient functions (cogait's own, called from
 Python) and hands the joint torques to ``mujoco.mj_step``. MuJoCo integrates the four hinges of the
-two legs (same segments, semi-implicit Euler at the same 1 ms). The treadmill torque is not modelled
-here (it is off by default).
+two legs (same segments, semi-implicit Euler at the same 1 ms); the drives' reflected rotor inertia is
+the hinges' armature, updated every step. The treadmill torque is not modelled here (it is off by
+default).
 """
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 import numpy as np
@@ -18,7 +21,15 @@ from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
 from cogait.devices.lokomat import kernel as K
 from cogait.gait.phase_table import interpolate
-from cogait.models.drive import KM, LEAD, drive_torque_gain, joint_friction_torque, transmission_gain
+from cogait.models.drive import (
+    KM,
+    LEAD,
+    ROTOR,
+    drive_torque_gain,
+    joint_friction_torque,
+    transmission_gain,
+    transmission_gain_slope_trig,
+)
 from cogait.models.two_link import inverse_dynamics
 from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_motion
 
@@ -82,6 +93,7 @@ class MujocoStrideRunner:
         position_mode = ctrl[K.MODE] == K.MODE_POSITION
         sigma_q, sigma_f = float(noise_sigma[0]), float(noise_sigma[1])
         tau = np.zeros(4)
+        pending = []
         rows = 0
         for k in range(n):
             s = k / n
@@ -94,7 +106,6 @@ class MujocoStrideRunner:
             noise = self._rng.standard_normal(8)
             qpos = data.qpos
             qvel = data.qvel
-            acts = []
             for leg in range(2):
                 st = state[leg]
                 u = (s + 0.5 * leg) % 1.0
@@ -135,19 +146,31 @@ class MujocoStrideRunner:
                                                          ctrl[K.FORCE_KI], per_amp, dt)
                         current.append(i)
                 for j in range(2):
-                    k_t = transmission_gain(q[j], drives[j])
-                    tau_bs = drive_torque_gain(current[j], k_t, qd[j], drives[j])
+                    # eq. (1b) at the motor side; the rotor's reflected inertia J_m K_T^2 goes to MuJoCo as
+                    # the hinge's armature, its velocity torque J_m K_T K_T' q_dot^2 as an applied force
+                    c, s_ = math.cos(q[j]), math.sin(q[j])
+                    k_t, dk_t = transmission_gain_slope_trig(c, s_, drives[j])
+                    rotor = drives[j][ROTOR]
+                    motor = drive_torque_gain(current[j], k_t, qd[j], drives[j]) - rotor * k_t * dk_t * qd[j] ** 2
                     act = (patient[6 + j] * (q_des[j] - q[j]) + patient[8 + j] * (qd_des[j] - qd[j])
                            if patient_active else 0.0)
-                    tau[2 * leg + j] = tau_bs + act - joint_friction_torque(qd[j], joint_fric[j])
-                    taum = tau_bs + sigma_f * k_t * drives[j][LEAD] / (2 * np.pi) * noise[4 * leg + 2 + j]
-                    st[K.TAUM1 + j] = taum
-                    bins[leg, b, j] += taum
-                    act_sq[leg, j] += act * act
-                    acts.append((qm[j], q_ref[j], act, taum))
+                    dof = 2 * leg + j
+                    tau[dof] = motor + act - joint_friction_torque(qd[j], joint_fric[j])
+                    model.dof_armature[dof] = rotor * k_t * k_t
+                    pending.append((leg, j, b, motor, k_t, act, qm[j], q_ref[j]))
                 counts[leg, b] += 1.0
             data.qfrc_applied[:] = tau
             mujoco.mj_step(model, data)
+            acts = []
+            for leg, j, b, motor, k_t, act, qm_j, q_ref_j in pending:
+                dof = 2 * leg + j
+                tau_bs = motor - model.dof_armature[dof] * data.qacc[dof]  # what the force sensor sees
+                taum = tau_bs + sigma_f * k_t * drives[j][LEAD] / (2 * np.pi) * noise[4 * leg + 2 + j]
+                state[leg, K.TAUM1 + j] = taum
+                bins[leg, b, j] += taum
+                act_sq[leg, j] += act * act
+                acts.append((qm_j, q_ref_j, act, taum))
+            pending.clear()
             if do_record:
                 record[rows, 0] = kg * dt
                 record[rows, 1:] = np.ravel(acts)

@@ -130,3 +130,17 @@ def test_linkage_rejects_bad_geometry(kwargs):
     args = {"screw_lead_m": 0.002, "frame_mount_m": 0.25, "segment_mount_m": 0.1, "angle_offset_rad": 1.0}
     with pytest.raises(ConfigError):
         BallScrewLinkage(**(args | kwargs))
+
+
+@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
+def test_transmission_gain_slope_is_its_derivative(linkage):
+    """dK_T/dq from transmission_gain_slope_trig equals the central finite difference of K_T(q)."""
+    from cogait.models.drive import transmission_gain_slope_trig
+
+    p = LinearDrive(linkage).pack()
+    for q in np.linspace(-0.3, 1.3, 17):
+        k_t, slope = transmission_gain_slope_trig(math.cos(q), math.sin(q), p)
+        assert k_t == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-12)
+        h = 1e-6
+        fd = (float(linkage.transmission_gain(q + h)) - float(linkage.transmission_gain(q - h))) / (2 * h)
+        assert slope == pytest.approx(fd, rel=1e-6, abs=1e-6)

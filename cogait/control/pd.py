@@ -17,12 +17,17 @@ from cogait.errors import check_nonnegative
 
 @dataclass(frozen=True)
 class PositionGains:
-    """K_P [A/rad] and K_D [A s/rad] for hip and knee."""
+    """K_P [A/rad] and K_D [A s/rad] for hip and knee.
 
-    hip_kp_a_per_rad: float = 85.0
-    hip_kd_a_s_per_rad: float = 2.8
-    knee_kp_a_per_rad: float = 60.0
-    knee_kd_a_s_per_rad: float = 1.9
+    Through K_T k_m (about 18 and 13 N m/A) the defaults are a joint stiffness of about 4500 (hip) and
+    2400 N m/rad (knee) with damping ratios of about 0.35 and 0.5 on the leg plus the drives' reflected
+    rotor inertia: the stiff position control of a Lokomat-class orthosis.
+    """
+
+    hip_kp_a_per_rad: float = 250.0
+    hip_kd_a_s_per_rad: float = 5.8
+    knee_kp_a_per_rad: float = 180.0
+    knee_kd_a_s_per_rad: float = 4.0
 
     def __post_init__(self):
         for name in ("hip_kp_a_per_rad", "knee_kp_a_per_rad"):

@@ -12,8 +12,14 @@ L = sqrt(a^2 + b^2 - 2ab cos psi) and its moment arm about the joint r = dL/dpsi
 
 the dimensionless "torque transmission gain with a nonlinear geometrical dependency" of section II-B.
 By power balance the motor turns at omega_m = K_T(q) q_dot. Motor and screw friction (Coulomb, smoothed
-by x / sqrt(x^2 + eps^2), plus viscous) act at the motor and reach the joint multiplied by K_T; joint friction acts at
-the joint. Both oppose motion.
+by x / sqrt(x^2 + eps^2), plus viscous) act at the motor and reach the joint multiplied by K_T; joint
+friction acts at the joint. Both oppose motion.
+
+The rotor (and screw) inertia J_m sits on the motor side of the force sensor. Its kinetic energy
+J_m (K_T q_dot)^2 / 2 makes the joint see an extra inertia J_m K_T^2 and a velocity torque
+J_m K_T K_T' q_dot^2 (Lagrange), and the sensor measures the drive torque net of them:
+
+    tau_BS = K_T (k_m i - tau_friction) - J_m K_T^2 q_ddot - J_m K_T K_T' q_dot^2
 """
 
 from __future__ import annotations
@@ -26,8 +32,8 @@ import numpy as np
 
 from cogait.errors import check_nonnegative, check_positive, check_range
 
-LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0 = range(11)
-N_DRIVE_PARAMS = 11
+LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0, ROTOR = range(12)
+N_DRIVE_PARAMS = 12
 JC, JV, JS = range(3)
 N_JOINT_FRICTION_PARAMS = 3
 
@@ -66,7 +72,8 @@ class DcMotor:
     """A current-controlled DC motor with its ball-screw friction, all on the motor side.
 
     torque constant k_m [N m / A], current limit [A], Coulomb friction [N m], viscous friction
-    [N m s / rad], and the motor speed [rad/s] over which Coulomb friction is smoothed.
+    [N m s / rad], the motor speed [rad/s] over which Coulomb friction is smoothed, and the rotor +
+    screw inertia [kg m^2] (1.4e-5, a 150-W class motor: about 1.3 kg m^2 at the hip through K_T).
     """
 
     torque_constant_nm_per_a: float = 0.06
@@ -74,6 +81,7 @@ class DcMotor:
     coulomb_friction_nm: float = 0.004
     viscous_friction_nm_s_per_rad: float = 1.5e-6
     friction_smoothing_rad_s: float = 5.0
+    rotor_inertia_kgm2: float = 1.4e-5
 
     def __post_init__(self):
         check_positive("torque_constant_nm_per_a", self.torque_constant_nm_per_a, "N m/A")
@@ -81,6 +89,7 @@ class DcMotor:
         check_nonnegative("coulomb_friction_nm", self.coulomb_friction_nm, "N m")
         check_nonnegative("viscous_friction_nm_s_per_rad", self.viscous_friction_nm_s_per_rad, "N m s/rad")
         check_positive("friction_smoothing_rad_s", self.friction_smoothing_rad_s, "rad/s")
+        check_nonnegative("rotor_inertia_kgm2", self.rotor_inertia_kgm2, "kg m^2")
 
 
 @dataclass(frozen=True)
@@ -91,12 +100,12 @@ class LinearDrive:
     motor: DcMotor = DcMotor()
 
     def pack(self) -> np.ndarray:
-        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0]."""
+        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0, J_m]."""
         lk, m = self.linkage, self.motor
         return np.array([lk.screw_lead_m, lk.frame_mount_m, lk.segment_mount_m, lk.angle_offset_rad,
                          m.torque_constant_nm_per_a, m.current_limit_a, m.coulomb_friction_nm,
                          m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s,
-                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad)])
+                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad), m.rotor_inertia_kgm2])
 
 
 @dataclass(frozen=True)
@@ -143,6 +152,23 @@ def transmission_gain_trig(cos_q, sin_q, p):
     sin_psi = s0 * cos_q + c0 * sin_q
     length = math.sqrt(a * a + b * b - 2.0 * a * b * cos_psi)
     return 2.0 * math.pi / p[LEAD] * a * b * sin_psi / length
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def transmission_gain_slope_trig(cos_q, sin_q, p):
+    """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine."""
+    a = p[FRAME_MOUNT]
+    b = p[SEGMENT_MOUNT]
+    c0 = p[COS_PSI0]
+    s0 = p[SIN_PSI0]
+    cos_psi = c0 * cos_q - s0 * sin_q
+    sin_psi = s0 * cos_q + c0 * sin_q
+    length_sq = a * a + b * b - 2.0 * a * b * cos_psi
+    length = math.sqrt(length_sq)
+    scale = 2.0 * math.pi / p[LEAD] * a * b
+    k_t = scale * sin_psi / length
+    slope = scale * (cos_psi * length_sq - a * b * sin_psi * sin_psi) / (length_sq * length)
+    return k_t, slope
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -79,12 +79,13 @@ def inverse_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2,
 def forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, p):
     """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11)."""
     return forward_dynamics_trig(math.sin(q1), math.cos(q2), math.sin(q2), math.sin(q1 - q2), qd1, qd2,
-                                 tau1, tau2, p)
+                                 tau1, tau2, p, 0.0, 0.0)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, p):
-    """:func:`forward_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2).
+def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, p, extra1, extra2):
+    """:func:`forward_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2), with extra
+    inertia ``extra1``, ``extra2`` [kg m^2] on the diagonal of M (the drives' reflected rotor inertia).
 
     The 1-kHz loop computes each angle's sine and cosine once and shares them with the drives.
     """
@@ -93,13 +94,14 @@ def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2,
     k = p[M2] * p[L1] * p[R2]
     h = k * cos_q2
     s = k * sin_q2
-    m11 = a + b + 2.0 * h
+    m11 = a + b + 2.0 * h + extra1
     m12 = -(b + h)
+    m22 = b + extra2
     shank = p[GRAV] * p[M2] * p[R2] * sin_q12
     r1 = tau1 - s * (qd2 * qd2 - 2.0 * qd1 * qd2) - p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]) * sin_q1 - shank
     r2 = tau2 - s * qd1 * qd1 + shank
-    inv_det = 1.0 / (m11 * b - m12 * m12)
-    return (b * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+    inv_det = 1.0 / (m11 * m22 - m12 * m12)
+    return (m22 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

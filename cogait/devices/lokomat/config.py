@@ -7,7 +7,8 @@ physically plausible for a Lokomat-class orthosis, and say so:
 - the drive: 2-mm-lead ball screw, 60 mN m/A motor limited to 10 A, linkage triangles fitted so that
   K_T spans 297-325 (hip, over -12..33 deg) and 194-246 (knee, over 0..75 deg),
 - joint and drive friction, sensor noise (potentiometer 0.05 deg, force sensor 5 N, 1 sigma),
-- controller gains (hip ~1500 N m/rad, knee ~800 N m/rad position stiffness).
+- the motor's rotor + screw inertia (1.4e-5 kg m^2, reflected through K_T^2),
+- controller gains (hip ~4500 N m/rad, knee ~2400 N m/rad position stiffness).
 """
 
 from __future__ import annotations

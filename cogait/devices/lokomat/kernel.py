@@ -3,9 +3,10 @@
 Per sample and leg: reference of eq. (5) (a and d blended smoothly from the previous stride's set over
 the first ``blend_n`` samples so that an update never steps the reference angle), the virtual patient's
 desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control, the
-drive of eq. (1b), joint friction, optional treadmill torque, and the true orthosis + patient dynamics
-of eq. (1a), integrated by semi-implicit Euler with ``n_sub`` substeps per control sample. Each
-angle's sine and cosine are carried along and rotated by each step's small increment
+drive of eq. (1b) with its reflected rotor inertia, joint friction, optional treadmill torque, and the
+true orthosis + patient dynamics of eq. (1a), integrated by semi-implicit Euler with ``n_sub``
+substeps per control sample. Each angle's sine and cosine are carried along and rotated by each step's
+small increment
 (:mod:`cogait.models.rotation`), re-anchored exactly at the stride start; the controller's angles
 (measured, reference) are reached from them the same way.
 
@@ -26,8 +27,10 @@ from cogait.gait.phase_table import interpolate
 from cogait.models.drive import (
     KM,
     LEAD,
+    ROTOR,
     drive_torque_gain,
     joint_friction_torque,
+    transmission_gain_slope_trig,
     transmission_gain_trig,
 )
 from cogait.models.noise import standard_normal
@@ -86,6 +89,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     lead_k = drives[1][LEAD] / (2.0 * np.pi)
     km_h = drives[0][KM]
     km_k = drives[1][KM]
+    rotor_h = drives[0][ROTOR]
+    rotor_k = drives[1][ROTOR]
     da_h = ref_new[0] - ref_old[0]
     dd_h = ref_new[2] - ref_old[2]
     da_k = ref_new[3] - ref_old[3]
@@ -194,20 +199,27 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             for sub in range(n_sub):
                 # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
                 s12 = s1 * c2 - c1 * s2
-                kt_h = transmission_gain_trig(c1, s1, drives[0])
-                kt_k = transmission_gain_trig(c2, s2, drives[1])
-                tau_bs1 = drive_torque_gain(i_h, kt_h, qd1, drives[0])
-                tau_bs2 = drive_torque_gain(i_k, kt_k, qd2, drives[1])
+                kt_h, dkt_h = transmission_gain_slope_trig(c1, s1, drives[0])
+                kt_k, dkt_k = transmission_gain_slope_trig(c2, s2, drives[1])
+                # eq. (1b) at the motor side, then the rotor's reflected inertia and velocity torque
+                refl_h = rotor_h * kt_h * kt_h
+                refl_k = rotor_k * kt_k * kt_k
+                vel_h = rotor_h * kt_h * dkt_h * qd1 * qd1
+                vel_k = rotor_k * kt_k * dkt_k * qd2 * qd2
+                tau_motor1 = drive_torque_gain(i_h, kt_h, qd1, drives[0]) - vel_h
+                tau_motor2 = drive_torque_gain(i_k, kt_k, qd2, drives[1]) - vel_k
                 if patient_active:
                     act1 = k_pat_h * (qdes_h - q1) + d_pat_h * (qdotdes_h - qd1)
                     act2 = k_pat_k * (qdes_k - q2) + d_pat_k * (qdotdes_k - qd2)
-                tau1 = tau_bs1 + act1 - joint_friction_torque(qd1, joint_fric[0])
-                tau2 = tau_bs2 + act2 - joint_friction_torque(qd2, joint_fric[1])
+                tau1 = tau_motor1 + act1 - joint_friction_torque(qd1, joint_fric[0])
+                tau2 = tau_motor2 + act2 - joint_friction_torque(qd2, joint_fric[1])
                 if treadmill_on:
                     jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, lp)
                     tau1 += jx1 * fx + jz1 * fz
                     tau2 += jx2 * fx + jz2 * fz
-                qdd1, qdd2 = forward_dynamics_trig(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lp)
+                qdd1, qdd2 = forward_dynamics_trig(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lp, refl_h, refl_k)
+                tau_bs1 = tau_motor1 - refl_h * qdd1  # what the force sensor in series sees
+                tau_bs2 = tau_motor2 - refl_k * qdd2
                 qd1 = qd1 + h * qdd1
                 qd2 = qd2 + h * qdd2
                 s1, c1 = rotate(s1, c1, q1, h * qd1)
