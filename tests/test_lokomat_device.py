@@ -283,7 +283,7 @@ def test_per_stride_history_invariants(algorithm, run_trial):
     result = run_trial(config)
     params, z = result.params, result.z_factors
     np.testing.assert_array_equal(params[:, 1], params[:, 4])
-    first = config.baseline_strides - 1  # the fit after this stride is the first
+    first = config.baseline_strides  # the fit after this stride (the first the patient acts in) is the first
     np.testing.assert_array_equal(params[: first + 1], np.tile(TrajectoryParams().pack(), (first + 1, 1)))
     assert np.all(np.isnan(z[:first]))
     used = z[first:-1, :2] if algorithm != "direct" else z[first:-1]

@@ -45,19 +45,27 @@ def trial_figures(result, out_dir: Path, prefix: str = "") -> list[Path]:
 
 
 def describe(metrics: dict) -> str:
-    """One line naming the algorithm, the minimiser, the estimator and the extent w of a trial."""
+    """Which law, minimiser, extent w, estimator and models made a trial: one line, plus a second line
+    naming the torque / acceleration models of the inverse and direct laws."""
     algorithm = metrics.get("algorithm", "?")
-    optimiser = metrics.get("optimiser", "?")
     text = f"{algorithm} algorithm"
+    models = []
     if algorithm != "none":
-        text += f", {optimiser.replace('_', '-')}"
+        text += f", {metrics.get('optimiser', '?').replace('_', '-')}"
         w = metrics.get("extent_w")
+        w_offset = metrics.get("offset_extent_w")
         if w is not None:
             text += f", w = {w:g}"
-        w_offset = metrics.get("offset_extent_w")
         if w_offset is not None and w_offset != w:
             text += f" (offsets {w_offset:g})"
-    return text + f"; estimator: {metrics.get('estimator', '?').replace('_', ' ')}"
+        if algorithm in ("inverse", "direct") and metrics.get("torque_model"):
+            models.append(f"torque model {metrics['torque_model'].replace('_', ' ')}")
+        if algorithm == "direct" and metrics.get("acceleration_model"):
+            models.append(f"acceleration model {metrics['acceleration_model'].replace('_', ' ')}")
+    text += f"; estimator: {metrics.get('estimator', '?').replace('_', ' ')}"
+    if metrics.get("protocol") == "open_loop":
+        text += " (open loop)"
+    return text + ("\n" + ", ".join(models) if models else "")
 
 
 def _save(fig: Figure, path: Path) -> None:

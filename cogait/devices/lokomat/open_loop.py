@@ -84,7 +84,7 @@ def simulate_open_loop(config: LokomatConfig) -> LokomatResult:
         act_rms[stride] = est_rms[stride] = np.sqrt(np.mean(tau**2, axis=0))
         simulated += duration
         t = time.perf_counter()
-        if law is not None and stride + 1 >= config.baseline_strides and stride + 1 < strides:
+        if law is not None and stride >= config.baseline_strides and stride + 1 < strides:
             params, diag = law.adapt(StrideData(times, tau, params, duration))
             z_hist[stride] = [diag.get(key, np.nan) for key in ("z1", "z2", "z3", "z4")]
         adapt_time += time.perf_counter() - t

@@ -206,7 +206,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         est_rms[stride] = np.sqrt(np.mean(tau_hat**2, axis=0))
         prev = params
-        if law is not None and stride + 1 >= config.baseline_strides and stride + 1 < strides:
+        if law is not None and stride >= config.baseline_strides and stride + 1 < strides:
             new, diag = law.adapt(StrideData(times, tau_hat, params, duration))
             z_hist[stride] = [diag.get(key, np.nan) for key in ("z1", "z2", "z3", "z4")]
             params = new
