@@ -27,7 +27,6 @@ from cogait.models.drive import (
     ROTOR,
     drive_torque_gain,
     joint_friction_torque,
-    transmission_gain,
     transmission_gain_slope_trig,
 )
 from cogait.models.two_link import inverse_dynamics
@@ -97,7 +96,7 @@ class MujocoStrideRunner:
         rows = 0
         for k in range(n):
             s = k / n
-            x = min(k / blend_n, 1.0)
+            x = 1.0 if k >= blend_n else k * (1.0 / blend_n)
             blend = x * x * (3.0 - 2.0 * x)
             dblend = 6.0 * x * (1.0 - x) * inv_blend
             ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
@@ -140,10 +139,12 @@ class MujocoStrideRunner:
                     current = []
                     for j, (kk, dk, integ, taum) in enumerate(((K.IMP_K_H, K.IMP_D_H, K.INT1, K.TAUM1),
                                                                (K.IMP_K_K, K.IMP_D_K, K.INT2, K.TAUM2))):
-                        per_amp = transmission_gain(qm[j], drives[j]) * drives[j][KM]
+                        k_tm, dk_tm = transmission_gain_slope_trig(math.cos(qm[j]), math.sin(qm[j]), drives[j])
+                        qdd_ff = qdd_ref[j] if ctrl[K.FEEDFORWARD] else 0.0
+                        rotor_current = drives[j][ROTOR] * (k_tm * qdd_ff + dk_tm * vf[j] ** 2) / drives[j][KM]
                         i, st[integ] = impedance_current(ff[j], q_ref[j], qd_ref[j], qm[j], vf[j], st[taum],
                                                          st[integ], ctrl[kk], ctrl[dk], ctrl[K.FORCE_KP],
-                                                         ctrl[K.FORCE_KI], per_amp, dt)
+                                                         ctrl[K.FORCE_KI], k_tm * drives[j][KM], rotor_current, dt)
                         current.append(i)
                 for j in range(2):
                     # eq. (1b) at the motor side; the rotor's reflected inertia J_m K_T^2 goes to MuJoCo as

@@ -113,3 +113,14 @@ def test_cli_bad_scenario_file_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--config" in err[0]
     assert not out.exists()
+
+
+def test_optional_none_round_trips_and_nested_errors_name_the_path():
+    """An optional field set to None survives the round trip ("none"); a nested dataclass's own check
+    names the dotted field."""
+    settings = dataclasses.replace(default_adaptation("direct"), offset_extent_w=None)
+    config = LokomatConfig(algorithm="direct", adaptation=settings)
+    assert scenario.lokomat_config(scenario.to_mapping(config)).adaptation.offset_extent_w is None
+    with pytest.raises(ConfigError) as info:
+        scenario.lokomat_config({"patient": {"onset_stride": -1}})
+    assert info.value.field == "patient.onset_stride"

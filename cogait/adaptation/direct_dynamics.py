@@ -67,8 +67,9 @@ def inertia_solve(q: np.ndarray, tau: np.ndarray, model: np.ndarray) -> np.ndarr
 class DirectDynamicsLaw:
     """Eqs. (11)-(14) with the PAT+ORT ``model`` (packed two-link parameters).
 
-    ``loop_stiffness`` [N m/rad] and ``loop_damping`` [N m s/rad] per joint describe the position loop
-    for the closed-loop acceleration model.
+    ``loop_stiffness`` [N m/rad], ``loop_damping`` [N m s/rad] and ``loop_extra_inertia`` (the drives'
+    reflected rotor inertia, [kg m^2]) per joint describe the position loop for the closed-loop
+    acceleration model.
     """
 
     model: np.ndarray
@@ -76,6 +77,7 @@ class DirectDynamicsLaw:
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
     loop_stiffness: np.ndarray | None = None
     loop_damping: np.ndarray | None = None
+    loop_extra_inertia: np.ndarray | None = None
 
     def __post_init__(self):
         if self.settings.acceleration_model == "closed_loop" and (self.loop_stiffness is None
@@ -89,6 +91,8 @@ class DirectDynamicsLaw:
             return inertia_solve(q, data.tau_hat, self.model)
         m11, _, m22 = mass_matrix_batch(q[:, 1], self.model)
         inertia = np.array([m11.mean(), m22.mean()])
+        if self.loop_extra_inertia is not None:
+            inertia = inertia + self.loop_extra_inertia
         return closed_loop_acceleration(data.tau_hat, self.loop_stiffness, self.loop_damping, inertia,
                                         data.stride_duration_s)
 

@@ -18,6 +18,9 @@ the patient's desired gait, written as at the command line: a1..d2 with d in deg
     [adaptation.bounds]
     hip_d_deg = [-10.0, 10.0]
 
+An optional field is set to None by the string "none" (TOML has no null), e.g.
+``offset_extent_w = "none"`` (the direct law's offsets then use extent_w).
+
 ``--set patient.desired.d1=-4`` overrides one field (the value is read as a TOML value, or taken as a
 string when it is not one). Unknown keys and values of the wrong type are ConfigErrors naming the
 dotted field.
@@ -35,6 +38,8 @@ from pathlib import Path
 from cogait.devices.lokomat.config import LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.gait.parameterisation import TrajectoryParams
+
+NONE = "none"  # TOML has no null: an optional field set to None is written as this string
 
 
 def read_toml(path: Path) -> dict:
@@ -108,9 +113,12 @@ def build(cls, data: dict, prefix: str, base=None):
             raise ConfigError(f"{prefix}{key}", key, "one of " + ", ".join(fields))
         current = getattr(base, key) if base is not None else _default(fields[key])
         values[key] = _convert(hints[key], value, f"{prefix}{key}", current)
-    if base is not None:
-        return dataclasses.replace(base, **values)
-    return cls(**values)
+    try:
+        return dataclasses.replace(base, **values) if base is not None else cls(**values)
+    except ConfigError as e:  # a dataclass's own check: name the field by its scenario path
+        if not prefix or e.field.startswith(prefix):
+            raise
+        raise ConfigError(prefix + e.field, e.value, e.allowed, e.unit) from None
 
 
 def _default(field: dataclasses.Field):
@@ -141,6 +149,8 @@ def _convert(hint, value, field: str, current=None):
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
+        if type(None) in args and value == NONE:
+            return None
         options = [a for a in args if a is not type(None)]
         return _convert(options[0], value, field, current)
     if dataclasses.is_dataclass(hint):
@@ -174,6 +184,8 @@ def to_mapping(obj) -> dict:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         if value is None:
+            if f.name != "adaptation":  # a None adaptation means the algorithm's defaults: leave it out
+                out[f.name] = NONE
             continue
         if dataclasses.is_dataclass(value):
             out[f.name] = to_mapping(value)

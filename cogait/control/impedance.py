@@ -25,8 +25,9 @@ from cogait.errors import check_nonnegative, check_positive, check_range
 class ImpedanceGains:
     """Outer impedance K [N m/rad], D [N m s/rad] per joint, inner PI force loop gains.
 
-    The force loop acts on the previous sample's measured torque and the drive answers the current at
-    once, so its error obeys z^2 + (kp - 1 + ki dt) z - kp = 0: kp must stay below 1. The defaults
+    The force loop acts on the previous sample's measured torque. With the rotor's own acceleration fed
+    forward (see :func:`impedance_current`) the leg-side torque answers the current within the sample,
+    so the loop's error obeys z^2 + (kp - 1 + ki dt) z - kp = 0: kp must stay below 1. The defaults
     (kp = 0.3, ki = 20/s) put the poles at about 0.985 and -0.30.
     """
 
@@ -63,13 +64,16 @@ class ImpedanceGains:
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def impedance_current(tau_ff, q_ref, qd_ref, q, qd, tau_meas, integral, stiffness, damping,
-                      force_kp, force_ki, torque_per_amp, dt):
+                      force_kp, force_ki, torque_per_amp, rotor_current, dt):
     """One step of the cascade: returns (current [A], new force-error integral [N m s]).
 
     ``torque_per_amp`` is the model's K_T(q) k_m [N m/A], which turns the torque command into a
     current; the PI loop corrects what that static map misses (friction, K_T error).
+    ``rotor_current`` [A] is added outside the force loop: the current that accelerates the drive's own
+    rotor along the reference, J_m (K_T q_ddot_ref + K_T' q_dot^2) / k_m, which the force sensor on the
+    leg side never sees.
     """
     tau_ref = tau_ff + stiffness * (q_ref - q) + damping * (qd_ref - qd)  # [N m], eq. (17)
     error = tau_ref - tau_meas
     integral = integral + error * dt
-    return (tau_ref + force_kp * error + force_ki * integral) / torque_per_amp, integral
+    return (tau_ref + force_kp * error + force_ki * integral) / torque_per_amp + rotor_current, integral

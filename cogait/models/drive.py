@@ -173,7 +173,8 @@ def transmission_gain_slope_trig(cos_q, sin_q, p):
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def drive_torque(current_a, q, qd, p):
-    """Ball-screw torque on the joint, eq. (1b) [N m], for a commanded current [A].
+    """Drive torque on the joint from motor torque and friction, eq. (1b) [N m], for a commanded current [A]
+    (before the rotor's inertial terms, which the kernel subtracts).
 
     The current saturates at the motor's limit; motor + screw friction is reflected by K_T.
     """

@@ -31,7 +31,6 @@ from cogait.models.drive import (
     drive_torque_gain,
     joint_friction_torque,
     transmission_gain_slope_trig,
-    transmission_gain_trig,
 )
 from cogait.models.noise import standard_normal
 from cogait.models.rotation import rotate
@@ -138,7 +137,7 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
         until_record = first_record
         rows = 0
         for k in range(n):
-            x = min(k * inv_blend_n, 1.0)
+            x = 1.0 if k >= blend_n else k * inv_blend_n
             blend = x * x * (3.0 - 2.0 * x)
             dblend = 6.0 * x * (1.0 - x) * inv_blend
             a_h = ref_old[0] + da_h * blend
@@ -175,6 +174,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             else:
                 ff1 = 0.0
                 ff2 = 0.0
+                qddr_h = 0.0
+                qddr_k = 0.0
                 if feedforward:
                     d2fh = table[i, 2] + w * (table[i + 1, 2] - table[i, 2])
                     d2fk = table[i, 5] + w * (table[i + 1, 5] - table[i, 5])
@@ -187,12 +188,14 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                                                      qddr_k, leg_model)
                 sm1, cm1 = rotate(s1, c1, q1, qm1 - q1)
                 sm2, cm2 = rotate(s2, c2, q2, qm2 - q2)
-                tpa1 = transmission_gain_trig(cm1, sm1, drives[0]) * km_h
-                tpa2 = transmission_gain_trig(cm2, sm2, drives[1]) * km_k
+                ktm_h, dktm_h = transmission_gain_slope_trig(cm1, sm1, drives[0])
+                ktm_k, dktm_k = transmission_gain_slope_trig(cm2, sm2, drives[1])
+                rotor_i_h = rotor_h * (ktm_h * qddr_h + dktm_h * vf1 * vf1) / km_h
+                rotor_i_k = rotor_k * (ktm_k * qddr_k + dktm_k * vf2 * vf2) / km_k
                 i_h, int1 = impedance_current(ff1, qr_h, qdr_h, qm1, vf1, taum1, int1, imp_k_h, imp_d_h,
-                                              force_kp, force_ki, tpa1, dt)
+                                              force_kp, force_ki, ktm_h * km_h, rotor_i_h, dt)
                 i_k, int2 = impedance_current(ff2, qr_k, qdr_k, qm2, vf2, taum2, int2, imp_k_k, imp_d_k,
-                                              force_kp, force_ki, tpa2, dt)
+                                              force_kp, force_ki, ktm_k * km_k, rotor_i_k, dt)
             fx, fz = ground_force(u, treadmill)
             act1 = 0.0
             act2 = 0.0

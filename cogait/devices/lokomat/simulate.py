@@ -65,13 +65,17 @@ def _controller_array(config: LokomatConfig) -> np.ndarray:
     return c
 
 
-def _position_loop_impedance(config: LokomatConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Joint stiffness [N m/rad] and damping [N m s/rad] of the PD loop, K_T(0) k_m K_P and K_T(0) k_m K_D."""
+def _position_loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[np.ndarray, ...]:
+    """The PD loop as the joints feel it, averaged over the nominal stride: stiffness K_T k_m K_P
+    [N m/rad], damping K_T k_m K_D [N m s/rad] and the drives' reflected rotor inertia J_m K_T^2 [kg m^2]."""
     hw = config.hardware
     gains = config.position_gains.pack()
-    per_amp = np.array([float(d.linkage.transmission_gain(0.0)) * d.motor.torque_constant_nm_per_a
-                        for d in (hw.hip_drive, hw.knee_drive)])
-    return per_amp * gains[:2], per_amp * gains[2:]
+    angles = gait.angles(np.linspace(0.0, gait.stride_period_s, 200, endpoint=False))
+    drives = (hw.hip_drive, hw.knee_drive)
+    k_t = [drive.linkage.transmission_gain(angles[:, j]) for j, drive in enumerate(drives)]
+    per_amp = np.array([np.mean(k) * d.motor.torque_constant_nm_per_a for k, d in zip(k_t, drives, strict=True)])
+    reflected = np.array([d.motor.rotor_inertia_kgm2 * np.mean(k**2) for k, d in zip(k_t, drives, strict=True)])
+    return per_amp * gains[:2], per_amp * gains[2:], reflected
 
 
 def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
@@ -80,8 +84,8 @@ def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
     if config.algorithm == "inverse":
         return InverseDynamicsLaw(model, gait, settings)
     if config.algorithm == "direct":
-        stiffness, damping = _position_loop_impedance(config)
-        return DirectDynamicsLaw(model, gait, settings, stiffness, damping)
+        stiffness, damping, reflected = _position_loop_impedance(config, gait)
+        return DirectDynamicsLaw(model, gait, settings, stiffness, damping, reflected)
     if config.algorithm == "impedance":
         g = config.impedance_gains
         return ImpedanceLaw(g.stiffness(), g.damping(), model, gait, settings)
