@@ -56,3 +56,41 @@ def test_titles_name_algorithm_minimiser_and_estimator(short_result):
     assert metrics["estimator"].replace("_", " ") in text
     if metrics["algorithm"] != "none":
         assert metrics["optimiser"].replace("_", "-") in text
+
+
+def test_fig6_draws_the_trajectories_in_degrees(short_result):
+    """Fig. 6's curves are eq. (5) for the initial, desired and adapted parameters, in degrees."""
+    import numpy as np
+
+    from cogait.devices.lokomat.figures import _fig6_trajectories
+    from cogait.gait.nominal import NominalGait
+
+    fig = _fig6_trajectories(short_result)
+    gait = NominalGait(short_result.config.stride_period_s)
+    wanted = {"initial": TrajectoryParams.from_array(short_result.params[0]),
+              "desired": TrajectoryParams.from_degrees(**short_result.metrics["desired_params"]),
+              "adapted": TrajectoryParams.from_degrees(**short_result.metrics["final_params"])}
+    for j, ax in enumerate(fig.axes[:2]):
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        assert set(wanted) <= set(lines)
+        for label, params in wanted.items():
+            t = lines[label].get_xdata()
+            np.testing.assert_allclose(lines[label].get_ydata(), np.degrees(params.angles(gait, t)[:, j]),
+                                       atol=1e-9)
+
+
+def test_fig7_draws_every_parameter_per_stride(short_result):
+    """Fig. 7 has one panel per parameter whose step curve is that parameter over strides (d in degrees)."""
+    import numpy as np
+
+    from cogait.devices.lokomat.figures import _fig7_parameters
+
+    fig = _fig7_parameters(short_result)
+    panels = fig.axes[:6]
+    expected = np.array(short_result.params, dtype=float)
+    expected[:, [2, 5]] = np.degrees(expected[:, [2, 5]])
+    columns = [0, 3, 1, 4, 2, 5]  # panels run row-wise: (a1, a2), (c1, c2), (d1, d2)
+    for ax, col in zip(panels, columns, strict=True):
+        adapted = [line for line in ax.get_lines() if line.get_label() == "adapted"]
+        curve = adapted[0] if adapted else ax.get_lines()[0]
+        np.testing.assert_allclose(curve.get_ydata()[: expected.shape[0]], expected[:, col], atol=1e-9)
