@@ -144,19 +144,12 @@ def transmission_gain(q, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain_trig(cos_q, sin_q, p):
     """K_T from the joint angle's cosine and sine (psi = psi0 + q by angle addition)."""
-    a = p[FRAME_MOUNT]
-    b = p[SEGMENT_MOUNT]
-    c0 = p[COS_PSI0]
-    s0 = p[SIN_PSI0]
-    cos_psi = c0 * cos_q - s0 * sin_q
-    sin_psi = s0 * cos_q + c0 * sin_q
-    length = math.sqrt(a * a + b * b - 2.0 * a * b * cos_psi)
-    return 2.0 * math.pi / p[LEAD] * a * b * sin_psi / length
+    return transmission_gain_slope_trig(cos_q, sin_q, p)[0]  # inlined: the unused slope compiles away
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain_slope_trig(cos_q, sin_q, p):
-    """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine."""
+    """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine (psi = psi0 + q)."""
     a = p[FRAME_MOUNT]
     b = p[SEGMENT_MOUNT]
     c0 = p[COS_PSI0]
