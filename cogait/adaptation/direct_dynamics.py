@@ -25,6 +25,7 @@ import numpy as np
 
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
 from cogait.adaptation.inverse_dynamics import fitted_torque_change, model_torque
+from cogait.adaptation.periodic import periodic_response
 from cogait.adaptation.residuals import DIRECT
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
@@ -36,13 +37,9 @@ HARMONICS = 4
 
 def closed_loop_acceleration(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                              inertia: np.ndarray, duration_s: float) -> np.ndarray:
-    """s^2 (K + D s + M s^2)^-1 tau_hat, periodic over one stride, per joint (m, 2) [rad/s^2]."""
-    m = tau_hat.shape[0]
-    spectrum = np.fft.rfft(tau_hat, axis=0)
-    omega = 2.0 * np.pi * np.fft.rfftfreq(m, d=duration_s / m)[:, None]  # [rad/s]
-    response = stiffness[None, :] + 1j * omega * damping[None, :] - omega**2 * inertia[None, :]
-    spectrum[HARMONICS + 1:] = 0.0
-    return np.fft.irfft(-(omega**2) * spectrum / response, n=m, axis=0)
+    """s^2 (K + D s + M s^2)^-1 tau_hat, periodic over one stride, per joint (m, 2) [rad/s^2], from the
+    first HARMONICS harmonics of tau_hat."""
+    return periodic_response(tau_hat, duration_s, stiffness, damping, inertia, derivative=2, harmonics=HARMONICS)
 
 
 def reference_accelerations(times, p, gait: NominalGait):

@@ -18,6 +18,7 @@ import numpy as np
 
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
 from cogait.adaptation.direct_dynamics import reference_accelerations
+from cogait.adaptation.periodic import periodic_response
 from cogait.adaptation.residuals import IMPEDANCE
 from cogait.gait.nominal import NominalGait
 
@@ -25,11 +26,7 @@ from cogait.gait.nominal import NominalGait
 def impedance_deviation(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                         duration_s: float) -> np.ndarray:
     """Periodic solution of K e + D e_dot = tau_hat over one stride, per joint (m, 2) [rad]."""
-    m = tau_hat.shape[0]
-    spectrum = np.fft.rfft(tau_hat, axis=0)
-    omega = 2.0 * np.pi * np.fft.rfftfreq(m, d=duration_s / m)  # [rad/s]
-    response = stiffness[None, :] + 1j * omega[:, None] * damping[None, :]
-    return np.fft.irfft(spectrum / response, n=m, axis=0)
+    return periodic_response(tau_hat, duration_s, stiffness, damping)
 
 
 @dataclass(frozen=True)

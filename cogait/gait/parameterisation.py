@@ -84,13 +84,20 @@ class TrajectoryParams:
 
     def angles(self, gait: NominalGait, t_s: np.ndarray) -> np.ndarray:
         """phi_1, phi_2 of eq. (5) at times ``t_s`` [s] from heel strike, shape (len(t), 2) [rad]."""
+        return self.angles_and_rates(gait, t_s)[0]
+
+    def angles_and_rates(self, gait: NominalGait, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (5) and its time derivative at ``t_s`` [s]: (angles [rad], rates [rad/s]), each (len(t), 2)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
         p = self.pack().reshape(2, 3)
-        out = np.empty((t.size, 2))
+        q = np.empty((t.size, 2))
+        qd = np.empty((t.size, 2))
         for j in range(2):
             a, c, d = p[j]
-            out[:, j] = a * gait.angles(t / c)[:, j] + d
-        return out
+            f, df, _ = gait.derivatives(t / c)
+            q[:, j] = a * f[:, j] + d
+            qd[:, j] = a * df[:, j] / c
+        return q, qd
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

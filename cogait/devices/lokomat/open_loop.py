@@ -36,23 +36,11 @@ from cogait.patient.virtual_patient import (
 )
 
 
-def _reference(gait: NominalGait, p: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (5) and its time derivative at ``times`` [s], each joint with its own c: (q, q_dot) (m, 2)."""
-    q = np.empty((times.size, 2))
-    qd = np.empty((times.size, 2))
-    for j in range(2):
-        a, c, d = p[3 * j:3 * j + 3]
-        f, df, _ = gait.derivatives(times / c)
-        q[:, j] = a * f[:, j] + d
-        qd[:, j] = a * df[:, j] / c
-    return q, qd
-
-
 def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, times: np.ndarray,
                        duration_s: float) -> np.ndarray:
     """The patient's spring-damper torque (m, 2) [N m] along the reference p, the orthosis following it."""
     patient = config.patient.pack(gait.stride_period_s)
-    q_ref, qd_ref = _reference(gait, p, times)
+    q_ref, qd_ref = TrajectoryParams.from_array(p).angles_and_rates(gait, times)
     ratio = duration_s / patient[PREFERRED_STRIDE]
     q_des, qd_des = desired_profile(times / duration_s, 1.0 / duration_s, ratio, phase_table(gait.pack()),
                                     patient)

@@ -96,9 +96,8 @@ def _initial_state(gait: NominalGait, params: TrajectoryParams, config: LokomatC
     state = np.zeros((2, K.N_STATE))
     period = gait.stride_period_s * params.c1
     for leg in range(2):
-        t = np.array([0.5 * leg * period])
-        q = params.angles(gait, t)[0]
-        dq = (params.angles(gait, t + 1e-6)[0] - params.angles(gait, t - 1e-6)[0]) / 2e-6
+        angles, rates = params.angles_and_rates(gait, np.array([0.5 * leg * period]))
+        q, dq = angles[0], rates[0]
         state[leg, [K.Q1, K.Q2]] = q
         state[leg, [K.QD1, K.QD2]] = dq
         state[leg, [K.QM1_PREV, K.QM2_PREV]] = q
