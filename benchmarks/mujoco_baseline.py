@@ -77,8 +77,8 @@ class MujocoStrideRunner:
             self._data.qpos[:] = state[:, [K.Q1, K.Q2]].ravel()
             self._data.qvel[:] = state[:, [K.QD1, K.QD2]].ravel()
 
-    def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives,
-                 joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state,
+    def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives,
+                 joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key,
                  state, bins, counts, act_sq, record, record_every, k0):
         if k0 == 0:  # a new trial: its own legs and initial state
             self._model = None

@@ -18,6 +18,7 @@ from cogait.models.drive import (
     LinearDrive,
     drive_torque,
     joint_friction_torque,
+    smooth_sign,
     transmission_gain,
 )
 
@@ -99,11 +100,29 @@ def test_drive_friction_reflected_through_kt():
     motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5,
                     friction_smoothing_rad_s=3.0)
     p = LinearDrive(HIP_LINKAGE, motor).pack()
-    q, qd = 0.2, 0.7
+    q, qd = 0.2, 0.005  # a slow joint: the motor turns inside the friction's smoothing band
     kt = float(HIP_LINKAGE.transmission_gain(q))
     omega = kt * qd
-    expected = -kt * (0.01 * omega / math.sqrt(omega**2 + 3.0**2) + 2e-5 * omega)
+    y = omega / 3.0  # inside the smoothing band: the odd cubic y (3 - y^2) / 2
+    assert 0.0 < y < 1.0
+    expected = -kt * (0.01 * 0.5 * y * (3.0 - y * y) + 2e-5 * omega)
     assert drive_torque(0.0, q, qd, p) == pytest.approx(expected, rel=1e-12)
+    fast = 10.0 / kt  # beyond the band the Coulomb part is exactly the motor's Coulomb torque
+    assert drive_torque(0.0, q, fast, p) == pytest.approx(-kt * (0.01 + 2e-5 * 10.0), rel=1e-12)
+
+
+def test_smooth_sign_is_a_c1_odd_saturation():
+    """smooth_sign is odd, monotonic, exactly +-1 beyond one width, slope 1.5/width at 0 and continuous slope at the edge."""
+    width = 0.4
+    x = np.linspace(-1.0, 1.0, 2001)
+    y = np.array([smooth_sign(v, 1.0 / width) for v in x])
+    np.testing.assert_allclose(y, -y[::-1], atol=1e-15)
+    assert np.all(np.diff(y) >= 0.0)
+    np.testing.assert_array_equal(y[np.abs(x) >= width], np.sign(x[np.abs(x) >= width]))
+    eps = 1e-6
+    assert (smooth_sign(eps, 1.0 / width) - smooth_sign(-eps, 1.0 / width)) / (2 * eps) == pytest.approx(1.5 / width)
+    inner = (smooth_sign(width, 1.0 / width) - smooth_sign(width - eps, 1.0 / width)) / eps
+    assert abs(inner) < 1e-4  # the slope falls to zero at the band's edge: no kink
 
 
 @pytest.mark.parametrize("friction", [JointFriction(), JointFriction(1.0, 0.0, 0.1), JointFriction(0.0, 2.0)],

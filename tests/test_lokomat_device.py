@@ -16,8 +16,6 @@ from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
-from cogait.models import noise
-from cogait.models.noise import standard_normal
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
@@ -134,46 +132,6 @@ def test_default_sensor_noise_is_nonzero_and_realistic(run_trial):
                                     noise=NO_NOISE))
     rms_deg = np.degrees(np.sqrt(np.mean((noisy.angle_rad - clean.angle_rad) ** 2, axis=0)))
     np.testing.assert_allclose(rms_deg, default.angle_sd_deg, rtol=0.25)
-
-
-def _xorshift_indices(state: int, count: int, size: int) -> list[int]:
-    """xorshift64* table indices, in plain Python integers (a second implementation of the kernel's generator)."""
-    mask = (1 << 64) - 1
-    out = []
-    x = state
-    for _ in range(count):
-        x ^= x >> 12
-        x ^= (x << 25) & mask
-        x ^= x >> 27
-        out.append((((x * 2685821657736338717) & mask) >> 40) & (size - 1))
-    return out
-
-
-def test_noise_draws_follow_xorshift64_star():
-    """standard_normal returns table[xorshift64* index] and advances the state (checked by a Python xorshift64*)."""
-    rng = np.random.default_rng(7)
-    table = noise.normal_table(rng)
-    state = noise.initial_state(rng)
-    start = int(state[0])
-    assert start != 0
-    draws = [standard_normal(table, state) for _ in range(500)]
-    np.testing.assert_array_equal(draws, table[_xorshift_indices(start, 500, table.size)])
-    assert int(state[0]) != start
-
-
-def test_noise_draws_are_standard_normal_and_reproducible():
-    """Many kernel draws have mean ~ 0 and SD ~ 1; the same state gives the same sequence."""
-    rng = np.random.default_rng(11)
-    table = noise.normal_table(rng)
-    state = noise.initial_state(rng)
-    copy = state.copy()
-    x = np.array([standard_normal(table, state) for _ in range(40_000)])
-    assert abs(x.mean()) < 0.03
-    assert x.std() == pytest.approx(1.0, abs=0.03)
-    again = np.array([standard_normal(table, copy) for _ in range(1000)])
-    np.testing.assert_array_equal(again, x[:1000])
-    with pytest.raises(ValueError, match="power of two"):
-        noise.normal_table(rng, 1000)
 
 
 def test_phase_table_matches_fourier_series():

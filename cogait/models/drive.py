@@ -12,7 +12,7 @@ L = sqrt(a^2 + b^2 - 2ab cos psi) and its moment arm about the joint r = dL/dpsi
 
 the dimensionless "torque transmission gain with a nonlinear geometrical dependency" of section II-B.
 By power balance the motor turns at omega_m = K_T(q) q_dot. Motor and screw friction (Coulomb, smoothed
-by x / sqrt(x^2 + eps^2), plus viscous) act at the motor and reach the joint multiplied by K_T; joint
+over a small speed band by an odd cubic, plus viscous) act at the motor and reach the joint multiplied by K_T; joint
 friction acts at the joint. Both oppose motion.
 
 The rotor (and screw) inertia J_m sits on the motor side of the force sensor. Its kinetic energy
@@ -32,10 +32,13 @@ import numpy as np
 
 from cogait.errors import check_nonnegative, check_positive, check_range
 
-LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0, ROTOR = range(12)
-N_DRIVE_PARAMS = 12
-JC, JV, JS = range(3)
-N_JOINT_FRICTION_PARAMS = 3
+# packed drive: the parameters, then constants derived from them once so the 1-kHz loop never divides
+# by a parameter: 2 pi a b / lead, a b, a^2 + b^2, 1 / omega_s, 1 / k_m, lead / 2 pi
+(LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0, ROTOR, GAIN_SCALE,
+ AB, A2_B2, INV_OMEGA_S, INV_KM, FORCE_ARM) = range(18)
+N_DRIVE_PARAMS = 18
+JC, JV, JS, INV_JS = range(4)
+N_JOINT_FRICTION_PARAMS = 4
 
 
 @dataclass(frozen=True)
@@ -100,12 +103,15 @@ class LinearDrive:
     motor: DcMotor = DcMotor()
 
     def pack(self) -> np.ndarray:
-        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0, J_m]."""
+        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0, J_m] and the derived
+        [2 pi a b / lead, a b, a^2 + b^2, 1 / omega_s, 1 / k_m, lead / 2 pi]."""
         lk, m = self.linkage, self.motor
-        return np.array([lk.screw_lead_m, lk.frame_mount_m, lk.segment_mount_m, lk.angle_offset_rad,
-                         m.torque_constant_nm_per_a, m.current_limit_a, m.coulomb_friction_nm,
-                         m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s,
-                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad), m.rotor_inertia_kgm2])
+        a, b, lead = lk.frame_mount_m, lk.segment_mount_m, lk.screw_lead_m
+        return np.array([lead, a, b, lk.angle_offset_rad, m.torque_constant_nm_per_a, m.current_limit_a,
+                         m.coulomb_friction_nm, m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s,
+                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad), m.rotor_inertia_kgm2,
+                         2.0 * math.pi * a * b / lead, a * b, a * a + b * b, 1.0 / m.friction_smoothing_rad_s,
+                         1.0 / m.torque_constant_nm_per_a, lead / (2.0 * math.pi)])
 
 
 @dataclass(frozen=True)
@@ -122,17 +128,20 @@ class JointFriction:
         check_positive("smoothing_rad_s", self.smoothing_rad_s, "rad/s")
 
     def pack(self) -> np.ndarray:
-        """[coulomb, viscous, smoothing]."""
-        return np.array([self.coulomb_nm, self.viscous_nm_s_per_rad, self.smoothing_rad_s])
+        """[coulomb, viscous, smoothing, 1 / smoothing]."""
+        return np.array([self.coulomb_nm, self.viscous_nm_s_per_rad, self.smoothing_rad_s, 1.0 / self.smoothing_rad_s])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def smooth_sign(x, width):
-    """x / sqrt(x^2 + width^2): sign(x) smoothed over |x| ~ width, for Coulomb friction.
+def smooth_sign(x, inv_width):
+    """sign(x) smoothed over |x| < width for Coulomb friction: y (3 - y^2) / 2 with y = x / width clipped
+    to [-1, 1] (``inv_width`` = 1 / width).
 
-    Odd, monotonic, within 1 % of sign(x) beyond 7 widths; a square root is cheaper than tanh in the
+    Odd, monotonic, continuously differentiable, exactly sign(x) beyond one width, slope 1.5 / width
+    at zero. It needs no square root or division, which sit on the plant's serial chain in the
     1-kHz loop."""
-    return x / math.sqrt(x * x + width * width)
+    y = min(max(x * inv_width, -1.0), 1.0)
+    return 0.5 * y * (3.0 - y * y)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -150,17 +159,13 @@ def transmission_gain_trig(cos_q, sin_q, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain_slope_trig(cos_q, sin_q, p):
     """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine (psi = psi0 + q)."""
-    a = p[FRAME_MOUNT]
-    b = p[SEGMENT_MOUNT]
     c0 = p[COS_PSI0]
     s0 = p[SIN_PSI0]
     cos_psi = c0 * cos_q - s0 * sin_q
     sin_psi = s0 * cos_q + c0 * sin_q
-    length_sq = a * a + b * b - 2.0 * a * b * cos_psi
-    length = math.sqrt(length_sq)
-    scale = 2.0 * math.pi / p[LEAD] * a * b
-    k_t = scale * sin_psi / length
-    slope = scale * (cos_psi * length_sq - a * b * sin_psi * sin_psi) / (length_sq * length)
+    inv_length = 1.0 / math.sqrt(p[A2_B2] - 2.0 * p[AB] * cos_psi)
+    k_t = p[GAIN_SCALE] * sin_psi * inv_length
+    slope = p[GAIN_SCALE] * inv_length * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length * inv_length)
     return k_t, slope
 
 
@@ -179,11 +184,11 @@ def drive_torque_gain(current_a, k_t, qd, p):
     """:func:`drive_torque` for a K_T already evaluated at the joint angle."""
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
     omega_m = k_t * qd
-    friction = p[TAU_C] * smooth_sign(omega_m, p[OMEGA_S]) + p[VISC] * omega_m
+    friction = p[TAU_C] * smooth_sign(omega_m, p[INV_OMEGA_S]) + p[VISC] * omega_m
     return k_t * (p[KM] * i - friction)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def joint_friction_torque(qd, p):
     """tau_FRICT,JOINTS [N m] for a packed :class:`JointFriction`."""
-    return p[JC] * smooth_sign(qd, p[JS]) + p[JV] * qd
+    return p[JC] * smooth_sign(qd, p[INV_JS]) + p[JV] * qd

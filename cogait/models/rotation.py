@@ -22,7 +22,10 @@ def rotate(sin_a, cos_a, a, delta):
     """(sin(a + delta), cos(a + delta)) from sin a, cos a (exact functions when |delta| is not small)."""
     if abs(delta) > SMALL_ANGLE_RAD:
         return math.sin(a + delta), math.cos(a + delta)
+    # Estrin's scheme: the series split in d2 and d4 halves evaluated side by side, because the
+    # rotation sits on the plant's serial chain and Horner's rule would chain five multiply-adds
     d2 = delta * delta
-    sd = delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0))))
-    cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) * (1.0 - d2 * (1.0 / 56.0))))
+    d4 = d2 * d2
+    sd = delta * ((1.0 - d2 * (1.0 / 6.0)) + d4 * ((1.0 / 120.0) - d2 * (1.0 / 5040.0)))
+    cd = (1.0 - d2 * 0.5) + d4 * (((1.0 / 24.0) - d2 * (1.0 / 720.0)) + d4 * (1.0 / 40320.0))
     return sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd

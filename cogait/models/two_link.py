@@ -139,9 +139,15 @@ def ankle_position(q1, q2, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def ankle_jacobian(q1, q2, p):
     """d(ankle x, z)/d(q1, q2), row-major 4-tuple (dx/dq1, dx/dq2, dz/dq1, dz/dq2) [m/rad]."""
-    c12 = p[L2] * math.cos(q1 - q2)
-    s12 = p[L2] * math.sin(q1 - q2)
-    return p[L1] * math.cos(q1) + c12, -c12, p[L1] * math.sin(q1) + s12, -s12
+    return ankle_jacobian_trig(math.cos(q1), math.sin(q1), math.cos(q1 - q2), math.sin(q1 - q2), p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def ankle_jacobian_trig(cos_q1, sin_q1, cos_q12, sin_q12, p):
+    """:func:`ankle_jacobian` from precomputed cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
+    c12 = p[L2] * cos_q12
+    s12 = p[L2] * sin_q12
+    return p[L1] * cos_q1 + c12, -c12, p[L1] * sin_q1 + s12, -s12
 
 
 # ---- array API (tests, analysis, plotting; not for hot paths) -----------------------------------

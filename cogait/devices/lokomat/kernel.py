@@ -23,27 +23,34 @@ import numpy as np
 
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
-from cogait.gait.phase_table import interpolate
+from cogait.devices.lokomat.profile import (
+    BIN,
+    D2F_H,
+    D2F_K,
+    DES_H,
+    DES_K,
+    DESD_H,
+    DESD_K,
+    DF_H,
+    DF_K,
+    F_H,
+    F_K,
+    FORCE_X,
+    FORCE_Z,
+)
 from cogait.models.drive import (
+    FORCE_ARM,
+    INV_KM,
     KM,
-    LEAD,
     ROTOR,
     drive_torque_gain,
     joint_friction_torque,
     transmission_gain_slope_trig,
 )
-from cogait.models.noise import standard_normal
+from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate
-from cogait.models.two_link import ankle_jacobian, forward_dynamics_trig, inverse_dynamics_trig
-from cogait.patient.treadmill import ground_force
-from cogait.patient.virtual_patient import (
-    DAMPING_HIP,
-    DAMPING_KNEE,
-    PREFERRED_STRIDE,
-    STIFFNESS_HIP,
-    STIFFNESS_KNEE,
-    desired_motion,
-)
+from cogait.models.two_link import ankle_jacobian_trig, forward_dynamics_trig, inverse_dynamics_trig
+from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
 # controller array layout
 (MODE, KP_H, KP_K, KD_H, KD_K, IMP_K_H, IMP_K_K, IMP_D_H, IMP_D_K, FORCE_KP, FORCE_KI, FEEDFORWARD,
@@ -61,35 +68,44 @@ N_STATE = 16
 N_RECORD_COLUMNS = 17
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_model, drives, joint_fric,
-               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, rng_state, state, bins,
+# contract: multiply-adds fuse (shorter chains, one rounding); arcp: divisions by a loop constant become
+# multiplications. Neither assumes finite values, so a diverging leg still shows as NaN or inf.
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
+def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives, joint_fric,
+               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key, state, bins,
                counts, act_sq, record, record_every, k0):
     """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
 
-    ``table`` is the nominal gait's phase table (:mod:`cogait.gait.phase_table`).
+    ``profile`` (2, n, N_COLUMNS) is the stride's :mod:`profile` (nominal gait, patient's desired
+    motion, treadmill force, phase bins); ``table`` (the phase table), ``patient`` and ``treadmill``
+    are what it was filled from, for runners that compute per sample.
     ``state`` (2, N_STATE) is read and updated; ``bins`` (2, n_bins, 2) receives per-phase-bin sums of
     the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
     the global index of this stride's first sample).
     """
-    n_bins = counts.shape[1]
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     h = dt / n_sub
     inv_blend = 1.0 / (blend_n * dt)
-    ratio = n * dt / patient[PREFERRED_STRIDE]  # robot stride / patient's preferred stride duration
     sigma_q = noise_sigma[0]
     sigma_f = noise_sigma[1]
+    key = noise_key[0]
     alpha = ctrl[VEL_ALPHA]
     beta = (1.0 - alpha) / dt  # first-order low-pass of the finite-difference velocity
     position_mode = ctrl[MODE] == MODE_POSITION
     treadmill_on = treadmill[0] != 0.0
-    lead_h = drives[0][LEAD] / (2.0 * np.pi)
-    lead_k = drives[1][LEAD] / (2.0 * np.pi)
-    km_h = drives[0][KM]
-    km_k = drives[1][KM]
-    rotor_h = drives[0][ROTOR]
-    rotor_k = drives[1][ROTOR]
+    drive_h = drives[0]
+    drive_k = drives[1]
+    fric_h = joint_fric[0]
+    fric_k = joint_fric[1]
+    lead_h = drive_h[FORCE_ARM]
+    lead_k = drive_k[FORCE_ARM]
+    km_h = drive_h[KM]
+    km_k = drive_k[KM]
+    inv_km_h = drive_h[INV_KM]
+    inv_km_k = drive_k[INV_KM]
+    rotor_h = drive_h[ROTOR]
+    rotor_k = drive_k[ROTOR]
     da_h = ref_new[0] - ref_old[0]
     dd_h = ref_new[2] - ref_old[2]
     da_k = ref_new[3] - ref_old[3]
@@ -109,7 +125,6 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
     k_pat_k = patient[STIFFNESS_KNEE]
     d_pat_h = patient[DAMPING_HIP]
     d_pat_k = patient[DAMPING_KNEE]
-    inv_n = 1.0 / n
     inv_blend_n = 1.0 / blend_n
     first_record = (record_every - k0 % record_every) % record_every  # first sample with a record row
     rows = 0
@@ -136,6 +151,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
         c2 = np.cos(q2)
         until_record = first_record
         rows = 0
+        prof = profile[leg]
+        sr_h = cr_h = sr_k = cr_k = qr_h_prev = qr_k_prev = 0.0
         for k in range(n):
             x = 1.0 if k >= blend_n else k * inv_blend_n
             blend = x * x * (3.0 - 2.0 * x)
@@ -144,25 +161,20 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
             a_k = ref_old[3] + da_k * blend
             d_h = ref_old[2] + dd_h * blend
             d_k = ref_old[5] + dd_k * blend
-            u = k * inv_n + 0.5 * leg
-            if u >= 1.0:
-                u -= 1.0
-            b = min(int(u * n_bins), n_bins - 1)
+            b = int(prof[k, BIN])
             # reference, eq. (5), with the parameters blended over the first samples of the stride
-            i, w = interpolate(table, u)
-            fh = table[i, 0] + w * (table[i + 1, 0] - table[i, 0])
-            dfh = table[i, 1] + w * (table[i + 1, 1] - table[i, 1])
-            fk = table[i, 3] + w * (table[i + 1, 3] - table[i, 3])
-            dfk = table[i, 4] + w * (table[i + 1, 4] - table[i, 4])
+            fh = prof[k, F_H]
+            dfh = prof[k, DF_H]
+            fk = prof[k, F_K]
+            dfk = prof[k, DF_K]
             qr_h = a_h * fh + d_h
             qr_k = a_k * fk + d_k
             qdr_h = a_h * dfh * rate + (da_h * fh + dd_h) * dblend
             qdr_k = a_k * dfk * rate + (da_k * fk + dd_k) * dblend
-            # the patient's desired motion, re-synchronised at heel strike
-            qdes_h, qdes_k, qdotdes_h, qdotdes_k = desired_motion(u, rate, ratio, table, patient)
             # sensors: potentiometer angles with noise, filtered finite-difference velocity
-            qm1 = q1 + sigma_q * standard_normal(noise_table, rng_state)
-            qm2 = q2 + sigma_q * standard_normal(noise_table, rng_state)
+            nq1, nq2, nf1, nf2 = normal_quad(noise_table, key, 2 * (k0 + k) + leg)
+            qm1 = q1 + sigma_q * nq1
+            qm2 = q2 + sigma_q * nq2
             vf1 = alpha * vf1 + beta * (qm1 - qm1_prev)
             vf2 = alpha * vf2 + beta * (qm2 - qm2_prev)
             qm1_prev = qm1
@@ -177,47 +189,54 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 qddr_h = 0.0
                 qddr_k = 0.0
                 if feedforward:
-                    d2fh = table[i, 2] + w * (table[i + 1, 2] - table[i, 2])
-                    d2fk = table[i, 5] + w * (table[i + 1, 5] - table[i, 5])
                     ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
-                    qddr_h = a_h * d2fh * rate * rate + 2.0 * da_h * dblend * dfh * rate + (da_h * fh + dd_h) * ddblend
-                    qddr_k = a_k * d2fk * rate * rate + 2.0 * da_k * dblend * dfk * rate + (da_k * fk + dd_k) * ddblend
-                    sr1, cr1 = rotate(s1, c1, q1, qr_h - q1)
-                    sr2, cr2 = rotate(s2, c2, q2, qr_k - q2)
-                    ff1, ff2 = inverse_dynamics_trig(sr1, cr2, sr2, sr1 * cr2 - cr1 * sr2, qdr_h, qdr_k, qddr_h,
-                                                     qddr_k, leg_model)
+                    qddr_h = (a_h * prof[k, D2F_H] * rate * rate + 2.0 * da_h * dblend * dfh * rate
+                              + (da_h * fh + dd_h) * ddblend)
+                    qddr_k = (a_k * prof[k, D2F_K] * rate * rate + 2.0 * da_k * dblend * dfk * rate
+                              + (da_k * fk + dd_k) * ddblend)
+                    # the reference's own sine and cosine, rotated along it (a chain apart from the plant's)
+                    if k == 0:
+                        sr_h, cr_h, sr_k, cr_k = np.sin(qr_h), np.cos(qr_h), np.sin(qr_k), np.cos(qr_k)
+                    else:
+                        sr_h, cr_h = rotate(sr_h, cr_h, qr_h_prev, qr_h - qr_h_prev)
+                        sr_k, cr_k = rotate(sr_k, cr_k, qr_k_prev, qr_k - qr_k_prev)
+                    qr_h_prev = qr_h
+                    qr_k_prev = qr_k
+                    ff1, ff2 = inverse_dynamics_trig(sr_h, cr_k, sr_k, sr_h * cr_k - cr_h * sr_k, qdr_h, qdr_k,
+                                                     qddr_h, qddr_k, leg_model)
                 sm1, cm1 = rotate(s1, c1, q1, qm1 - q1)
                 sm2, cm2 = rotate(s2, c2, q2, qm2 - q2)
-                ktm_h, dktm_h = transmission_gain_slope_trig(cm1, sm1, drives[0])
-                ktm_k, dktm_k = transmission_gain_slope_trig(cm2, sm2, drives[1])
-                rotor_i_h = rotor_h * (ktm_h * qddr_h + dktm_h * vf1 * vf1) / km_h
-                rotor_i_k = rotor_k * (ktm_k * qddr_k + dktm_k * vf2 * vf2) / km_k
+                ktm_h, dktm_h = transmission_gain_slope_trig(cm1, sm1, drive_h)
+                ktm_k, dktm_k = transmission_gain_slope_trig(cm2, sm2, drive_k)
+                rotor_i_h = rotor_h * (ktm_h * qddr_h + dktm_h * vf1 * vf1) * inv_km_h
+                rotor_i_k = rotor_k * (ktm_k * qddr_k + dktm_k * vf2 * vf2) * inv_km_k
                 i_h, int1 = impedance_current(ff1, qr_h, qdr_h, qm1, vf1, taum1, int1, imp_k_h, imp_d_h,
                                               force_kp, force_ki, ktm_h * km_h, rotor_i_h, dt)
                 i_k, int2 = impedance_current(ff2, qr_k, qdr_k, qm2, vf2, taum2, int2, imp_k_k, imp_d_k,
                                               force_kp, force_ki, ktm_k * km_k, rotor_i_k, dt)
-            fx, fz = ground_force(u, treadmill)
+            fx = prof[k, FORCE_X]
+            fz = prof[k, FORCE_Z]
             act1 = 0.0
             act2 = 0.0
             for sub in range(n_sub):
                 # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
                 s12 = s1 * c2 - c1 * s2
-                kt_h, dkt_h = transmission_gain_slope_trig(c1, s1, drives[0])
-                kt_k, dkt_k = transmission_gain_slope_trig(c2, s2, drives[1])
+                kt_h, dkt_h = transmission_gain_slope_trig(c1, s1, drive_h)
+                kt_k, dkt_k = transmission_gain_slope_trig(c2, s2, drive_k)
                 # eq. (1b) at the motor side, then the rotor's reflected inertia and velocity torque
                 refl_h = rotor_h * kt_h * kt_h
                 refl_k = rotor_k * kt_k * kt_k
                 vel_h = rotor_h * kt_h * dkt_h * qd1 * qd1
                 vel_k = rotor_k * kt_k * dkt_k * qd2 * qd2
-                tau_motor1 = drive_torque_gain(i_h, kt_h, qd1, drives[0]) - vel_h
-                tau_motor2 = drive_torque_gain(i_k, kt_k, qd2, drives[1]) - vel_k
+                tau_motor1 = drive_torque_gain(i_h, kt_h, qd1, drive_h) - vel_h
+                tau_motor2 = drive_torque_gain(i_k, kt_k, qd2, drive_k) - vel_k
                 if patient_active:
-                    act1 = k_pat_h * (qdes_h - q1) + d_pat_h * (qdotdes_h - qd1)
-                    act2 = k_pat_k * (qdes_k - q2) + d_pat_k * (qdotdes_k - qd2)
-                tau1 = tau_motor1 + act1 - joint_friction_torque(qd1, joint_fric[0])
-                tau2 = tau_motor2 + act2 - joint_friction_torque(qd2, joint_fric[1])
+                    act1 = k_pat_h * (prof[k, DES_H] - q1) + d_pat_h * (prof[k, DESD_H] - qd1)
+                    act2 = k_pat_k * (prof[k, DES_K] - q2) + d_pat_k * (prof[k, DESD_K] - qd2)
+                tau1 = tau_motor1 + act1 - joint_friction_torque(qd1, fric_h)
+                tau2 = tau_motor2 + act2 - joint_friction_torque(qd2, fric_k)
                 if treadmill_on:
-                    jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, lp)
+                    jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, lp)
                     tau1 += jx1 * fx + jz1 * fz
                     tau2 += jx2 * fx + jz2 * fz
                 qdd1, qdd2 = forward_dynamics_trig(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lp, refl_h, refl_k)
@@ -231,8 +250,8 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, legs_true, leg_mo
                 q2 = q2 + h * qd2
                 if sub == 0:
                     # force sensors in series with the drives: axial force noise through the lever arm
-                    taum1 = tau_bs1 + sigma_f * kt_h * lead_h * standard_normal(noise_table, rng_state)
-                    taum2 = tau_bs2 + sigma_f * kt_k * lead_k * standard_normal(noise_table, rng_state)
+                    taum1 = tau_bs1 + sigma_f * kt_h * lead_h * nf1
+                    taum2 = tau_bs2 + sigma_f * kt_k * lead_k * nf2
             counts[leg, b] += 1.0
             bins[leg, b, 0] += taum1
             bins[leg, b, 1] += taum2

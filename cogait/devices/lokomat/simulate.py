@@ -23,6 +23,7 @@ from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, seed_adaptation
 from cogait.devices.lokomat.metrics import trial_metrics
+from cogait.devices.lokomat.profile import StrideProfiles
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
@@ -154,14 +155,15 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     patient_array = patient.pack(period)
     treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
     sigma = np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n])
-    noise_table = noise.normal_table(rng)
-    rng_state = noise.initial_state(rng)
+    noise_table = noise.normal_table()
+    noise_key = noise.trial_key(rng)
     estimator = make_estimator(config.estimator, config.baseline_strides, config.estimator_window,
                                config.estimator_forgetting)
     law = build_law(config, gait, model)
     settings = config.adaptation_settings()
 
     gait_table = phase_table(coeffs)
+    profiles = StrideProfiles(dt, gait_table, patient_array, treadmill, config.phase_bins)
     nominal = TrajectoryParams()
     params = nominal.pack()
     state = _initial_state(gait, nominal, config)
@@ -190,8 +192,8 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         act_sq[:] = 0.0
         active = stride >= patient.onset_stride
         rows = stride_runner(n, dt, config.substeps, max(1, int(config.blend_fraction * n)), prev, params,
-                             gait_table, legs_true, model, drives, joint_fric, ctrl, patient_array,
-                             active, treadmill, sigma, noise_table, rng_state, state, bins, counts, act_sq,
+                             gait_table, profiles(n), legs_true, model, drives, joint_fric, ctrl, patient_array,
+                             active, treadmill, sigma, noise_table, noise_key, state, bins, counts, act_sq,
                              record[rows_total:], config.record_every, k0)
         if not np.all(np.isfinite(state[:, :4])):
             advice = ("lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
