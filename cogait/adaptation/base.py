@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from cogait.adaptation.bounds import ParameterBounds
@@ -18,6 +19,7 @@ from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.errors import check_choice, check_integer, check_range
 from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
 TORQUE_MODELS = ("full", "quasi_static", "quasi_static_per_joint")
@@ -107,10 +109,10 @@ def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, 
     p0 = np.minimum(np.maximum(data.params, lower), upper)
     if settings.optimiser == "steepest_descent":
         return steepest_descent(algorithm, p0, lower, upper, settings.iterations, settings.step_scale,
-                                settings.step_decay, data.times_s, target, base, scale, gait.pack(),
+                                settings.step_decay, data.times_s, target, base, scale, phase_table_of(gait),
                                 gait.stride_period_s, model, settings.model_options)
     return levenberg_marquardt(algorithm, p0, lower, upper, settings.iterations, settings.damping0,
-                               data.times_s, target, base, scale, gait.pack(), gait.stride_period_s, model,
+                               data.times_s, target, base, scale, phase_table_of(gait), gait.stride_period_s, model,
                                settings.model_options)
 
 
@@ -124,6 +126,7 @@ def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:
     return out
 
 
+@numba.njit(cache=True, nogil=True)
 def z_factor(target_change: np.ndarray, achieved_change: np.ndarray) -> np.ndarray:
     """Normalised residual per joint, eqs. (10) and (14): |t - a| / sqrt(|t|^2 + |a|^2), in [0, sqrt 2].
 
@@ -131,8 +134,17 @@ def z_factor(target_change: np.ndarray, achieved_change: np.ndarray) -> np.ndarr
     |q_NEW| in the denominator is read as |q_ddot_NEW| (SEED-NOTES), and both eq. (14) and its analogue
     for the impedance law are taken on the changes, as eq. (10) is.
     """
-    num = np.linalg.norm(target_change - achieved_change, axis=0)
-    den = np.sqrt(np.sum(target_change**2, axis=0) + np.sum(achieved_change**2, axis=0))
-    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+    z = np.zeros(target_change.shape[1])
+    for j in range(z.shape[0]):
+        num = 0.0
+        den = 0.0
+        for k in range(target_change.shape[0]):
+            t = target_change[k, j]
+            a = achieved_change[k, j]
+            num += (t - a) * (t - a)
+            den += t * t + a * a
+        if den > 0.0:
+            z[j] = np.sqrt(num / den)
+    return z
 
 
