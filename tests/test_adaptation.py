@@ -22,6 +22,8 @@ from cogait.devices.lokomat.config import LokomatHardware, default_adaptation
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
+from cogait.gait.phase_table import phase_table_of
+from cogait.models.reference_torque import reference_profile
 from cogait.models.two_link import mass_matrix
 
 GAIT = NominalGait()
@@ -191,7 +193,8 @@ def _impedance_cost(p: np.ndarray, target: np.ndarray) -> float:
 
 def _optimise(name: str, p0, target, bounds: ParameterBounds, iterations: int):
     lower, upper = bounds.arrays()
-    common = (TIMES, target, np.zeros((M_BINS, 2)), np.ones(2), GAIT.pack(), PERIOD, MODEL, np.array([0.0, 1.0]))
+    common = (TIMES, target, np.zeros((M_BINS, 2)), np.ones(2), phase_table_of(GAIT), PERIOD, MODEL,
+              np.array([0.0, 1.0]))
     if name == "levenberg_marquardt":
         return levenberg_marquardt(IMPEDANCE, p0, lower, upper, iterations, 1e-3, *common)
     return steepest_descent(IMPEDANCE, p0, lower, upper, iterations, 0.5, 0.8, *common)
@@ -201,11 +204,18 @@ TRUE_PARAMS = TrajectoryParams.from_degrees(a1=1.08, c1=1.04, d1=3.0, a2=0.93, c
 
 
 def test_levenberg_marquardt_recovers_exact_parameters():
-    """For a target that is exactly an eq.-(5) trajectory, LM reaches its parameters (zero residual)."""
-    target = TRUE_PARAMS.angles(GAIT, TIMES)
-    p = _optimise("levenberg_marquardt", NOMINAL.pack(), target, ParameterBounds(), 20)
+    """For a target that is exactly an eq.-(5) trajectory, LM reaches its parameters: to 1e-8 on the fit's own
+    (phase-table) reference, to the table's 1e-5 on the exact Fourier one."""
+    m = TIMES.shape[0]
+    own = np.empty((m, 2))
+    reference_profile(TIMES, TRUE_PARAMS.pack(), phase_table_of(GAIT), PERIOD, own, np.empty((m, 2, 6)),
+                      np.empty((m, 2)), np.empty((m, 2, 6)))
+    p = _optimise("levenberg_marquardt", NOMINAL.pack(), own, ParameterBounds(), 20)
     np.testing.assert_allclose(p, TRUE_PARAMS.pack(), atol=1e-8)
-    assert _impedance_cost(p, target) < 1e-14
+    exact = TRUE_PARAMS.angles(GAIT, TIMES)
+    p = _optimise("levenberg_marquardt", NOMINAL.pack(), exact, ParameterBounds(), 20)
+    np.testing.assert_allclose(p, TRUE_PARAMS.pack(), atol=1e-5)
+    assert _impedance_cost(p, exact) < 1e-10
 
 
 @pytest.mark.parametrize("name", ["levenberg_marquardt", "steepest_descent"])

@@ -112,7 +112,7 @@ def test_drive_friction_reflected_through_kt():
 
 
 def test_smooth_sign_is_a_c1_odd_saturation():
-    """smooth_sign is odd, monotonic, exactly +-1 beyond one width, slope 1.5/width at 0 and continuous slope at the edge."""
+    """smooth_sign is odd, monotonic, exactly +-1 beyond one width, of slope 1.5/width at 0 and 0 at the edge."""
     width = 0.4
     x = np.linspace(-1.0, 1.0, 2001)
     y = np.array([smooth_sign(v, 1.0 / width) for v in x])

@@ -135,10 +135,10 @@ def test_default_sensor_noise_is_nonzero_and_realistic(run_trial):
 
 
 def test_phase_table_matches_fourier_series():
-    """Interpolating the phase table gives phi within 1e-5 rad and its derivatives within 1e-4 of their range."""
+    """Interpolating the phase table gives phi within 1e-5 rad and its three derivatives within 1e-4 of their range."""
     coeffs = NominalGait().pack()
     table = phase_table(coeffs)
-    assert table.shape == (TABLE_SIZE + 1, 6)
+    assert table.shape == (TABLE_SIZE + 1, 8)
     np.testing.assert_allclose(table[-1], table[0], rtol=1e-12, atol=1e-12)  # periodic
     rng = np.random.default_rng(0)
     for u in rng.uniform(0.0, 1.0, 400):
@@ -146,11 +146,12 @@ def test_phase_table_matches_fourier_series():
         assert 0 <= i < TABLE_SIZE and 0.0 <= w <= 1.0
         value = (1.0 - w) * table[i] + w * table[i + 1]
         for joint in range(2):
-            f, df, d2f, _ = fourier_series(u, coeffs[joint])
-            got = value[3 * joint: 3 * joint + 3]
+            f, df, d2f, d3f = fourier_series(u, coeffs[joint])
+            columns = [3 * joint, 3 * joint + 1, 3 * joint + 2, 6 + joint]
+            got = value[columns]
             assert got[0] == pytest.approx(f, abs=1e-5)
-            span = np.ptp(table[:, 3 * joint: 3 * joint + 3], axis=0)
-            np.testing.assert_array_less(np.abs(got[1:] - [df, d2f]), 1e-4 * span[1:])
+            span = np.ptp(table[:, columns], axis=0)
+            np.testing.assert_array_less(np.abs(got[1:] - [df, d2f, d3f]), 1e-4 * span[1:])
 
 
 # --- the protocol: passive patient, no adaptation, the sign of eq. (4) ---------------------------------------------

@@ -29,7 +29,7 @@ def _draws(table, key, count):
 
 
 def test_normal_quad_picks_the_table_at_four_16_bit_fields_of_splitmix64():
-    """normal_quad(key, k) = table at bits 0, 16, 32, 48 of splitmix64(key + k gamma) (checked by a Python splitmix64)."""
+    """normal_quad(key, k) = table at bits 0, 16, 32, 48 of splitmix64(key + k gamma) (a Python splitmix64 checks)."""
     table = noise.normal_table()
     key = int(noise.trial_key(np.random.default_rng(3))[0])
     draws = _draws(table, np.uint64(key), 300)

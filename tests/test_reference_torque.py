@@ -8,13 +8,15 @@ import pytest
 from cogait.body.anthropometry import Person, leg_segments, seed_rule_leg_segments
 from cogait.body.segments import LegSegments, Segment
 from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 from cogait.models import two_link as tl
 from cogait.models.reference_torque import reference_profile, torque_profile
 
 GAIT = NominalGait()
-COEFFS = GAIT.pack()
+TABLE = phase_table_of(GAIT)
 PERIOD = GAIT.stride_period_s
 TIMES = np.linspace(0.0, 2.4, 49)
+TABLE_RTOL = 1e-5  # the phase table's interpolation error relative to each quantity's range
 
 _ORTHOSIS = LegSegments(Segment(4.5, 0.43, 0.20, 0.08), Segment(2.5, 0.43, 0.20, 0.04))
 MODELS = {
@@ -34,15 +36,23 @@ params = pytest.mark.parametrize("p", list(PARAMS.values()), ids=list(PARAMS))
 def _torque(p, model, dynamic=1.0):
     m = TIMES.shape[0]
     tau, jac = np.zeros((m, 2)), np.zeros((m, 2, 6))
-    torque_profile(TIMES, p, COEFFS, PERIOD, model, dynamic, tau, jac)
+    torque_profile(TIMES, p, TABLE, PERIOD, model, dynamic, tau, jac)
     return tau, jac
 
 
 def _reference(p):
     m = TIMES.shape[0]
     q, q_jac, qdd, qdd_jac = np.zeros((m, 2)), np.zeros((m, 2, 6)), np.zeros((m, 2)), np.zeros((m, 2, 6))
-    reference_profile(TIMES, p, COEFFS, PERIOD, q, q_jac, qdd, qdd_jac)
+    reference_profile(TIMES, p, TABLE, PERIOD, q, q_jac, qdd, qdd_jac)
     return q, q_jac, qdd, qdd_jac
+
+
+def _exact_torque(p, model, dynamic=1.0):
+    """M qdd + C qd + G (dynamic 1) or G (dynamic 0) along the exact eq. (5) reference, from numpy."""
+    q, qd, qdd = _reference_states(p)
+    qd, qdd = dynamic * qd, dynamic * qdd
+    return np.array([tl.mass_matrix(q[k], model) @ qdd[k] + tl.coriolis_matrix(q[k], qd[k], model) @ qd[k]
+                     + np.array(tl.gravity_vector(q[k, 0], q[k, 1], model)) for k in range(len(TIMES))])
 
 
 def _reference_states(p):
@@ -60,13 +70,10 @@ def _reference_states(p):
 @models
 @params
 def test_torque_is_inverse_dynamics_at_reference_states(model, p):
-    """torque_profile's tau (dynamic = 1) equals M qdd + C qd + G at the eq. (5) reference states."""
+    """torque_profile's tau (dynamic = 1) is M qdd + C qd + G at the exact eq. (5) states, to the phase table's 1e-5."""
     tau, _ = _torque(p, model)
-    q, qd, qdd = _reference_states(p)
-    for k in range(len(TIMES)):
-        expected = (tl.mass_matrix(q[k], model) @ qdd[k] + tl.coriolis_matrix(q[k], qd[k], model) @ qd[k]
-                    + np.array(tl.gravity_vector(q[k, 0], q[k, 1], model)))
-        np.testing.assert_allclose(tau[k], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    expected = _exact_torque(p, model)
+    np.testing.assert_allclose(tau, expected, rtol=TABLE_RTOL, atol=TABLE_RTOL * np.abs(expected).max())
 
 
 @models
@@ -77,16 +84,16 @@ def test_quasi_static_torque_is_gravity(model, p):
     q, _, _ = _reference_states(p)
     for k in range(len(TIMES)):
         expected = np.array(tl.gravity_vector(q[k, 0], q[k, 1], model))
-        np.testing.assert_allclose(tau[k], expected, rtol=1e-9, atol=1e-9 * (np.abs(expected).max() + 1.0))
+        np.testing.assert_allclose(tau[k], expected, rtol=TABLE_RTOL, atol=TABLE_RTOL * (np.abs(expected).max() + 1.0))
 
 
 @params
 def test_reference_profile_states(p):
-    """reference_profile's q and qdd equal the eq. (5) reference built from NominalGait."""
+    """reference_profile's q and qdd equal the eq. (5) reference from NominalGait, to the phase table's 1e-5."""
     q, _, qdd, _ = _reference(p)
     q_ref, _, qdd_ref = _reference_states(p)
-    np.testing.assert_allclose(q, q_ref, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-9, atol=1e-9 * np.abs(qdd_ref).max())
+    np.testing.assert_allclose(q, q_ref, rtol=TABLE_RTOL, atol=TABLE_RTOL * np.abs(q_ref).max())
+    np.testing.assert_allclose(qdd, qdd_ref, rtol=TABLE_RTOL, atol=TABLE_RTOL * np.abs(qdd_ref).max())
 
 
 @dynamics
@@ -94,29 +101,29 @@ def test_reference_profile_states(p):
 @params
 @pytest.mark.parametrize("m", range(6), ids=["a1", "c1", "d1", "a2", "c2", "d2"])
 def test_torque_jacobian_matches_finite_differences(model, p, m, dynamic):
-    """d tau / d p_m of torque_profile equals the central difference of tau wrt p_m."""
+    """d tau / d p_m of torque_profile equals the central difference of the exact eq. (3) torque (numpy path)."""
     h = 1e-6
     e = np.zeros(6)
     e[m] = h
     tau, jac = _torque(p, model, dynamic)
-    fd = (_torque(p + e, model, dynamic)[0] - _torque(p - e, model, dynamic)[0]) / (2 * h)
+    fd = (_exact_torque(p + e, model, dynamic) - _exact_torque(p - e, model, dynamic)) / (2 * h)
     scale = np.abs(jac[:, :, m]).max() + np.abs(tau).max() * 1e-3
-    np.testing.assert_allclose(jac[:, :, m], fd, rtol=1e-5, atol=1e-6 * scale)
+    np.testing.assert_allclose(jac[:, :, m], fd, rtol=10 * TABLE_RTOL, atol=TABLE_RTOL * scale)
 
 
 @params
 @pytest.mark.parametrize("m", range(6), ids=["a1", "c1", "d1", "a2", "c2", "d2"])
 def test_reference_jacobians_match_finite_differences(p, m):
-    """dq/dp_m and dqdd/dp_m of reference_profile equal central differences; the other joint's are 0."""
+    """dq/dp_m, dqdd/dp_m of reference_profile are central differences of the exact eq. (5); the other joint's are 0."""
     h = 1e-6
     e = np.zeros(6)
     e[m] = h
     q, q_jac, qdd, qdd_jac = _reference(p)
-    hi, lo = _reference(p + e), _reference(p - e)
+    hi, lo = _reference_states(p + e), _reference_states(p - e)
     fd_q = (hi[0] - lo[0]) / (2 * h)
     fd_qdd = (hi[2] - lo[2]) / (2 * h)
-    np.testing.assert_allclose(q_jac[:, :, m], fd_q, rtol=1e-6, atol=1e-7)
-    np.testing.assert_allclose(qdd_jac[:, :, m], fd_qdd, rtol=1e-5, atol=1e-6 * np.abs(qdd).max())
+    np.testing.assert_allclose(q_jac[:, :, m], fd_q, rtol=10 * TABLE_RTOL, atol=TABLE_RTOL * np.abs(fd_q).max())
+    np.testing.assert_allclose(qdd_jac[:, :, m], fd_qdd, rtol=10 * TABLE_RTOL, atol=TABLE_RTOL * np.abs(qdd).max())
     other = 1 - m // 3
     np.testing.assert_array_equal(q_jac[:, other, m], 0.0)
     np.testing.assert_array_equal(qdd_jac[:, other, m], 0.0)
@@ -128,12 +135,12 @@ def test_profiles_overwrite_output_buffers():
     model = MODELS["winter_75kg"]
     m = TIMES.shape[0]
     tau, jac = np.full((m, 2), np.nan), np.full((m, 2, 6), np.nan)
-    torque_profile(TIMES, p, COEFFS, PERIOD, model, 1.0, tau, jac)
+    torque_profile(TIMES, p, TABLE, PERIOD, model, 1.0, tau, jac)
     ref_tau, ref_jac = _torque(p, model)
     np.testing.assert_array_equal(tau, ref_tau)
     np.testing.assert_array_equal(jac, ref_jac)
     bufs = [np.full((m, 2), np.nan), np.full((m, 2, 6), np.nan), np.full((m, 2), np.nan),
             np.full((m, 2, 6), np.nan)]
-    reference_profile(TIMES, p, COEFFS, PERIOD, *bufs)
+    reference_profile(TIMES, p, TABLE, PERIOD, *bufs)
     for got, want in zip(bufs, _reference(p), strict=True):
         np.testing.assert_array_equal(got, want)

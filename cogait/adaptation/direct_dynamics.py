@@ -29,6 +29,7 @@ from cogait.adaptation.periodic import periodic_response
 from cogait.adaptation.residuals import DIRECT
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import reference_profile
 from cogait.models.two_link import mass_matrix_batch
 
@@ -47,7 +48,7 @@ def reference_accelerations(times, p, gait: NominalGait):
     m = times.shape[0]
     q = np.empty((m, 2))
     qdd = np.empty((m, 2))
-    reference_profile(times, p, gait.pack(), gait.stride_period_s, q, np.empty((m, 2, 6)), qdd,
+    reference_profile(times, p, phase_table_of(gait), gait.stride_period_s, q, np.empty((m, 2, 6)), qdd,
                       np.empty((m, 2, 6)))
     return q, qdd
 

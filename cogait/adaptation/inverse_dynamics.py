@@ -18,6 +18,7 @@ import numpy as np
 from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
 from cogait.adaptation.residuals import INVERSE
 from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import joint_torque_profile, torque_profile
 
 
@@ -32,9 +33,9 @@ def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.
     tau = np.empty((m, 2))
     jac = np.empty((m, 2, 6))
     if hold is None:
-        torque_profile(times, p, gait.pack(), gait.stride_period_s, model, dynamic, tau, jac)
+        torque_profile(times, p, phase_table_of(gait), gait.stride_period_s, model, dynamic, tau, jac)
     else:
-        joint_torque_profile(times, p, hold, gait.pack(), gait.stride_period_s, model, dynamic, tau, jac)
+        joint_torque_profile(times, p, hold, phase_table_of(gait), gait.stride_period_s, model, dynamic, tau, jac)
     return tau
 
 

@@ -36,7 +36,7 @@ def n_rows(algorithm, m):
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, options, hold, r, jac):
+def evaluate(algorithm, p, times, target, base, scale, table, period, model, options, hold, r, jac):
     """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``."""
     m = times.shape[0]
     jac[:, :] = 0.0
@@ -45,7 +45,7 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, op
         q_jac = np.empty((m, 2, 6))
         qdd = np.empty((m, 2))
         qdd_jac = np.empty((m, 2, 6))
-        reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac)
+        reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac)
         for k in range(m):
             for j in range(2):
                 r[2 * k + j] = q[k, j] - target[k, j]
@@ -59,9 +59,9 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, op
         p_tau[2] = p[2]
         p_tau[5] = p[5]
     if options[1] != 0.0:
-        torque_profile(times, p_tau, coeffs, period, model, options[0], tau, tau_jac)
+        torque_profile(times, p_tau, table, period, model, options[0], tau, tau_jac)
     else:
-        joint_torque_profile(times, p_tau, hold, coeffs, period, model, options[0], tau, tau_jac)
+        joint_torque_profile(times, p_tau, hold, table, period, model, options[0], tau, tau_jac)
     if algorithm == INVERSE:
         for k in range(m):
             for j in range(2):
@@ -73,7 +73,7 @@ def evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, op
     q_jac = np.empty((m, 2, 6))
     qdd = np.empty((m, 2))
     qdd_jac = np.empty((m, 2, 6))
-    reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac)
+    reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac)
     acc_scale = 1.0 / scale[0]
     torque_scale = 1.0 / scale[1]
     for k in range(m):

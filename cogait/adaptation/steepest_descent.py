@@ -17,13 +17,13 @@ from cogait.adaptation.residuals import evaluate, n_rows
 
 @numba.njit(cache=True, nogil=True)
 def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay, times, target, base,
-                     scale, coeffs, period, model, options):
+                     scale, table, period, model, options):
     """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,)."""
     rows = n_rows(algorithm, times.shape[0])
     r = np.empty(rows)
     jac = np.empty((rows, 6))
     p = p0.copy()
-    evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, options, p0, r, jac)
+    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
     eta = np.empty(6)
     for i in range(6):
         curvature = 2.0 * np.sum(jac[:, i] ** 2)
@@ -33,5 +33,5 @@ def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay,
         for i in range(6):
             p[i] = min(max(p[i] - eta[i] * grad[i], lower[i]), upper[i])
             eta[i] *= decay
-        evaluate(algorithm, p, times, target, base, scale, coeffs, period, model, options, p0, r, jac)
+        evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
     return p

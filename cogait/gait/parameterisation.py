@@ -12,6 +12,7 @@ inside cogait and in degrees at the edges.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -19,6 +20,7 @@ import numpy as np
 
 from cogait.errors import ConfigError, check_finite, check_range
 from cogait.gait.nominal import NominalGait, fourier_series
+from cogait.gait.phase_table import interpolate
 from cogait.units import DEG_PER_RAD, RAD_PER_DEG
 
 JOINTS = ("hip", "knee")
@@ -111,6 +113,12 @@ def reference_with_jacobian(t, a, c, d, coeffs, period):
     ct = c * period
     u = t / ct
     f, df, d2f, d3f = fourier_series(u, coeffs)
+    return _reference_terms(u, a, c, d, ct, f, df, d2f, d3f)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _reference_terms(u, a, c, d, ct, f, df, d2f, d3f):
+    """Eq. (5) and its (a, c) derivatives from phi_gen's phase derivatives at u = t / (c T)."""
     q = a * f + d
     qd = a * df / ct
     qdd = a * d2f / (ct * ct)
@@ -121,3 +129,18 @@ def reference_with_jacobian(t, a, c, d, coeffs, period):
     dqdd_da = d2f / (ct * ct)
     dqdd_dc = -a * (d3f * u + 2.0 * d2f) / (c * ct * ct)
     return q, qd, qdd, dq_da, dq_dc, dqd_da, dqd_dc, dqdd_da, dqdd_dc
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def reference_with_jacobian_table(t, a, c, d, table, joint, period):
+    """:func:`reference_with_jacobian` for ``joint`` (0 hip, 1 knee) with phi_gen and its derivatives
+    interpolated in the gait's phase table (:mod:`cogait.gait.phase_table`): what the fits use."""
+    ct = c * period
+    u = t / ct
+    i, w = interpolate(table, u - math.floor(u))
+    col = 3 * joint
+    f = table[i, col] + w * (table[i + 1, col] - table[i, col])
+    df = table[i, col + 1] + w * (table[i + 1, col + 1] - table[i, col + 1])
+    d2f = table[i, col + 2] + w * (table[i + 1, col + 2] - table[i, col + 2])
+    d3f = table[i, 6 + joint] + w * (table[i + 1, 6 + joint] - table[i, 6 + joint])
+    return _reference_terms(u, a, c, d, ct, f, df, d2f, d3f)

@@ -1,26 +1,29 @@
-"""A fine phase table of the nominal gait for the 1-kHz kernel.
+"""A fine phase table of the nominal gait for the 1-kHz kernel and the per-stride fits.
 
 Evaluating the 8-harmonic series of phi_gen (and its derivatives) at every sample was most of the
-kernel's time. The table holds the analytic phi, dphi/du and d2phi/du2 of hip and knee at
-``TABLE_SIZE`` equally spaced phases; the kernel interpolates linearly. With 8192 nodes the
-interpolation error is below 1e-5 of each quantity's range (checked by a test), far under the
-sensors' noise, and the table (400 kB) stays in cache.
+kernel's time, and most of each fit's (a sine-cosine pair and an eight-step recurrence, about 80 ns).
+The table holds the analytic phi and its first three phase derivatives for hip and knee at
+``TABLE_SIZE`` equally spaced phases; users interpolate linearly. With 8192 nodes the interpolation
+error is below 1e-5 of each quantity's range (checked by a test), far under the sensors' noise, and
+the table (520 kB) stays in cache.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numba
 import numpy as np
 
-from cogait.gait.nominal import TWO_PI, fourier_pair
+from cogait.gait.nominal import TWO_PI, NominalGait, fourier_pair, fourier_series
 
 TABLE_SIZE = 8192
-N_COLUMNS = 6  # phi, dphi/du, d2phi/du2 for hip, then knee
+N_COLUMNS = 8  # phi, dphi/du, d2phi/du2 for hip, then knee; then d3phi/du3 for hip and knee
 
 
 @numba.njit(cache=True, nogil=True)
 def fill_phase_table(coeffs, table):
-    """Fill ``table`` (TABLE_SIZE + 1, 6); the last row repeats the first (periodic)."""
+    """Fill ``table`` (TABLE_SIZE + 1, N_COLUMNS); the last row repeats the first (periodic)."""
     size = table.shape[0] - 1
     for i in range(size + 1):
         u = i / size
@@ -32,12 +35,27 @@ def fill_phase_table(coeffs, table):
         table[i, 3] = fk
         table[i, 4] = dfk
         table[i, 5] = d2fk
+        table[i, 6] = fourier_series(u, coeffs[0])[3]
+        table[i, 7] = fourier_series(u, coeffs[1])[3]
 
 
 def phase_table(coeffs: np.ndarray, size: int = TABLE_SIZE) -> np.ndarray:
     """The table for a gait's Fourier coefficients (2, 2, K+1)."""
     table = np.empty((size + 1, N_COLUMNS))
     fill_phase_table(coeffs, table)
+    return table
+
+
+def phase_table_of(gait: NominalGait) -> np.ndarray:
+    """The (read-only) phase table of a gait's coefficients, built once per distinct gait."""
+    c = gait.pack()
+    return _cached_table(c.tobytes(), c.shape)
+
+
+@lru_cache(maxsize=8)
+def _cached_table(coefficient_bytes: bytes, shape: tuple[int, ...]) -> np.ndarray:
+    table = phase_table(np.frombuffer(coefficient_bytes).reshape(shape))
+    table.flags.writeable = False
     return table
 
 

@@ -9,22 +9,24 @@ of eq. (20) and the model-based torque baselines.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-from cogait.gait.parameterisation import reference_with_jacobian
-from cogait.models.two_link import inverse_dynamics, inverse_dynamics_partials, mass_matrix_entries
+from cogait.gait.parameterisation import reference_with_jacobian_table
+from cogait.models.two_link import inverse_dynamics_partials_trig, inverse_dynamics_trig, mass_matrix_entries_trig
 
 
 @numba.njit(cache=True, nogil=True)
-def reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac):
+def reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac):
     """Fill q, q_ddot (m, 2) and their Jacobians (m, 2, 6) for the parameters ``p`` (6,)."""
     for k in range(times.shape[0]):
         for j in range(2):
             a = p[3 * j]
             c = p[3 * j + 1]
             d = p[3 * j + 2]
-            r = reference_with_jacobian(times[k], a, c, d, coeffs[j], period)
+            r = reference_with_jacobian_table(times[k], a, c, d, table, j, period)
             q[k, j] = r[0]
             qdd[k, j] = r[2]
             for m in range(6):
@@ -38,7 +40,7 @@ def reference_profile(times, p, coeffs, period, q, q_jac, qdd, qdd_jac):
 
 
 @numba.njit(cache=True, nogil=True)
-def joint_torque_profile(times, p, hold, coeffs, period, model, dynamic, tau, tau_jac):
+def joint_torque_profile(times, p, hold, table, period, model, dynamic, tau, tau_jac):
     """Like :func:`torque_profile`, but each joint's torque sees only its own parameters change.
 
     Joint i's torque is evaluated with joint i's reference from ``p`` and the other joint's from
@@ -53,7 +55,7 @@ def joint_torque_profile(times, p, hold, coeffs, period, model, dynamic, tau, ta
     for j in range(2):
         for i in range(6):
             mixed[i] = p[i] if i // 3 == j else hold[i]
-        torque_profile(times, mixed, coeffs, period, model, dynamic, tau_tmp, jac_tmp)
+        torque_profile(times, mixed, table, period, model, dynamic, tau_tmp, jac_tmp)
         for k in range(m):
             tau[k, j] = tau_tmp[k, j]
             for c in range(3 * j, 3 * j + 3):
@@ -61,22 +63,26 @@ def joint_torque_profile(times, p, hold, coeffs, period, model, dynamic, tau, ta
 
 
 @numba.njit(cache=True, nogil=True)
-def torque_profile(times, p, coeffs, period, model, dynamic, tau, tau_jac):
+def torque_profile(times, p, table, period, model, dynamic, tau, tau_jac):
     """Fill the model torque tau(p) (m, 2) [N m] along the reference and d tau / d p (m, 2, 6).
 
     ``dynamic`` 1.0 keeps the whole of eq. (3); 0.0 keeps its quasi-static part G(q) only (velocities
     and accelerations of the reference are set to zero).
     """
     for k in range(times.shape[0]):
-        r1 = reference_with_jacobian(times[k], p[0], p[1], p[2], coeffs[0], period)
-        r2 = reference_with_jacobian(times[k], p[3], p[4], p[5], coeffs[1], period)
+        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
+        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
         q1, qd1, qdd1 = r1[0], dynamic * r1[1], dynamic * r1[2]
         q2, qd2, qdd2 = r2[0], dynamic * r2[1], dynamic * r2[2]
-        t1, t2 = inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, model)
+        # two sine-cosine pairs serve the dynamics, its partials and the inertia (angle addition for q1 - q2)
+        s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+        s12 = s1 * c2 - c1 * s2
+        c12 = c1 * c2 + s1 * s2
+        t1, t2 = inverse_dynamics_trig(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, model)
         tau[k, 0] = t1
         tau[k, 1] = t2
-        dq, dqd = inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, model)
-        m11, m12, m22 = mass_matrix_entries(q2, model)
+        dq, dqd = inverse_dynamics_partials_trig(c1, c2, s2, c12, qd1, qd2, qdd1, qdd2, model)
+        m11, m12, m22 = mass_matrix_entries_trig(c2, model)
         # joint j's reference depends on its own (a, c, d) only: chain rule per joint column block
         for j in range(2):
             r = r1 if j == 0 else r2

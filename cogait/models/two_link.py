@@ -30,9 +30,15 @@ N_PARAMS = 9
 @numba.njit(cache=True, nogil=True, inline="always")
 def mass_matrix_entries(q2, p):
     """(M11, M12, M22) [kg m^2] of the symmetric inertia matrix; it depends on the knee angle only."""
+    return mass_matrix_entries_trig(math.cos(q2), p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def mass_matrix_entries_trig(cos_q2, p):
+    """:func:`mass_matrix_entries` from a precomputed cos q2."""
     a = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2
     b = p[I2] + p[M2] * p[R2] ** 2
-    h = p[M2] * p[L1] * p[R2] * math.cos(q2)
+    h = p[M2] * p[L1] * p[R2] * cos_q2
     return a + b + 2.0 * h, -(b + h), b
 
 
@@ -111,12 +117,19 @@ def inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, p):
     dtau/dq_ddot is M itself (see :func:`mass_matrix_entries`). Used for the analytic Jacobian of the
     torque variation of eq. (7) with respect to the trajectory parameters.
     """
+    return inverse_dynamics_partials_trig(math.cos(q1), math.cos(q2), math.sin(q2), math.cos(q1 - q2), qd1, qd2,
+                                          qdd1, qdd2, p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def inverse_dynamics_partials_trig(cos_q1, cos_q2, sin_q2, cos_q12, qd1, qd2, qdd1, qdd2, p):
+    """:func:`inverse_dynamics_partials` from precomputed cos q1, cos q2, sin q2 and cos(q1 - q2)."""
     g = p[GRAV]
     k = p[M2] * p[L1] * p[R2]
-    h = k * math.cos(q2)
-    s = k * math.sin(q2)
-    shank = g * p[M2] * p[R2] * math.cos(q1 - q2)
-    dg1_dq1 = g * (p[M1] * p[R1] + p[M2] * p[L1]) * math.cos(q1) + shank
+    h = k * cos_q2
+    s = k * sin_q2
+    shank = g * p[M2] * p[R2] * cos_q12
+    dg1_dq1 = g * (p[M1] * p[R1] + p[M2] * p[L1]) * cos_q1 + shank
     t11 = dg1_dq1
     t12 = -2.0 * s * qdd1 + s * qdd2 + h * (qd2 * qd2 - 2.0 * qd1 * qd2) - shank
     t21 = -shank
