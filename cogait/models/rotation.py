@@ -22,6 +22,16 @@ def rotate(sin_a, cos_a, a, delta):
     """(sin(a + delta), cos(a + delta)) from sin a, cos a (exact functions when |delta| is not small)."""
     if abs(delta) > SMALL_ANGLE_RAD:
         return math.sin(a + delta), math.cos(a + delta)
+    return rotate_small(sin_a, cos_a, delta)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def rotate_small(sin_a, cos_a, delta):
+    """:func:`rotate` without the fallback, for |delta| <= SMALL_ANGLE_RAD (a 1-kHz step, a sensor's noise).
+
+    Branch-free, so the 1-kHz loop stays one straight block in which the compiler can interleave both
+    legs; a step beyond the limit (250 rad/s at 1 kHz) only happens in a simulation that has diverged.
+    """
     # Estrin's scheme: the series split in d2 and d4 halves evaluated side by side, because the
     # rotation sits on the plant's serial chain and Horner's rule would chain five multiply-adds
     d2 = delta * delta

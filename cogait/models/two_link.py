@@ -67,16 +67,29 @@ def inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, p):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def leg_constants(p):
+    """The five coefficients M, C and G are made of, from a packed leg: (I1 + m1 r1^2 + m2 l1^2,
+    B = I2 + m2 r2^2, m2 l1 r2, g (m1 r1 + m2 l1), g m2 r2). A loop over samples computes them once."""
+    return (p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2, p[I2] + p[M2] * p[R2] ** 2, p[M2] * p[L1] * p[R2],
+            p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]), p[GRAV] * p[M2] * p[R2])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def inverse_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, p):
     """:func:`inverse_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2)."""
-    b = p[I2] + p[M2] * p[R2] ** 2
-    k = p[M2] * p[L1] * p[R2]
+    return inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, leg_constants(p))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, lc):
+    """:func:`inverse_dynamics_trig` for the :func:`leg_constants` ``lc``."""
+    a, b, k, g_thigh, g_shank = lc
     h = k * cos_q2
     s = k * sin_q2
-    m11 = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2 + b + 2.0 * h
+    m11 = a + b + 2.0 * h
     m12 = -(b + h)
-    shank = p[GRAV] * p[M2] * p[R2] * sin_q12
-    g1 = p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]) * sin_q1 + shank
+    shank = g_shank * sin_q12
+    g1 = g_thigh * sin_q1 + shank
     return (m11 * qdd1 + m12 * qdd2 + s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g1,
             m12 * qdd1 + b * qdd2 + s * qd1 * qd1 - shank)
 
@@ -95,16 +108,21 @@ def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2,
 
     The 1-kHz loop computes each angle's sine and cosine once and shares them with the drives.
     """
-    a = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2
-    b = p[I2] + p[M2] * p[R2] ** 2
-    k = p[M2] * p[L1] * p[R2]
+    return forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, leg_constants(p),
+                                      extra1, extra2)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
+    """:func:`forward_dynamics_trig` for the :func:`leg_constants` ``lc``."""
+    a, b, k, g_thigh, g_shank = lc
     h = k * cos_q2
     s = k * sin_q2
     m11 = a + b + 2.0 * h + extra1
     m12 = -(b + h)
     m22 = b + extra2
-    shank = p[GRAV] * p[M2] * p[R2] * sin_q12
-    r1 = tau1 - s * (qd2 * qd2 - 2.0 * qd1 * qd2) - p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]) * sin_q1 - shank
+    shank = g_shank * sin_q12
+    r1 = tau1 - s * (qd2 * qd2 - 2.0 * qd1 * qd2) - g_thigh * sin_q1 - shank
     r2 = tau2 - s * qd1 * qd1 + shank
     inv_det = 1.0 / (m11 * m22 - m12 * m12)
     return (m22 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det

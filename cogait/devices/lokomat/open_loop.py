@@ -25,7 +25,7 @@ from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import build_law, compile_kernels, controller_model
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
-from cogait.gait.phase_table import phase_table
+from cogait.gait.phase_table import phase_table_of
 from cogait.patient.virtual_patient import (
     DAMPING_HIP,
     DAMPING_KNEE,
@@ -42,7 +42,7 @@ def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, 
     patient = config.patient.pack(gait.stride_period_s)
     q_ref, qd_ref = TrajectoryParams.from_array(p).angles_and_rates(gait, times)
     ratio = duration_s / patient[PREFERRED_STRIDE]
-    q_des, qd_des = desired_profile(times / duration_s, 1.0 / duration_s, ratio, phase_table(gait.pack()),
+    q_des, qd_des = desired_profile(times / duration_s, 1.0 / duration_s, ratio, phase_table_of(gait),
                                     patient)
     stiffness = patient[[STIFFNESS_HIP, STIFFNESS_KNEE]]
     damping = patient[[DAMPING_HIP, DAMPING_KNEE]]

@@ -29,7 +29,7 @@ from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams
-from cogait.gait.phase_table import phase_table
+from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
@@ -141,7 +141,6 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     start = time.perf_counter()
     rng = np.random.default_rng(config.seed)
     gait = NominalGait(config.stride_period_s)
-    coeffs = gait.pack()
     dt = config.sample_time_s
     period = gait.stride_period_s
     patient = config.patient
@@ -162,7 +161,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     law = build_law(config, gait, model)
     settings = config.adaptation_settings()
 
-    gait_table = phase_table(coeffs)
+    gait_table = phase_table_of(gait)
     profiles = StrideProfiles(dt, gait_table, patient_array, treadmill, config.phase_bins)
     nominal = TrajectoryParams()
     params = nominal.pack()
