@@ -1,13 +1,13 @@
 """Fast, reproducible Gaussian sensor noise for 1-kHz kernels.
 
 Drawing numba's ``np.random.standard_normal`` costs about 60 ns here, more than the rest of a leg's
-1-kHz step. Instead a trial draws a table of standard-normal samples once from a seeded numpy
-Generator, and the kernel picks entries by a counter-based generator: the four draws of one leg at one
-sample are four 16-bit fields of a 64-bit hash (splitmix64's finaliser) of the trial's key and the
-sample's counter. No state is carried from draw to draw, so the draws of different samples are
-independent computations (the CPU overlaps them with the plant's serial chain), and a trial's noise
-depends only on its key and the global sample index, not on how the trial is cut into strides. The
-marginal distribution is exactly that of the table.
+1-kHz step. Instead the kernel picks entries of a table of standard-normal quantiles by a counter-based
+generator: the four draws of one leg at one sample are four fields of a 64-bit hash (splitmix64's
+finaliser) of the trial's key and the sample's counter. No state is carried from draw to draw, so the
+draws of different samples are independent computations (the CPU overlaps them with the plant's
+serial chain), and a trial's noise depends only on its key and the global sample index, not on how the
+trial is cut into strides. The table is small enough (32 kB) to stay in the L1 cache, off the sensor
+path's latency.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import scipy.special
 
 INDEX_BITS = 12
-TABLE_SIZE = 1 << INDEX_BITS  # 32 kB: the table stays in the L1 cache, off the plant's critical path
+TABLE_SIZE = 1 << INDEX_BITS
 GOLDEN_GAMMA = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's counter increment: 2^64 / golden ratio
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
