@@ -20,6 +20,7 @@ import numpy as np
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
 from cogait.devices.lokomat import kernel as K
+from cogait.devices.lokomat.profile import BIN
 from cogait.gait.phase_table import interpolate
 from cogait.models.drive import (
     KM,
@@ -84,7 +85,6 @@ class MujocoStrideRunner:
             self._model = None
         self._ensure_model(legs_true, dt, state)
         model, data = self._model, self._data
-        n_bins = counts.shape[1]
         rate = 1.0 / (n * dt)
         ratio = n * dt / patient[PREFERRED_STRIDE]
         inv_blend = 1.0 / (blend_n * dt)
@@ -108,7 +108,7 @@ class MujocoStrideRunner:
             for leg in range(2):
                 st = state[leg]
                 u = (s + 0.5 * leg) % 1.0
-                b = min(int(u * n_bins), n_bins - 1)
+                b = int(profile[leg, k, BIN])  # the stride's phase bins, as the kernel files them
                 rt = _lerp(table, u)
                 q_des = [0.0, 0.0]
                 qd_des = [0.0, 0.0]

@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 
 from cogait.adaptation.bounds import ParameterBounds
+from cogait.control.impedance import ImpedanceGains
 from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
+from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
@@ -52,10 +54,12 @@ def _mujoco_runner_class():
     return MujocoStrideRunner
 
 
-@pytest.mark.parametrize("algorithm", ["impedance", "inverse"])
-def test_kernel_matches_mujoco_python_loop(algorithm, run_trial):
+@pytest.mark.parametrize(("algorithm", "feedforward"), [("impedance", True), ("impedance", False), ("inverse", True)],
+                         ids=["impedance", "impedance_no_feedforward", "inverse"])
+def test_kernel_matches_mujoco_python_loop(algorithm, feedforward, run_trial):
     """Without sensor noise the numba kernel and the MuJoCo loop (a drop-in stride runner) give the same trial."""
-    config = _short_config(algorithm, FIG5, noise=NO_NOISE)
+    config = _short_config(algorithm, FIG5, noise=NO_NOISE,
+                           impedance_gains=ImpedanceGains(model_feedforward=feedforward))
     kernel = run_trial(config)
     mujoco = simulate(config, stride_runner=_mujoco_runner_class()())
     assert mujoco.record.shape == kernel.record.shape
@@ -85,9 +89,10 @@ def test_kernel_and_mujoco_loop_noise_agree(run_trial):
 
 # --- integration, reproducibility, noise ------------------------------------------------------------------------
 
-def test_plant_integration_converges_first_order(run_trial):
+@pytest.mark.parametrize("algorithm", ["none", "impedance"])  # PD and impedance control
+def test_plant_integration_converges_first_order(algorithm, run_trial):
     """Semi-implicit Euler substeps converge at first order: the angle error vs 32 substeps halves per doubling."""
-    runs = {n: run_trial(_short_config("none", FIG5, strides=6, onset=3, noise=NO_NOISE, substeps=n))
+    runs = {n: run_trial(_short_config(algorithm, FIG5, strides=6, onset=3, noise=NO_NOISE, substeps=n))
             for n in (1, 2, 4, 32)}
     ref = runs[32].angle_rad
     err = {n: np.sqrt(np.mean((runs[n].angle_rad - ref) ** 2)) for n in (1, 2, 4)}
@@ -96,6 +101,15 @@ def test_plant_integration_converges_first_order(run_trial):
     expected = (1 / 1 - 1 / 32) / (1 / 2 - 1 / 32), (1 / 2 - 1 / 32) / (1 / 4 - 1 / 32)
     for got, want in zip((err[1] / err[2], err[2] / err[4]), expected, strict=True):
         assert got == pytest.approx(want, rel=0.25)
+
+
+def test_treadmill_without_load_is_bit_identical_to_none(run_trial):
+    """An enabled treadmill that carries nothing (unloading 1.0) leaves the trial bit-identical to no treadmill."""
+    plain = run_trial(_short_config("impedance", FIG5))
+    unloaded = run_trial(_short_config("impedance", FIG5,
+                                       treadmill=TreadmillContact(enabled=True, body_weight_unloading=1.0)))
+    np.testing.assert_array_equal(unloaded.record, plain.record)
+    np.testing.assert_array_equal(unloaded.params, plain.params)
 
 
 def test_same_seed_is_bit_identical(run_trial):
@@ -135,7 +149,7 @@ def test_default_sensor_noise_is_nonzero_and_realistic(run_trial):
 
 
 def test_phase_table_matches_fourier_series():
-    """Interpolating the phase table gives phi within 1e-5 rad and its three derivatives within 1e-4 of their range."""
+    """Interpolating the phase table gives phi and its three phase derivatives within 1e-5 of their range."""
     coeffs = NominalGait().pack()
     table = phase_table(coeffs)
     assert table.shape == (TABLE_SIZE + 1, 8)
@@ -149,9 +163,8 @@ def test_phase_table_matches_fourier_series():
             f, df, d2f, d3f = fourier_series(u, coeffs[joint])
             columns = [3 * joint, 3 * joint + 1, 3 * joint + 2, 6 + joint]
             got = value[columns]
-            assert got[0] == pytest.approx(f, abs=1e-5)
             span = np.ptp(table[:, columns], axis=0)
-            np.testing.assert_array_less(np.abs(got[1:] - [df, d2f, d3f]), 1e-4 * span[1:])
+            np.testing.assert_array_less(np.abs(got - [f, df, d2f, d3f]), 1e-5 * span)
 
 
 # --- the protocol: passive patient, no adaptation, the sign of eq. (4) ---------------------------------------------

@@ -48,13 +48,13 @@ def phase_table(coeffs: np.ndarray, size: int = TABLE_SIZE) -> np.ndarray:
 
 def phase_table_of(gait: NominalGait) -> np.ndarray:
     """The (read-only) phase table of a gait's coefficients, built once per distinct gait."""
-    c = gait.pack()
+    c = np.ascontiguousarray(gait.pack(), dtype=np.float64)
     return _cached_table(c.tobytes(), c.shape)
 
 
 @lru_cache(maxsize=8)
 def _cached_table(coefficient_bytes: bytes, shape: tuple[int, ...]) -> np.ndarray:
-    table = phase_table(np.frombuffer(coefficient_bytes).reshape(shape))
+    table = phase_table(np.frombuffer(coefficient_bytes, dtype=np.float64).reshape(shape))
     table.flags.writeable = False
     return table
 
@@ -63,5 +63,5 @@ def _cached_table(coefficient_bytes: bytes, shape: tuple[int, ...]) -> np.ndarra
 def interpolate(table, u):
     """Row index and weight of phase u in [0, 1): values are (1 - w) table[i] + w table[i + 1]."""
     x = u * (table.shape[0] - 1)
-    i = min(int(x), table.shape[0] - 2)
+    i = min(max(int(x), 0), table.shape[0] - 2)  # a NaN phase reads row 0 and returns a NaN weight
     return i, x - i

@@ -80,8 +80,10 @@ N_STATE = 16
 N_RECORD_COLUMNS = 17
 
 
-# contract: multiply-adds fuse (shorter chains, one rounding); arcp: divisions by a loop constant become
-# multiplications. Neither assumes finite values, so a diverging leg still shows as NaN or inf.
+# contract: multiply-adds fuse (shorter chains, one rounding); arcp: a division may become a multiplication
+# by a reciprocal (hoisted when the divisor is a loop constant). Neither assumes finite values, so a
+# diverging leg still shows as NaN or inf; both change results in the last bits, and with them the
+# machine (FMA or not) can show in the last digits of a trial's metrics.
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives, joint_fric,
                ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key, state, bins,
@@ -94,8 +96,14 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_tru
     ``state`` (2, N_STATE) is read and updated; ``bins`` (2, n_bins, 2) receives per-phase-bin sums of
     the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
-    the global index of this stride's first sample).
+    the global index of this stride's first sample). ``noise_key`` (1,) uint64 is the trial's noise key
+    (:mod:`cogait.models.noise`).
     """
+    if (profile.shape[1] != n or drives.shape[1] < N_DRIVE_PARAMS or joint_fric.shape[1] < N_JOINT_FRICTION_PARAMS
+            or legs_true.shape[1] < N_PARAMS or leg_model.shape[0] < N_PARAMS
+            or profile[0, n - 1, BIN] >= counts.shape[1]):
+        raise ValueError("run_stride: the profile must have n rows and the phase bins of counts, and the "
+                         "packed drives, frictions and legs their full length")
     # the controller's mode and a single substep passed as constants: the compiler specialises the loop on
     # them, so the per-sample code has no branch left for either
     position = ctrl[MODE] == MODE_POSITION

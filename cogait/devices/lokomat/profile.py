@@ -3,7 +3,8 @@
 The nominal gait phi_gen and its phase derivatives at the leg's phase u (eq. 5 scales and shifts them
 with the stride's parameters), the patient's desired motion (re-synchronised at heel strike), the
 treadmill's ankle force and the phase bin. All of it depends on n and the trial's fixed inputs only,
-and a trial visits a handful of stride lengths, so :class:`StrideProfiles` fills each once; the 1-kHz
+and a trial visits few stride lengths (five or so of 100 strides), so :class:`StrideProfiles` fills
+each once; the 1-kHz
 kernel then reads rows in order instead of interpolating the fine phase table three times per sample.
 """
 
@@ -38,7 +39,8 @@ def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
                 row[F_H + c] = table[i, c] + w * (table[i + 1, c] - table[i, c])
             row[DES_H], row[DES_K], row[DESD_H], row[DESD_K] = desired_motion(u, rate, ratio, table, patient)
             row[FORCE_X], row[FORCE_Z] = ground_force(u, treadmill)
-            row[BIN] = min(int(u * n_bins), n_bins - 1)
+            # floor(u n_bins) in integers: exactly n / n_bins samples per bin when n_bins divides n
+            row[BIN] = ((2 * k + leg * n) * n_bins // (2 * n)) % n_bins
 
 
 class StrideProfiles:
