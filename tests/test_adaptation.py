@@ -298,3 +298,21 @@ def test_coupled_period_stays_inside_both_joints_bounds():
     assert out[1] == out[4] == 1.25
     with pytest.raises(ConfigError, match="knee_c"):
         ParameterBounds(hip_c=(0.8, 0.9), knee_c=(1.0, 1.2))
+
+
+def test_normal_equations_and_cholesky_solve_match_numpy():
+    """normal_equations gives J^T J and J^T r, and solve_spd solves a damped SPD system, as numpy does to 1e-12."""
+    from cogait.adaptation.levenberg_marquardt import normal_equations, solve_spd
+
+    rng = np.random.default_rng(5)
+    jac = rng.normal(size=(120, 6)) * np.array([1.0, 10.0, 0.1, 3.0, 1e-3, 50.0])
+    r = rng.normal(size=120)
+    a, g = np.empty((6, 6)), np.empty(6)
+    normal_equations(jac, r, a, g)
+    np.testing.assert_allclose(a, jac.T @ jac, rtol=1e-12)
+    np.testing.assert_allclose(g, jac.T @ r, rtol=1e-12, atol=1e-12 * np.abs(jac.T @ r).max())
+    lhs = a + 1e-3 * np.diag(np.diag(a))
+    x = np.empty(6)
+    assert solve_spd(lhs.copy(), g, x)
+    np.testing.assert_allclose(x, np.linalg.solve(lhs, g), rtol=1e-9)
+    assert not solve_spd(-lhs.copy(), g, x)  # not positive definite: reported, not solved

@@ -1,8 +1,9 @@
 """Levenberg-Marquardt on the analytic Jacobian, with the bounds enforced by projection.
 
 cogait's alternative to the seed's steepest descent: each step solves
-(J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free), projects p + delta
-onto the bounds, and keeps it only when the cost falls (lambda shrinks on success, grows on failure).
+(J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free; a 6 x 6 Cholesky
+solve, no BLAS or LAPACK call), projects p + delta onto the bounds, and keeps it only when the cost
+falls (lambda shrinks on success, grows on failure).
 It stops early once a step no longer lowers the cost by a relative COST_RTOL, or the step itself is
 below STEP_ATOL (parameters are O(1): amplitudes, period factors, offsets in rad). The per-stride problem
 is nearly linear, so one or two steps usually reach it; the fitted phi_gen comes from the phase table
@@ -29,20 +30,27 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
     jac = np.empty((rows, 6))
     r_try = np.empty(rows)
     jac_try = np.empty((rows, 6))
+    a = np.empty((6, 6))
+    g = np.empty(6)
+    lhs = np.empty((6, 6))
+    delta = np.empty(6)
     p = p0.copy()
     evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
     cost = np.dot(r, r)
     lam = damping0
+    normal_equations(jac, r, a, g)
     for _ in range(iterations):
-        a = jac.T @ jac
-        g = jac.T @ r
-        lhs = a.copy()
+        lhs[:, :] = a
         for i in range(6):
             lhs[i, i] += lam * a[i, i] + 1e-12
-        delta = np.linalg.solve(lhs, -g)
+        if not solve_spd(lhs, g, delta):  # not positive definite in floating point: damp harder
+            lam *= 10.0
+            if lam > 1e10:
+                break
+            continue
         if np.max(np.abs(delta)) < STEP_ATOL:
             break
-        p_try = np.minimum(np.maximum(p + delta, lower), upper)
+        p_try = np.minimum(np.maximum(p - delta, lower), upper)
         evaluate(algorithm, p_try, times, target, base, scale, table, period, model, options, p0, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
         if cost_try < cost:
@@ -51,6 +59,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             cost = cost_try
             r[:] = r_try
             jac[:, :] = jac_try
+            normal_equations(jac, r, a, g)
             lam *= 0.3
             if converged:
                 break
@@ -59,3 +68,51 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             if lam > 1e10:
                 break
     return p
+
+
+@numba.njit(cache=True, nogil=True)
+def normal_equations(jac, r, a, g):
+    """a = J^T J (6, 6) and g = J^T r (6,) in one pass over the rows (small fixed size: no BLAS call)."""
+    a[:, :] = 0.0
+    g[:] = 0.0
+    for k in range(jac.shape[0]):
+        for i in range(6):
+            x = jac[k, i]
+            g[i] += x * r[k]
+            for j in range(i + 1):
+                a[i, j] += x * jac[k, j]
+    for i in range(6):
+        for j in range(i):
+            a[j, i] = a[i, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_spd(m, b, x):
+    """Solve m x = b for a symmetric positive definite (6, 6) m by Cholesky, in place of m's lower triangle;
+    False (x untouched) when a pivot is not positive."""
+    n = m.shape[0]
+    for j in range(n):
+        d = m[j, j]
+        for k in range(j):
+            d -= m[j, k] * m[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        m[j, j] = d
+        for i in range(j + 1, n):
+            s = m[i, j]
+            for k in range(j):
+                s -= m[i, k] * m[j, k]
+            m[i, j] = s / d
+    y = np.empty(n)
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= m[i, k] * y[k]
+        y[i] = s / m[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= m[k, i] * x[k]
+        x[i] = s / m[i, i]
+    return True
