@@ -28,7 +28,12 @@ def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
     n = out.shape[1]
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     ratio = n * dt / patient[PREFERRED_STRIDE]  # robot stride / patient's preferred stride duration
+    half = n // 2
     for leg in range(2):
+        if leg == 1 and 2 * half == n:  # the left leg's phase u + 1/2 is the right leg's row k + n/2
+            for k in range(n):
+                out[1, k] = out[0, (k + half) % n]
+            return
         for k in range(n):
             u = k / n + 0.5 * leg
             if u >= 1.0:

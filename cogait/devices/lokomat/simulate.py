@@ -27,7 +27,7 @@ from cogait.devices.lokomat.profile import StrideProfiles
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.errors import ModelError
 from cogait.estimation.active_torque import make_estimator
-from cogait.gait.nominal import NominalGait
+from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
@@ -93,16 +93,18 @@ def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
     return None
 
 
-def _initial_state(gait: NominalGait, params: TrajectoryParams, config: LokomatConfig) -> np.ndarray:
+def _initial_state(gait: NominalGait, params: TrajectoryParams) -> np.ndarray:
+    """Both legs on the reference of eq. (5) at their heel-strike phases (right 0, left half a stride)."""
     state = np.zeros((2, K.N_STATE))
-    period = gait.stride_period_s * params.c1
+    p = params.pack()
     for leg in range(2):
-        angles, rates = params.angles_and_rates(gait, np.array([0.5 * leg * period]))
-        q, dq = angles[0], rates[0]
-        state[leg, [K.Q1, K.Q2]] = q
-        state[leg, [K.QD1, K.QD2]] = dq
-        state[leg, [K.QM1_PREV, K.QM2_PREV]] = q
-        state[leg, [K.VF1, K.VF2]] = dq
+        t = 0.5 * leg * gait.stride_period_s * p[1]
+        for j in range(2):
+            a, c, d = p[3 * j:3 * j + 3]
+            period = c * gait.stride_period_s
+            f, df, _, _ = fourier_series(t / period, gait.pack()[j])
+            state[leg, K.Q1 + j] = state[leg, K.QM1_PREV + j] = a * f + d
+            state[leg, K.QD1 + j] = state[leg, K.VF1 + j] = a * df / period
     return state
 
 
@@ -165,7 +167,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     profiles = StrideProfiles(dt, gait_table, patient_array, treadmill, config.phase_bins)
     nominal = TrajectoryParams()
     params = nominal.pack()
-    state = _initial_state(gait, nominal, config)
+    state = _initial_state(gait, nominal)
     n_bins = config.phase_bins
     est_state = estimator.init_state((n_bins, 2))
     strides = config.strides
