@@ -113,7 +113,8 @@ class DirectDynamicsLaw:
         z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
         offsets_only = data.params.copy()
         offsets_only[[2, 5]] = p[[2, 5]]
-        achieved = fitted_torque_change(data.times_s, offsets_only, data.params, self.gait, self.model, settings)
+        achieved = fitted_torque_change(data.times_s, offsets_only, data.params, self.gait, self.model, settings,
+                                        torque_base)
         z_tau = z_factor(torque_target, achieved)
         diagnostics = {"z1": float(z_tau[0]), "z2": float(z_tau[1]), "z3": float(z_acc[0]),
                        "z4": float(z_acc[1])}

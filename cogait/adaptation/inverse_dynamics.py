@@ -39,11 +39,15 @@ def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.
     return tau
 
 
-def fitted_torque_change(times, p_new, p_old, gait, model, settings: AdaptationSettings) -> np.ndarray:
-    """The torque change the fit's own model attributes to p_old -> p_new (for the Z factors)."""
+def fitted_torque_change(times, p_new, p_old, gait, model, settings: AdaptationSettings,
+                         old_torque: np.ndarray | None = None) -> np.ndarray:
+    """The torque change the fit's own model attributes to p_old -> p_new (for the Z factors);
+    ``old_torque`` is the fit's model torque at p_old when the caller has it already."""
     hold = p_old if settings.model_options[1] == 0.0 else None
     dynamic = settings.dynamic
-    return model_torque(times, p_new, gait, model, dynamic, hold) - model_torque(times, p_old, gait, model, dynamic)
+    if old_torque is None:
+        old_torque = model_torque(times, p_old, gait, model, dynamic)
+    return model_torque(times, p_new, gait, model, dynamic, hold) - old_torque
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,6 @@ class InverseDynamicsLaw:
         base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
         target = self.settings.extent_w * data.tau_hat
         p = fit(INVERSE, data, target, base, np.ones(2), self.settings, self.gait, self.model)
-        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, self.settings)
+        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, self.settings, base)
         z = z_factor(target, achieved)
         return couple(p, self.settings), {"z1": float(z[0]), "z2": float(z[1])}
