@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from cogait.models.rotation import SMALL_ANGLE_RAD, rotate
+from cogait.models.rotation import SMALL_ANGLE_RAD, rotate_small
 
 
 @pytest.mark.parametrize("a", np.linspace(-3.0, 3.0, 13))
 def test_rotation_matches_sin_cos(a):
-    """rotate(sin a, cos a, a, delta) equals sin/cos(a + delta) within 2e-11 for |delta| up to the limit and beyond."""
-    for delta in np.concatenate([np.linspace(-SMALL_ANGLE_RAD, SMALL_ANGLE_RAD, 41), [-0.7, 0.3, 1.5]]):
-        s, c = rotate(math.sin(a), math.cos(a), a, delta)
+    """rotate_small(sin a, cos a, delta) equals sin/cos(a + delta) within 2e-11 for |delta| up to the limit."""
+    for delta in np.linspace(-SMALL_ANGLE_RAD, SMALL_ANGLE_RAD, 41):
+        s, c = rotate_small(math.sin(a), math.cos(a), delta)
         assert s == pytest.approx(math.sin(a + delta), abs=2e-11)
         assert c == pytest.approx(math.cos(a + delta), abs=2e-11)
 
@@ -25,6 +25,6 @@ def test_many_small_steps_stay_on_the_unit_circle():
     s, c = math.sin(a), math.cos(a)
     rng = np.random.default_rng(0)
     for delta in rng.uniform(-0.005, 0.005, 2000):
-        s, c = rotate(s, c, a, delta)
+        s, c = rotate_small(s, c, delta)
         a += delta
     assert abs(s - math.sin(a)) < 1e-13 and abs(c - math.cos(a)) < 1e-13

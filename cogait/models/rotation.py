@@ -1,16 +1,14 @@
 """Sine and cosine of an angle that moved a little, without calling sin and cos.
 
 The 1-kHz loop needs sin and cos of every joint angle each step, and the angle moves by
-delta = h * q_dot (a few milliradians); the controller needs them at the measured and reference
-angles, a few degrees away. Rotating a known pair by delta with the Taylor series of sin/cos(delta) to
-order 8 costs a dozen multiplications instead of two transcendental calls; its truncation error is
-below delta^9 / 9! (1e-11 at the 0.25-rad limit, 1e-24 for a 1-kHz step). Larger deltas fall back to
-the exact functions, and the kernel re-anchors the pair exactly at every stride start.
+delta = h * q_dot (a few milliradians); the controller needs them at the measured angle (the noise
+away) and along the reference. Rotating a known pair by delta with the Taylor series of
+sin/cos(delta) to order 8 costs a dozen multiplications instead of two transcendental calls; its
+truncation error is below delta^9 / 9! (1e-11 at the 0.25-rad limit, 1e-24 for a 1-kHz step). The
+kernel re-anchors the pairs exactly at every stride start.
 """
 
 from __future__ import annotations
-
-import math
 
 import numba
 
@@ -18,16 +16,9 @@ SMALL_ANGLE_RAD = 0.25
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def rotate(sin_a, cos_a, a, delta):
-    """(sin(a + delta), cos(a + delta)) from sin a, cos a (exact functions when |delta| is not small)."""
-    if abs(delta) > SMALL_ANGLE_RAD:
-        return math.sin(a + delta), math.cos(a + delta)
-    return rotate_small(sin_a, cos_a, delta)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def rotate_small(sin_a, cos_a, delta):
-    """:func:`rotate` without the fallback, for |delta| <= SMALL_ANGLE_RAD (a 1-kHz step, a sensor's noise).
+    """(sin(a + delta), cos(a + delta)) from sin a, cos a, for |delta| <= SMALL_ANGLE_RAD (a 1-kHz step,
+    a sensor's noise, the reference's step).
 
     Branch-free, so the 1-kHz loop stays one straight block in which the compiler can interleave both
     legs; a step beyond the limit (250 rad/s at 1 kHz) only happens in a simulation that has diverged.
