@@ -163,3 +163,36 @@ def test_transmission_gain_slope_is_its_derivative(linkage):
         h = 1e-6
         fd = (float(linkage.transmission_gain(q + h)) - float(linkage.transmission_gain(q - h))) / (2 * h)
         assert slope == pytest.approx(fd, rel=1e-6, abs=1e-6)
+
+
+def test_drive_torque_split_parts_are_the_motor_and_coulomb_terms():
+    """drive_torque_split gives K_T (k_m i - b omega_m) and K_T tau_c smoothsign(omega_m / omega_s); their
+    difference is drive_torque_gain."""
+    from cogait.models.drive import drive_torque_gain, drive_torque_split
+
+    motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5, friction_smoothing_rad_s=3.0)
+    p = LinearDrive(HIP_LINKAGE, motor).pack()
+    kt = float(HIP_LINKAGE.transmission_gain(0.3))
+    for current, qd in ((2.0, 0.004), (-1.0, -0.5), (30.0, 1.0)):
+        smooth, coulomb = drive_torque_split(current, kt, qd, p)
+        omega = kt * qd
+        y = min(max(omega / 3.0, -1.0), 1.0)
+        i = min(max(current, -motor.current_limit_a), motor.current_limit_a)
+        assert smooth == pytest.approx(kt * (0.06 * i - 2e-5 * omega), rel=1e-12)
+        assert coulomb == pytest.approx(kt * 0.01 * 0.5 * y * (3.0 - y * y), rel=1e-12)
+        assert drive_torque_gain(current, kt, qd, p) == smooth - coulomb
+
+
+@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
+def test_transmission_gain_from_the_linkage_angle(linkage):
+    """transmission_gain_slope_psi at (cos, sin) of psi0 + q equals the joint-angle form and the numpy K_T(q)."""
+    from cogait.models.drive import linkage_angle_trig, transmission_gain_slope_psi, transmission_gain_slope_trig
+
+    p = LinearDrive(linkage).pack()
+    for q in np.linspace(-0.3, 1.3, 9):
+        psi = linkage.angle_offset_rad + q
+        cos_psi, sin_psi = linkage_angle_trig(math.cos(q), math.sin(q), p)
+        assert (cos_psi, sin_psi) == pytest.approx((math.cos(psi), math.sin(psi)), abs=1e-15)
+        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
+        assert k_t == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-13)
+        assert (k_t, slope) == pytest.approx(transmission_gain_slope_trig(math.cos(q), math.sin(q), p), rel=1e-13)

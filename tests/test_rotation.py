@@ -28,3 +28,13 @@ def test_many_small_steps_stay_on_the_unit_circle():
         s, c = rotate_small(s, c, delta)
         a += delta
     assert abs(s - math.sin(a)) < 1e-13 and abs(c - math.cos(a)) < 1e-13
+
+
+def test_rotating_two_angles_by_one_step_equals_two_rotations():
+    """rotate_small_both(a, b, delta) equals rotate_small of a and of b by delta (the series is shared)."""
+    from cogait.models.rotation import rotate_small_both
+
+    for a, b, delta in ((0.3, 1.9, 0.004), (-1.2, 0.1, -0.2)):
+        got = rotate_small_both(math.sin(a), math.cos(a), math.sin(b), math.cos(b), delta)
+        want = rotate_small(math.sin(a), math.cos(a), delta) + rotate_small(math.sin(b), math.cos(b), delta)
+        assert got == pytest.approx(want, abs=1e-16)

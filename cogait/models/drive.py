@@ -140,7 +140,13 @@ def smooth_sign(x, inv_width):
     Odd, monotonic, continuously differentiable, exactly sign(x) beyond one width, slope 1.5 / width
     at zero. It needs no square root or division, which sit on the plant's serial chain in the
     1-kHz loop."""
-    y = min(max(x * inv_width, -1.0), 1.0)
+    return unit_smooth_sign(x * inv_width)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def unit_smooth_sign(y):
+    """:func:`smooth_sign` of a speed already divided by its width (y = x / width)."""
+    y = min(max(y, -1.0), 1.0)
     return 0.5 * y * (3.0 - y * y)
 
 
@@ -159,10 +165,21 @@ def transmission_gain_trig(cos_q, sin_q, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain_slope_trig(cos_q, sin_q, p):
     """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine (psi = psi0 + q)."""
+    cos_psi, sin_psi = linkage_angle_trig(cos_q, sin_q, p)
+    return transmission_gain_slope_psi(cos_psi, sin_psi, p)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def linkage_angle_trig(cos_q, sin_q, p):
+    """(cos psi, sin psi) of the linkage angle psi = psi0 + q, by angle addition."""
     c0 = p[COS_PSI0]
     s0 = p[SIN_PSI0]
-    cos_psi = c0 * cos_q - s0 * sin_q
-    sin_psi = s0 * cos_q + c0 * sin_q
+    return c0 * cos_q - s0 * sin_q, s0 * cos_q + c0 * sin_q
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def transmission_gain_slope_psi(cos_psi, sin_psi, p):
+    """(K_T, dK_T/dq [1/rad]) from the linkage angle's cosine and sine, for a loop that carries those along."""
     inv_length = 1.0 / math.sqrt(p[A2_B2] - 2.0 * p[AB] * cos_psi)
     k_t = p[GAIN_SCALE] * sin_psi * inv_length
     slope = p[GAIN_SCALE] * inv_length * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length * inv_length)
@@ -182,10 +199,22 @@ def drive_torque(current_a, q, qd, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def drive_torque_gain(current_a, k_t, qd, p):
     """:func:`drive_torque` for a K_T already evaluated at the joint angle."""
+    smooth, coulomb = drive_torque_split(current_a, k_t, qd, p)
+    return smooth - coulomb
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def drive_torque_split(current_a, k_t, qd, p):
+    """:func:`drive_torque_gain` in two parts, (motor minus viscous friction, Coulomb friction) [N m]; the
+    drive torque is their difference.
+
+    In a time-stepping loop the Coulomb part is the last term known (it waits for K_T, then for the
+    friction's smoothed sign), so a caller on the loop's serial chain subtracts it after all the rest.
+    """
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
-    omega_m = k_t * qd
-    friction = p[TAU_C] * smooth_sign(omega_m, p[INV_OMEGA_S]) + p[VISC] * omega_m
-    return k_t * (p[KM] * i - friction)
+    smooth = k_t * (p[KM] * i - p[VISC] * (k_t * qd))
+    # omega_m / omega_s as K_T (q_dot / omega_s): one product after K_T
+    return smooth, (k_t * p[TAU_C]) * unit_smooth_sign(k_t * (qd * p[INV_OMEGA_S]))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -122,8 +122,9 @@ def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, 
     m12 = -(b + h)
     m22 = b + extra2
     shank = g_shank * sin_q12
-    r1 = tau1 - s * (qd2 * qd2 - 2.0 * qd1 * qd2) - g_thigh * sin_q1 - shank
-    r2 = tau2 - s * qd1 * qd1 + shank
+    # the bias torques summed first: tau comes last in a time-stepping loop
+    r1 = tau1 - (s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g_thigh * sin_q1 + shank)
+    r2 = tau2 - (s * qd1 * qd1 - shank)
     inv_det = 1.0 / (m11 * m22 - m12 * m12)
     return (m22 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
 

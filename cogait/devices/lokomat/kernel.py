@@ -7,12 +7,14 @@ drive of eq. (1b) with its reflected rotor inertia, joint friction, optional tre
 true orthosis + patient dynamics of eq. (1a), integrated by semi-implicit Euler with ``n_sub``
 substeps per control sample.
 
-Built for the CPU's parallelism: the two legs are independent chains (angle -> drive torque ->
-acceleration -> angle), so each sample steps both legs in one straight block of code without branches
-(the controller's mode and a single substep reach :func:`_stride` as constants; the treadmill and
-the patient's onset act through factors), which lets the compiler interleave them. Each angle's sine and
-cosine are carried along and rotated by each step's small increment (:mod:`cogait.models.rotation`),
-re-anchored exactly at the stride start; so are the reference's, for the feedforward torque.
+Built for the CPU's parallelism: the two legs are independent, so each sample steps both in one SIMD
+register, lane 0 right and lane 1 left (:mod:`cogait.models.lanes`; the models' inline kernels run on
+such pairs unchanged). The per-sample code has no branch (the controller's mode and a single substep
+reach :func:`_stride` as constants; the treadmill and the patient's onset act through factors), and
+the plant's serial chain (angle -> K_T -> drive torque -> acceleration -> angle) adds its late terms
+last. Each angle's sine and cosine are carried along and rotated by each step's small increment
+(:mod:`cogait.models.rotation`), and so are its linkage angle's (for K_T) and the reference's (for
+the feedforward torque); all are re-anchored exactly at the stride start.
 
 Time on the grid is t_k = k dt from the right heel strike; the right leg's phase is u = k / n and the
 left leg's u + 0.5 (mod 1), as in the stride's :mod:`profile`. Outputs are per-phase-bin sums of the
@@ -50,12 +52,14 @@ from cogait.models.drive import (
     N_DRIVE_PARAMS,
     N_JOINT_FRICTION_PARAMS,
     ROTOR,
-    drive_torque_gain,
+    drive_torque_split,
     joint_friction_torque,
-    transmission_gain_slope_trig,
+    linkage_angle_trig,
+    transmission_gain_slope_psi,
 )
+from cogait.models.lanes import lane, pair, splat, zip_pairs
 from cogait.models.noise import normal_quad
-from cogait.models.rotation import rotate_small
+from cogait.models.rotation import rotate_small, rotate_small_both
 from cogait.models.two_link import (
     N_PARAMS,
     ankle_jacobian_trig,
@@ -154,8 +158,12 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     plants = (leg_constants(legs[0]), leg_constants(legs[1]))
     prof_r = profile[0]
     prof_l = profile[1]
-    right = _load(state, 0, ref_old, prof_r)
-    left = _load(state, 1, ref_old, prof_l)
+    leg = zip_pairs(legs[0], legs[1])
+    plant = zip_pairs(plants[0], plants[1])
+    st = zip_pairs(_load(state, 0, ref_old, prof_r, drive_h, drive_k),
+                   _load(state, 1, ref_old, prof_l, drive_h, drive_k))
+    act_sq_1 = splat(0.0)
+    act_sq_2 = splat(0.0)
     until_record = (record_every - k0 % record_every) % record_every  # samples to the next record row
     rows = 0
     for k in range(n):
@@ -166,60 +174,65 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (ref_old[0] + da_h * blend, ref_old[3] + da_k * blend, ref_old[2] + dd_h * blend,
                ref_old[5] + dd_k * blend, dblend, ddblend)
-        counter = 2 * (k0 + k)
-        right, act_r1, act_r2, qr_r1, qr_r2 = _leg_sample(position, right, prof_r, k, ref, consts, gains, pat,
-                                                         drive_h, drive_k, fric_h, fric_k, legs[0], plants[0],
-                                                         model_lc, noise_table, key, counter, substeps)
-        left, act_l1, act_l2, qr_l1, qr_l2 = _leg_sample(position, left, prof_l, k, ref, consts, gains, pat,
-                                                        drive_h, drive_k, fric_h, fric_k, legs[1], plants[1],
-                                                        model_lc, noise_table, key, counter + 1, substeps)
+        st, act1, act2, qr_h, qr_k = _legs_sample(position, st, prof_r, prof_l, k, ref, consts, gains, pat, drive_h,
+                                                  drive_k, fric_h, fric_k, leg, plant, model_lc, noise_table, key,
+                                                  2 * (k0 + k), substeps)
         b_r = int(prof_r[k, BIN])
         b_l = int(prof_l[k, BIN])
         counts[0, b_r] += 1.0
         counts[1, b_l] += 1.0
-        bins[0, b_r, 0] += right[14]
-        bins[0, b_r, 1] += right[15]
-        bins[1, b_l, 0] += left[14]
-        bins[1, b_l, 1] += left[15]
-        act_sq[0, 0] += act_r1 * act_r1
-        act_sq[0, 1] += act_r2 * act_r2
-        act_sq[1, 0] += act_l1 * act_l1
-        act_sq[1, 1] += act_l2 * act_l2
+        bins[0, b_r, 0] += lane(st[14], 0)
+        bins[0, b_r, 1] += lane(st[15], 0)
+        bins[1, b_l, 0] += lane(st[14], 1)
+        bins[1, b_l, 1] += lane(st[15], 1)
+        act_sq_1 = act_sq_1 + act1 * act1
+        act_sq_2 = act_sq_2 + act2 * act2
         if until_record == 0:
             if rows < record.shape[0]:
                 record[rows, 0] = (k0 + k) * dt
-                _record_leg(record, rows, 1, right, qr_r1, qr_r2, act_r1, act_r2)
-                _record_leg(record, rows, 9, left, qr_l1, qr_l2, act_l1, act_l2)
+                for side in range(2):
+                    _record_leg(record, rows, 1 + 8 * side, lane(st[8], side), lane(st[9], side), lane(qr_h, side),
+                                lane(qr_k, side), lane(act1, side), lane(act2, side), lane(st[14], side),
+                                lane(st[15], side))
                 rows += 1
             until_record = record_every
         until_record -= 1
-    _store(state, 0, right)
-    _store(state, 1, left)
+    for side in range(2):
+        act_sq[side, 0] += lane(act_sq_1, side)
+        act_sq[side, 1] += lane(act_sq_2, side)
+        _store(state, side, st, side)
     return rows
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _leg_sample(position, st, prof, k, ref, consts, gains, pat, drive_h, drive_k, fric_h, fric_k, lp, lc, model_lc,
-                noise_table, key, counter, substeps):
-    """One control sample of one leg: (new state tuple, true active torque hip, knee [N m], reference
-    angle hip, knee [rad])."""
+def _column(prof_r, prof_l, k, column):
+    """A profile column at sample k as a (right, left) pair."""
+    return pair(prof_r[k, column], prof_l[k, column])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _legs_sample(position, st, prof_r, prof_l, k, ref, consts, gains, pat, drive_h, drive_k, fric_h, fric_k, leg,
+                 plant, model_lc, noise_table, key, counter, substeps):
+    """One control sample of both legs, lane by lane (:mod:`cogait.models.lanes`): (new state tuple, true
+    active torque hip, knee [N m], reference angle hip, knee [rad]), each a (right, left) pair."""
     (q1, q2, qd1, qd2, s1, c1, s2, c2, qm1_prev, qm2_prev, vf1, vf2, int1, int2, taum1, taum2,
-     sr_h, cr_h, sr_k, cr_k, qr_h_prev, qr_k_prev) = st
+     sr_h, cr_h, sr_k, cr_k, qr_h_prev, qr_k_prev, sp1, cp1, sp2, cp2) = st
     rate, da_h, dd_h, da_k, dd_k, sigma_q, sigma_f, alpha, beta, h, dt, active = consts
     a_h, a_k, d_h, d_k, dblend, ddblend = ref
     # reference, eq. (5), from the stride's nominal profile
-    fh = prof[k, F_H]
-    dfh = prof[k, DF_H]
-    fk = prof[k, F_K]
-    dfk = prof[k, DF_K]
+    fh = _column(prof_r, prof_l, k, F_H)
+    dfh = _column(prof_r, prof_l, k, DF_H)
+    fk = _column(prof_r, prof_l, k, F_K)
+    dfk = _column(prof_r, prof_l, k, DF_K)
     qr_h = a_h * fh + d_h
     qr_k = a_k * fk + d_k
     qdr_h = a_h * dfh * rate + (da_h * fh + dd_h) * dblend
     qdr_k = a_k * dfk * rate + (da_k * fk + dd_k) * dblend
     # sensors: potentiometer angles with noise, filtered finite-difference velocity
-    nq1, nq2, nf1, nf2 = normal_quad(noise_table, key, counter)
-    qm1 = q1 + sigma_q * nq1
-    qm2 = q2 + sigma_q * nq2
+    rq1, rq2, rf1, rf2 = normal_quad(noise_table, key, counter)
+    lq1, lq2, lf1, lf2 = normal_quad(noise_table, key, counter + 1)
+    qm1 = q1 + sigma_q * pair(rq1, lq1)
+    qm2 = q2 + sigma_q * pair(rq2, lq2)
     vf1 = alpha * vf1 + beta * (qm1 - qm1_prev)
     vf2 = alpha * vf2 + beta * (qm2 - qm2_prev)
     # controller -> motor current (held over the control period)
@@ -228,101 +241,106 @@ def _leg_sample(position, st, prof, k, ref, consts, gains, pat, drive_h, drive_k
         i_k = pd_current(qr_k, qdr_k, qm2, vf2, gains[1], gains[3])
     else:
         feedforward = gains[10]
-        qddr_h = feedforward * (a_h * prof[k, D2F_H] * rate * rate + 2.0 * da_h * dblend * dfh * rate
-                                + (da_h * fh + dd_h) * ddblend)
-        qddr_k = feedforward * (a_k * prof[k, D2F_K] * rate * rate + 2.0 * da_k * dblend * dfk * rate
-                                + (da_k * fk + dd_k) * ddblend)
+        qddr_h = feedforward * (a_h * _column(prof_r, prof_l, k, D2F_H) * rate * rate
+                                + 2.0 * da_h * dblend * dfh * rate + (da_h * fh + dd_h) * ddblend)
+        qddr_k = feedforward * (a_k * _column(prof_r, prof_l, k, D2F_K) * rate * rate
+                                + 2.0 * da_k * dblend * dfk * rate + (da_k * fk + dd_k) * ddblend)
         # the reference's own sine and cosine, rotated along it (a chain apart from the plant's)
         sr_h, cr_h = rotate_small(sr_h, cr_h, qr_h - qr_h_prev)
         sr_k, cr_k = rotate_small(sr_k, cr_k, qr_k - qr_k_prev)
         ff1, ff2 = inverse_dynamics_constants(sr_h, cr_k, sr_k, sr_h * cr_k - cr_h * sr_k, qdr_h, qdr_k, qddr_h,
                                               qddr_k, model_lc)
-        sm1, cm1 = rotate_small(s1, c1, qm1 - q1)
-        sm2, cm2 = rotate_small(s2, c2, qm2 - q2)
-        ktm_h, dktm_h = transmission_gain_slope_trig(cm1, sm1, drive_h)
-        ktm_k, dktm_k = transmission_gain_slope_trig(cm2, sm2, drive_k)
+        # K_T at the measured angles: the linkage angles rotated by the sensor noise
+        spm1, cpm1 = rotate_small(sp1, cp1, qm1 - q1)
+        spm2, cpm2 = rotate_small(sp2, cp2, qm2 - q2)
+        ktm_h, dktm_h = transmission_gain_slope_psi(cpm1, spm1, drive_h)
+        ktm_k, dktm_k = transmission_gain_slope_psi(cpm2, spm2, drive_k)
         rotor_i_h = drive_h[ROTOR] * (ktm_h * qddr_h + dktm_h * vf1 * vf1) * drive_h[INV_KM]
         rotor_i_k = drive_k[ROTOR] * (ktm_k * qddr_k + dktm_k * vf2 * vf2) * drive_k[INV_KM]
         i_h, int1 = impedance_current(feedforward * ff1, qr_h, qdr_h, qm1, vf1, taum1, int1, gains[4], gains[6],
                                       gains[8], gains[9], ktm_h * drive_h[KM], rotor_i_h, dt)
         i_k, int2 = impedance_current(feedforward * ff2, qr_k, qdr_k, qm2, vf2, taum2, int2, gains[5], gains[7],
                                       gains[8], gains[9], ktm_k * drive_k[KM], rotor_i_k, dt)
-    fx = prof[k, FORCE_X]
-    fz = prof[k, FORCE_Z]
-    act1 = 0.0
-    act2 = 0.0
+    fx = _column(prof_r, prof_l, k, FORCE_X)
+    fz = _column(prof_r, prof_l, k, FORCE_Z)
+    des_h = _column(prof_r, prof_l, k, DES_H)
+    des_k = _column(prof_r, prof_l, k, DES_K)
+    desd_h = _column(prof_r, prof_l, k, DESD_H)
+    desd_k = _column(prof_r, prof_l, k, DESD_K)
+    act1 = splat(0.0)
+    act2 = splat(0.0)
     for sub in range(substeps):
         # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler
+        # plant: eq. (1a) with the true orthosis + patient segments, semi-implicit Euler. The step is
+        # one serial chain (angle -> K_T -> drive torque -> acceleration -> angle), so each sum is
+        # ordered to add its late terms last: K_T from the linkage angles carried along, the patient,
+        # joint friction and treadmill first, the drive's Coulomb friction (which waits for K_T) last.
         s12 = s1 * c2 - c1 * s2
-        kt_h, dkt_h = transmission_gain_slope_trig(c1, s1, drive_h)
-        kt_k, dkt_k = transmission_gain_slope_trig(c2, s2, drive_k)
+        act1 = active * (pat[0] * (des_h - q1) + pat[2] * (desd_h - qd1))
+        act2 = active * (pat[1] * (des_k - q2) + pat[3] * (desd_k - qd2))
+        # the treadmill's ankle force through J^T (zero in swing and when it is off)
+        jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, leg)
+        other1 = act1 - joint_friction_torque(qd1, fric_h) + jx1 * fx + jz1 * fz
+        other2 = act2 - joint_friction_torque(qd2, fric_k) + jx2 * fx + jz2 * fz
+        kt_h, dkt_h = transmission_gain_slope_psi(cp1, sp1, drive_h)
+        kt_k, dkt_k = transmission_gain_slope_psi(cp2, sp2, drive_k)
         # eq. (1b) at the motor side, then the rotor's reflected inertia and velocity torque
         refl_h = drive_h[ROTOR] * kt_h * kt_h
         refl_k = drive_k[ROTOR] * kt_k * kt_k
-        tau_motor1 = drive_torque_gain(i_h, kt_h, qd1, drive_h) - drive_h[ROTOR] * kt_h * dkt_h * qd1 * qd1
-        tau_motor2 = drive_torque_gain(i_k, kt_k, qd2, drive_k) - drive_k[ROTOR] * kt_k * dkt_k * qd2 * qd2
-        act1 = active * (pat[0] * (prof[k, DES_H] - q1) + pat[2] * (prof[k, DESD_H] - qd1))
-        act2 = active * (pat[1] * (prof[k, DES_K] - q2) + pat[3] * (prof[k, DESD_K] - qd2))
-        # the treadmill's ankle force through J^T (zero in swing and when it is off)
-        jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, lp)
-        tau1 = tau_motor1 + act1 - joint_friction_torque(qd1, fric_h) + jx1 * fx + jz1 * fz
-        tau2 = tau_motor2 + act2 - joint_friction_torque(qd2, fric_k) + jx2 * fx + jz2 * fz
-        qdd1, qdd2 = forward_dynamics_constants(s1, c2, s2, s12, qd1, qd2, tau1, tau2, lc, refl_h, refl_k)
+        smooth1, coulomb1 = drive_torque_split(i_h, kt_h, qd1, drive_h)
+        smooth2, coulomb2 = drive_torque_split(i_k, kt_k, qd2, drive_k)
+        motor1 = smooth1 - drive_h[ROTOR] * kt_h * dkt_h * qd1 * qd1
+        motor2 = smooth2 - drive_k[ROTOR] * kt_k * dkt_k * qd2 * qd2
+        qdd1, qdd2 = forward_dynamics_constants(s1, c2, s2, s12, qd1, qd2, (motor1 + other1) - coulomb1,
+                                                (motor2 + other2) - coulomb2, plant, refl_h, refl_k)
         if sub == 0:
             # force sensors in series with the drives (they do not see the rotor's inertia torque):
             # axial force noise through the lever arm
-            taum1 = tau_motor1 - refl_h * qdd1 + sigma_f * kt_h * drive_h[FORCE_ARM] * nf1
-            taum2 = tau_motor2 - refl_k * qdd2 + sigma_f * kt_k * drive_k[FORCE_ARM] * nf2
+            taum1 = motor1 - coulomb1 - refl_h * qdd1 + sigma_f * kt_h * drive_h[FORCE_ARM] * pair(rf1, lf1)
+            taum2 = motor2 - coulomb2 - refl_k * qdd2 + sigma_f * kt_k * drive_k[FORCE_ARM] * pair(rf2, lf2)
         qd1 = qd1 + h * qdd1
         qd2 = qd2 + h * qdd2
-        s1, c1 = rotate_small(s1, c1, h * qd1)
-        s2, c2 = rotate_small(s2, c2, h * qd2)
+        # the joint and linkage angles move by the same step: one rotation's series serves both
+        s1, c1, sp1, cp1 = rotate_small_both(s1, c1, sp1, cp1, h * qd1)
+        s2, c2, sp2, cp2 = rotate_small_both(s2, c2, sp2, cp2, h * qd2)
         q1 = q1 + h * qd1
         q2 = q2 + h * qd2
     new = (q1, q2, qd1, qd2, s1, c1, s2, c2, qm1, qm2, vf1, vf2, int1, int2, taum1, taum2, sr_h, cr_h, sr_k, cr_k,
-           qr_h, qr_k)
+           qr_h, qr_k, sp1, cp1, sp2, cp2)
     return new, act1, act2, qr_h, qr_k
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _load(state, leg, ref_old, prof):
-    """The leg's state tuple, sines and cosines anchored exactly (the reference's at its first sample)."""
+def _load(state, leg, ref_old, prof, drive_h, drive_k):
+    """The leg's state tuple, sines and cosines anchored exactly (the reference's at its first sample, the
+    linkage angles' from the joints')."""
     st = state[leg]
     qr_h = ref_old[0] * prof[0, F_H] + ref_old[2]
     qr_k = ref_old[3] * prof[0, F_K] + ref_old[5]
-    return (st[Q1], st[Q2], st[QD1], st[QD2], np.sin(st[Q1]), np.cos(st[Q1]), np.sin(st[Q2]), np.cos(st[Q2]),
-            st[QM1_PREV], st[QM2_PREV], st[VF1], st[VF2], st[INT1], st[INT2], st[TAUM1], st[TAUM2],
-            np.sin(qr_h), np.cos(qr_h), np.sin(qr_k), np.cos(qr_k), qr_h, qr_k)
+    s1, c1, s2, c2 = np.sin(st[Q1]), np.cos(st[Q1]), np.sin(st[Q2]), np.cos(st[Q2])
+    cp1, sp1 = linkage_angle_trig(c1, s1, drive_h)
+    cp2, sp2 = linkage_angle_trig(c2, s2, drive_k)
+    return (st[Q1], st[Q2], st[QD1], st[QD2], s1, c1, s2, c2, st[QM1_PREV], st[QM2_PREV], st[VF1], st[VF2],
+            st[INT1], st[INT2], st[TAUM1], st[TAUM2], np.sin(qr_h), np.cos(qr_h), np.sin(qr_k), np.cos(qr_k), qr_h,
+            qr_k, sp1, cp1, sp2, cp2)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _store(state, leg, s):
+def _store(state, leg, s, side):
+    """Write lane ``side`` of the paired state tuple back into ``state[leg]``."""
     st = state[leg]
-    st[Q1] = s[0]
-    st[Q2] = s[1]
-    st[QD1] = s[2]
-    st[QD2] = s[3]
-    st[SIN1] = s[4]
-    st[COS1] = s[5]
-    st[SIN2] = s[6]
-    st[COS2] = s[7]
-    st[QM1_PREV] = s[8]
-    st[QM2_PREV] = s[9]
-    st[VF1] = s[10]
-    st[VF2] = s[11]
-    st[INT1] = s[12]
-    st[INT2] = s[13]
-    st[TAUM1] = s[14]
-    st[TAUM2] = s[15]
+    for i, index in enumerate((Q1, Q2, QD1, QD2, SIN1, COS1, SIN2, COS2, QM1_PREV, QM2_PREV, VF1, VF2, INT1, INT2,
+                               TAUM1, TAUM2)):
+        st[index] = lane(s[i], side)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _record_leg(record, row, base, s, qr_h, qr_k, act1, act2):
-    record[row, base] = s[8]  # measured angles
+def _record_leg(record, row, base, qm1, qm2, qr_h, qr_k, act1, act2, taum1, taum2):
+    record[row, base] = qm1  # measured angles
     record[row, base + 1] = qr_h
     record[row, base + 2] = act1
-    record[row, base + 3] = s[14]  # measured drive torques
-    record[row, base + 4] = s[9]
+    record[row, base + 3] = taum1  # measured drive torques
+    record[row, base + 4] = qm2
     record[row, base + 5] = qr_k
     record[row, base + 6] = act2
-    record[row, base + 7] = s[15]
+    record[row, base + 7] = taum2
