@@ -10,6 +10,7 @@ seeks the *change* of the reference that the current estimate asks for.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numba
 import numpy as np
@@ -18,12 +19,15 @@ from cogait.adaptation.bounds import ParameterBounds
 from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.errors import check_choice, check_integer, check_range
-from cogait.gait.nominal import NominalGait
-from cogait.gait.phase_table import phase_table_of
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
+STEEPEST_DESCENT, LEVENBERG_MARQUARDT = range(2)
 TORQUE_MODELS = ("full", "quasi_static", "quasi_static_per_joint")
 ACCELERATION_MODELS = ("open_loop", "closed_loop")
+
+# packed settings, as the laws' stride kernels take them (AdaptationSettings.pack)
+(EXTENT_W, OFFSET_EXTENT_W, OPTIMISER, ITERATIONS, STEP_SCALE, STEP_DECAY, DAMPING0, DYNAMIC, COUPLED, WEIGHT1,
+ WEIGHT2, C_LOW, C_HIGH) = range(13)
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,21 @@ class AdaptationSettings:
         """[dynamic, coupled] as the residual kernels take them."""
         return np.array([self.dynamic, 0.0 if self.torque_model == "quasi_static_per_joint" else 1.0])
 
+    def pack(self) -> np.ndarray:
+        """The settings as the laws' stride kernels take them (read-only, built once)."""
+        return self._packed
+
+    @cached_property
+    def _packed(self) -> np.ndarray:
+        w1, w2 = self.period_weights
+        c_low, c_high = self.bounds.shared_period_range()
+        offset_w = self.extent_w if self.offset_extent_w is None else self.offset_extent_w
+        packed = np.array([self.extent_w, offset_w, float(OPTIMISERS.index(self.optimiser)), float(self.iterations),
+                           self.step_scale, self.step_decay, self.damping0, *self.model_options, w1, w2, c_low,
+                           c_high])
+        packed.setflags(write=False)
+        return packed
+
     def __post_init__(self):
         check_choice("torque_model", self.torque_model, TORQUE_MODELS)
         check_choice("acceleration_model", self.acceleration_model, ACCELERATION_MODELS)
@@ -102,27 +121,30 @@ class StrideData:
     stride_duration_s: float
 
 
-def fit(algorithm: int, data: StrideData, target: np.ndarray, base: np.ndarray, scale: np.ndarray,
-        settings: AdaptationSettings, gait: NominalGait, model: np.ndarray) -> np.ndarray:
-    """Run the chosen optimiser from the current parameters; returns the fitted (uncoupled) (6,)."""
-    lower, upper = settings.bounds.arrays()
-    p0 = np.minimum(np.maximum(data.params, lower), upper)
-    if settings.optimiser == "steepest_descent":
-        return steepest_descent(algorithm, p0, lower, upper, settings.iterations, settings.step_scale,
-                                settings.step_decay, data.times_s, target, base, scale, phase_table_of(gait),
-                                gait.stride_period_s, model, settings.model_options)
-    return levenberg_marquardt(algorithm, p0, lower, upper, settings.iterations, settings.damping0,
-                               data.times_s, target, base, scale, phase_table_of(gait), gait.stride_period_s, model,
-                               settings.model_options)
+@numba.njit(cache=True, nogil=True)
+def fit(algorithm, params, times, target, base, scale, settings, lower, upper, table, period, model):
+    """Run the packed ``settings``' optimiser from the current parameters clipped to the bounds; returns the
+    fitted (uncoupled) (6,)."""
+    p0 = np.minimum(np.maximum(params, lower), upper)
+    options = settings[DYNAMIC:COUPLED + 1]
+    if settings[OPTIMISER] == STEEPEST_DESCENT:
+        return steepest_descent(algorithm, p0, lower, upper, int(settings[ITERATIONS]), settings[STEP_SCALE],
+                                settings[STEP_DECAY], times, target, base, scale, table, period, model, options)
+    return levenberg_marquardt(algorithm, p0, lower, upper, int(settings[ITERATIONS]), settings[DAMPING0], times,
+                               target, base, scale, table, period, model, options)
 
 
 def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:
     """Replace c1, c2 by their weighted sum (section II-C), kept inside both joints' c bounds."""
-    w1, w2 = settings.period_weights
-    lower, upper = settings.bounds.arrays()
+    return couple_packed(np.asarray(p, dtype=np.float64), settings.pack(), *settings.bounds.arrays())
+
+
+@numba.njit(cache=True, nogil=True)
+def couple_packed(p, settings, lower, upper):
+    """:func:`couple` for packed settings and bounds."""
     out = np.minimum(np.maximum(p, lower), upper)
-    c_low, c_high = settings.bounds.shared_period_range()
-    out[1] = out[4] = min(max(w1 * p[1] + w2 * p[4], c_low), c_high)
+    c = settings[WEIGHT1] * p[1] + settings[WEIGHT2] * p[4]
+    out[1] = out[4] = min(max(c, settings[C_LOW]), settings[C_HIGH])
     return out
 
 

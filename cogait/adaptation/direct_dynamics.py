@@ -19,21 +19,35 @@ anti-phase); the closed-loop reading does not.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numba
 import numpy as np
 
-from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
-from cogait.adaptation.inverse_dynamics import fitted_torque_change, model_torque
-from cogait.adaptation.periodic import periodic_response
+from cogait.adaptation.base import (
+    COUPLED,
+    DYNAMIC,
+    EXTENT_W,
+    OFFSET_EXTENT_W,
+    AdaptationSettings,
+    StrideData,
+    couple_packed,
+    fit,
+    z_factor,
+)
+from cogait.adaptation.inverse_dynamics import model_torque_kernel
+from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
 from cogait.adaptation.residuals import DIRECT
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import reference_profile
-from cogait.models.two_link import mass_matrix_batch
+from cogait.models.two_link import mass_matrix_entries_trig
 
 HARMONICS = 4
+_NO_MATRIX = np.empty((0, 0))  # the open-loop model needs no Fourier matrices
 
 
 def closed_loop_acceleration(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
@@ -43,22 +57,75 @@ def closed_loop_acceleration(tau_hat: np.ndarray, stiffness: np.ndarray, damping
     return periodic_response(tau_hat, duration_s, stiffness, damping, inertia, derivative=2, harmonics=HARMONICS)
 
 
-def reference_accelerations(times, p, gait: NominalGait):
-    """(q, q_ddot) profiles (m, 2) of the reference with parameters p."""
+@numba.njit(cache=True, nogil=True)
+def reference_accelerations_kernel(times, p, table, period):
+    """(q, q_ddot) profiles (m, 2) of the reference with parameters p, from the phase ``table``."""
     m = times.shape[0]
     q = np.empty((m, 2))
     qdd = np.empty((m, 2))
-    reference_profile(times, p, phase_table_of(gait), gait.stride_period_s, q, np.empty((m, 2, 6)), qdd,
-                      np.empty((m, 2, 6)))
+    reference_profile(times, p, table, period, q, np.empty((m, 2, 6)), qdd, np.empty((m, 2, 6)))
     return q, qdd
 
 
-def inertia_solve(q: np.ndarray, tau: np.ndarray, model: np.ndarray) -> np.ndarray:
+def reference_accelerations(times, p, gait: NominalGait):
+    """(q, q_ddot) profiles (m, 2) of the reference with parameters p."""
+    return reference_accelerations_kernel(times, p, phase_table_of(gait), gait.stride_period_s)
+
+
+@numba.njit(cache=True, nogil=True)
+def inertia_solve(q, tau, model):
     """M(q_k)^-1 tau_k for every sample k (m, 2)."""
-    m11, m12, m22 = mass_matrix_batch(q[:, 1], model)
-    det = m11 * m22 - m12 * m12
-    return np.column_stack([(m22 * tau[:, 0] - m12 * tau[:, 1]) / det,
-                            (m11 * tau[:, 1] - m12 * tau[:, 0]) / det])
+    out = np.empty((q.shape[0], 2))
+    for k in range(q.shape[0]):
+        m11, m12, m22 = mass_matrix_entries_trig(math.cos(q[k, 1]), model)
+        inv_det = 1.0 / (m11 * m22 - m12 * m12)
+        out[k, 0] = (m22 * tau[k, 0] - m12 * tau[k, 1]) * inv_det
+        out[k, 1] = (m11 * tau[k, 1] - m12 * tau[k, 0]) * inv_det
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, table, period, model, closed_loop,
+                         loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re, back_im):
+    """Eqs. (11)-(14) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2, Z3, Z4)).
+
+    ``closed_loop`` selects the closed-loop acceleration model, with the position loop's joint
+    stiffness, damping and extra inertia and the first HARMONICS harmonics' Fourier matrices
+    (:func:`cogait.adaptation.periodic.dft_matrices`).
+    """
+    m = times.shape[0]
+    dynamic = settings[DYNAMIC]
+    q, qdd_old = reference_accelerations_kernel(times, params, table, period)
+    if closed_loop:  # the stride-mean diagonal inertia with the drives' reflected rotor inertia
+        inertia = loop_extra_inertia.copy()
+        for k in range(m):
+            m11, _, m22 = mass_matrix_entries_trig(math.cos(q[k, 1]), model)
+            inertia[0] += m11 / m
+            inertia[1] += m22 / m
+        change = np.empty((m, 2))
+        harmonic_response(tau_hat, 2.0 * np.pi / duration, loop_stiffness, loop_damping, inertia, 2, fwd_re, fwd_im,
+                          back_re, back_im, change)
+    else:
+        change = inertia_solve(q, tau_hat, model)
+    delta_qdd = settings[EXTENT_W] * change  # eq. (12)
+    torque_base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
+    torque_target = settings[OFFSET_EXTENT_W] * tau_hat
+    target = np.empty((m, 4))
+    target[:, :2] = qdd_old + delta_qdd
+    target[:, 2:] = torque_target
+    base = np.zeros((m, 4))
+    base[:, 2:] = torque_base
+    scale = np.array([max(math.sqrt(np.mean(qdd_old**2)), 1e-9), max(math.sqrt(np.mean(torque_base**2)), 1e-9)])
+    p = fit(DIRECT, params, times, target, base, scale, settings, lower, upper, table, period, model)
+    _, qdd_new = reference_accelerations_kernel(times, p, table, period)
+    z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
+    offsets_only = params.copy()
+    offsets_only[2] = p[2]
+    offsets_only[5] = p[5]
+    achieved = model_torque_kernel(times, offsets_only, params, table, period, model, dynamic,
+                                   settings[COUPLED] != 0.0) - torque_base
+    z_tau = z_factor(torque_target, achieved)
+    return couple_packed(p, settings, lower, upper), np.array([z_tau[0], z_tau[1], z_acc[0], z_acc[1]])
 
 
 @dataclass(frozen=True)
@@ -83,39 +150,26 @@ class DirectDynamicsLaw:
             raise ConfigError("loop_stiffness", None, "the position loop's joint stiffness and damping "
                               "(needed by the closed-loop acceleration model)", "N m/rad, N m s/rad")
 
-    def acceleration_change(self, q: np.ndarray, data: StrideData) -> np.ndarray:
-        """delta q_ddot (m, 2) that the estimated active torque asks for (eq. 12, before w)."""
-        if self.settings.acceleration_model == "open_loop":
-            return inertia_solve(q, data.tau_hat, self.model)
-        m11, _, m22 = mass_matrix_batch(q[:, 1], self.model)
-        inertia = np.array([m11.mean(), m22.mean()])
-        if self.loop_extra_inertia is not None:
-            inertia = inertia + self.loop_extra_inertia
-        return closed_loop_acceleration(data.tau_hat, self.loop_stiffness, self.loop_damping, inertia,
-                                        data.stride_duration_s)
+    @cached_property
+    def _loop(self) -> tuple:
+        """(closed_loop, stiffness, damping, extra inertia) as the stride kernel takes them."""
+        closed = self.settings.acceleration_model == "closed_loop"
+        zeros = np.zeros(2)
+        as_array = lambda x: zeros if x is None else np.asarray(x, dtype=np.float64)  # noqa: E731
+        return (closed, as_array(self.loop_stiffness), as_array(self.loop_damping),
+                as_array(self.loop_extra_inertia))
+
+    @cached_property
+    def _table(self) -> np.ndarray:
+        return phase_table_of(self.gait)
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1..Z4)."""
-        settings = self.settings
-        w = settings.extent_w
-        w_offset = w if settings.offset_extent_w is None else settings.offset_extent_w
-        dynamic = settings.dynamic
-        q, qdd_old = reference_accelerations(data.times_s, data.params, self.gait)
-        delta_qdd = w * self.acceleration_change(q, data)  # eq. (12)
-        torque_base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
-        torque_target = w_offset * data.tau_hat
-        target = np.hstack([qdd_old + delta_qdd, torque_target])
-        base = np.hstack([np.zeros_like(qdd_old), torque_base])
-        scale = np.array([max(np.sqrt(np.mean(qdd_old**2)), 1e-9),
-                          max(np.sqrt(np.mean(torque_base**2)), 1e-9)])
-        p = fit(DIRECT, data, target, base, scale, self.settings, self.gait, self.model)
-        _, qdd_new = reference_accelerations(data.times_s, p, self.gait)
-        z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
-        offsets_only = data.params.copy()
-        offsets_only[[2, 5]] = p[[2, 5]]
-        achieved = fitted_torque_change(data.times_s, offsets_only, data.params, self.gait, self.model, settings,
-                                        torque_base)
-        z_tau = z_factor(torque_target, achieved)
-        diagnostics = {"z1": float(z_tau[0]), "z2": float(z_tau[1]), "z3": float(z_acc[0]),
-                       "z4": float(z_acc[1])}
-        return couple(p, self.settings), diagnostics
+        closed, stiffness, damping, extra = self._loop
+        m = data.times_s.shape[0]
+        matrices = dft_matrices(m, min(HARMONICS, m // 2)) if closed else (_NO_MATRIX,) * 4
+        lower, upper = self.settings.bounds.arrays()
+        p, z = direct_dynamics_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s,
+                                    self.settings.pack(), lower, upper, self._table, self.gait.stride_period_s,
+                                    self.model, closed, stiffness, damping, extra, *matrices)
+        return p, {"z1": float(z[0]), "z2": float(z[1]), "z3": float(z[2]), "z4": float(z[3])}

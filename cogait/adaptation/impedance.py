@@ -13,20 +13,40 @@ sign of tau_hat) is then fitted with eq. (5) (eq. 20). Z1, Z2 are the eq.-(14) a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numba
 import numpy as np
 
-from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
-from cogait.adaptation.direct_dynamics import reference_accelerations
-from cogait.adaptation.periodic import periodic_response
+from cogait.adaptation.base import EXTENT_W, AdaptationSettings, StrideData, couple_packed, fit, z_factor
+from cogait.adaptation.direct_dynamics import reference_accelerations_kernel
+from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
 from cogait.adaptation.residuals import IMPEDANCE
 from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 
 
 def impedance_deviation(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                         duration_s: float) -> np.ndarray:
     """Periodic solution of K e + D e_dot = tau_hat over one stride, per joint (m, 2) [rad]."""
     return periodic_response(tau_hat, duration_s, stiffness, damping)
+
+
+@numba.njit(cache=True, nogil=True)
+def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, table, period, model,
+                   fwd_re, fwd_im, back_re, back_im):
+    """Eqs. (18)-(20) for one stride, packed ``settings`` and the stride's Fourier matrices
+    (:func:`cogait.adaptation.periodic.dft_matrices`, all harmonics): (new coupled parameters (6,), (Z1, Z2))."""
+    m = times.shape[0]
+    q_old, _ = reference_accelerations_kernel(times, params, table, period)
+    delta_e = np.empty((m, 2))
+    harmonic_response(tau_hat, 2.0 * np.pi / duration, stiffness, damping, np.zeros(2), 0, fwd_re, fwd_im, back_re,
+                      back_im, delta_e)  # eq. (18)
+    change = settings[EXTENT_W] * delta_e  # eq. (19)
+    p = fit(IMPEDANCE, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
+            model)  # eq. (20)
+    q_new, _ = reference_accelerations_kernel(times, p, table, period)
+    return couple_packed(p, settings, lower, upper), z_factor(change, q_new - q_old)
 
 
 @dataclass(frozen=True)
@@ -39,12 +59,19 @@ class ImpedanceLaw:
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
 
+    @cached_property
+    def _table(self) -> np.ndarray:
+        return phase_table_of(self.gait)
+
+    @cached_property
+    def _impedance(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.stiffness, dtype=np.float64), np.asarray(self.damping, dtype=np.float64)
+
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1, Z2)."""
-        q_old, _ = reference_accelerations(data.times_s, data.params, self.gait)
-        delta_e = impedance_deviation(data.tau_hat, self.stiffness, self.damping, data.stride_duration_s)
-        change = self.settings.extent_w * delta_e
-        p = fit(IMPEDANCE, data, q_old + change, q_old, np.ones(2), self.settings, self.gait, self.model)
-        q_new, _ = reference_accelerations(data.times_s, p, self.gait)
-        z = z_factor(change, q_new - q_old)
-        return couple(p, self.settings), {"z1": float(z[0]), "z2": float(z[1])}
+        m = data.times_s.shape[0]
+        lower, upper = self.settings.bounds.arrays()
+        p, z = impedance_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s, *self._impedance,
+                              self.settings.pack(), lower, upper, self._table, self.gait.stride_period_s, self.model,
+                              *dft_matrices(m, m // 2))
+        return p, {"z1": float(z[0]), "z2": float(z[1])}

@@ -12,10 +12,21 @@ gets a reference that needs more flexing torque, i.e. more flexion. Z1, Z2 of eq
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numba
 import numpy as np
 
-from cogait.adaptation.base import AdaptationSettings, StrideData, couple, fit, z_factor
+from cogait.adaptation.base import (
+    COUPLED,
+    DYNAMIC,
+    EXTENT_W,
+    AdaptationSettings,
+    StrideData,
+    couple_packed,
+    fit,
+    z_factor,
+)
 from cogait.adaptation.residuals import INVERSE
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
@@ -29,25 +40,33 @@ def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.
     With ``hold``, each joint's torque sees only its own parameters from p (the other joint's come from
     ``hold``), as the per-joint torque model of :class:`AdaptationSettings` fits it.
     """
+    return model_torque_kernel(times, p, p if hold is None else hold, phase_table_of(gait), gait.stride_period_s,
+                               model, dynamic, hold is None)
+
+
+@numba.njit(cache=True, nogil=True)
+def model_torque_kernel(times, p, hold, table, period, model, dynamic, coupled):
+    """:func:`model_torque` (``coupled`` False: each joint's torque with the other joint's parameters at ``hold``)."""
     m = times.shape[0]
     tau = np.empty((m, 2))
     jac = np.empty((m, 2, 6))
-    if hold is None:
-        torque_profile(times, p, phase_table_of(gait), gait.stride_period_s, model, dynamic, tau, jac)
+    if coupled:
+        torque_profile(times, p, table, period, model, dynamic, tau, jac)
     else:
-        joint_torque_profile(times, p, hold, phase_table_of(gait), gait.stride_period_s, model, dynamic, tau, jac)
+        joint_torque_profile(times, p, hold, table, period, model, dynamic, tau, jac)
     return tau
 
 
-def fitted_torque_change(times, p_new, p_old, gait, model, settings: AdaptationSettings,
-                         old_torque: np.ndarray | None = None) -> np.ndarray:
-    """The torque change the fit's own model attributes to p_old -> p_new (for the Z factors);
-    ``old_torque`` is the fit's model torque at p_old when the caller has it already."""
-    hold = p_old if settings.model_options[1] == 0.0 else None
-    dynamic = settings.dynamic
-    if old_torque is None:
-        old_torque = model_torque(times, p_old, gait, model, dynamic)
-    return model_torque(times, p_new, gait, model, dynamic, hold) - old_torque
+@numba.njit(cache=True, nogil=True)
+def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table, period, model):
+    """Eqs. (6)-(10) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2))."""
+    dynamic = settings[DYNAMIC]
+    base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
+    target = settings[EXTENT_W] * tau_hat
+    p = fit(INVERSE, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
+    # the torque change the fit's own model attributes to the new parameters
+    achieved = model_torque_kernel(times, p, params, table, period, model, dynamic, settings[COUPLED] != 0.0) - base
+    return couple_packed(p, settings, lower, upper), z_factor(target, achieved)
 
 
 @dataclass(frozen=True)
@@ -58,12 +77,13 @@ class InverseDynamicsLaw:
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
 
+    @cached_property
+    def _table(self) -> np.ndarray:
+        return phase_table_of(self.gait)
+
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1, Z2)."""
-        dynamic = self.settings.dynamic
-        base = model_torque(data.times_s, data.params, self.gait, self.model, dynamic)
-        target = self.settings.extent_w * data.tau_hat
-        p = fit(INVERSE, data, target, base, np.ones(2), self.settings, self.gait, self.model)
-        achieved = fitted_torque_change(data.times_s, p, data.params, self.gait, self.model, self.settings, base)
-        z = z_factor(target, achieved)
-        return couple(p, self.settings), {"z1": float(z[0]), "z2": float(z[1])}
+        lower, upper = self.settings.bounds.arrays()
+        p, z = inverse_dynamics_step(data.times_s, data.tau_hat, data.params, self.settings.pack(), lower, upper,
+                                     self._table, self.gait.stride_period_s, self.model)
+        return p, {"z1": float(z[0]), "z2": float(z[1])}

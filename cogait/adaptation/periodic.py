@@ -24,17 +24,17 @@ def periodic_response(tau: np.ndarray, duration_s: float, stiffness: np.ndarray,
     (M left out is zero). ``harmonics`` keeps only the first harmonics of tau (None keeps all).
     """
     m = tau.shape[0]
-    transforms = _transforms(m, m // 2 if harmonics is None else min(harmonics, m // 2))
+    transforms = dft_matrices(m, m // 2 if harmonics is None else min(harmonics, m // 2))
     mass = np.zeros(tau.shape[1]) if inertia is None else np.asarray(inertia, dtype=np.float64)
     out = np.empty((m, tau.shape[1]))
-    _apply(np.ascontiguousarray(tau, dtype=np.float64), 2.0 * np.pi / duration_s,
+    harmonic_response(np.ascontiguousarray(tau, dtype=np.float64), 2.0 * np.pi / duration_s,
            np.asarray(stiffness, dtype=np.float64), np.asarray(damping, dtype=np.float64), mass, derivative,
            *transforms, out)
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _apply(tau, omega1, stiffness, damping, inertia, derivative, fwd_re, fwd_im, back_re, back_im, out):
+def harmonic_response(tau, omega1, stiffness, damping, inertia, derivative, fwd_re, fwd_im, back_re, back_im, out):
     """out = back(Y) with Y_k = (i w_k)^derivative X_k / (K + i w_k D - w_k^2 M), X = fwd tau, per joint."""
     m = tau.shape[0]
     for j in range(tau.shape[1]):
@@ -55,7 +55,7 @@ def _apply(tau, omega1, stiffness, damping, inertia, derivative, fwd_re, fwd_im,
 
 
 @lru_cache(maxsize=32)
-def _transforms(m: int, harmonics: int) -> tuple[np.ndarray, ...]:
+def dft_matrices(m: int, harmonics: int) -> tuple[np.ndarray, ...]:
     """rfft rows 0..harmonics as real and imaginary (h+1, m) parts; irfft of unit real and imaginary
     spectra (m, h+1) each."""
     forward = np.fft.rfft(np.eye(m), axis=0)[:harmonics + 1]

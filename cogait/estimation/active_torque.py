@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from cogait.errors import check_choice, check_integer, check_range
@@ -45,25 +46,44 @@ class DoubleMovingAverage:
         return {"buffer": np.zeros((2 * n, *shape)), "seen": 0, "recent": np.zeros(shape),
                 "old": np.zeros(shape)}
 
-    def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
-        """(tau_hat, new_state) for one stride; zero until 2N strides have been seen."""
-        n = self.window
-        lam = self.forgetting
-        lam_n = lam**n
-        buf = state["buffer"]
+    uses_reference_torque = False
+
+    def update(self, measured: np.ndarray, reference_torque: np.ndarray | None, state: dict):
+        """(tau_hat, new_state) for one stride (``reference_torque`` is not used); zero until 2N strides
+        have been seen."""
         seen = state["seen"]
-        # ring buffer slot of the profile N and 2N strides back
-        back_n = buf[(seen - n) % (2 * n)] if seen >= n else 0.0
-        back_2n = buf[seen % (2 * n)] if seen >= 2 * n else 0.0
-        recent = lam * state["recent"] + measured - lam_n * back_n
-        old = lam * state["old"] + back_n - lam_n * back_2n
-        new_buf = buf.copy()
-        new_buf[seen % (2 * n)] = measured
-        norm = (1.0 - lam_n) / (1.0 - lam) if lam < 1.0 else float(n)
-        new_state = {"buffer": new_buf, "seen": seen + 1, "recent": recent, "old": old}
-        if seen + 1 < 2 * n:
-            return np.zeros_like(measured), new_state
-        return -(recent - old) / norm, new_state
+        tau_hat, buffer, recent, old = _double_moving_average(np.asarray(measured, dtype=np.float64),
+                                                              state["buffer"], seen, state["recent"], state["old"],
+                                                              self.window, self.forgetting)
+        return tau_hat, {"buffer": buffer, "seen": seen + 1, "recent": recent, "old": old}
+
+
+@numba.njit(cache=True, nogil=True)
+def _double_moving_average(measured, buffer, seen, recent, old, window, forgetting):
+    """One stride of :class:`DoubleMovingAverage` into new arrays: (tau_hat, buffer, recent, old)."""
+    n = window
+    lam = forgetting
+    lam_n = lam**n
+    slot_n = (seen - n) % (2 * n)  # ring buffer slots of the profiles N and 2N strides back
+    slot_2n = seen % (2 * n)
+    has_n = 1.0 if seen >= n else 0.0
+    has_2n = 1.0 if seen >= 2 * n else 0.0
+    norm = (1.0 - lam_n) / (1.0 - lam) if lam < 1.0 else float(n)
+    ready = seen + 1 >= 2 * n
+    new_recent = np.empty_like(recent)
+    new_old = np.empty_like(old)
+    tau_hat = np.zeros_like(measured)
+    for i in range(measured.shape[0]):
+        for j in range(measured.shape[1]):
+            back_n = has_n * buffer[slot_n, i, j]
+            back_2n = has_2n * buffer[slot_2n, i, j]
+            new_recent[i, j] = lam * recent[i, j] + measured[i, j] - lam_n * back_n
+            new_old[i, j] = lam * old[i, j] + back_n - lam_n * back_2n
+            if ready:
+                tau_hat[i, j] = -(new_recent[i, j] - new_old[i, j]) / norm
+    new_buffer = buffer.copy()
+    new_buffer[slot_2n] = measured
+    return tau_hat, new_buffer, new_recent, new_old
 
 
 @dataclass(frozen=True)
@@ -81,6 +101,8 @@ class PassiveBaseline:
     def init_state(self, shape: tuple[int, ...]) -> dict:
         """Empty state: running sums of the passive phase."""
         return {"seen": 0, "sum": np.zeros(shape), "model_sum": np.zeros(shape), "count": 0}
+
+    uses_reference_torque = True
 
     def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
         """(tau_hat, new_state); zero while the baseline is being recorded."""
@@ -106,6 +128,8 @@ class ModelBaseline:
     def init_state(self, shape: tuple[int, ...]) -> dict:
         """No state is needed."""
         return {}
+
+    uses_reference_torque = True
 
     def update(self, measured: np.ndarray, reference_torque: np.ndarray, state: dict):
         """(tau_hat, state)."""

@@ -10,8 +10,11 @@ strike.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from functools import lru_cache
 
+import numba
 import numpy as np
 
 from cogait.adaptation.base import StrideData
@@ -108,6 +111,35 @@ def _initial_state(gait: NominalGait, params: TrajectoryParams) -> np.ndarray:
     return state
 
 
+@numba.njit(cache=True, nogil=True)
+def _stride_summary(state, bins, counts, act_sq, n, measured, act_rms):
+    """After a stride: whether both legs' angles and velocities are still finite; the mean measured drive
+    torque per phase bin averaged over both legs into ``measured`` (n_bins, 2) (they share one set of
+    parameters), the RMS true active torque per joint into ``act_rms`` (2,); then zeroes the kernel's
+    accumulators for the next stride."""
+    finite = True
+    for leg in range(2):
+        for i in range(4):
+            finite = finite and math.isfinite(state[leg, i])
+    for b in range(bins.shape[1]):
+        for j in range(2):
+            measured[b, j] = 0.5 * (bins[0, b, j] / counts[0, b] + bins[1, b, j] / counts[1, b])
+    for j in range(2):
+        act_rms[j] = math.sqrt((act_sq[0, j] + act_sq[1, j]) / (2 * n))
+    bins[:] = 0.0
+    counts[:] = 0.0
+    act_sq[:] = 0.0
+    return finite
+
+
+@lru_cache(maxsize=64)
+def _bin_times(n_bins: int, duration_s: float) -> np.ndarray:
+    """The phase bins' centre times over a stride of ``duration_s`` [s] (read-only)."""
+    times = (np.arange(n_bins) + 0.5) * (duration_s / n_bins)
+    times.setflags(write=False)
+    return times
+
+
 def compile_kernels() -> float:
     """Compile (or load from the cache) every kernel once by a one-stride run; returns seconds spent."""
     global _compiled
@@ -178,37 +210,34 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     z_hist = np.full((strides, 4), np.nan)
     act_rms = np.empty((strides, 2))
     est_rms = np.empty((strides, 2))
-    bins = np.empty((2, n_bins, 2))
-    counts = np.empty((2, n_bins))
-    act_sq = np.empty((2, 2))
+    bins = np.zeros((2, n_bins, 2))
+    counts = np.zeros((2, n_bins))
+    act_sq = np.zeros((2, 2))
     adapt_time = 0.0
     rows_total = 0
     k0 = 0
     prev = params.copy()
+    measured = np.empty((n_bins, 2))
+    needs_model_torque = estimator.uses_reference_torque
+    blend_fraction, substeps, record_every = config.blend_fraction, config.substeps, config.record_every
     for stride in range(strides):
         params_hist[stride] = params
         n = int(round(params[1] * period / dt))
-        bins[:] = 0.0
-        counts[:] = 0.0
-        act_sq[:] = 0.0
         active = stride >= patient.onset_stride
-        rows = stride_runner(n, dt, config.substeps, max(1, int(config.blend_fraction * n)), prev, params,
-                             gait_table, profiles(n), legs_true, model, drives, joint_fric, ctrl, patient_array,
-                             active, treadmill, sigma, noise_table, noise_key, state, bins, counts, act_sq,
-                             record[rows_total:], config.record_every, k0)
-        if not np.all(np.isfinite(state[:, :4])):
+        rows = stride_runner(n, dt, substeps, max(1, int(blend_fraction * n)), prev, params, gait_table, profiles(n),
+                             legs_true, model, drives, joint_fric, ctrl, patient_array, active, treadmill, sigma,
+                             noise_table, noise_key, state, bins, counts, act_sq, record[rows_total:], record_every, k0)
+        if not _stride_summary(state, bins, counts, act_sq, n, measured, act_rms[stride]):
             advice = ("lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
                       if config.treadmill.enabled else "check the controller gains and the sample time")
             raise ModelError(f"stride {stride}: the simulated leg diverged (joint angles or velocities are no "
                              f"longer finite); {advice}")
         rows_total += rows
         k0 += n
-        act_rms[stride] = np.sqrt(act_sq.sum(axis=0) / (2 * n))
         t_adapt = time.perf_counter()
-        measured = (bins / counts[:, :, None]).mean(axis=0)  # both legs share the parameters
         duration = n * dt
-        times = (np.arange(n_bins) + 0.5) * (duration / n_bins)
-        reference_torque = model_torque(times, params, gait, model)
+        times = _bin_times(n_bins, duration)
+        reference_torque = model_torque(times, params, gait, model) if needs_model_torque else None
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         est_rms[stride] = np.sqrt(np.mean(tau_hat**2, axis=0))
         prev = params
