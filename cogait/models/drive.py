@@ -140,14 +140,16 @@ def smooth_sign(x, inv_width):
     Odd, monotonic, continuously differentiable, exactly sign(x) beyond one width, slope 1.5 / width
     at zero. It needs no square root or division, which sit on the plant's serial chain in the
     1-kHz loop."""
-    return unit_smooth_sign(x * inv_width)
+    return scaled_smooth_sign(x * inv_width, 1.0)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def unit_smooth_sign(y):
-    """:func:`smooth_sign` of a speed already divided by its width (y = x / width)."""
+def scaled_smooth_sign(y, gain):
+    """gain * :func:`smooth_sign` of a speed already divided by its width (y = x / width).
+
+    The gain joins the cubic's first factor, (gain y / 2) (3 - y^2), so it costs no step after it."""
     y = min(max(y, -1.0), 1.0)
-    return 0.5 * y * (3.0 - y * y)
+    return (0.5 * gain * y) * (3.0 - y * y)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -180,7 +182,9 @@ def linkage_angle_trig(cos_q, sin_q, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain_slope_psi(cos_psi, sin_psi, p):
     """(K_T, dK_T/dq [1/rad]) from the linkage angle's cosine and sine, for a loop that carries those along."""
-    inv_length = 1.0 / math.sqrt(p[A2_B2] - 2.0 * p[AB] * cos_psi)
+    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
+    # 1 / L as L / L^2: the root and the reciprocal run side by side, not one after the other
+    inv_length = math.sqrt(length_sq) * (1.0 / length_sq)
     k_t = p[GAIN_SCALE] * sin_psi * inv_length
     slope = p[GAIN_SCALE] * inv_length * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length * inv_length)
     return k_t, slope
@@ -214,7 +218,7 @@ def drive_torque_split(current_a, k_t, qd, p):
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
     smooth = k_t * (p[KM] * i - p[VISC] * (k_t * qd))
     # omega_m / omega_s as K_T (q_dot / omega_s): one product after K_T
-    return smooth, (k_t * p[TAU_C]) * unit_smooth_sign(k_t * (qd * p[INV_OMEGA_S]))
+    return smooth, scaled_smooth_sign(k_t * (qd * p[INV_OMEGA_S]), k_t * p[TAU_C])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

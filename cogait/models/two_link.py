@@ -115,6 +115,15 @@ def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2,
 @numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
     """:func:`forward_dynamics_trig` for the :func:`leg_constants` ``lc``."""
+    n1, n2, inv_det = forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1,
+                                                  extra2)
+    return n1 * inv_det, n2 * inv_det
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
+    """q_ddot = (n1, n2) / det M as (n1, n2, 1 / det M): adj(M) (tau - C q_dot - G) and the reciprocal, for
+    an integrator that scales 1 / det M by its step before the numerators arrive."""
     a, b, k, g_thigh, g_shank = lc
     h = k * cos_q2
     s = k * sin_q2
@@ -125,8 +134,7 @@ def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, 
     # the bias torques summed first: tau comes last in a time-stepping loop
     r1 = tau1 - (s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g_thigh * sin_q1 + shank)
     r2 = tau2 - (s * qd1 * qd1 - shank)
-    inv_det = 1.0 / (m11 * m22 - m12 * m12)
-    return (m22 * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det
+    return m22 * r1 - m12 * r2, m11 * r2 - m12 * r1, 1.0 / (m11 * m22 - m12 * m12)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -63,7 +63,7 @@ from cogait.models.rotation import rotate_small, rotate_small_both
 from cogait.models.two_link import (
     N_PARAMS,
     ankle_jacobian_trig,
-    forward_dynamics_constants,
+    forward_dynamics_numerators,
     inverse_dynamics_constants,
     leg_constants,
 )
@@ -291,20 +291,27 @@ def _legs_sample(position, st, prof_r, prof_l, k, ref, consts, gains, pat, drive
         smooth2, coulomb2 = drive_torque_split(i_k, kt_k, qd2, drive_k)
         motor1 = smooth1 - drive_h[ROTOR] * kt_h * dkt_h * qd1 * qd1
         motor2 = smooth2 - drive_k[ROTOR] * kt_k * dkt_k * qd2 * qd2
-        qdd1, qdd2 = forward_dynamics_constants(s1, c2, s2, s12, qd1, qd2, (motor1 + other1) - coulomb1,
-                                                (motor2 + other2) - coulomb2, plant, refl_h, refl_k)
+        n1, n2, inv_det = forward_dynamics_numerators(s1, c2, s2, s12, qd1, qd2, (motor1 + other1) - coulomb1,
+                                                      (motor2 + other2) - coulomb2, plant, refl_h, refl_k)
+        qdd1 = n1 * inv_det
+        qdd2 = n2 * inv_det
         if sub == 0:
             # force sensors in series with the drives (they do not see the rotor's inertia torque):
             # axial force noise through the lever arm
             taum1 = motor1 - coulomb1 - refl_h * qdd1 + sigma_f * kt_h * drive_h[FORCE_ARM] * pair(rf1, lf1)
             taum2 = motor2 - coulomb2 - refl_k * qdd2 + sigma_f * kt_k * drive_k[FORCE_ARM] * pair(rf2, lf2)
-        qd1 = qd1 + h * qdd1
-        qd2 = qd2 + h * qdd2
+        # semi-implicit Euler, q_dot += h q_ddot and q += h q_dot, with the step folded into 1 / det M
+        # (known before the numerators): each is one multiply-add after them
+        h_inv_det = h * inv_det
+        step1 = h * qd1 + n1 * (h * h_inv_det)
+        step2 = h * qd2 + n2 * (h * h_inv_det)
+        qd1 = qd1 + n1 * h_inv_det
+        qd2 = qd2 + n2 * h_inv_det
         # the joint and linkage angles move by the same step: one rotation's series serves both
-        s1, c1, sp1, cp1 = rotate_small_both(s1, c1, sp1, cp1, h * qd1)
-        s2, c2, sp2, cp2 = rotate_small_both(s2, c2, sp2, cp2, h * qd2)
-        q1 = q1 + h * qd1
-        q2 = q2 + h * qd2
+        s1, c1, sp1, cp1 = rotate_small_both(s1, c1, sp1, cp1, step1)
+        s2, c2, sp2, cp2 = rotate_small_both(s2, c2, sp2, cp2, step2)
+        q1 = q1 + step1
+        q2 = q2 + step2
     new = (q1, q2, qd1, qd2, s1, c1, s2, c2, qm1, qm2, vf1, vf2, int1, int2, taum1, taum2, sr_h, cr_h, sr_k, cr_k,
            qr_h, qr_k, sp1, cp1, sp2, cp2)
     return new, act1, act2, qr_h, qr_k
