@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from functools import cache
 from importlib import resources
 
 
@@ -34,8 +35,9 @@ class Table:
         raise KeyError(f"{self.name}: no row with {key_column} == {key!r}")
 
 
+@cache
 def load_table(filename: str) -> Table:
-    """Read one shipped CSV file."""
+    """Read one shipped CSV file (once: tables are immutable)."""
     text = resources.files(__package__).joinpath(filename).read_text(encoding="utf-8")
     lines = text.splitlines()
     source = tuple(line.lstrip("# ").rstrip() for line in lines if line.startswith("#"))

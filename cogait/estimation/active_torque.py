@@ -114,11 +114,22 @@ class PassiveBaseline:
                 new_state["model_sum"] = state["model_sum"] + reference_torque
                 new_state["count"] = state["count"] + 1
             return np.zeros_like(measured), new_state
-        count = state["count"]
-        baseline = state["sum"] / count
-        if self.compensate_reference:
-            baseline = baseline + reference_torque - state["model_sum"] / count
-        return -(measured - baseline), new_state
+        return _baseline_estimate(np.asarray(measured, dtype=np.float64), reference_torque, state["sum"],
+                                  state["model_sum"], state["count"], self.compensate_reference), new_state
+
+
+@numba.njit(cache=True, nogil=True)
+def _baseline_estimate(measured, reference_torque, total, model_total, count, compensate):
+    """-(measured - baseline) with baseline = total / count, plus reference_torque - model_total / count when
+    ``compensate``."""
+    out = np.empty_like(measured)
+    for i in range(measured.shape[0]):
+        for j in range(measured.shape[1]):
+            baseline = total[i, j] / count
+            if compensate:
+                baseline = baseline + reference_torque[i, j] - model_total[i, j] / count
+            out[i, j] = -(measured[i, j] - baseline)
+    return out
 
 
 @dataclass(frozen=True)

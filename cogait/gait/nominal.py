@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -82,7 +83,9 @@ def fourier_pair(c1, s1, coeffs_a, coeffs_b):
     return fa, dfa, d2fa, fb, dfb, d2fb
 
 
+@lru_cache(maxsize=1)
 def _load_winter_coefficients() -> np.ndarray:
+    """The Winter Fourier coefficients (2, 2, K+1) [rad], read once (read-only)."""
     table = load_table(FOURIER_FILE)
     n_harm = 1 + max(int(k) for k in table.column("harmonic_k"))
     coeffs = np.zeros((2, 2, n_harm))
@@ -94,6 +97,7 @@ def _load_winter_coefficients() -> np.ndarray:
             k = int(rec["harmonic_k"])
             coeffs[joint_index, 0, k] = float(rec["a_k_deg"]) * RAD_PER_DEG
             coeffs[joint_index, 1, k] = float(rec["b_k_deg"]) * RAD_PER_DEG
+    coeffs.setflags(write=False)
     return coeffs
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from cogait.adaptation.base import StrideData
 from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
 from cogait.adaptation.impedance import ImpedanceLaw
-from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw, model_torque
+from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw, model_torque_kernel
 from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
 from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
@@ -132,6 +132,16 @@ def _stride_summary(state, bins, counts, act_sq, n, measured, act_rms):
     return finite
 
 
+@numba.njit(cache=True, nogil=True)
+def _column_rms(x, out):
+    """The RMS of each column of x (m, k) into out (k,)."""
+    for j in range(x.shape[1]):
+        total = 0.0
+        for i in range(x.shape[0]):
+            total += x[i, j] * x[i, j]
+        out[j] = math.sqrt(total / x.shape[0])
+
+
 @lru_cache(maxsize=64)
 def _bin_times(n_bins: int, duration_s: float) -> np.ndarray:
     """The phase bins' centre times over a stride of ``duration_s`` [s] (read-only)."""
@@ -237,9 +247,10 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         t_adapt = time.perf_counter()
         duration = n * dt
         times = _bin_times(n_bins, duration)
-        reference_torque = model_torque(times, params, gait, model) if needs_model_torque else None
+        reference_torque = (model_torque_kernel(times, params, params, gait_table, period, model, 1.0, True)
+                            if needs_model_torque else None)
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
-        est_rms[stride] = np.sqrt(np.mean(tau_hat**2, axis=0))
+        _column_rms(tau_hat, est_rms[stride])
         prev = params
         if law is not None and stride >= config.baseline_strides and stride + 1 < strides:
             new, diag = law.adapt(StrideData(times, tau_hat, params, duration))
