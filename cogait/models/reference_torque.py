@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from cogait.gait.parameterisation import reference_with_jacobian_table
 from cogait.models.two_link import inverse_dynamics_partials_trig, inverse_dynamics_trig, mass_matrix_entries_trig
@@ -47,19 +46,21 @@ def joint_torque_profile(times, p, hold, table, period, model, dynamic, tau, tau
     ``hold``; its Jacobian has joint i's three columns only. A fit on it cannot move one joint to make
     up for a torque the other joint's bound leaves unmet.
     """
-    m = times.shape[0]
-    mixed = np.empty(6)
-    tau_tmp = np.empty((m, 2))
-    jac_tmp = np.empty((m, 2, 6))
     tau_jac[:, :, :] = 0.0
-    for j in range(2):
-        for i in range(6):
-            mixed[i] = p[i] if i // 3 == j else hold[i]
-        torque_profile(times, mixed, table, period, model, dynamic, tau_tmp, jac_tmp)
-        for k in range(m):
-            tau[k, j] = tau_tmp[k, j]
-            for c in range(3 * j, 3 * j + 3):
-                tau_jac[k, j, c] = jac_tmp[k, j, c]
+    for k in range(times.shape[0]):
+        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
+        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+        h1 = reference_with_jacobian_table(times[k], hold[0], hold[1], hold[2], table, 0, period)
+        h2 = reference_with_jacobian_table(times[k], hold[3], hold[4], hold[5], table, 1, period)
+        # only the hip's row with the knee held and the knee's row with the hip held are kept: the
+        # compiler drops the rest of each inlined evaluation
+        t_hip, _, hip_row, _ = _sample_torque(r1, h2, model, dynamic)
+        _, t_knee, _, knee_row = _sample_torque(h1, r2, model, dynamic)
+        tau[k, 0] = t_hip
+        tau[k, 1] = t_knee
+        for c in range(3):
+            tau_jac[k, 0, c] = hip_row[c]
+            tau_jac[k, 1, 3 + c] = knee_row[3 + c]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -72,25 +73,37 @@ def torque_profile(times, p, table, period, model, dynamic, tau, tau_jac):
     for k in range(times.shape[0]):
         r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
         r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
-        q1, qd1, qdd1 = r1[0], dynamic * r1[1], dynamic * r1[2]
-        q2, qd2, qdd2 = r2[0], dynamic * r2[1], dynamic * r2[2]
-        # two sine-cosine pairs serve the dynamics, its partials and the inertia (angle addition for q1 - q2)
-        s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
-        s12 = s1 * c2 - c1 * s2
-        c12 = c1 * c2 + s1 * s2
-        t1, t2 = inverse_dynamics_trig(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, model)
+        t1, t2, row1, row2 = _sample_torque(r1, r2, model, dynamic)
         tau[k, 0] = t1
         tau[k, 1] = t2
-        dq, dqd = inverse_dynamics_partials_trig(c1, c2, s2, c12, qd1, qd2, qdd1, qdd2, model)
-        m11, m12, m22 = mass_matrix_entries_trig(c2, model)
-        # joint j's reference depends on its own (a, c, d) only: chain rule per joint column block
-        for j in range(2):
-            r = r1 if j == 0 else r2
-            dq_dp = (r[3], r[4], 1.0)
-            dqd_dp = (dynamic * r[5], dynamic * r[6], 0.0)
-            dqdd_dp = (dynamic * r[7], dynamic * r[8], 0.0)
-            mi0 = m11 if j == 0 else m12
-            mi1 = m12 if j == 0 else m22
-            for m in range(3):
-                tau_jac[k, 0, 3 * j + m] = dq[j] * dq_dp[m] + dqd[j] * dqd_dp[m] + mi0 * dqdd_dp[m]
-                tau_jac[k, 1, 3 * j + m] = dq[2 + j] * dq_dp[m] + dqd[2 + j] * dqd_dp[m] + mi1 * dqdd_dp[m]
+        for c in range(6):
+            tau_jac[k, 0, c] = row1[c]
+            tau_jac[k, 1, c] = row2[c]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sample_torque(r1, r2, model, dynamic):
+    """(tau1, tau2, d tau1 / d p, d tau2 / d p) at one sample from the hip and knee reference terms r1, r2
+    of :func:`reference_with_jacobian_table` (each Jacobian row a 6-tuple)."""
+    q1, qd1, qdd1 = r1[0], dynamic * r1[1], dynamic * r1[2]
+    q2, qd2, qdd2 = r2[0], dynamic * r2[1], dynamic * r2[2]
+    # two sine-cosine pairs serve the dynamics, its partials and the inertia (angle addition for q1 - q2)
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    s12 = s1 * c2 - c1 * s2
+    c12 = c1 * c2 + s1 * s2
+    t1, t2 = inverse_dynamics_trig(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, model)
+    dq, dqd = inverse_dynamics_partials_trig(c1, c2, s2, c12, qd1, qd2, qdd1, qdd2, model)
+    m11, m12, m22 = mass_matrix_entries_trig(c2, model)
+    # joint j's reference depends on its own (a, c, d) only: chain rule per joint column block
+    row1 = _joint_columns(dq[0], dqd[0], m11, r1, dynamic) + _joint_columns(dq[1], dqd[1], m12, r2, dynamic)
+    row2 = _joint_columns(dq[2], dqd[2], m12, r1, dynamic) + _joint_columns(dq[3], dqd[3], m22, r2, dynamic)
+    return t1, t2, row1, row2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _joint_columns(d_dq, d_dqd, d_dqdd, r, dynamic):
+    """d tau_i / d (a, c, d) of one joint: tau_i's partials by that joint's q, q_dot, q_ddot times the
+    reference's own Jacobian (r[3:9])."""
+    return (d_dq * r[3] + d_dqd * dynamic * r[5] + d_dqdd * dynamic * r[7],
+            d_dq * r[4] + d_dqd * dynamic * r[6] + d_dqdd * dynamic * r[8],
+            d_dq)
