@@ -84,6 +84,10 @@ def inertia_solve(q, tau, model):
     return out
 
 
+# the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
+_ALGORITHM = np.int64(DIRECT)
+
+
 @numba.njit(cache=True, nogil=True)
 def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, table, period, model, closed_loop,
                          loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re, back_im):
@@ -116,7 +120,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
     base = np.zeros((m, 4))
     base[:, 2:] = torque_base
     scale = np.array([max(math.sqrt(np.mean(qdd_old**2)), 1e-9), max(math.sqrt(np.mean(torque_base**2)), 1e-9)])
-    p = fit(DIRECT, params, times, target, base, scale, settings, lower, upper, table, period, model)
+    p = fit(_ALGORITHM, params, times, target, base, scale, settings, lower, upper, table, period, model)
     _, qdd_new = reference_accelerations_kernel(times, p, table, period)
     z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
     offsets_only = params.copy()

@@ -32,6 +32,10 @@ def impedance_deviation(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.
     return periodic_response(tau_hat, duration_s, stiffness, damping)
 
 
+# the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
+_ALGORITHM = np.int64(IMPEDANCE)
+
+
 @numba.njit(cache=True, nogil=True)
 def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, table, period, model,
                    fwd_re, fwd_im, back_re, back_im):
@@ -43,7 +47,7 @@ def impedance_step(times, tau_hat, params, duration, stiffness, damping, setting
     harmonic_response(tau_hat, 2.0 * np.pi / duration, stiffness, damping, np.zeros(2), 0, fwd_re, fwd_im, back_re,
                       back_im, delta_e)  # eq. (18)
     change = settings[EXTENT_W] * delta_e  # eq. (19)
-    p = fit(IMPEDANCE, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
+    p = fit(_ALGORITHM, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
             model)  # eq. (20)
     q_new, _ = reference_accelerations_kernel(times, p, table, period)
     return couple_packed(p, settings, lower, upper), z_factor(change, q_new - q_old)

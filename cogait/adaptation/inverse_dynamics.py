@@ -57,13 +57,17 @@ def model_torque_kernel(times, p, hold, table, period, model, dynamic, coupled):
     return tau
 
 
+# the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
+_ALGORITHM = np.int64(INVERSE)
+
+
 @numba.njit(cache=True, nogil=True)
 def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table, period, model):
     """Eqs. (6)-(10) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2))."""
     dynamic = settings[DYNAMIC]
     base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
     target = settings[EXTENT_W] * tau_hat
-    p = fit(INVERSE, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
+    p = fit(_ALGORITHM, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
     # the torque change the fit's own model attributes to the new parameters
     achieved = model_torque_kernel(times, p, params, table, period, model, dynamic, settings[COUPLED] != 0.0) - base
     return couple_packed(p, settings, lower, upper), z_factor(target, achieved)

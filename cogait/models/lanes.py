@@ -124,7 +124,7 @@ _SCALARS = (types.Float, types.Integer, types.Boolean)
 
 
 def _overload_binary(function, implementation):
-    @overload(function, inline="always")
+    @overload(function)
     def _binary(a, b):
         if isinstance(a, PairType) and isinstance(b, PairType):
             return lambda a, b: implementation(a, b)
@@ -145,14 +145,14 @@ for _function, _implementation in ((operator.add, _add), (operator.sub, _sub), (
     _overload_binary(_function, _implementation)
 
 
-@overload(operator.neg, inline="always")
+@overload(operator.neg)
 def _neg(a):
     if isinstance(a, PairType):
         return lambda a: _sub(splat(-0.0), a)  # -0.0 - x flips the sign of zeros too, as scalar negation
     return None
 
 
-@overload(math.sqrt, inline="always")
+@overload(math.sqrt)
 def _math_sqrt(a):
     if isinstance(a, PairType):
         return lambda a: _sqrt(a)

@@ -9,8 +9,8 @@ substeps per control sample.
 
 Built for the CPU's parallelism: the two legs are independent, so each sample steps both in one SIMD
 register, lane 0 right and lane 1 left (:mod:`cogait.models.lanes`; the models' inline kernels run on
-such pairs unchanged). The per-sample code has no branch (the controller's mode and a single substep
-reach :func:`_stride` as constants; the treadmill and the patient's onset act through factors), and
+such pairs unchanged). The per-sample code has no branch (the controller's mode reaches :func:`_stride`
+as a constant; the treadmill and the patient's onset act through factors), and
 the plant's serial chain (angle -> K_T -> drive torque -> acceleration -> angle) adds its late terms
 last. Each angle's sine and cosine are carried along and rotated by each step's small increment
 (:mod:`cogait.models.rotation`), and so are its linkage angle's (for K_T) and the reference's (for
@@ -108,19 +108,12 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_tru
             or profile[0, n - 1, BIN] >= counts.shape[1]):
         raise ValueError("run_stride: the profile must have n rows and the phase bins of counts, and the "
                          "packed drives, frictions and legs their full length")
-    # the controller's mode and a single substep passed as constants: the compiler specialises the loop on
-    # them, so the per-sample code has no branch left for either
+    # the controller's mode passed as a constant: the compiler specialises the loop on it, so the per-sample
+    # code has no branch left for it (the substep count stays a variable: specialising on one substep
+    # gained nothing and doubled the compile time)
     position = ctrl[MODE] == MODE_POSITION
-    if position and n_sub == 1:
-        return _stride(True, 1, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives, joint_fric,
-                       ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins, counts,
-                       act_sq, record, record_every, k0)
     if position:
         return _stride(True, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
-                       joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins,
-                       counts, act_sq, record, record_every, k0)
-    if n_sub == 1:
-        return _stride(False, 1, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
                        joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins,
                        counts, act_sq, record, record_every, k0)
     return _stride(False, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
