@@ -4,8 +4,10 @@ cogait's alternative to the seed's steepest descent: each step solves
 (J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free; a 6 x 6 Cholesky
 solve, no BLAS or LAPACK call), projects p + delta onto the bounds, and keeps it only when the cost
 falls (lambda shrinks on success, grows on failure).
-It stops early once a step no longer lowers the cost by a relative COST_RTOL, or the step itself is
-below STEP_ATOL (parameters are O(1): amplitudes, period factors, offsets in rad). The per-stride problem
+It stops early once a step no longer lowers the cost by a relative COST_RTOL; once a step smaller
+than REJECTED_ATOL fails to lower it (at that size rounding, not curvature, stops the descent, and
+more damping would only shrink the step: the parameters could move by less than that); or once the
+step itself is below STEP_ATOL (parameters are O(1): amplitudes, period factors, offsets in rad). The per-stride problem
 is nearly linear, so one or two steps usually reach it; the fitted phi_gen comes from the phase table
 (1e-5 accuracy), far coarser than these tolerances.
 """
@@ -18,6 +20,7 @@ import numpy as np
 from cogait.adaptation.residuals import evaluate, n_rows
 
 COST_RTOL = 1e-6
+REJECTED_ATOL = 1e-6
 STEP_ATOL = 1e-10
 
 
@@ -64,6 +67,8 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             if converged:
                 break
         else:
+            if np.max(np.abs(delta)) < REJECTED_ATOL:
+                break
             lam *= 10.0
             if lam > 1e10:
                 break
