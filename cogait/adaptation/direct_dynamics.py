@@ -67,11 +67,6 @@ def reference_accelerations_kernel(times, p, table, period):
     return q, qdd
 
 
-def reference_accelerations(times, p, gait: NominalGait):
-    """(q, q_ddot) profiles (m, 2) of the reference with parameters p."""
-    return reference_accelerations_kernel(times, p, phase_table_of(gait), gait.stride_period_s)
-
-
 @numba.njit(cache=True, nogil=True)
 def inertia_solve(q, tau, model):
     """M(q_k)^-1 tau_k for every sample k (m, 2)."""

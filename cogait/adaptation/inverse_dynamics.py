@@ -33,20 +33,11 @@ from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import joint_torque_profile, torque_profile
 
 
-def model_torque(times: np.ndarray, p: np.ndarray, gait: NominalGait, model: np.ndarray,
-                 dynamic: float = 1.0, hold: np.ndarray | None = None) -> np.ndarray:
-    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3).
-
-    With ``hold``, each joint's torque sees only its own parameters from p (the other joint's come from
-    ``hold``), as the per-joint torque model of :class:`AdaptationSettings` fits it.
-    """
-    return model_torque_kernel(times, p, p if hold is None else hold, phase_table_of(gait), gait.stride_period_s,
-                               model, dynamic, hold is None)
-
-
 @numba.njit(cache=True, nogil=True)
 def model_torque_kernel(times, p, hold, table, period, model, dynamic, coupled):
-    """:func:`model_torque` (``coupled`` False: each joint's torque with the other joint's parameters at ``hold``)."""
+    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3), from the phase
+    ``table``; with ``coupled`` False each joint's torque sees only its own parameters from p (the other
+    joint's come from ``hold``), as the per-joint torque model of :class:`AdaptationSettings` fits it."""
     m = times.shape[0]
     tau = np.empty((m, 2))
     jac = np.empty((m, 2, 6))
