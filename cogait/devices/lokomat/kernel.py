@@ -193,7 +193,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     for side in range(2):
         act_sq[side, 0] += lane(act_sq_1, side)
         act_sq[side, 1] += lane(act_sq_2, side)
-        _store(state, side, st, side)
+        _store(state, side, st)
     return rows
 
 
@@ -326,12 +326,12 @@ def _load(state, leg, ref_old, prof, drive_h, drive_k):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _store(state, leg, s, side):
-    """Write lane ``side`` of the paired state tuple back into ``state[leg]``."""
+def _store(state, leg, s):
+    """Write lane ``leg`` of the paired state tuple back into ``state[leg]``."""
     st = state[leg]
     for i, index in enumerate((Q1, Q2, QD1, QD2, SIN1, COS1, SIN2, COS2, QM1_PREV, QM2_PREV, VF1, VF2, INT1, INT2,
                                TAUM1, TAUM2)):
-        st[index] = lane(s[i], side)
+        st[index] = lane(s[i], leg)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
