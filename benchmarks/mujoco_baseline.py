@@ -108,7 +108,7 @@ class MujocoStrideRunner:
             for leg in range(2):
                 st = state[leg]
                 u = (s + 0.5 * leg) % 1.0
-                b = int(profile[leg, k, BIN])  # the stride's phase bins, as the kernel files them
+                b = int(profile[k, BIN, leg])  # the stride's phase bins, as the kernel files them
                 rt = _lerp(table, u)
                 q_des = [0.0, 0.0]
                 qd_des = [0.0, 0.0]

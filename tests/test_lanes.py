@@ -1,4 +1,4 @@
-"""Two-lane SIMD pairs (cogait.models.lanes): each lane computes exactly what the scalar code does."""
+"""SIMD pairs and quads (cogait.models.lanes): each lane computes exactly what the scalar code does."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cogait.models.drive import smooth_sign, transmission_gain_slope_trig
-from cogait.models.lanes import lane, pair, splat
+from cogait.models.lanes import halves, join, lane, load_quad, pair, quad, splat, splat_quad, zip_joints
 from cogait.models.rotation import rotate_small
 from cogait.models.two_link import forward_dynamics_constants
 
@@ -113,3 +113,84 @@ def test_model_kernels_run_unchanged_on_pairs(q0, q1, qd0, qd1):
     got = _models_on_pairs(q0, q1, qd0, qd1, drive, lc0, lc1)
     np.testing.assert_allclose(got[:, 0], _models_on_scalars(q0, qd0, drive, lc0), rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(got[:, 1], _models_on_scalars(q1, qd1, drive, lc1), rtol=1e-13, atol=1e-15)
+
+
+@numba.njit
+def _operations_quad(a, b, s):
+    qa = quad(a[0], a[1], a[2], a[3])
+    qb = quad(b[0], b[1], b[2], b[3])
+    out = (qa + qb, qa - qb, qa * qb, qa / qb, -qa, math.sqrt(qa * qa + s), min(qa, qb), max(qa, qb), qa + s, s - qa,
+           s * qa, s / qa, min(qa, s), max(s, qa), 2 * qa, splat_quad(s) + qa)
+    got = np.empty((len(out), 4))
+    for i in numba.literal_unroll(range(len(out))):
+        for j in range(4):
+            got[i, j] = lane(out[i], j)
+    return got
+
+
+def test_every_quad_operation_matches_the_scalar_one_in_each_lane():
+    """The same operations on quads equal the scalar results in each of the four lanes."""
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        a, b = rng.normal(size=4), rng.normal(size=4)
+        s = float(rng.uniform(0.1, 2.0))
+        got = _operations_quad(a, b, s)
+        for j in range(4):
+            np.testing.assert_allclose(got[:, j], _operations_scalar(a[j], b[j], s), rtol=1e-15, atol=0)
+
+
+@numba.njit
+def _shuffles(x, array):
+    q = quad(x[0], x[1], x[2], x[3])
+    hips, knees = halves(q)
+    swapped = join(knees, hips)
+    loaded = load_quad(array, 1, 2)
+    params = zip_joints((x[0], x[1]), (x[2], x[3]))
+    out = np.empty((5, 4))
+    for j in range(4):
+        out[0, j] = lane(swapped, j)
+        out[1, j] = lane(loaded, j)
+        out[2, j] = lane(params[0], j)
+        out[3, j] = lane(params[1], j)
+    out[4, :2] = lane(hips, 0), lane(hips, 1)
+    out[4, 2:] = lane(knees, 0), lane(knees, 1)
+    return out
+
+
+def test_halves_join_load_and_zip_place_every_lane():
+    """halves/join move pairs in and out of a quad, load_quad reads array[i, j, :], zip_joints gives (h, h, k, k)."""
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    array = np.arange(48.0).reshape(3, 4, 4)
+    got = _shuffles(x, array)
+    np.testing.assert_array_equal(got[0], [3.0, 4.0, 1.0, 2.0])
+    np.testing.assert_array_equal(got[1], array[1, 2])
+    np.testing.assert_array_equal(got[2], [1.0, 1.0, 3.0, 3.0])
+    np.testing.assert_array_equal(got[3], [2.0, 2.0, 4.0, 4.0])
+    np.testing.assert_array_equal(got[4], x)
+
+
+@numba.njit
+def _drive_on_quads(q, qd, hip, knee):
+    c = quad(math.cos(q[0]), math.cos(q[1]), math.cos(q[2]), math.cos(q[3]))
+    s = quad(math.sin(q[0]), math.sin(q[1]), math.sin(q[2]), math.sin(q[3]))
+    k_t, slope = transmission_gain_slope_trig(c, s, zip_joints(hip, knee))
+    f = smooth_sign(quad(qd[0], qd[1], qd[2], qd[3]), 2.0)
+    out = np.empty((3, 4))
+    for j in range(4):
+        out[0, j], out[1, j], out[2, j] = lane(k_t, j), lane(slope, j), lane(f, j)
+    return out
+
+
+def test_drive_kernels_on_quads_use_each_joints_parameters():
+    """K_T and its slope on a quad equal the scalar results with the hip's drive in lanes 0-1, the knee's in 2-3."""
+    from cogait.devices.lokomat.config import LokomatConfig
+
+    hw = LokomatConfig().hardware
+    hip, knee = tuple(hw.hip_drive.pack()), tuple(hw.knee_drive.pack())
+    q = np.array([0.3, -0.1, 0.6, 1.0])
+    qd = np.array([0.5, -2.5, 0.0, 1.5])
+    got = _drive_on_quads(q, qd, hip, knee)
+    for j, drive in enumerate((hip, hip, knee, knee)):
+        np.testing.assert_allclose(got[:2, j], transmission_gain_slope_trig(math.cos(q[j]), math.sin(q[j]), drive),
+                                   rtol=1e-13)
+        np.testing.assert_allclose(got[2, j], smooth_sign(qd[j], 2.0), rtol=1e-15, atol=1e-300)

@@ -1,11 +1,16 @@
-"""What a stride of n samples holds before the plant moves, per leg and sample.
+"""What a stride of n samples holds before the plant moves, per sample and joint.
 
-The nominal gait phi_gen and its phase derivatives at the leg's phase u (eq. 5 scales and shifts them
+The nominal gait phi_gen and its phase derivatives at each leg's phase u (eq. 5 scales and shifts them
 with the stride's parameters), the patient's desired motion (re-synchronised at heel strike), the
 treadmill's ankle force and the phase bin. All of it depends on n and the trial's fixed inputs only,
 and a trial visits few stride lengths (five or so of 100 strides), so :class:`StrideProfiles` fills
-each once; the 1-kHz
-kernel then reads rows in order instead of interpolating the fine phase table three times per sample.
+each once; the 1-kHz kernel then reads rows in order instead of interpolating the fine phase table
+three times per sample.
+
+Layout (n, N_COLUMNS, 4): sample, quantity, lane. The lanes are the kernel's
+(:mod:`cogait.models.lanes`): right hip, left hip, right knee, left knee, so one aligned load gives a
+quantity for all four joints. A leg's quantity (ankle force, phase bin) fills lanes (right, left,
+right, left).
 """
 
 from __future__ import annotations
@@ -17,35 +22,51 @@ from cogait.gait.phase_table import interpolate
 from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_motion
 
-F_H, DF_H, D2F_H, F_K, DF_K, D2F_K, DES_H, DES_K, DESD_H, DESD_K, FORCE_X, FORCE_Z, BIN = range(13)
-N_COLUMNS = 13
+F, DF, D2F, DES, DESD, FORCE_X, FORCE_Z, BIN = range(8)
+N_COLUMNS = 8
+N_LANES = 4
+
+
+def joint_lane(leg: int, joint: int) -> int:
+    """The lane of leg (0 right, 1 left) and joint (0 hip, 1 knee)."""
+    return 2 * joint + leg
 
 
 @numba.njit(cache=True, nogil=True)
 def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
-    """Fill ``out`` (2, n, N_COLUMNS) for a stride of n samples of ``dt`` [s]; the right leg's phase is
+    """Fill ``out`` (n, N_COLUMNS, 4) for a stride of n samples of ``dt`` [s]; the right leg's phase is
     u = k / n, the left leg's u + 1/2 (mod 1)."""
-    n = out.shape[1]
+    n = out.shape[0]
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     ratio = n * dt / patient[PREFERRED_STRIDE]  # robot stride / patient's preferred stride duration
     half = n // 2
     for leg in range(2):
         if leg == 1 and 2 * half == n:  # the left leg's phase u + 1/2 is the right leg's row k + n/2
             for k in range(n):
-                out[1, k] = out[0, (k + half) % n]
+                for c in range(N_COLUMNS):
+                    out[k, c, 1] = out[(k + half) % n, c, 0]
+                    out[k, c, 3] = out[(k + half) % n, c, 2]
             return
         for k in range(n):
             u = k / n + 0.5 * leg
             if u >= 1.0:
                 u -= 1.0
             i, w = interpolate(table, u)
-            row = out[leg, k]
-            for c in range(6):
-                row[F_H + c] = table[i, c] + w * (table[i + 1, c] - table[i, c])
-            row[DES_H], row[DES_K], row[DESD_H], row[DESD_K] = desired_motion(u, rate, ratio, table, patient)
-            row[FORCE_X], row[FORCE_Z] = ground_force(u, treadmill)
+            row = out[k]
+            for j in range(2):
+                lane = 2 * j + leg
+                for m in range(3):
+                    c = 3 * j + m
+                    row[F + m, lane] = table[i, c] + w * (table[i + 1, c] - table[i, c])
+            des_h, des_k, desd_h, desd_k = desired_motion(u, rate, ratio, table, patient)
+            row[DES, leg], row[DES, 2 + leg], row[DESD, leg], row[DESD, 2 + leg] = des_h, des_k, desd_h, desd_k
+            fx, fz = ground_force(u, treadmill)
             # floor(u n_bins) in integers: exactly n / n_bins samples per bin when n_bins divides n
-            row[BIN] = ((2 * k + leg * n) * n_bins // (2 * n)) % n_bins
+            b = ((2 * k + leg * n) * n_bins // (2 * n)) % n_bins
+            for lane in (leg, 2 + leg):
+                row[FORCE_X, lane] = fx
+                row[FORCE_Z, lane] = fz
+                row[BIN, lane] = b
 
 
 class StrideProfiles:
@@ -56,10 +77,10 @@ class StrideProfiles:
         self._profiles: dict[int, np.ndarray] = {}
 
     def __call__(self, n: int) -> np.ndarray:
-        """The (2, n, N_COLUMNS) profile of a stride of n samples."""
+        """The (n, N_COLUMNS, 4) profile of a stride of n samples."""
         profile = self._profiles.get(n)
         if profile is None:
-            profile = np.empty((2, n, N_COLUMNS))
+            profile = np.empty((n, N_COLUMNS, N_LANES))
             fill_stride_profile(*self._args, profile)
             self._profiles[n] = profile
         return profile
