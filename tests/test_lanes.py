@@ -9,7 +9,18 @@ import numpy as np
 import pytest
 
 from cogait.models.drive import smooth_sign, transmission_gain_slope_trig
-from cogait.models.lanes import halves, join, lane, load_quad, pair, quad, splat, splat_quad, zip_joints
+from cogait.models.lanes import (
+    halves,
+    join,
+    lane,
+    load_quad,
+    pair,
+    quad,
+    splat,
+    splat_quad,
+    store_quad,
+    zip_joints,
+)
 from cogait.models.rotation import rotate_small
 from cogait.models.two_link import forward_dynamics_constants
 
@@ -145,6 +156,7 @@ def _shuffles(x, array):
     hips, knees = halves(q)
     swapped = join(knees, hips)
     loaded = load_quad(array, 1, 2)
+    store_quad(array[2], 3, q)
     params = zip_joints((x[0], x[1]), (x[2], x[3]))
     out = np.empty((5, 4))
     for j in range(4):
@@ -158,7 +170,7 @@ def _shuffles(x, array):
 
 
 def test_halves_join_load_and_zip_place_every_lane():
-    """halves/join move pairs in and out of a quad, load_quad reads array[i, j, :], zip_joints gives (h, h, k, k)."""
+    """halves/join split and build quads, load/store_quad touch one row only, zip_joints gives (h, h, k, k)."""
     x = np.array([1.0, 2.0, 3.0, 4.0])
     array = np.arange(48.0).reshape(3, 4, 4)
     got = _shuffles(x, array)
@@ -167,6 +179,10 @@ def test_halves_join_load_and_zip_place_every_lane():
     np.testing.assert_array_equal(got[2], [1.0, 1.0, 3.0, 3.0])
     np.testing.assert_array_equal(got[3], [2.0, 2.0, 4.0, 4.0])
     np.testing.assert_array_equal(got[4], x)
+    np.testing.assert_array_equal(array[2, 3], x)
+    untouched = np.ones(array.shape, dtype=bool)
+    untouched[2, 3] = False
+    np.testing.assert_array_equal(array[untouched], np.arange(48.0).reshape(3, 4, 4)[untouched])
 
 
 @numba.njit

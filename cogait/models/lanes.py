@@ -136,6 +136,17 @@ def join(typingctx, hips, knees):
     return Quad(Pair, Pair), codegen
 
 
+@intrinsic
+def swap_halves(typingctx, v):
+    """A quad with its pairs exchanged: (knees, hips) for (hips, knees)."""
+    if v != Quad:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.shuffle_vector(args[0], args[0], _mask([2, 3, 0, 1]))
+    return Quad(Quad), codegen
+
+
 def _float_tuple(t, count=None):
     return (isinstance(t, types.UniTuple) and t.dtype == types.float64
             and (count is None or t.count == count))
@@ -188,6 +199,24 @@ def load_quad(typingctx, array, i, j):
         ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1], args[2], zero])
         return builder.load(builder.bitcast(ptr, _vector(4).as_pointer()), align=8)
     return Quad(array, types.intp, types.intp), codegen
+
+
+@intrinsic
+def store_quad(typingctx, array, i, v):
+    """``array[i, 0:4] = v`` for a C-contiguous float64 array of shape (., 4), in one store.
+
+    No bounds check: the caller checks the array's shape once, outside its loop."""
+    if not (isinstance(array, types.Array) and array.ndim == 2 and array.dtype == types.float64
+            and array.layout == "C" and v == Quad):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        zero = ir.Constant(ir.IntType(64), 0)
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1], zero])
+        builder.store(args[2], builder.bitcast(ptr, _vector(4).as_pointer()), align=8)
+        return context.get_dummy_value()
+    return types.none(array, types.intp, Quad), codegen
 
 
 def _binary_intrinsic(instruction):

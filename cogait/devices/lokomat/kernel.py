@@ -45,7 +45,17 @@ from cogait.models.drive import (
     linkage_angle_trig,
     transmission_gain_slope_psi,
 )
-from cogait.models.lanes import halves, join, lane, load_quad, quad, splat_quad, zip_joints, zip_pairs
+from cogait.models.lanes import (
+    halves,
+    join,
+    lane,
+    load_quad,
+    quad,
+    splat_quad,
+    store_quad,
+    zip_joints,
+    zip_pairs,
+)
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
 from cogait.models.two_link import (
@@ -143,6 +153,9 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     plant = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
     st = _load(state, ref_old, profile, drive_h, drive_k)
     act_sq_sum = splat_quad(0.0)
+    # the measured drive torques per sample, filed into the phase bins after the loop: one store per
+    # sample instead of six scattered read-modify-writes (about 4 % of the loop)
+    measured = np.empty((n, N_LANES))
     until_record = (record_every - k0 % record_every) % record_every  # samples to the next record row
     rows = 0
     for k in range(n):
@@ -155,14 +168,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant,
                                      model_lc, noise_table, key, 2 * (k0 + k), substeps)
         taum = st[7]
-        b_r = int(profile[k, BIN, 0])
-        b_l = int(profile[k, BIN, 1])
-        counts[0, b_r] += 1.0
-        counts[1, b_l] += 1.0
-        bins[0, b_r, 0] += lane(taum, 0)
-        bins[0, b_r, 1] += lane(taum, 2)
-        bins[1, b_l, 0] += lane(taum, 1)
-        bins[1, b_l, 1] += lane(taum, 3)
+        store_quad(measured, k, taum)
         act_sq_sum = act_sq_sum + act * act
         if until_record == 0:
             if rows < record.shape[0]:
@@ -172,6 +178,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
                 rows += 1
             until_record = record_every
         until_record -= 1
+    _file_bins(profile, measured, bins, counts)
     for side in range(2):
         act_sq[side, 0] += lane(act_sq_sum, side)
         act_sq[side, 1] += lane(act_sq_sum, 2 + side)
@@ -262,6 +269,20 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         s, c, sp, cp = rotate_small_both(s, c, sp, cp, step)
         q = q + step
     return (q, qd, s, c, qm, vf, integral, taum, sr, cr, qr, sp, cp), act, qr
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _file_bins(profile, measured, bins, counts):
+    """Add each sample's measured drive torques (n, lanes) to its leg's phase bin, and count the samples."""
+    for k in range(measured.shape[0]):
+        b_r = int(profile[k, BIN, 0])
+        b_l = int(profile[k, BIN, 1])
+        counts[0, b_r] += 1.0
+        counts[1, b_l] += 1.0
+        bins[0, b_r, 0] += measured[k, 0]
+        bins[0, b_r, 1] += measured[k, 2]
+        bins[1, b_l, 0] += measured[k, 1]
+        bins[1, b_l, 1] += measured[k, 3]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
