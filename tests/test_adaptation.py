@@ -210,10 +210,10 @@ def test_levenberg_marquardt_recovers_exact_parameters():
     own = np.empty((m, 2))
     reference_profile(TIMES, TRUE_PARAMS.pack(), phase_table_of(GAIT), PERIOD, own, np.empty((m, 2, 6)),
                       np.empty((m, 2)), np.empty((m, 2, 6)))
-    p = _optimise("levenberg_marquardt", NOMINAL.pack(), own, ParameterBounds(), 20)
+    p, _ = _optimise("levenberg_marquardt", NOMINAL.pack(), own, ParameterBounds(), 20)
     np.testing.assert_allclose(p, TRUE_PARAMS.pack(), atol=1e-8)
     exact = TRUE_PARAMS.angles(GAIT, TIMES)
-    p = _optimise("levenberg_marquardt", NOMINAL.pack(), exact, ParameterBounds(), 20)
+    p, _ = _optimise("levenberg_marquardt", NOMINAL.pack(), exact, ParameterBounds(), 20)
     np.testing.assert_allclose(p, TRUE_PARAMS.pack(), atol=1e-5)
     assert _impedance_cost(p, exact) < 1e-10
 
@@ -223,7 +223,7 @@ def test_optimisers_reduce_cost(name):
     """Both optimisers lower the IMPEDANCE cost from the start, by at least 90 % in 10 iterations."""
     target = TRUE_PARAMS.angles(GAIT, TIMES)
     p0 = NOMINAL.pack()
-    p = _optimise(name, p0, target, ParameterBounds(), 10)
+    p, _ = _optimise(name, p0, target, ParameterBounds(), 10)
     assert _impedance_cost(p, target) < 0.1 * _impedance_cost(p0, target)
 
 
@@ -233,10 +233,19 @@ def test_optimisers_respect_bounds(name):
     target = TrajectoryParams.from_degrees(a1=1.08, d1=20.0, a2=0.93, d2=-2.0).angles(GAIT, TIMES)
     bounds = ParameterBounds()
     lower, upper = bounds.arrays()
-    p = _optimise(name, NOMINAL.pack(), target, bounds, 10)
+    p, _ = _optimise(name, NOMINAL.pack(), target, bounds, 10)
     assert np.all((p >= lower) & (p <= upper))
     assert p[2] == pytest.approx(upper[2], abs=1e-9)
     assert _impedance_cost(p, target) < _impedance_cost(NOMINAL.pack(), target)
+
+
+@pytest.mark.parametrize("name", ["levenberg_marquardt", "steepest_descent"])
+def test_optimisers_return_the_residual_at_their_result(name):
+    """The residual an optimiser returns is q(p) - target at the parameters it returns (eq. 5 evaluated apart)."""
+    target = TrajectoryParams.from_degrees(a1=1.08, d1=20.0, a2=0.93, d2=-2.0).angles(GAIT, TIMES)
+    p, r = _optimise(name, NOMINAL.pack(), target, ParameterBounds(), 10)
+    np.testing.assert_allclose(r.reshape(-1, 2), TrajectoryParams.from_array(p).angles(GAIT, TIMES) - target,
+                               atol=1e-5 * np.ptp(target))
 
 
 def test_couple_is_weighted_sum_and_clipped():

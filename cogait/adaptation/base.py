@@ -124,7 +124,7 @@ class StrideData:
 @numba.njit(cache=True, nogil=True)
 def fit(algorithm, params, times, target, base, scale, settings, lower, upper, table, period, model):
     """Run the packed ``settings``' optimiser from the current parameters clipped to the bounds; returns the
-    fitted (uncoupled) (6,)."""
+    fitted (uncoupled) parameters (6,) and the residual there (rows, see :mod:`residuals`)."""
     p0 = np.minimum(np.maximum(params, lower), upper)
     options = settings[DYNAMIC:COUPLED + 1]
     if settings[OPTIMISER] == STEEPEST_DESCENT:

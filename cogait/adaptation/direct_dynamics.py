@@ -27,7 +27,6 @@ import numba
 import numpy as np
 
 from cogait.adaptation.base import (
-    COUPLED,
     DYNAMIC,
     EXTENT_W,
     OFFSET_EXTENT_W,
@@ -115,14 +114,12 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
     base = np.zeros((m, 4))
     base[:, 2:] = torque_base
     scale = np.array([max(math.sqrt(np.mean(qdd_old**2)), 1e-9), max(math.sqrt(np.mean(torque_base**2)), 1e-9)])
-    p = fit(_ALGORITHM, params, times, target, base, scale, settings, lower, upper, table, period, model)
-    _, qdd_new = reference_accelerations_kernel(times, p, table, period)
-    z_acc = z_factor(delta_qdd, qdd_new - qdd_old)
-    offsets_only = params.copy()
-    offsets_only[2] = p[2]
-    offsets_only[5] = p[5]
-    achieved = model_torque_kernel(times, offsets_only, params, table, period, model, dynamic,
-                                   settings[COUPLED] != 0.0) - torque_base
+    p, r = fit(_ALGORITHM, params, times, target, base, scale, settings, lower, upper, table, period, model)
+    # what the fit's own models attribute to the new parameters, from the residual there (acceleration rows
+    # q_ddot(p) - target, torque rows target - torque change, each block scaled): no model evaluated again
+    qdd_change = r[:2 * m].reshape((m, 2)) * scale[0] + target[:, :2] - qdd_old
+    z_acc = z_factor(delta_qdd, qdd_change)
+    achieved = torque_target - r[2 * m:].reshape((m, 2)) * scale[1]
     z_tau = z_factor(torque_target, achieved)
     return couple_packed(p, settings, lower, upper), np.array([z_tau[0], z_tau[1], z_acc[0], z_acc[1]])
 

@@ -47,10 +47,10 @@ def impedance_step(times, tau_hat, params, duration, stiffness, damping, setting
     harmonic_response(tau_hat, 2.0 * np.pi / duration, stiffness, damping, np.zeros(2), 0, fwd_re, fwd_im, back_re,
                       back_im, delta_e)  # eq. (18)
     change = settings[EXTENT_W] * delta_e  # eq. (19)
-    p = fit(_ALGORITHM, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
-            model)  # eq. (20)
-    q_new, _ = reference_accelerations_kernel(times, p, table, period)
-    return couple_packed(p, settings, lower, upper), z_factor(change, q_new - q_old)
+    p, r = fit(_ALGORITHM, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
+               model)  # eq. (20)
+    # the reference's move q(p) - q_old from the fit's residual q(p) - (q_old + change)
+    return couple_packed(p, settings, lower, upper), z_factor(change, r.reshape((m, 2)) + change)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ import numba
 import numpy as np
 
 from cogait.adaptation.base import (
-    COUPLED,
     DYNAMIC,
     EXTENT_W,
     AdaptationSettings,
@@ -58,9 +57,10 @@ def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table,
     dynamic = settings[DYNAMIC]
     base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
     target = settings[EXTENT_W] * tau_hat
-    p = fit(_ALGORITHM, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
-    # the torque change the fit's own model attributes to the new parameters
-    achieved = model_torque_kernel(times, p, params, table, period, model, dynamic, settings[COUPLED] != 0.0) - base
+    p, r = fit(_ALGORITHM, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
+    # the torque change the fit's own model attributes to the new parameters: the target less the residual
+    # there (rows 2k + j), which saves evaluating the model once more
+    achieved = target - r.reshape((times.shape[0], 2))
     return couple_packed(p, settings, lower, upper), z_factor(target, achieved)
 
 

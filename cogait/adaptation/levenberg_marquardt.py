@@ -27,7 +27,7 @@ STEP_ATOL = 1e-10
 @numba.njit(cache=True, nogil=True)
 def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times, target, base, scale,
                         table, period, model, options):
-    """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,)."""
+    """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,) and the residual r there (rows,)."""
     rows = n_rows(algorithm, times.shape[0])
     r = np.empty(rows)
     jac = np.empty((rows, 6))
@@ -72,7 +72,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             lam *= 10.0
             if lam > 1e10:
                 break
-    return p
+    return p, r
 
 
 @numba.njit(cache=True, nogil=True)

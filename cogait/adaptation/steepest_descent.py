@@ -18,7 +18,7 @@ from cogait.adaptation.residuals import evaluate, n_rows
 @numba.njit(cache=True, nogil=True)
 def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay, times, target, base,
                      scale, table, period, model, options):
-    """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,)."""
+    """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,) and the residual r there (rows,)."""
     rows = n_rows(algorithm, times.shape[0])
     r = np.empty(rows)
     jac = np.empty((rows, 6))
@@ -34,4 +34,4 @@ def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay,
             p[i] = min(max(p[i] - eta[i] * grad[i], lower[i]), upper[i])
             eta[i] *= decay
         evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
-    return p
+    return p, r
