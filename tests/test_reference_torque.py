@@ -10,7 +10,7 @@ from cogait.body.segments import LegSegments, Segment
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import two_link as tl
-from cogait.models.reference_torque import reference_profile, torque_profile
+from cogait.models.reference_torque import model_torque, reference_profile, torque_profile
 
 GAIT = NominalGait()
 TABLE = phase_table_of(GAIT)
@@ -144,3 +144,12 @@ def test_profiles_overwrite_output_buffers():
     reference_profile(TIMES, p, TABLE, PERIOD, *bufs)
     for got, want in zip(bufs, _reference(p), strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+@models
+@dynamics
+@params
+def test_model_torque_is_torque_profiles_torque(model, dynamic, p):
+    """model_torque (no Jacobian) gives torque_profile's tau to rounding: the same eq.-(3) torque on the reference."""
+    np.testing.assert_allclose(model_torque(TIMES, p, TABLE, PERIOD, model, dynamic), _torque(p, model, dynamic)[0],
+                               rtol=1e-13, atol=1e-12)

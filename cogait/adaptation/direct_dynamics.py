@@ -36,13 +36,12 @@ from cogait.adaptation.base import (
     fit,
     z_factor,
 )
-from cogait.adaptation.inverse_dynamics import model_torque_kernel
 from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
 from cogait.adaptation.residuals import DIRECT
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
-from cogait.models.reference_torque import reference_profile
+from cogait.models.reference_torque import model_torque, reference_profile
 from cogait.models.two_link import mass_matrix_entries_trig
 
 HARMONICS = 4
@@ -106,7 +105,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
     else:
         change = inertia_solve(q, tau_hat, model)
     delta_qdd = settings[EXTENT_W] * change  # eq. (12)
-    torque_base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
+    torque_base = model_torque(times, params, table, period, model, dynamic)
     torque_target = settings[OFFSET_EXTENT_W] * tau_hat
     target = np.empty((m, 4))
     target[:, :2] = qdd_old + delta_qdd

@@ -29,23 +29,7 @@ from cogait.adaptation.base import (
 from cogait.adaptation.residuals import INVERSE
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
-from cogait.models.reference_torque import joint_torque_profile, torque_profile
-
-
-@numba.njit(cache=True, nogil=True)
-def model_torque_kernel(times, p, hold, table, period, model, dynamic, coupled):
-    """tau(p) (m, 2) [N m] of the PAT+ORT model along the reference of parameters p (eq. 3), from the phase
-    ``table``; with ``coupled`` False each joint's torque sees only its own parameters from p (the other
-    joint's come from ``hold``), as the per-joint torque model of :class:`AdaptationSettings` fits it."""
-    m = times.shape[0]
-    tau = np.empty((m, 2))
-    jac = np.empty((m, 2, 6))
-    if coupled:
-        torque_profile(times, p, table, period, model, dynamic, tau, jac)
-    else:
-        joint_torque_profile(times, p, hold, table, period, model, dynamic, tau, jac)
-    return tau
-
+from cogait.models.reference_torque import model_torque
 
 # the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
 _ALGORITHM = np.int64(INVERSE)
@@ -55,7 +39,7 @@ _ALGORITHM = np.int64(INVERSE)
 def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table, period, model):
     """Eqs. (6)-(10) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2))."""
     dynamic = settings[DYNAMIC]
-    base = model_torque_kernel(times, params, params, table, period, model, dynamic, True)
+    base = model_torque(times, params, table, period, model, dynamic)
     target = settings[EXTENT_W] * tau_hat
     p, r = fit(_ALGORITHM, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
     # the torque change the fit's own model attributes to the new parameters: the target less the residual

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from cogait.gait.parameterisation import reference_with_jacobian_table
 from cogait.models.two_link import inverse_dynamics_partials_trig, inverse_dynamics_trig, mass_matrix_entries_trig
@@ -79,6 +80,21 @@ def torque_profile(times, p, table, period, model, dynamic, tau, tau_jac):
         for c in range(6):
             tau_jac[k, 0, c] = row1[c]
             tau_jac[k, 1, c] = row2[c]
+
+
+@numba.njit(cache=True, nogil=True)
+def model_torque(times, p, table, period, model, dynamic):
+    """The model torque tau(p) (m, 2) [N m] along the reference, as :func:`torque_profile` gives it, without
+    the Jacobian (the torque baselines of the laws and estimators need none)."""
+    tau = np.empty((times.shape[0], 2))
+    for k in range(times.shape[0]):
+        # the inlined references' Jacobian terms are unused here, so the compiler drops them
+        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
+        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+        s1, c1, s2, c2 = math.sin(r1[0]), math.cos(r1[0]), math.sin(r2[0]), math.cos(r2[0])
+        tau[k, 0], tau[k, 1] = inverse_dynamics_trig(s1, c2, s2, s1 * c2 - c1 * s2, dynamic * r1[1], dynamic * r2[1],
+                                                     dynamic * r1[2], dynamic * r2[2], model)
+    return tau
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -20,7 +20,7 @@ import numpy as np
 from cogait.adaptation.base import StrideData
 from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
 from cogait.adaptation.impedance import ImpedanceLaw
-from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw, model_torque_kernel
+from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
 from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
 from cogait.body.segments import LegSegments
 from cogait.devices.lokomat import kernel as K
@@ -34,6 +34,7 @@ from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
+from cogait.models.reference_torque import model_torque
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
@@ -247,7 +248,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         t_adapt = time.perf_counter()
         duration = n * dt
         times = _bin_times(n_bins, duration)
-        reference_torque = (model_torque_kernel(times, params, params, gait_table, period, model, 1.0, True)
+        reference_torque = (model_torque(times, params, gait_table, period, model, 1.0)
                             if needs_model_torque else None)
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         _column_rms(tau_hat, est_rms[stride])
