@@ -10,7 +10,13 @@ from cogait.body.segments import LegSegments, Segment
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import two_link as tl
-from cogait.models.reference_torque import model_torque, reference_profile, torque_profile
+from cogait.models.reference_torque import (
+    held_reference,
+    joint_torque_profile,
+    model_torque,
+    reference_profile,
+    torque_profile,
+)
 
 GAIT = NominalGait()
 TABLE = phase_table_of(GAIT)
@@ -153,3 +159,26 @@ def test_model_torque_is_torque_profiles_torque(model, dynamic, p):
     """model_torque (no Jacobian) gives torque_profile's tau to rounding: the same eq.-(3) torque on the reference."""
     np.testing.assert_allclose(model_torque(TIMES, p, TABLE, PERIOD, model, dynamic), _torque(p, model, dynamic)[0],
                                rtol=1e-13, atol=1e-12)
+
+
+HOLD = np.array([1.1, 0.95, 0.05, 0.9, 1.05, -0.03])
+
+
+@models
+@dynamics
+@pytest.mark.parametrize("p", [PARAMS["adapted"], np.array([1.1, 0.95, -0.02, 0.9, 1.05, 0.04])],
+                         ids=["all_moved", "offsets_only"])
+def test_joint_torque_profile_holds_the_other_joint(model, dynamic, p):
+    """Joint i's torque and Jacobian columns are torque_profile's with joint i from p and the other from hold
+    (held references reused, or shifted when only the offsets moved)."""
+    m = TIMES.shape[0]
+    tau, jac = np.empty((m, 2)), np.empty((m, 2, 6))
+    joint_torque_profile(TIMES, p, HOLD, held_reference(TIMES, HOLD, TABLE, PERIOD), TABLE, PERIOD, model, dynamic,
+                         tau, jac)
+    hip_tau, hip_jac = _torque(np.concatenate([p[:3], HOLD[3:]]), model, dynamic)
+    knee_tau, knee_jac = _torque(np.concatenate([HOLD[:3], p[3:]]), model, dynamic)
+    np.testing.assert_allclose(tau[:, 0], hip_tau[:, 0], rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(tau[:, 1], knee_tau[:, 1], rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(jac[:, 0, :3], hip_jac[:, 0, :3], rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(jac[:, 1, 3:], knee_jac[:, 1, 3:], rtol=1e-12, atol=1e-11)
+    assert not jac[:, 0, 3:].any() and not jac[:, 1, :3].any()

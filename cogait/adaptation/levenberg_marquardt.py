@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.adaptation.residuals import evaluate, n_rows
+from cogait.adaptation.residuals import evaluate, held_residual_terms, n_rows
 
 COST_RTOL = 1e-6
 REJECTED_ATOL = 1e-6
@@ -38,7 +38,8 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
     lhs = np.empty((6, 6))
     delta = np.empty(6)
     p = p0.copy()
-    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
+    held = held_residual_terms(algorithm, times, p0, table, period, options)
+    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, held, r, jac)
     cost = np.dot(r, r)
     lam = damping0
     normal_equations(jac, r, a, g)
@@ -54,7 +55,7 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
         if np.max(np.abs(delta)) < STEP_ATOL:
             break
         p_try = np.minimum(np.maximum(p - delta, lower), upper)
-        evaluate(algorithm, p_try, times, target, base, scale, table, period, model, options, p0, r_try, jac_try)
+        evaluate(algorithm, p_try, times, target, base, scale, table, period, model, options, p0, held, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
         if cost_try < cost:
             converged = cost - cost_try <= COST_RTOL * cost

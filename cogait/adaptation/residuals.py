@@ -22,7 +22,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.models.reference_torque import joint_torque_profile, reference_profile, torque_profile
+from cogait.models.reference_torque import (
+    HELD_TERMS,
+    held_reference,
+    joint_torque_profile,
+    reference_profile,
+    torque_profile,
+)
 
 INVERSE = 0
 DIRECT = 1
@@ -36,8 +42,19 @@ def n_rows(algorithm, m):
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate(algorithm, p, times, target, base, scale, table, period, model, options, hold, r, jac):
-    """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``."""
+def held_residual_terms(algorithm, times, hold, table, period, options):
+    """What :func:`evaluate` reuses over one fit with parameters ``hold`` held: the held references of the
+    per-joint torque model (:func:`held_reference`), or nothing (shape (0, 2, HELD_TERMS)) where no
+    residual uses them."""
+    if algorithm == IMPEDANCE or options[1] != 0.0:
+        return np.empty((0, 2, HELD_TERMS))
+    return held_reference(times, hold, table, period)
+
+
+@numba.njit(cache=True, nogil=True)
+def evaluate(algorithm, p, times, target, base, scale, table, period, model, options, hold, held, r, jac):
+    """Fill the residual ``r`` and Jacobian ``jac`` (rows, 6) at ``p``; ``held`` is :func:`held_residual_terms`
+    at ``hold``."""
     m = times.shape[0]
     jac[:, :] = 0.0
     if algorithm == IMPEDANCE:
@@ -61,7 +78,7 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
     if options[1] != 0.0:
         torque_profile(times, p_tau, table, period, model, options[0], tau, tau_jac)
     else:
-        joint_torque_profile(times, p_tau, hold, table, period, model, options[0], tau, tau_jac)
+        joint_torque_profile(times, p_tau, hold, held, table, period, model, options[0], tau, tau_jac)
     if algorithm == INVERSE:
         for k in range(m):
             for j in range(2):

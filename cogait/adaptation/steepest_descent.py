@@ -12,7 +12,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.adaptation.residuals import evaluate, n_rows
+from cogait.adaptation.residuals import evaluate, held_residual_terms, n_rows
 
 
 @numba.njit(cache=True, nogil=True)
@@ -23,7 +23,8 @@ def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay,
     r = np.empty(rows)
     jac = np.empty((rows, 6))
     p = p0.copy()
-    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
+    held = held_residual_terms(algorithm, times, p0, table, period, options)
+    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, held, r, jac)
     eta = np.empty(6)
     for i in range(6):
         curvature = 2.0 * np.sum(jac[:, i] ** 2)
@@ -33,5 +34,5 @@ def steepest_descent(algorithm, p0, lower, upper, iterations, step_scale, decay,
         for i in range(6):
             p[i] = min(max(p[i] - eta[i] * grad[i], lower[i]), upper[i])
             eta[i] *= decay
-        evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, r, jac)
+        evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, held, r, jac)
     return p, r

@@ -39,29 +39,80 @@ def reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac):
             qdd_jac[k, j, 3 * j + 1] = r[8]
 
 
+HELD_TERMS = 11  # held_reference's terms per sample and joint: reference_with_jacobian_table's 9, sin q, cos q
+
+
 @numba.njit(cache=True, nogil=True)
-def joint_torque_profile(times, p, hold, table, period, model, dynamic, tau, tau_jac):
+def held_reference(times, hold, table, period):
+    """Each joint's reference at the parameters ``hold`` with the sine and cosine of its angle, (m, 2,
+    HELD_TERMS): what :func:`joint_torque_profile` reuses over a fit's evaluations instead of computing the
+    held joint again each time."""
+    out = np.empty((times.shape[0], 2, HELD_TERMS))
+    for k in range(times.shape[0]):
+        for j in range(2):
+            r = reference_with_jacobian_table(times[k], hold[3 * j], hold[3 * j + 1], hold[3 * j + 2], table, j,
+                                              period)
+            for i in range(9):
+                out[k, j, i] = r[i]
+            out[k, j, 9] = math.sin(r[0])
+            out[k, j, 10] = math.cos(r[0])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def joint_torque_profile(times, p, hold, held, table, period, model, dynamic, tau, tau_jac):
     """Like :func:`torque_profile`, but each joint's torque sees only its own parameters change.
 
     Joint i's torque is evaluated with joint i's reference from ``p`` and the other joint's from
     ``hold``; its Jacobian has joint i's three columns only. A fit on it cannot move one joint to make
-    up for a torque the other joint's bound leaves unmet.
+    up for a torque the other joint's bound leaves unmet. ``held`` is :func:`held_reference` at ``hold``.
+    A joint whose amplitude and period factor in ``p`` equal ``hold``'s is the held reference shifted by
+    the offsets' difference (its sine and cosine rotated by it), as the direct law's offset fit has it.
     """
     tau_jac[:, :, :] = 0.0
+    shift_hip = p[0] == hold[0] and p[1] == hold[1]
+    shift_knee = p[3] == hold[3] and p[4] == hold[4]
+    d_hip = p[2] - hold[2]
+    d_knee = p[5] - hold[5]
+    sd_hip, cd_hip = math.sin(d_hip), math.cos(d_hip)
+    sd_knee, cd_knee = math.sin(d_knee), math.cos(d_knee)
     for k in range(times.shape[0]):
-        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
-        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
-        h1 = reference_with_jacobian_table(times[k], hold[0], hold[1], hold[2], table, 0, period)
-        h2 = reference_with_jacobian_table(times[k], hold[3], hold[4], hold[5], table, 1, period)
+        h1, hs1, hc1 = _held(held, k, 0)
+        h2, hs2, hc2 = _held(held, k, 1)
+        if shift_hip:
+            r1, s1, c1 = _shifted(h1, hs1, hc1, d_hip, sd_hip, cd_hip)
+        else:
+            r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
+            s1, c1 = math.sin(r1[0]), math.cos(r1[0])
+        if shift_knee:
+            r2, s2, c2 = _shifted(h2, hs2, hc2, d_knee, sd_knee, cd_knee)
+        else:
+            r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+            s2, c2 = math.sin(r2[0]), math.cos(r2[0])
         # only the hip's row with the knee held and the knee's row with the hip held are kept: the
         # compiler drops the rest of each inlined evaluation
-        t_hip, _, hip_row, _ = _sample_torque(r1, h2, model, dynamic)
-        _, t_knee, _, knee_row = _sample_torque(h1, r2, model, dynamic)
+        t_hip, _, hip_row, _ = _sample_torque_trig(r1, h2, s1, c1, hs2, hc2, model, dynamic)
+        _, t_knee, _, knee_row = _sample_torque_trig(h1, r2, hs1, hc1, s2, c2, model, dynamic)
         tau[k, 0] = t_hip
         tau[k, 1] = t_knee
         for c in range(3):
             tau_jac[k, 0, c] = hip_row[c]
             tau_jac[k, 1, 3 + c] = knee_row[3 + c]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _held(held, k, j):
+    """Joint j's held reference terms at sample k, and the sine and cosine of its angle."""
+    x = held[k, j]
+    return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]), x[9], x[10]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _shifted(r, s, c, delta, sin_delta, cos_delta):
+    """Reference terms r moved by an offset delta [rad] (only the angle changes), with the angle's sine and
+    cosine rotated from s, c."""
+    return ((r[0] + delta, r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]), s * cos_delta + c * sin_delta,
+            c * cos_delta - s * sin_delta)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -101,10 +152,16 @@ def model_torque(times, p, table, period, model, dynamic):
 def _sample_torque(r1, r2, model, dynamic):
     """(tau1, tau2, d tau1 / d p, d tau2 / d p) at one sample from the hip and knee reference terms r1, r2
     of :func:`reference_with_jacobian_table` (each Jacobian row a 6-tuple)."""
-    q1, qd1, qdd1 = r1[0], dynamic * r1[1], dynamic * r1[2]
-    q2, qd2, qdd2 = r2[0], dynamic * r2[1], dynamic * r2[2]
+    return _sample_torque_trig(r1, r2, math.sin(r1[0]), math.cos(r1[0]), math.sin(r2[0]), math.cos(r2[0]), model,
+                               dynamic)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sample_torque_trig(r1, r2, s1, c1, s2, c2, model, dynamic):
+    """:func:`_sample_torque` with the sines and cosines of the two angles given."""
+    qd1, qdd1 = dynamic * r1[1], dynamic * r1[2]
+    qd2, qdd2 = dynamic * r2[1], dynamic * r2[2]
     # two sine-cosine pairs serve the dynamics, its partials and the inertia (angle addition for q1 - q2)
-    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
     s12 = s1 * c2 - c1 * s2
     c12 = c1 * c2 + s1 * s2
     t1, t2 = inverse_dynamics_trig(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, model)
