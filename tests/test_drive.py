@@ -196,3 +196,29 @@ def test_transmission_gain_from_the_linkage_angle(linkage):
         k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
         assert k_t == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-13)
         assert (k_t, slope) == pytest.approx(transmission_gain_slope_trig(math.cos(q), math.sin(q), p), rel=1e-13)
+
+
+@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
+def test_transmission_terms_are_kt_its_square_product_with_slope_and_screw_length(linkage):
+    """transmission_terms_psi gives K_T, K_T^2, K_T dK_T/dq (as transmission_gain_slope_psi) and the screw's L^2."""
+    from cogait.models.drive import transmission_gain_slope_psi, transmission_terms_psi
+
+    p = LinearDrive(linkage).pack()
+    for q in np.linspace(-0.3, 1.3, 9):
+        psi = linkage.angle_offset_rad + q
+        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
+        got = transmission_terms_psi(math.cos(psi), math.sin(psi), p)
+        assert got[:3] == pytest.approx((k_t, k_t * k_t, k_t * slope), rel=1e-13)
+        assert got[3] == pytest.approx(float(linkage.screw_length_m(q)) ** 2, rel=1e-13)
+
+
+def test_drive_torque_split_sq_equals_drive_torque_split():
+    """With K_T^2 given, the split drive torque equals drive_torque_split's, current limit included."""
+    from cogait.models.drive import drive_torque_split, drive_torque_split_sq
+
+    motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5, friction_smoothing_rad_s=3.0)
+    p = LinearDrive(HIP_LINKAGE, motor).pack()
+    kt = float(HIP_LINKAGE.transmission_gain(0.3))
+    for current, qd in ((2.0, 0.004), (-1.0, -0.5), (30.0, 1.0)):
+        expected = drive_torque_split(current, kt, qd, p)
+        assert drive_torque_split_sq(current, kt, kt * kt, qd, p) == pytest.approx(expected, rel=1e-13)

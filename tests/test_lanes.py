@@ -19,6 +19,7 @@ from cogait.models.lanes import (
     splat,
     splat_quad,
     store_quad,
+    swap_halves,
     zip_joints,
 )
 from cogait.models.rotation import rotate_small
@@ -155,11 +156,13 @@ def _shuffles(x, array):
     q = quad(x[0], x[1], x[2], x[3])
     hips, knees = halves(q)
     swapped = join(knees, hips)
+    exchanged = swap_halves(q)
     loaded = load_quad(array, 1, 2)
     store_quad(array[2], 3, q)
     params = zip_joints((x[0], x[1]), (x[2], x[3]))
-    out = np.empty((5, 4))
+    out = np.empty((6, 4))
     for j in range(4):
+        out[5, j] = lane(exchanged, j)
         out[0, j] = lane(swapped, j)
         out[1, j] = lane(loaded, j)
         out[2, j] = lane(params[0], j)
@@ -170,11 +173,12 @@ def _shuffles(x, array):
 
 
 def test_halves_join_load_and_zip_place_every_lane():
-    """halves/join split and build quads, load/store_quad touch one row only, zip_joints gives (h, h, k, k)."""
+    """halves/join/swap_halves move pairs, load/store_quad touch one row only, zip_joints gives (h, h, k, k)."""
     x = np.array([1.0, 2.0, 3.0, 4.0])
     array = np.arange(48.0).reshape(3, 4, 4)
     got = _shuffles(x, array)
     np.testing.assert_array_equal(got[0], [3.0, 4.0, 1.0, 2.0])
+    np.testing.assert_array_equal(got[5], [3.0, 4.0, 1.0, 2.0])
     np.testing.assert_array_equal(got[1], array[1, 2])
     np.testing.assert_array_equal(got[2], [1.0, 1.0, 3.0, 3.0])
     np.testing.assert_array_equal(got[3], [2.0, 2.0, 4.0, 4.0])

@@ -208,6 +208,18 @@ def test_inverse_dynamics_equals_matrix_form(p):
 
 
 @params
+def test_mass_and_bias_are_m_and_c_qd_plus_g(p):
+    """mass_and_bias_constants gives M's entries and C(q, qd) qd + G of the array helpers."""
+    lc = tl.leg_constants(p)
+    for q, qd, _ in _states(18, 20):
+        m11, m12, m22, bias1, bias2 = tl.mass_and_bias_constants(np.sin(q[0]), np.cos(q[1]), np.sin(q[1]),
+                                                                 np.sin(q[0] - q[1]), qd[0], qd[1], lc)
+        np.testing.assert_allclose([[m11, m12], [m12, m22]], tl.mass_matrix(q, p), rtol=1e-13)
+        bias = tl.coriolis_matrix(q, qd, p) @ qd + np.array(tl.gravity_vector(q[0], q[1], p))
+        np.testing.assert_allclose([bias1, bias2], bias, rtol=1e-12, atol=1e-12 * np.abs(bias).max())
+
+
+@params
 def test_inverse_dynamics_partials_match_finite_differences(p):
     """inverse_dynamics_partials equals central differences of inverse_dynamics wrt q and qd."""
     h = 1e-6

@@ -191,6 +191,31 @@ def transmission_gain_slope_psi(cos_psi, sin_psi, p):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def transmission_terms_psi(cos_psi, sin_psi, p):
+    """(K_T, K_T^2, K_T dK_T/dq [1/rad], L^2 [m^2]) from the linkage angle's cosine and sine.
+
+    For a loop whose serial chain runs through the drive: K_T itself needs the root of the screw
+    length L^2, but K_T^2 (the rotor's reflected inertia, the viscous friction) and K_T K_T' (the
+    rotor's velocity torque) do not, so they need not wait for it."""
+    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
+    inv_length_sq = 1.0 / length_sq
+    gain_sin = p[GAIN_SCALE] * sin_psi
+    k_t = (gain_sin * inv_length_sq) * math.sqrt(length_sq)
+    k_t_sq = gain_sin * gain_sin * inv_length_sq
+    k_t_slope = gain_sin * p[GAIN_SCALE] * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length_sq) * inv_length_sq
+    return k_t, k_t_sq, k_t_slope, length_sq
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def drive_torque_split_sq(current_a, k_t, k_t_sq, qd, p):
+    """:func:`drive_torque_split` with K_T^2 given (:func:`transmission_terms_psi`): the viscous part
+    K_T^2 c_v q_dot then needs no product after K_T."""
+    i = min(max(current_a, -p[I_MAX]), p[I_MAX])
+    smooth = p[KM] * i * k_t - p[VISC] * qd * k_t_sq
+    return smooth, scaled_smooth_sign(k_t * (qd * p[INV_OMEGA_S]), k_t * p[TAU_C])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def drive_torque(current_a, q, qd, p):
     """Drive torque on the joint from motor torque and friction, eq. (1b) [N m], for a commanded current [A]
     (before the rotor's inertial terms, which the kernel subtracts).

@@ -121,6 +121,18 @@ def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, 
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def mass_and_bias_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, lc):
+    """M's entries and the bias torques C q_dot + G, (m11, m12, m22, bias1, bias2), for the
+    :func:`leg_constants` ``lc``: M q_ddot + bias = tau."""
+    a, b, k, g_thigh, g_shank = lc
+    h = k * cos_q2
+    s = k * sin_q2
+    shank = g_shank * sin_q12
+    return (a + b + 2.0 * h, -(b + h), b, s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g_thigh * sin_q1 + shank,
+            s * qd1 * qd1 - shank)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
     """q_ddot = (n1, n2) / det M as (n1, n2, 1 / det M): adj(M) (tau - C q_dot - G) and the reciprocal, for
     an integrator that scales 1 / det M by its step before the numerators arrive."""

@@ -35,15 +35,17 @@ from cogait.control.pd import pd_current
 from cogait.devices.lokomat.profile import BIN, D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
 from cogait.models.drive import (
     FORCE_ARM,
+    GAIN_SCALE,
     INV_KM,
     KM,
     N_DRIVE_PARAMS,
     N_JOINT_FRICTION_PARAMS,
     ROTOR,
-    drive_torque_split,
+    drive_torque_split_sq,
     joint_friction_torque,
     linkage_angle_trig,
     transmission_gain_slope_psi,
+    transmission_terms_psi,
 )
 from cogait.models.lanes import (
     halves,
@@ -53,6 +55,7 @@ from cogait.models.lanes import (
     quad,
     splat_quad,
     store_quad,
+    swap_halves,
     zip_joints,
     zip_pairs,
 )
@@ -61,9 +64,9 @@ from cogait.models.rotation import rotate_small, rotate_small_both
 from cogait.models.two_link import (
     N_PARAMS,
     ankle_jacobian_trig,
-    forward_dynamics_numerators,
     inverse_dynamics_constants,
     leg_constants,
+    mass_and_bias_constants,
 )
 from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
@@ -136,8 +139,9 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     d_old = quad(ref_old[2], ref_old[2], ref_old[5], ref_old[5])
     da = quad(ref_new[0] - ref_old[0], ref_new[0] - ref_old[0], ref_new[3] - ref_old[3], ref_new[3] - ref_old[3])
     dd = quad(ref_new[2] - ref_old[2], ref_new[2] - ref_old[2], ref_new[5] - ref_old[5], ref_new[5] - ref_old[5])
-    consts = (rate, noise_sigma[0], noise_sigma[1], alpha, (1.0 - alpha) / dt, dt / substeps, dt,
-              1.0 if patient_active else 0.0)
+    h = dt / substeps  # the plant's step [s]
+    consts = (rate, noise_sigma[0], noise_sigma[1], alpha, (1.0 - alpha) / dt, h, dt, 1.0 if patient_active else 0.0,
+              h * h, 1.0 / h, 1.0 / (h * h))
     gains = zip_joints((ctrl[KP_H], ctrl[KD_H], ctrl[IMP_K_H], ctrl[IMP_D_H], ctrl[FORCE_KP], ctrl[FORCE_KI]),
                        (ctrl[KP_K], ctrl[KD_K], ctrl[IMP_K_K], ctrl[IMP_D_K], ctrl[FORCE_KP], ctrl[FORCE_KI]))
     feedforward = 1.0 if ctrl[FEEDFORWARD] != 0.0 else 0.0
@@ -193,7 +197,7 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
     q, qd, s, c, qm_prev, vf, integral, taum, sr, cr, qr_prev, sp, cp = st
-    rate, sigma_q, sigma_f, alpha, beta, h, dt, active = consts
+    rate, sigma_q, sigma_f, alpha, beta, h, dt, active, h2, inv_h, inv_h2 = consts
     kp, kd, imp_k, imp_d, force_kp, force_ki = gains
     a, d, da, dd, dblend, ddblend, feedforward = ref
     # reference, eq. (5), from the stride's nominal profile
@@ -244,27 +248,36 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         # the treadmill's ankle force through J^T (zero in swing and when it is off)
         jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, leg)
         other = act - joint_friction_torque(qd, fric) + join(jx1, jx2) * fx + join(jz1, jz2) * fz
-        kt, dkt = transmission_gain_slope_psi(cp, sp, drive)
-        # eq. (1b) at the motor side, then the rotor's reflected inertia and velocity torque
-        refl = drive[ROTOR] * kt * kt
-        smooth, coulomb = drive_torque_split(i, kt, qd, drive)
-        motor = smooth - drive[ROTOR] * kt * dkt * qd * qd
-        tau_h, tau_k = halves((motor + other) - coulomb)
+        kt, kt_sq, kt_slope, lsq = transmission_terms_psi(cp, sp, drive)
         qd1, qd2 = halves(qd)
-        refl_h, refl_k = halves(refl)
-        n1, n2, inv_det = forward_dynamics_numerators(s1, c2, s2, s12, qd1, qd2, tau_h, tau_k, plant, refl_h, refl_k)
-        numerators = join(n1, n2)
-        inv_det_both = join(inv_det, inv_det)
+        m11, m12, m22, bias1, bias2 = mass_and_bias_constants(s1, c2, s2, s12, qd1, qd2, plant)
+        # M with the drives' reflected rotor inertia J_m K_T^2 on its diagonal, each leg's (hip, knee)
+        # entries in the joints' lanes. h^2 / det M from (M_jj + J_m K_T^2) L^2: multiplied through by
+        # both joints' L^2, det M needs neither the root nor the reciprocal of L^2 and runs beside K_T
+        diag0 = join(m11, m22)
+        off = join(m12, m12)
+        gain_sin = drive[GAIN_SCALE] * sp
+        scaled = diag0 * lsq + drive[ROTOR] * gain_sin * gain_sin
+        lsq_both = lsq * swap_halves(lsq)
+        h2_inv_det = (h2 * lsq_both) / (scaled * swap_halves(scaled) - off * off * lsq_both)
+        diag = diag0 + drive[ROTOR] * kt_sq
+        # eq. (1b) at the motor side, then the rotor's velocity torque
+        smooth, coulomb = drive_torque_split_sq(i, kt, kt_sq, qd, drive)
+        motor = smooth - drive[ROTOR] * kt_slope * qd * qd
+        rest = (motor + other) - join(bias1, bias2)
+        # adj(M) (tau - bias): a joint's row is its partner's diagonal entry times its own torque minus the
+        # off-diagonal entry times its partner's; the Coulomb friction, known last, enters last
+        partner = swap_halves(diag)
+        numerators = (partner * rest - off * swap_halves(rest)) - partner * coulomb + off * swap_halves(coulomb)
+        w = numerators * h2_inv_det  # h^2 q_ddot
         if sub == 0:
             # force sensors in series with the drives (they do not see the rotor's inertia torque):
             # axial force noise through the lever arm
-            taum = (motor - coulomb - refl * (numerators * inv_det_both)
+            taum = (motor - coulomb - drive[ROTOR] * kt_sq * (w * inv_h2)
                     + sigma_f * kt * drive[FORCE_ARM] * quad(rf1, lf1, rf2, lf2))
-        # semi-implicit Euler, q_dot += h q_ddot and q += h q_dot, with the step folded into 1 / det M
-        # (known before the numerators): each is one multiply-add after them
-        h_inv_det = h * inv_det_both
-        step = h * qd + numerators * (h * h_inv_det)
-        qd = qd + numerators * h_inv_det
+        # semi-implicit Euler, q_dot += h q_ddot and q += h q_dot, from w = h^2 q_ddot
+        step = h * qd + w
+        qd = qd + w * inv_h
         # the joint and linkage angles move by the same step: one rotation's series serves both
         s, c, sp, cp = rotate_small_both(s, c, sp, cp, step)
         q = q + step
