@@ -35,23 +35,52 @@ def periodic_response(tau: np.ndarray, duration_s: float, stiffness: np.ndarray,
 
 @numba.njit(cache=True, nogil=True)
 def harmonic_response(tau, omega1, stiffness, damping, inertia, derivative, fwd_re, fwd_im, back_re, back_im, out):
-    """out = back(Y) with Y_k = (i w_k)^derivative X_k / (K + i w_k D - w_k^2 M), X = fwd tau, per joint."""
+    """out = back(Y) with Y_k = (i w_k)^derivative X_k / (K + i w_k D - w_k^2 M), X = fwd tau, per joint (2)."""
     m = tau.shape[0]
-    for j in range(tau.shape[1]):
+    if tau.shape[1] != 2 or out.shape[1] != 2:
+        raise ValueError("harmonic_response: tau and out have one column per joint (hip, knee)")
+    harmonics = fwd_re.shape[0]
+    spectrum = np.empty((harmonics, 4))  # per harmonic: Y re, im of the hip, then of the knee
+    for k0 in range(0, harmonics, 2):
+        # two harmonics and both joints at once: eight independent sums over the samples, each in the
+        # samples' order, instead of one sum after another
+        k1 = min(k0 + 1, harmonics - 1)
+        a0 = a1 = a2 = a3 = b0 = b1 = b2 = b3 = 0.0
         for n in range(m):
-            out[n, j] = 0.0
-        for k in range(fwd_re.shape[0]):
-            x_re = 0.0
-            x_im = 0.0
-            for n in range(m):
-                x_re += fwd_re[k, n] * tau[n, j]
-                x_im += fwd_im[k, n] * tau[n, j]
-            w = k * omega1
-            x = complex(x_re, x_im) / complex(stiffness[j] - w * w * inertia[j], w * damping[j])
-            for _ in range(derivative):
-                x *= 1j * w
-            for n in range(m):
-                out[n, j] += back_re[n, k] * x.real + back_im[n, k] * x.imag
+            t0 = tau[n, 0]
+            t1 = tau[n, 1]
+            a0 += fwd_re[k0, n] * t0
+            a1 += fwd_im[k0, n] * t0
+            a2 += fwd_re[k0, n] * t1
+            a3 += fwd_im[k0, n] * t1
+            b0 += fwd_re[k1, n] * t0
+            b1 += fwd_im[k1, n] * t0
+            b2 += fwd_re[k1, n] * t1
+            b3 += fwd_im[k1, n] * t1
+        spectrum[k1, 0], spectrum[k1, 1], spectrum[k1, 2], spectrum[k1, 3] = b0, b1, b2, b3
+        spectrum[k0, 0], spectrum[k0, 1], spectrum[k0, 2], spectrum[k0, 3] = a0, a1, a2, a3
+    for k in range(harmonics):
+        w = k * omega1
+        for j in range(2):
+            # X / (K - w^2 M + i w D) as X conj(z) / |z|^2
+            z_re = stiffness[j] - w * w * inertia[j]
+            z_im = w * damping[j]
+            scale = 1.0 / (z_re * z_re + z_im * z_im)
+            x_re, x_im = spectrum[k, 2 * j], spectrum[k, 2 * j + 1]
+            y_re = (x_re * z_re + x_im * z_im) * scale
+            y_im = (x_im * z_re - x_re * z_im) * scale
+            for _ in range(derivative):  # times i w
+                y_re, y_im = -w * y_im, w * y_re
+            spectrum[k, 2 * j], spectrum[k, 2 * j + 1] = y_re, y_im
+    for n in range(m):
+        # each output sample sums its harmonics in order, in registers
+        hip = 0.0
+        knee = 0.0
+        for k in range(harmonics):
+            hip += back_re[n, k] * spectrum[k, 0] + back_im[n, k] * spectrum[k, 1]
+            knee += back_re[n, k] * spectrum[k, 2] + back_im[n, k] * spectrum[k, 3]
+        out[n, 0] = hip
+        out[n, 1] = knee
 
 
 @lru_cache(maxsize=32)
