@@ -230,6 +230,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     prev = params.copy()
     measured = np.empty((n_bins, 2))
     needs_model_torque = estimator.uses_reference_torque
+    reference_torque = torque_params = torque_times = None
     blend_fraction, substeps, record_every = config.blend_fraction, config.substeps, config.record_every
     for stride in range(strides):
         params_hist[stride] = params
@@ -248,8 +249,10 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         t_adapt = time.perf_counter()
         duration = n * dt
         times = _bin_times(n_bins, duration)
-        reference_torque = (model_torque(times, params, gait_table, period, model, 1.0)
-                            if needs_model_torque else None)
+        if needs_model_torque and (params is not torque_params or times is not torque_times):
+            # the reference's model torque, computed again only when the reference or the bins moved
+            reference_torque = model_torque(times, params, gait_table, period, model, 1.0)
+            torque_params, torque_times = params, times
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         _column_rms(tau_hat, est_rms[stride])
         prev = params
