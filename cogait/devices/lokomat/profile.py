@@ -43,30 +43,34 @@ def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
     for leg in range(2):
         if leg == 1 and 2 * half == n:  # the left leg's phase u + 1/2 is the right leg's row k + n/2
             for k in range(n):
+                source = k + half if k < n - half else k + half - n
                 for c in range(N_COLUMNS):
-                    out[k, c, 1] = out[(k + half) % n, c, 0]
-                    out[k, c, 3] = out[(k + half) % n, c, 2]
+                    out[k, c, 1] = out[source, c, 0]
+                    out[k, c, 3] = out[source, c, 2]
             return
         for k in range(n):
             u = k / n + 0.5 * leg
             if u >= 1.0:
                 u -= 1.0
             i, w = interpolate(table, u)
-            row = out[k]
+            # element by element: a row view per sample would cost more than the row's arithmetic
             for j in range(2):
                 lane = 2 * j + leg
                 for m in range(3):
                     c = 3 * j + m
-                    row[F + m, lane] = table[i, c] + w * (table[i + 1, c] - table[i, c])
+                    out[k, F + m, lane] = table[i, c] + w * (table[i + 1, c] - table[i, c])
             des_h, des_k, desd_h, desd_k = desired_motion(u, rate, ratio, table, patient)
-            row[DES, leg], row[DES, 2 + leg], row[DESD, leg], row[DESD, 2 + leg] = des_h, des_k, desd_h, desd_k
+            out[k, DES, leg] = des_h
+            out[k, DES, 2 + leg] = des_k
+            out[k, DESD, leg] = desd_h
+            out[k, DESD, 2 + leg] = desd_k
             fx, fz = ground_force(u, treadmill)
             # floor(u n_bins) in integers: exactly n / n_bins samples per bin when n_bins divides n
             b = ((2 * k + leg * n) * n_bins // (2 * n)) % n_bins
             for lane in (leg, 2 + leg):
-                row[FORCE_X, lane] = fx
-                row[FORCE_Z, lane] = fz
-                row[BIN, lane] = b
+                out[k, FORCE_X, lane] = fx
+                out[k, FORCE_Z, lane] = fz
+                out[k, BIN, lane] = b
 
 
 class StrideProfiles:
