@@ -66,7 +66,8 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
         for k in range(m):
             for j in range(2):
                 r[2 * k + j] = q[k, j] - target[k, j]
-                jac[2 * k + j, :] = q_jac[k, j, :]
+                for col in range(6):  # element by element: row slices are views, counted references
+                    jac[2 * k + j, col] = q_jac[k, j, col]
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
@@ -83,7 +84,8 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
         for k in range(m):
             for j in range(2):
                 r[2 * k + j] = target[k, j] - (tau[k, j] - base[k, j])
-                jac[2 * k + j, :] = -tau_jac[k, j, :]
+                for col in range(6):
+                    jac[2 * k + j, col] = -tau_jac[k, j, col]
         return
     # DIRECT: acceleration rows (a, c columns), then torque rows (d columns)
     q = np.empty((m, 2))

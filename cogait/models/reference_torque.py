@@ -103,8 +103,8 @@ def joint_torque_profile(times, p, hold, held, table, period, model, dynamic, ta
 @numba.njit(cache=True, nogil=True, inline="always")
 def _held(held, k, j):
     """Joint j's held reference terms at sample k, and the sine and cosine of its angle."""
-    x = held[k, j]
-    return (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]), x[9], x[10]
+    return ((held[k, j, 0], held[k, j, 1], held[k, j, 2], held[k, j, 3], held[k, j, 4], held[k, j, 5], held[k, j, 6],
+             held[k, j, 7], held[k, j, 8]), held[k, j, 9], held[k, j, 10])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
