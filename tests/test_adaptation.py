@@ -13,7 +13,7 @@ from cogait.adaptation.bounds import ParameterBounds
 from cogait.adaptation.direct_dynamics import HARMONICS, DirectDynamicsLaw, closed_loop_acceleration, inertia_solve
 from cogait.adaptation.impedance import ImpedanceLaw, impedance_deviation
 from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
-from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
+from cogait.adaptation.levenberg_marquardt import levenberg_marquardt, predicted_decrease
 from cogait.adaptation.residuals import IMPEDANCE
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.body.anthropometry import Person, seed_rule_leg_segments
@@ -246,6 +246,15 @@ def test_optimisers_return_the_residual_at_their_result(name):
     p, r = _optimise(name, NOMINAL.pack(), target, ParameterBounds(), 10)
     np.testing.assert_allclose(r.reshape(-1, 2), TrajectoryParams.from_array(p).angles(GAIT, TIMES) - target,
                                atol=1e-5 * np.ptp(target))
+
+
+def test_predicted_decrease_is_that_of_the_linearised_residual():
+    """predicted_decrease(J^T J, J^T r, delta) is |r|^2 - |r - J delta|^2, the cost's fall for a linear residual."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        jac, r, delta = rng.normal(size=(40, 6)), rng.normal(size=40), rng.normal(size=6) * 0.1
+        expected = r @ r - (r - jac @ delta) @ (r - jac @ delta)
+        assert predicted_decrease(jac.T @ jac, jac.T @ r, delta) == pytest.approx(expected, rel=1e-10, abs=1e-12)
 
 
 def test_couple_is_weighted_sum_and_clipped():

@@ -4,7 +4,8 @@ cogait's alternative to the seed's steepest descent: each step solves
 (J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free; a 6 x 6 Cholesky
 solve, no BLAS or LAPACK call), projects p + delta onto the bounds, and keeps it only when the cost
 falls (lambda shrinks on success, grows on failure).
-It stops early once a step no longer lowers the cost by a relative COST_RTOL; once a step smaller
+It stops early once a step no longer lowers the cost by a relative COST_RTOL, or the linearised
+residual predicts that the next step (while lambda is at most its start) would not; once a step smaller
 than REJECTED_ATOL fails to lower it (at that size rounding, not curvature, stops the descent, and
 more damping would only shrink the step: the parameters could move by less than that); or once the
 step itself is below STEP_ATOL (parameters are O(1): amplitudes, period factors, offsets in rad). The per-stride problem
@@ -54,6 +55,8 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             continue
         if np.max(np.abs(delta)) < STEP_ATOL:
             break
+        if lam <= damping0 and predicted_decrease(a, g, delta) <= COST_RTOL * cost:
+            break  # the linearised residual promises less than the tolerance: not worth an evaluation
         p_try = np.minimum(np.maximum(p - delta, lower), upper)
         evaluate(algorithm, p_try, times, target, base, scale, table, period, model, options, p0, held, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
@@ -74,6 +77,19 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             if lam > 1e10:
                 break
     return p, r
+
+
+@numba.njit(cache=True, nogil=True)
+def predicted_decrease(a, g, delta):
+    """The decrease of |r|^2, 2 g.delta - delta.(J^T J) delta, that the linearised residual predicts for the
+    step p - delta (a = J^T J, g = J^T r)."""
+    decrease = 0.0
+    for i in range(6):
+        row = 0.0
+        for j in range(6):
+            row += a[i, j] * delta[j]
+        decrease += delta[i] * (2.0 * g[i] - row)
+    return decrease
 
 
 @numba.njit(cache=True, nogil=True)
