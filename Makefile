@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench lint clean clean-jit
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,5 +24,10 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_lokomat.py
 
-clean:
+# numba checks a cached kernel against its own file only: after editing a module other kernels call,
+# delete the caches so that every kernel is compiled from the current sources
+clean-jit:
+	find cogait benchmarks tests -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-jit
 	rm -rf $(VENV) out .pytest_cache
