@@ -142,9 +142,10 @@ class MujocoStrideRunner:
                         k_tm, dk_tm = transmission_gain_slope_trig(math.cos(qm[j]), math.sin(qm[j]), drives[j])
                         qdd_ff = qdd_ref[j] if ctrl[K.FEEDFORWARD] else 0.0
                         rotor_current = drives[j][ROTOR] * (k_tm * qdd_ff + dk_tm * vf[j] ** 2) / drives[j][KM]
+                        amps_per_nm = 1.0 / (k_tm * drives[j][KM])
                         i, st[integ] = impedance_current(ff[j], q_ref[j], qd_ref[j], qm[j], vf[j], st[taum],
                                                          st[integ], ctrl[kk], ctrl[dk], ctrl[K.FORCE_KP],
-                                                         ctrl[K.FORCE_KI], k_tm * drives[j][KM], rotor_current, dt)
+                                                         ctrl[K.FORCE_KI], amps_per_nm, rotor_current, dt)
                         current.append(i)
                 for j in range(2):
                     # eq. (1b) at the motor side; the rotor's reflected inertia J_m K_T^2 goes to MuJoCo as

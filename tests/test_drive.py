@@ -222,3 +222,19 @@ def test_drive_torque_split_sq_equals_drive_torque_split():
     for current, qd in ((2.0, 0.004), (-1.0, -0.5), (30.0, 1.0)):
         expected = drive_torque_split(current, kt, qd, p)
         assert drive_torque_split_sq(current, kt, kt * kt, qd, p) == pytest.approx(expected, rel=1e-13)
+
+
+@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
+def test_current_terms_are_the_inverse_torque_per_amp_and_the_rotor_current(linkage):
+    """current_terms_psi: 1 / (K_T k_m) and J_m (K_T q_ddot + K_T' q_dot^2) / k_m from transmission_gain_slope_psi."""
+    from cogait.models.drive import current_terms_psi, transmission_gain_slope_psi
+
+    motor = DcMotor(rotor_inertia_kgm2=3e-5)
+    p = LinearDrive(linkage, motor).pack()
+    for q, qdd, qd in ((-0.2, 30.0, 1.5), (0.4, -12.0, -3.0), (1.1, 0.0, 0.5)):
+        psi = linkage.angle_offset_rad + q
+        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
+        amps, rotor = current_terms_psi(math.cos(psi), math.sin(psi), qdd, qd, p)
+        assert amps == pytest.approx(1.0 / (k_t * motor.torque_constant_nm_per_a), rel=1e-13)
+        expected = 3e-5 * (k_t * qdd + slope * qd * qd) / motor.torque_constant_nm_per_a
+        assert rotor == pytest.approx(expected, rel=1e-12, abs=1e-15)

@@ -64,11 +64,12 @@ class ImpedanceGains:
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def impedance_current(tau_ff, q_ref, qd_ref, q, qd, tau_meas, integral, stiffness, damping,
-                      force_kp, force_ki, torque_per_amp, rotor_current, dt):
+                      force_kp, force_ki, amps_per_nm, rotor_current, dt):
     """One step of the cascade: returns (current [A], new force-error integral [N m s]).
 
-    ``torque_per_amp`` is the model's K_T(q) k_m [N m/A], which turns the torque command into a
-    current; the PI loop corrects what that static map misses (friction, K_T error).
+    ``amps_per_nm`` is 1 / (K_T(q) k_m) [A/(N m)] of the model (:func:`cogait.models.drive.current_terms_psi`),
+    which turns the torque command into a current; the PI loop corrects what that static map misses
+    (friction, K_T error).
     ``rotor_current`` [A] is added outside the force loop: the current that accelerates the drive's own
     rotor along the reference, J_m (K_T q_ddot_ref + K_T' q_dot^2) / k_m, which the force sensor on the
     leg side never sees.
@@ -76,4 +77,4 @@ def impedance_current(tau_ff, q_ref, qd_ref, q, qd, tau_meas, integral, stiffnes
     tau_ref = tau_ff + stiffness * (q_ref - q) + damping * (qd_ref - qd)  # [N m], eq. (17)
     error = tau_ref - tau_meas
     integral = integral + error * dt
-    return (tau_ref + force_kp * error + force_ki * integral) / torque_per_amp + rotor_current, integral
+    return (tau_ref + force_kp * error + force_ki * integral) * amps_per_nm + rotor_current, integral

@@ -216,6 +216,26 @@ def drive_torque_split_sq(current_a, k_t, k_t_sq, qd, p):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def current_terms_psi(cos_psi, sin_psi, qdd, qd, p):
+    """What a controller needs to command a leg-side torque through the drive at linkage angle psi:
+    (1 / (K_T k_m) [A / N m], the rotor's own current J_m (K_T q_ddot + dK_T/dq q_dot^2) / k_m [A]).
+
+    With K_T = c sin psi / L and dK_T/dq = (c / L)(cos psi - a b sin^2 psi / L^2) (c = 2 pi a b / lead),
+    1 / K_T = L / (c sin psi): both terms need one root, of L^2, and one reciprocal, of L^2 c sin psi,
+    side by side, where K_T's own reciprocal would wait for K_T."""
+    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
+    gain_sin = p[GAIN_SCALE] * sin_psi
+    inv_both = 1.0 / (length_sq * gain_sin)
+    inv_length_sq = gain_sin * inv_both
+    root = math.sqrt(length_sq)
+    k_t_sq = gain_sin * gain_sin * inv_length_sq
+    # a b sin^2 psi / L^2 = (a b / c^2) K_T^2; the constants' products are loop-invariant
+    slope_term = cos_psi - (p[AB] / (p[GAIN_SCALE] * p[GAIN_SCALE])) * k_t_sq
+    rotor = ((p[ROTOR] * p[GAIN_SCALE] * p[INV_KM]) * (root * inv_length_sq)) * (sin_psi * qdd + slope_term * (qd * qd))
+    return root * (length_sq * inv_both) * p[INV_KM], rotor
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def drive_torque(current_a, q, qd, p):
     """Drive torque on the joint from motor torque and friction, eq. (1b) [N m], for a commanded current [A]
     (before the rotor's inertial terms, which the kernel subtracts).

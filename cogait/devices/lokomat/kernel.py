@@ -36,15 +36,13 @@ from cogait.devices.lokomat.profile import BIN, D2F, DES, DESD, DF, FORCE_X, FOR
 from cogait.models.drive import (
     FORCE_ARM,
     GAIN_SCALE,
-    INV_KM,
-    KM,
     N_DRIVE_PARAMS,
     N_JOINT_FRICTION_PARAMS,
     ROTOR,
+    current_terms_psi,
     drive_torque_split_sq,
     joint_friction_torque,
     linkage_angle_trig,
-    transmission_gain_slope_psi,
     transmission_terms_psi,
 )
 from cogait.models.lanes import (
@@ -227,10 +225,9 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
                                                 qddr_k, model_lc)
         # K_T at the measured angles: the linkage angles rotated by the sensor noise
         spm, cpm = rotate_small(sp, cp, qm - q)
-        ktm, dktm = transmission_gain_slope_psi(cpm, spm, drive)
-        rotor_i = drive[ROTOR] * (ktm * qddr + dktm * vf * vf) * drive[INV_KM]
+        amps_per_nm, rotor_i = current_terms_psi(cpm, spm, qddr, vf, drive)
         i, integral = impedance_current(feedforward * join(ff_h, ff_k), qr, qdr, qm, vf, taum, integral, imp_k,
-                                        imp_d, force_kp, force_ki, ktm * drive[KM], rotor_i, dt)
+                                        imp_d, force_kp, force_ki, amps_per_nm, rotor_i, dt)
     fx = load_quad(profile, k, FORCE_X)
     fz = load_quad(profile, k, FORCE_Z)
     des = load_quad(profile, k, DES)
