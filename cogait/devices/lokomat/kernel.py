@@ -207,7 +207,8 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
     # sensors: potentiometer angles with noise, filtered finite-difference velocity
     rq1, rq2, rf1, rf2 = normal_quad(noise_table, key, counter)
     lq1, lq2, lf1, lf2 = normal_quad(noise_table, key, counter + 1)
-    qm = q + sigma_q * quad(rq1, lq1, rq2, lq2)
+    angle_noise = sigma_q * quad(rq1, lq1, rq2, lq2)
+    qm = q + angle_noise
     vf = alpha * vf + beta * (qm - qm_prev)
     # controller -> motor current (held over the control period)
     if position:
@@ -223,8 +224,9 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         qddr_h, qddr_k = halves(qddr)
         ff_h, ff_k = inverse_dynamics_constants(sr_h, cr_k, sr_k, sr_h * cr_k - cr_h * sr_k, qdr_h, qdr_k, qddr_h,
                                                 qddr_k, model_lc)
-        # K_T at the measured angles: the linkage angles rotated by the sensor noise
-        spm, cpm = rotate_small(sp, cp, qm - q)
+        # K_T at the measured angles: the linkage angles rotated by the sensor noise (the noise itself, not
+        # qm - q, which would put the rotation's series on the loop's serial chain behind q)
+        spm, cpm = rotate_small(sp, cp, angle_noise)
         amps_per_nm, rotor_i = current_terms_psi(cpm, spm, qddr, vf, drive)
         i, integral = impedance_current(feedforward * join(ff_h, ff_k), qr, qdr, qm, vf, taum, integral, imp_k,
                                         imp_d, force_kp, force_ki, amps_per_nm, rotor_i, dt)
