@@ -12,6 +12,8 @@ path's latency.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numba
 import numpy as np
 import scipy.special
@@ -23,15 +25,19 @@ _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
 
 
+@lru_cache(maxsize=4)
 def normal_table(size: int = TABLE_SIZE) -> np.ndarray:
-    """The standard-normal quantiles at probabilities (i + 1/2) / size, i = 0 .. size - 1.
+    """The standard-normal quantiles at probabilities (i + 1/2) / size, i = 0 .. size - 1 (read-only,
+    computed once per size).
 
     A draw is an entry picked uniformly, so its distribution is N(0, 1) discretised to ``size``
     equally likely levels: symmetric, unbiased, tails to +-3.5 sigma at the default size.
     """
     if size & (size - 1) or not 1 < size <= 1 << 16:
         raise ValueError(f"size: got {size}; allowed: a power of two from 2 to 65536 (four draws share a 64-bit hash)")
-    return scipy.special.ndtri((np.arange(size) + 0.5) / size)
+    table = scipy.special.ndtri((np.arange(size) + 0.5) / size)
+    table.setflags(write=False)
+    return table
 
 
 def trial_key(rng: np.random.Generator) -> np.ndarray:
