@@ -22,6 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from cogait.gait.parameterisation import reference_with_jacobian_table
 from cogait.models.reference_torque import (
     HELD_TERMS,
     held_reference,
@@ -58,16 +59,15 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
     m = times.shape[0]
     jac[:, :] = 0.0
     if algorithm == IMPEDANCE:
-        q = np.empty((m, 2))
-        q_jac = np.empty((m, 2, 6))
-        qdd = np.empty((m, 2))
-        qdd_jac = np.empty((m, 2, 6))
-        reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac)
+        # the angles alone, straight into the rows (each joint's row has its own three columns)
         for k in range(m):
             for j in range(2):
-                r[2 * k + j] = q[k, j] - target[k, j]
-                for col in range(6):  # element by element: row slices are views, counted references
-                    jac[2 * k + j, col] = q_jac[k, j, col]
+                ref = reference_with_jacobian_table(times[k], p[3 * j], p[3 * j + 1], p[3 * j + 2], table, j, period)
+                row = 2 * k + j
+                r[row] = ref[0] - target[k, j]
+                jac[row, 3 * j] = ref[3]
+                jac[row, 3 * j + 1] = ref[4]
+                jac[row, 3 * j + 2] = 1.0
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
