@@ -72,15 +72,26 @@ def _controller_array(config: LokomatConfig) -> np.ndarray:
 
 def _position_loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[np.ndarray, ...]:
     """The PD loop as the joints feel it, averaged over the nominal stride: stiffness K_T k_m K_P
-    [N m/rad], damping K_T k_m K_D [N m s/rad] and the drives' reflected rotor inertia J_m K_T^2 [kg m^2]."""
-    hw = config.hardware
-    gains = config.position_gains.pack()
+    [N m/rad], damping K_T k_m K_D [N m s/rad] and the drives' reflected rotor inertia J_m K_T^2 [kg m^2]
+    (read-only; they depend on the hardware, the gains and the gait alone, not on the patient)."""
+    coefficients = np.ascontiguousarray(gait.pack(), dtype=np.float64)
+    return _loop_impedance(config.hardware, config.position_gains, gait.stride_period_s, coefficients.tobytes(),
+                           coefficients.shape)
+
+
+@lru_cache(maxsize=16)
+def _loop_impedance(hw, position_gains, period: float, coefficient_bytes: bytes, shape: tuple[int, ...]):
+    gait = NominalGait(period, np.frombuffer(coefficient_bytes, dtype=np.float64).reshape(shape))
+    gains = position_gains.pack()
     angles = gait.angles(np.linspace(0.0, gait.stride_period_s, 200, endpoint=False))
     drives = (hw.hip_drive, hw.knee_drive)
     k_t = [drive.linkage.transmission_gain(angles[:, j]) for j, drive in enumerate(drives)]
     per_amp = np.array([np.mean(k) * d.motor.torque_constant_nm_per_a for k, d in zip(k_t, drives, strict=True)])
     reflected = np.array([d.motor.rotor_inertia_kgm2 * np.mean(k**2) for k, d in zip(k_t, drives, strict=True)])
-    return per_amp * gains[:2], per_amp * gains[2:], reflected
+    out = (per_amp * gains[:2], per_amp * gains[2:], reflected)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
