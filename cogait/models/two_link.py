@@ -136,16 +136,12 @@ def mass_and_bias_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, lc):
 def forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
     """q_ddot = (n1, n2) / det M as (n1, n2, 1 / det M): adj(M) (tau - C q_dot - G) and the reciprocal, for
     an integrator that scales 1 / det M by its step before the numerators arrive."""
-    a, b, k, g_thigh, g_shank = lc
-    h = k * cos_q2
-    s = k * sin_q2
-    m11 = a + b + 2.0 * h + extra1
-    m12 = -(b + h)
-    m22 = b + extra2
-    shank = g_shank * sin_q12
+    m11, m12, m22, bias1, bias2 = mass_and_bias_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, lc)
+    m11 = m11 + extra1
+    m22 = m22 + extra2
     # the bias torques summed first: tau comes last in a time-stepping loop
-    r1 = tau1 - (s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g_thigh * sin_q1 + shank)
-    r2 = tau2 - (s * qd1 * qd1 - shank)
+    r1 = tau1 - bias1
+    r2 = tau2 - bias2
     return m22 * r1 - m12 * r2, m11 * r2 - m12 * r1, 1.0 / (m11 * m22 - m12 * m12)
 
 
