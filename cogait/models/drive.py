@@ -212,6 +212,7 @@ def drive_torque_split_sq(current_a, k_t, k_t_sq, qd, p):
     K_T^2 c_v q_dot then needs no product after K_T."""
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
     smooth = p[KM] * i * k_t - p[VISC] * qd * k_t_sq
+    # omega_m / omega_s as K_T (q_dot / omega_s): one product after K_T
     return smooth, scaled_smooth_sign(k_t * (qd * p[INV_OMEGA_S]), k_t * p[TAU_C])
 
 
@@ -260,10 +261,7 @@ def drive_torque_split(current_a, k_t, qd, p):
     In a time-stepping loop the Coulomb part is the last term known (it waits for K_T, then for the
     friction's smoothed sign), so a caller on the loop's serial chain subtracts it after all the rest.
     """
-    i = min(max(current_a, -p[I_MAX]), p[I_MAX])
-    smooth = k_t * (p[KM] * i - p[VISC] * (k_t * qd))
-    # omega_m / omega_s as K_T (q_dot / omega_s): one product after K_T
-    return smooth, scaled_smooth_sign(k_t * (qd * p[INV_OMEGA_S]), k_t * p[TAU_C])
+    return drive_torque_split_sq(current_a, k_t, k_t * k_t, qd, p)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
