@@ -144,9 +144,10 @@ def test_person_rejects_out_of_range(kwargs):
 
 
 def test_person_accepts_range_ends():
-    """Person accepts the ends of its ranges."""
-    Person(20.0, 1.0, "F")
-    Person(250.0, 2.3, "M")
+    """Person accepts the ends of its ranges and keeps them as given."""
+    low, high = Person(20.0, 1.0, "F"), Person(250.0, 2.3, "M")
+    assert (low.body_mass_kg, low.height_m, low.sex) == (20.0, 1.0, "F")
+    assert (high.body_mass_kg, high.height_m, high.sex) == (250.0, 2.3, "M")
 
 
 def test_unknown_table_rejected():

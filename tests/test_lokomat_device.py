@@ -331,3 +331,21 @@ def test_save_writes_every_array(run_trial, tmp_path):
         np.testing.assert_array_equal(data["params"], result.params)
         np.testing.assert_array_equal(data["active_torque_rms_nm"], result.active_torque_rms_nm)
         assert json.loads(str(data["metrics"]))["hip_error_change"] == result.metrics["hip_error_change"]
+
+
+def test_json_is_written_whole_with_the_umask_mode(tmp_path):
+    """write_json_atomic leaves the file readable as the umask allows (not mkstemp's 0600) and no temporary."""
+    import json
+    import os
+
+    from cogait.devices.lokomat.result import write_json_atomic
+
+    old = os.umask(0o022)
+    try:
+        path = tmp_path / "m.json"
+        write_json_atomic(path, {"x": float("nan"), "y": [1.0, float("inf")]})
+    finally:
+        os.umask(old)
+    assert os.stat(path).st_mode & 0o777 == 0o644
+    assert json.loads(path.read_text()) == {"x": None, "y": [1.0, None]}
+    assert [p.name for p in tmp_path.iterdir()] == ["m.json"]

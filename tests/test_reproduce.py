@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -21,12 +22,15 @@ from cogait.sim.reproduce import (
     SEED_WILCOXON_P_MIN,
     TRIALS_PER_ALGORITHM,
     Table1Report,
+    holm_adjusted,
     summarise,
     trial_config,
     wilcoxon_by_column,
 )
 
-SEED_FILE = Path("/work/shared/seeds/000_d10e49001903fded.txt")
+# the seed paper beside the checkout (../shared/seeds), or where COGAIT_SEEDS points
+SEED_FILE = Path(os.environ.get("COGAIT_SEEDS", Path(__file__).resolve().parents[2] / "shared" / "seeds"),
+                 "000_d10e49001903fded.txt")
 SEED_ROWS = {"inverse": "Indirect dynamics based", "direct": "Direct dynamics based",
              "impedance": "Impedance control based"}
 
@@ -73,6 +77,14 @@ def test_wilcoxon_exact_closed_form():
     for p in wilcoxon_by_column(inverse, direct).values():
         assert p == pytest.approx(2.0 / 2**10, rel=1e-12)
     assert all(p == 1.0 for p in wilcoxon_by_column(inverse, inverse).values())
+
+
+def test_holm_adjustment_by_hand():
+    """holm_adjusted multiplies the k-th smallest of m p-values by m - k + 1, keeps them monotone, caps at 1."""
+    got = holm_adjusted({"a": 0.04, "b": 0.01, "c": 0.03, "d": 0.5})
+    assert got == pytest.approx({"a": 0.09, "b": 0.04, "c": 0.09, "d": 0.5}, rel=1e-12)
+    assert holm_adjusted({"a": 0.4, "b": 0.3}) == pytest.approx({"a": 0.6, "b": 0.6})
+    assert holm_adjusted({"a": 0.9, "b": 0.8}) == {"a": 1.0, "b": 1.0}
 
 
 # --- the seed's printed numbers ---------------------------------------------------------------------------------------

@@ -80,6 +80,8 @@ def test_overrides_come_last_and_parse_as_toml(toml_file):
     ({"patient": {"desired": {"x9": 1.0}}}, "patient.desired"),
     ({"patient": {"desired": {"d1": "abc"}}}, "patient.desired.d1"),
     ({"adaptation": {"bounds": {"hip_a": [0.7]}}}, "adaptation.bounds.hip_a"),
+    ({"adaptation": {"bounds": {"hip_d_deg": [5.0, -5.0]}}}, "adaptation.bounds.hip_d_deg"),
+    ({"adaptation": {"bounds": {"knee_c": [1.3, 1.3]}}}, "adaptation.bounds.knee_c"),
     ({"noise": 3}, "noise"),
 ])
 def test_bad_fields_name_the_dotted_field(data, field):
@@ -87,6 +89,7 @@ def test_bad_fields_name_the_dotted_field(data, field):
     with pytest.raises(ConfigError) as info:
         scenario.lokomat_config(data)
     assert info.value.field.startswith(field)
+    assert ".bounds.bounds." not in info.value.field
 
 
 @pytest.mark.parametrize("config", [

@@ -30,10 +30,10 @@ class ParameterBounds:
                 name = f"{joint}_{kind}"
                 lo, hi = getattr(self, name)
                 if not (lo_lim <= lo <= hi <= hi_lim):
-                    raise ConfigError(f"bounds.{name}", (lo, hi),
+                    raise ConfigError(name, (lo, hi),
                                       f"low <= high within [{lo_lim:g}, {hi_lim:g}]")
         if max(self.hip_c[0], self.knee_c[0]) > min(self.hip_c[1], self.knee_c[1]):
-            raise ConfigError("bounds.knee_c", self.knee_c,
+            raise ConfigError("knee_c", self.knee_c,
                               f"a range that overlaps hip_c {self.hip_c} (hip and knee share one period)")
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:

@@ -124,11 +124,11 @@ def parse_patient(text: str, option: str = "--patient") -> TrajectoryParams:
     values: dict[str, float] = {}
     for item in str(text).split(","):
         item = item.strip()
-        if not item:
-            continue
         parts = item.split("=")
+        # an empty item (",," or a trailing comma) is as malformed as a pair without "=": a value the user
+        # meant to type may be missing
         if len(parts) != 2 or not parts[0].strip():
-            raise ConfigError(option, item, f"comma-separated key=value pairs, keys {keys} (d in deg)")
+            raise ConfigError(option, item or text, f"comma-separated key=value pairs, keys {keys} (d in deg)")
         key, raw = parts[0].strip(), parts[1].strip()
         if key not in PARAM_NAMES:
             raise ConfigError(f"{option} key", key, f"one of {keys}")
@@ -142,8 +142,6 @@ def parse_patient(text: str, option: str = "--patient") -> TrajectoryParams:
         if not math.isfinite(value):
             raise ConfigError(f"{option} {key}", raw, "a finite number", unit)
         values[key] = value
-    if not values:
-        raise ConfigError(option, text, f"at least one key=value pair, keys {keys} (d in deg)")
     try:
         return TrajectoryParams.from_degrees(**values)
     except ConfigError as e:

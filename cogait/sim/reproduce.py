@@ -94,6 +94,18 @@ def wilcoxon_by_column(inverse: list[dict], direct: list[dict]) -> dict:
     return out
 
 
+def holm_adjusted(p_values: dict) -> dict:
+    """Holm's step-down adjustment of a family of p-values (same keys): the k-th smallest is multiplied by
+    (m - k + 1), kept monotone and capped at 1, so that any adjusted p < alpha holds family-wise."""
+    order = sorted(p_values, key=p_values.get)
+    m = len(order)
+    out, running = {}, 0.0
+    for k, key in enumerate(order):
+        running = max(running, min(1.0, (m - k) * p_values[key]))
+        out[key] = running
+    return out
+
+
 @dataclass
 class Table1Report:
     """Per configuration and algorithm, the metrics of every trial; the Fig. 5 example's results."""
@@ -103,12 +115,16 @@ class Table1Report:
     seed: int = 0
 
     def block(self, configuration: str) -> dict:
-        """{algorithm: summary, "wilcoxon_p": min over columns, "wilcoxon_p_by_column": {...}}."""
+        """{algorithm: summary, "wilcoxon_p": min over columns (as the seed reports it),
+        "wilcoxon_p_holm": the same corrected for the four tests, and both by column}."""
         rows = self.rows[configuration]
         out = {alg: summarise(rows[alg]) for alg in ALGORITHMS if rows.get(alg)}
         by_col = wilcoxon_by_column(rows["inverse"], rows["direct"])
+        holm = holm_adjusted(by_col)
         out["wilcoxon_p"] = min(by_col.values())
         out["wilcoxon_p_by_column"] = by_col
+        out["wilcoxon_p_holm"] = min(holm.values())
+        out["wilcoxon_p_holm_by_column"] = holm
         return out
 
     def to_dict(self) -> dict:
@@ -125,7 +141,9 @@ class Table1Report:
                            "onset_stride": example.patient.onset_stride,
                            "trials": dict(TRIALS_PER_ALGORITHM), "desired_trajectories_deg": DESIRED_TRAJECTORIES,
                            "seed": self.seed,
-                           "wilcoxon_p": "smallest p over the four columns (inverse vs direct, paired)"}
+                           "wilcoxon_p": "smallest p over the four columns (inverse vs direct, paired), "
+                                         "uncorrected as the seed's p > 0.14; wilcoxon_p_holm corrects it "
+                                         "for the four tests (Holm)"}
         return top
 
     def format_table(self) -> str:
@@ -146,8 +164,10 @@ class Table1Report:
             cells = [f"{100 * m:+6.1f}±{100 * s:4.1f}%" for m, s in SEED_TABLE1[alg].values()]
             lines.append(" | ".join(f"{x:>14s}" for x in [alg, "seed (paper)", *cells]))
         lines.append("")
-        lines.append("Wilcoxon signed-rank, inverse vs direct (smallest p of the 4 columns): "
-                     + ", ".join(f"{name} p = {block['wilcoxon_p']:.3f}" for name, block in blocks.items())
+        lines.append("Wilcoxon signed-rank, inverse vs direct (smallest p of the 4 columns; Holm-corrected "
+                     "for the 4 tests): "
+                     + ", ".join(f"{name} p = {block['wilcoxon_p']:.3f} ({block['wilcoxon_p_holm']:.3f})"
+                                 for name, block in blocks.items())
                      + f"; paper p > {SEED_WILCOXON_P_MIN}")
         return "\n".join(lines)
 
