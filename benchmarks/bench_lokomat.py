@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from mujoco_baseline import MujocoStrideRunner  # noqa: E402
+from mujoco_baseline import MujocoStrideRunner, bare_stepping_s  # noqa: E402
 
 from cogait.devices.lokomat import LokomatConfig, simulate  # noqa: E402
 from cogait.gait.parameterisation import TrajectoryParams  # noqa: E402
@@ -47,6 +47,13 @@ def main(repeats: int = 7, baseline_strides: int = 100) -> int:
               f"{m['adaptation_ms_per_stride']:16.3f} {rtf / base_rtf:14.1f}")
     print(f"{'MuJoCo Python loop impedance':28s} {1e3 * base_wall:9.0f} {'':>9s} {base_rtf:12.0f} "
           f"{base.metrics['adaptation_ms_per_stride']:16.3f} {1.0:14.1f}")
+    # the floor under any MuJoCo Python loop: the same steps with no controller, drive or patient at all
+    floor_s = bare_stepping_s(base.metrics["simulated_s"], base_config.sample_time_s)
+    floor_rtf = base.metrics["simulated_s"] / floor_s
+    print(f"{'MuJoCo mj_step alone':28s} {1e3 * floor_s:9.0f} {'':>9s} {floor_rtf:12.0f} {'':>16s} "
+          f"{floor_rtf / base_rtf:14.1f}")
+    print("cogait vs MuJoCo's bare stepping from Python (no controller: a floor, not the baseline): "
+          + ", ".join(f"{algorithm} {m['simulated_s'] / wall / floor_rtf:.0f}x" for algorithm, m, wall, _ in rows))
     agree = abs(base.metrics["hip_error_change"] - rows[0][1]["hip_error_change"])
     print(f"baseline vs cogait hip error change: {base.metrics['hip_error_change']:+.3f} vs "
           f"{rows[0][1]['hip_error_change']:+.3f} (|diff| {agree:.3f})")

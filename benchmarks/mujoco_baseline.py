@@ -13,10 +13,12 @@ default).
 from __future__ import annotations
 
 import math
+import time
 
 import mujoco
 import numpy as np
 
+from cogait.body.anthropometry import Person, leg_segments
 from cogait.control.impedance import impedance_current
 from cogait.control.pd import pd_current
 from cogait.devices.lokomat import kernel as K
@@ -56,6 +58,20 @@ def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
   <worldbody>{''.join(bodies)}
   </worldbody>
 </mujoco>"""
+
+
+def bare_stepping_s(simulated_s: float, dt: float) -> float:
+    """Seconds for a Python loop that only hands MuJoCo the joint torques and steps the two legs, for
+    ``simulated_s`` of simulated time at ``dt``: what every MuJoCo Python loop pays before its controller."""
+    legs = np.stack([leg_segments(Person()).pack()] * 2)
+    model = mujoco.MjModel.from_xml_string(two_legs_mjcf(legs, dt))
+    data = mujoco.MjData(model)
+    tau = np.zeros(model.nv)
+    start = time.perf_counter()
+    for _ in range(int(round(simulated_s / dt))):
+        data.qfrc_applied[:] = tau
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - start
 
 
 def _lerp(table, u):
