@@ -259,13 +259,17 @@ def test_predicted_decrease_is_that_of_the_linearised_residual():
 
 def test_couple_is_weighted_sum_and_clipped():
     """couple() sets c1 = c2 = w1 c1 + w2 c2 and clips to the bounds (section II-C)."""
-    settings = AdaptationSettings(period_weights=(0.3, 0.7))
+    # a range of motion wide enough to stay out of the way
+    settings = AdaptationSettings(period_weights=(0.3, 0.7), bounds=ParameterBounds(hip_range_deg=(-60.0, 150.0),
+                                                                                  knee_range_deg=(-60.0, 150.0)))
     p = np.array([1.0, 0.9, 0.01, 1.0, 1.1, 0.02])
-    out = couple(p, settings)
+    wide = np.array([-1.0, 1.0, -1.0, 1.0])
+    out = couple(p, settings, wide * 0.01)
     assert out[1] == out[4] == pytest.approx(0.3 * 0.9 + 0.7 * 1.1)
     lower, upper = settings.bounds.arrays()
     far = np.array([2.0, 1.9, 0.5, 0.2, 1.9, -0.5])
-    np.testing.assert_array_equal(couple(far, settings), np.clip(np.r_[2.0, 1.9, 0.5, 0.2, 1.9, -0.5], lower, upper))
+    np.testing.assert_array_equal(couple(far, settings, wide * 0.01),
+                                  np.clip(np.r_[2.0, 1.9, 0.5, 0.2, 1.9, -0.5], lower, upper))
 
 
 # --- settings validation --------------------------------------------------------------------------------------------
@@ -289,10 +293,12 @@ def test_settings_reject_fractional_iterations():
         AdaptationSettings(iterations=2.5)
 
 
-@pytest.mark.parametrize("kwargs", [{"hip_a": (1.2, 0.8)}, {"knee_c": (0.4, 1.0)}, {"hip_d_deg": (-40.0, 0.0)}])
+@pytest.mark.parametrize("kwargs", [{"hip_a": (1.2, 0.8)}, {"knee_c": (0.4, 1.0)}, {"hip_d_deg": (-40.0, 0.0)},
+                                    {"knee_range_deg": (30.0, 20.0)}, {"hip_range_deg": (-100.0, 40.0)},
+                                    {"knee_range_deg": (-10.0, 200.0)}])
 def test_bounds_reject_inverted_or_unphysical(kwargs):
-    """ParameterBounds rejects low > high and ranges beyond the physical limits with ConfigError."""
-    with pytest.raises(ConfigError, match="bounds"):
+    """ParameterBounds rejects low > high and ranges beyond the physical limits with ConfigError naming the field."""
+    with pytest.raises(ConfigError, match=next(iter(kwargs))):
         ParameterBounds(**kwargs)
 
 
@@ -312,7 +318,7 @@ def test_coupled_period_stays_inside_both_joints_bounds():
 
     settings = AdaptationSettings(bounds=ParameterBounds(hip_c=(0.8, 1.5), knee_c=(0.8, 1.25)))
     p = np.array([1.0, 1.4, 0.0, 1.0, 1.4, 0.0])
-    out = couple(p, settings)
+    out = couple(p, settings, np.array([-0.1, 0.4, 0.0, 1.2]))
     assert out[1] == out[4] == 1.25
     with pytest.raises(ConfigError, match="knee_c"):
         ParameterBounds(hip_c=(0.8, 0.9), knee_c=(1.0, 1.2))
@@ -334,3 +340,42 @@ def test_normal_equations_and_cholesky_solve_match_numpy():
     assert solve_spd(lhs.copy(), g, x)
     np.testing.assert_allclose(x, np.linalg.solve(lhs, g), rtol=1e-9)
     assert not solve_spd(-lhs.copy(), g, x)  # not positive definite: reported, not solved
+
+
+# --- range of motion ------------------------------------------------------------------------------------------------
+
+def test_range_of_motion_moves_offset_the_least():
+    """couple() moves d just enough that a min(phi_gen) + d and a max(phi_gen) + d lie inside the range of motion."""
+    settings = AdaptationSettings(bounds=ParameterBounds(knee_range_deg=(-10.0, 90.0)))
+    extremes = np.radians([-6.0, 23.0, -3.0, 67.0])
+    p = np.array([1.0, 1.0, 0.0, 1.3, 1.0, np.radians(-15.0)])  # inside the boxes, knee down to -18.9 deg
+    out = couple(p, settings, extremes)
+    assert np.degrees(out[3] * extremes[2] + out[5]) == pytest.approx(-10.0, abs=1e-12)
+    assert out[3] == 1.3 and out[0] == 1.0 and out[2] == 0.0
+    inside = np.array([1.0, 1.0, np.radians(3.0), 1.0, 1.0, np.radians(-5.0)])
+    np.testing.assert_array_equal(couple(inside, settings, extremes), inside)
+
+
+def test_range_of_motion_caps_an_amplitude_that_cannot_fit():
+    """An amplitude whose swing exceeds the range of motion is cut to fill it exactly, d then centred on it."""
+    settings = AdaptationSettings(bounds=ParameterBounds(hip_range_deg=(-10.0, 20.0), hip_a=(0.3, 1.3)))
+    extremes = np.radians([-6.0, 23.0, -3.0, 67.0])
+    out = couple(np.array([1.2, 1.0, 0.0, 1.0, 1.0, 0.0]), settings, extremes)
+    assert out[0] == pytest.approx(30.0 / 29.0, rel=1e-12)
+    low, high = np.degrees(out[0] * extremes[:2] + out[2])
+    assert (low, high) == (pytest.approx(-10.0, abs=1e-9), pytest.approx(20.0, abs=1e-9))
+
+
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_law_never_asks_for_a_knee_beyond_its_range(algorithm):
+    """A patient pushing toward a hyperextended knee (d2 = -25 deg) gets a reference that stays above -10 deg."""
+    from cogait.adaptation.base import angle_extremes
+
+    desired = TrajectoryParams.from_degrees(a2=1.2, d2=-25.0)
+    law = _laws()[algorithm]
+    extremes = angle_extremes(law._table)
+    p = NOMINAL.pack()
+    for _ in range(15):
+        p, _ = law.adapt(_spring_stride(desired, TrajectoryParams.from_array(p)))
+        assert np.degrees(p[3] * extremes[2] + p[5]) >= -10.0 - 1e-9
+    assert p[5] < np.radians(-3.0)  # the law did move toward the wish, as far as the range allows

@@ -270,7 +270,8 @@ def _bounded_config(algorithm: str, bounds: ParameterBounds, desired: Trajectory
 
 
 BOUND_CASES = {
-    "wish_beyond_default_bound": (ParameterBounds(), {"d1": -25.0}, -15.0),
+    # a hip range of motion wide enough that the d1 box, not the range, is what holds
+    "wish_beyond_default_bound": (ParameterBounds(hip_range_deg=(-40.0, 45.0)), {"d1": -25.0}, -15.0),
     "tightened_hip_offset": (ParameterBounds(hip_d_deg=(-2.0, 2.0)), None, -2.0),
 }
 
@@ -294,6 +295,17 @@ def test_hip_wish_beyond_bound_leaves_knee_offset(algorithm, run_trial):
     bounds, wish, _ = BOUND_CASES["wish_beyond_default_bound"]
     result = run_trial(_bounded_config(algorithm, bounds, TrajectoryParams.from_degrees(**wish)))
     assert abs(result.metrics["final_params"]["d2"]) < 5.0
+
+
+@pytest.mark.parametrize("algorithm", ADAPTING)
+def test_reference_stays_inside_the_range_of_motion(algorithm, run_trial):
+    """A patient pushing toward a hyperextended knee and an overextended hip gets a reference that never leaves the
+    default range of motion (knee >= -10 deg, hip >= -20 deg) in any sample, while the laws still move toward it."""
+    desired = TrajectoryParams.from_degrees(a1=1.3, d1=-25.0, a2=1.3, d2=-25.0)
+    result = run_trial(_bounded_config(algorithm, ParameterBounds(), desired))
+    ref_deg = np.degrees(result.reference_rad)
+    assert ref_deg[:, 0::2].min() >= -20.0 - 1e-6 and ref_deg[:, 1::2].min() >= -10.0 - 1e-6  # hips, knees
+    assert result.metrics["final_params"]["d2"] < -2.0
 
 
 def test_config_rejects_bad_values():

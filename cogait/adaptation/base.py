@@ -27,7 +27,7 @@ ACCELERATION_MODELS = ("open_loop", "closed_loop")
 
 # packed settings, as the laws' stride kernels take them (AdaptationSettings.pack)
 (EXTENT_W, OFFSET_EXTENT_W, OPTIMISER, ITERATIONS, STEP_SCALE, STEP_DECAY, DAMPING0, DYNAMIC, COUPLED, WEIGHT1,
- WEIGHT2, C_LOW, C_HIGH) = range(13)
+ WEIGHT2, C_LOW, C_HIGH, HIP_LOW, HIP_HIGH, KNEE_LOW, KNEE_HIGH) = range(17)
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class AdaptationSettings:
         offset_w = self.extent_w if self.offset_extent_w is None else self.offset_extent_w
         packed = np.array([self.extent_w, offset_w, float(OPTIMISERS.index(self.optimiser)), float(self.iterations),
                            self.step_scale, self.step_decay, self.damping0, *self.model_options, w1, w2, c_low,
-                           c_high])
+                           c_high, *self.bounds.range_of_motion_rad()])
         packed.setflags(write=False)
         return packed
 
@@ -134,17 +134,41 @@ def fit(algorithm, params, times, target, base, scale, settings, lower, upper, t
                                target, base, scale, table, period, model, options)
 
 
-def couple(p: np.ndarray, settings: AdaptationSettings) -> np.ndarray:
-    """Replace c1, c2 by their weighted sum (section II-C), kept inside both joints' c bounds."""
-    return couple_packed(np.asarray(p, dtype=np.float64), settings.pack(), *settings.bounds.arrays())
+def couple(p: np.ndarray, settings: AdaptationSettings, extremes: np.ndarray) -> np.ndarray:
+    """Replace c1, c2 by their weighted sum (section II-C), kept inside both joints' c bounds, and hold the
+    reference inside the range of motion; ``extremes`` is the nominal gait's :func:`angle_extremes`."""
+    return couple_packed(np.asarray(p, dtype=np.float64), settings.pack(), *settings.bounds.arrays(), extremes)
+
+
+def angle_extremes(table: np.ndarray) -> np.ndarray:
+    """(min, max) of phi_gen for hip, then knee [rad], from a phase table (read-only (4,))."""
+    f_hip, f_knee = table[:, 0], table[:, 3]
+    out = np.array([f_hip.min(), f_hip.max(), f_knee.min(), f_knee.max()])
+    out.setflags(write=False)
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
-def couple_packed(p, settings, lower, upper):
-    """:func:`couple` for packed settings and bounds."""
+def couple_packed(p, settings, lower, upper, extremes):
+    """:func:`couple` for packed settings and bounds.
+
+    With a > 0 the reference a phi_gen(t / c) + d of eq. (5) reaches a min(phi_gen) + d and
+    a max(phi_gen) + d whatever c is, and so does the blend between two strides' sets (a and d move
+    together, so each blended angle lies between the two sets' angles). A set whose amplitude would
+    not fit the range of motion gets the largest that does; then d is moved the least that brings
+    both extremes inside.
+    """
     out = np.minimum(np.maximum(p, lower), upper)
     c = settings[WEIGHT1] * p[1] + settings[WEIGHT2] * p[4]
     out[1] = out[4] = min(max(c, settings[C_LOW]), settings[C_HIGH])
+    for j in range(2):
+        low = settings[HIP_LOW + 2 * j]
+        high = settings[HIP_HIGH + 2 * j]
+        f_min = extremes[2 * j]
+        f_max = extremes[2 * j + 1]
+        a = min(out[3 * j], (high - low) / (f_max - f_min))
+        out[3 * j] = a
+        out[3 * j + 2] = min(max(out[3 * j + 2], low - a * f_min), high - a * f_max)
     return out
 
 

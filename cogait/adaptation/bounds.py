@@ -1,4 +1,5 @@
-"""The therapist's range: hard per-parameter bounds that adapted trajectory parameters never leave."""
+"""The therapist's range: hard per-parameter bounds that adapted trajectory parameters never leave, and
+the range of motion that the reference's joint angles never leave."""
 
 from __future__ import annotations
 
@@ -11,10 +12,20 @@ from cogait.errors import ConfigError
 from cogait.gait.parameterisation import A_LIMITS, C_LIMITS, D_LIMITS_DEG
 from cogait.units import RAD_PER_DEG
 
+ANGLE_LIMITS_DEG = (-60.0, 150.0)  # what any joint-angle range may span [deg]
+
 
 @dataclass(frozen=True)
 class ParameterBounds:
-    """Allowed ranges of a (dimensionless), c (dimensionless) and d [deg] for hip and knee."""
+    """Allowed ranges of a (dimensionless), c (dimensionless) and d [deg] for hip and knee, and the range of
+    motion [deg] of each joint's reference angle.
+
+    The parameter boxes alone would let a, d combine into a knee reference of -19 deg (hyperextension)
+    or a hip one of -23 deg; the ranges of motion hold the reference's extremes a min(phi_gen) + d and
+    a max(phi_gen) + d inside them (:func:`cogait.adaptation.base.couple_packed`), and where the two
+    disagree the range of motion wins. The defaults admit every desired gait of the seed's protocol
+    (hip -11.7 .. 26.9 deg, knee -7.6 .. 79.7 deg).
+    """
 
     hip_a: tuple[float, float] = (0.7, 1.3)
     hip_c: tuple[float, float] = (0.8, 1.25)
@@ -22,6 +33,8 @@ class ParameterBounds:
     knee_a: tuple[float, float] = (0.7, 1.3)
     knee_c: tuple[float, float] = (0.8, 1.25)
     knee_d_deg: tuple[float, float] = (-15.0, 15.0)
+    hip_range_deg: tuple[float, float] = (-20.0, 45.0)
+    knee_range_deg: tuple[float, float] = (-10.0, 90.0)
 
     def __post_init__(self):
         limits = {"a": A_LIMITS, "c": C_LIMITS, "d_deg": D_LIMITS_DEG}
@@ -32,6 +45,11 @@ class ParameterBounds:
                 if not (lo_lim <= lo <= hi <= hi_lim):
                     raise ConfigError(name, (lo, hi),
                                       f"low <= high within [{lo_lim:g}, {hi_lim:g}]")
+        for name in ("hip_range_deg", "knee_range_deg"):
+            lo, hi = getattr(self, name)
+            if not (ANGLE_LIMITS_DEG[0] <= lo < hi <= ANGLE_LIMITS_DEG[1]):
+                raise ConfigError(name, (lo, hi), f"low < high within [{ANGLE_LIMITS_DEG[0]:g}, "
+                                                  f"{ANGLE_LIMITS_DEG[1]:g}]", "deg")
         if max(self.hip_c[0], self.knee_c[0]) > min(self.hip_c[1], self.knee_c[1]):
             raise ConfigError("knee_c", self.knee_c,
                               f"a range that overlaps hip_c {self.hip_c} (hip and knee share one period)")
@@ -39,6 +57,10 @@ class ParameterBounds:
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) as read-only (6,) arrays in PARAM_NAMES order, d in radians."""
         return self._arrays
+
+    def range_of_motion_rad(self) -> tuple[float, float, float, float]:
+        """(hip low, hip high, knee low, knee high) of the reference angles [rad]."""
+        return tuple(x * RAD_PER_DEG for x in (*self.hip_range_deg, *self.knee_range_deg))
 
     def shared_period_range(self) -> tuple[float, float]:
         """The c both joints may take: the intersection of hip_c and knee_c."""

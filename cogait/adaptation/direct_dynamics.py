@@ -32,6 +32,7 @@ from cogait.adaptation.base import (
     OFFSET_EXTENT_W,
     AdaptationSettings,
     StrideData,
+    angle_extremes,
     couple_packed,
     fit,
     z_factor,
@@ -82,7 +83,8 @@ _ALGORITHM = np.int64(DIRECT)
 
 
 @numba.njit(cache=True, nogil=True)
-def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, table, period, model, closed_loop,
+def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, extremes, table, period, model,
+                         closed_loop,
                          loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re, back_im):
     """Eqs. (11)-(14) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2, Z3, Z4)).
 
@@ -120,7 +122,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
     z_acc = z_factor(delta_qdd, qdd_change)
     achieved = torque_target - r[2 * m:].reshape((m, 2)) * scale[1]
     z_tau = z_factor(torque_target, achieved)
-    return couple_packed(p, settings, lower, upper), np.array([z_tau[0], z_tau[1], z_acc[0], z_acc[1]])
+    return couple_packed(p, settings, lower, upper, extremes), np.array([z_tau[0], z_tau[1], z_acc[0], z_acc[1]])
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,10 @@ class DirectDynamicsLaw:
     def _table(self) -> np.ndarray:
         return phase_table_of(self.gait)
 
+    @cached_property
+    def _extremes(self) -> np.ndarray:
+        return angle_extremes(self._table)
+
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1..Z4)."""
         closed, stiffness, damping, extra = self._loop
@@ -165,6 +171,7 @@ class DirectDynamicsLaw:
         matrices = dft_matrices(m, min(HARMONICS, m // 2)) if closed else (_NO_MATRIX,) * 4
         lower, upper = self.settings.bounds.arrays()
         p, z = direct_dynamics_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s,
-                                    self.settings.pack(), lower, upper, self._table, self.gait.stride_period_s,
+                                    self.settings.pack(), lower, upper, self._extremes, self._table,
+                                    self.gait.stride_period_s,
                                     self.model, closed, stiffness, damping, extra, *matrices)
         return p, {"z1": float(z[0]), "z2": float(z[1]), "z3": float(z[2]), "z4": float(z[3])}

@@ -18,7 +18,15 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from cogait.adaptation.base import EXTENT_W, AdaptationSettings, StrideData, couple_packed, fit, z_factor
+from cogait.adaptation.base import (
+    EXTENT_W,
+    AdaptationSettings,
+    StrideData,
+    angle_extremes,
+    couple_packed,
+    fit,
+    z_factor,
+)
 from cogait.adaptation.direct_dynamics import reference_accelerations_kernel
 from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
 from cogait.adaptation.residuals import IMPEDANCE
@@ -37,7 +45,8 @@ _ALGORITHM = np.int64(IMPEDANCE)
 
 
 @numba.njit(cache=True, nogil=True)
-def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, table, period, model,
+def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, extremes, table,
+                   period, model,
                    fwd_re, fwd_im, back_re, back_im):
     """Eqs. (18)-(20) for one stride, packed ``settings`` and the stride's Fourier matrices
     (:func:`cogait.adaptation.periodic.dft_matrices`, all harmonics): (new coupled parameters (6,), (Z1, Z2))."""
@@ -50,7 +59,7 @@ def impedance_step(times, tau_hat, params, duration, stiffness, damping, setting
     p, r = fit(_ALGORITHM, params, times, q_old + change, q_old, np.ones(2), settings, lower, upper, table, period,
                model)  # eq. (20)
     # the reference's move q(p) - q_old from the fit's residual q(p) - (q_old + change)
-    return couple_packed(p, settings, lower, upper), z_factor(change, r.reshape((m, 2)) + change)
+    return couple_packed(p, settings, lower, upper, extremes), z_factor(change, r.reshape((m, 2)) + change)
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,10 @@ class ImpedanceLaw:
         return phase_table_of(self.gait)
 
     @cached_property
+    def _extremes(self) -> np.ndarray:
+        return angle_extremes(self._table)
+
+    @cached_property
     def _impedance(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self.stiffness, dtype=np.float64), np.asarray(self.damping, dtype=np.float64)
 
@@ -76,6 +89,7 @@ class ImpedanceLaw:
         m = data.times_s.shape[0]
         lower, upper = self.settings.bounds.arrays()
         p, z = impedance_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s, *self._impedance,
-                              self.settings.pack(), lower, upper, self._table, self.gait.stride_period_s, self.model,
+                              self.settings.pack(), lower, upper, self._extremes, self._table,
+                              self.gait.stride_period_s, self.model,
                               *dft_matrices(m, m // 2))
         return p, {"z1": float(z[0]), "z2": float(z[1])}

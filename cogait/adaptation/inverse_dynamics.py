@@ -22,6 +22,7 @@ from cogait.adaptation.base import (
     EXTENT_W,
     AdaptationSettings,
     StrideData,
+    angle_extremes,
     couple_packed,
     fit,
     z_factor,
@@ -36,7 +37,7 @@ _ALGORITHM = np.int64(INVERSE)
 
 
 @numba.njit(cache=True, nogil=True)
-def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table, period, model):
+def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, extremes, table, period, model):
     """Eqs. (6)-(10) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2))."""
     dynamic = settings[DYNAMIC]
     base = model_torque(times, params, table, period, model, dynamic)
@@ -45,7 +46,7 @@ def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, table,
     # the torque change the fit's own model attributes to the new parameters: the target less the residual
     # there (rows 2k + j), which saves evaluating the model once more
     achieved = target - r.reshape((times.shape[0], 2))
-    return couple_packed(p, settings, lower, upper), z_factor(target, achieved)
+    return couple_packed(p, settings, lower, upper, extremes), z_factor(target, achieved)
 
 
 @dataclass(frozen=True)
@@ -60,9 +61,13 @@ class InverseDynamicsLaw:
     def _table(self) -> np.ndarray:
         return phase_table_of(self.gait)
 
+    @cached_property
+    def _extremes(self) -> np.ndarray:
+        return angle_extremes(self._table)
+
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1, Z2)."""
         lower, upper = self.settings.bounds.arrays()
         p, z = inverse_dynamics_step(data.times_s, data.tau_hat, data.params, self.settings.pack(), lower, upper,
-                                     self._table, self.gait.stride_period_s, self.model)
+                                     self._extremes, self._table, self.gait.stride_period_s, self.model)
         return p, {"z1": float(z[0]), "z2": float(z[1])}

@@ -62,7 +62,10 @@ def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
                         + ", ".join(sorted({default_adaptation(a).optimiser for a in ALGORITHMS[1:]})) + ")")
     p.add_argument("--extent", type=finite_float("--extent", nonnegative=True), default=None, metavar="W",
                    help="extent of adaptation w (for direct, of a and c; default per algorithm: "
-                        + ", ".join(f"{a} {default_adaptation(a).extent_w:g}" for a in ALGORITHMS[1:]) + ")")
+                        + ", ".join(f"{a} {default_adaptation(a).extent_w:g}" for a in ALGORITHMS[1:])
+                        + "; with --estimator double_moving_average: "
+                        + ", ".join(f"{a} {default_adaptation(a, 'double_moving_average').extent_w:g}"
+                                    for a in ALGORITHMS[1:]) + ")")
     p.add_argument("--stride-period", type=finite_float("--stride-period", "s", positive=True), default=None,
                    metavar="SECONDS", help="nominal stride period in s (default: 2.0)")
 

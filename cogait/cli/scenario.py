@@ -35,7 +35,7 @@ import types
 import typing
 from pathlib import Path
 
-from cogait.devices.lokomat.config import LokomatConfig, default_adaptation
+from cogait.devices.lokomat.config import LokomatConfig
 from cogait.errors import ConfigError
 from cogait.gait.parameterisation import TrajectoryParams
 
@@ -93,7 +93,7 @@ def lokomat_config(data: dict) -> LokomatConfig:
     if adaptation is not None:
         if not isinstance(adaptation, dict):
             raise ConfigError("adaptation", adaptation, "a table")
-        base = config.adaptation or default_adaptation(config.algorithm)
+        base = config.adaptation_settings()
         settings = build(type(base), adaptation, "adaptation.", base)
         config = dataclasses.replace(config, adaptation=settings)
     return config

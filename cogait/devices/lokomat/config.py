@@ -122,22 +122,28 @@ class LokomatConfig:
 
     def adaptation_settings(self) -> AdaptationSettings:
         """The adaptation settings in force (the per-algorithm default when none were given)."""
-        return self.adaptation if self.adaptation is not None else default_adaptation(self.algorithm)
+        return self.adaptation if self.adaptation is not None else default_adaptation(self.algorithm, self.estimator)
 
 
-def default_adaptation(algorithm: str) -> AdaptationSettings:
+def default_adaptation(algorithm: str, estimator: str = "compensated_baseline") -> AdaptationSettings:
     """cogait's defaults: Levenberg-Marquardt, and per law the models and extent w that converge.
 
-    inverse: per-joint quasi-static torque model, w = 0.15; direct: closed-loop acceleration model,
-    w = 3 for a and c, per-joint quasi-static offsets with w = 0.15; impedance: w = 0.6. (Each w
-    keeps the stride-to-stride loop gain w K_patient / K_model well inside (0, 2) for patient
-    stiffnesses up to about twice the default.)
+    inverse: per-joint quasi-static torque model, w = 0.075; direct: closed-loop acceleration model,
+    w = 3 for a and c, per-joint quasi-static offsets with w = 0.075; impedance: w = 0.6. Each w keeps
+    the stride-to-stride loop gain w K_patient / K_model inside (0, 2) for patients up to three times
+    the default stiffness (tests/test_robustness.py).
+
+    With the seed's double moving average the inverse and direct laws get w = 0.04 (direct: 0.75 for
+    a and c): that estimator reads a *change* of the measured torque over its window, so the loop runs
+    through a delay of several strides and needs less gain (with the other w a2 and d2 swing between
+    their bounds).
     """
+    delayed = estimator == "double_moving_average"
     if algorithm == "inverse":
-        return AdaptationSettings(extent_w=0.15, torque_model="quasi_static_per_joint")
+        return AdaptationSettings(extent_w=0.04 if delayed else 0.075, torque_model="quasi_static_per_joint")
     if algorithm == "direct":
-        return AdaptationSettings(extent_w=3.0, offset_extent_w=0.15, torque_model="quasi_static_per_joint",
-                                  acceleration_model="closed_loop")
+        return AdaptationSettings(extent_w=0.75 if delayed else 3.0, offset_extent_w=0.04 if delayed else 0.075,
+                                  torque_model="quasi_static_per_joint", acceleration_model="closed_loop")
     return AdaptationSettings(extent_w=0.6)
 
 

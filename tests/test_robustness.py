@@ -1,0 +1,49 @@
+"""The default adaptation beyond the patient it was tuned on: weaker and stiffer patients, the seed's estimator.
+
+Every trial is one of Table I's (the seed's 10/10/7 desired gaits, cogait's configuration) with the
+patient's spring stiffness scaled or the estimator swapped; the claims are the issue's goals, or for the
+seed's estimator that nothing runs away.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cogait.sim.reproduce import COLUMNS, DESIRED_TRAJECTORIES, TRIALS_PER_ALGORITHM, trial_config
+
+GOALS = {"hip_error_change": -0.8, "knee_error_change": -0.6, "hip_torque_change": -0.7, "knee_torque_change": -0.7}
+
+
+def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator: str | None = None) -> np.ndarray:
+    """(trials, 4) of the four columns for the algorithm's Table I trials with the patient's stiffness scaled."""
+    rows = []
+    for i in range(TRIALS_PER_ALGORITHM[algorithm]):
+        config = trial_config(algorithm, DESIRED_TRAJECTORIES[i], "cogait", i)
+        p = config.patient
+        patient = dataclasses.replace(p, hip_stiffness_nm_per_rad=p.hip_stiffness_nm_per_rad * stiffness_scale,
+                                      knee_stiffness_nm_per_rad=p.knee_stiffness_nm_per_rad * stiffness_scale)
+        config = dataclasses.replace(config, patient=patient, estimator=estimator or config.estimator)
+        rows.append([run_trial(config).metrics[c] for c in COLUMNS])
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("stiffness_scale", [0.5, 3.0])
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_defaults_meet_the_goals_for_weaker_and_stiffer_patients(algorithm, stiffness_scale, run_trial):
+    """With half or three times the default patient stiffness each law's Table I means still meet the issue's goals."""
+    means = _table1_trials(run_trial, algorithm, stiffness_scale).mean(axis=0)
+    for col, mean in zip(COLUMNS, means, strict=True):
+        assert mean <= GOALS[col], (col, mean)
+
+
+@pytest.mark.parametrize("stiffness_scale", [1.0, 2.0])
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_seed_estimator_with_its_default_w_never_runs_away(algorithm, stiffness_scale, run_trial):
+    """With the double moving average (and the smaller w it gets) every column falls in every Table I trial, up to
+    twice the default stiffness, and the interaction torque falls by at least 15 % on average."""
+    rows = _table1_trials(run_trial, algorithm, stiffness_scale, "double_moving_average")
+    assert np.all(rows < 0.0), rows.max(axis=0)
+    assert rows[:, 2:].mean() <= -0.15, rows.mean(axis=0)
