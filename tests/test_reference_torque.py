@@ -11,6 +11,7 @@ from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import two_link as tl
 from cogait.models.reference_torque import (
+    contact_torque,
     held_reference,
     joint_torque_profile,
     model_torque,
@@ -182,3 +183,23 @@ def test_joint_torque_profile_holds_the_other_joint(model, dynamic, p):
     np.testing.assert_allclose(jac[:, 0, :3], hip_jac[:, 0, :3], rtol=1e-12, atol=1e-11)
     np.testing.assert_allclose(jac[:, 1, 3:], knee_jac[:, 1, 3:], rtol=1e-12, atol=1e-11)
     assert not jac[:, 0, 3:].any() and not jac[:, 1, :3].any()
+
+
+@models
+@params
+def test_contact_torque_is_virtual_work_of_the_ankle_force(model, p):
+    """contact_torque is F . d(ankle)/dq along the reference: central differences of the ankle position (numpy)."""
+    rng = np.random.default_rng(3)
+    force = rng.normal(0.0, 300.0, size=(TIMES.shape[0], 2))
+    got = contact_torque(TIMES, p, TABLE, PERIOD, model, force)
+    q, _, _ = _reference_states(p)
+    l1, l2 = model[tl.L1], model[tl.L2]
+
+    def ankle(q1, q2):
+        return np.stack([l1 * np.sin(q1) + l2 * np.sin(q1 - q2), -l1 * np.cos(q1) - l2 * np.cos(q1 - q2)], axis=-1)
+
+    h = 1e-6
+    for j, step in enumerate((np.array([h, 0.0]), np.array([0.0, h]))):
+        d_ankle = (ankle(*(q + step).T) - ankle(*(q - step).T)) / (2.0 * h)
+        want = np.sum(d_ankle * force, axis=1)
+        np.testing.assert_allclose(got[:, j], want, atol=1e-6 * np.abs(force).max() + TABLE_RTOL * 1e3)

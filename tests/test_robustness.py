@@ -12,12 +12,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+from cogait.patient.treadmill import TreadmillContact
 from cogait.sim.reproduce import COLUMNS, DESIRED_TRAJECTORIES, TRIALS_PER_ALGORITHM, trial_config
 
 GOALS = {"hip_error_change": -0.8, "knee_error_change": -0.6, "hip_torque_change": -0.7, "knee_torque_change": -0.7}
 
 
-def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator: str | None = None) -> np.ndarray:
+def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator: str | None = None,
+                   treadmill: TreadmillContact | None = None) -> np.ndarray:
     """(trials, 4) of the four columns for the algorithm's Table I trials with the patient's stiffness scaled."""
     rows = []
     for i in range(TRIALS_PER_ALGORITHM[algorithm]):
@@ -25,7 +27,8 @@ def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator:
         p = config.patient
         patient = dataclasses.replace(p, hip_stiffness_nm_per_rad=p.hip_stiffness_nm_per_rad * stiffness_scale,
                                       knee_stiffness_nm_per_rad=p.knee_stiffness_nm_per_rad * stiffness_scale)
-        config = dataclasses.replace(config, patient=patient, estimator=estimator or config.estimator)
+        config = dataclasses.replace(config, patient=patient, estimator=estimator or config.estimator,
+                                     treadmill=treadmill or config.treadmill)
         rows.append([run_trial(config).metrics[c] for c in COLUMNS])
     return np.array(rows)
 
@@ -47,3 +50,11 @@ def test_seed_estimator_with_its_default_w_never_runs_away(algorithm, stiffness_
     rows = _table1_trials(run_trial, algorithm, stiffness_scale, "double_moving_average")
     assert np.all(rows < 0.0), rows.max(axis=0)
     assert rows[:, 2:].mean() <= -0.15, rows.mean(axis=0)
+
+
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_defaults_meet_the_goals_with_the_treadmill_carrying_weight(algorithm, run_trial):
+    """With the stance-phase treadmill load on (20 % of body weight) each law's Table I means still meet the goals."""
+    means = _table1_trials(run_trial, algorithm, 1.0, treadmill=TreadmillContact(enabled=True)).mean(axis=0)
+    for col, mean in zip(COLUMNS, means, strict=True):
+        assert mean <= GOALS[col], (col, mean)

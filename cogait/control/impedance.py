@@ -6,9 +6,10 @@ reference drive torque and an inner PI loop makes the measured drive torque foll
 The seed writes (17) in drive forces; cogait writes it in joint torques (force times the linkage's
 known lever arm), which keeps the impedance in N m/rad whatever the linkage angle. ``tau_ff`` is an
 optional model-based feedforward (inverse dynamics of orthosis + passive patient, eq. 3 with the
-PAT+ORT model) so that with a passive patient the leg follows q_REF and the position deviation that
-remains is caused by the patient: q - q_REF ~ tau_PAT,ACT / [K + D s]. Without it the leg sags by
-G / K, as a pure impedance would.
+PAT+ORT model, less the torque J^T F of the treadmill load the model expects in stance) so that with
+a passive patient the leg follows q_REF and the position deviation that remains is caused by the
+patient: q - q_REF ~ tau_PAT,ACT / [K + D s]. Without it the leg sags by G / K, as a pure impedance
+would.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Stride-synchronous estimates of the active patient torque tau_PAT,ACT (Jezernik 2004, section II-D).
 
 Each stride the device hands over the measured drive-torque profile (phase bins x hip/knee, the mean
-of tau_BS in each bin) and the model torque of the current reference (eq. 3, PAT+ORT model). Every
+of tau_BS in each bin) and the model torque of the current reference (eq. 3, PAT+ORT model; with the
+treadmill on, less the J^T F of its expected load, which eq. 4's tau_BS carries too). Every
 estimator returns a profile of the same shape.
 
 Sign convention (SEED-NOTES): eq. (4) has tau_BS = ... - tau_PAT,ACT, so a patient pushing toward

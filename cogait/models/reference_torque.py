@@ -15,7 +15,12 @@ import numba
 import numpy as np
 
 from cogait.gait.parameterisation import reference_with_jacobian_table
-from cogait.models.two_link import inverse_dynamics_partials_trig, inverse_dynamics_trig, mass_matrix_entries_trig
+from cogait.models.two_link import (
+    ankle_jacobian,
+    inverse_dynamics_partials_trig,
+    inverse_dynamics_trig,
+    mass_matrix_entries_trig,
+)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -180,3 +185,17 @@ def _joint_columns(d_dq, d_dqd, d_dqdd, r, dynamic):
     return (d_dq * r[3] + d_dqd * dynamic * r[5] + d_dqdd * dynamic * r[7],
             d_dq * r[4] + d_dqd * dynamic * r[6] + d_dqdd * dynamic * r[8],
             d_dq)
+
+
+@numba.njit(cache=True, nogil=True)
+def contact_torque(times, p, table, period, model, force):
+    """J(q_r)^T F (m, 2) [N m]: the joint torque of an ankle force ``force`` (m, 2) [N] (x forward, z up) along
+    the reference, through the model's segment lengths."""
+    tau = np.empty((times.shape[0], 2))
+    for k in range(times.shape[0]):
+        q1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)[0]
+        q2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)[0]
+        jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, model)
+        tau[k, 0] = jx1 * force[k, 0] + jz1 * force[k, 1]
+        tau[k, 1] = jx2 * force[k, 0] + jz2 * force[k, 1]
+    return tau

@@ -5,6 +5,11 @@ does not: a half-sine vertical force F_z peaking at (1 - unloading) * m g * peak
 drag F_x = -mu F_z pulling the foot backward. The force acts at the ankle; its joint torque is
 J(q)^T F, and tau_TM of eq. (1a) is its negative (the torque the leg exerts on the treadmill).
 
+The load is known to the controller as it would be on the device (the harness sets the unloading):
+the impedance controller's feedforward and the reference-following estimators expect J(q_r)^T F along
+the reference, through the model's legs. Unexpected, its configuration dependence (the stance leg under
+load is an inverted pendulum) reads as patient effort and the impedance law drifts away.
+
 The virtual patient has no extensor tone of its own, so the orthosis carries the whole load: the
 default unloading is 80 % (the seed unloaded its SCI patients by 50-90 %); with the impedance
 controller's default stiffness a limp leg under 50 % of body weight collapses.

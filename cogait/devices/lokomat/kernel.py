@@ -2,7 +2,8 @@
 
 Per sample and leg: reference of eq. (5) (a and d blended smoothly from the previous stride's set over
 the first ``blend_n`` samples so that an update never steps the reference angle), the virtual patient's
-desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control, the
+desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control (its
+feedforward: the model's inverse dynamics and the expected treadmill load along the reference), the
 drive of eq. (1b) with its reflected rotor inertia, joint friction, optional treadmill torque, and the
 true orthosis + patient dynamics of eq. (1a), integrated by semi-implicit Euler with ``n_sub``
 substeps per control sample.
@@ -150,6 +151,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     fric = zip_joints(to_fixed_tuple(joint_fric[0], N_JOINT_FRICTION_PARAMS),
                       to_fixed_tuple(joint_fric[1], N_JOINT_FRICTION_PARAMS))
     model_lc = leg_constants(leg_model)
+    model_leg = to_fixed_tuple(leg_model, N_PARAMS)
     legs = (to_fixed_tuple(legs_true[0], N_PARAMS), to_fixed_tuple(legs_true[1], N_PARAMS))
     leg = zip_pairs(legs[0], legs[1])
     plant = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
@@ -168,7 +170,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (a_old + da * blend, d_old + dd * blend, da, dd, dblend, ddblend, feedforward)
         st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant,
-                                     model_lc, noise_table, key, 2 * (k0 + k), substeps)
+                                     model_lc, model_leg, noise_table, key, 2 * (k0 + k), substeps)
         taum = st[7]
         store_quad(measured, k, taum)
         act_sq_sum = act_sq_sum + act * act
@@ -189,8 +191,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, noise_table,
-                   key, counter, substeps):
+def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, leg_model,
+                   noise_table, key, counter, substeps):
     """One control sample of all four joints, lane by lane (:mod:`cogait.models.lanes`; lanes right hip,
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
@@ -222,8 +224,15 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         cr_h, cr_k = halves(cr)
         qdr_h, qdr_k = halves(qdr)
         qddr_h, qddr_k = halves(qddr)
-        ff_h, ff_k = inverse_dynamics_constants(sr_h, cr_k, sr_k, sr_h * cr_k - cr_h * sr_k, qdr_h, qdr_k, qddr_h,
-                                                qddr_k, model_lc)
+        sr12 = sr_h * cr_k - cr_h * sr_k
+        ff_h, ff_k = inverse_dynamics_constants(sr_h, cr_k, sr_k, sr12, qdr_h, qdr_k, qddr_h, qddr_k, model_lc)
+        # and the treadmill's expected load along the reference, J^T F through the model's legs (eq. 4: the
+        # drives carry it too), so that under the soft impedance the stance leg is not pushed off its reference
+        fx_h, fx_k = halves(load_quad(profile, k, FORCE_X))
+        fz_h, fz_k = halves(load_quad(profile, k, FORCE_Z))
+        jx1, jx2, jz1, jz2 = ankle_jacobian_trig(cr_h, sr_h, cr_h * cr_k + sr_h * sr_k, sr12, leg_model)
+        ff_h = ff_h - (jx1 * fx_h + jz1 * fz_h)
+        ff_k = ff_k - (jx2 * fx_k + jz2 * fz_k)
         # K_T at the measured angles: the linkage angles rotated by the sensor noise (the noise itself, not
         # qm - q, which would put the rotation's series on the loop's serial chain behind q)
         spm, cpm = rotate_small(sp, cp, angle_noise)

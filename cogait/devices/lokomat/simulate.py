@@ -34,7 +34,8 @@ from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
-from cogait.models.reference_torque import model_torque
+from cogait.models.reference_torque import contact_torque, model_torque
+from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
@@ -162,6 +163,12 @@ def _bin_times(n_bins: int, duration_s: float) -> np.ndarray:
     return times
 
 
+def _bin_ground_force(n_bins: int, treadmill: np.ndarray) -> np.ndarray:
+    """The treadmill's ankle force (n_bins, 2) [N] (x, z) at each phase bin's centre, as each leg sees it in its
+    own phase (the bins' profiles are in each leg's phase)."""
+    return np.array([ground_force((b + 0.5) / n_bins, treadmill) for b in range(n_bins)])
+
+
 def compile_kernels() -> float:
     """Compile (or load from the cache) every kernel once by a one-stride run; returns seconds spent."""
     global _compiled
@@ -241,6 +248,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     prev = params.copy()
     measured = np.empty((n_bins, 2))
     needs_model_torque = estimator.uses_reference_torque
+    treadmill_force = _bin_ground_force(n_bins, treadmill) if config.treadmill.enabled else None
     reference_torque = torque_params = torque_times = None
     blend_fraction, substeps, record_every = config.blend_fraction, config.substeps, config.record_every
     for stride in range(strides):
@@ -263,6 +271,11 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         if needs_model_torque and (params is not torque_params or times is not torque_times):
             # the reference's model torque, computed again only when the reference or the bins moved
             reference_torque = model_torque(times, params, gait_table, period, model, 1.0)
+            if treadmill_force is not None:
+                # the drives carry the treadmill's load too (eq. 4): the estimate expects its torque along the
+                # reference, through the model's legs, as it expects gravity's
+                reference_torque = reference_torque - contact_torque(times, params, gait_table, period, model,
+                                                                     treadmill_force)
             torque_params, torque_times = params, times
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         _column_rms(tau_hat, est_rms[stride])
