@@ -215,3 +215,18 @@ def test_reproduce_bad_seed_is_one_line_and_runs_nothing(fake_reproduce, tmp_pat
     assert len(err.strip().splitlines()) == 1 and "--seed" in err
     assert fake_reproduce == []
     assert not out.exists()
+
+
+def test_surprising_but_valid_trials_get_notes(tmp_path, capsys):
+    """Coupled desired periods, too few strides for a torque change and a desired gait equal to the initial one
+    each get a note on stderr, and the run still succeeds."""
+    rc = run_cli(["lokomat", "simulate", "--patient", "c1=0.95,c2=1.05", "--strides", "12", "--json",
+                  str(tmp_path / "n.json")])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "c = 1 (their mean)" in err
+    assert "torque changes are n/a" in err
+    assert "error changes are n/a" in err
+    assert (tmp_path / "n.json").exists()
+    rc = run_cli(simulate_argv(tmp_path / "m.json", "--patient", "d1=-4"))
+    assert rc == 0 and "note" not in capsys.readouterr().err

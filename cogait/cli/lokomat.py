@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from cogait.adaptation.base import OPTIMISERS
@@ -163,6 +164,20 @@ def format_summary(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+def trial_notes(config: LokomatConfig) -> list[str]:
+    """What a valid config does that its user may not expect: each a sentence for stderr."""
+    notes = []
+    desired, walked = config.patient.desired, config.patient.walked
+    if desired.c1 != desired.c2:
+        notes.append(f"the patient's c1 = {desired.c1:g} and c2 = {desired.c2:g} walk as one stride period, "
+                     f"c = {walked.c1:g} (their mean), as the reference's are coupled")
+    onset = config.patient.onset_stride
+    if config.strides <= onset:
+        notes.append(f"the patient starts acting at stride {onset}: with {config.strides} strides the torque "
+                     f"changes are n/a (give more than {onset} strides)")
+    return notes
+
+
 def run_simulate(args: argparse.Namespace) -> int:
     """Build the config (errors before any work), simulate, print, then write JSON and figures."""
     from cogait.devices.lokomat.open_loop import simulate_open_loop
@@ -170,8 +185,13 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     config = build_config(args)
     check_output_paths(args.json, args.figures)
+    for note in trial_notes(config):
+        print(f"cogait: note: {note}", file=sys.stderr)
     result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config)
     print(format_summary(result.metrics))
+    if not math.isfinite(result.metrics["hip_error_change"]):
+        print("cogait: note: the error changes are n/a: the patient's desired gait is the initial (nominal) one",
+              file=sys.stderr)
     if args.json is not None:
         result.to_json(args.json)
         print(f"wrote {args.json}")
