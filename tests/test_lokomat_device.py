@@ -291,10 +291,10 @@ def test_parameters_stay_inside_therapist_bounds(algorithm, case, run_trial):
 
 @pytest.mark.parametrize("algorithm", ADAPTING)
 def test_hip_wish_beyond_bound_leaves_knee_offset(algorithm, run_trial):
-    """A wish only in d1 beyond the hip bound does not drive the knee offset d2 more than 5 deg from the wish (0)."""
+    """A wish only in d1 beyond the hip bound does not drive the knee offset d2 more than 1.5 deg from the wish (0)."""
     bounds, wish, _ = BOUND_CASES["wish_beyond_default_bound"]
     result = run_trial(_bounded_config(algorithm, bounds, TrajectoryParams.from_degrees(**wish)))
-    assert abs(result.metrics["final_params"]["d2"]) < 5.0
+    assert abs(result.metrics["final_params"]["d2"]) < 1.5
 
 
 @pytest.mark.parametrize("algorithm", ADAPTING)
