@@ -97,6 +97,9 @@ class MujocoStrideRunner:
     def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives,
                  joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key,
                  state, bins, counts, act_sq, record, record_every, k0):
+        if treadmill[0] != 0.0:
+            # the estimator expects the treadmill's load (simulate), which this plant does not apply
+            raise NotImplementedError("the MuJoCo baseline has no treadmill load: run it with the treadmill off")
         if k0 == 0:  # a new trial: its own legs and initial state
             self._model = None
         self._ensure_model(legs_true, dt, state)

@@ -379,3 +379,35 @@ def test_law_never_asks_for_a_knee_beyond_its_range(algorithm):
         p, _ = law.adapt(_spring_stride(desired, TrajectoryParams.from_array(p)))
         assert np.degrees(p[3] * extremes[2] + p[5]) >= -10.0 - 1e-9
     assert p[5] < np.radians(-3.0)  # the law did move toward the wish, as far as the range allows
+
+
+@pytest.mark.parametrize(("bounds", "field"), [
+    (ParameterBounds(hip_range_deg=(0.0, 5.0)), "hip_range_deg"),  # excludes the nominal hip
+    (ParameterBounds(knee_range_deg=(-5.0, 70.0), knee_a=(1.1, 1.3)), "knee_range_deg"),  # no a >= 1.1 fits
+    (ParameterBounds(knee_range_deg=(-5.0, 75.0), knee_d_deg=(10.0, 15.0)), "knee_range_deg"),  # no d >= 10 fits
+])
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_law_refuses_a_range_of_motion_that_cannot_keep_the_boxes(algorithm, bounds, field):
+    """A law refuses (ConfigError naming the range) a range of motion that excludes the nominal reference or leaves
+    no amplitude or offset of the therapist's boxes inside it."""
+    settings = dataclasses.replace(default_adaptation(algorithm), bounds=bounds)
+    build = {"inverse": lambda: InverseDynamicsLaw(MODEL, GAIT, settings),
+             "direct": lambda: DirectDynamicsLaw(MODEL, GAIT, settings, np.array([1500.0, 800.0]),
+                                                 np.array([50.0, 25.0])),
+             "impedance": lambda: ImpedanceLaw(np.array([400.0, 250.0]), np.array([20.0, 10.0]), MODEL, GAIT,
+                                               settings)}[algorithm]
+    with pytest.raises(ConfigError, match=field):
+        build()
+
+
+def test_default_range_of_motion_keeps_the_boxes():
+    """With the default bounds every amplitude and offset the range of motion lets through stays in its box."""
+    from cogait.adaptation.base import angle_extremes
+
+    settings = AdaptationSettings()
+    extremes = angle_extremes(phase_table_of(GAIT))
+    lower, upper = settings.bounds.arrays()
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        out = couple(rng.uniform(lower - 0.5, upper + 0.5), settings, extremes)
+        assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)

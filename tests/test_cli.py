@@ -40,6 +40,7 @@ BAD_INPUT = [
     (["--patient", "a1=1.05,,c1=1"], "--patient"),
     (["--patient", "a1=1.05,"], "--patient"),
     (["--patient", ""], "--patient"),
+    (["--set", "adaptation.bounds.hip_range_deg=[0.0, 5.0]"], "adaptation.bounds.hip_range_deg"),
     (["--patient", "a1=5"], "a1"),
     (["--patient", "d1=45"], "d1"),
     (["--patient", "c1=0.1"], "c1"),
@@ -228,5 +229,8 @@ def test_surprising_but_valid_trials_get_notes(tmp_path, capsys):
     assert "torque changes are n/a" in err
     assert "error changes are n/a" in err
     assert (tmp_path / "n.json").exists()
-    rc = run_cli(simulate_argv(tmp_path / "m.json", "--patient", "d1=-4"))
+    rc = run_cli(simulate_argv(tmp_path / "k.json", "--patient", "d2=5"))
+    err = capsys.readouterr().err
+    assert rc == 0 and "the hip error change is n/a" in err and "knee" not in err
+    rc = run_cli(simulate_argv(tmp_path / "m.json", "--patient", "d1=-4,d2=-4"))
     assert rc == 0 and "note" not in capsys.readouterr().err

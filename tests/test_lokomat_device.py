@@ -300,7 +300,8 @@ def test_hip_wish_beyond_bound_leaves_knee_offset(algorithm, run_trial):
 @pytest.mark.parametrize("algorithm", ADAPTING)
 def test_reference_stays_inside_the_range_of_motion(algorithm, run_trial):
     """A patient pushing toward a hyperextended knee and an overextended hip gets a reference that never leaves the
-    default range of motion (knee >= -10 deg, hip >= -20 deg) in any sample, while the laws still move toward it."""
+    default range of motion (knee >= -10 deg, hip >= -20 deg) in any recorded sample (every 10th; the blend between
+    two strides' sets keeps the rest between them), while the laws still move toward the wish."""
     desired = TrajectoryParams.from_degrees(a1=1.3, d1=-25.0, a2=1.3, d2=-25.0)
     result = run_trial(_bounded_config(algorithm, ParameterBounds(), desired))
     ref_deg = np.degrees(result.reference_rad)

@@ -18,7 +18,8 @@ import numpy as np
 from cogait.adaptation.bounds import ParameterBounds
 from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
-from cogait.errors import check_choice, check_integer, check_range
+from cogait.errors import ConfigError, check_choice, check_integer, check_range
+from cogait.units import RAD_PER_DEG
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
 STEEPEST_DESCENT, LEVENBERG_MARQUARDT = range(2)
@@ -144,8 +145,33 @@ def angle_extremes(table: np.ndarray) -> np.ndarray:
     """(min, max) of phi_gen for hip, then knee [rad], from a phase table (read-only (4,))."""
     f_hip, f_knee = table[:, 0], table[:, 3]
     out = np.array([f_hip.min(), f_hip.max(), f_knee.min(), f_knee.max()])
+    if not (out[1] > out[0] and out[3] > out[2]):
+        raise ConfigError("gait", "a joint that does not move", "a nominal gait in which hip and knee both move")
     out.setflags(write=False)
     return out
+
+
+def check_range_of_motion(bounds: ParameterBounds, extremes: np.ndarray) -> None:
+    """Raise ConfigError unless each joint's range of motion holds the nominal reference and, for every
+    amplitude it lets the a box keep, meets the d box: then :func:`couple_packed` never has to leave the
+    therapist's boxes to stay inside the range.
+
+    The offsets the range allows, [low - a min(phi_gen), high - a max(phi_gen)], have ends linear in a,
+    so the two ends of the amplitudes it allows decide."""
+    for j, joint in enumerate(("hip", "knee")):
+        name = f"{joint}_range_deg"
+        low, high = (x * RAD_PER_DEG for x in getattr(bounds, name))
+        a_low, a_high = getattr(bounds, f"{joint}_a")
+        d_low, d_high = (x * RAD_PER_DEG for x in getattr(bounds, f"{joint}_d_deg"))
+        f_min, f_max = extremes[2 * j], extremes[2 * j + 1]
+        a_max = min(a_high, (high - low) / (f_max - f_min))
+        fits = low <= f_min and f_max <= high and a_max >= a_low
+        fits = fits and all(low - a * f_min <= d_high and high - a * f_max >= d_low for a in (a_low, a_max))
+        if not fits:
+            boxes = f"{joint}_a {getattr(bounds, joint + '_a')} and {joint}_d_deg {getattr(bounds, joint + '_d_deg')}"
+            raise ConfigError(name, getattr(bounds, name),
+                              f"a range that holds the nominal {joint} ({f_min / RAD_PER_DEG:.1f} .. "
+                              f"{f_max / RAD_PER_DEG:.1f} deg) and leaves room for {boxes}", "deg")
 
 
 @numba.njit(cache=True, nogil=True)

@@ -22,9 +22,10 @@ class ParameterBounds:
 
     The parameter boxes alone would let a, d combine into a knee reference of -19 deg (hyperextension)
     or a hip one of -23 deg; the ranges of motion hold the reference's extremes a min(phi_gen) + d and
-    a max(phi_gen) + d inside them (:func:`cogait.adaptation.base.couple_packed`), and where the two
-    disagree the range of motion wins. The defaults admit every desired gait of the seed's protocol
-    (hip -11.7 .. 26.9 deg, knee -7.6 .. 79.7 deg).
+    a max(phi_gen) + d inside them (:func:`cogait.adaptation.base.couple_packed`). A law refuses ranges
+    that exclude the nominal reference or leave no room for the boxes
+    (:func:`cogait.adaptation.base.check_range_of_motion`), so neither limit is ever left. The defaults
+    admit every desired gait of the seed's protocol (hip -11.7 .. 26.9 deg, knee -7.6 .. 79.7 deg).
     """
 
     hip_a: tuple[float, float] = (0.7, 1.3)

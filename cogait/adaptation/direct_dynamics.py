@@ -33,6 +33,7 @@ from cogait.adaptation.base import (
     AdaptationSettings,
     StrideData,
     angle_extremes,
+    check_range_of_motion,
     couple_packed,
     fit,
     z_factor,
@@ -84,8 +85,8 @@ _ALGORITHM = np.int64(DIRECT)
 
 @numba.njit(cache=True, nogil=True)
 def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, extremes, table, period, model,
-                         closed_loop,
-                         loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re, back_im):
+                         closed_loop, loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re,
+                         back_im):
     """Eqs. (11)-(14) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2, Z3, Z4)).
 
     ``closed_loop`` selects the closed-loop acceleration model, with the position loop's joint
@@ -146,6 +147,7 @@ class DirectDynamicsLaw:
                                                                  or self.loop_damping is None):
             raise ConfigError("loop_stiffness", None, "the position loop's joint stiffness and damping "
                               "(needed by the closed-loop acceleration model)", "N m/rad, N m s/rad")
+        check_range_of_motion(self.settings.bounds, self._extremes)
 
     @cached_property
     def _loop(self) -> tuple:

@@ -23,6 +23,7 @@ from cogait.adaptation.base import (
     AdaptationSettings,
     StrideData,
     angle_extremes,
+    check_range_of_motion,
     couple_packed,
     fit,
     z_factor,
@@ -75,6 +76,9 @@ class ImpedanceLaw:
     @cached_property
     def _table(self) -> np.ndarray:
         return phase_table_of(self.gait)
+
+    def __post_init__(self):
+        check_range_of_motion(self.settings.bounds, self._extremes)
 
     @cached_property
     def _extremes(self) -> np.ndarray:

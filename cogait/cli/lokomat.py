@@ -146,12 +146,12 @@ def format_summary(metrics: dict) -> str:
                  f"(real-time factor {_number(metrics.get('real_time_factor'), '.0f')}x; "
                  f"JIT compile {_number(metrics.get('compile_s'), '.2f')} s)")
     lines.append("")
-    lines.append(f"{'change':<42}{'hip':>9}{'knee':>9}")
+    lines.append(f"{'change':<42}{'hip':>10}{'knee':>10}")
     rows = (("  error to desired, adapted vs. initial", "error_change"),
             ("  torque RMS, last 10 vs. first active", "torque_change"))
     for label, key in rows:
         hip, knee = (_percent(metrics.get(f"{joint}_{key}")) for joint in ("hip", "knee"))
-        lines.append(f"{label:<42}{hip:>9}{knee:>9}")
+        lines.append(f"{label:<42}{hip:>10}{knee:>10}")
     lines.append("")
     header = "".join(f"{name + (' [deg]' if name.startswith('d') else ''):>11}" for name in PARAM_NAMES)
     lines.append(f"{'params':<9}{header}")
@@ -189,8 +189,11 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(f"cogait: note: {note}", file=sys.stderr)
     result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config)
     print(format_summary(result.metrics))
-    if not math.isfinite(result.metrics["hip_error_change"]):
-        print("cogait: note: the error changes are n/a: the patient's desired gait is the initial (nominal) one",
+    undefined = [joint for joint in ("hip", "knee") if not math.isfinite(result.metrics[f"{joint}_error_change"])]
+    if undefined:
+        what = "the error changes are" if len(undefined) == 2 else f"the {undefined[0]} error change is"
+        where = "gait" if len(undefined) == 2 else f"{undefined[0]} trajectory"
+        print(f"cogait: note: {what} n/a: the patient's desired {where} is the initial (nominal) one",
               file=sys.stderr)
     if args.json is not None:
         result.to_json(args.json)

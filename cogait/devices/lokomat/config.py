@@ -15,12 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from cogait.adaptation.base import AdaptationSettings
+from cogait.adaptation.base import AdaptationSettings, angle_extremes, check_range_of_motion
 from cogait.body.segments import LegSegments, Segment
 from cogait.control.impedance import ImpedanceGains
 from cogait.control.pd import PositionGains
 from cogait.errors import ConfigError, check_choice, check_integer, check_nonnegative, check_range
 from cogait.estimation.active_torque import ESTIMATORS
+from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
 from cogait.models.drive import BallScrewLinkage, DcMotor, JointFriction, LinearDrive
 from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
@@ -119,6 +121,13 @@ class LokomatConfig:
         check_range("blend_fraction", self.blend_fraction, 0.0, 0.5, low_open=True)
         if self.stride_period_s / self.sample_time_s < 4 * self.phase_bins:
             raise ConfigError("phase_bins", self.phase_bins, "at most a quarter of the samples per stride")
+        # before any work: a range of motion that cannot hold the nominal gait within the boxes (the laws check
+        # it again, for their users outside a trial)
+        try:
+            check_range_of_motion(self.adaptation_settings().bounds,
+                                  angle_extremes(phase_table_of(NominalGait(self.stride_period_s))))
+        except ConfigError as e:
+            raise ConfigError(f"adaptation.bounds.{e.field}", e.value, e.allowed, e.unit) from None
 
     def adaptation_settings(self) -> AdaptationSettings:
         """The adaptation settings in force (the per-algorithm default when none were given)."""
