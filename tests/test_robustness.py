@@ -58,3 +58,25 @@ def test_defaults_meet_the_goals_with_the_treadmill_carrying_weight(algorithm, r
     means = _table1_trials(run_trial, algorithm, 1.0, treadmill=TreadmillContact(enabled=True)).mean(axis=0)
     for col, mean in zip(COLUMNS, means, strict=True):
         assert mean <= GOALS[col], (col, mean)
+
+
+def _held_out_gaits(count: int = 20) -> list[dict]:
+    """Desired gaits drawn once (seed 2026) over the protocol's spread, none of them Table I's: a in [0.9, 1.1],
+    one c in [0.95, 1.05], d in [-5, 5] deg."""
+    rng = np.random.default_rng(2026)
+    gaits = []
+    for _ in range(count):
+        a1, a2 = rng.uniform(0.9, 1.1, 2)
+        c = rng.uniform(0.95, 1.05)
+        d1, d2 = rng.uniform(-5.0, 5.0, 2)
+        gaits.append({"a1": a1, "c1": c, "d1": d1, "a2": a2, "c2": c, "d2": d2})
+    return gaits
+
+
+@pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
+def test_defaults_meet_the_goals_on_held_out_patients(algorithm, run_trial):
+    """On 20 desired gaits the defaults were not tuned on (other seeds too) each law's means still meet the goals."""
+    rows = np.array([[run_trial(trial_config(algorithm, gait, "cogait", 100 + i)).metrics[c] for c in COLUMNS]
+                     for i, gait in enumerate(_held_out_gaits())])
+    for col, mean in zip(COLUMNS, rows.mean(axis=0), strict=True):
+        assert mean <= GOALS[col], (col, mean)
