@@ -19,6 +19,7 @@ from cogait.adaptation.bounds import ParameterBounds
 from cogait.adaptation.levenberg_marquardt import levenberg_marquardt
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.errors import ConfigError, check_choice, check_integer, check_range
+from cogait.gait.phase_table import phase_table_of
 from cogait.units import RAD_PER_DEG
 
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
@@ -172,6 +173,23 @@ def check_range_of_motion(bounds: ParameterBounds, extremes: np.ndarray) -> None
             raise ConfigError(name, getattr(bounds, name),
                               f"a range that holds the nominal {joint} ({f_min / RAD_PER_DEG:.1f} .. "
                               f"{f_max / RAD_PER_DEG:.1f} deg) and leaves room for {boxes}", "deg")
+
+
+class NominalGaitTables:
+    """What a law derives once from its nominal gait: the phase table its fits interpolate and the joint
+    angles' extremes its range of motion needs. A mixin for the laws' frozen dataclasses, which have
+    ``gait`` and ``settings``; each law's ``__post_init__`` calls :meth:`_check_range_of_motion`."""
+
+    @cached_property
+    def _table(self) -> np.ndarray:
+        return phase_table_of(self.gait)
+
+    @cached_property
+    def _extremes(self) -> np.ndarray:
+        return angle_extremes(self._table)
+
+    def _check_range_of_motion(self) -> None:
+        check_range_of_motion(self.settings.bounds, self._extremes)
 
 
 @numba.njit(cache=True, nogil=True)

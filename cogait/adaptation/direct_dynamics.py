@@ -31,9 +31,8 @@ from cogait.adaptation.base import (
     EXTENT_W,
     OFFSET_EXTENT_W,
     AdaptationSettings,
+    NominalGaitTables,
     StrideData,
-    angle_extremes,
-    check_range_of_motion,
     couple_packed,
     fit,
     z_factor,
@@ -42,7 +41,6 @@ from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic
 from cogait.adaptation.residuals import DIRECT
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
-from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import model_torque, reference_profile
 from cogait.models.two_link import mass_matrix_entries_trig
 
@@ -127,7 +125,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
 
 
 @dataclass(frozen=True)
-class DirectDynamicsLaw:
+class DirectDynamicsLaw(NominalGaitTables):
     """Eqs. (11)-(14) with the PAT+ORT ``model`` (packed two-link parameters).
 
     ``loop_stiffness`` [N m/rad], ``loop_damping`` [N m s/rad] and ``loop_extra_inertia`` (the drives'
@@ -147,7 +145,7 @@ class DirectDynamicsLaw:
                                                                  or self.loop_damping is None):
             raise ConfigError("loop_stiffness", None, "the position loop's joint stiffness and damping "
                               "(needed by the closed-loop acceleration model)", "N m/rad, N m s/rad")
-        check_range_of_motion(self.settings.bounds, self._extremes)
+        self._check_range_of_motion()
 
     @cached_property
     def _loop(self) -> tuple:
@@ -158,14 +156,6 @@ class DirectDynamicsLaw:
         return (closed, as_array(self.loop_stiffness), as_array(self.loop_damping),
                 as_array(self.loop_extra_inertia))
 
-    @cached_property
-    def _table(self) -> np.ndarray:
-        return phase_table_of(self.gait)
-
-    @cached_property
-    def _extremes(self) -> np.ndarray:
-        return angle_extremes(self._table)
-
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1..Z4)."""
         closed, stiffness, damping, extra = self._loop
@@ -174,6 +164,6 @@ class DirectDynamicsLaw:
         lower, upper = self.settings.bounds.arrays()
         p, z = direct_dynamics_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s,
                                     self.settings.pack(), lower, upper, self._extremes, self._table,
-                                    self.gait.stride_period_s,
-                                    self.model, closed, stiffness, damping, extra, *matrices)
+                                    self.gait.stride_period_s, self.model, closed, stiffness, damping, extra,
+                                    *matrices)
         return p, {"z1": float(z[0]), "z2": float(z[1]), "z3": float(z[2]), "z4": float(z[3])}

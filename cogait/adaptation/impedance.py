@@ -21,9 +21,8 @@ import numpy as np
 from cogait.adaptation.base import (
     EXTENT_W,
     AdaptationSettings,
+    NominalGaitTables,
     StrideData,
-    angle_extremes,
-    check_range_of_motion,
     couple_packed,
     fit,
     z_factor,
@@ -32,7 +31,6 @@ from cogait.adaptation.direct_dynamics import reference_accelerations_kernel
 from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
 from cogait.adaptation.residuals import IMPEDANCE
 from cogait.gait.nominal import NominalGait
-from cogait.gait.phase_table import phase_table_of
 
 
 def impedance_deviation(tau_hat: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
@@ -47,8 +45,7 @@ _ALGORITHM = np.int64(IMPEDANCE)
 
 @numba.njit(cache=True, nogil=True)
 def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, extremes, table,
-                   period, model,
-                   fwd_re, fwd_im, back_re, back_im):
+                   period, model, fwd_re, fwd_im, back_re, back_im):
     """Eqs. (18)-(20) for one stride, packed ``settings`` and the stride's Fourier matrices
     (:func:`cogait.adaptation.periodic.dft_matrices`, all harmonics): (new coupled parameters (6,), (Z1, Z2))."""
     m = times.shape[0]
@@ -64,7 +61,7 @@ def impedance_step(times, tau_hat, params, duration, stiffness, damping, setting
 
 
 @dataclass(frozen=True)
-class ImpedanceLaw:
+class ImpedanceLaw(NominalGaitTables):
     """Eqs. (18)-(20) for the impedance K [N m/rad], D [N m s/rad] per joint (hip, knee)."""
 
     stiffness: np.ndarray
@@ -73,16 +70,8 @@ class ImpedanceLaw:
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
 
-    @cached_property
-    def _table(self) -> np.ndarray:
-        return phase_table_of(self.gait)
-
     def __post_init__(self):
-        check_range_of_motion(self.settings.bounds, self._extremes)
-
-    @cached_property
-    def _extremes(self) -> np.ndarray:
-        return angle_extremes(self._table)
+        self._check_range_of_motion()
 
     @cached_property
     def _impedance(self) -> tuple[np.ndarray, np.ndarray]:

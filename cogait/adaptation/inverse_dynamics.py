@@ -12,7 +12,6 @@ gets a reference that needs more flexing torque, i.e. more flexion. Z1, Z2 of eq
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numba
 import numpy as np
@@ -21,16 +20,14 @@ from cogait.adaptation.base import (
     DYNAMIC,
     EXTENT_W,
     AdaptationSettings,
+    NominalGaitTables,
     StrideData,
-    angle_extremes,
-    check_range_of_motion,
     couple_packed,
     fit,
     z_factor,
 )
 from cogait.adaptation.residuals import INVERSE
 from cogait.gait.nominal import NominalGait
-from cogait.gait.phase_table import phase_table_of
 from cogait.models.reference_torque import model_torque
 
 # the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
@@ -51,23 +48,15 @@ def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, extrem
 
 
 @dataclass(frozen=True)
-class InverseDynamicsLaw:
+class InverseDynamicsLaw(NominalGaitTables):
     """Eqs. (6)-(10) with the PAT+ORT ``model`` (packed two-link parameters)."""
 
     model: np.ndarray
     gait: NominalGait = field(default_factory=NominalGait)
     settings: AdaptationSettings = field(default_factory=AdaptationSettings)
 
-    @cached_property
-    def _table(self) -> np.ndarray:
-        return phase_table_of(self.gait)
-
     def __post_init__(self):
-        check_range_of_motion(self.settings.bounds, self._extremes)
-
-    @cached_property
-    def _extremes(self) -> np.ndarray:
-        return angle_extremes(self._table)
+        self._check_range_of_motion()
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1, Z2)."""
