@@ -206,6 +206,9 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
     qr = a * f + d
     shift = da * f + dd
     qdr = a * df * rate + shift * dblend
+    # the treadmill's ankle force (zero in swing and when it is off), for the plant and the feedforward
+    fx = load_quad(profile, k, FORCE_X)
+    fz = load_quad(profile, k, FORCE_Z)
     # sensors: potentiometer angles with noise, filtered finite-difference velocity
     rq1, rq2, rf1, rf2 = normal_quad(noise_table, key, counter)
     lq1, lq2, lf1, lf2 = normal_quad(noise_table, key, counter + 1)
@@ -228,8 +231,8 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         ff_h, ff_k = inverse_dynamics_constants(sr_h, cr_k, sr_k, sr12, qdr_h, qdr_k, qddr_h, qddr_k, model_lc)
         # and the treadmill's expected load along the reference, J^T F through the model's legs (eq. 4: the
         # drives carry it too), so that under the soft impedance the stance leg is not pushed off its reference
-        fx_h, fx_k = halves(load_quad(profile, k, FORCE_X))
-        fz_h, fz_k = halves(load_quad(profile, k, FORCE_Z))
+        fx_h, fx_k = halves(fx)
+        fz_h, fz_k = halves(fz)
         jx1, jx2, jz1, jz2 = ankle_jacobian_trig(cr_h, sr_h, cr_h * cr_k + sr_h * sr_k, sr12, leg_model)
         ff_h = ff_h - (jx1 * fx_h + jz1 * fz_h)
         ff_k = ff_k - (jx2 * fx_k + jz2 * fz_k)
@@ -239,8 +242,6 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         amps_per_nm, rotor_i = current_terms_psi(cpm, spm, qddr, vf, drive)
         i, integral = impedance_current(feedforward * join(ff_h, ff_k), qr, qdr, qm, vf, taum, integral, imp_k,
                                         imp_d, force_kp, force_ki, amps_per_nm, rotor_i, dt)
-    fx = load_quad(profile, k, FORCE_X)
-    fz = load_quad(profile, k, FORCE_Z)
     des = load_quad(profile, k, DES)
     desd = load_quad(profile, k, DESD)
     act = splat_quad(0.0)
