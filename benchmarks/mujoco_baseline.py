@@ -96,7 +96,7 @@ class MujocoStrideRunner:
 
     def __call__(self, n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives,
                  joint_fric, ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key,
-                 state, bins, counts, act_sq, record, record_every, k0):
+                 force_offset, state, bins, counts, act_sq, record, record_every, k0):
         if treadmill[0] != 0.0:
             # the estimator expects the treadmill's load (simulate), which this plant does not apply
             raise NotImplementedError("the MuJoCo baseline has no treadmill load: run it with the treadmill off")
@@ -186,7 +186,8 @@ class MujocoStrideRunner:
             for leg, j, b, motor, k_t, act, qm_j, q_ref_j in pending:
                 dof = 2 * leg + j
                 tau_bs = motor - model.dof_armature[dof] * data.qacc[dof]  # what the force sensor sees
-                taum = tau_bs + sigma_f * k_t * drives[j][LEAD] / (2 * np.pi) * noise[4 * leg + 2 + j]
+                force = sigma_f * noise[4 * leg + 2 + j] + force_offset[leg, j]  # the axial force's noise and bias
+                taum = tau_bs + k_t * drives[j][LEAD] / (2 * np.pi) * force
                 state[leg, K.TAUM1 + j] = taum
                 bins[leg, b, j] += taum
                 act_sq[leg, j] += act * act

@@ -362,3 +362,36 @@ def test_json_is_written_whole_with_the_umask_mode(tmp_path):
     assert os.stat(path).st_mode & 0o777 == 0o644
     assert json.loads(path.read_text()) == {"x": None, "y": [1.0, None]}
     assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
+
+
+def test_force_sensor_bias_reaches_the_measured_torque_through_the_lever_arm(run_trial):
+    """Under PD control without adaptation (nothing reads the force sensors) a 20 N sensor bias shifts every measured
+    drive torque by exactly the bias times the lever arm K_T(q) lead / 2 pi, and nothing else."""
+    from cogait.devices.lokomat.simulate import ForceSensorBias
+
+    base = _short_config("none", FIG5, noise=NO_NOISE)
+    biased_noise = dataclasses.replace(NO_NOISE, force_offset_sd_n=20.0)
+    plain, biased = run_trial(base), run_trial(dataclasses.replace(base, noise=biased_noise))
+    np.testing.assert_array_equal(biased.angle_rad, plain.angle_rad)
+    offset = ForceSensorBias(biased_noise, base.seed).step(2.0)  # the same draw the trial made
+    hw = base.hardware
+    for channel, (leg, drive) in enumerate(((0, hw.hip_drive), (0, hw.knee_drive), (1, hw.hip_drive),
+                                            (1, hw.knee_drive))):
+        joint = channel % 2
+        arm = drive.linkage.transmission_gain(plain.angle_rad[:, channel]) * drive.linkage.screw_lead_m / (2 * np.pi)
+        shift = biased.measured_torque_nm[:, channel] - plain.measured_torque_nm[:, channel]
+        np.testing.assert_allclose(shift, offset[leg, joint] * arm, rtol=1e-9, atol=1e-9)
+    assert np.all(offset != 0.0)
+
+
+def test_force_sensor_drift_is_a_random_walk_in_time():
+    """The bias walks with steps of SD drift sqrt(T / 1 min) for strides of T seconds (4000 steps, within 5 %)."""
+    from cogait.devices.lokomat.config import SensorNoise
+    from cogait.devices.lokomat.simulate import ForceSensorBias
+
+    bias = ForceSensorBias(SensorNoise(force_drift_n_per_sqrt_min=6.0), seed=3)
+    walk = np.array([bias.step(1.5) for _ in range(4001)])
+    assert np.all(walk[0] == 0.0)  # no tare offset asked for
+    steps = np.diff(walk, axis=0)
+    assert np.std(steps) == pytest.approx(6.0 * np.sqrt(1.5 / 60.0), rel=0.05)
+    assert abs(np.mean(steps)) < 0.1 * np.std(steps)

@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from cogait.devices.lokomat.config import SensorNoise
 from cogait.patient.treadmill import TreadmillContact
 from cogait.sim.reproduce import COLUMNS, DESIRED_TRAJECTORIES, TRIALS_PER_ALGORITHM, trial_config
 
@@ -19,7 +20,7 @@ GOALS = {"hip_error_change": -0.8, "knee_error_change": -0.6, "hip_torque_change
 
 
 def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator: str | None = None,
-                   treadmill: TreadmillContact | None = None) -> np.ndarray:
+                   treadmill: TreadmillContact | None = None, noise: SensorNoise | None = None) -> np.ndarray:
     """(trials, 4) of the four columns for the algorithm's Table I trials with the patient's stiffness scaled."""
     rows = []
     for i in range(TRIALS_PER_ALGORITHM[algorithm]):
@@ -28,7 +29,7 @@ def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator:
         patient = dataclasses.replace(p, hip_stiffness_nm_per_rad=p.hip_stiffness_nm_per_rad * stiffness_scale,
                                       knee_stiffness_nm_per_rad=p.knee_stiffness_nm_per_rad * stiffness_scale)
         config = dataclasses.replace(config, patient=patient, estimator=estimator or config.estimator,
-                                     treadmill=treadmill or config.treadmill)
+                                     treadmill=treadmill or config.treadmill, noise=noise or config.noise)
         rows.append([run_trial(config).metrics[c] for c in COLUMNS])
     return np.array(rows)
 
@@ -80,3 +81,19 @@ def test_defaults_meet_the_goals_on_held_out_patients(algorithm, run_trial):
                      for i, gait in enumerate(_held_out_gaits())])
     for col, mean in zip(COLUMNS, rows.mean(axis=0), strict=True):
         assert mean <= GOALS[col], (col, mean)
+
+
+def test_force_sensor_drift_is_what_the_double_moving_average_is_robust_to(run_trial):
+    """With the force sensors drifting 10 N per sqrt(min), the inverse law's Table I means move by less than 0.05
+    with the seed's double moving average, but the compensated baseline's hip error change worsens by more than
+    0.05 (while still meeting the goals): the trade-off of the seed's section II-D."""
+    drifting = SensorNoise(force_drift_n_per_sqrt_min=10.0)
+    for estimator, moves in (("double_moving_average", False), ("compensated_baseline", True)):
+        clean = _table1_trials(run_trial, "inverse", 1.0, estimator).mean(axis=0)
+        drift = _table1_trials(run_trial, "inverse", 1.0, estimator, noise=drifting).mean(axis=0)
+        if moves:
+            assert drift[0] - clean[0] > 0.05, (clean, drift)
+            for col, mean in zip(COLUMNS, drift, strict=True):
+                assert mean <= GOALS[col], (col, mean)
+        else:
+            assert np.all(np.abs(drift - clean) < 0.05), (clean, drift)

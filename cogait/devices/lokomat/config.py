@@ -56,16 +56,28 @@ class LokomatHardware:
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """1-sigma white noise on potentiometer angles [deg] and drive force sensors [N]."""
+    """1-sigma white noise on potentiometer angles [deg] and drive force sensors [N], and the force
+    sensors' bias.
+
+    A load cell's zero is tared before the trial but not exactly, and it wanders (temperature, creep):
+    each force sensor starts at an offset drawn with ``force_offset_sd_n`` [N] and random-walks by
+    ``force_drift_n_per_sqrt_min`` [N per square root of a minute], one step per stride. Both are off by
+    default; they are the "bias torque terms" against which the seed found its double moving average
+    the most robust estimator (section II-D).
+    """
 
     angle_sd_deg: float = 0.05
     force_sd_n: float = 5.0
     velocity_filter_hz: float = 40.0
+    force_offset_sd_n: float = 0.0
+    force_drift_n_per_sqrt_min: float = 0.0
 
     def __post_init__(self):
         check_nonnegative("angle_sd_deg", self.angle_sd_deg, "deg")
         check_nonnegative("force_sd_n", self.force_sd_n, "N")
         check_range("velocity_filter_hz", self.velocity_filter_hz, 1.0, 500.0, "Hz")
+        check_range("force_offset_sd_n", self.force_offset_sd_n, 0.0, 1000.0, "N")
+        check_range("force_drift_n_per_sqrt_min", self.force_drift_n_per_sqrt_min, 0.0, 1000.0, "N/sqrt(min)")
 
 
 @dataclass(frozen=True)

@@ -90,8 +90,8 @@ N_RECORD_COLUMNS = 17
 # machine (FMA or not) can show in the last digits of a trial's metrics.
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives, joint_fric,
-               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key, state, bins,
-               counts, act_sq, record, record_every, k0):
+               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key, force_offset, state,
+               bins, counts, act_sq, record, record_every, k0):
     """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
 
     ``profile`` (2, n, N_COLUMNS) is the stride's :mod:`profile` (nominal gait, patient's desired
@@ -101,31 +101,33 @@ def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_tru
     the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
     sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
     the global index of this stride's first sample). ``noise_key`` (1,) uint64 is the trial's noise key
-    (:mod:`cogait.models.noise`).
+    (:mod:`cogait.models.noise`); ``force_offset`` (2 legs, hip/knee) [N] the force sensors' bias over
+    this stride.
     """
     if (profile.shape[0] != n or profile.shape[1] != N_COLUMNS or profile.shape[2] != N_LANES
             or drives.shape[1] < N_DRIVE_PARAMS or joint_fric.shape[1] < N_JOINT_FRICTION_PARAMS
             or legs_true.shape[1] < N_PARAMS or leg_model.shape[0] < N_PARAMS
-            or max(profile[n - 1, BIN, 0], profile[0, BIN, 1]) >= counts.shape[1]):
+            or max(profile[n - 1, BIN, 0], profile[0, BIN, 1]) >= counts.shape[1]
+            or force_offset.shape[0] != 2 or force_offset.shape[1] != 2):
         raise ValueError("run_stride: the profile must have n rows and the phase bins of counts, and the "
-                         "packed drives, frictions and legs their full length")
+                         "packed drives, frictions and legs their full length, and force_offset (2, 2)")
     # the controller's mode passed as a constant: the compiler specialises the loop on it, so the per-sample
     # code has no branch left for it (the substep count stays a variable: specialising on one substep
     # gained nothing and doubled the compile time)
     position = ctrl[MODE] == MODE_POSITION
     if position:
         return _stride(True, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
-                       joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins,
-                       counts, act_sq, record, record_every, k0)
+                       joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset,
+                       state, bins, counts, act_sq, record, record_every, k0)
     return _stride(False, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
-                   joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins,
-                   counts, act_sq, record, record_every, k0)
+                   joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, state,
+                   bins, counts, act_sq, record, record_every, k0)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives, joint_fric,
-            ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, state, bins, counts, act_sq, record,
-            record_every, k0):
+            ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, state, bins, counts,
+            act_sq, record, record_every, k0):
     """:func:`run_stride` for PD (``position`` True) or impedance control with ``substeps`` plant steps per
     sample."""
     rate = 1.0 / (n * dt)  # du/dt [1/s]
@@ -152,6 +154,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
                       to_fixed_tuple(joint_fric[1], N_JOINT_FRICTION_PARAMS))
     model_lc = leg_constants(leg_model)
     model_leg = to_fixed_tuple(leg_model, N_PARAMS)
+    offset = quad(force_offset[0, 0], force_offset[1, 0], force_offset[0, 1], force_offset[1, 1])
     legs = (to_fixed_tuple(legs_true[0], N_PARAMS), to_fixed_tuple(legs_true[1], N_PARAMS))
     leg = zip_pairs(legs[0], legs[1])
     plant = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
@@ -170,7 +173,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (a_old + da * blend, d_old + dd * blend, da, dd, dblend, ddblend, feedforward)
         st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant,
-                                     model_lc, model_leg, noise_table, key, 2 * (k0 + k), substeps)
+                                     model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
         taum = st[7]
         store_quad(measured, k, taum)
         act_sq_sum = act_sq_sum + act * act
@@ -192,7 +195,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, leg_model,
-                   noise_table, key, counter, substeps):
+                   force_offset, noise_table, key, counter, substeps):
     """One control sample of all four joints, lane by lane (:mod:`cogait.models.lanes`; lanes right hip,
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
@@ -281,9 +284,9 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         w = numerators * h2_inv_det  # h^2 q_ddot
         if sub == 0:
             # force sensors in series with the drives (they do not see the rotor's inertia torque):
-            # axial force noise through the lever arm
+            # the axial force's noise and bias through the lever arm
             taum = (motor - coulomb - drive[ROTOR] * kt_sq * (w * inv_h2)
-                    + sigma_f * kt * drive[FORCE_ARM] * quad(rf1, lf1, rf2, lf2))
+                    + kt * drive[FORCE_ARM] * (sigma_f * quad(rf1, lf1, rf2, lf2) + force_offset))
         # semi-implicit Euler, q_dot += h q_ddot and q += h q_dot, from w = h^2 q_ddot
         step = h * qd + w
         qd = qd + w * inv_h

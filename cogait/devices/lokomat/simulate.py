@@ -163,6 +163,24 @@ def _bin_times(n_bins: int, duration_s: float) -> np.ndarray:
     return times
 
 
+class ForceSensorBias:
+    """The four force sensors' bias [N] (legs x hip/knee), stride by stride: a tare residual, then a random
+    walk (:class:`~cogait.devices.lokomat.config.SensorNoise`), from its own stream of the trial's seed so
+    that it leaves every other draw of the trial as it was."""
+
+    def __init__(self, noise, seed: int):
+        self._drift = noise.force_drift_n_per_sqrt_min
+        self._rng = np.random.default_rng([seed, 1])
+        self._offset = noise.force_offset_sd_n * self._rng.standard_normal((2, 2))
+
+    def step(self, duration_s: float) -> np.ndarray:
+        """The bias over the next stride, of ``duration_s`` [s]; by the stride after it has walked that long."""
+        bias = self._offset
+        if self._drift > 0.0:
+            self._offset = bias + self._drift * math.sqrt(duration_s / 60.0) * self._rng.standard_normal((2, 2))
+        return bias
+
+
 def _bin_ground_force(n_bins: int, treadmill: np.ndarray) -> np.ndarray:
     """The treadmill's ankle force (n_bins, 2) [N] (x, z) at each phase bin's centre, as each leg sees it in its
     own phase (the bins' profiles are in each leg's phase)."""
@@ -249,6 +267,7 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
     measured = np.empty((n_bins, 2))
     needs_model_torque = estimator.uses_reference_torque
     treadmill_force = _bin_ground_force(n_bins, treadmill) if config.treadmill.enabled else None
+    force_bias = ForceSensorBias(config.noise, config.seed)
     reference_torque = torque_params = torque_times = None
     blend_fraction, substeps, record_every = config.blend_fraction, config.substeps, config.record_every
     for stride in range(strides):
@@ -257,7 +276,8 @@ def _run(config: LokomatConfig, stride_runner) -> LokomatResult:
         active = stride >= patient.onset_stride
         rows = stride_runner(n, dt, substeps, max(1, int(blend_fraction * n)), prev, params, gait_table, profiles(n),
                              legs_true, model, drives, joint_fric, ctrl, patient_array, active, treadmill, sigma,
-                             noise_table, noise_key, state, bins, counts, act_sq, record[rows_total:], record_every, k0)
+                             noise_table, noise_key, force_bias.step(n * dt), state, bins, counts, act_sq,
+                             record[rows_total:], record_every, k0)
         if not _stride_summary(state, bins, counts, act_sq, n, measured, act_rms[stride]):
             advice = ("lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
                       if config.treadmill.enabled else "check the controller gains and the sample time")
