@@ -25,8 +25,8 @@ from cogait.devices.lokomat import kernel as K
 from cogait.devices.lokomat.profile import BIN
 from cogait.gait.phase_table import interpolate
 from cogait.models.drive import (
+    FORCE_ARM,
     KM,
-    LEAD,
     ROTOR,
     drive_torque_gain,
     joint_friction_torque,
@@ -187,7 +187,7 @@ class MujocoStrideRunner:
                 dof = 2 * leg + j
                 tau_bs = motor - model.dof_armature[dof] * data.qacc[dof]  # what the force sensor sees
                 force = sigma_f * noise[4 * leg + 2 + j] + force_offset[leg, j]  # the axial force's noise and bias
-                taum = tau_bs + k_t * drives[j][LEAD] / (2 * np.pi) * force
+                taum = tau_bs + k_t * drives[j][FORCE_ARM] * force
                 state[leg, K.TAUM1 + j] = taum
                 bins[leg, b, j] += taum
                 act_sq[leg, j] += act * act
