@@ -17,8 +17,8 @@ from cogait.adaptation.levenberg_marquardt import levenberg_marquardt, predicted
 from cogait.adaptation.residuals import IMPEDANCE
 from cogait.adaptation.steepest_descent import steepest_descent
 from cogait.body.anthropometry import Person, seed_rule_leg_segments
-from cogait.control.impedance import ImpedanceGains
 from cogait.devices.lokomat.config import LokomatHardware, default_adaptation
+from cogait.devices.lokomat.gains import ImpedanceGains
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.gait.parameterisation import TrajectoryParams

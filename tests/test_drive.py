@@ -10,7 +10,9 @@ import pytest
 from cogait.devices.lokomat.config import HIP_DRIVE_ROM_DEG, HIP_LINKAGE, KNEE_DRIVE_ROM_DEG, KNEE_LINKAGE
 from cogait.errors import ConfigError
 from cogait.models.drive import (
+    DRIVE,
     I_MAX,
+    JOINT_FRICTION,
     KM,
     BallScrewLinkage,
     DcMotor,
@@ -20,6 +22,7 @@ from cogait.models.drive import (
     joint_friction_torque,
     smooth_sign,
     transmission_gain,
+    transmission_gain_and_slope,
 )
 
 DRIVES = {"hip": (HIP_LINKAGE, HIP_DRIVE_ROM_DEG), "knee": (KNEE_LINKAGE, KNEE_DRIVE_ROM_DEG)}
@@ -70,13 +73,13 @@ def test_drive_torque_saturates_at_current_limit(linkage, rom_deg, qd):
     q = math.radians(sum(rom_deg) / 2)
     i_max = p[I_MAX]
     kt = transmission_gain(q, p)
-    at_limit = drive_torque(i_max, q, qd, p)
+    at_limit = drive_torque(i_max, kt, qd, p)
     for i in (1.01 * i_max, 3.0 * i_max, 1e6):
-        assert drive_torque(i, q, qd, p) == at_limit
-        assert drive_torque(-i, q, qd, p) == drive_torque(-i_max, q, qd, p)
-    zero = drive_torque(0.0, q, qd, p)
+        assert drive_torque(i, kt, qd, p) == at_limit
+        assert drive_torque(-i, kt, qd, p) == drive_torque(-i_max, kt, qd, p)
+    zero = drive_torque(0.0, kt, qd, p)
     for i in np.linspace(-i_max, i_max, 9):
-        assert drive_torque(i, q, qd, p) - zero == pytest.approx(kt * p[KM] * i, rel=1e-12, abs=1e-9)
+        assert drive_torque(i, kt, qd, p) - zero == pytest.approx(kt * p[KM] * i, rel=1e-12, abs=1e-9)
     # the seed's scale: 10 A x 60 mN m/A x K_T ~ 300 -> ~180 N m at the hip
     assert at_limit - zero == pytest.approx(kt * motor.torque_constant_nm_per_a * motor.current_limit_a)
 
@@ -86,13 +89,14 @@ def test_drive_friction_opposes_motion(linkage, rom_deg):
     """At zero current the drive's friction torque opposes joint velocity: power -tau qd >= 0, odd in qd."""
     p = LinearDrive(linkage).pack()
     for q in np.radians(np.linspace(*rom_deg, 7)):
+        kt = transmission_gain(q, p)
         for qd in np.linspace(-3.0, 3.0, 25):
-            tau = drive_torque(0.0, q, qd, p)
+            tau = drive_torque(0.0, kt, qd, p)
             assert -tau * qd >= 0.0
             if qd != 0.0:
                 assert -tau * qd > 0.0
-            assert drive_torque(0.0, q, -qd, p) == pytest.approx(-tau, rel=1e-12, abs=1e-15)
-        assert drive_torque(0.0, q, 0.0, p) == 0.0
+            assert drive_torque(0.0, kt, -qd, p) == pytest.approx(-tau, rel=1e-12, abs=1e-15)
+        assert drive_torque(0.0, kt, 0.0, p) == 0.0
 
 
 def test_drive_friction_reflected_through_kt():
@@ -106,9 +110,9 @@ def test_drive_friction_reflected_through_kt():
     y = omega / 3.0  # inside the smoothing band: the odd cubic y (3 - y^2) / 2
     assert 0.0 < y < 1.0
     expected = -kt * (0.01 * 0.5 * y * (3.0 - y * y) + 2e-5 * omega)
-    assert drive_torque(0.0, q, qd, p) == pytest.approx(expected, rel=1e-12)
+    assert drive_torque(0.0, kt, qd, p) == pytest.approx(expected, rel=1e-12)
     fast = 10.0 / kt  # beyond the band the Coulomb part is exactly the motor's Coulomb torque
-    assert drive_torque(0.0, q, fast, p) == pytest.approx(-kt * (0.01 + 2e-5 * 10.0), rel=1e-12)
+    assert drive_torque(0.0, kt, fast, p) == pytest.approx(-kt * (0.01 + 2e-5 * 10.0), rel=1e-12)
 
 
 def test_smooth_sign_is_a_c1_odd_saturation():
@@ -153,88 +157,38 @@ def test_linkage_rejects_bad_geometry(kwargs):
 
 @pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
 def test_transmission_gain_slope_is_its_derivative(linkage):
-    """dK_T/dq from transmission_gain_slope_trig equals the central finite difference of K_T(q)."""
-    from cogait.models.drive import transmission_gain_slope_trig
-
+    """dK_T/dq equals the central finite difference of the numpy K_T(q) of the linkage's geometry."""
     p = LinearDrive(linkage).pack()
     for q in np.linspace(-0.3, 1.3, 17):
-        k_t, slope = transmission_gain_slope_trig(math.cos(q), math.sin(q), p)
+        k_t, slope = transmission_gain_and_slope(q, p)
         assert k_t == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-12)
         h = 1e-6
         fd = (float(linkage.transmission_gain(q + h)) - float(linkage.transmission_gain(q - h))) / (2 * h)
         assert slope == pytest.approx(fd, rel=1e-6, abs=1e-6)
 
 
-def test_drive_torque_split_parts_are_the_motor_and_coulomb_terms():
-    """drive_torque_split gives K_T (k_m i - b omega_m) and K_T tau_c smoothsign(omega_m / omega_s); their
-    difference is drive_torque_gain."""
-    from cogait.models.drive import drive_torque_gain, drive_torque_split
-
+def test_drive_torque_is_eq_1b_with_reflected_friction():
+    """drive_torque = K_T (k_m sat(i) - b omega_m - tau_c smoothsign(omega_m / omega_s)), omega_m = K_T q_dot, written
+    out by hand for currents inside and beyond the limit."""
     motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5, friction_smoothing_rad_s=3.0)
     p = LinearDrive(HIP_LINKAGE, motor).pack()
     kt = float(HIP_LINKAGE.transmission_gain(0.3))
     for current, qd in ((2.0, 0.004), (-1.0, -0.5), (30.0, 1.0)):
-        smooth, coulomb = drive_torque_split(current, kt, qd, p)
         omega = kt * qd
         y = min(max(omega / 3.0, -1.0), 1.0)
         i = min(max(current, -motor.current_limit_a), motor.current_limit_a)
-        assert smooth == pytest.approx(kt * (0.06 * i - 2e-5 * omega), rel=1e-12)
-        assert coulomb == pytest.approx(kt * 0.01 * 0.5 * y * (3.0 - y * y), rel=1e-12)
-        assert drive_torque_gain(current, kt, qd, p) == smooth - coulomb
+        expected = kt * (0.06 * i - 2e-5 * omega - 0.01 * 0.5 * y * (3.0 - y * y))
+        assert drive_torque(current, kt, qd, p) == pytest.approx(expected, rel=1e-12)
 
 
-@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
-def test_transmission_gain_from_the_linkage_angle(linkage):
-    """transmission_gain_slope_psi at (cos, sin) of psi0 + q equals the joint-angle form and the numpy K_T(q)."""
-    from cogait.models.drive import linkage_angle_trig, transmission_gain_slope_psi, transmission_gain_slope_trig
-
-    p = LinearDrive(linkage).pack()
-    for q in np.linspace(-0.3, 1.3, 9):
-        psi = linkage.angle_offset_rad + q
-        cos_psi, sin_psi = linkage_angle_trig(math.cos(q), math.sin(q), p)
-        assert (cos_psi, sin_psi) == pytest.approx((math.cos(psi), math.sin(psi)), abs=1e-15)
-        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
-        assert k_t == pytest.approx(float(linkage.transmission_gain(q)), rel=1e-13)
-        assert (k_t, slope) == pytest.approx(transmission_gain_slope_trig(math.cos(q), math.sin(q), p), rel=1e-13)
-
-
-@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
-def test_transmission_terms_are_kt_its_square_product_with_slope_and_screw_length(linkage):
-    """transmission_terms_psi gives K_T, K_T^2, K_T dK_T/dq (as transmission_gain_slope_psi) and the screw's L^2."""
-    from cogait.models.drive import transmission_gain_slope_psi, transmission_terms_psi
-
-    p = LinearDrive(linkage).pack()
-    for q in np.linspace(-0.3, 1.3, 9):
-        psi = linkage.angle_offset_rad + q
-        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
-        got = transmission_terms_psi(math.cos(psi), math.sin(psi), p)
-        assert got[:3] == pytest.approx((k_t, k_t * k_t, k_t * slope), rel=1e-13)
-        assert got[3] == pytest.approx(float(linkage.screw_length_m(q)) ** 2, rel=1e-13)
-
-
-def test_drive_torque_split_sq_equals_drive_torque_split():
-    """With K_T^2 given, the split drive torque equals drive_torque_split's, current limit included."""
-    from cogait.models.drive import drive_torque_split, drive_torque_split_sq
-
-    motor = DcMotor(coulomb_friction_nm=0.01, viscous_friction_nm_s_per_rad=2e-5, friction_smoothing_rad_s=3.0)
-    p = LinearDrive(HIP_LINKAGE, motor).pack()
-    kt = float(HIP_LINKAGE.transmission_gain(0.3))
-    for current, qd in ((2.0, 0.004), (-1.0, -0.5), (30.0, 1.0)):
-        expected = drive_torque_split(current, kt, qd, p)
-        assert drive_torque_split_sq(current, kt, kt * kt, qd, p) == pytest.approx(expected, rel=1e-13)
-
-
-@pytest.mark.parametrize("linkage", [HIP_LINKAGE, KNEE_LINKAGE], ids=["hip", "knee"])
-def test_current_terms_are_the_inverse_torque_per_amp_and_the_rotor_current(linkage):
-    """current_terms_psi: 1 / (K_T k_m) and J_m (K_T q_ddot + K_T' q_dot^2) / k_m from transmission_gain_slope_psi."""
-    from cogait.models.drive import current_terms_psi, transmission_gain_slope_psi
-
-    motor = DcMotor(rotor_inertia_kgm2=3e-5)
-    p = LinearDrive(linkage, motor).pack()
-    for q, qdd, qd in ((-0.2, 30.0, 1.5), (0.4, -12.0, -3.0), (1.1, 0.0, 0.5)):
-        psi = linkage.angle_offset_rad + q
-        k_t, slope = transmission_gain_slope_psi(math.cos(psi), math.sin(psi), p)
-        amps, rotor = current_terms_psi(math.cos(psi), math.sin(psi), qdd, qd, p)
-        assert amps == pytest.approx(1.0 / (k_t * motor.torque_constant_nm_per_a), rel=1e-13)
-        expected = 3e-5 * (k_t * qdd + slope * qd * qd) / motor.torque_constant_nm_per_a
-        assert rotor == pytest.approx(expected, rel=1e-12, abs=1e-15)
+def test_layouts_pack_every_field():
+    """The packed drive and joint friction have their layouts' lengths, and each field reads back by name."""
+    p = LinearDrive(HIP_LINKAGE).pack()
+    assert p.shape == (DRIVE.size,)
+    fields = DRIVE.unpack(p)
+    assert fields["lead"] == HIP_LINKAGE.screw_lead_m
+    assert fields["gain_scale"] == pytest.approx(2 * math.pi * fields["frame_mount"] * fields["segment_mount"]
+                                                 / fields["lead"])
+    assert fields["force_arm"] * 2 * math.pi == pytest.approx(fields["lead"])
+    f = JOINT_FRICTION.unpack(JointFriction(0.7, 0.2, 0.05).pack())
+    assert (f["coulomb"], f["viscous"], f["smoothing"], f["inverse_smoothing"]) == (0.7, 0.2, 0.05, 20.0)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from cogait.adaptation.bounds import ParameterBounds
-from cogait.control.impedance import ImpedanceGains
 from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
+from cogait.devices.lokomat.gains import ImpedanceGains
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.parameterisation import TrajectoryParams
@@ -43,48 +43,48 @@ def _short_config(algorithm: str, desired: TrajectoryParams, strides: int = 12, 
                          patient=VirtualPatient(desired=desired, onset_stride=onset), **kwargs)
 
 
-# --- the MuJoCo Python-loop runner: a second implementation of the 1-kHz stride kernel -------------------------
+# --- MuJoCo as the plant: a second implementation of the orthosis + leg dynamics ---------------------------------
 
-def _mujoco_runner_class():
+def _mujoco_backend():
     pytest.importorskip("mujoco")
     if str(BENCHMARKS) not in sys.path:
         sys.path.insert(0, str(BENCHMARKS))
-    from mujoco_baseline import MujocoStrideRunner
+    from mujoco_baseline import MujocoBackend
 
-    return MujocoStrideRunner
+    return MujocoBackend
 
 
-@pytest.mark.parametrize(("algorithm", "feedforward"), [("impedance", True), ("impedance", False), ("inverse", True)],
-                         ids=["impedance", "impedance_no_feedforward", "inverse"])
-def test_kernel_matches_mujoco_python_loop(algorithm, feedforward, run_trial):
-    """Without sensor noise the numba kernel and the MuJoCo loop (a drop-in stride runner) give the same trial."""
-    config = _short_config(algorithm, FIG5, noise=NO_NOISE,
-                           impedance_gains=ImpedanceGains(model_feedforward=feedforward))
+@pytest.mark.parametrize(("algorithm", "feedforward", "noise"),
+                         [("impedance", True, NO_NOISE), ("impedance", False, NO_NOISE), ("inverse", True, NO_NOISE),
+                          ("impedance", True, SensorNoise())],
+                         ids=["impedance", "impedance_no_feedforward", "inverse", "impedance_noisy"])
+def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, run_trial):
+    """With MuJoCo integrating the same legs (the drives' rotor inertia as armature) under the same controller, sensor
+    and patient steps, the trial is the kernel's: angles within 1e-9 deg RMS, parameters and metrics within 1e-9."""
+    config = _short_config(algorithm, FIG5, noise=noise, impedance_gains=ImpedanceGains(model_feedforward=feedforward))
     kernel = run_trial(config)
-    mujoco = simulate(config, stride_runner=_mujoco_runner_class()())
+    mujoco = simulate(config, backend=_mujoco_backend())
     assert mujoco.record.shape == kernel.record.shape
     angle_rms_deg = np.degrees(np.sqrt(np.mean((kernel.angle_rad - mujoco.angle_rad) ** 2, axis=0)))
-    assert np.all(angle_rms_deg < 0.01), angle_rms_deg
+    assert np.all(angle_rms_deg < 1e-9), angle_rms_deg
     torque_rms = np.sqrt(np.mean((kernel.active_torque_nm - mujoco.active_torque_nm) ** 2, axis=0))
-    assert np.all(torque_rms < 0.05), torque_rms
-    np.testing.assert_allclose(kernel.params, mujoco.params, atol=1e-3)
+    assert np.all(torque_rms < 1e-8), torque_rms
+    np.testing.assert_allclose(kernel.params, mujoco.params, rtol=1e-9)
     # the adaptation has done something in these strides, so agreeing metrics are informative
     assert kernel.metrics["hip_error_change"] < -0.3
     for col in COLUMNS:
-        assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], abs=0.01), col
+        assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], rel=1e-9, abs=1e-12), col
 
 
-def test_kernel_and_mujoco_loop_noise_agree(run_trial):
-    """With default noise (independent draws: numpy vs the kernel's table) angles differ by ~ sqrt 2 x 0.05 deg RMS
-    and the metrics stay within 0.02."""
-    config = _short_config("impedance", FIG5)
-    kernel = run_trial(config)
-    mujoco = simulate(config, stride_runner=_mujoco_runner_class()())
-    angle_rms_deg = np.degrees(np.sqrt(np.mean((kernel.angle_rad - mujoco.angle_rad) ** 2, axis=0)))
-    expected = np.sqrt(2.0) * config.noise.angle_sd_deg
-    assert np.all((angle_rms_deg > 0.8 * expected) & (angle_rms_deg < 1.6 * expected)), angle_rms_deg
-    for col in COLUMNS:
-        assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], abs=0.02), col
+def test_mujoco_backend_refuses_what_it_does_not_model():
+    """The MuJoCo plant applies no treadmill load and steps once per sample: other trials are refused by name."""
+    backend = _mujoco_backend()
+    from cogait.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="treadmill.enabled"):
+        simulate(_short_config("impedance", FIG5, treadmill=TreadmillContact(enabled=True)), backend=backend)
+    with pytest.raises(ConfigError, match="substeps"):
+        simulate(_short_config("impedance", FIG5, substeps=2), backend=backend)
 
 
 # --- integration, reproducibility, noise ------------------------------------------------------------------------
@@ -367,7 +367,7 @@ def test_json_is_written_whole_with_the_umask_mode(tmp_path):
 def test_force_sensor_bias_reaches_the_measured_torque_through_the_lever_arm(run_trial):
     """Under PD control without adaptation (nothing reads the force sensors) a 20 N sensor bias shifts every measured
     drive torque by exactly the bias times the lever arm K_T(q) lead / 2 pi, and nothing else."""
-    from cogait.devices.lokomat.simulate import ForceSensorBias
+    from cogait.devices.lokomat.trial import ForceSensorBias
 
     base = _short_config("none", FIG5, noise=NO_NOISE)
     biased_noise = dataclasses.replace(NO_NOISE, force_offset_sd_n=20.0)
@@ -387,7 +387,7 @@ def test_force_sensor_bias_reaches_the_measured_torque_through_the_lever_arm(run
 def test_force_sensor_drift_is_a_random_walk_in_time():
     """The bias walks with steps of SD drift sqrt(T / 1 min) for strides of T seconds (4000 steps, within 5 %)."""
     from cogait.devices.lokomat.config import SensorNoise
-    from cogait.devices.lokomat.simulate import ForceSensorBias
+    from cogait.devices.lokomat.trial import ForceSensorBias
 
     bias = ForceSensorBias(SensorNoise(force_drift_n_per_sqrt_min=6.0), seed=3)
     walk = np.array([bias.step(1.5) for _ in range(4001)])

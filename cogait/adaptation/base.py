@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Protocol, runtime_checkable
 
 import numba
 import numpy as np
@@ -121,6 +122,18 @@ class StrideData:
     tau_hat: np.ndarray
     params: np.ndarray
     stride_duration_s: float
+
+
+@runtime_checkable
+class AdaptationLaw(Protocol):
+    """Adapts a reference's parameters after a stride.
+
+    ``adapt(stride_data) -> (new_params, diagnostics)``: stateless; the parameters are the only state that
+    carries from stride to stride (in ``StrideData.params`` and back); ``diagnostics`` maps names to floats
+    (e.g. the Z factors of a fit).
+    """
+
+    def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]: ...
 
 
 @numba.njit(cache=True, nogil=True)

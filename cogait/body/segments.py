@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.errors import check_nonnegative, check_positive
+from cogait.models.two_link import LEG
 from cogait.units import GRAVITY_M_S2
 
 
@@ -62,8 +63,8 @@ class LegSegments:
                            self.shank.combined_with(other.shank), self.gravity_m_s2)
 
     def pack(self) -> np.ndarray:
-        """[m1, l1, r1, I1, m2, l2, r2, I2, g], the array the two-link kernels take."""
+        """The :data:`cogait.models.two_link.LEG` array the two-link kernels take."""
         t, s = self.thigh, self.shank
-        return np.array([t.mass_kg, t.length_m, t.com_from_proximal_m, t.inertia_com_kgm2,
-                         s.mass_kg, s.length_m, s.com_from_proximal_m, s.inertia_com_kgm2,
-                         self.gravity_m_s2])
+        return LEG.pack(thigh_mass=t.mass_kg, thigh_length=t.length_m, thigh_com=t.com_from_proximal_m,
+                        thigh_inertia=t.inertia_com_kgm2, shank_mass=s.mass_kg, shank_length=s.length_m,
+                        shank_com=s.com_from_proximal_m, shank_inertia=s.inertia_com_kgm2, gravity=self.gravity_m_s2)

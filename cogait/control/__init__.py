@@ -1,6 +1,2 @@
-"""Joint-space controllers: PD position control and cascaded impedance control."""
-
-from cogait.control.impedance import ImpedanceGains
-from cogait.control.pd import PositionGains
-
-__all__ = ["ImpedanceGains", "PositionGains"]
+"""Joint-space control steps, generic over devices: PD position control, impedance control with an inner force
+loop, the velocity filter, and the Controller interface (:mod:`cogait.control.base`)."""

@@ -21,10 +21,17 @@ import numpy as np
 from cogait.errors import ConfigError, check_finite, check_range
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import interpolate
+from cogait.layout import Layout
 from cogait.units import DEG_PER_RAD, RAD_PER_DEG
 
 JOINTS = ("hip", "knee")
 PARAM_NAMES = ("a1", "c1", "d1", "a2", "c2", "d2")
+#: the packed parameters: (a, c, d) of each joint in turn
+TRAJECTORY = Layout("trajectory", [("a1", ""), ("c1", ""), ("d1", "rad"), ("a2", ""), ("c2", ""), ("d2", "rad")])
+#: per joint (hip, knee): the positions of a, c and d
+A_INDEX = (TRAJECTORY.ix.a1, TRAJECTORY.ix.a2)
+C_INDEX = (TRAJECTORY.ix.c1, TRAJECTORY.ix.c2)
+D_INDEX = (TRAJECTORY.ix.d1, TRAJECTORY.ix.d2)
 
 #: What any trajectory parameter may physically be (a therapist's bounds are narrower, see adaptation).
 A_LIMITS = (0.3, 2.0)

@@ -16,9 +16,19 @@ import numba
 import numpy as np
 
 from cogait.gait.nominal import TWO_PI, NominalGait, fourier_pair, fourier_series
+from cogait.layout import Layout
 
 TABLE_SIZE = 8192
-N_COLUMNS = 8  # phi, dphi/du, d2phi/du2 for hip, then knee; then d3phi/du3 for hip and knee
+#: a table row: phi_gen and its phase derivatives [rad per cycle^n] for hip, then knee, then both third derivatives
+PHASE_TABLE = Layout("phase_table", [("hip_f", "rad"), ("hip_df", "rad"), ("hip_d2f", "rad"),
+                                     ("knee_f", "rad"), ("knee_df", "rad"), ("knee_d2f", "rad"),
+                                     ("hip_d3f", "rad"), ("knee_d3f", "rad")])
+N_COLUMNS = PHASE_TABLE.size
+#: per joint (hip, knee): the columns of phi_gen, dphi/du, d2phi/du2 and d3phi/du3
+F_COLUMN = (PHASE_TABLE.ix.hip_f, PHASE_TABLE.ix.knee_f)
+DF_COLUMN = (PHASE_TABLE.ix.hip_df, PHASE_TABLE.ix.knee_df)
+D2F_COLUMN = (PHASE_TABLE.ix.hip_d2f, PHASE_TABLE.ix.knee_d2f)
+D3F_COLUMN = (PHASE_TABLE.ix.hip_d3f, PHASE_TABLE.ix.knee_d3f)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -29,14 +39,14 @@ def fill_phase_table(coeffs, table):
         u = i / size
         fh, dfh, d2fh, fk, dfk, d2fk = fourier_pair(np.cos(TWO_PI * u), np.sin(TWO_PI * u), coeffs[0],
                                                      coeffs[1])
-        table[i, 0] = fh
-        table[i, 1] = dfh
-        table[i, 2] = d2fh
-        table[i, 3] = fk
-        table[i, 4] = dfk
-        table[i, 5] = d2fk
-        table[i, 6] = fourier_series(u, coeffs[0])[3]
-        table[i, 7] = fourier_series(u, coeffs[1])[3]
+        table[i, F_COLUMN[0]] = fh
+        table[i, DF_COLUMN[0]] = dfh
+        table[i, D2F_COLUMN[0]] = d2fh
+        table[i, F_COLUMN[1]] = fk
+        table[i, DF_COLUMN[1]] = dfk
+        table[i, D2F_COLUMN[1]] = d2fk
+        table[i, D3F_COLUMN[0]] = fourier_series(u, coeffs[0])[3]
+        table[i, D3F_COLUMN[1]] = fourier_series(u, coeffs[1])[3]
 
 
 def phase_table(coeffs: np.ndarray, size: int = TABLE_SIZE) -> np.ndarray:
@@ -65,3 +75,9 @@ def interpolate(table, u):
     x = u * (table.shape[0] - 1)
     i = min(max(int(x), 0), table.shape[0] - 2)  # a NaN phase reads row 0 and returns a NaN weight
     return i, x - i
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def lerp(table, i, w, column):
+    """``column`` of the table between rows i and i + 1 at weight w (:func:`interpolate`)."""
+    return table[i, column] + w * (table[i + 1, column] - table[i, column])

@@ -31,14 +31,31 @@ import numba
 import numpy as np
 
 from cogait.errors import check_nonnegative, check_positive, check_range
+from cogait.layout import Layout
 
-# packed drive: the parameters, then constants derived from them once so the 1-kHz loop never divides
-# by a parameter: 2 pi a b / lead, a b, a^2 + b^2, 1 / omega_s, 1 / k_m, lead / 2 pi
+#: a packed drive: the parameters, then constants derived from them once so the 1-kHz loop never divides by a
+#: parameter
+DRIVE = Layout("drive", [
+    ("lead", "m"), ("frame_mount", "m"), ("segment_mount", "m"), ("angle_offset", "rad"),
+    ("torque_constant", "N m/A"), ("current_limit", "A"), ("coulomb_friction", "N m"),
+    ("viscous_friction", "N m s/rad"), ("friction_smoothing", "rad/s"),
+    ("cos_angle_offset", ""), ("sin_angle_offset", ""), ("rotor_inertia", "kg m^2"),
+    ("gain_scale", "m"),             # 2 pi a b / lead
+    ("mount_product", "m^2"),        # a b
+    ("mount_square_sum", "m^2"),     # a^2 + b^2
+    ("inverse_smoothing", "s/rad"),  # 1 / friction_smoothing
+    ("inverse_torque_constant", "A/(N m)"),
+    ("force_arm", "m"),              # lead / 2 pi: the force sensor's axial force times K_T this is a torque
+])
 (LEAD, FRAME_MOUNT, SEGMENT_MOUNT, PSI0, KM, I_MAX, TAU_C, VISC, OMEGA_S, COS_PSI0, SIN_PSI0, ROTOR, GAIN_SCALE,
- AB, A2_B2, INV_OMEGA_S, INV_KM, FORCE_ARM) = range(18)
-N_DRIVE_PARAMS = 18
-JC, JV, JS, INV_JS = range(4)
-N_JOINT_FRICTION_PARAMS = 4
+ AB, A2_B2, INV_OMEGA_S, INV_KM, FORCE_ARM) = DRIVE.ix
+N_DRIVE_PARAMS = DRIVE.size
+
+#: a packed joint friction
+JOINT_FRICTION = Layout("joint_friction", [("coulomb", "N m"), ("viscous", "N m s/rad"), ("smoothing", "rad/s"),
+                                           ("inverse_smoothing", "s/rad")])
+JC, JV, JS, INV_JS = JOINT_FRICTION.ix
+N_JOINT_FRICTION_PARAMS = JOINT_FRICTION.size
 
 
 @dataclass(frozen=True)
@@ -103,15 +120,19 @@ class LinearDrive:
     motor: DcMotor = DcMotor()
 
     def pack(self) -> np.ndarray:
-        """[lead, a, b, psi0, k_m, i_max, tau_c, viscous, omega_s, cos psi0, sin psi0, J_m] and the derived
-        [2 pi a b / lead, a b, a^2 + b^2, 1 / omega_s, 1 / k_m, lead / 2 pi]."""
+        """The :data:`DRIVE` array: the parameters and the constants derived from them."""
         lk, m = self.linkage, self.motor
         a, b, lead = lk.frame_mount_m, lk.segment_mount_m, lk.screw_lead_m
-        return np.array([lead, a, b, lk.angle_offset_rad, m.torque_constant_nm_per_a, m.current_limit_a,
-                         m.coulomb_friction_nm, m.viscous_friction_nm_s_per_rad, m.friction_smoothing_rad_s,
-                         math.cos(lk.angle_offset_rad), math.sin(lk.angle_offset_rad), m.rotor_inertia_kgm2,
-                         2.0 * math.pi * a * b / lead, a * b, a * a + b * b, 1.0 / m.friction_smoothing_rad_s,
-                         1.0 / m.torque_constant_nm_per_a, lead / (2.0 * math.pi)])
+        return DRIVE.pack(
+            lead=lead, frame_mount=a, segment_mount=b, angle_offset=lk.angle_offset_rad,
+            torque_constant=m.torque_constant_nm_per_a, current_limit=m.current_limit_a,
+            coulomb_friction=m.coulomb_friction_nm, viscous_friction=m.viscous_friction_nm_s_per_rad,
+            friction_smoothing=m.friction_smoothing_rad_s, cos_angle_offset=math.cos(lk.angle_offset_rad),
+            sin_angle_offset=math.sin(lk.angle_offset_rad), rotor_inertia=m.rotor_inertia_kgm2,
+            gain_scale=2.0 * math.pi * a * b / lead, mount_product=a * b, mount_square_sum=a * a + b * b,
+            inverse_smoothing=1.0 / m.friction_smoothing_rad_s,
+            inverse_torque_constant=1.0 / m.torque_constant_nm_per_a,
+            force_arm=lead / (2.0 * math.pi))
 
 
 @dataclass(frozen=True)
@@ -128,8 +149,9 @@ class JointFriction:
         check_positive("smoothing_rad_s", self.smoothing_rad_s, "rad/s")
 
     def pack(self) -> np.ndarray:
-        """[coulomb, viscous, smoothing, 1 / smoothing]."""
-        return np.array([self.coulomb_nm, self.viscous_nm_s_per_rad, self.smoothing_rad_s, 1.0 / self.smoothing_rad_s])
+        """The :data:`JOINT_FRICTION` array."""
+        return JOINT_FRICTION.pack(coulomb=self.coulomb_nm, viscous=self.viscous_nm_s_per_rad,
+                                   smoothing=self.smoothing_rad_s, inverse_smoothing=1.0 / self.smoothing_rad_s)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -137,131 +159,43 @@ def smooth_sign(x, inv_width):
     """sign(x) smoothed over |x| < width for Coulomb friction: y (3 - y^2) / 2 with y = x / width clipped
     to [-1, 1] (``inv_width`` = 1 / width).
 
-    Odd, monotonic, continuously differentiable, exactly sign(x) beyond one width, slope 1.5 / width
-    at zero. It needs no square root or division, which sit on the plant's serial chain in the
-    1-kHz loop."""
-    return scaled_smooth_sign(x * inv_width, 1.0)
+    Odd, monotonic, continuously differentiable, exactly sign(x) beyond one width, slope 1.5 / width at
+    zero, and no square root or division."""
+    y = min(max(x * inv_width, -1.0), 1.0)
+    return 0.5 * y * (3.0 - y * y)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def scaled_smooth_sign(y, gain):
-    """gain * :func:`smooth_sign` of a speed already divided by its width (y = x / width).
+def transmission_gain_and_slope(q, p):
+    """(K_T(q), dK_T/dq [1/rad]) of a packed :class:`LinearDrive` at joint angle q [rad].
 
-    The gain joins the cubic's first factor, (gain y / 2) (3 - y^2), so it costs no step after it."""
-    y = min(max(y, -1.0), 1.0)
-    return (0.5 * gain * y) * (3.0 - y * y)
+    With psi = psi0 + q, L^2 = a^2 + b^2 - 2 a b cos psi and c = 2 pi a b / lead: K_T = c sin(psi) / L and
+    dK_T/dq = (c / L) (cos psi - a b sin^2(psi) / L^2)."""
+    psi = p[PSI0] + q
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    length = math.sqrt(p[A2_B2] - 2.0 * p[AB] * cos_psi)  # [m]
+    k_t = p[GAIN_SCALE] * sin_psi / length
+    slope = p[GAIN_SCALE] / length * (cos_psi - p[AB] * sin_psi * sin_psi / (length * length))
+    return k_t, slope
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def transmission_gain(q, p):
     """K_T(q) of a packed :class:`LinearDrive` (dimensionless)."""
-    return transmission_gain_trig(math.cos(q), math.sin(q), p)
+    return transmission_gain_and_slope(q, p)[0]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def transmission_gain_trig(cos_q, sin_q, p):
-    """K_T from the joint angle's cosine and sine (psi = psi0 + q by angle addition)."""
-    return transmission_gain_slope_trig(cos_q, sin_q, p)[0]  # inlined: the unused slope compiles away
+def drive_torque(current_a, k_t, qd, p):
+    """The drive's torque on the joint from motor torque and friction, eq. (1b) [N m], for a commanded current
+    [A] and the transmission gain ``k_t`` at the joint's angle, before the rotor's inertial terms.
 
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def transmission_gain_slope_trig(cos_q, sin_q, p):
-    """(K_T, dK_T/dq [1/rad]) from the joint angle's cosine and sine (psi = psi0 + q)."""
-    cos_psi, sin_psi = linkage_angle_trig(cos_q, sin_q, p)
-    return transmission_gain_slope_psi(cos_psi, sin_psi, p)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def linkage_angle_trig(cos_q, sin_q, p):
-    """(cos psi, sin psi) of the linkage angle psi = psi0 + q, by angle addition."""
-    c0 = p[COS_PSI0]
-    s0 = p[SIN_PSI0]
-    return c0 * cos_q - s0 * sin_q, s0 * cos_q + c0 * sin_q
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def transmission_gain_slope_psi(cos_psi, sin_psi, p):
-    """(K_T, dK_T/dq [1/rad]) from the linkage angle's cosine and sine, for a loop that carries those along."""
-    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
-    # 1 / L as L / L^2: the root and the reciprocal run side by side, not one after the other
-    inv_length = math.sqrt(length_sq) * (1.0 / length_sq)
-    k_t = p[GAIN_SCALE] * sin_psi * inv_length
-    slope = p[GAIN_SCALE] * inv_length * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length * inv_length)
-    return k_t, slope
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def transmission_terms_psi(cos_psi, sin_psi, p):
-    """(K_T, K_T^2, K_T dK_T/dq [1/rad], L^2 [m^2]) from the linkage angle's cosine and sine.
-
-    For a loop whose serial chain runs through the drive: K_T itself needs the root of the screw
-    length L^2, but K_T^2 (the rotor's reflected inertia, the viscous friction) and K_T K_T' (the
-    rotor's velocity torque) do not, so they need not wait for it."""
-    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
-    inv_length_sq = 1.0 / length_sq
-    gain_sin = p[GAIN_SCALE] * sin_psi
-    k_t = (gain_sin * inv_length_sq) * math.sqrt(length_sq)
-    k_t_sq = gain_sin * gain_sin * inv_length_sq
-    k_t_slope = gain_sin * p[GAIN_SCALE] * (cos_psi - p[AB] * sin_psi * sin_psi * inv_length_sq) * inv_length_sq
-    return k_t, k_t_sq, k_t_slope, length_sq
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def drive_torque_split_sq(current_a, k_t, k_t_sq, qd, p):
-    """:func:`drive_torque_split` with K_T^2 given (:func:`transmission_terms_psi`): the viscous part
-    K_T^2 c_v q_dot then needs no product after K_T."""
+    The current saturates at the motor's limit; motor + screw friction (viscous, and Coulomb smoothed over
+    the motor speed omega_m = K_T q_dot) is reflected by K_T."""
     i = min(max(current_a, -p[I_MAX]), p[I_MAX])
-    smooth = p[KM] * i * k_t - p[VISC] * qd * k_t_sq
-    # omega_m / omega_s as K_T (q_dot / omega_s): one product after K_T
-    return smooth, scaled_smooth_sign(k_t * (qd * p[INV_OMEGA_S]), k_t * p[TAU_C])
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def current_terms_psi(cos_psi, sin_psi, qdd, qd, p):
-    """What a controller needs to command a leg-side torque through the drive at linkage angle psi:
-    (1 / (K_T k_m) [A / N m], the rotor's own current J_m (K_T q_ddot + dK_T/dq q_dot^2) / k_m [A]).
-
-    With K_T = c sin psi / L and dK_T/dq = (c / L)(cos psi - a b sin^2 psi / L^2) (c = 2 pi a b / lead),
-    1 / K_T = L / (c sin psi): both terms need one root, of L^2, and one reciprocal, of L^2 c sin psi,
-    side by side, where K_T's own reciprocal would wait for K_T."""
-    length_sq = p[A2_B2] - 2.0 * p[AB] * cos_psi
-    gain_sin = p[GAIN_SCALE] * sin_psi
-    inv_both = 1.0 / (length_sq * gain_sin)
-    inv_length_sq = gain_sin * inv_both
-    root = math.sqrt(length_sq)
-    k_t_sq = gain_sin * gain_sin * inv_length_sq
-    # a b sin^2 psi / L^2 = (a b / c^2) K_T^2; the constants' products are loop-invariant
-    slope_term = cos_psi - (p[AB] / (p[GAIN_SCALE] * p[GAIN_SCALE])) * k_t_sq
-    rotor = ((p[ROTOR] * p[GAIN_SCALE] * p[INV_KM]) * (root * inv_length_sq)) * (sin_psi * qdd + slope_term * (qd * qd))
-    return root * (length_sq * inv_both) * p[INV_KM], rotor
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def drive_torque(current_a, q, qd, p):
-    """Drive torque on the joint from motor torque and friction, eq. (1b) [N m], for a commanded current [A]
-    (before the rotor's inertial terms, which the kernel subtracts).
-
-    The current saturates at the motor's limit; motor + screw friction is reflected by K_T.
-    """
-    return drive_torque_gain(current_a, transmission_gain(q, p), qd, p)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def drive_torque_gain(current_a, k_t, qd, p):
-    """:func:`drive_torque` for a K_T already evaluated at the joint angle."""
-    smooth, coulomb = drive_torque_split(current_a, k_t, qd, p)
-    return smooth - coulomb
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def drive_torque_split(current_a, k_t, qd, p):
-    """:func:`drive_torque_gain` in two parts, (motor minus viscous friction, Coulomb friction) [N m]; the
-    drive torque is their difference.
-
-    In a time-stepping loop the Coulomb part is the last term known (it waits for K_T, then for the
-    friction's smoothed sign), so a caller on the loop's serial chain subtracts it after all the rest.
-    """
-    return drive_torque_split_sq(current_a, k_t, k_t * k_t, qd, p)
+    omega_m = k_t * qd  # [rad/s]
+    friction = p[VISC] * omega_m + p[TAU_C] * smooth_sign(omega_m, p[INV_OMEGA_S])  # at the motor [N m]
+    return k_t * (p[KM] * i - friction)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

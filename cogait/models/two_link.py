@@ -23,8 +23,14 @@ import math
 import numba
 import numpy as np
 
-M1, L1, R1, I1, M2, L2, R2, I2, GRAV = range(9)
-N_PARAMS = 9
+from cogait.layout import Layout
+
+#: a packed leg (:meth:`cogait.body.segments.LegSegments.pack`)
+LEG = Layout("leg", [("thigh_mass", "kg"), ("thigh_length", "m"), ("thigh_com", "m"), ("thigh_inertia", "kg m^2"),
+                     ("shank_mass", "kg"), ("shank_length", "m"), ("shank_com", "m"), ("shank_inertia", "kg m^2"),
+                     ("gravity", "m/s^2")])
+M1, L1, R1, I1, M2, L2, R2, I2, GRAV = LEG.ix
+N_PARAMS = LEG.size
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -24,6 +24,11 @@ import numba
 import numpy as np
 
 from cogait.errors import check_range
+from cogait.layout import Layout
+
+#: a packed treadmill load (:meth:`TreadmillContact.pack`)
+TREADMILL = Layout("treadmill", [("peak_force", "N"), ("stance_fraction", ""), ("belt_friction", "")])
+_PEAK, _STANCE, _FRICTION = TREADMILL.ix
 
 
 @dataclass(frozen=True)
@@ -43,15 +48,16 @@ class TreadmillContact:
         check_range("belt_friction", self.belt_friction, 0.0, 1.0)
 
     def pack(self, body_mass_kg: float, gravity_m_s2: float) -> np.ndarray:
-        """[peak vertical force N (0 when disabled), stance fraction, belt friction]."""
+        """The :data:`TREADMILL` array; its peak vertical force is 0 when disabled."""
         peak = (1.0 - self.body_weight_unloading) * body_mass_kg * gravity_m_s2 * self.peak_share_of_weight
-        return np.array([peak if self.enabled else 0.0, self.stance_fraction, self.belt_friction])
+        return TREADMILL.pack(peak_force=peak if self.enabled else 0.0, stance_fraction=self.stance_fraction,
+                              belt_friction=self.belt_friction)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def ground_force(u, p):
     """(F_x, F_z) on the ankle [N] at leg phase u [cycles]; zero in swing."""
-    if p[0] == 0.0 or u >= p[1]:
+    if p[_PEAK] == 0.0 or u >= p[_STANCE]:
         return 0.0, 0.0
-    fz = p[0] * math.sin(math.pi * u / p[1])
-    return -p[2] * fz, fz
+    fz = p[_PEAK] * math.sin(math.pi * u / p[_STANCE])
+    return -p[_FRICTION] * fz, fz

@@ -26,9 +26,18 @@ from cogait.body.anthropometry import TABLES, Person
 from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
 from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import interpolate
+from cogait.layout import Layout
 
-# packed array layout (see VirtualPatient.pack)
-STIFFNESS_HIP, STIFFNESS_KNEE, DAMPING_HIP, DAMPING_KNEE, WINDOW, PREFERRED_STRIDE = range(6, 12)
+#: the packed patient (:meth:`VirtualPatient.pack`): the walked desired gait of eq. (5), the spring-damper and timing
+PATIENT = Layout("patient", [
+    ("desired_hip_a", ""), ("desired_hip_c", ""), ("desired_hip_d", "rad"),
+    ("desired_knee_a", ""), ("desired_knee_c", ""), ("desired_knee_d", "rad"),
+    ("hip_stiffness", "N m/rad"), ("knee_stiffness", "N m/rad"), ("hip_damping", "N m s/rad"),
+    ("knee_damping", "N m s/rad"), ("resync_window", ""), ("preferred_stride", "s")])
+_IX = PATIENT.ix
+STIFFNESS_HIP, STIFFNESS_KNEE, DAMPING_HIP, DAMPING_KNEE = (_IX.hip_stiffness, _IX.knee_stiffness, _IX.hip_damping,
+                                                            _IX.knee_damping)
+WINDOW, PREFERRED_STRIDE = _IX.resync_window, _IX.preferred_stride
 
 
 @dataclass(frozen=True)
@@ -71,12 +80,12 @@ class VirtualPatient:
     def pack(self, stride_period_s: float) -> np.ndarray:
         """[a1, c, d1, a2, c, d2 (walked), K_hip, K_knee, D_hip, D_knee, resync_fraction, preferred
         stride duration [s]] for a nominal stride period [s]."""
-        return np.concatenate([
-            self.walked.pack(),
-            [self.hip_stiffness_nm_per_rad, self.knee_stiffness_nm_per_rad,
-             self.hip_damping_nm_s_per_rad, self.knee_damping_nm_s_per_rad, self.resync_fraction,
-             self.walked.c1 * stride_period_s],
-        ])
+        w = self.walked
+        return PATIENT.pack(desired_hip_a=w.a1, desired_hip_c=w.c1, desired_hip_d=w.d1_rad, desired_knee_a=w.a2,
+                            desired_knee_c=w.c2, desired_knee_d=w.d2_rad, hip_stiffness=self.hip_stiffness_nm_per_rad,
+                            knee_stiffness=self.knee_stiffness_nm_per_rad, hip_damping=self.hip_damping_nm_s_per_rad,
+                            knee_damping=self.knee_damping_nm_s_per_rad, resync_window=self.resync_fraction,
+                            preferred_stride=w.c1 * stride_period_s)
 
 
 MAX_RATIO = 3.0  # above this no smooth, monotone re-synchronisation exists within one stride
@@ -123,8 +132,16 @@ def desired_motion(u, rate, ratio, table, patient):
     df_h = table[i, 1] + w * (table[i + 1, 1] - table[i, 1])
     df_k = table[i, 4] + w * (table[i + 1, 4] - table[i, 4])
     scale = dv * rate
-    return (patient[0] * f_h + patient[2], patient[3] * f_k + patient[5], patient[0] * df_h * scale,
-            patient[3] * df_k * scale)
+    a_h, d_h, a_k, d_k = patient[_IX.desired_hip_a], patient[_IX.desired_hip_d], patient[_IX.desired_knee_a], \
+        patient[_IX.desired_knee_d]
+    return a_h * f_h + d_h, a_k * f_k + d_k, a_h * df_h * scale, a_k * df_k * scale
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def active_torque(q_desired, qd_desired, q, qd, stiffness, damping):
+    """The patient's active torque of one joint [N m]: the spring-damper K (q_des - q) + D (q_des_dot - q_dot)
+    between the motion it wants and the actual motion (section II-G)."""
+    return stiffness * (q_desired - q) + damping * (qd_desired - qd)
 
 
 @numba.njit(cache=True, nogil=True)

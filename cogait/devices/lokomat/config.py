@@ -17,8 +17,7 @@ from dataclasses import dataclass, field
 
 from cogait.adaptation.base import AdaptationSettings, angle_extremes, check_range_of_motion
 from cogait.body.segments import LegSegments, Segment
-from cogait.control.impedance import ImpedanceGains
-from cogait.control.pd import PositionGains
+from cogait.devices.lokomat.gains import ImpedanceGains, PositionGains
 from cogait.errors import ConfigError, check_choice, check_integer, check_nonnegative, check_range
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.gait.nominal import NominalGait

@@ -6,8 +6,10 @@ exactly, and each stride the virtual patient's interaction torque along that ref
 
     tau = K (q_des - q_r) + D (q_des_dot - q_r_dot)          (the spring-damper of section II-G)
 
-is handed to the law as the estimate. The patient acts from its onset stride, the law adapts from
-the config's baseline stride, as in the closed loop; the metrics are the same. cogait runs all three
+is handed to the law as the estimate (:class:`cogait.estimation.base.GivenTorque`), through the same
+stride loop as the closed loop: :class:`OpenLoopBackend` is a backend without samples that gives the
+stride's torque profile at the phase bins' centres. The patient acts from its onset stride, the law adapts
+from the config's baseline stride, as in the closed loop; the metrics are the same. cogait runs all three
 laws closed loop by default; this protocol is for comparison with the seed's Table I.
 """
 
@@ -17,14 +19,15 @@ import time
 
 import numpy as np
 
-from cogait.adaptation.base import StrideData
+from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
-from cogait.devices.lokomat.kernel import N_RECORD_COLUMNS
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
-from cogait.devices.lokomat.simulate import build_law, compile_kernels, controller_model
+from cogait.devices.lokomat.simulate import build_law, compile_kernels, controller_model, z_factors
+from cogait.devices.lokomat.trial import CHANNELS
+from cogait.estimation.base import GivenTorque
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
+from cogait.gait.parameterisation import C_INDEX, TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.patient.virtual_patient import (
     DAMPING_HIP,
@@ -34,6 +37,7 @@ from cogait.patient.virtual_patient import (
     STIFFNESS_KNEE,
     desired_profile,
 )
+from cogait.sim.stride_loop import Stride, bin_times, run_stride_loop
 
 
 def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, times: np.ndarray,
@@ -49,36 +53,35 @@ def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, 
     return stiffness * (q_des - q_ref) + damping * (qd_des - qd_ref)
 
 
+class OpenLoopBackend:
+    """Strides of the seed's open-loop protocol: the orthosis on its reference, the patient's torque as the profile."""
+
+    def __init__(self, config: LokomatConfig, gait: NominalGait):
+        self.config = config
+        self.gait = gait
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        c = self.config
+        duration = round(params[C_INDEX[0]] * self.gait.stride_period_s / c.sample_time_s) * c.sample_time_s
+        times = bin_times(c.phase_bins, duration)
+        tau = (interaction_torque(c, self.gait, params, times, duration)
+               if stride >= c.patient.onset_stride else np.zeros((times.size, 2)))
+        return Stride(duration, profile=tau, active_rms=np.sqrt(np.mean(tau**2, axis=0)))
+
+
 def simulate_open_loop(config: LokomatConfig) -> LokomatResult:
     """Run the seed's open-loop protocol; the result has no time series (an empty record)."""
     compile_s = compile_kernels()
     start = time.perf_counter()
     gait = NominalGait(config.stride_period_s)
     law = build_law(config, gait, controller_model(config).pack())
-    params = TrajectoryParams().pack()
-    strides = config.strides
-    params_hist = np.empty((strides + 1, 6))
-    z_hist = np.full((strides, 4), np.nan)
-    act_rms = np.zeros((strides, 2))
-    est_rms = np.zeros((strides, 2))
-    simulated = 0.0
-    adapt_time = 0.0
-    for stride in range(strides):
-        params_hist[stride] = params
-        duration = round(params[1] * gait.stride_period_s / config.sample_time_s) * config.sample_time_s
-        times = (np.arange(config.phase_bins) + 0.5) * (duration / config.phase_bins)
-        tau = (interaction_torque(config, gait, params, times, duration)
-               if stride >= config.patient.onset_stride else np.zeros((times.size, 2)))
-        act_rms[stride] = est_rms[stride] = np.sqrt(np.mean(tau**2, axis=0))
-        simulated += duration
-        t = time.perf_counter()
-        if law is not None and stride >= config.baseline_strides and stride + 1 < strides:
-            params, diag = law.adapt(StrideData(times, tau, params, duration))
-            z_hist[stride] = [diag.get(key, np.nan) for key in ("z1", "z2", "z3", "z4")]
-        adapt_time += time.perf_counter() - t
-    params_hist[strides] = params
-    metrics = trial_metrics(config, law is not None, params, act_rms, simulated, time.perf_counter() - start,
-                            adapt_time, protocol="open_loop")
+    loop = run_stride_loop(OpenLoopBackend(config, gait), CHANNELS, GivenTorque(), law, TrajectoryParams().pack(),
+                           strides=config.strides, adapt_from=config.baseline_strides, n_bins=config.phase_bins,
+                           dt=config.sample_time_s, record_every=config.record_every, max_record_rows=0)
+    metrics = trial_metrics(config, law is not None, loop.params[-1], loop.active_torque_rms, loop.simulated_s,
+                            time.perf_counter() - start, loop.adaptation_s, protocol="open_loop")
     metrics["compile_s"] = compile_s
-    return LokomatResult(config=config, record=np.empty((0, N_RECORD_COLUMNS)), params=params_hist,
-                         z_factors=z_hist, active_torque_rms_nm=act_rms, estimate_rms_nm=est_rms, metrics=metrics)
+    return LokomatResult(config=config, record=RECORD.empty(0), params=loop.params,
+                         z_factors=z_factors(loop.diagnostics, config.strides),
+                         active_torque_rms_nm=loop.active_torque_rms,
+                         estimate_rms_nm=loop.estimate_rms, metrics=metrics)

@@ -11,13 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-CHANNELS = ("right_hip", "right_knee", "left_hip", "left_knee")
+from cogait.devices.lokomat.channels import RECORD, RESULT_JOINTS
+
+CHANNELS = RESULT_JOINTS
 
 
 @dataclass
 class LokomatResult:
-    """Arrays are time-major. ``record`` columns: time [s], then per leg (right, left) and joint (hip,
-    knee) measured angle [rad], reference [rad], true active torque [N m], measured drive torque [N m].
+    """Arrays are time-major. ``record`` has the columns of :data:`cogait.devices.lokomat.channels.RECORD`:
+    time [s], then per joint measured angle [rad], reference [rad], true active torque [N m] and measured
+    drive torque [N m]; the properties below give each quantity as (T, 4) in CHANNELS order.
     ``params`` (strides + 1, 6): row s is the parameter set in force during stride s, the last row the
     final one. ``z_factors`` (strides, 4): Z1..Z4 of the fit after each stride (NaN where not used).
     ``active_torque_rms_nm`` and ``estimate_rms_nm`` (strides, 2): per stride, hip and knee.
@@ -31,34 +34,33 @@ class LokomatResult:
     estimate_rms_nm: np.ndarray
     metrics: dict
 
-    def _column(self, offset: int) -> np.ndarray:
-        cols = [1 + 8 * leg + 4 * joint + offset for leg in range(2) for joint in range(2)]
-        return self.record[:, cols]
+    def _column(self, quantity: str) -> np.ndarray:
+        return RECORD.columns(self.record, [f"{joint}_{quantity}" for joint in CHANNELS])
 
     @property
     def time_s(self) -> np.ndarray:
         """Sample times of the record [s]."""
-        return self.record[:, 0]
+        return RECORD.column(self.record, "time")
 
     @property
     def angle_rad(self) -> np.ndarray:
         """Measured joint angles (T, 4) in CHANNELS order [rad]."""
-        return self._column(0)
+        return self._column("angle")
 
     @property
     def reference_rad(self) -> np.ndarray:
         """Reference joint angles (T, 4) [rad]."""
-        return self._column(1)
+        return self._column("reference")
 
     @property
     def active_torque_nm(self) -> np.ndarray:
         """True active patient torque, the interaction torque (T, 4) [N m]."""
-        return self._column(2)
+        return self._column("active_torque")
 
     @property
     def measured_torque_nm(self) -> np.ndarray:
         """Measured drive torque tau_BS (T, 4) [N m]."""
-        return self._column(3)
+        return self._column("measured_torque")
 
     def to_json(self, path: str | os.PathLike) -> None:
         """Write the metrics as JSON, atomically (a failure leaves no half-written file)."""

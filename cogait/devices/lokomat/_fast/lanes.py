@@ -1,4 +1,4 @@
-"""Two or four float64 lanes in one SIMD register, for kernels that step both legs' joints at once.
+"""Two or four float64 lanes in one SIMD register, for the fused kernel that steps both legs' joints at once.
 
 A :data:`Pair` holds one quantity for two legs (lane 0 right, lane 1 left); a :data:`Quad` holds it
 for both legs' hip and knee (lanes right hip, left hip, right knee, left knee: the low half is the
@@ -217,6 +217,24 @@ def store_quad(typingctx, array, i, v):
         builder.store(args[2], builder.bitcast(ptr, _vector(4).as_pointer()), align=8)
         return context.get_dummy_value()
     return types.none(array, types.intp, Quad), codegen
+
+
+@intrinsic
+def store_quad3(typingctx, array, i, j, v):
+    """``array[i, j, 0:4] = v`` for a C-contiguous float64 array of shape (., ., 4), in one store.
+
+    No bounds check: the caller checks the array's shape once, outside its loop."""
+    if not (isinstance(array, types.Array) and array.ndim == 3 and array.dtype == types.float64
+            and array.layout == "C" and v == Quad):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        zero = ir.Constant(ir.IntType(64), 0)
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1], args[2], zero])
+        builder.store(args[3], builder.bitcast(ptr, _vector(4).as_pointer()), align=8)
+        return context.get_dummy_value()
+    return types.none(array, types.intp, types.intp, Quad), codegen
 
 
 def _binary_intrinsic(instruction):

@@ -1,4 +1,5 @@
-"""SIMD pairs and quads (cogait.models.lanes): each lane computes exactly what the scalar code does."""
+"""SIMD pairs and quads of the fused kernel (cogait.devices.lokomat._fast.lanes): each lane computes what the scalar
+code does."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import numba
 import numpy as np
 import pytest
 
-from cogait.models.drive import smooth_sign, transmission_gain_slope_trig
-from cogait.models.lanes import (
+from cogait.devices.lokomat._fast.drive import linkage_angle_trig, transmission_terms_psi
+from cogait.devices.lokomat._fast.lanes import (
     halves,
     join,
     lane,
@@ -22,6 +23,7 @@ from cogait.models.lanes import (
     swap_halves,
     zip_joints,
 )
+from cogait.models.drive import smooth_sign, transmission_gain_and_slope
 from cogait.models.rotation import rotate_small
 from cogait.models.two_link import forward_dynamics_constants
 
@@ -93,7 +95,9 @@ def test_min_keeps_pythons_choice_of_operand_with_nan():
 def _models_on_pairs(q0, q1, qd0, qd1, drive, lc0, lc1):
     c = pair(math.cos(q0), math.cos(q1))
     s = pair(math.sin(q0), math.sin(q1))
-    k_t, slope = transmission_gain_slope_trig(c, s, drive)
+    cos_psi, sin_psi = linkage_angle_trig(c, s, drive)
+    k_t, _, k_t_slope, _ = transmission_terms_psi(cos_psi, sin_psi, drive)
+    slope = k_t_slope / k_t
     lc = (pair(lc0[0], lc1[0]), pair(lc0[1], lc1[1]), pair(lc0[2], lc1[2]), pair(lc0[3], lc1[3]),
           pair(lc0[4], lc1[4]))
     qd = pair(qd0, qd1)
@@ -107,7 +111,7 @@ def _models_on_pairs(q0, q1, qd0, qd1, drive, lc0, lc1):
 def _models_on_scalars(q, qd, drive, lc):
     c = math.cos(q)
     s = math.sin(q)
-    k_t, slope = transmission_gain_slope_trig(c, s, drive)
+    k_t, slope = transmission_gain_and_slope(q, drive)
     qdd1, qdd2 = forward_dynamics_constants(s, c, s, s * c, qd, -qd, k_t, slope, lc, 0.1, 0.2)
     rs, rc = rotate_small(s, c, qd * 1e-3)
     return np.array([k_t, slope, qdd1, qdd2, rs, rc, smooth_sign(qd, 2.0)])
@@ -115,7 +119,8 @@ def _models_on_scalars(q, qd, drive, lc):
 
 @pytest.mark.parametrize("q0,q1,qd0,qd1", [(0.1, 0.9, 1.2, -0.3), (-0.4, 0.3, 0.0, 0.2)])
 def test_model_kernels_run_unchanged_on_pairs(q0, q1, qd0, qd1):
-    """The drive's K_T, the leg's forward dynamics, the rotation and the friction sign on pairs equal their
+    """The fused kernel's drive forms (K_T and its slope), the leg's forward dynamics, the rotation and the friction
+    sign on pairs equal their
     scalar results leg by leg (to rounding: multiply-adds may fuse differently)."""
     from cogait.devices.lokomat.config import LokomatConfig
 
@@ -193,7 +198,10 @@ def test_halves_join_load_and_zip_place_every_lane():
 def _drive_on_quads(q, qd, hip, knee):
     c = quad(math.cos(q[0]), math.cos(q[1]), math.cos(q[2]), math.cos(q[3]))
     s = quad(math.sin(q[0]), math.sin(q[1]), math.sin(q[2]), math.sin(q[3]))
-    k_t, slope = transmission_gain_slope_trig(c, s, zip_joints(hip, knee))
+    drive = zip_joints(hip, knee)
+    cos_psi, sin_psi = linkage_angle_trig(c, s, drive)
+    k_t, _, k_t_slope, _ = transmission_terms_psi(cos_psi, sin_psi, drive)
+    slope = k_t_slope / k_t
     f = smooth_sign(quad(qd[0], qd[1], qd[2], qd[3]), 2.0)
     out = np.empty((3, 4))
     for j in range(4):
@@ -202,7 +210,8 @@ def _drive_on_quads(q, qd, hip, knee):
 
 
 def test_drive_kernels_on_quads_use_each_joints_parameters():
-    """K_T and its slope on a quad equal the scalar results with the hip's drive in lanes 0-1, the knee's in 2-3."""
+    """The fused kernel's K_T and slope on a quad equal the plain scalar forms, the hip's drive in lanes 0-1, the
+    knee's in 2-3."""
     from cogait.devices.lokomat.config import LokomatConfig
 
     hw = LokomatConfig().hardware
@@ -211,6 +220,5 @@ def test_drive_kernels_on_quads_use_each_joints_parameters():
     qd = np.array([0.5, -2.5, 0.0, 1.5])
     got = _drive_on_quads(q, qd, hip, knee)
     for j, drive in enumerate((hip, hip, knee, knee)):
-        np.testing.assert_allclose(got[:2, j], transmission_gain_slope_trig(math.cos(q[j]), math.sin(q[j]), drive),
-                                   rtol=1e-13)
+        np.testing.assert_allclose(got[:2, j], transmission_gain_and_slope(q[j], np.array(drive)), rtol=1e-13)
         np.testing.assert_allclose(got[2, j], smooth_sign(qd[j], 2.0), rtol=1e-15, atol=1e-300)

@@ -1,16 +1,15 @@
 """What a stride of n samples holds before the plant moves, per sample and joint.
 
 The nominal gait phi_gen and its phase derivatives at each leg's phase u (eq. 5 scales and shifts them
-with the stride's parameters), the patient's desired motion (re-synchronised at heel strike), the
-treadmill's ankle force and the phase bin. All of it depends on n and the trial's fixed inputs only,
+with the stride's parameters), the patient's desired motion (re-synchronised at heel strike) and the
+treadmill's ankle force. All of it depends on n and the trial's fixed inputs only,
 and a trial visits few stride lengths (five or so of 100 strides), so :class:`StrideProfiles` fills
 each once; the 1-kHz kernel then reads rows in order instead of interpolating the fine phase table
 three times per sample.
 
-Layout (n, N_COLUMNS, 4): sample, quantity, lane. The lanes are the kernel's
-(:mod:`cogait.models.lanes`): right hip, left hip, right knee, left knee, so one aligned load gives a
-quantity for all four joints. A leg's quantity (ankle force, phase bin) fills lanes (right, left,
-right, left).
+Layout (n, PROFILE, 4): sample, quantity, lane. The lanes are the kernel's (:mod:`lanes`): right hip,
+left hip, right knee, left knee, so one aligned load gives a quantity for all four joints. A leg's
+quantity (the ankle force) fills lanes (right, left, right, left).
 """
 
 from __future__ import annotations
@@ -18,22 +17,28 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.gait.phase_table import interpolate
+from cogait.devices.lokomat.reference import leg_phase
+from cogait.gait.phase_table import D2F_COLUMN, DF_COLUMN, F_COLUMN, interpolate, lerp
+from cogait.layout import Layout
 from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_motion
 
-F, DF, D2F, DES, DESD, FORCE_X, FORCE_Z, BIN = range(8)
-N_COLUMNS = 8
+PROFILE = Layout("profile", [("f", "rad"), ("df", "rad"), ("d2f", "rad"), ("desired", "rad"),
+                             ("desired_velocity", "rad/s"), ("force_x", "N"), ("force_z", "N")])
+F, DF, D2F, DES, DESD, FORCE_X, FORCE_Z = PROFILE.ix
+N_COLUMNS = PROFILE.size
 N_LANES = 4
 
 
-def joint_lane(leg: int, joint: int) -> int:
-    """The lane of leg (0 right, 1 left) and joint (0 hip, 1 knee)."""
+@numba.njit(cache=True, nogil=True, inline="always")
+def joint_lane(leg, joint):
+    """The lane of leg (0 right, 1 left) and joint (0 hip, 1 knee): the joint's place in the channels' order
+    (:data:`cogait.devices.lokomat.channels.JOINTS`)."""
     return 2 * joint + leg
 
 
 @numba.njit(cache=True, nogil=True)
-def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
+def fill_stride_profile(dt, table, patient, treadmill, out):
     """Fill ``out`` (n, N_COLUMNS, 4) for a stride of n samples of ``dt`` [s]; the right leg's phase is
     u = k / n, the left leg's u + 1/2 (mod 1)."""
     n = out.shape[0]
@@ -49,35 +54,29 @@ def fill_stride_profile(dt, table, patient, treadmill, n_bins, out):
                     out[k, c, 3] = out[source, c, 2]
             return
         for k in range(n):
-            u = k / n + 0.5 * leg
-            if u >= 1.0:
-                u -= 1.0
+            u = leg_phase(k, n, leg)
             i, w = interpolate(table, u)
-            # element by element: a row view per sample would cost more than the row's arithmetic
             for j in range(2):
-                lane = 2 * j + leg
-                for m in range(3):
-                    c = 3 * j + m
-                    out[k, F + m, lane] = table[i, c] + w * (table[i + 1, c] - table[i, c])
+                lane = joint_lane(leg, j)
+                out[k, F, lane] = lerp(table, i, w, F_COLUMN[j])
+                out[k, DF, lane] = lerp(table, i, w, DF_COLUMN[j])
+                out[k, D2F, lane] = lerp(table, i, w, D2F_COLUMN[j])
             des_h, des_k, desd_h, desd_k = desired_motion(u, rate, ratio, table, patient)
             out[k, DES, leg] = des_h
             out[k, DES, 2 + leg] = des_k
             out[k, DESD, leg] = desd_h
             out[k, DESD, 2 + leg] = desd_k
             fx, fz = ground_force(u, treadmill)
-            # floor(u n_bins) in integers: exactly n / n_bins samples per bin when n_bins divides n
-            b = ((2 * k + leg * n) * n_bins // (2 * n)) % n_bins
             for lane in (leg, 2 + leg):
                 out[k, FORCE_X, lane] = fx
                 out[k, FORCE_Z, lane] = fz
-                out[k, BIN, lane] = b
 
 
 class StrideProfiles:
     """The profile of each stride length a trial visits, filled on first use."""
 
-    def __init__(self, dt: float, table: np.ndarray, patient: np.ndarray, treadmill: np.ndarray, n_bins: int):
-        self._args = (dt, table, patient, treadmill, n_bins)
+    def __init__(self, dt: float, table: np.ndarray, patient: np.ndarray, treadmill: np.ndarray):
+        self._args = (dt, table, patient, treadmill)
         self._profiles: dict[int, np.ndarray] = {}
 
     def __call__(self, n: int) -> np.ndarray:

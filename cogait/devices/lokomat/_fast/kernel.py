@@ -1,28 +1,26 @@
-"""The bilateral Lokomat closed loop at 1 kHz for one stride: a numba kernel.
+"""The Lokomat's fused stride kernel: the composition of :mod:`cogait.devices.lokomat.composition`, fused.
 
-Per sample and leg: reference of eq. (5) (a and d blended smoothly from the previous stride's set over
-the first ``blend_n`` samples so that an update never steps the reference angle), the virtual patient's
-desired motion and active torque, sensors with noise, PD (eq. 2) or impedance (eq. 17) control (its
-feedforward: the model's inverse dynamics and the expected treadmill load along the reference), the
-drive of eq. (1b) with its reflected rotor inertia, joint friction, optional treadmill torque, and the
-true orthosis + patient dynamics of eq. (1a), integrated by semi-implicit Euler with ``n_sub``
-substeps per control sample.
+It runs the same per-sample roles (reference, sensors, controller with its actuator map, patient, plant)
+for one stride of n samples, from the right heel strike to the next, and fills the same samples and
+states, but as one straight block of arithmetic built for the CPU's parallelism, where the composition is
+written for reading. tests/test_fast_kernel.py checks that both give the same whole trials; benchmarks/
+measures what the fusion buys (``make bench`` prints the ratio). It is private to the Lokomat package.
 
-Built for the CPU's parallelism: each sample steps all four joints in one SIMD register, lanes right
-hip, left hip, right knee, left knee (:mod:`cogait.models.lanes`; the models' inline kernels run on
-such quads unchanged, each joint with its own drive and friction parameters). The legs' dynamics,
-which couple each leg's hip with its knee, run on (right, left) pairs split from the quads. The
-per-sample code has no branch (the controller's mode reaches :func:`_stride` as a constant; the
-treadmill and the patient's onset act through factors), and
-the plant's serial chain (angle -> K_T -> drive torque -> acceleration -> angle) adds its late terms
-last. Each angle's sine and cosine are carried along and rotated by each step's small increment
-(:mod:`cogait.models.rotation`), and so are its linkage angle's (for K_T) and the reference's (for
-the feedforward torque); all are re-anchored exactly at the stride start.
-
-Time on the grid is t_k = k dt from the right heel strike; the right leg's phase is u = k / n and the
-left leg's u + 0.5 (mod 1), as in the stride's :mod:`profile`. Outputs are per-phase-bin sums of the
-measured drive torque in each leg's own phase (for estimation and adaptation), the sum of squared true
-active torque (for metrics) and a decimated time-major record.
+What makes it fast:
+- each sample steps all four joints in one SIMD register, lanes right hip, left hip, right knee, left knee
+  (:mod:`lanes`; the models' inline kernels run on such quads unchanged, each joint with its own drive and
+  friction parameters); the legs' dynamics, which couple each leg's hip with its knee, run on (right,
+  left) pairs split from the quads;
+- the stride's nominal gait, the patient's desired motion and the treadmill force are read in order from
+  the stride's :mod:`profile` (filled once per stride length) instead of interpolated per sample; the
+  feedforward reads the treadmill force there too, so the kernel requires the controller's treadmill model
+  to be the world's (it is in every cogait scenario; the composition keeps them apart);
+- the per-sample code has no branch (the controller's mode reaches :func:`_stride` as a constant; the
+  treadmill and the patient's onset act through factors), and the plant's serial chain (angle -> K_T ->
+  drive torque -> acceleration -> angle) adds its late terms last;
+- each angle's sine and cosine are carried along and rotated by each step's small increment
+  (:mod:`cogait.models.rotation`), and so are its linkage angle's (for K_T) and the reference's (for the
+  feedforward torque); all are re-anchored exactly at the stride start.
 """
 
 from __future__ import annotations
@@ -31,32 +29,35 @@ import numba
 import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from cogait.control.impedance import impedance_current
-from cogait.control.pd import pd_current
-from cogait.devices.lokomat.profile import BIN, D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
-from cogait.models.drive import (
-    FORCE_ARM,
-    GAIN_SCALE,
-    N_DRIVE_PARAMS,
-    N_JOINT_FRICTION_PARAMS,
-    ROTOR,
+from cogait.control.joint_impedance import impedance_torque
+from cogait.control.joint_pd import pd_command
+from cogait.devices.lokomat._fast.drive import (
     current_terms_psi,
     drive_torque_split_sq,
-    joint_friction_torque,
     linkage_angle_trig,
     transmission_terms_psi,
 )
-from cogait.models.lanes import (
+from cogait.devices.lokomat._fast.lanes import (
     halves,
     join,
     lane,
     load_quad,
     quad,
     splat_quad,
-    store_quad,
+    store_quad3,
     swap_halves,
     zip_joints,
     zip_pairs,
+)
+from cogait.devices.lokomat._fast.profile import D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
+from cogait.devices.lokomat.channels import CONTROLLER, CONTROLLER_STATE, PLANT_STATE, QUANTITIES, SAMPLES, SENSOR_STATE
+from cogait.models.drive import (
+    FORCE_ARM,
+    GAIN_SCALE,
+    N_DRIVE_PARAMS,
+    N_JOINT_FRICTION_PARAMS,
+    ROTOR,
+    joint_friction_torque,
 )
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
@@ -69,19 +70,13 @@ from cogait.models.two_link import (
 )
 from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
-# controller array layout
-(MODE, KP_H, KP_K, KD_H, KD_K, IMP_K_H, IMP_K_K, IMP_D_H, IMP_D_K, FORCE_KP, FORCE_KI, FEEDFORWARD,
- VEL_ALPHA) = range(13)
-N_CTRL = 13
-MODE_POSITION = 0.0
-MODE_IMPEDANCE = 1.0
-
-# state layout per leg
-Q1, Q2, QD1, QD2, QM1_PREV, QM2_PREV, VF1, VF2, INT1, INT2, TAUM1, TAUM2, SIN1, COS1, SIN2, COS2 = range(16)
-N_STATE = 16
-
-# record columns: time, then for leg l, joint j: base 1 + 8 l + 4 j + (q, q_ref, tau_act, tau_meas)
-N_RECORD_COLUMNS = 17
+_C = CONTROLLER.ix
+_P = PLANT_STATE.ix
+_S = CONTROLLER_STATE.ix
+_TAU = SENSOR_STATE.ix.drive_torque
+_N_QUANTITIES = len(QUANTITIES)
+_N_SAMPLES = SAMPLES.size
+_ANGLE, _REFERENCE, _ACTIVE, _MEASURED = range(_N_QUANTITIES)  # SAMPLES is quantity-major in the lanes' order
 
 
 # contract: multiply-adds fuse (shorter chains, one rounding); arcp: a division may become a multiplication
@@ -89,52 +84,48 @@ N_RECORD_COLUMNS = 17
 # diverging leg still shows as NaN or inf; both change results in the last bits, and with them the
 # machine (FMA or not) can show in the last digits of a trial's metrics.
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
-def run_stride(n, dt, n_sub, blend_n, ref_old, ref_new, table, profile, legs_true, leg_model, drives, joint_fric,
-               ctrl, patient, patient_active, treadmill, noise_sigma, noise_table, noise_key, force_offset, state,
-               bins, counts, act_sq, record, record_every, k0):
-    """Simulate one stride of ``n`` samples in place; returns the number of record rows written.
-
-    ``profile`` (2, n, N_COLUMNS) is the stride's :mod:`profile` (nominal gait, patient's desired
-    motion, treadmill force, phase bins); ``table`` (the phase table), ``patient`` and ``treadmill``
-    are what it was filled from, for runners that compute per sample.
-    ``state`` (2, N_STATE) is read and updated; ``bins`` (2, n_bins, 2) receives per-phase-bin sums of
-    the measured drive torque and ``counts`` (2, n_bins) the samples per bin; ``act_sq`` (2, 2) the
-    sum of squared true active torque; ``record`` rows every ``record_every`` global samples (k0 is
-    the global index of this stride's first sample). ``noise_key`` (1,) uint64 is the trial's noise key
-    (:mod:`cogait.models.noise`); ``force_offset`` (2 legs, hip/knee) [N] the force sensors' bias over
-    this stride.
-    """
+def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, world, controller, sensors, force_bias,
+               active, plant, control_state, sensor_state, k0, samples):
+    """:func:`cogait.devices.lokomat.composition.run_stride` for a stride of n samples with its ``profile``
+    (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's tuples."""
+    legs, drives, friction, patient, treadmill = world
+    gains, model_leg, model_drives, model_treadmill = controller
+    sigma, noise_table, noise_key = sensors
     if (profile.shape[0] != n or profile.shape[1] != N_COLUMNS or profile.shape[2] != N_LANES
-            or drives.shape[1] < N_DRIVE_PARAMS or joint_fric.shape[1] < N_JOINT_FRICTION_PARAMS
-            or legs_true.shape[1] < N_PARAMS or leg_model.shape[0] < N_PARAMS
-            or max(profile[n - 1, BIN, 0], profile[0, BIN, 1]) >= counts.shape[1]
-            or force_offset.shape[0] != 2 or force_offset.shape[1] != 2):
-        raise ValueError("run_stride: the profile must have n rows and the phase bins of counts, and the "
-                         "packed drives, frictions and legs their full length, and force_offset (2, 2)")
+            or drives.shape[1] != N_DRIVE_PARAMS or friction.shape[1] != N_JOINT_FRICTION_PARAMS
+            or legs.shape[1] != N_PARAMS or model_leg.shape[0] != N_PARAMS or samples.shape[0] < n
+            or samples.shape[1] != _N_SAMPLES or force_bias.shape[0] != 2 or force_bias.shape[1] != 2
+            or np.any(model_drives != drives) or np.any(model_treadmill != treadmill)):
+        raise ValueError("run_stride: the profile must have n rows, the packed drives, frictions and legs their "
+                         "full length, samples room for n rows, force_bias (2, 2), and the controller's drive "
+                         "and treadmill models must be the world's")
+    samples_q = samples.reshape((samples.shape[0], _N_QUANTITIES, N_LANES))
     # the controller's mode passed as a constant: the compiler specialises the loop on it, so the per-sample
     # code has no branch left for it (the substep count stays a variable: specialising on one substep
     # gained nothing and doubled the compile time)
-    position = ctrl[MODE] == MODE_POSITION
-    if position:
-        return _stride(True, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
-                       joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset,
-                       state, bins, counts, act_sq, record, record_every, k0)
-    return _stride(False, n_sub, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives,
-                   joint_fric, ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, state,
-                   bins, counts, act_sq, record, record_every, k0)
+    if impedance:
+        _stride(False, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
+                patient, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
+                samples_q, k0)
+    else:
+        _stride(True, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
+                patient, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
+                samples_q, k0)
+    return n
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives, joint_fric,
-            ctrl, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, state, bins, counts,
-            act_sq, record, record_every, k0):
+            gains_array, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, plant,
+            control_state, sensor_state, samples, k0):
     """:func:`run_stride` for PD (``position`` True) or impedance control with ``substeps`` plant steps per
     sample."""
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     inv_blend_n = 1.0 / blend_n
     inv_blend = 1.0 / (blend_n * dt)
     key = noise_key[0]
-    alpha = ctrl[VEL_ALPHA]
+    g_h, g_k = gains_array[0], gains_array[1]
+    alpha = g_h[_C.velocity_alpha]
     # constants as tuples: values in registers, not array loads repeated after every store
     a_old = quad(ref_old[0], ref_old[0], ref_old[3], ref_old[3])
     d_old = quad(ref_old[2], ref_old[2], ref_old[5], ref_old[5])
@@ -143,9 +134,11 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     h = dt / substeps  # the plant's step [s]
     consts = (rate, noise_sigma[0], noise_sigma[1], alpha, (1.0 - alpha) / dt, h, dt, 1.0 if patient_active else 0.0,
               h * h, 1.0 / h, 1.0 / (h * h))
-    gains = zip_joints((ctrl[KP_H], ctrl[KD_H], ctrl[IMP_K_H], ctrl[IMP_D_H], ctrl[FORCE_KP], ctrl[FORCE_KI]),
-                       (ctrl[KP_K], ctrl[KD_K], ctrl[IMP_K_K], ctrl[IMP_D_K], ctrl[FORCE_KP], ctrl[FORCE_KI]))
-    feedforward = 1.0 if ctrl[FEEDFORWARD] != 0.0 else 0.0
+    gains = zip_joints((g_h[_C.kp], g_h[_C.kd], g_h[_C.stiffness], g_h[_C.damping], g_h[_C.force_kp],
+                        g_h[_C.force_ki]),
+                       (g_k[_C.kp], g_k[_C.kd], g_k[_C.stiffness], g_k[_C.damping], g_k[_C.force_kp],
+                        g_k[_C.force_ki]))
+    feedforward = 1.0 if g_h[_C.feedforward] != 0.0 else 0.0
     pat = zip_joints((patient[STIFFNESS_HIP], patient[DAMPING_HIP]), (patient[STIFFNESS_KNEE], patient[DAMPING_KNEE]))
     drive_h = to_fixed_tuple(drives[0], N_DRIVE_PARAMS)
     drive_k = to_fixed_tuple(drives[1], N_DRIVE_PARAMS)
@@ -157,14 +150,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     offset = quad(force_offset[0, 0], force_offset[1, 0], force_offset[0, 1], force_offset[1, 1])
     legs = (to_fixed_tuple(legs_true[0], N_PARAMS), to_fixed_tuple(legs_true[1], N_PARAMS))
     leg = zip_pairs(legs[0], legs[1])
-    plant = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
-    st = _load(state, ref_old, profile, drive_h, drive_k)
-    act_sq_sum = splat_quad(0.0)
-    # the measured drive torques per sample, filed into the phase bins after the loop: one store per
-    # sample instead of six scattered read-modify-writes (about 4 % of the loop)
-    measured = np.empty((n, N_LANES))
-    until_record = (record_every - k0 % record_every) % record_every  # samples to the next record row
-    rows = 0
+    plant_lc = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
+    st = _load(plant, control_state, sensor_state, ref_old, profile, drive_h, drive_k)
     for k in range(n):
         # the reference parameters, blended over the first blend_n samples (a smoothstep in time)
         x = 1.0 if k >= blend_n else k * inv_blend_n  # exactly 1 after the blend: no stray acceleration
@@ -172,25 +159,13 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         dblend = 6.0 * x * (1.0 - x) * inv_blend
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (a_old + da * blend, d_old + dd * blend, da, dd, dblend, ddblend, feedforward)
-        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant,
+        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant_lc,
                                      model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
-        taum = st[7]
-        store_quad(measured, k, taum)
-        act_sq_sum = act_sq_sum + act * act
-        if until_record == 0:
-            if rows < record.shape[0]:
-                record[rows, 0] = (k0 + k) * dt
-                for side in range(2):
-                    _record_leg(record, rows, 1 + 8 * side, side, st[4], qr, act, taum)
-                rows += 1
-            until_record = record_every
-        until_record -= 1
-    _file_bins(profile, measured, bins, counts)
-    for side in range(2):
-        act_sq[side, 0] += lane(act_sq_sum, side)
-        act_sq[side, 1] += lane(act_sq_sum, 2 + side)
-    _store(state, st)
-    return rows
+        store_quad3(samples, k, _ANGLE, st[4])
+        store_quad3(samples, k, _REFERENCE, qr)
+        store_quad3(samples, k, _ACTIVE, act)
+        store_quad3(samples, k, _MEASURED, st[7])
+    _store(plant, control_state, sensor_state, st)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -220,7 +195,7 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
     vf = alpha * vf + beta * (qm - qm_prev)
     # controller -> motor current (held over the control period)
     if position:
-        i = pd_current(qr, qdr, qm, vf, kp, kd)
+        i = pd_command(qr, qdr, qm, vf, kp, kd)
     else:
         qddr = feedforward * (a * load_quad(profile, k, D2F) * (rate * rate) + 2.0 * da * dblend * df * rate
                               + shift * ddblend)
@@ -243,8 +218,9 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         # qm - q, which would put the rotation's series on the loop's serial chain behind q)
         spm, cpm = rotate_small(sp, cp, angle_noise)
         amps_per_nm, rotor_i = current_terms_psi(cpm, spm, qddr, vf, drive)
-        i, integral = impedance_current(feedforward * join(ff_h, ff_k), qr, qdr, qm, vf, taum, integral, imp_k,
-                                        imp_d, force_kp, force_ki, amps_per_nm, rotor_i, dt)
+        tau_command, integral = impedance_torque(feedforward * join(ff_h, ff_k), qr, qdr, qm, vf, taum, integral,
+                                                 imp_k, imp_d, force_kp, force_ki, dt)
+        i = tau_command * amps_per_nm + rotor_i
     des = load_quad(profile, k, DES)
     desd = load_quad(profile, k, DESD)
     act = splat_quad(0.0)
@@ -297,31 +273,23 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _file_bins(profile, measured, bins, counts):
-    """Add each sample's measured drive torques (n, lanes) to its leg's phase bin, and count the samples."""
-    for k in range(measured.shape[0]):
-        b_r = int(profile[k, BIN, 0])
-        b_l = int(profile[k, BIN, 1])
-        counts[0, b_r] += 1.0
-        counts[1, b_l] += 1.0
-        bins[0, b_r, 0] += measured[k, 0]
-        bins[0, b_r, 1] += measured[k, 2]
-        bins[1, b_l, 0] += measured[k, 1]
-        bins[1, b_l, 1] += measured[k, 3]
+def _quad_of(array, field):
+    """A (legs, joints, fields) array's ``field`` of the four joints, as a quad in the lanes' order."""
+    return quad(array[0, 0, field], array[1, 0, field], array[0, 1, field], array[1, 1, field])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _load(state, ref_old, profile, drive_h, drive_k):
+def _load(plant, control_state, sensor_state, ref_old, profile, drive_h, drive_k):
     """The state tuple of quads, sines and cosines anchored exactly (the reference's at its first sample,
     the linkage angles' from the joints')."""
-    q = quad(state[0, Q1], state[1, Q1], state[0, Q2], state[1, Q2])
-    qd = quad(state[0, QD1], state[1, QD1], state[0, QD2], state[1, QD2])
-    qm_prev = quad(state[0, QM1_PREV], state[1, QM1_PREV], state[0, QM2_PREV], state[1, QM2_PREV])
-    vf = quad(state[0, VF1], state[1, VF1], state[0, VF2], state[1, VF2])
-    integral = quad(state[0, INT1], state[1, INT1], state[0, INT2], state[1, INT2])
-    taum = quad(state[0, TAUM1], state[1, TAUM1], state[0, TAUM2], state[1, TAUM2])
-    s = quad(np.sin(state[0, Q1]), np.sin(state[1, Q1]), np.sin(state[0, Q2]), np.sin(state[1, Q2]))
-    c = quad(np.cos(state[0, Q1]), np.cos(state[1, Q1]), np.cos(state[0, Q2]), np.cos(state[1, Q2]))
+    q = _quad_of(plant, _P.angle)
+    qd = _quad_of(plant, _P.velocity)
+    qm_prev = _quad_of(control_state, _S.previous_angle)
+    vf = _quad_of(control_state, _S.velocity)
+    integral = _quad_of(control_state, _S.force_integral)
+    taum = _quad_of(sensor_state, _TAU)
+    s = quad(np.sin(lane(q, 0)), np.sin(lane(q, 1)), np.sin(lane(q, 2)), np.sin(lane(q, 3)))
+    c = quad(np.cos(lane(q, 0)), np.cos(lane(q, 1)), np.cos(lane(q, 2)), np.cos(lane(q, 3)))
     qr = quad(ref_old[0] * profile[0, F, 0] + ref_old[2], ref_old[0] * profile[0, F, 1] + ref_old[2],
               ref_old[3] * profile[0, F, 2] + ref_old[5], ref_old[3] * profile[0, F, 3] + ref_old[5])
     sr = quad(np.sin(lane(qr, 0)), np.sin(lane(qr, 1)), np.sin(lane(qr, 2)), np.sin(lane(qr, 3)))
@@ -331,30 +299,15 @@ def _load(state, ref_old, profile, drive_h, drive_k):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _store(state, st):
-    """Write the state tuple of quads back into ``state`` (2 legs, N_STATE)."""
-    q, qd, s, c, qm, vf, integral, taum = st[:8]
+def _store(plant, control_state, sensor_state, st):
+    """Write the state tuple's quads back into the state arrays (legs, joints, fields)."""
+    q, qd, _, _, qm, vf, integral, taum = st[:8]
     for leg in range(2):
-        for joint, (i_q, i_qd, i_s, i_c, i_qm, i_vf, i_int, i_taum) in enumerate(
-                ((Q1, QD1, SIN1, COS1, QM1_PREV, VF1, INT1, TAUM1), (Q2, QD2, SIN2, COS2, QM2_PREV, VF2, INT2, TAUM2))):
+        for joint in range(2):
             j = 2 * joint + leg
-            state[leg, i_q] = lane(q, j)
-            state[leg, i_qd] = lane(qd, j)
-            state[leg, i_s] = lane(s, j)
-            state[leg, i_c] = lane(c, j)
-            state[leg, i_qm] = lane(qm, j)
-            state[leg, i_vf] = lane(vf, j)
-            state[leg, i_int] = lane(integral, j)
-            state[leg, i_taum] = lane(taum, j)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _record_leg(record, row, base, side, qm, qr, act, taum):
-    """One leg's columns of a record row from the quads' lanes: per joint, measured angle, reference angle,
-    true active torque and measured drive torque."""
-    for joint in range(2):
-        j = 2 * joint + side
-        record[row, base + 4 * joint] = lane(qm, j)
-        record[row, base + 4 * joint + 1] = lane(qr, j)
-        record[row, base + 4 * joint + 2] = lane(act, j)
-        record[row, base + 4 * joint + 3] = lane(taum, j)
+            plant[leg, joint, _P.angle] = lane(q, j)
+            plant[leg, joint, _P.velocity] = lane(qd, j)
+            control_state[leg, joint, _S.previous_angle] = lane(qm, j)
+            control_state[leg, joint, _S.velocity] = lane(vf, j)
+            control_state[leg, joint, _S.force_integral] = lane(integral, j)
+            sensor_state[leg, joint, _TAU] = lane(taum, j)

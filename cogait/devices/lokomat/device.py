@@ -1,0 +1,137 @@
+"""The simulated Lokomat as a :class:`~cogait.devices.base.Device`, and its controller as a
+:class:`~cogait.control.base.Controller`, each stepped one control period at a time.
+
+They call the same compiled steps as the composition (:mod:`composition`): the device senses the angles,
+holds the command and lets the world move on for one period; the controller follows its reference and
+commands the drives. A real-time loop drives them as it would drive the real orthosis:
+
+    sensors = device.read_sensors()
+    device.write_command(controller.command(sensors))
+    device.step()
+
+The simulation's world also needs to know what the real one would do by itself: where the stride is
+(the patient walks in time with the orthosis and re-synchronises at heel strike), whether the patient
+acts yet, and the force sensors' bias; :meth:`SimulatedLokomat.start_stride` tells it at each heel strike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cogait.devices.lokomat.channels import ACTIVE_TORQUE, ANGLE, MEASURED_TORQUE, REFERENCE, SENSOR_STATE
+from cogait.devices.lokomat.composition import advance, control, sense_angles
+from cogait.devices.lokomat.reference import heel_strike
+
+_TAU = SENSOR_STATE.ix.drive_torque
+
+
+class SimulatedLokomat:
+    """The trial's simulated orthosis, patient and treadmill (:class:`~cogait.devices.lokomat.trial.LokomatTrial`),
+    from both legs on the reference ``params0`` at their heel-strike phases.
+
+    ``read_sensors()`` gives {"angle": (legs, joints) [rad], "drive_torque": (legs, joints) [N m]}: the
+    potentiometers now and the force sensors' last reading; ``write_command`` takes the motor currents
+    (legs, joints) [A]. Disabled, the drives get no current.
+    """
+
+    def __init__(self, trial, params0: np.ndarray):
+        self.trial = trial
+        self.control_period_s = trial.dt
+        self._plant, self._controller_start, self._sensor_state = trial.initial_state(params0)
+        self._current = np.zeros((2, 2))
+        self._active_torque = np.zeros((2, 2))
+        self._enabled = False
+        self._sample = 0  # the global sample index: the noise's counter
+        self._k = 0
+        self._n = 1
+        self._active = 0.0
+        self._bias = np.zeros((2, 2))
+
+    def controller_start(self) -> np.ndarray:
+        """The controller's initial state (legs, joints, CONTROLLER_STATE): its filters settled on the legs'
+        initial motion, as after a run-in."""
+        return self._controller_start.copy()
+
+    def start_stride(self, n: int, patient_active: bool, force_bias: np.ndarray) -> None:
+        """A right heel strike: the next stride takes n samples, the patient acts in it or not, and the force
+        sensors carry ``force_bias`` (legs, joints) [N]."""
+        self._k, self._n = 0, n
+        self._active = 1.0 if patient_active else 0.0
+        self._bias = np.asarray(force_bias, dtype=np.float64)
+
+    def read_sensors(self) -> dict[str, np.ndarray]:
+        """The measured angles of this period and the force sensors' last torques."""
+        t = self.trial
+        sigma, noise_table, noise_key = t.sensors
+        angles = np.empty((2, 2))
+        sense_angles(self._plant, sigma, noise_table, noise_key[0], self._sample, angles)
+        return {"angle": angles, "drive_torque": self._sensor_state[:, :, _TAU].copy()}
+
+    def write_command(self, command: np.ndarray) -> None:
+        """Hold the motor currents (legs, joints) [A] over the next period (zero while disabled)."""
+        self._current[:] = command if self._enabled else 0.0
+
+    def step(self) -> None:
+        """One control period of the world: patient, treadmill, plant and force sensors."""
+        t = self.trial
+        legs, drives, friction, patient, treadmill = t.world
+        sigma, noise_table, noise_key = t.sensors
+        advance(self._k, self._n, t.dt, t.config.substeps, self._active, legs, drives, friction, patient, treadmill,
+                t.table, sigma, noise_table, noise_key[0], self._bias, self._sample, self._current, self._plant,
+                self._sensor_state, self._active_torque)
+        self._k += 1
+        self._sample += 1
+
+    def enable(self) -> None:
+        """Switch the drives on."""
+        self._enabled = True
+
+    def disable(self) -> None:
+        """Switch the drives off: no current from the next period on."""
+        self._enabled = False
+        self._current[:] = 0.0
+
+    def sample_channels(self, sensors: dict[str, np.ndarray], reference: np.ndarray, row: np.ndarray) -> None:
+        """The period's SAMPLES row: the angles read, the controller's reference, the patient's true active
+        torque and the force sensors' new reading."""
+        for leg in range(2):
+            for j in range(2):
+                row[ANGLE[leg][j]] = sensors["angle"][leg, j]
+                row[REFERENCE[leg][j]] = reference[leg, j]
+                row[ACTIVE_TORQUE[leg][j]] = self._active_torque[leg, j]
+                row[MEASURED_TORQUE[leg][j]] = self._sensor_state[leg, j, _TAU]
+
+
+class LokomatController:
+    """The Lokomat's controller (PD or impedance, :mod:`controller`) following the eq.-(5) reference stride by
+    stride, with its own model of the legs, drives and treadmill load (the trial's ``controller`` arrays)."""
+
+    def __init__(self, trial, state: np.ndarray):
+        self.trial = trial
+        self._state = state
+        self._current = np.empty((2, 2))
+        self.reference = np.zeros((2, 2))  # the last command's reference angles [rad]
+        self._k = 0
+        self._n = 1
+        self._blend_n = 1
+        self._old = self._new = None
+
+    def start_stride(self, n: int, blend_n: int, previous: np.ndarray, params: np.ndarray) -> None:
+        """Follow the reference ``params`` for a stride of n samples from this heel strike, blending in the update
+        from ``previous`` over ``blend_n`` samples."""
+        self._k, self._n, self._blend_n = 0, n, blend_n
+        self._old, self._new = previous, params
+
+    def heel_strike(self) -> bool:
+        """Whether the reference has reached the next right heel strike."""
+        return heel_strike(self._k, self._n)
+
+    def command(self, sensors: dict[str, np.ndarray]) -> np.ndarray:
+        """The motor currents (legs, joints) [A] for this period's measured angles and last torques."""
+        t = self.trial
+        gains, model_leg, model_drives, model_treadmill = t.controller
+        torques = np.ascontiguousarray(sensors["drive_torque"]).reshape(2, 2, 1)
+        control(t.impedance, gains, model_leg, model_drives, model_treadmill, self._k, self._n, self._blend_n, t.dt,
+                self._old, self._new, t.table, sensors["angle"], torques, self._state, self._current, self.reference)
+        self._k += 1
+        return self._current.copy()

@@ -1,0 +1,259 @@
+"""A simulated Lokomat trial's packed arrays, built once from its config, and the backends that run its strides.
+
+:class:`LokomatTrial` is the trial's read-only model (MuJoCo's MjModel): the true legs, drives, friction,
+patient and treadmill of the simulated world, the controller's gains and model, the sensors' noise, and
+the initial state. The backends run one stride each (:class:`cogait.sim.stride_loop.StrideBackend`):
+
+- :class:`FusedBackend`, the fused kernel (:mod:`cogait.devices.lokomat._fast`), the default;
+- :class:`CompositionBackend`, the per-sample composition (:mod:`composition`), compiled per stride;
+- :class:`DeviceBackend`, the :class:`~cogait.devices.lokomat.device.SimulatedLokomat` device and its
+  controller stepped one control period at a time from Python, as the real-time loop drives a device.
+
+All three draw the same noise and bias and give the same trial (tests/test_fast_kernel.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from fractions import Fraction
+from functools import cached_property
+
+import numpy as np
+
+from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
+from cogait.body.segments import LegSegments
+from cogait.control.velocity_filter import filter_pole
+from cogait.devices.lokomat.channels import (
+    ACTIVE_TORQUE,
+    CONTROLLER,
+    CONTROLLER_STATE,
+    MEASURED_TORQUE,
+    PLANT_STATE,
+    SAMPLES,
+    SENSOR_STATE,
+)
+from cogait.devices.lokomat.config import LokomatConfig
+from cogait.gait.nominal import NominalGait, fourier_series
+from cogait.gait.parameterisation import A_INDEX, C_INDEX, D_INDEX
+from cogait.gait.phase_table import phase_table_of
+from cogait.models import noise
+from cogait.models.reference_torque import contact_torque, model_torque
+from cogait.patient.treadmill import ground_force
+from cogait.sim.stride_loop import Stride, StrideChannels
+from cogait.units import RAD_PER_DEG
+
+#: the stride loop's view of the samples: both legs share one reference, the left half a stride on
+CHANNELS = StrideChannels(SAMPLES, MEASURED_TORQUE, ACTIVE_TORQUE, (Fraction(0), Fraction(1, 2)))
+
+
+def fit_orthosis(config: LokomatConfig, patient: LegSegments) -> LegSegments:
+    """The orthosis segments adjusted to the patient's segment lengths (as the Lokomat is)."""
+    o = config.hardware.orthosis
+    return LegSegments(dataclasses.replace(o.thigh, length_m=patient.thigh.length_m),
+                       dataclasses.replace(o.shank, length_m=patient.shank.length_m), o.gravity_m_s2)
+
+
+def controller_model(config: LokomatConfig) -> LegSegments:
+    """The controller's orthosis + passive patient model (PAT+ORT, section II-B)."""
+    person = config.patient.person
+    patient = seed_rule_leg_segments(person) if config.model_rule == "seed" else leg_segments(person)
+    return fit_orthosis(config, patient).combined_with(patient)
+
+
+def controller_gains(config: LokomatConfig) -> np.ndarray:
+    """The controller's gains (2 joints, CONTROLLER): PD, impedance, feedforward and the velocity filter."""
+    pd, imp = config.position_gains, config.impedance_gains
+    alpha = filter_pole(config.noise.velocity_filter_hz, config.sample_time_s)
+    rows = [CONTROLLER.pack(kp=kp, kd=kd, stiffness=k, damping=d, force_kp=imp.force_kp, force_ki=imp.force_ki_per_s,
+                            feedforward=float(imp.model_feedforward), velocity_alpha=alpha)
+            for kp, kd, k, d in ((pd.hip_kp_a_per_rad, pd.hip_kd_a_s_per_rad, imp.hip_stiffness_nm_per_rad,
+                                  imp.hip_damping_nm_s_per_rad),
+                                 (pd.knee_kp_a_per_rad, pd.knee_kd_a_s_per_rad, imp.knee_stiffness_nm_per_rad,
+                                  imp.knee_damping_nm_s_per_rad))]
+    return np.stack(rows)
+
+
+class ForceSensorBias:
+    """The four force sensors' bias [N] (legs x hip/knee), stride by stride: a tare residual, then a random
+    walk (:class:`~cogait.devices.lokomat.config.SensorNoise`), from its own stream of the trial's seed so
+    that it leaves every other draw of the trial as it was."""
+
+    def __init__(self, noise_config, seed: int):
+        self._drift = noise_config.force_drift_n_per_sqrt_min
+        self._rng = np.random.default_rng([seed, 1])
+        self._offset = noise_config.force_offset_sd_n * self._rng.standard_normal((2, 2))
+
+    def step(self, duration_s: float) -> np.ndarray:
+        """The bias over the next stride, of ``duration_s`` [s]; by the stride after it has walked that long."""
+        bias = self._offset
+        if self._drift > 0.0:
+            self._offset = bias + self._drift * math.sqrt(duration_s / 60.0) * self._rng.standard_normal((2, 2))
+        return bias
+
+
+class LokomatTrial:
+    """The packed, read-only arrays of one trial, and the stride bookkeeping every backend shares."""
+
+    def __init__(self, config: LokomatConfig):
+        self.config = config
+        rng = np.random.default_rng(config.seed)
+        self.gait = NominalGait(config.stride_period_s)
+        self.table = phase_table_of(self.gait)
+        self.dt = config.sample_time_s
+        hw, patient = config.hardware, config.patient
+        nominal = leg_segments(patient.person, patient.segment_table)
+        patient_legs = [scattered(nominal, rng, patient.segment_scatter) for _ in range(2)]
+        self.model_leg = controller_model(config).pack()
+        drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
+        treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
+        #: the simulated world: (legs, drives, friction, patient, treadmill)
+        self.world = (np.stack([fit_orthosis(config, leg).combined_with(leg).pack() for leg in patient_legs]), drives,
+                      np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()]),
+                      patient.pack(self.gait.stride_period_s),
+                      treadmill)
+        #: the controller: (gains, its legs' model, its drives' model, the treadmill load it expects)
+        self.controller = (controller_gains(config), self.model_leg, drives.copy(), treadmill.copy())
+        #: the sensors: (noise sigma [rad, N], the noise table, the trial's noise key)
+        self.sensors = (np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n]),
+                        noise.normal_table(), noise.trial_key(rng))
+        self.impedance = config.algorithm == "impedance"
+        self.force_bias = ForceSensorBias(config.noise, config.seed)
+        c_high = max(1.0, config.adaptation_settings().bounds.shared_period_range()[1])
+        #: the most samples a stride can take
+        self.max_samples = int(round(c_high * self.gait.stride_period_s / self.dt)) + 2
+
+    def samples_in(self, params: np.ndarray) -> int:
+        """The samples of a stride under the parameter set ``params``: its period c T, in whole samples."""
+        return round(float(params[C_INDEX[0]]) * self.gait.stride_period_s / self.dt)
+
+    def blend_samples(self, n: int) -> int:
+        """The samples over which a stride of n samples blends in its parameters' update."""
+        return max(1, int(self.config.blend_fraction * n))
+
+    def max_record_rows(self) -> int:
+        """The record's rows over the whole trial, at most."""
+        return self.config.strides * (self.max_samples // self.config.record_every + 2)
+
+    def initial_state(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(plant, controller, sensor) states with both legs on the reference of eq. (5) ``params`` at their
+        heel-strike phases (right 0, left half a stride), the controller's filters settled on it."""
+        plant = PLANT_STATE.zeros(2, 2)
+        control = CONTROLLER_STATE.zeros(2, 2)
+        coefficients = self.gait.pack()
+        for leg in range(2):
+            t = 0.5 * leg * self.gait.stride_period_s * params[C_INDEX[0]]
+            for j in range(2):
+                a, c, d = params[A_INDEX[j]], params[C_INDEX[j]], params[D_INDEX[j]]
+                period = c * self.gait.stride_period_s
+                f, df, _, _ = fourier_series(t / period, coefficients[j])
+                plant[leg, j, PLANT_STATE.ix.angle] = control[leg, j, CONTROLLER_STATE.ix.previous_angle] = a * f + d
+                plant[leg, j, PLANT_STATE.ix.velocity] = control[leg, j, CONTROLLER_STATE.ix.velocity] = a * df / period
+        return plant, control, SENSOR_STATE.zeros(2, 2)
+
+    @cached_property
+    def _bin_forces(self) -> np.ndarray | None:
+        """The treadmill's ankle force (n_bins, 2) [N] at each phase bin's centre, as each leg sees it in its own
+        phase; None when the treadmill is off."""
+        if not self.config.treadmill.enabled:
+            return None
+        n_bins = self.config.phase_bins
+        treadmill = self.controller[3]
+        return np.array([ground_force((b + 0.5) / n_bins, treadmill) for b in range(n_bins)])
+
+    def expected_torque(self, params: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """What the controller's model expects the drives to carry along the reference at ``times`` [s]: its
+        inverse dynamics (eq. 3), less the treadmill load's J^T F (eq. 4: the drives carry it too)."""
+        period = self.gait.stride_period_s
+        torque = model_torque(times, params, self.table, period, self.model_leg, 1.0)
+        if self._bin_forces is not None:
+            torque = torque - contact_torque(times, params, self.table, period, self.model_leg, self._bin_forces)
+        return torque
+
+    def divergence_advice(self) -> str:
+        """What to change when the simulated leg diverges."""
+        if self.config.treadmill.enabled:
+            return "lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
+        return "check the controller gains and the sample time"
+
+
+class _SampleBackend:
+    """What the sample-producing backends share: the state, the sample count and the stride's buffer."""
+
+    def __init__(self, trial: LokomatTrial, params0: np.ndarray):
+        self.trial = trial
+        self.plant, self.control_state, self.sensor_state = trial.initial_state(params0)
+        self.k0 = 0
+        self._samples = SAMPLES.empty(trial.max_samples)
+
+    def _stride_inputs(self, stride: int, params: np.ndarray):
+        t = self.trial
+        n = t.samples_in(params)
+        return n, t.blend_samples(n), stride >= t.config.patient.onset_stride, t.force_bias.step(n * t.dt)
+
+    def _done(self, n: int) -> Stride:
+        self.k0 += n
+        return Stride(n * self.trial.dt, samples=self._samples[:n])
+
+
+class FusedBackend(_SampleBackend):
+    """Strides by the fused kernel, with each stride length's profile filled once."""
+
+    def __init__(self, trial: LokomatTrial, params0: np.ndarray):
+        from cogait.devices.lokomat._fast.profile import StrideProfiles
+
+        super().__init__(trial, params0)
+        legs, drives, friction, patient, treadmill = trial.world
+        self._profiles = StrideProfiles(trial.dt, trial.table, patient, treadmill)
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        from cogait.devices.lokomat._fast.kernel import run_stride
+
+        t = self.trial
+        n, blend_n, active, bias = self._stride_inputs(stride, params)
+        run_stride(t.impedance, n, t.dt, t.config.substeps, blend_n, previous, params, self._profiles(n), t.world,
+                   t.controller, t.sensors, bias, active, self.plant, self.control_state, self.sensor_state, self.k0,
+                   self._samples)
+        return self._done(n)
+
+
+class CompositionBackend(_SampleBackend):
+    """Strides by the compiled per-sample composition, each until the right heel strike."""
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        from cogait.devices.lokomat.composition import run_stride
+
+        t = self.trial
+        n, blend_n, active, bias = self._stride_inputs(stride, params)
+        ran = run_stride(t.impedance, n, t.max_samples, t.dt, t.config.substeps, blend_n, previous, params, t.table,
+                         t.world, t.controller, t.sensors, bias, active, self.plant, self.control_state,
+                         self.sensor_state, self.k0, self._samples)
+        return self._done(ran)
+
+
+class DeviceBackend:
+    """Strides of the simulated device and its controller, stepped one control period at a time from Python:
+    read the sensors, command, write the command, step (what a real-time loop does with any device)."""
+
+    def __init__(self, trial: LokomatTrial, params0: np.ndarray):
+        from cogait.devices.lokomat.device import LokomatController, SimulatedLokomat
+
+        self.trial = trial
+        self.device = SimulatedLokomat(trial, params0)
+        self.controller = LokomatController(trial, self.device.controller_start())
+        self.device.enable()
+        self._samples = SAMPLES.empty(trial.max_samples)
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        t = self.trial
+        n = t.samples_in(params)
+        self.device.start_stride(n, stride >= t.config.patient.onset_stride, t.force_bias.step(n * t.dt))
+        self.controller.start_stride(n, t.blend_samples(n), previous, params)
+        k = 0
+        while not self.controller.heel_strike() and k < t.max_samples:
+            sensors = self.device.read_sensors()
+            self.device.write_command(self.controller.command(sensors))
+            self.device.step()
+            self.device.sample_channels(sensors, self.controller.reference, self._samples[k])
+            k += 1
+        return Stride(k * t.dt, samples=self._samples[:k])

@@ -1,0 +1,238 @@
+"""One stride loop for every device and backend: phase binning -> estimator -> adaptation law -> next reference.
+
+A backend runs one stride of a device, from heel strike to heel strike, under a reference parameter set
+and hands its samples back (:class:`Stride`): the compiled composition or a fused kernel, MuJoCo as the
+plant, a device stepped sample by sample, or, for the seed's open-loop protocol, which has no samples, the
+stride's torque profile itself. The loop bins the samples by each limb's phase, estimates the active
+torque, lets the law adapt the reference from the next stride on, and keeps what the result needs. It
+knows no device: the channels (:class:`StrideChannels`), the backend, the estimator and the law say it all.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import lru_cache
+from typing import Protocol
+
+import numba
+import numpy as np
+
+from cogait.adaptation.base import AdaptationLaw, StrideData
+from cogait.errors import ModelError
+from cogait.estimation.base import Estimator
+from cogait.layout import Layout
+
+
+@dataclass(frozen=True)
+class StrideChannels:
+    """Which per-sample channels (``layout``) hold, per limb and joint, the measured torque (binned for the
+    estimator) and the true active torque (simulation truth, for metrics only), and each limb's phase at the
+    stride's start as a fraction of a stride (the limbs share one reference, so their bins are averaged)."""
+
+    layout: Layout
+    measured: tuple[tuple[int, ...], ...]
+    truth: tuple[tuple[int, ...], ...]
+    limb_phase: tuple[Fraction, ...]
+
+    def __post_init__(self):
+        if not (len(self.measured) == len(self.truth) == len(self.limb_phase)):
+            raise ValueError("StrideChannels: one row of measured and truth columns and one phase per limb")
+
+
+@dataclass
+class Stride:
+    """What a backend hands back for one stride of ``duration_s`` [s]: its ``samples`` (n, channels), or, from a
+    backend without samples, the stride's ``profile`` (n_bins, joints) and ``active_rms`` (joints,) directly."""
+
+    duration_s: float
+    samples: np.ndarray | None = None
+    profile: np.ndarray | None = None
+    active_rms: np.ndarray | None = None
+
+
+class StrideBackend(Protocol):
+    """Runs strides of a device under reference parameter sets."""
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        """Run stride ``stride`` from heel strike to the next, the reference moving from ``previous`` to
+        ``params`` (the parameter sets of eq. 5 or the device's own)."""
+        ...
+
+
+@dataclass
+class StrideLoopResult:
+    """Per stride: ``params`` (strides + 1, P) in force (the last row the final set), the law's
+    ``diagnostics`` {name: (strides,)} (NaN where it did not adapt), the RMS true active torque and the RMS
+    estimate (strides, joints); the decimated ``record`` (rows, 1 + channels: time [s], then the channels),
+    the simulated and the adaptation time [s]."""
+
+    params: np.ndarray
+    diagnostics: dict
+    active_torque_rms: np.ndarray
+    estimate_rms: np.ndarray
+    record: np.ndarray
+    simulated_s: float
+    adaptation_s: float
+
+
+@lru_cache(maxsize=64)
+def bin_times(n_bins: int, duration_s: float) -> np.ndarray:
+    """The phase bins' centre times over a stride of ``duration_s`` [s] (read-only)."""
+    times = (np.arange(n_bins) + 0.5) * (duration_s / n_bins)
+    times.setflags(write=False)
+    return times
+
+
+@lru_cache(maxsize=64)
+def phase_bins(n: int, n_bins: int, limb_phase: tuple[Fraction, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Each sample's phase bin per limb (limbs, n) and each bin's sample count (limbs, n_bins) for a stride of n
+    samples (read-only; a trial visits few stride lengths).
+
+    Sample k of limb l falls in bin floor(((k / n + phase_l) mod 1) n_bins), in exact rational arithmetic, so a
+    bin holds exactly n / n_bins samples when n_bins divides n."""
+    k = np.arange(n, dtype=np.int64)
+    bins = np.empty((len(limb_phase), n), dtype=np.int64)
+    counts = np.empty((len(limb_phase), n_bins))
+    for limb, phase in enumerate(limb_phase):
+        num, den = phase.numerator, phase.denominator
+        bins[limb] = ((den * k + num * n) * n_bins // (den * n)) % n_bins
+        counts[limb] = np.bincount(bins[limb], minlength=n_bins)
+    for a in (bins, counts):
+        a.setflags(write=False)
+    return bins, counts
+
+
+@numba.njit(cache=True, nogil=True)
+def summarise_samples(samples, n, measured, truth, bins, counts, profile, active_rms, k0, dt, record_every, record,
+                      row0):
+    """One pass over a stride's n samples: the mean measured torque per phase bin of each limb (``bins`` and
+    ``counts`` of :func:`phase_bins`), averaged over the limbs, into ``profile`` (n_bins, joints); the RMS true
+    active torque per joint over limbs and samples into ``active_rms``; every sample whose global index k0 + k
+    is a multiple of ``record_every`` into ``record`` from row ``row0`` (time, then the channels) while rows
+    remain. Returns the rows written, or -1 when a measured torque is not finite (the simulated leg diverged)."""
+    limbs, joints = measured.shape
+    n_bins = profile.shape[0]
+    sums = np.zeros((limbs, n_bins, joints))
+    squares = np.zeros((limbs, joints))
+    for limb in range(limbs):
+        for j in range(joints):
+            column, true_column = measured[limb, j], truth[limb, j]
+            # a bin's samples are consecutive: each run is summed in a register, not through memory
+            run = 0.0
+            square = 0.0
+            current = bins[limb, 0]
+            for k in range(n):
+                b = bins[limb, k]
+                if b != current:
+                    sums[limb, current, j] += run
+                    run = 0.0
+                    current = b
+                run += samples[k, column]
+                a = samples[k, true_column]
+                square += a * a
+            sums[limb, current, j] += run
+            squares[limb, j] = square
+    finite = True
+    for b in range(n_bins):
+        for j in range(joints):
+            total = 0.0
+            for limb in range(limbs):
+                total += sums[limb, b, j] / counts[limb, b]
+            profile[b, j] = total / limbs
+            finite = finite and math.isfinite(total)  # a NaN or an infinity in a bin's samples stays in its sum
+    for j in range(joints):
+        total = 0.0
+        for limb in range(limbs):
+            total += squares[limb, j]
+        active_rms[j] = math.sqrt(total / (limbs * n))
+    rows = 0
+    first = (record_every - k0 % record_every) % record_every
+    for k in range(first, n, record_every):
+        if row0 + rows >= record.shape[0]:
+            break
+        record[row0 + rows, 0] = (k0 + k) * dt
+        for c in range(samples.shape[1]):
+            record[row0 + rows, 1 + c] = samples[k, c]
+        rows += 1
+    return rows if finite else -1
+
+
+@numba.njit(cache=True, nogil=True)
+def _column_rms(x, out):
+    """The RMS of each column of x (m, k) into out (k,)."""
+    for j in range(x.shape[1]):
+        total = 0.0
+        for i in range(x.shape[0]):
+            total += x[i, j] * x[i, j]
+        out[j] = math.sqrt(total / x.shape[0])
+
+
+def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator: Estimator,
+                    law: AdaptationLaw | None, params0: np.ndarray, *, strides: int, adapt_from: int, n_bins: int,
+                    dt: float, record_every: int, max_record_rows: int, expected_torque=None,
+                    divergence_advice: str = "") -> StrideLoopResult:
+    """Run ``strides`` strides: after each, bin, estimate and (from stride ``adapt_from`` on, but not after the
+    last) adapt; the law's parameters apply from the next stride.
+
+    ``expected_torque(params, times)`` (n_bins, joints) [N m] is what the device's model expects the drives
+    to carry along the reference at the bin times ``times`` [s], for estimators that follow the reference;
+    it is computed again only when the parameters or the bins moved. A stride whose measured torque is not
+    finite raises ModelError with ``divergence_advice``.
+    """
+    joints = len(channels.measured[0])
+    measured_cols = np.array(channels.measured, dtype=np.int64)
+    truth_cols = np.array(channels.truth, dtype=np.int64)
+    params = np.array(params0, dtype=np.float64)
+    params_hist = np.empty((strides + 1, params.size))
+    diagnostics: dict[str, np.ndarray] = {}
+    act_rms = np.empty((strides, joints))
+    est_rms = np.empty((strides, joints))
+    record = np.empty((max_record_rows, 1 + channels.layout.size))
+    profile = np.empty((n_bins, joints))
+    est_state = estimator.init_state((n_bins, joints))
+    reference_torque = torque_params = torque_times = None
+    rows_total = 0
+    k0 = 0
+    simulated = 0.0
+    adapt_time = 0.0
+    prev = params
+    for stride in range(strides):
+        params_hist[stride] = params
+        out = backend.run_stride(stride, prev, params)
+        if out.samples is not None:
+            n = out.samples.shape[0]
+            bins, counts = phase_bins(n, n_bins, channels.limb_phase)
+            rows = summarise_samples(out.samples, n, measured_cols, truth_cols, bins, counts, profile, act_rms[stride],
+                                     k0, dt, record_every, record, rows_total)
+            if rows < 0:
+                raise ModelError(f"stride {stride}: the simulated leg diverged (its measured torques are no longer "
+                                 f"finite); {divergence_advice}")
+            rows_total += rows
+            k0 += n
+            measured = profile
+        else:
+            measured = out.profile
+            act_rms[stride] = out.active_rms
+        simulated += out.duration_s
+        t_adapt = time.perf_counter()
+        times = bin_times(n_bins, out.duration_s)
+        if estimator.uses_reference_torque and (params is not torque_params or times is not torque_times):
+            reference_torque = expected_torque(params, times)
+            torque_params, torque_times = params, times
+        tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
+        _column_rms(tau_hat, est_rms[stride])
+        prev = params
+        if law is not None and stride >= adapt_from and stride + 1 < strides:
+            params, diag = law.adapt(StrideData(times, tau_hat, params, out.duration_s))
+            for key, value in diag.items():
+                if key not in diagnostics:
+                    diagnostics[key] = np.full(strides, np.nan)
+                diagnostics[key][stride] = value
+        adapt_time += time.perf_counter() - t_adapt
+    params_hist[strides] = params
+    return StrideLoopResult(params=params_hist, diagnostics=diagnostics, active_torque_rms=act_rms,
+                            estimate_rms=est_rms, record=record[:rows_total].copy(), simulated_s=simulated,
+                            adaptation_s=adapt_time)
