@@ -18,9 +18,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from mujoco_baseline import MujocoBackend, bare_stepping_s  # noqa: E402
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams  # noqa: E402
 from cogait.devices.lokomat import LokomatConfig, simulate  # noqa: E402
 from cogait.devices.lokomat.trial import CompositionBackend  # noqa: E402
-from cogait.gait.parameterisation import TrajectoryParams  # noqa: E402
 from cogait.patient.virtual_patient import VirtualPatient  # noqa: E402
 
 FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)

@@ -11,11 +11,11 @@ import dataclasses
 
 import numpy as np
 
-from cogait.adaptation.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.body.anthropometry import Person
 from cogait.devices.lokomat import LokomatConfig, simulate
 from cogait.devices.lokomat.config import default_adaptation
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
 

@@ -8,22 +8,31 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cogait.adaptation.base import AdaptationSettings, StrideData, couple, z_factor
-from cogait.adaptation.bounds import ParameterBounds
-from cogait.adaptation.direct_dynamics import HARMONICS, DirectDynamicsLaw, closed_loop_acceleration, inertia_solve
-from cogait.adaptation.impedance import ImpedanceLaw, impedance_deviation
-from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
-from cogait.adaptation.levenberg_marquardt import levenberg_marquardt, predicted_decrease
-from cogait.adaptation.residuals import IMPEDANCE
-from cogait.adaptation.steepest_descent import steepest_descent
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.coupling import couple
+from cogait.adaptation.jezernik2004.direct_dynamics import (
+    HARMONICS,
+    DirectDynamicsLaw,
+    closed_loop_acceleration,
+    inertia_solve,
+)
+from cogait.adaptation.jezernik2004.fit import z_factor
+from cogait.adaptation.jezernik2004.impedance import ImpedanceLaw, impedance_deviation
+from cogait.adaptation.jezernik2004.inverse_dynamics import InverseDynamicsLaw
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
+from cogait.adaptation.jezernik2004.reference_torque import reference_profile
+from cogait.adaptation.jezernik2004.residuals import IMPEDANCE, held_residual_terms, n_rows, residual
+from cogait.adaptation.jezernik2004.settings import AdaptationSettings
+from cogait.adaptation.optim import no_projection
+from cogait.adaptation.optim.levenberg_marquardt import levenberg_marquardt
+from cogait.adaptation.optim.steepest_descent import steepest_descent
 from cogait.body.anthropometry import Person, seed_rule_leg_segments
 from cogait.devices.lokomat.config import LokomatHardware, default_adaptation
 from cogait.devices.lokomat.gains import ImpedanceGains
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
-from cogait.models.reference_torque import reference_profile
 from cogait.models.two_link import mass_matrix
 
 GAIT = NominalGait()
@@ -192,12 +201,16 @@ def _impedance_cost(p: np.ndarray, target: np.ndarray) -> float:
 
 
 def _optimise(name: str, p0, target, bounds: ParameterBounds, iterations: int):
+    """A generic optimiser on the impedance law's residual (eq. 20), as the laws' fit calls it."""
     lower, upper = bounds.arrays()
-    common = (TIMES, target, np.zeros((M_BINS, 2)), np.ones(2), phase_table_of(GAIT), PERIOD, MODEL,
-              np.array([0.0, 1.0]))
+    options = np.array([0.0, 1.0])
+    table = phase_table_of(GAIT)
+    held = held_residual_terms(IMPEDANCE, TIMES, p0, table, PERIOD, options)
+    args = (IMPEDANCE, TIMES, target, np.zeros((M_BINS, 2)), np.ones(2), table, PERIOD, MODEL, options, p0, held)
+    rows = n_rows(IMPEDANCE, M_BINS)
     if name == "levenberg_marquardt":
-        return levenberg_marquardt(IMPEDANCE, p0, lower, upper, iterations, 1e-3, *common)
-    return steepest_descent(IMPEDANCE, p0, lower, upper, iterations, 0.5, 0.8, *common)
+        return levenberg_marquardt(residual, p0, lower, upper, iterations, 1e-3, rows, args, no_projection)
+    return steepest_descent(residual, p0, lower, upper, iterations, 0.5, 0.8, rows, args, no_projection)
 
 
 TRUE_PARAMS = TrajectoryParams.from_degrees(a1=1.08, c1=1.04, d1=3.0, a2=0.93, c2=0.97, d2=-2.0)
@@ -246,15 +259,6 @@ def test_optimisers_return_the_residual_at_their_result(name):
     p, r = _optimise(name, NOMINAL.pack(), target, ParameterBounds(), 10)
     np.testing.assert_allclose(r.reshape(-1, 2), TrajectoryParams.from_array(p).angles(GAIT, TIMES) - target,
                                atol=1e-5 * np.ptp(target))
-
-
-def test_predicted_decrease_is_that_of_the_linearised_residual():
-    """predicted_decrease(J^T J, J^T r, delta) is |r|^2 - |r - J delta|^2, the cost's fall for a linear residual."""
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        jac, r, delta = rng.normal(size=(40, 6)), rng.normal(size=40), rng.normal(size=6) * 0.1
-        expected = r @ r - (r - jac @ delta) @ (r - jac @ delta)
-        assert predicted_decrease(jac.T @ jac, jac.T @ r, delta) == pytest.approx(expected, rel=1e-10, abs=1e-12)
 
 
 def test_couple_is_weighted_sum_and_clipped():
@@ -314,7 +318,8 @@ def test_each_law_moves_c_toward_a_period_wish(algorithm, c_wish):
 
 def test_coupled_period_stays_inside_both_joints_bounds():
     """With different hip and knee c bounds the shared c is clipped to their intersection."""
-    from cogait.adaptation.base import AdaptationSettings, couple
+    from cogait.adaptation.jezernik2004.coupling import couple
+    from cogait.adaptation.jezernik2004.settings import AdaptationSettings
 
     settings = AdaptationSettings(bounds=ParameterBounds(hip_c=(0.8, 1.5), knee_c=(0.8, 1.25)))
     p = np.array([1.0, 1.4, 0.0, 1.0, 1.4, 0.0])
@@ -322,24 +327,6 @@ def test_coupled_period_stays_inside_both_joints_bounds():
     assert out[1] == out[4] == 1.25
     with pytest.raises(ConfigError, match="knee_c"):
         ParameterBounds(hip_c=(0.8, 0.9), knee_c=(1.0, 1.2))
-
-
-def test_normal_equations_and_cholesky_solve_match_numpy():
-    """normal_equations gives J^T J and J^T r, and solve_spd solves a damped SPD system, as numpy does to 1e-12."""
-    from cogait.adaptation.levenberg_marquardt import normal_equations, solve_spd
-
-    rng = np.random.default_rng(5)
-    jac = rng.normal(size=(120, 6)) * np.array([1.0, 10.0, 0.1, 3.0, 1e-3, 50.0])
-    r = rng.normal(size=120)
-    a, g = np.empty((6, 6)), np.empty(6)
-    normal_equations(jac, r, a, g)
-    np.testing.assert_allclose(a, jac.T @ jac, rtol=1e-12)
-    np.testing.assert_allclose(g, jac.T @ r, rtol=1e-12, atol=1e-12 * np.abs(jac.T @ r).max())
-    lhs = a + 1e-3 * np.diag(np.diag(a))
-    x = np.empty(6)
-    assert solve_spd(lhs.copy(), g, x)
-    np.testing.assert_allclose(x, np.linalg.solve(lhs, g), rtol=1e-9)
-    assert not solve_spd(-lhs.copy(), g, x)  # not positive definite: reported, not solved
 
 
 # --- range of motion ------------------------------------------------------------------------------------------------
@@ -369,7 +356,7 @@ def test_range_of_motion_caps_an_amplitude_that_cannot_fit():
 @pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
 def test_law_never_asks_for_a_knee_beyond_its_range(algorithm):
     """A patient pushing toward a hyperextended knee (d2 = -25 deg) gets a reference that stays above -10 deg."""
-    from cogait.adaptation.base import angle_extremes
+    from cogait.adaptation.jezernik2004.coupling import angle_extremes
 
     desired = TrajectoryParams.from_degrees(a2=1.2, d2=-25.0)
     law = _laws()[algorithm]
@@ -402,7 +389,7 @@ def test_law_refuses_a_range_of_motion_that_cannot_keep_the_boxes(algorithm, bou
 
 def test_default_range_of_motion_keeps_the_boxes():
     """With the default bounds every amplitude and offset the range of motion lets through stays in its box."""
-    from cogait.adaptation.base import angle_extremes
+    from cogait.adaptation.jezernik2004.coupling import angle_extremes
 
     settings = AdaptationSettings()
     extremes = angle_extremes(phase_table_of(GAIT))

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.simulate import simulate
 from cogait.devices.lokomat.trial import CompositionBackend, DeviceBackend
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
 

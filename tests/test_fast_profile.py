@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat._fast import profile as P
 from cogait.gait.nominal import NominalGait, fourier_series
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient

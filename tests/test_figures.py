@@ -6,10 +6,10 @@ import struct
 
 import pytest
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.figures import describe, trial_figures
 from cogait.devices.lokomat.simulate import simulate
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

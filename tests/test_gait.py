@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams, reference_with_jacobian
 from cogait.data import load_table
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait, fourier_series
-from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams, reference_with_jacobian
 
 TABLE_2PCT = "winter2009_single_subject_gaitcycle_2pct_DERIVED.csv"
 GAIT = NominalGait()

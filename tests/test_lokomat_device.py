@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cogait.adaptation.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
 from cogait.devices.lokomat.gains import ImpedanceGains
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
 from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
 from cogait.devices.lokomat.open_loop import interaction_torque, simulate_open_loop
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
 FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)

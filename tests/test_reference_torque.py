@@ -1,16 +1,11 @@
-"""Reference profiles and model torques along a parameterised reference (cogait.models.reference_torque)."""
+"""Reference profiles and model torques along an eq.-(5) reference (cogait.adaptation.jezernik2004.reference_torque)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cogait.body.anthropometry import Person, leg_segments, seed_rule_leg_segments
-from cogait.body.segments import LegSegments, Segment
-from cogait.gait.nominal import NominalGait
-from cogait.gait.phase_table import phase_table_of
-from cogait.models import two_link as tl
-from cogait.models.reference_torque import (
+from cogait.adaptation.jezernik2004.reference_torque import (
     contact_torque,
     held_reference,
     joint_torque_profile,
@@ -18,6 +13,11 @@ from cogait.models.reference_torque import (
     reference_profile,
     torque_profile,
 )
+from cogait.body.anthropometry import Person, leg_segments, seed_rule_leg_segments
+from cogait.body.segments import LegSegments, Segment
+from cogait.gait.nominal import NominalGait
+from cogait.gait.phase_table import phase_table_of
+from cogait.models import two_link as tl
 
 GAIT = NominalGait()
 TABLE = phase_table_of(GAIT)

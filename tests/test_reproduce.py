@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cogait.adaptation.bounds import ParameterBounds
-from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.sim.reproduce import (
     ALGORITHMS,
     COLUMNS,

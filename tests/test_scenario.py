@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from cogait.adaptation.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.cli import scenario
 from cogait.cli.main import main
 from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
 from cogait.errors import ConfigError
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
 TOML = """

@@ -1,10 +1,6 @@
-"""Adaptation laws (Jezernik 2004, eqs. 6-20) and their optimisers."""
+"""Adaptation laws: the interface every law offers (:mod:`base`), generic optimisers (:mod:`optim`), and the seed's
+three laws of Jezernik 2004 (:mod:`jezernik2004`)."""
 
-from cogait.adaptation.base import OPTIMISERS, AdaptationSettings, StrideData
-from cogait.adaptation.bounds import ParameterBounds
-from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
-from cogait.adaptation.impedance import ImpedanceLaw
-from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
+from cogait.adaptation.base import AdaptationLaw, StrideData
 
-__all__ = ["OPTIMISERS", "AdaptationSettings", "DirectDynamicsLaw", "ImpedanceLaw",
-           "InverseDynamicsLaw", "ParameterBounds", "StrideData"]
+__all__ = ["AdaptationLaw", "StrideData"]

@@ -14,13 +14,13 @@ import math
 import sys
 from pathlib import Path
 
-from cogait.adaptation.base import OPTIMISERS
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES
+from cogait.adaptation.jezernik2004.settings import OPTIMISERS
 from cogait.cli import scenario
 from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_least, patient_type
 from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
-from cogait.gait.parameterisation import PARAM_NAMES
 
 #: LokomatConfig / AdaptationSettings field -> the option a user typed, for error messages.
 _OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period", "seed": "--seed",

@@ -16,8 +16,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.errors import ConfigError
-from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
 
 PROG = "cogait"
 EXIT_USAGE = 2

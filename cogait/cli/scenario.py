@@ -35,9 +35,9 @@ import types
 import typing
 from pathlib import Path
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.errors import ConfigError
-from cogait.gait.parameterisation import TrajectoryParams
 
 NONE = "none"  # TOML has no null: an optional field set to None is written as this string
 

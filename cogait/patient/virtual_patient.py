@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.body.anthropometry import TABLES, Person
 from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.gait.phase_table import interpolate
 from cogait.layout import Layout
 

@@ -26,12 +26,12 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
 from cogait.devices.lokomat.open_loop import simulate_open_loop
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import simulate
 from cogait.errors import ConfigError
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 
 ALGORITHMS = ("inverse", "direct", "impedance")

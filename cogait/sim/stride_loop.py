@@ -86,18 +86,21 @@ def bin_times(n_bins: int, duration_s: float) -> np.ndarray:
     return times
 
 
-@lru_cache(maxsize=64)
 def phase_bins(n: int, n_bins: int, limb_phase: tuple[Fraction, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Each sample's phase bin per limb (limbs, n) and each bin's sample count (limbs, n_bins) for a stride of n
     samples (read-only; a trial visits few stride lengths).
 
     Sample k of limb l falls in bin floor(((k / n + phase_l) mod 1) n_bins), in exact rational arithmetic, so a
     bin holds exactly n / n_bins samples when n_bins divides n."""
+    return _phase_bins(n, n_bins, tuple((f.numerator, f.denominator) for f in limb_phase))
+
+
+@lru_cache(maxsize=64)
+def _phase_bins(n: int, n_bins: int, limb_phase: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
     k = np.arange(n, dtype=np.int64)
     bins = np.empty((len(limb_phase), n), dtype=np.int64)
     counts = np.empty((len(limb_phase), n_bins))
-    for limb, phase in enumerate(limb_phase):
-        num, den = phase.numerator, phase.denominator
+    for limb, (num, den) in enumerate(limb_phase):
         bins[limb] = ((den * k + num * n) * n_bins // (den * n)) % n_bins
         counts[limb] = np.bincount(bins[limb], minlength=n_bins)
     for a in (bins, counts):
@@ -184,6 +187,7 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     """
     joints = len(channels.measured[0])
     measured_cols = np.array(channels.measured, dtype=np.int64)
+    limb_phase = tuple((f.numerator, f.denominator) for f in channels.limb_phase)
     truth_cols = np.array(channels.truth, dtype=np.int64)
     params = np.array(params0, dtype=np.float64)
     params_hist = np.empty((strides + 1, params.size))
@@ -204,7 +208,7 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
         out = backend.run_stride(stride, prev, params)
         if out.samples is not None:
             n = out.samples.shape[0]
-            bins, counts = phase_bins(n, n_bins, channels.limb_phase)
+            bins, counts = _phase_bins(n, n_bins, limb_phase)
             rows = summarise_samples(out.samples, n, measured_cols, truth_cols, bins, counts, profile, act_rms[stride],
                                      k0, dt, record_every, record, rows_total)
             if rows < 0:

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from cogait.adaptation.base import AdaptationSettings, angle_extremes, check_range_of_motion
+from cogait.adaptation.jezernik2004.coupling import angle_extremes, check_range_of_motion
+from cogait.adaptation.jezernik2004.settings import AdaptationSettings
 from cogait.body.segments import LegSegments, Segment
 from cogait.devices.lokomat.gains import ImpedanceGains, PositionGains
 from cogait.errors import ConfigError, check_choice, check_integer, check_nonnegative, check_range

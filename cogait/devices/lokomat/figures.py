@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.units import DEG_PER_RAD
 
 DPI = 120

@@ -1,7 +1,8 @@
 """The metrics of a trial, as the issue defines them (and Table I of the seed reports them).
 
-- error change, per joint: (RMS(adapted - desired) - RMS(initial - desired)) / RMS(initial - desired)
-  over one nominal stride from heel strike, adapted = the final stride's reference, initial = nominal;
+- error change, per joint (:func:`relative_error_change`): (RMS(adapted - desired) - RMS(initial - desired)) /
+  RMS(initial - desired) over one nominal stride from heel strike, adapted = the final stride's reference,
+  initial = nominal;
 - torque change, per joint: (RMS of the true interaction torque over the last 10 strides - RMS over
   the first stride after the patient starts acting) / the latter.
 """
@@ -10,10 +11,30 @@ from __future__ import annotations
 
 import numpy as np
 
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
-from cogait.gait.metrics import relative_error_change
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
+
+
+def rms_difference(p: TrajectoryParams, q: TrajectoryParams, gait: NominalGait,
+                   samples: int = 1000) -> np.ndarray:
+    """RMS of eq.-(5) trajectory p minus q over one nominal stride from heel strike, per joint [rad]."""
+    t = np.arange(samples) * (gait.stride_period_s / samples)
+    diff = p.angles(gait, t) - q.angles(gait, t)
+    return np.sqrt(np.mean(diff**2, axis=0))
+
+
+def relative_error_change(initial: TrajectoryParams, adapted: TrajectoryParams,
+                          desired: TrajectoryParams, gait: NominalGait) -> np.ndarray:
+    """(RMS(adapted - desired) - RMS(initial - desired)) / RMS(initial - desired), per joint.
+
+    -1 is a perfect adaptation, 0 none, positive a move away from the desired trajectory. NaN for a
+    joint whose initial trajectory already equals the desired one.
+    """
+    before = rms_difference(initial, desired, gait)
+    after = rms_difference(adapted, desired, gait)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(before > 1e-12, (after - before) / before, np.nan)
 
 
 def torque_change(active_torque_rms: np.ndarray, onset: int) -> np.ndarray:

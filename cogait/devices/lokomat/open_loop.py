@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from cogait.adaptation.jezernik2004.parameterisation import C_INDEX, TrajectoryParams
 from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.metrics import trial_metrics
@@ -27,7 +28,6 @@ from cogait.devices.lokomat.simulate import build_law, compile_kernels, controll
 from cogait.devices.lokomat.trial import CHANNELS
 from cogait.estimation.base import GivenTorque
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import C_INDEX, TrajectoryParams
 from cogait.gait.phase_table import phase_table_of
 from cogait.patient.virtual_patient import (
     DAMPING_HIP,

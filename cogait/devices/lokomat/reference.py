@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numba
 
-from cogait.gait.parameterisation import A_INDEX, D_INDEX
+from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, D_INDEX
 from cogait.gait.phase_table import D2F_COLUMN, DF_COLUMN, F_COLUMN, interpolate, lerp
 
 

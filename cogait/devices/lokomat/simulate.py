@@ -16,16 +16,16 @@ from functools import lru_cache
 
 import numpy as np
 
-from cogait.adaptation.direct_dynamics import DirectDynamicsLaw
-from cogait.adaptation.impedance import ImpedanceLaw
-from cogait.adaptation.inverse_dynamics import InverseDynamicsLaw
+from cogait.adaptation.jezernik2004.direct_dynamics import DirectDynamicsLaw
+from cogait.adaptation.jezernik2004.impedance import ImpedanceLaw
+from cogait.adaptation.jezernik2004.inverse_dynamics import InverseDynamicsLaw
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, seed_adaptation
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.trial import CHANNELS, FusedBackend, LokomatTrial, controller_model
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.nominal import NominalGait
-from cogait.gait.parameterisation import TrajectoryParams
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.sim.stride_loop import run_stride_loop
 

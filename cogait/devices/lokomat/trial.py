@@ -21,6 +21,8 @@ from functools import cached_property
 
 import numpy as np
 
+from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, C_INDEX, D_INDEX
+from cogait.adaptation.jezernik2004.reference_torque import contact_torque, model_torque
 from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
 from cogait.body.segments import LegSegments
 from cogait.control.velocity_filter import filter_pole
@@ -35,10 +37,8 @@ from cogait.devices.lokomat.channels import (
 )
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.gait.nominal import NominalGait, fourier_series
-from cogait.gait.parameterisation import A_INDEX, C_INDEX, D_INDEX
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
-from cogait.models.reference_torque import contact_torque, model_torque
 from cogait.patient.treadmill import ground_force
 from cogait.sim.stride_loop import Stride, StrideChannels
 from cogait.units import RAD_PER_DEG
@@ -185,11 +185,13 @@ class _SampleBackend:
         self.plant, self.control_state, self.sensor_state = trial.initial_state(params0)
         self.k0 = 0
         self._samples = SAMPLES.empty(trial.max_samples)
+        self._onset = trial.config.patient.onset_stride
+        self._substeps = trial.config.substeps
 
     def _stride_inputs(self, stride: int, params: np.ndarray):
         t = self.trial
         n = t.samples_in(params)
-        return n, t.blend_samples(n), stride >= t.config.patient.onset_stride, t.force_bias.step(n * t.dt)
+        return n, t.blend_samples(n), stride >= self._onset, t.force_bias.step(n * t.dt)
 
     def _done(self, n: int) -> Stride:
         self.k0 += n
@@ -211,7 +213,7 @@ class FusedBackend(_SampleBackend):
 
         t = self.trial
         n, blend_n, active, bias = self._stride_inputs(stride, params)
-        run_stride(t.impedance, n, t.dt, t.config.substeps, blend_n, previous, params, self._profiles(n), t.world,
+        run_stride(t.impedance, n, t.dt, self._substeps, blend_n, previous, params, self._profiles(n), t.world,
                    t.controller, t.sensors, bias, active, self.plant, self.control_state, self.sensor_state, self.k0,
                    self._samples)
         return self._done(n)
@@ -225,7 +227,7 @@ class CompositionBackend(_SampleBackend):
 
         t = self.trial
         n, blend_n, active, bias = self._stride_inputs(stride, params)
-        ran = run_stride(t.impedance, n, t.max_samples, t.dt, t.config.substeps, blend_n, previous, params, t.table,
+        ran = run_stride(t.impedance, n, t.max_samples, t.dt, self._substeps, blend_n, previous, params, t.table,
                          t.world, t.controller, t.sensors, bias, active, self.plant, self.control_state,
                          self.sensor_state, self.k0, self._samples)
         return self._done(ran)

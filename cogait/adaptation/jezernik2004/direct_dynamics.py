@@ -26,22 +26,15 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from cogait.adaptation.base import (
-    DYNAMIC,
-    EXTENT_W,
-    OFFSET_EXTENT_W,
-    AdaptationSettings,
-    NominalGaitTables,
-    StrideData,
-    couple_packed,
-    fit,
-    z_factor,
-)
-from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
-from cogait.adaptation.residuals import DIRECT
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.jezernik2004.coupling import NominalGaitTables, couple_packed
+from cogait.adaptation.jezernik2004.fit import fit, z_factor
+from cogait.adaptation.jezernik2004.periodic import dft_matrices, harmonic_response, periodic_response
+from cogait.adaptation.jezernik2004.reference_torque import model_torque, reference_profile
+from cogait.adaptation.jezernik2004.residuals import DIRECT
+from cogait.adaptation.jezernik2004.settings import DYNAMIC, EXTENT_W, OFFSET_EXTENT_W, AdaptationSettings
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
-from cogait.models.reference_torque import model_torque, reference_profile
 from cogait.models.two_link import mass_matrix_entries_trig
 
 HARMONICS = 4
@@ -89,7 +82,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
 
     ``closed_loop`` selects the closed-loop acceleration model, with the position loop's joint
     stiffness, damping and extra inertia and the first HARMONICS harmonics' Fourier matrices
-    (:func:`cogait.adaptation.periodic.dft_matrices`).
+    (:func:`cogait.adaptation.jezernik2004.periodic.dft_matrices`).
     """
     m = times.shape[0]
     dynamic = settings[DYNAMIC]

@@ -18,18 +18,13 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from cogait.adaptation.base import (
-    EXTENT_W,
-    AdaptationSettings,
-    NominalGaitTables,
-    StrideData,
-    couple_packed,
-    fit,
-    z_factor,
-)
-from cogait.adaptation.direct_dynamics import reference_accelerations_kernel
-from cogait.adaptation.periodic import dft_matrices, harmonic_response, periodic_response
-from cogait.adaptation.residuals import IMPEDANCE
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.jezernik2004.coupling import NominalGaitTables, couple_packed
+from cogait.adaptation.jezernik2004.direct_dynamics import reference_accelerations_kernel
+from cogait.adaptation.jezernik2004.fit import fit, z_factor
+from cogait.adaptation.jezernik2004.periodic import dft_matrices, harmonic_response, periodic_response
+from cogait.adaptation.jezernik2004.residuals import IMPEDANCE
+from cogait.adaptation.jezernik2004.settings import EXTENT_W, AdaptationSettings
 from cogait.gait.nominal import NominalGait
 
 
@@ -47,7 +42,8 @@ _ALGORITHM = np.int64(IMPEDANCE)
 def impedance_step(times, tau_hat, params, duration, stiffness, damping, settings, lower, upper, extremes, table,
                    period, model, fwd_re, fwd_im, back_re, back_im):
     """Eqs. (18)-(20) for one stride, packed ``settings`` and the stride's Fourier matrices
-    (:func:`cogait.adaptation.periodic.dft_matrices`, all harmonics): (new coupled parameters (6,), (Z1, Z2))."""
+    (:func:`cogait.adaptation.jezernik2004.periodic.dft_matrices`, all harmonics): (new coupled parameters (6,),
+    (Z1, Z2))."""
     m = times.shape[0]
     q_old, _ = reference_accelerations_kernel(times, params, table, period)
     delta_e = np.empty((m, 2))

@@ -16,19 +16,13 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from cogait.adaptation.base import (
-    DYNAMIC,
-    EXTENT_W,
-    AdaptationSettings,
-    NominalGaitTables,
-    StrideData,
-    couple_packed,
-    fit,
-    z_factor,
-)
-from cogait.adaptation.residuals import INVERSE
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.jezernik2004.coupling import NominalGaitTables, couple_packed
+from cogait.adaptation.jezernik2004.fit import fit, z_factor
+from cogait.adaptation.jezernik2004.reference_torque import model_torque
+from cogait.adaptation.jezernik2004.residuals import INVERSE
+from cogait.adaptation.jezernik2004.settings import DYNAMIC, EXTENT_W, AdaptationSettings
 from cogait.gait.nominal import NominalGait
-from cogait.models.reference_torque import model_torque
 
 # the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
 _ALGORITHM = np.int64(INVERSE)

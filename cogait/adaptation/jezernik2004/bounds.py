@@ -8,8 +8,8 @@ from functools import cached_property
 
 import numpy as np
 
+from cogait.adaptation.jezernik2004.parameterisation import A_LIMITS, C_LIMITS, D_LIMITS_DEG
 from cogait.errors import ConfigError
-from cogait.gait.parameterisation import A_LIMITS, C_LIMITS, D_LIMITS_DEG
 from cogait.units import RAD_PER_DEG
 
 ANGLE_LIMITS_DEG = (-60.0, 150.0)  # what any joint-angle range may span [deg]

@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from cogait.gait.parameterisation import reference_with_jacobian_table
+from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
 from cogait.models.two_link import (
     ankle_jacobian,
     inverse_dynamics_partials_trig,

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.gait.parameterisation import reference_with_jacobian_table
-from cogait.models.reference_torque import (
+from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
+from cogait.adaptation.jezernik2004.reference_torque import (
     HELD_TERMS,
     held_reference,
     joint_torque_profile,
@@ -105,3 +105,11 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
             r[row2] = (target[k, 2 + j] - (tau[k, j] - base[k, 2 + j])) * torque_scale
             for col in (2, 5):
                 jac[row2, col] = -tau_jac[k, j, col] * torque_scale
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def residual(p, args, r, jac):
+    """:func:`evaluate` as the generic optimisers call a residual (:mod:`cogait.adaptation.optim`): ``args`` is
+    (algorithm, times, target, base, scale, table, period, model, options, hold, held)."""
+    algorithm, times, target, base, scale, table, period, model, options, hold, held = args
+    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, hold, held, r, jac)

@@ -1,16 +1,13 @@
-"""Levenberg-Marquardt on the analytic Jacobian, with the bounds enforced by projection.
+"""Levenberg-Marquardt on an analytic Jacobian over n parameters, with boxes and an optional projection.
 
-cogait's alternative to the seed's steepest descent: each step solves
-(J^T J + lambda diag(J^T J)) delta = -J^T r (Marquardt's scaling keeps it unit-free; a 6 x 6 Cholesky
-solve, no BLAS or LAPACK call), projects p + delta onto the bounds, and keeps it only when the cost
-falls (lambda shrinks on success, grows on failure).
-It stops early once a step no longer lowers the cost by a relative COST_RTOL, or the linearised
-residual predicts that the next step (while lambda is at most its start) would not; once a step smaller
-than REJECTED_ATOL fails to lower it (at that size rounding, not curvature, stops the descent, and
-more damping would only shrink the step: the parameters could move by less than that); or once the
-step itself is below STEP_ATOL (parameters are O(1): amplitudes, period factors, offsets in rad). The per-stride problem
-is nearly linear, so one or two steps usually reach it; the fitted phi_gen comes from the phase table
-(1e-5 accuracy), far coarser than these tolerances.
+Each step solves (J^T J + lambda diag(J^T J)) delta = J^T r (Marquardt's scaling keeps it unit-free; an n x n
+Cholesky solve, no BLAS or LAPACK call for the small n of a gait fit), clips p - delta to the boxes, projects
+it, and keeps it only when the cost |r|^2 falls (lambda shrinks on success, grows on failure).
+It stops early once a step no longer lowers the cost by a relative COST_RTOL, or the linearised residual
+predicts that the next step (while lambda is at most its start) would not; once a step smaller than
+REJECTED_ATOL fails to lower it (at that size rounding, not curvature, stops the descent, and more damping
+would only shrink the step); or once the step itself is below STEP_ATOL. The tolerances assume parameters of
+order one (amplitudes, period factors, offsets in rad, step lengths in m, durations in s).
 """
 
 from __future__ import annotations
@@ -18,35 +15,35 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.adaptation.residuals import evaluate, held_residual_terms, n_rows
+from cogait.adaptation.optim.projection import clip_to_box
 
 COST_RTOL = 1e-6
 REJECTED_ATOL = 1e-6
 STEP_ATOL = 1e-10
 
 
-@numba.njit(cache=True, nogil=True)
-def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times, target, base, scale,
-                        table, period, model, options):
-    """Minimise J = |r(p)|^2 from p0; returns the final parameters (6,) and the residual r there (rows,)."""
-    rows = n_rows(algorithm, times.shape[0])
+@numba.njit(cache=True, nogil=True, inline="always")
+def levenberg_marquardt(residual, p0, lower, upper, iterations, damping0, rows, args, project):
+    """Minimise |r(p)|^2 from p0 for at most ``iterations`` steps; returns the final parameters (n,) and the residual
+    there (rows,). ``residual(p, args, r, jac)`` fills r and jac (rows, n); ``project(p, args)`` (after the clip to
+    [lower, upper]) moves a trial point into the feasible set; ``damping0`` is the starting lambda."""
+    n = p0.shape[0]
     r = np.empty(rows)
-    jac = np.empty((rows, 6))
+    jac = np.empty((rows, n))
     r_try = np.empty(rows)
-    jac_try = np.empty((rows, 6))
-    a = np.empty((6, 6))
-    g = np.empty(6)
-    lhs = np.empty((6, 6))
-    delta = np.empty(6)
+    jac_try = np.empty((rows, n))
+    a = np.empty((n, n))
+    g = np.empty(n)
+    lhs = np.empty((n, n))
+    delta = np.empty(n)
     p = p0.copy()
-    held = held_residual_terms(algorithm, times, p0, table, period, options)
-    evaluate(algorithm, p, times, target, base, scale, table, period, model, options, p0, held, r, jac)
+    residual(p, args, r, jac)
     cost = np.dot(r, r)
     lam = damping0
     normal_equations(jac, r, a, g)
     for _ in range(iterations):
         lhs[:, :] = a
-        for i in range(6):
+        for i in range(n):
             lhs[i, i] += lam * a[i, i] + 1e-12
         if not solve_spd(lhs, g, delta):  # not positive definite in floating point: damp harder
             lam *= 10.0
@@ -57,8 +54,10 @@ def levenberg_marquardt(algorithm, p0, lower, upper, iterations, damping0, times
             break
         if lam <= damping0 and predicted_decrease(a, g, delta) <= COST_RTOL * cost:
             break  # the linearised residual promises less than the tolerance: not worth an evaluation
-        p_try = np.minimum(np.maximum(p - delta, lower), upper)
-        evaluate(algorithm, p_try, times, target, base, scale, table, period, model, options, p0, held, r_try, jac_try)
+        p_try = p - delta
+        clip_to_box(p_try, lower, upper)
+        project(p_try, args)
+        residual(p_try, args, r_try, jac_try)
         cost_try = np.dot(r_try, r_try)
         if cost_try < cost:
             converged = cost - cost_try <= COST_RTOL * cost
@@ -84,9 +83,9 @@ def predicted_decrease(a, g, delta):
     """The decrease of |r|^2, 2 g.delta - delta.(J^T J) delta, that the linearised residual predicts for the
     step p - delta (a = J^T J, g = J^T r)."""
     decrease = 0.0
-    for i in range(6):
+    for i in range(delta.shape[0]):
         row = 0.0
-        for j in range(6):
+        for j in range(delta.shape[0]):
             row += a[i, j] * delta[j]
         decrease += delta[i] * (2.0 * g[i] - row)
     return decrease
@@ -94,23 +93,24 @@ def predicted_decrease(a, g, delta):
 
 @numba.njit(cache=True, nogil=True)
 def normal_equations(jac, r, a, g):
-    """a = J^T J (6, 6) and g = J^T r (6,) in one pass over the rows (small fixed size: no BLAS call)."""
+    """a = J^T J (n, n) and g = J^T r (n,) in one pass over the rows (small n: no BLAS call)."""
+    n = jac.shape[1]
     a[:, :] = 0.0
     g[:] = 0.0
     for k in range(jac.shape[0]):
-        for i in range(6):
+        for i in range(n):
             x = jac[k, i]
             g[i] += x * r[k]
             for j in range(i + 1):
                 a[i, j] += x * jac[k, j]
-    for i in range(6):
+    for i in range(n):
         for j in range(i):
             a[j, i] = a[i, j]
 
 
 @numba.njit(cache=True, nogil=True)
 def solve_spd(m, b, x):
-    """Solve m x = b for a symmetric positive definite (6, 6) m by Cholesky, in place of m's lower triangle;
+    """Solve m x = b for a symmetric positive definite (n, n) m by Cholesky, in place of m's lower triangle;
     False (x untouched) when a pivot is not positive."""
     n = m.shape[0]
     for j in range(n):
