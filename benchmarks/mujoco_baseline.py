@@ -84,8 +84,8 @@ class MujocoBackend:
     def __init__(self, trial, params0: np.ndarray):
         if trial.world[4][0] != 0.0:
             raise ConfigError("treadmill.enabled", True, "false: the MuJoCo baseline applies no treadmill load")
-        if trial.config.substeps != 1:
-            raise ConfigError("substeps", trial.config.substeps, "1: the MuJoCo baseline steps once per sample")
+        if trial.scenario.substeps != 1:
+            raise ConfigError("substeps", trial.scenario.substeps, "1: the MuJoCo baseline steps once per sample")
         self.trial = trial
         self._model = mujoco.MjModel.from_xml_string(two_legs_mjcf(trial.world[0], trial.dt))
         self._data = mujoco.MjData(self._model)
@@ -103,7 +103,7 @@ class MujocoBackend:
         legs, drives, friction, patient, _ = t.world
         sigma, noise_table, noise_key = t.sensors
         n = t.samples_in(params)
-        on = 1.0 if stride >= t.config.patient.onset_stride else 0.0
+        on = 1.0 if stride >= t.scenario.patient.onset_stride else 0.0
         bias = t.force_bias.step(n * t.dt)
         self.controller.start_stride(n, t.blend_samples(n), previous, params)
         rate, ratio = 1.0 / (n * t.dt), n * t.dt / patient[PATIENT.ix.preferred_stride]

@@ -12,8 +12,9 @@ import pytest
 
 from cogait.adaptation.jezernik2004.bounds import ParameterBounds
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
-from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
+from cogait.devices.lokomat.config import LokomatConfig, default_adaptation
 from cogait.devices.lokomat.gains import ImpedanceGains
+from cogait.devices.lokomat.scenario import SensorNoise
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
@@ -386,7 +387,7 @@ def test_force_sensor_bias_reaches_the_measured_torque_through_the_lever_arm(run
 
 def test_force_sensor_drift_is_a_random_walk_in_time():
     """The bias walks with steps of SD drift sqrt(T / 1 min) for strides of T seconds (4000 steps, within 5 %)."""
-    from cogait.devices.lokomat.config import SensorNoise
+    from cogait.devices.lokomat.scenario import SensorNoise
     from cogait.devices.lokomat.trial import ForceSensorBias
 
     bias = ForceSensorBias(SensorNoise(force_drift_n_per_sqrt_min=6.0), seed=3)

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cogait.devices.lokomat.config import SensorNoise
+from cogait.devices.lokomat.scenario import SensorNoise
 from cogait.patient.treadmill import TreadmillContact
 from cogait.sim.reproduce import COLUMNS, DESIRED_TRAJECTORIES, TRIALS_PER_ALGORITHM, trial_config
 

@@ -12,7 +12,8 @@ from cogait.adaptation.jezernik2004.bounds import ParameterBounds
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.cli import scenario
 from cogait.cli.main import main
-from cogait.devices.lokomat.config import LokomatConfig, SensorNoise, default_adaptation
+from cogait.devices.lokomat.config import LokomatConfig, default_adaptation
+from cogait.devices.lokomat.scenario import SensorNoise
 from cogait.errors import ConfigError
 from cogait.patient.virtual_patient import VirtualPatient
 

@@ -18,14 +18,14 @@ from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES
 from cogait.adaptation.jezernik2004.settings import OPTIMISERS
 from cogait.cli import scenario
 from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_least, patient_type
-from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig, default_adaptation
+from cogait.devices.lokomat.config import ALGORITHMS, CONTROLLERS, LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
 
 #: LokomatConfig / AdaptationSettings field -> the option a user typed, for error messages.
 _OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period", "seed": "--seed",
                     "extent_w": "--extent", "algorithm": "--algorithm", "estimator": "--estimator",
-                    "optimiser": "--optimiser"}
+                    "optimiser": "--optimiser", "controller": "--controller"}
 
 
 PROTOCOLS = ("closed_loop", "open_loop")
@@ -47,6 +47,10 @@ def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
                         "(repeatable; applied last)")
     p.add_argument("--algorithm", type=choice("--algorithm", ALGORITHMS), default=None,
                    metavar=_metavar(ALGORITHMS), help=f"adaptation algorithm (default: {LokomatConfig.algorithm})")
+    p.add_argument("--controller", type=choice("--controller", CONTROLLERS), default=None,
+                   metavar=_metavar(CONTROLLERS),
+                   help="the orthosis's controller, chosen apart from the law (default: impedance for the impedance "
+                        "law, position control for the others)")
     p.add_argument("--patient", type=patient_type, default=None, metavar="a1=..,c1=..,d1=..",
                    help="the patient's desired gait, comma-separated a1,c1,d1,a2,c2,d2 (d in deg; "
                         "keys left out stay nominal 1, 1, 0)")
@@ -95,8 +99,8 @@ def register(subparsers) -> None:
 def scenario_mapping(args: argparse.Namespace) -> dict:
     """The scenario as a mapping: the --config file, then the explicit options, then --set."""
     data = scenario.read_toml(args.config) if getattr(args, "config", None) is not None else {}
-    for option, key in (("algorithm", "algorithm"), ("strides", "strides"), ("seed", "seed"),
-                        ("stride_period", "stride_period_s"), ("estimator", "estimator")):
+    for option, key in (("algorithm", "algorithm"), ("controller", "controller"), ("strides", "strides"),
+                        ("seed", "seed"), ("stride_period", "stride_period_s"), ("estimator", "estimator")):
         value = getattr(args, option, None)
         if value is not None:
             data[key] = value

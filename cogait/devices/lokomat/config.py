@@ -1,4 +1,4 @@
-"""Configuration of a simulated Lokomat trial: hardware, controller, sensors, patient, protocol.
+"""Configuration of a Lokomat trial: the device (hardware, controller, gains) and the trial that joins it to a scenario.
 
 Numbers the seed prints are used as printed (K_T ranges, the 10.6 % / 6.4 % rule, 1 ms loop, 2-s
 stride, 30 following strides). Numbers it does not print are cogait's assumptions, chosen to be
@@ -19,7 +19,8 @@ from cogait.adaptation.jezernik2004.coupling import angle_extremes, check_range_
 from cogait.adaptation.jezernik2004.settings import AdaptationSettings
 from cogait.body.segments import LegSegments, Segment
 from cogait.devices.lokomat.gains import ImpedanceGains, PositionGains
-from cogait.errors import ConfigError, check_choice, check_integer, check_nonnegative, check_range
+from cogait.devices.lokomat.scenario import LokomatScenario, SensorNoise
+from cogait.errors import ConfigError, check_choice, check_integer, check_range
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
@@ -28,6 +29,7 @@ from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
 
 ALGORITHMS = ("none", "inverse", "direct", "impedance")
+CONTROLLERS = ("position", "impedance")
 BASELINE_ESTIMATORS = ("passive_baseline", "compensated_baseline")
 MODEL_RULES = ("seed", "winter")
 
@@ -55,42 +57,42 @@ class LokomatHardware:
 
 
 @dataclass(frozen=True)
-class SensorNoise:
-    """1-sigma white noise on potentiometer angles [deg] and drive force sensors [N], and the force
-    sensors' bias.
+class LokomatDevice:
+    """The orthosis as built and tuned: its hardware, its controller (PD position control of eq. 2 or impedance
+    control of eq. 17) with their gains, the controller's model of the patient's legs (``model_rule``: the seed's
+    10.6 %/6.4 % rule or the Winter table), the control period [s], the velocity filter's cut-off [Hz] and the
+    share of a stride over which a reference update is blended in."""
 
-    A load cell's zero is tared before the trial but not exactly, and it wanders (temperature, creep):
-    each force sensor starts at an offset drawn with ``force_offset_sd_n`` [N] and random-walks by
-    ``force_drift_n_per_sqrt_min`` [N per square root of a minute], one step per stride. Both are off by
-    default; they are the "bias torque terms" against which the seed found its double moving average
-    the most robust estimator (section II-D).
-    """
-
-    angle_sd_deg: float = 0.05
-    force_sd_n: float = 5.0
+    hardware: LokomatHardware = field(default_factory=LokomatHardware)
+    controller: str = "position"
+    position_gains: PositionGains = field(default_factory=PositionGains)
+    impedance_gains: ImpedanceGains = field(default_factory=ImpedanceGains)
+    model_rule: str = "seed"
+    sample_time_s: float = 0.001
     velocity_filter_hz: float = 40.0
-    force_offset_sd_n: float = 0.0
-    force_drift_n_per_sqrt_min: float = 0.0
+    blend_fraction: float = 0.1
 
     def __post_init__(self):
-        check_nonnegative("angle_sd_deg", self.angle_sd_deg, "deg")
-        check_nonnegative("force_sd_n", self.force_sd_n, "N")
+        check_choice("controller", self.controller, CONTROLLERS)
+        check_choice("model_rule", self.model_rule, MODEL_RULES)
+        check_range("sample_time_s", self.sample_time_s, 1e-5, 0.01, "s")
         check_range("velocity_filter_hz", self.velocity_filter_hz, 1.0, 500.0, "Hz")
-        check_range("force_offset_sd_n", self.force_offset_sd_n, 0.0, 1000.0, "N")
-        check_range("force_drift_n_per_sqrt_min", self.force_drift_n_per_sqrt_min, 0.0, 1000.0, "N/sqrt(min)")
+        check_range("blend_fraction", self.blend_fraction, 0.0, 0.5, low_open=True)
 
 
 @dataclass(frozen=True)
 class LokomatConfig:
-    """One closed-loop trial.
+    """One trial as a scenario file writes it: the device, the simulated world and protocol, and the adaptation.
 
-    ``algorithm``: none, inverse, direct or impedance (the last runs the impedance controller, the
-    others PD position control). ``estimator``: see :mod:`cogait.estimation.active_torque`.
-    ``adaptation`` None picks the per-algorithm default of :func:`default_adaptation`.
-    ``model_rule``: the controller's patient model, the seed's 10.6 %/6.4 % rule or the Winter table.
+    The fields are flat (the TOML's tables are named by them); :attr:`device` and :attr:`scenario` give the two
+    halves a trial is built from, and the rest is the adaptation's: ``algorithm`` (the law: none, inverse,
+    direct or impedance), the ``estimator`` (:mod:`cogait.estimation.active_torque`) and ``adaptation`` (None
+    picks the law's default of :func:`default_adaptation`). ``controller`` None pairs the impedance law with
+    the impedance controller and the others with PD position control, as the seed does.
     """
 
     algorithm: str = "impedance"
+    controller: str | None = None
     estimator: str = "compensated_baseline"
     estimator_window: int = 5
     estimator_forgetting: float = 0.9
@@ -114,6 +116,8 @@ class LokomatConfig:
 
     def __post_init__(self):
         check_choice("algorithm", self.algorithm, ALGORITHMS)
+        if self.controller is not None:
+            check_choice("controller", self.controller, CONTROLLERS)
         check_choice("estimator", self.estimator, ESTIMATORS)
         check_choice("model_rule", self.model_rule, MODEL_RULES)
         check_integer("strides", self.strides, 1, 100_000)
@@ -140,6 +144,25 @@ class LokomatConfig:
                                   angle_extremes(phase_table_of(NominalGait(self.stride_period_s))))
         except ConfigError as e:
             raise ConfigError(f"adaptation.bounds.{e.field}", e.value, e.allowed, e.unit) from None
+
+    @property
+    def controller_kind(self) -> str:
+        """The controller in force: the one named, or the algorithm's pairing."""
+        if self.controller is not None:
+            return self.controller
+        return "impedance" if self.algorithm == "impedance" else "position"
+
+    @property
+    def device(self) -> LokomatDevice:
+        """The device half: hardware, controller and gains, the controller's model, the control period."""
+        return LokomatDevice(self.hardware, self.controller_kind, self.position_gains, self.impedance_gains,
+                             self.model_rule, self.sample_time_s, self.noise.velocity_filter_hz, self.blend_fraction)
+
+    @property
+    def scenario(self) -> LokomatScenario:
+        """The simulated world and the protocol: patient, sensors, treadmill, seed, strides."""
+        return LokomatScenario(self.patient, self.noise, self.treadmill, self.seed, self.strides, self.stride_period_s,
+                               self.baseline_strides, self.substeps, self.record_every)
 
     def adaptation_settings(self) -> AdaptationSettings:
         """The adaptation settings in force (the per-algorithm default when none were given)."""

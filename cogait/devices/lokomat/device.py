@@ -76,7 +76,7 @@ class SimulatedLokomat:
         t = self.trial
         legs, drives, friction, patient, treadmill = t.world
         sigma, noise_table, noise_key = t.sensors
-        advance(self._k, self._n, t.dt, t.config.substeps, self._active, legs, drives, friction, patient, treadmill,
+        advance(self._k, self._n, t.dt, t.scenario.substeps, self._active, legs, drives, friction, patient, treadmill,
                 t.table, sigma, noise_table, noise_key[0], self._bias, self._sample, self._current, self._plant,
                 self._sensor_state, self._active_torque)
         self._k += 1

@@ -60,6 +60,7 @@ def trial_metrics(config: LokomatConfig, adapting: bool, final_params: np.ndarra
     strides = active_torque_rms.shape[0]
     return {
         "algorithm": config.algorithm,
+        "controller": config.controller_kind,
         "protocol": protocol,
         "estimator": config.estimator if protocol == "closed_loop" else "true interaction torque",
         "optimiser": settings.optimiser if adapting else "none",

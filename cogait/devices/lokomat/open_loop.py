@@ -24,8 +24,8 @@ from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
-from cogait.devices.lokomat.simulate import build_law, compile_kernels, controller_model, z_factors
-from cogait.devices.lokomat.trial import CHANNELS
+from cogait.devices.lokomat.simulate import build_law, compile_kernels, z_factors
+from cogait.devices.lokomat.trial import CHANNELS, controller_model
 from cogait.estimation.base import GivenTorque
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
@@ -74,7 +74,7 @@ def simulate_open_loop(config: LokomatConfig) -> LokomatResult:
     compile_s = compile_kernels()
     start = time.perf_counter()
     gait = NominalGait(config.stride_period_s)
-    law = build_law(config, gait, controller_model(config).pack())
+    law = build_law(config, gait, controller_model(config.device, config.patient.person).pack())
     loop = run_stride_loop(OpenLoopBackend(config, gait), CHANNELS, GivenTorque(), law, TrajectoryParams().pack(),
                            strides=config.strides, adapt_from=config.baseline_strides, n_bins=config.phase_bins,
                            dt=config.sample_time_s, record_every=config.record_every, max_record_rows=0)

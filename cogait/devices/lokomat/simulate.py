@@ -23,13 +23,13 @@ from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, seed_adaptation
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
-from cogait.devices.lokomat.trial import CHANNELS, FusedBackend, LokomatTrial, controller_model
+from cogait.devices.lokomat.trial import CHANNELS, FusedBackend, LokomatTrial
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.nominal import NominalGait
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.sim.stride_loop import run_stride_loop
 
-__all__ = ["build_law", "compile_kernels", "controller_model", "simulate", "z_factors"]
+__all__ = ["build_law", "compile_kernels", "simulate", "z_factors"]
 
 _compiled = False
 Z_FACTORS = ("z1", "z2", "z3", "z4")
@@ -40,7 +40,8 @@ def _position_loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[
     [N m/rad], damping K_T k_m K_D [N m s/rad] and the drives' reflected rotor inertia J_m K_T^2 [kg m^2]
     (read-only; they depend on the hardware, the gains and the gait alone, not on the patient)."""
     coefficients = np.ascontiguousarray(gait.pack(), dtype=np.float64)
-    return _loop_impedance(config.hardware, config.position_gains, gait.stride_period_s, coefficients.tobytes(),
+    device = config.device
+    return _loop_impedance(device.hardware, device.position_gains, gait.stride_period_s, coefficients.tobytes(),
                            coefficients.shape)
 
 
@@ -69,7 +70,7 @@ def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
         stiffness, damping, reflected = _position_loop_impedance(config, gait)
         return DirectDynamicsLaw(model, gait, settings, stiffness, damping, reflected)
     if config.algorithm == "impedance":
-        g = config.impedance_gains
+        g = config.device.impedance_gains
         return ImpedanceLaw(g.stiffness(), g.damping(), model, gait, settings)
     return None
 

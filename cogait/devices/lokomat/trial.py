@@ -23,7 +23,7 @@ import numpy as np
 
 from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, C_INDEX, D_INDEX
 from cogait.adaptation.jezernik2004.reference_torque import contact_torque, model_torque
-from cogait.body.anthropometry import leg_segments, scattered, seed_rule_leg_segments
+from cogait.body.anthropometry import Person, leg_segments, scattered, seed_rule_leg_segments
 from cogait.body.segments import LegSegments
 from cogait.control.velocity_filter import filter_pole
 from cogait.devices.lokomat.channels import (
@@ -35,7 +35,7 @@ from cogait.devices.lokomat.channels import (
     SAMPLES,
     SENSOR_STATE,
 )
-from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
@@ -47,24 +47,24 @@ from cogait.units import RAD_PER_DEG
 CHANNELS = StrideChannels(SAMPLES, MEASURED_TORQUE, ACTIVE_TORQUE, (Fraction(0), Fraction(1, 2)))
 
 
-def fit_orthosis(config: LokomatConfig, patient: LegSegments) -> LegSegments:
+def fit_orthosis(device: LokomatDevice, patient: LegSegments) -> LegSegments:
     """The orthosis segments adjusted to the patient's segment lengths (as the Lokomat is)."""
-    o = config.hardware.orthosis
+    o = device.hardware.orthosis
     return LegSegments(dataclasses.replace(o.thigh, length_m=patient.thigh.length_m),
                        dataclasses.replace(o.shank, length_m=patient.shank.length_m), o.gravity_m_s2)
 
 
-def controller_model(config: LokomatConfig) -> LegSegments:
-    """The controller's orthosis + passive patient model (PAT+ORT, section II-B)."""
-    person = config.patient.person
-    patient = seed_rule_leg_segments(person) if config.model_rule == "seed" else leg_segments(person)
-    return fit_orthosis(config, patient).combined_with(patient)
+def controller_model(device: LokomatDevice, person: Person) -> LegSegments:
+    """The controller's orthosis + passive patient model (PAT+ORT, section II-B) for the patient's height and
+    mass, as a therapist enters them."""
+    patient = seed_rule_leg_segments(person) if device.model_rule == "seed" else leg_segments(person)
+    return fit_orthosis(device, patient).combined_with(patient)
 
 
-def controller_gains(config: LokomatConfig) -> np.ndarray:
+def controller_gains(device: LokomatDevice) -> np.ndarray:
     """The controller's gains (2 joints, CONTROLLER): PD, impedance, feedforward and the velocity filter."""
-    pd, imp = config.position_gains, config.impedance_gains
-    alpha = filter_pole(config.noise.velocity_filter_hz, config.sample_time_s)
+    pd, imp = device.position_gains, device.impedance_gains
+    alpha = filter_pole(device.velocity_filter_hz, device.sample_time_s)
     rows = [CONTROLLER.pack(kp=kp, kd=kd, stiffness=k, damping=d, force_kp=imp.force_kp, force_ki=imp.force_ki_per_s,
                             feedforward=float(imp.model_feedforward), velocity_alpha=alpha)
             for kp, kd, k, d in ((pd.hip_kp_a_per_rad, pd.hip_kd_a_s_per_rad, imp.hip_stiffness_nm_per_rad,
@@ -76,7 +76,7 @@ def controller_gains(config: LokomatConfig) -> np.ndarray:
 
 class ForceSensorBias:
     """The four force sensors' bias [N] (legs x hip/knee), stride by stride: a tare residual, then a random
-    walk (:class:`~cogait.devices.lokomat.config.SensorNoise`), from its own stream of the trial's seed so
+    walk (:class:`~cogait.devices.lokomat.scenario.SensorNoise`), from its own stream of the trial's seed so
     that it leaves every other draw of the trial as it was."""
 
     def __init__(self, noise_config, seed: int):
@@ -93,32 +93,38 @@ class ForceSensorBias:
 
 
 class LokomatTrial:
-    """The packed, read-only arrays of one trial, and the stride bookkeeping every backend shares."""
+    """The packed, read-only arrays of one trial, and the stride bookkeeping every backend shares.
+
+    The world's arrays come from the config's :attr:`~LokomatConfig.scenario` (the true patient legs, the
+    treadmill, the noise) and the device's hardware; the controller's from its :attr:`~LokomatConfig.device`
+    alone and what a therapist enters (the patient's height and mass, the treadmill's unloading).
+    """
 
     def __init__(self, config: LokomatConfig):
         self.config = config
-        rng = np.random.default_rng(config.seed)
-        self.gait = NominalGait(config.stride_period_s)
+        device, scenario = config.device, config.scenario
+        self.device, self.scenario = device, scenario
+        rng = np.random.default_rng(scenario.seed)
+        self.gait = NominalGait(scenario.stride_period_s)
         self.table = phase_table_of(self.gait)
-        self.dt = config.sample_time_s
-        hw, patient = config.hardware, config.patient
+        self.dt = device.sample_time_s
+        hw, patient = device.hardware, scenario.patient
         nominal = leg_segments(patient.person, patient.segment_table)
         patient_legs = [scattered(nominal, rng, patient.segment_scatter) for _ in range(2)]
-        self.model_leg = controller_model(config).pack()
+        self.model_leg = controller_model(device, patient.person).pack()
         drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
-        treadmill = config.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
+        treadmill = scenario.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
         #: the simulated world: (legs, drives, friction, patient, treadmill)
-        self.world = (np.stack([fit_orthosis(config, leg).combined_with(leg).pack() for leg in patient_legs]), drives,
+        self.world = (np.stack([fit_orthosis(device, leg).combined_with(leg).pack() for leg in patient_legs]), drives,
                       np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()]),
-                      patient.pack(self.gait.stride_period_s),
-                      treadmill)
+                      patient.pack(self.gait.stride_period_s), treadmill)
         #: the controller: (gains, its legs' model, its drives' model, the treadmill load it expects)
-        self.controller = (controller_gains(config), self.model_leg, drives.copy(), treadmill.copy())
+        self.controller = (controller_gains(device), self.model_leg, drives.copy(), treadmill.copy())
         #: the sensors: (noise sigma [rad, N], the noise table, the trial's noise key)
-        self.sensors = (np.array([config.noise.angle_sd_deg * RAD_PER_DEG, config.noise.force_sd_n]),
+        self.sensors = (np.array([scenario.noise.angle_sd_deg * RAD_PER_DEG, scenario.noise.force_sd_n]),
                         noise.normal_table(), noise.trial_key(rng))
-        self.impedance = config.algorithm == "impedance"
-        self.force_bias = ForceSensorBias(config.noise, config.seed)
+        self.impedance = device.controller == "impedance"
+        self.force_bias = ForceSensorBias(scenario.noise, scenario.seed)
         c_high = max(1.0, config.adaptation_settings().bounds.shared_period_range()[1])
         #: the most samples a stride can take
         self.max_samples = int(round(c_high * self.gait.stride_period_s / self.dt)) + 2
@@ -129,11 +135,11 @@ class LokomatTrial:
 
     def blend_samples(self, n: int) -> int:
         """The samples over which a stride of n samples blends in its parameters' update."""
-        return max(1, int(self.config.blend_fraction * n))
+        return max(1, int(self.device.blend_fraction * n))
 
     def max_record_rows(self) -> int:
         """The record's rows over the whole trial, at most."""
-        return self.config.strides * (self.max_samples // self.config.record_every + 2)
+        return self.scenario.strides * (self.max_samples // self.scenario.record_every + 2)
 
     def initial_state(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(plant, controller, sensor) states with both legs on the reference of eq. (5) ``params`` at their
@@ -155,7 +161,7 @@ class LokomatTrial:
     def _bin_forces(self) -> np.ndarray | None:
         """The treadmill's ankle force (n_bins, 2) [N] at each phase bin's centre, as each leg sees it in its own
         phase; None when the treadmill is off."""
-        if not self.config.treadmill.enabled:
+        if not self.scenario.treadmill.enabled:
             return None
         n_bins = self.config.phase_bins
         treadmill = self.controller[3]
@@ -172,7 +178,7 @@ class LokomatTrial:
 
     def divergence_advice(self) -> str:
         """What to change when the simulated leg diverges."""
-        if self.config.treadmill.enabled:
+        if self.scenario.treadmill.enabled:
             return "lower the treadmill load (raise treadmill.body_weight_unloading) or stiffen the controller"
         return "check the controller gains and the sample time"
 
@@ -185,8 +191,8 @@ class _SampleBackend:
         self.plant, self.control_state, self.sensor_state = trial.initial_state(params0)
         self.k0 = 0
         self._samples = SAMPLES.empty(trial.max_samples)
-        self._onset = trial.config.patient.onset_stride
-        self._substeps = trial.config.substeps
+        self._onset = trial.scenario.patient.onset_stride
+        self._substeps = trial.scenario.substeps
 
     def _stride_inputs(self, stride: int, params: np.ndarray):
         t = self.trial
@@ -249,7 +255,7 @@ class DeviceBackend:
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         t = self.trial
         n = t.samples_in(params)
-        self.device.start_stride(n, stride >= t.config.patient.onset_stride, t.force_bias.step(n * t.dt))
+        self.device.start_stride(n, stride >= t.scenario.patient.onset_stride, t.force_bias.step(n * t.dt))
         self.controller.start_stride(n, t.blend_samples(n), previous, params)
         k = 0
         while not self.controller.heel_strike() and k < t.max_samples:

@@ -1,0 +1,63 @@
+"""The Lokomat's device (hardware, controller, gains) apart from its scenario (patient, noise, treadmill, seed)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
+from cogait.cli import scenario as toml_scenario
+from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.gains import PositionGains
+from cogait.devices.lokomat.trial import LokomatTrial
+from cogait.errors import ConfigError
+from cogait.patient.virtual_patient import VirtualPatient
+
+
+def _arrays_equal(a, b) -> bool:
+    return all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_the_controller_sees_the_device_not_the_simulated_patient():
+    """A stiffer, differently scattered patient leaves every controller array as it was; other gains leave every
+    world array as it was."""
+    base = LokomatConfig(algorithm="inverse")
+    other_patient = dataclasses.replace(base, patient=VirtualPatient(hip_stiffness_nm_per_rad=400.0,
+                                                                     segment_scatter=0.3), seed=7)
+    assert _arrays_equal(LokomatTrial(base).controller, LokomatTrial(other_patient).controller)
+    assert not _arrays_equal(LokomatTrial(base).world, LokomatTrial(other_patient).world)
+    other_gains = dataclasses.replace(base, position_gains=PositionGains(hip_kp_a_per_rad=300.0))
+    assert _arrays_equal(LokomatTrial(base).world, LokomatTrial(other_gains).world)
+    assert not _arrays_equal(LokomatTrial(base).controller, LokomatTrial(other_gains).controller)
+
+
+@pytest.mark.parametrize(("algorithm", "controller"), [("inverse", "position"), ("direct", "position"),
+                                                       ("impedance", "impedance"), ("none", "position")])
+def test_default_pairing_is_the_seeds(algorithm, controller):
+    """Without a controller named, the impedance law runs the impedance controller and the others PD control."""
+    config = LokomatConfig(algorithm=algorithm)
+    assert config.controller_kind == controller == config.device.controller
+
+
+def test_controller_is_chosen_apart_from_the_law(run_trial):
+    """With a patient pushing, the inverse law under the soft impedance controller gives way to it far more than under
+    the stiff PD controller (RMS angle minus reference once it acts 3x larger here; over 2x asserted), and the JSON says which controller ran."""
+    desired = TrajectoryParams.from_degrees(a1=1.05, d1=-4.0, a2=0.95, d2=-4.0)
+    common = {"algorithm": "inverse", "strides": 8, "baseline_strides": 3,
+              "patient": VirtualPatient(desired=desired, onset_stride=3)}
+    stiff = run_trial(LokomatConfig(**common))
+    soft = run_trial(LokomatConfig(controller="impedance", **common))
+    acting = stiff.time_s >= 3 * 2.0  # from the patient's onset
+    lag = [np.sqrt(np.mean((r.angle_rad[acting] - r.reference_rad[acting]) ** 2)) for r in (stiff, soft)]
+    assert lag[1] > 2 * lag[0], lag
+    assert (stiff.metrics["controller"], soft.metrics["controller"]) == ("position", "impedance")
+
+
+def test_scenario_file_names_the_controller():
+    """``controller`` in a scenario file picks the controller; an unknown one is refused by name."""
+    assert toml_scenario.lokomat_config({"algorithm": "direct", "controller": "impedance"}).controller_kind == \
+        "impedance"
+    with pytest.raises(ConfigError, match="controller"):
+        toml_scenario.lokomat_config({"controller": "pid"})
