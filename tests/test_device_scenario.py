@@ -43,7 +43,7 @@ def test_default_pairing_is_the_seeds(algorithm, controller):
 
 def test_controller_is_chosen_apart_from_the_law(run_trial):
     """With a patient pushing, the inverse law under the soft impedance controller gives way to it more than twice as
-    much as under the stiff PD controller (RMS angle minus reference once it acts), and the JSON names the controller."""
+    much as under the stiff PD controller (RMS angle minus reference once it acts), and the JSON names it."""
     desired = TrajectoryParams.from_degrees(a1=1.05, d1=-4.0, a2=0.95, d2=-4.0)
     common = {"algorithm": "inverse", "strides": 8, "baseline_strides": 3,
               "patient": VirtualPatient(desired=desired, onset_stride=3)}
