@@ -237,6 +237,8 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
                 diagnostics[key][stride] = value
         adapt_time += time.perf_counter() - t_adapt
     params_hist[strides] = params
+    # the record is the filled part of its buffer, not a copy: a copy of megabytes costs a fresh allocation's page
+    # faults and a memory pass, about a tenth of a 100-stride trial
     return StrideLoopResult(params=params_hist, diagnostics=diagnostics, active_torque_rms=act_rms,
-                            estimate_rms=est_rms, record=record[:rows_total].copy(), simulated_s=simulated,
+                            estimate_rms=est_rms, record=record[:rows_total], simulated_s=simulated,
                             adaptation_s=adapt_time)
