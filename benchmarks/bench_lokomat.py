@@ -36,6 +36,8 @@ def main(repeats: int = 7, baseline_strides: int = 100) -> int:
         wall = statistics.median(walls)
         m = first.metrics
         rows.append((algorithm, m, wall, min(walls)))
+    for algorithm in ("impedance", "inverse", "direct"):  # after the fused trials, so as not to disturb them
+        config = LokomatConfig(algorithm=algorithm, patient=VirtualPatient(desired=FIG5), strides=100)
         simulate(config, backend=CompositionBackend)  # compiled (or loaded) outside the timing
         composed.append(statistics.median(simulate(config, backend=CompositionBackend).metrics["wall_s"]
                                           for _ in range(repeats)))
