@@ -36,15 +36,9 @@ N_PARAMS = LEG.size
 @numba.njit(cache=True, nogil=True, inline="always")
 def mass_matrix_entries(q2, p):
     """(M11, M12, M22) [kg m^2] of the symmetric inertia matrix; it depends on the knee angle only."""
-    return mass_matrix_entries_trig(math.cos(q2), p)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def mass_matrix_entries_trig(cos_q2, p):
-    """:func:`mass_matrix_entries` from a precomputed cos q2."""
     a = p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2
     b = p[I2] + p[M2] * p[R2] ** 2
-    h = p[M2] * p[L1] * p[R2] * cos_q2
+    h = p[M2] * p[L1] * p[R2] * math.cos(q2)
     return a + b + 2.0 * h, -(b + h), b
 
 
@@ -73,82 +67,15 @@ def inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, p):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def leg_constants(p):
-    """The five coefficients M, C and G are made of, from a packed leg: (I1 + m1 r1^2 + m2 l1^2,
-    B = I2 + m2 r2^2, m2 l1 r2, g (m1 r1 + m2 l1), g m2 r2). A loop over samples computes them once."""
-    return (p[I1] + p[M1] * p[R1] ** 2 + p[M2] * p[L1] ** 2, p[I2] + p[M2] * p[R2] ** 2, p[M2] * p[L1] * p[R2],
-            p[GRAV] * (p[M1] * p[R1] + p[M2] * p[L1]), p[GRAV] * p[M2] * p[R2])
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def inverse_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, p):
-    """:func:`inverse_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2)."""
-    return inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, leg_constants(p))
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, lc):
-    """:func:`inverse_dynamics_trig` for the :func:`leg_constants` ``lc``."""
-    a, b, k, g_thigh, g_shank = lc
-    h = k * cos_q2
-    s = k * sin_q2
-    m11 = a + b + 2.0 * h
-    m12 = -(b + h)
-    shank = g_shank * sin_q12
-    g1 = g_thigh * sin_q1 + shank
-    return (m11 * qdd1 + m12 * qdd2 + s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g1,
-            m12 * qdd1 + b * qdd2 + s * qd1 * qd1 - shank)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, p):
     """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11)."""
-    return forward_dynamics_trig(math.sin(q1), math.cos(q2), math.sin(q2), math.sin(q1 - q2), qd1, qd2,
-                                 tau1, tau2, p, 0.0, 0.0)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def forward_dynamics_trig(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, p, extra1, extra2):
-    """:func:`forward_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2), with extra
-    inertia ``extra1``, ``extra2`` [kg m^2] on the diagonal of M (the drives' reflected rotor inertia).
-
-    The 1-kHz loop computes each angle's sine and cosine once and shares them with the drives.
-    """
-    return forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, leg_constants(p),
-                                      extra1, extra2)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
-    """:func:`forward_dynamics_trig` for the :func:`leg_constants` ``lc``."""
-    n1, n2, inv_det = forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1,
-                                                  extra2)
-    return n1 * inv_det, n2 * inv_det
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def mass_and_bias_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, lc):
-    """M's entries and the bias torques C q_dot + G, (m11, m12, m22, bias1, bias2), for the
-    :func:`leg_constants` ``lc``: M q_ddot + bias = tau."""
-    a, b, k, g_thigh, g_shank = lc
-    h = k * cos_q2
-    s = k * sin_q2
-    shank = g_shank * sin_q12
-    return (a + b + 2.0 * h, -(b + h), b, s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g_thigh * sin_q1 + shank,
-            s * qd1 * qd1 - shank)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
-    """q_ddot = (n1, n2) / det M as (n1, n2, 1 / det M): adj(M) (tau - C q_dot - G) and the reciprocal, for
-    an integrator that scales 1 / det M by its step before the numerators arrive."""
-    m11, m12, m22, bias1, bias2 = mass_and_bias_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, lc)
-    m11 = m11 + extra1
-    m22 = m22 + extra2
-    # the bias torques summed first: tau comes last in a time-stepping loop
-    r1 = tau1 - bias1
-    r2 = tau2 - bias2
-    return m22 * r1 - m12 * r2, m11 * r2 - m12 * r1, 1.0 / (m11 * m22 - m12 * m12)
+    m11, m12, m22 = mass_matrix_entries(q2, p)
+    c1, c2 = coriolis_vector(q2, qd1, qd2, p)
+    g1, g2 = gravity_vector(q1, q2, p)
+    r1 = tau1 - c1 - g1
+    r2 = tau2 - c2 - g2
+    det = m11 * m22 - m12 * m12
+    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -158,28 +85,16 @@ def inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, p):
     dtau/dq_ddot is M itself (see :func:`mass_matrix_entries`). Used for the analytic Jacobian of the
     torque variation of eq. (7) with respect to the trajectory parameters.
     """
-    return inverse_dynamics_partials_trig(math.cos(q1), math.cos(q2), math.sin(q2), math.cos(q1 - q2), qd1, qd2,
-                                          qdd1, qdd2, p)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def inverse_dynamics_partials_trig(cos_q1, cos_q2, sin_q2, cos_q12, qd1, qd2, qdd1, qdd2, p):
-    """:func:`inverse_dynamics_partials` from precomputed cos q1, cos q2, sin q2 and cos(q1 - q2)."""
     g = p[GRAV]
     k = p[M2] * p[L1] * p[R2]
-    h = k * cos_q2
-    s = k * sin_q2
-    shank = g * p[M2] * p[R2] * cos_q12
-    dg1_dq1 = g * (p[M1] * p[R1] + p[M2] * p[L1]) * cos_q1 + shank
-    t11 = dg1_dq1
+    h = k * math.cos(q2)
+    s = k * math.sin(q2)
+    shank = g * p[M2] * p[R2] * math.cos(q1 - q2)
+    t11 = g * (p[M1] * p[R1] + p[M2] * p[L1]) * math.cos(q1) + shank
     t12 = -2.0 * s * qdd1 + s * qdd2 + h * (qd2 * qd2 - 2.0 * qd1 * qd2) - shank
     t21 = -shank
     t22 = s * qdd1 + h * qd1 * qd1 + shank
-    v11 = -2.0 * s * qd2
-    v12 = 2.0 * s * (qd2 - qd1)
-    v21 = 2.0 * s * qd1
-    v22 = 0.0
-    return (t11, t12, t21, t22), (v11, v12, v21, v22)
+    return (t11, t12, t21, t22), (-2.0 * s * qd2, 2.0 * s * (qd2 - qd1), 2.0 * s * qd1, 0.0)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -193,15 +108,9 @@ def ankle_position(q1, q2, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def ankle_jacobian(q1, q2, p):
     """d(ankle x, z)/d(q1, q2), row-major 4-tuple (dx/dq1, dx/dq2, dz/dq1, dz/dq2) [m/rad]."""
-    return ankle_jacobian_trig(math.cos(q1), math.sin(q1), math.cos(q1 - q2), math.sin(q1 - q2), p)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def ankle_jacobian_trig(cos_q1, sin_q1, cos_q12, sin_q12, p):
-    """:func:`ankle_jacobian` from precomputed cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
-    c12 = p[L2] * cos_q12
-    s12 = p[L2] * sin_q12
-    return p[L1] * cos_q1 + c12, -c12, p[L1] * sin_q1 + s12, -s12
+    c12 = p[L2] * math.cos(q1 - q2)
+    s12 = p[L2] * math.sin(q1 - q2)
+    return p[L1] * math.cos(q1) + c12, -c12, p[L1] * math.sin(q1) + s12, -s12
 
 
 # ---- array API (tests, analysis, plotting; not for hot paths) -----------------------------------

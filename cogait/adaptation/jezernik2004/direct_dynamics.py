@@ -35,7 +35,7 @@ from cogait.adaptation.jezernik2004.residuals import DIRECT
 from cogait.adaptation.jezernik2004.settings import DYNAMIC, EXTENT_W, OFFSET_EXTENT_W, AdaptationSettings
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
-from cogait.models.two_link import mass_matrix_entries_trig
+from cogait.models.two_link import mass_matrix_entries
 
 HARMONICS = 4
 _NO_MATRIX = np.empty((0, 0))  # the open-loop model needs no Fourier matrices
@@ -63,7 +63,7 @@ def inertia_solve(q, tau, model):
     """M(q_k)^-1 tau_k for every sample k (m, 2)."""
     out = np.empty((q.shape[0], 2))
     for k in range(q.shape[0]):
-        m11, m12, m22 = mass_matrix_entries_trig(math.cos(q[k, 1]), model)
+        m11, m12, m22 = mass_matrix_entries(q[k, 1], model)
         inv_det = 1.0 / (m11 * m22 - m12 * m12)
         out[k, 0] = (m22 * tau[k, 0] - m12 * tau[k, 1]) * inv_det
         out[k, 1] = (m11 * tau[k, 1] - m12 * tau[k, 0]) * inv_det
@@ -90,7 +90,7 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
     if closed_loop:  # the stride-mean diagonal inertia with the drives' reflected rotor inertia
         inertia = loop_extra_inertia.copy()
         for k in range(m):
-            m11, _, m22 = mass_matrix_entries_trig(math.cos(q[k, 1]), model)
+            m11, _, m22 = mass_matrix_entries(q[k, 1], model)
             inertia[0] += m11 / m
             inertia[1] += m22 / m
         change = np.empty((m, 2))

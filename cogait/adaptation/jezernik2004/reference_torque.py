@@ -14,13 +14,13 @@ import math
 import numba
 import numpy as np
 
-from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
-from cogait.models.two_link import (
-    ankle_jacobian,
+from cogait.adaptation.jezernik2004._trig_dynamics import (
     inverse_dynamics_partials_trig,
     inverse_dynamics_trig,
     mass_matrix_entries_trig,
 )
+from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
+from cogait.models.two_link import ankle_jacobian
 
 
 @numba.njit(cache=True, nogil=True)

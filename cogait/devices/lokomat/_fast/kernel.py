@@ -50,6 +50,12 @@ from cogait.devices.lokomat._fast.lanes import (
     zip_pairs,
 )
 from cogait.devices.lokomat._fast.profile import D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
+from cogait.devices.lokomat._fast.two_link import (
+    ankle_jacobian_trig,
+    inverse_dynamics_constants,
+    leg_constants,
+    mass_and_bias_constants,
+)
 from cogait.devices.lokomat.channels import CONTROLLER, CONTROLLER_STATE, PLANT_STATE, QUANTITIES, SAMPLES, SENSOR_STATE
 from cogait.models.drive import (
     FORCE_ARM,
@@ -61,13 +67,7 @@ from cogait.models.drive import (
 )
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
-from cogait.models.two_link import (
-    N_PARAMS,
-    ankle_jacobian_trig,
-    inverse_dynamics_constants,
-    leg_constants,
-    mass_and_bias_constants,
-)
+from cogait.models.two_link import N_PARAMS
 from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
 _C = CONTROLLER.ix
