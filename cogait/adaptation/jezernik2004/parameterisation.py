@@ -20,7 +20,7 @@ import numpy as np
 
 from cogait.errors import ConfigError, check_finite, check_range
 from cogait.gait.nominal import NominalGait, fourier_series
-from cogait.gait.phase_table import interpolate
+from cogait.gait.phase_table import D2F_COLUMN, D3F_COLUMN, DF_COLUMN, F_COLUMN, interpolate, lerp
 from cogait.layout import Layout
 from cogait.units import DEG_PER_RAD, RAD_PER_DEG
 
@@ -145,9 +145,8 @@ def reference_with_jacobian_table(t, a, c, d, table, joint, period):
     ct = c * period
     u = t / ct
     i, w = interpolate(table, u - math.floor(u))
-    col = 3 * joint
-    f = table[i, col] + w * (table[i + 1, col] - table[i, col])
-    df = table[i, col + 1] + w * (table[i + 1, col + 1] - table[i, col + 1])
-    d2f = table[i, col + 2] + w * (table[i + 1, col + 2] - table[i, col + 2])
-    d3f = table[i, 6 + joint] + w * (table[i + 1, 6 + joint] - table[i, 6 + joint])
+    f = lerp(table, i, w, F_COLUMN[joint])
+    df = lerp(table, i, w, DF_COLUMN[joint])
+    d2f = lerp(table, i, w, D2F_COLUMN[joint])
+    d3f = lerp(table, i, w, D3F_COLUMN[joint])
     return _reference_terms(u, a, c, d, ct, f, df, d2f, d3f)

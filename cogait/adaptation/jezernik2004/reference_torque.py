@@ -19,8 +19,16 @@ from cogait.adaptation.jezernik2004._trig_dynamics import (
     inverse_dynamics_trig,
     mass_matrix_entries_trig,
 )
-from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
+from cogait.adaptation.jezernik2004.parameterisation import (
+    A_INDEX,
+    C_INDEX,
+    D_INDEX,
+    TRAJECTORY,
+    reference_with_jacobian_table,
+)
 from cogait.models.two_link import ankle_jacobian
+
+A1, C1, D1, A2, C2, D2 = TRAJECTORY.ix
 
 
 @numba.njit(cache=True, nogil=True)
@@ -28,20 +36,20 @@ def reference_profile(times, p, table, period, q, q_jac, qdd, qdd_jac):
     """Fill q, q_ddot (m, 2) and their Jacobians (m, 2, 6) for the parameters ``p`` (6,)."""
     for k in range(times.shape[0]):
         for j in range(2):
-            a = p[3 * j]
-            c = p[3 * j + 1]
-            d = p[3 * j + 2]
+            a = p[A_INDEX[j]]
+            c = p[C_INDEX[j]]
+            d = p[D_INDEX[j]]
             r = reference_with_jacobian_table(times[k], a, c, d, table, j, period)
             q[k, j] = r[0]
             qdd[k, j] = r[2]
             for m in range(6):
                 q_jac[k, j, m] = 0.0
                 qdd_jac[k, j, m] = 0.0
-            q_jac[k, j, 3 * j] = r[3]
-            q_jac[k, j, 3 * j + 1] = r[4]
-            q_jac[k, j, 3 * j + 2] = 1.0
-            qdd_jac[k, j, 3 * j] = r[7]
-            qdd_jac[k, j, 3 * j + 1] = r[8]
+            q_jac[k, j, A_INDEX[j]] = r[3]
+            q_jac[k, j, C_INDEX[j]] = r[4]
+            q_jac[k, j, D_INDEX[j]] = 1.0
+            qdd_jac[k, j, A_INDEX[j]] = r[7]
+            qdd_jac[k, j, C_INDEX[j]] = r[8]
 
 
 HELD_TERMS = 11  # held_reference's terms per sample and joint: reference_with_jacobian_table's 9, sin q, cos q
@@ -55,7 +63,7 @@ def held_reference(times, hold, table, period):
     out = np.empty((times.shape[0], 2, HELD_TERMS))
     for k in range(times.shape[0]):
         for j in range(2):
-            r = reference_with_jacobian_table(times[k], hold[3 * j], hold[3 * j + 1], hold[3 * j + 2], table, j,
+            r = reference_with_jacobian_table(times[k], hold[A_INDEX[j]], hold[C_INDEX[j]], hold[D_INDEX[j]], table, j,
                                               period)
             for i in range(9):
                 out[k, j, i] = r[i]
@@ -75,10 +83,10 @@ def joint_torque_profile(times, p, hold, held, table, period, model, dynamic, ta
     the offsets' difference (its sine and cosine rotated by it), as the direct law's offset fit has it.
     """
     tau_jac[:, :, :] = 0.0
-    shift_hip = p[0] == hold[0] and p[1] == hold[1]
-    shift_knee = p[3] == hold[3] and p[4] == hold[4]
-    d_hip = p[2] - hold[2]
-    d_knee = p[5] - hold[5]
+    shift_hip = p[A1] == hold[A1] and p[C1] == hold[C1]
+    shift_knee = p[A2] == hold[A2] and p[C2] == hold[C2]
+    d_hip = p[D1] - hold[D1]
+    d_knee = p[D2] - hold[D2]
     sd_hip, cd_hip = math.sin(d_hip), math.cos(d_hip)
     sd_knee, cd_knee = math.sin(d_knee), math.cos(d_knee)
     for k in range(times.shape[0]):
@@ -87,12 +95,12 @@ def joint_torque_profile(times, p, hold, held, table, period, model, dynamic, ta
         if shift_hip:
             r1, s1, c1 = _shifted(h1, hs1, hc1, d_hip, sd_hip, cd_hip)
         else:
-            r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
+            r1 = reference_with_jacobian_table(times[k], p[A1], p[C1], p[D1], table, 0, period)
             s1, c1 = math.sin(r1[0]), math.cos(r1[0])
         if shift_knee:
             r2, s2, c2 = _shifted(h2, hs2, hc2, d_knee, sd_knee, cd_knee)
         else:
-            r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+            r2 = reference_with_jacobian_table(times[k], p[A2], p[C2], p[D2], table, 1, period)
             s2, c2 = math.sin(r2[0]), math.cos(r2[0])
         # only the hip's row with the knee held and the knee's row with the hip held are kept: the
         # compiler drops the rest of each inlined evaluation
@@ -128,8 +136,8 @@ def torque_profile(times, p, table, period, model, dynamic, tau, tau_jac):
     and accelerations of the reference are set to zero).
     """
     for k in range(times.shape[0]):
-        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
-        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+        r1 = reference_with_jacobian_table(times[k], p[A1], p[C1], p[D1], table, 0, period)
+        r2 = reference_with_jacobian_table(times[k], p[A2], p[C2], p[D2], table, 1, period)
         t1, t2, row1, row2 = _sample_torque(r1, r2, model, dynamic)
         tau[k, 0] = t1
         tau[k, 1] = t2
@@ -145,8 +153,8 @@ def model_torque(times, p, table, period, model, dynamic):
     tau = np.empty((times.shape[0], 2))
     for k in range(times.shape[0]):
         # the inlined references' Jacobian terms are unused here, so the compiler drops them
-        r1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)
-        r2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)
+        r1 = reference_with_jacobian_table(times[k], p[A1], p[C1], p[D1], table, 0, period)
+        r2 = reference_with_jacobian_table(times[k], p[A2], p[C2], p[D2], table, 1, period)
         s1, c1, s2, c2 = math.sin(r1[0]), math.cos(r1[0]), math.sin(r2[0]), math.cos(r2[0])
         tau[k, 0], tau[k, 1] = inverse_dynamics_trig(s1, c2, s2, s1 * c2 - c1 * s2, dynamic * r1[1], dynamic * r2[1],
                                                      dynamic * r1[2], dynamic * r2[2], model)
@@ -193,8 +201,8 @@ def contact_torque(times, p, table, period, model, force):
     the reference, through the model's segment lengths."""
     tau = np.empty((times.shape[0], 2))
     for k in range(times.shape[0]):
-        q1 = reference_with_jacobian_table(times[k], p[0], p[1], p[2], table, 0, period)[0]
-        q2 = reference_with_jacobian_table(times[k], p[3], p[4], p[5], table, 1, period)[0]
+        q1 = reference_with_jacobian_table(times[k], p[A1], p[C1], p[D1], table, 0, period)[0]
+        q2 = reference_with_jacobian_table(times[k], p[A2], p[C2], p[D2], table, 1, period)[0]
         jx1, jx2, jz1, jz2 = ankle_jacobian(q1, q2, model)
         tau[k, 0] = jx1 * force[k, 0] + jz1 * force[k, 1]
         tau[k, 1] = jx2 * force[k, 0] + jz2 * force[k, 1]

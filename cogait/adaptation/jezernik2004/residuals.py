@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.adaptation.jezernik2004.parameterisation import reference_with_jacobian_table
+from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, C_INDEX, D_INDEX, reference_with_jacobian_table
 from cogait.adaptation.jezernik2004.reference_torque import (
     HELD_TERMS,
     held_reference,
@@ -34,6 +34,7 @@ from cogait.adaptation.jezernik2004.reference_torque import (
 INVERSE = 0
 DIRECT = 1
 IMPEDANCE = 2
+_AC_COLUMNS = (A_INDEX[0], C_INDEX[0], A_INDEX[1], C_INDEX[1])  # the direct law's acceleration rows fit a and c
 
 
 @numba.njit(cache=True, nogil=True)
@@ -62,20 +63,21 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
         # the angles alone, straight into the rows (each joint's row has its own three columns)
         for k in range(m):
             for j in range(2):
-                ref = reference_with_jacobian_table(times[k], p[3 * j], p[3 * j + 1], p[3 * j + 2], table, j, period)
+                ref = reference_with_jacobian_table(times[k], p[A_INDEX[j]], p[C_INDEX[j]], p[D_INDEX[j]], table, j,
+                                                    period)
                 row = 2 * k + j
                 r[row] = ref[0] - target[k, j]
-                jac[row, 3 * j] = ref[3]
-                jac[row, 3 * j + 1] = ref[4]
-                jac[row, 3 * j + 2] = 1.0
+                jac[row, A_INDEX[j]] = ref[3]
+                jac[row, C_INDEX[j]] = ref[4]
+                jac[row, D_INDEX[j]] = 1.0
         return
     tau = np.empty((m, 2))
     tau_jac = np.empty((m, 2, 6))
     p_tau = p
     if algorithm == DIRECT:  # eq. (6) over the offsets alone: a and c stay at their old values
         p_tau = hold.copy()
-        p_tau[2] = p[2]
-        p_tau[5] = p[5]
+        p_tau[D_INDEX[0]] = p[D_INDEX[0]]
+        p_tau[D_INDEX[1]] = p[D_INDEX[1]]
     if options[1] != 0.0:
         torque_profile(times, p_tau, table, period, model, options[0], tau, tau_jac)
     else:
@@ -99,11 +101,11 @@ def evaluate(algorithm, p, times, target, base, scale, table, period, model, opt
         for j in range(2):
             row = 2 * k + j
             r[row] = (qdd[k, j] - target[k, j]) * acc_scale
-            for col in (0, 1, 3, 4):
+            for col in _AC_COLUMNS:
                 jac[row, col] = qdd_jac[k, j, col] * acc_scale
             row2 = 2 * m + row
             r[row2] = (target[k, 2 + j] - (tau[k, j] - base[k, 2 + j])) * torque_scale
-            for col in (2, 5):
+            for col in D_INDEX:
                 jac[row2, col] = -tau_jac[k, j, col] * torque_scale
 
 

@@ -29,6 +29,7 @@ import numba
 import numpy as np
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
+from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, D_INDEX
 from cogait.control.joint_impedance import impedance_torque
 from cogait.control.joint_pd import pd_command
 from cogait.devices.lokomat._fast.drive import (
@@ -71,6 +72,7 @@ from cogait.models.two_link import N_PARAMS
 from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
 _C = CONTROLLER.ix
+_A1, _D1, _A2, _D2 = A_INDEX[0], D_INDEX[0], A_INDEX[1], D_INDEX[1]  # eq. (5)'s a and d per joint
 _P = PLANT_STATE.ix
 _S = CONTROLLER_STATE.ix
 _TAU = SENSOR_STATE.ix.drive_torque
@@ -127,10 +129,12 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     g_h, g_k = gains_array[0], gains_array[1]
     alpha = g_h[_C.velocity_alpha]
     # constants as tuples: values in registers, not array loads repeated after every store
-    a_old = quad(ref_old[0], ref_old[0], ref_old[3], ref_old[3])
-    d_old = quad(ref_old[2], ref_old[2], ref_old[5], ref_old[5])
-    da = quad(ref_new[0] - ref_old[0], ref_new[0] - ref_old[0], ref_new[3] - ref_old[3], ref_new[3] - ref_old[3])
-    dd = quad(ref_new[2] - ref_old[2], ref_new[2] - ref_old[2], ref_new[5] - ref_old[5], ref_new[5] - ref_old[5])
+    a_old = quad(ref_old[_A1], ref_old[_A1], ref_old[_A2], ref_old[_A2])
+    d_old = quad(ref_old[_D1], ref_old[_D1], ref_old[_D2], ref_old[_D2])
+    da_h, da_k = ref_new[_A1] - ref_old[_A1], ref_new[_A2] - ref_old[_A2]
+    dd_h, dd_k = ref_new[_D1] - ref_old[_D1], ref_new[_D2] - ref_old[_D2]
+    da = quad(da_h, da_h, da_k, da_k)
+    dd = quad(dd_h, dd_h, dd_k, dd_k)
     h = dt / substeps  # the plant's step [s]
     consts = (rate, noise_sigma[0], noise_sigma[1], alpha, (1.0 - alpha) / dt, h, dt, 1.0 if patient_active else 0.0,
               h * h, 1.0 / h, 1.0 / (h * h))
@@ -290,8 +294,8 @@ def _load(plant, control_state, sensor_state, ref_old, profile, drive_h, drive_k
     taum = _quad_of(sensor_state, _TAU)
     s = quad(np.sin(lane(q, 0)), np.sin(lane(q, 1)), np.sin(lane(q, 2)), np.sin(lane(q, 3)))
     c = quad(np.cos(lane(q, 0)), np.cos(lane(q, 1)), np.cos(lane(q, 2)), np.cos(lane(q, 3)))
-    qr = quad(ref_old[0] * profile[0, F, 0] + ref_old[2], ref_old[0] * profile[0, F, 1] + ref_old[2],
-              ref_old[3] * profile[0, F, 2] + ref_old[5], ref_old[3] * profile[0, F, 3] + ref_old[5])
+    qr = quad(ref_old[_A1] * profile[0, F, 0] + ref_old[_D1], ref_old[_A1] * profile[0, F, 1] + ref_old[_D1],
+              ref_old[_A2] * profile[0, F, 2] + ref_old[_D2], ref_old[_A2] * profile[0, F, 3] + ref_old[_D2])
     sr = quad(np.sin(lane(qr, 0)), np.sin(lane(qr, 1)), np.sin(lane(qr, 2)), np.sin(lane(qr, 3)))
     cr = quad(np.cos(lane(qr, 0)), np.cos(lane(qr, 1)), np.cos(lane(qr, 2)), np.cos(lane(qr, 3)))
     cp, sp = linkage_angle_trig(c, s, zip_joints(drive_h, drive_k))
