@@ -38,7 +38,7 @@ def test_the_controller_sees_the_device_not_the_simulated_patient():
 def test_default_pairing_is_the_seeds(algorithm, controller):
     """Without a controller named, the impedance law runs the impedance controller and the others PD control."""
     config = LokomatConfig(algorithm=algorithm)
-    assert config.controller_kind == controller == config.device.controller
+    assert config.device.controller == controller
 
 
 def test_controller_is_chosen_apart_from_the_law(run_trial):
@@ -61,3 +61,33 @@ def test_scenario_file_names_the_controller():
         "impedance"
     with pytest.raises(ConfigError, match="controller"):
         toml_scenario.lokomat_config({"controller": "pid"})
+
+
+@pytest.mark.parametrize("controller", ["position", "impedance"])
+def test_the_laws_model_the_controller_in_force(controller):
+    """The direct and impedance laws see the loop of the controller that runs: its K and D under impedance control;
+    under PD control K_T k_m K_P and K_T k_m K_D with K_T averaged over the nominal hip and knee (from the linkages'
+    geometry), and the rotor's J_m K_T^2."""
+    from cogait.devices.lokomat.simulate import build_law, loop_impedance
+    from cogait.gait.nominal import NominalGait
+
+    config = LokomatConfig(algorithm="direct", controller=controller)
+    gait = NominalGait(config.stride_period_s)
+    stiffness, damping, extra = loop_impedance(config, gait)
+    device = config.device
+    if controller == "impedance":
+        np.testing.assert_array_equal(stiffness, device.impedance_gains.stiffness())
+        np.testing.assert_array_equal(damping, device.impedance_gains.damping())
+        np.testing.assert_array_equal(extra, 0.0)
+    else:
+        angles = gait.angles(np.linspace(0.0, gait.stride_period_s, 200, endpoint=False))
+        hw, pd = device.hardware, device.position_gains
+        k_t = [d.linkage.transmission_gain(angles[:, j]) for j, d in enumerate((hw.hip_drive, hw.knee_drive))]
+        per_amp = np.array([k.mean() * 0.06 for k in k_t])  # the default 60 mN m/A motor
+        np.testing.assert_allclose(stiffness, per_amp * [pd.hip_kp_a_per_rad, pd.knee_kp_a_per_rad], rtol=1e-12)
+        np.testing.assert_allclose(damping, per_amp * [pd.hip_kd_a_s_per_rad, pd.knee_kd_a_s_per_rad], rtol=1e-12)
+        np.testing.assert_allclose(extra, [1.4e-5 * np.mean(k**2) for k in k_t], rtol=1e-12)
+    law = build_law(config, gait, LokomatTrial(config).model_leg)
+    np.testing.assert_array_equal(law.loop_stiffness, stiffness)
+    impedance_law = build_law(dataclasses.replace(config, algorithm="impedance"), gait, law.model)
+    np.testing.assert_array_equal(impedance_law.stiffness, stiffness)

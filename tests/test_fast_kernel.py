@@ -44,8 +44,8 @@ def test_fused_kernel_equals_the_composition_on_whole_trials(algorithm, treadmil
 
 
 def test_composition_runs_until_the_heel_strike_of_a_slower_reference(run_trial):
-    """With c > 1 strides take more samples than the nominal 2000; the composition's heel-strike event ends each
-    where the fused kernel's sample count does."""
+    """With c > 1 strides take more samples than the nominal 2000 (and the buffers must hold them); the composition,
+    stepping until its heel-strike event, still gives the fused kernel's trial."""
     config = _config("impedance", False, strides=40, desired=SLOWER)
     fused = run_trial(config)
     assert fused.params[-1, 1] > 1.02

@@ -55,4 +55,17 @@ def test_lokomat_channels_have_every_joint_and_quantity():
                for leg in quantity for c in leg}
     assert columns == set(range(16))
     assert sorted(ch.RESULT_JOINTS) == sorted(ch.JOINTS)
-    assert ch.SAMPLES.names[ch.MEASURED_TORQUE[1][0]] == "left_hip_measured_torque"
+
+
+def test_the_fused_kernels_lanes_are_the_channels_joint_order():
+    """The fused kernel's lane of (leg, joint) is that joint's place in the channels' order, so its quad stores land
+    in the named columns."""
+    from cogait.devices.lokomat._fast.profile import joint_lane
+
+    for leg in range(2):
+        for joint in range(2):
+            assert ch.JOINTS[joint_lane(leg, joint)] == ch.joint_name(leg, joint)
+            # the kernel stores quantity q's quad at columns len(JOINTS) q .. len(JOINTS) q + 3
+            q = [name for name, _ in ch.QUANTITIES].index("measured_torque")
+            column = len(ch.JOINTS) * q + joint_lane(leg, joint)
+            assert ch.SAMPLES.names[column] == f"{ch.joint_name(leg, joint)}_measured_torque"

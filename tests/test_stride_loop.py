@@ -31,13 +31,14 @@ def _summary(samples, n_bins=10, k0=0, record_every=7, rows=1000):
 
 @pytest.mark.parametrize("n", [200, 199, 213])
 def test_bins_average_each_limb_in_its_own_phase(n):
-    """A limb whose measured torque is the bin index of its own phase (the second limb half a stride on; phases in
-    exact rational arithmetic) gives the bin index in every bin, however n falls on the bins."""
+    """Each limb's measured torque binned in its own phase (the second limb half a stride on; phases in exact rational
+    arithmetic), then the limbs averaged: the bin index b and 10 + b give 5 + b in bin b, however n falls on the
+    bins."""
     samples = np.zeros((n, LAYOUT.size))
     samples[:, 0] = [math.floor(Fraction(k, n) * 10) for k in range(n)]
-    samples[:, 1] = [math.floor(((Fraction(k, n) + Fraction(1, 2)) % 1) * 10) for k in range(n)]
+    samples[:, 1] = [10 + math.floor(((Fraction(k, n) + Fraction(1, 2)) % 1) * 10) for k in range(n)]
     profile, _, _, _ = _summary(samples)
-    np.testing.assert_allclose(profile[:, 0], np.arange(10), atol=1e-12)
+    np.testing.assert_allclose(profile[:, 0], 5 + np.arange(10), atol=1e-12)
 
 
 @pytest.mark.parametrize("n", [2000, 1950])

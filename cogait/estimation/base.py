@@ -35,5 +35,5 @@ class GivenTorque:
         return {}
 
     def update(self, measured: np.ndarray, reference_torque: np.ndarray | None, state: dict):
-        """(measured, state)."""
-        return measured, state
+        """(a copy of measured, state): the stride loop reuses its profile's buffer."""
+        return measured.copy(), state

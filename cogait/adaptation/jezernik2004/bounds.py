@@ -22,9 +22,9 @@ class ParameterBounds:
 
     The parameter boxes alone would let a, d combine into a knee reference of -19 deg (hyperextension)
     or a hip one of -23 deg; the ranges of motion hold the reference's extremes a min(phi_gen) + d and
-    a max(phi_gen) + d inside them (:func:`cogait.adaptation.base.couple_packed`). A law refuses ranges
+    a max(phi_gen) + d inside them (:func:`cogait.adaptation.jezernik2004.coupling.couple_packed`). A law refuses ranges
     that exclude the nominal reference or leave no room for the boxes
-    (:func:`cogait.adaptation.base.check_range_of_motion`), so neither limit is ever left. The defaults
+    (:func:`cogait.adaptation.jezernik2004.coupling.check_range_of_motion`), so neither limit is ever left. The defaults
     admit every desired gait of the seed's protocol (hip -11.7 .. 26.9 deg, knee -7.6 .. 79.7 deg).
     """
 

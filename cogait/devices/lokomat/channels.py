@@ -33,7 +33,7 @@ CONTROLLER_STATE = Layout("controller_state", [("previous_angle", "rad"), ("velo
 #: the sensors' held reading per joint: the force sensor's last drive torque (the impedance loop's feedback)
 SENSOR_STATE = Layout("sensor_state", [("drive_torque", "N m")])
 
-#: the controller's parameters per joint (a PD controller reads the first two, an impedance one the next five)
+#: the controller's parameters per joint (PD control reads kp and kd, impedance control the next five; both the last)
 CONTROLLER = Layout("controller", [
     ("kp", "A/rad"), ("kd", "A s/rad"),                                        # eq. (2)
     ("stiffness", "N m/rad"), ("damping", "N m s/rad"), ("force_kp", ""), ("force_ki", "1/s"),  # eq. (17)

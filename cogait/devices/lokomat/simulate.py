@@ -35,12 +35,18 @@ _compiled = False
 Z_FACTORS = ("z1", "z2", "z3", "z4")
 
 
-def _position_loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[np.ndarray, ...]:
-    """The PD loop as the joints feel it, averaged over the nominal stride: stiffness K_T k_m K_P
-    [N m/rad], damping K_T k_m K_D [N m s/rad] and the drives' reflected rotor inertia J_m K_T^2 [kg m^2]
-    (read-only; they depend on the hardware, the gains and the gait alone, not on the patient)."""
-    coefficients = np.ascontiguousarray(gait.pack(), dtype=np.float64)
+def loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[np.ndarray, ...]:
+    """The controller in force as the joints feel it: (stiffness [N m/rad], damping [N m s/rad], extra inertia
+    [kg m^2]) per joint (read-only).
+
+    Under impedance control, its K and D (the model feedforward carries the rotor's inertia); under PD control,
+    the loop averaged over the nominal stride: K_T k_m K_P, K_T k_m K_D and the drives' reflected rotor inertia
+    J_m K_T^2 (they depend on the hardware, the gains and the gait alone, not on the patient)."""
     device = config.device
+    if device.controller == "impedance":
+        g = device.impedance_gains
+        return g.stiffness(), g.damping(), np.zeros(2)
+    coefficients = np.ascontiguousarray(gait.pack(), dtype=np.float64)
     return _loop_impedance(device.hardware, device.position_gains, gait.stride_period_s, coefficients.tobytes(),
                            coefficients.shape)
 
@@ -62,16 +68,16 @@ def _loop_impedance(hw, position_gains, period: float, coefficient_bytes: bytes,
 
 
 def build_law(config: LokomatConfig, gait: NominalGait, model: np.ndarray):
-    """The adaptation law the config names (None for 'none')."""
+    """The adaptation law the config names (None for 'none'), with the controller in force as its model of the
+    loop (:func:`loop_impedance`): the direct law's closed-loop acceleration, the impedance law's deviation."""
     settings = config.adaptation_settings()
     if config.algorithm == "inverse":
         return InverseDynamicsLaw(model, gait, settings)
+    stiffness, damping, extra_inertia = loop_impedance(config, gait)
     if config.algorithm == "direct":
-        stiffness, damping, reflected = _position_loop_impedance(config, gait)
-        return DirectDynamicsLaw(model, gait, settings, stiffness, damping, reflected)
+        return DirectDynamicsLaw(model, gait, settings, stiffness, damping, extra_inertia)
     if config.algorithm == "impedance":
-        g = config.device.impedance_gains
-        return ImpedanceLaw(g.stiffness(), g.damping(), model, gait, settings)
+        return ImpedanceLaw(stiffness, damping, model, gait, settings)
     return None
 
 

@@ -159,8 +159,8 @@ class LokomatTrial:
 
     @cached_property
     def _bin_forces(self) -> np.ndarray | None:
-        """The treadmill's ankle force (n_bins, 2) [N] at each phase bin's centre, as each leg sees it in its own
-        phase; None when the treadmill is off."""
+        """The treadmill's ankle force (n_bins, (F_x, F_z)) [N] at each phase bin's centre, as each leg sees it in
+        its own phase (the bins are in each leg's phase); None when the treadmill is off."""
         if not self.scenario.treadmill.enabled:
             return None
         n_bins = self.config.phase_bins

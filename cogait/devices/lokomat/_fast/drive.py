@@ -2,7 +2,7 @@
 
 The fused kernel carries each linkage angle's sine and cosine along instead of calling sin and cos, and
 orders every sum so that its late terms come last; these are the drive's functions from those pairs,
-each equal to the plain form in :mod:`cogait.models.drive` (tests/test_fast_kernel.py checks them).
+each equal to the plain form in :mod:`cogait.models.drive` (tests/test_fast_drive.py checks them).
 """
 
 from __future__ import annotations

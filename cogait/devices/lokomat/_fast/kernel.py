@@ -97,10 +97,13 @@ def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, w
             or drives.shape[1] != N_DRIVE_PARAMS or friction.shape[1] != N_JOINT_FRICTION_PARAMS
             or legs.shape[1] != N_PARAMS or model_leg.shape[0] != N_PARAMS or samples.shape[0] < n
             or samples.shape[1] != _N_SAMPLES or force_bias.shape[0] != 2 or force_bias.shape[1] != 2
-            or np.any(model_drives != drives) or np.any(model_treadmill != treadmill)):
+            or np.any(model_drives != drives) or np.any(model_treadmill != treadmill)
+            or gains[0, _C.velocity_alpha] != gains[1, _C.velocity_alpha]
+            or gains[0, _C.feedforward] != gains[1, _C.feedforward]):
         raise ValueError("run_stride: the profile must have n rows, the packed drives, frictions and legs their "
-                         "full length, samples room for n rows, force_bias (2, 2), and the controller's drive "
-                         "and treadmill models must be the world's")
+                         "full length, samples room for n rows, force_bias (2, 2), the controller's drive "
+                         "and treadmill models must be the world's, and both joints must share one velocity filter "
+                         "and one feedforward switch")
     samples_q = samples.reshape((samples.shape[0], _N_QUANTITIES, N_LANES))
     # the controller's mode passed as a constant: the compiler specialises the loop on it, so the per-sample
     # code has no branch left for it (the substep count stays a variable: specialising on one substep
@@ -175,7 +178,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
 @numba.njit(cache=True, nogil=True, inline="always")
 def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, leg_model,
                    force_offset, noise_table, key, counter, substeps):
-    """One control sample of all four joints, lane by lane (:mod:`cogait.models.lanes`; lanes right hip,
+    """One control sample of all four joints, lane by lane (:mod:`cogait.devices.lokomat._fast.lanes`; lanes right hip,
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
     q, qd, s, c, qm_prev, vf, integral, taum, sr, cr, qr_prev, sp, cp = st

@@ -23,7 +23,8 @@ def leg_constants(p):
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, lc):
-    """:func:`inverse_dynamics_trig` for the :func:`leg_constants` ``lc``."""
+    """:func:`cogait.models.two_link.inverse_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2),
+    for the :func:`leg_constants` ``lc``."""
     a, b, k, g_thigh, g_shank = lc
     h = k * cos_q2
     s = k * sin_q2
@@ -37,7 +38,8 @@ def inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1, extra2):
-    """:func:`forward_dynamics_trig` for the :func:`leg_constants` ``lc``."""
+    """:func:`cogait.models.two_link.forward_dynamics` from precomputed sin q1, cos q2, sin q2 and sin(q1 - q2),
+    for the :func:`leg_constants` ``lc``, with extra inertia ``extra1``, ``extra2`` [kg m^2] on M's diagonal."""
     n1, n2, inv_det = forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, tau2, lc, extra1,
                                                   extra2)
     return n1 * inv_det, n2 * inv_det
@@ -70,7 +72,7 @@ def forward_dynamics_numerators(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1,
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def ankle_jacobian_trig(cos_q1, sin_q1, cos_q12, sin_q12, p):
-    """:func:`ankle_jacobian` from precomputed cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
+    """:func:`cogait.models.two_link.ankle_jacobian` from precomputed cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
     c12 = p[L2] * cos_q12
     s12 = p[L2] * sin_q12
     return p[L1] * cos_q1 + c12, -c12, p[L1] * sin_q1 + s12, -s12
