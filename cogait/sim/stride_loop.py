@@ -108,6 +108,57 @@ def _phase_bins(n: int, n_bins: int, limb_phase: tuple[tuple[int, int], ...]) ->
     return bins, counts
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bin_block(samples, n, measured, truth, bins, la, lb, ja, jb, sums, squares):
+    """The bin sums and sums of squares of limbs (la, lb) x joints (ja, jb) in one pass over the samples' rows: a
+    stride's samples outgrow the L2 cache beside the kernel's own data, so a pass per channel would fetch each row
+    again, and four independent sums keep the adder busy. A bin's samples are consecutive, so each channel's run is
+    summed in a register and filed when its limb's bin changes. A block at the edge repeats its last limb or joint
+    (lb == la, jb == ja), whose copies are not filed."""
+    two_limbs, two_joints = lb != la, jb != ja
+    maa, mab, mba, mbb = measured[la, ja], measured[la, jb], measured[lb, ja], measured[lb, jb]
+    taa, tab, tba, tbb = truth[la, ja], truth[la, jb], truth[lb, ja], truth[lb, jb]
+    ba, bb = bins[la, 0], bins[lb, 0]
+    raa = rab = rba = rbb = qaa = qab = qba = qbb = 0.0
+    for k in range(n):
+        if bins[la, k] != ba:
+            sums[la, ba, ja] += raa
+            if two_joints:
+                sums[la, ba, jb] += rab
+            raa = rab = 0.0
+            ba = bins[la, k]
+        if bins[lb, k] != bb:
+            if two_limbs:
+                sums[lb, bb, ja] += rba
+                if two_joints:
+                    sums[lb, bb, jb] += rbb
+            rba = rbb = 0.0
+            bb = bins[lb, k]
+        raa += samples[k, maa]
+        rab += samples[k, mab]
+        rba += samples[k, mba]
+        rbb += samples[k, mbb]
+        x = samples[k, taa]
+        qaa += x * x
+        x = samples[k, tab]
+        qab += x * x
+        x = samples[k, tba]
+        qba += x * x
+        x = samples[k, tbb]
+        qbb += x * x
+    sums[la, ba, ja] += raa
+    squares[la, ja] = qaa
+    if two_joints:
+        sums[la, ba, jb] += rab
+        squares[la, jb] = qab
+    if two_limbs:
+        sums[lb, bb, ja] += rba
+        squares[lb, ja] = qba
+        if two_joints:
+            sums[lb, bb, jb] += rbb
+            squares[lb, jb] = qbb
+
+
 @numba.njit(cache=True, nogil=True)
 def summarise_samples(samples, n, measured, truth, bins, counts, profile, active_rms, k0, dt, record_every, record,
                       row0):
@@ -120,24 +171,10 @@ def summarise_samples(samples, n, measured, truth, bins, counts, profile, active
     n_bins = profile.shape[0]
     sums = np.zeros((limbs, n_bins, joints))
     squares = np.zeros((limbs, joints))
-    for limb in range(limbs):
-        for j in range(joints):
-            column, true_column = measured[limb, j], truth[limb, j]
-            # a bin's samples are consecutive: each run is summed in a register, not through memory
-            run = 0.0
-            square = 0.0
-            current = bins[limb, 0]
-            for k in range(n):
-                b = bins[limb, k]
-                if b != current:
-                    sums[limb, current, j] += run
-                    run = 0.0
-                    current = b
-                run += samples[k, column]
-                a = samples[k, true_column]
-                square += a * a
-            sums[limb, current, j] += run
-            squares[limb, j] = square
+    for la in range(0, limbs, 2):
+        for ja in range(0, joints, 2):
+            _bin_block(samples, n, measured, truth, bins, la, min(la + 1, limbs - 1), ja, min(ja + 1, joints - 1),
+                       sums, squares)
     finite = True
     for b in range(n_bins):
         for j in range(joints):
