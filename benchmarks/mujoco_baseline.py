@@ -25,6 +25,7 @@ from cogait.devices.lokomat.channels import (
     PLANT_STATE,
     REFERENCE,
     SAMPLES,
+    SENSOR_NOISE,
     SENSOR_STATE,
 )
 from cogait.devices.lokomat.composition import sense_angles
@@ -33,6 +34,7 @@ from cogait.devices.lokomat.reference import leg_phase
 from cogait.devices.lokomat.sensors import measured_torque, noise_draws
 from cogait.errors import ConfigError
 from cogait.models.drive import DRIVE, drive_torque, joint_friction_torque, transmission_gain_and_slope
+from cogait.patient.treadmill import TREADMILL
 from cogait.patient.virtual_patient import PATIENT, active_torque, desired_motion
 from cogait.sim.stride_loop import Stride
 
@@ -82,12 +84,12 @@ class MujocoBackend:
     """Strides of the trial (:class:`cogait.devices.lokomat.trial.LokomatTrial`) with MuJoCo as the plant."""
 
     def __init__(self, trial, params0: np.ndarray):
-        if trial.world[4][0] != 0.0:
+        if trial.world.treadmill[TREADMILL.ix.peak_force] != 0.0:
             raise ConfigError("treadmill.enabled", True, "false: the MuJoCo baseline applies no treadmill load")
         if trial.scenario.substeps != 1:
             raise ConfigError("substeps", trial.scenario.substeps, "1: the MuJoCo baseline steps once per sample")
         self.trial = trial
-        self._model = mujoco.MjModel.from_xml_string(two_legs_mjcf(trial.world[0], trial.dt))
+        self._model = mujoco.MjModel.from_xml_string(two_legs_mjcf(trial.world.legs, trial.dt))
         self._data = mujoco.MjData(self._model)
         plant, control_state, self._sensor_state = trial.initial_state(params0)
         self._data.qpos[:] = plant[:, :, PLANT_STATE.ix.angle].ravel()
@@ -100,8 +102,8 @@ class MujocoBackend:
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         t = self.trial
         model, data = self._model, self._data
-        legs, drives, friction, patient, _ = t.world
-        sigma, noise_table, noise_key = t.sensors
+        drives, friction, patient = t.world.drives, t.world.friction, t.world.patient
+        sigma, noise_table, noise_key = t.sensors.sigma, t.sensors.noise_table, t.sensors.noise_key
         n = t.samples_in(params)
         on = 1.0 if stride >= t.scenario.patient.onset_stride else 0.0
         bias = t.force_bias.step(n * t.dt)
@@ -143,7 +145,8 @@ class MujocoBackend:
                 for j in range(2):
                     dof = 2 * leg + j
                     tau_bs = motor[leg, j] - model.dof_armature[dof] * data.qacc[dof]  # what the force sensor sees
-                    self._sensor_state[leg, j, torque] = measured_torque(tau_bs, arm[leg, j], sigma[1], bias[leg, j],
+                    self._sensor_state[leg, j, torque] = measured_torque(tau_bs, arm[leg, j],
+                                                                         sigma[SENSOR_NOISE.ix.force], bias[leg, j],
                                                                          draws[2 + j])
                     row[ANGLE[leg][j]] = measured[leg, j]
                     row[REFERENCE[leg][j]] = self.controller.reference[leg, j]

@@ -8,6 +8,8 @@ quantity of all four joints at once.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 from cogait.layout import Layout
 
 LEGS = ("right", "left")
@@ -22,6 +24,17 @@ def joint_name(leg: int, joint: int) -> str:
     """'right_hip' for leg 0, joint 0, and so on."""
     return f"{LEGS[leg]}_{JOINT_NAMES[joint]}"
 
+
+#: the simulated world's read-only arrays: the true orthosis + patient legs (2, LEG), the drives (2 joints, DRIVE),
+#: the joint friction (2 joints, JOINT_FRICTION), the patient (PATIENT) and the treadmill load (TREADMILL)
+World = namedtuple("World", ["legs", "drives", "friction", "patient", "treadmill"])
+#: what the controller knows: its gains (2 joints, CONTROLLER) and its model of the legs (LEG), of the drives
+#: (2 joints, DRIVE) and of the treadmill load (TREADMILL)
+ControllerModel = namedtuple("ControllerModel", ["gains", "model_leg", "model_drives", "model_treadmill"])
+#: the sensors' noise (SENSOR_NOISE), the normal quantile table and the trial's noise key ((1,) uint64)
+Sensors = namedtuple("Sensors", ["sigma", "noise_table", "noise_key"])
+#: the sensors' 1-sigma white noise
+SENSOR_NOISE = Layout("sensor_noise", [("angle", "rad"), ("force", "N")])
 
 #: the plant's state per joint (true orthosis + leg): angle and angular velocity
 PLANT_STATE = Layout("plant_state", [("angle", "rad"), ("velocity", "rad/s")])

@@ -27,7 +27,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.devices.lokomat.channels import ACTIVE_TORQUE, ANGLE, MEASURED_TORQUE, PLANT_STATE, REFERENCE, SENSOR_STATE
+from cogait.devices.lokomat.channels import (
+    ACTIVE_TORQUE,
+    ANGLE,
+    MEASURED_TORQUE,
+    PLANT_STATE,
+    REFERENCE,
+    SENSOR_NOISE,
+    SENSOR_STATE,
+)
 from cogait.devices.lokomat.controller import leg_currents
 from cogait.devices.lokomat.plant import leg_step
 from cogait.devices.lokomat.reference import blend_weights, heel_strike, joint_reference, leg_phase
@@ -36,6 +44,7 @@ from cogait.patient.treadmill import ground_force
 from cogait.patient.virtual_patient import PATIENT, active_torque, desired_motion
 
 _P = PLANT_STATE.ix
+_ANGLE_SD, _FORCE_SD = SENSOR_NOISE.ix.angle, SENSOR_NOISE.ix.force
 _TAU = SENSOR_STATE.ix.drive_torque
 _PAT = PATIENT.ix
 _STIFFNESS = (_PAT.hip_stiffness, _PAT.knee_stiffness)
@@ -48,8 +57,8 @@ def sense_angles(plant, sigma, noise_table, key, sample, out):
     key, a uint64)."""
     for leg in range(2):
         draws = noise_draws(noise_table, key, sample, leg)
-        out[leg, 0] = measured_angle(plant[leg, 0, _P.angle], sigma[0], draws[0])
-        out[leg, 1] = measured_angle(plant[leg, 1, _P.angle], sigma[0], draws[1])
+        out[leg, 0] = measured_angle(plant[leg, 0, _P.angle], sigma[_ANGLE_SD], draws[0])
+        out[leg, 1] = measured_angle(plant[leg, 1, _P.angle], sigma[_ANGLE_SD], draws[1])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -97,8 +106,8 @@ def advance(k, n, dt, substeps, active, legs, drives, friction, patient, treadmi
         plant[leg, 0, _P.angle], plant[leg, 1, _P.angle] = q1, q2
         plant[leg, 0, _P.velocity], plant[leg, 1, _P.velocity] = qd1, qd2
         draws = noise_draws(noise_table, key, sample, leg)
-        sensor_state[leg, 0, _TAU] = measured_torque(tau1, arm1, sigma[1], force_bias[leg, 0], draws[2])
-        sensor_state[leg, 1, _TAU] = measured_torque(tau2, arm2, sigma[1], force_bias[leg, 1], draws[3])
+        sensor_state[leg, 0, _TAU] = measured_torque(tau1, arm1, sigma[_FORCE_SD], force_bias[leg, 0], draws[2])
+        sensor_state[leg, 1, _TAU] = measured_torque(tau2, arm2, sigma[_FORCE_SD], force_bias[leg, 1], draws[3])
         active_out[leg, 0] = act1
         active_out[leg, 1] = act2
 
@@ -109,13 +118,14 @@ def run_stride(impedance, n, max_samples, dt, substeps, blend_n, ref_old, ref_ne
     """Step the composition from the right heel strike until the next one (the reference's phase back at 1) or
     ``max_samples``; returns the samples run. Row k of ``samples`` (max_samples, SAMPLES) gets sample k.
 
-    ``world`` = (legs, drives, friction, patient, treadmill), ``controller`` = (gains, model_leg,
-    model_drives, model_treadmill), ``sensors`` = (sigma, noise_table, noise_key); ``k0`` is the global
-    index of the stride's first sample.
+    ``world``, ``controller`` and ``sensors`` are the :mod:`channels`' World, ControllerModel and Sensors;
+    ``k0`` is the global index of the stride's first sample.
     """
-    legs, drives, friction, patient, treadmill = world
-    gains, model_leg, model_drives, model_treadmill = controller
-    sigma, noise_table, noise_key = sensors
+    legs, drives, friction = world.legs, world.drives, world.friction
+    patient, treadmill = world.patient, world.treadmill
+    gains, model_leg, model_drives = controller.gains, controller.model_leg, controller.model_drives
+    model_treadmill = controller.model_treadmill
+    sigma, noise_table, noise_key = sensors.sigma, sensors.noise_table, sensors.noise_key
     q_measured = np.empty((2, 2))
     current = np.empty((2, 2))
     reference = np.empty((2, 2))

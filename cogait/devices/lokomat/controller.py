@@ -46,22 +46,24 @@ def leg_currents(impedance, gains, model_leg, drives, treadmill, u, q1, q2, tau1
     CONTROLLER_STATE) is read and updated for ``leg``.
     """
     g1, g2 = gains[0], gains[1]
+    q_r1, qd_r1, qdd_r1 = ref1
+    q_r2, qd_r2, qdd_r2 = ref2
     v1 = _joint_velocity(state, leg, 0, q1, g1, dt)
     v2 = _joint_velocity(state, leg, 1, q2, g2, dt)
     if not impedance:
-        return (pd_command(ref1[0], ref1[1], q1, v1, g1[_C.kp], g1[_C.kd]),
-                pd_command(ref2[0], ref2[1], q2, v2, g2[_C.kp], g2[_C.kd]))
+        return (pd_command(q_r1, qd_r1, q1, v1, g1[_C.kp], g1[_C.kd]),
+                pd_command(q_r2, qd_r2, q2, v2, g2[_C.kp], g2[_C.kd]))
     on = g1[_C.feedforward]
-    qdd1 = on * ref1[2]
-    qdd2 = on * ref2[2]
-    ff1, ff2 = inverse_dynamics(ref1[0], ref2[0], ref1[1], ref2[1], qdd1, qdd2, model_leg)
+    qdd1 = on * qdd_r1
+    qdd2 = on * qdd_r2
+    ff1, ff2 = inverse_dynamics(q_r1, q_r2, qd_r1, qd_r2, qdd1, qdd2, model_leg)
     fx, fz = ground_force(u, treadmill)
-    jx1, jx2, jz1, jz2 = ankle_jacobian(ref1[0], ref2[0], model_leg)
+    jx1, jx2, jz1, jz2 = ankle_jacobian(q_r1, q_r2, model_leg)
     ff1 = on * (ff1 - (jx1 * fx + jz1 * fz))
     ff2 = on * (ff2 - (jx2 * fx + jz2 * fz))
-    tau_cmd1, i1 = impedance_torque(ff1, ref1[0], ref1[1], q1, v1, tau1, state[leg, 0, _S.force_integral],
+    tau_cmd1, i1 = impedance_torque(ff1, q_r1, qd_r1, q1, v1, tau1, state[leg, 0, _S.force_integral],
                                     g1[_C.stiffness], g1[_C.damping], g1[_C.force_kp], g1[_C.force_ki], dt)
-    tau_cmd2, i2 = impedance_torque(ff2, ref2[0], ref2[1], q2, v2, tau2, state[leg, 1, _S.force_integral],
+    tau_cmd2, i2 = impedance_torque(ff2, q_r2, qd_r2, q2, v2, tau2, state[leg, 1, _S.force_integral],
                                     g2[_C.stiffness], g2[_C.damping], g2[_C.force_kp], g2[_C.force_ki], dt)
     state[leg, 0, _S.force_integral] = i1
     state[leg, 1, _S.force_integral] = i2

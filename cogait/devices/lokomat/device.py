@@ -62,9 +62,9 @@ class SimulatedLokomat:
     def read_sensors(self) -> dict[str, np.ndarray]:
         """The measured angles of this period and the force sensors' last torques."""
         t = self.trial
-        sigma, noise_table, noise_key = t.sensors
+        s = t.sensors
         angles = np.empty((2, 2))
-        sense_angles(self._plant, sigma, noise_table, noise_key[0], self._sample, angles)
+        sense_angles(self._plant, s.sigma, s.noise_table, s.noise_key[0], self._sample, angles)
         return {"angle": angles, "drive_torque": self._sensor_state[:, :, _TAU].copy()}
 
     def write_command(self, command: np.ndarray) -> None:
@@ -74,11 +74,10 @@ class SimulatedLokomat:
     def step(self) -> None:
         """One control period of the world: patient, treadmill, plant and force sensors."""
         t = self.trial
-        legs, drives, friction, patient, treadmill = t.world
-        sigma, noise_table, noise_key = t.sensors
-        advance(self._k, self._n, t.dt, t.scenario.substeps, self._active, legs, drives, friction, patient, treadmill,
-                t.table, sigma, noise_table, noise_key[0], self._bias, self._sample, self._current, self._plant,
-                self._sensor_state, self._active_torque)
+        w, s = t.world, t.sensors
+        advance(self._k, self._n, t.dt, t.scenario.substeps, self._active, w.legs, w.drives, w.friction, w.patient,
+                w.treadmill, t.table, s.sigma, s.noise_table, s.noise_key[0], self._bias, self._sample, self._current,
+                self._plant, self._sensor_state, self._active_torque)
         self._k += 1
         self._sample += 1
 
@@ -129,9 +128,12 @@ class LokomatController:
     def command(self, sensors: dict[str, np.ndarray]) -> np.ndarray:
         """The motor currents (legs, joints) [A] for this period's measured angles and last torques."""
         t = self.trial
-        gains, model_leg, model_drives, model_treadmill = t.controller
-        torques = np.ascontiguousarray(sensors["drive_torque"]).reshape(2, 2, 1)
-        control(t.impedance, gains, model_leg, model_drives, model_treadmill, self._k, self._n, self._blend_n, t.dt,
-                self._old, self._new, t.table, sensors["angle"], torques, self._state, self._current, self.reference)
+        c = t.controller
+        # the force sensors' readings as the SENSOR_STATE array the compiled step takes
+        torques = SENSOR_STATE.empty(2, 2)
+        torques[:, :, SENSOR_STATE.ix.drive_torque] = sensors["drive_torque"]
+        control(t.impedance, c.gains, c.model_leg, c.model_drives, c.model_treadmill, self._k, self._n, self._blend_n,
+                t.dt, self._old, self._new, t.table, sensors["angle"], torques, self._state, self._current,
+                self.reference)
         self._k += 1
         return self._current.copy()

@@ -33,7 +33,11 @@ from cogait.devices.lokomat.channels import (
     MEASURED_TORQUE,
     PLANT_STATE,
     SAMPLES,
+    SENSOR_NOISE,
     SENSOR_STATE,
+    ControllerModel,
+    Sensors,
+    World,
 )
 from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
 from cogait.gait.nominal import NominalGait, fourier_series
@@ -114,15 +118,13 @@ class LokomatTrial:
         self.model_leg = controller_model(device, patient.person).pack()
         drives = np.stack([hw.hip_drive.pack(), hw.knee_drive.pack()])
         treadmill = scenario.treadmill.pack(patient.person.body_mass_kg, hw.orthosis.gravity_m_s2)
-        #: the simulated world: (legs, drives, friction, patient, treadmill)
-        self.world = (np.stack([fit_orthosis(device, leg).combined_with(leg).pack() for leg in patient_legs]), drives,
-                      np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()]),
-                      patient.pack(self.gait.stride_period_s), treadmill)
-        #: the controller: (gains, its legs' model, its drives' model, the treadmill load it expects)
-        self.controller = (controller_gains(device), self.model_leg, drives.copy(), treadmill.copy())
-        #: the sensors: (noise sigma [rad, N], the noise table, the trial's noise key)
-        self.sensors = (np.array([scenario.noise.angle_sd_deg * RAD_PER_DEG, scenario.noise.force_sd_n]),
-                        noise.normal_table(), noise.trial_key(rng))
+        self.world = World(legs=np.stack([fit_orthosis(device, leg).combined_with(leg).pack() for leg in patient_legs]),
+                           drives=drives, friction=np.stack([hw.hip_friction.pack(), hw.knee_friction.pack()]),
+                           patient=patient.pack(self.gait.stride_period_s), treadmill=treadmill)
+        self.controller = ControllerModel(gains=controller_gains(device), model_leg=self.model_leg,
+                                          model_drives=drives.copy(), model_treadmill=treadmill.copy())
+        sigma = SENSOR_NOISE.pack(angle=scenario.noise.angle_sd_deg * RAD_PER_DEG, force=scenario.noise.force_sd_n)
+        self.sensors = Sensors(sigma=sigma, noise_table=noise.normal_table(), noise_key=noise.trial_key(rng))
         self.impedance = device.controller == "impedance"
         self.force_bias = ForceSensorBias(scenario.noise, scenario.seed)
         c_high = max(1.0, config.adaptation_settings().bounds.shared_period_range()[1])
@@ -164,7 +166,7 @@ class LokomatTrial:
         if not self.scenario.treadmill.enabled:
             return None
         n_bins = self.config.phase_bins
-        treadmill = self.controller[3]
+        treadmill = self.controller.model_treadmill
         return np.array([ground_force((b + 0.5) / n_bins, treadmill) for b in range(n_bins)])
 
     def expected_torque(self, params: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -211,8 +213,7 @@ class FusedBackend(_SampleBackend):
         from cogait.devices.lokomat._fast.profile import StrideProfiles
 
         super().__init__(trial, params0)
-        legs, drives, friction, patient, treadmill = trial.world
-        self._profiles = StrideProfiles(trial.dt, trial.table, patient, treadmill)
+        self._profiles = StrideProfiles(trial.dt, trial.table, trial.world.patient, trial.world.treadmill)
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         from cogait.devices.lokomat._fast.kernel import run_stride

@@ -57,7 +57,15 @@ from cogait.devices.lokomat._fast.two_link import (
     leg_constants,
     mass_and_bias_constants,
 )
-from cogait.devices.lokomat.channels import CONTROLLER, CONTROLLER_STATE, PLANT_STATE, QUANTITIES, SAMPLES, SENSOR_STATE
+from cogait.devices.lokomat.channels import (
+    CONTROLLER,
+    CONTROLLER_STATE,
+    PLANT_STATE,
+    QUANTITIES,
+    SAMPLES,
+    SENSOR_NOISE,
+    SENSOR_STATE,
+)
 from cogait.models.drive import (
     FORCE_ARM,
     GAIN_SCALE,
@@ -72,6 +80,7 @@ from cogait.models.two_link import N_PARAMS
 from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
 
 _C = CONTROLLER.ix
+_SD = SENSOR_NOISE.ix
 _A1, _D1, _A2, _D2 = A_INDEX[0], D_INDEX[0], A_INDEX[1], D_INDEX[1]  # eq. (5)'s a and d per joint
 _P = PLANT_STATE.ix
 _S = CONTROLLER_STATE.ix
@@ -90,9 +99,11 @@ def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, w
                active, plant, control_state, sensor_state, k0, samples):
     """:func:`cogait.devices.lokomat.composition.run_stride` for a stride of n samples with its ``profile``
     (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's tuples."""
-    legs, drives, friction, patient, treadmill = world
-    gains, model_leg, model_drives, model_treadmill = controller
-    sigma, noise_table, noise_key = sensors
+    legs, drives, friction = world.legs, world.drives, world.friction
+    patient, treadmill = world.patient, world.treadmill
+    gains, model_leg, model_drives = controller.gains, controller.model_leg, controller.model_drives
+    model_treadmill = controller.model_treadmill
+    sigma, noise_table, noise_key = sensors.sigma, sensors.noise_table, sensors.noise_key
     if (profile.shape[0] != n or profile.shape[1] != N_COLUMNS or profile.shape[2] != N_LANES
             or drives.shape[1] != N_DRIVE_PARAMS or friction.shape[1] != N_JOINT_FRICTION_PARAMS
             or legs.shape[1] != N_PARAMS or model_leg.shape[0] != N_PARAMS or samples.shape[0] < n
@@ -139,8 +150,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     da = quad(da_h, da_h, da_k, da_k)
     dd = quad(dd_h, dd_h, dd_k, dd_k)
     h = dt / substeps  # the plant's step [s]
-    consts = (rate, noise_sigma[0], noise_sigma[1], alpha, (1.0 - alpha) / dt, h, dt, 1.0 if patient_active else 0.0,
-              h * h, 1.0 / h, 1.0 / (h * h))
+    consts = (rate, noise_sigma[_SD.angle], noise_sigma[_SD.force], alpha, (1.0 - alpha) / dt, h, dt,
+              1.0 if patient_active else 0.0, h * h, 1.0 / h, 1.0 / (h * h))
     gains = zip_joints((g_h[_C.kp], g_h[_C.kd], g_h[_C.stiffness], g_h[_C.damping], g_h[_C.force_kp],
                         g_h[_C.force_ki]),
                        (g_k[_C.kp], g_k[_C.kd], g_k[_C.stiffness], g_k[_C.damping], g_k[_C.force_kp],
