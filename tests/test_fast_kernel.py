@@ -58,3 +58,36 @@ def test_device_stepped_one_period_at_a_time_gives_the_stride_kernels_trial(algo
     command, write, step) for a whole trial, give the fused kernel's result to 1e-9."""
     config = _config(algorithm, True, strides=16, onset=5)
     _assert_same_trial(run_trial(config), simulate(config, backend=DeviceBackend))
+
+
+def test_the_simulated_device_and_its_controller_have_the_runtime_interfaces():
+    """SimulatedLokomat offers the Device interface and LokomatController the Controller one; disabled, the device's
+    drives get no current whatever is commanded."""
+    from cogait.control.base import Controller
+    from cogait.devices.base import Device
+    from cogait.devices.lokomat.device import LokomatController, SimulatedLokomat
+    from cogait.devices.lokomat.trial import LokomatTrial
+
+    trial = LokomatTrial(_config("impedance", False, strides=2, onset=1))
+    params = TrajectoryParams().pack()
+    device = SimulatedLokomat(trial, params)
+    controller = LokomatController(trial, device.controller_start())
+    assert isinstance(device, Device) and isinstance(controller, Controller)
+    device.start_stride(trial.samples_in(params), False, np.zeros((2, 2)))
+    controller.start_stride(trial.samples_in(params), 200, params, params)
+    command = controller.command(device.read_sensors())
+    assert np.all(np.isfinite(command)) and np.any(command != 0.0)
+    n = trial.samples_in(params)
+
+    def one_period(enabled: bool, current: np.ndarray) -> np.ndarray:
+        d = SimulatedLokomat(trial, params)
+        if enabled:
+            d.enable()
+        d.start_stride(n, False, np.zeros((2, 2)))
+        d.write_command(current)
+        d.step()
+        return d.read_sensors()["angle"]
+
+    disabled = one_period(False, command)
+    np.testing.assert_array_equal(disabled, one_period(True, np.zeros((2, 2))))
+    assert not np.array_equal(disabled, one_period(True, command))
