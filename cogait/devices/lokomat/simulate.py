@@ -45,7 +45,10 @@ def loop_impedance(config: LokomatConfig, gait: NominalGait) -> tuple[np.ndarray
     device = config.device
     if device.controller == "impedance":
         g = device.impedance_gains
-        return g.stiffness(), g.damping(), np.zeros(2)
+        out = (g.stiffness(), g.damping(), np.zeros(2))
+        for a in out:  # read-only as the PD loop's: one compiled signature serves both controllers
+            a.setflags(write=False)
+        return out
     coefficients = np.ascontiguousarray(gait.pack(), dtype=np.float64)
     return _loop_impedance(device.hardware, device.position_gains, gait.stride_period_s, coefficients.tobytes(),
                            coefficients.shape)
