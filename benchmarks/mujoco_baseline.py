@@ -104,10 +104,9 @@ class MujocoBackend:
         model, data = self._model, self._data
         drives, friction, patient = t.world.drives, t.world.friction, t.world.patient
         sigma, noise_table, noise_key = t.sensors.sigma, t.sensors.noise_table, t.sensors.noise_key
-        n = t.samples_in(params)
-        on = 1.0 if stride >= t.scenario.patient.onset_stride else 0.0
-        bias = t.force_bias.step(n * t.dt)
-        self.controller.start_stride(n, t.blend_samples(n), previous, params)
+        n, blend_n, active, bias = t.stride_inputs(stride, params)
+        on = 1.0 if active else 0.0
+        self.controller.start_stride(n, blend_n, previous, params)
         rate, ratio = 1.0 / (n * t.dt), n * t.dt / patient[PATIENT.ix.preferred_stride]
         angle, velocity, torque = PLANT_STATE.ix.angle, PLANT_STATE.ix.velocity, SENSOR_STATE.ix.drive_torque
         measured = np.empty((2, 2))

@@ -19,10 +19,11 @@ import time
 
 import numpy as np
 
-from cogait.adaptation.jezernik2004.parameterisation import C_INDEX, TrajectoryParams
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.metrics import trial_metrics
+from cogait.devices.lokomat.reference import stride_samples
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import build_law, compile_kernels, z_factors
 from cogait.devices.lokomat.trial import CHANNELS, controller_model
@@ -62,7 +63,7 @@ class OpenLoopBackend:
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         c = self.config
-        duration = round(params[C_INDEX[0]] * self.gait.stride_period_s / c.sample_time_s) * c.sample_time_s
+        duration = stride_samples(params, self.gait.stride_period_s, c.sample_time_s) * c.sample_time_s
         times = bin_times(c.phase_bins, duration)
         tau = (interaction_torque(c, self.gait, params, times, duration)
                if stride >= c.patient.onset_stride else np.zeros((times.size, 2)))

@@ -13,8 +13,13 @@ from __future__ import annotations
 
 import numba
 
-from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, D_INDEX
+from cogait.adaptation.jezernik2004.parameterisation import A_INDEX, C_INDEX, D_INDEX
 from cogait.gait.phase_table import D2F_COLUMN, DF_COLUMN, F_COLUMN, interpolate, lerp
+
+
+def stride_samples(params, nominal_period_s: float, dt_s: float) -> int:
+    """The samples n of a stride under the eq.-(5) set ``params``: its period c T [s] in whole control periods."""
+    return round(float(params[C_INDEX[0]]) * nominal_period_s / dt_s)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

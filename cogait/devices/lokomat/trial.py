@@ -40,6 +40,7 @@ from cogait.devices.lokomat.channels import (
     World,
 )
 from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
+from cogait.devices.lokomat.reference import stride_samples
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
@@ -133,11 +134,18 @@ class LokomatTrial:
 
     def samples_in(self, params: np.ndarray) -> int:
         """The samples of a stride under the parameter set ``params``: its period c T, in whole samples."""
-        return round(float(params[C_INDEX[0]]) * self.gait.stride_period_s / self.dt)
+        return stride_samples(params, self.gait.stride_period_s, self.dt)
 
     def blend_samples(self, n: int) -> int:
         """The samples over which a stride of n samples blends in its parameters' update."""
         return max(1, int(self.device.blend_fraction * n))
+
+    def stride_inputs(self, stride: int, params: np.ndarray) -> tuple[int, int, bool, np.ndarray]:
+        """What every backend needs to run stride ``stride`` under ``params``: its samples, the samples its update
+        is blended over, whether the patient acts, and the force sensors' bias (legs, joints) [N] over it (which
+        walks on: call once per stride)."""
+        n = self.samples_in(params)
+        return n, self.blend_samples(n), stride >= self.scenario.patient.onset_stride, self.force_bias.step(n * self.dt)
 
     def max_record_rows(self) -> int:
         """The record's rows over the whole trial, at most."""
@@ -193,13 +201,7 @@ class _SampleBackend:
         self.plant, self.control_state, self.sensor_state = trial.initial_state(params0)
         self.k0 = 0
         self._samples = SAMPLES.empty(trial.max_samples)
-        self._onset = trial.scenario.patient.onset_stride
         self._substeps = trial.scenario.substeps
-
-    def _stride_inputs(self, stride: int, params: np.ndarray):
-        t = self.trial
-        n = t.samples_in(params)
-        return n, t.blend_samples(n), stride >= self._onset, t.force_bias.step(n * t.dt)
 
     def _done(self, n: int) -> Stride:
         self.k0 += n
@@ -219,7 +221,7 @@ class FusedBackend(_SampleBackend):
         from cogait.devices.lokomat._fast.kernel import run_stride
 
         t = self.trial
-        n, blend_n, active, bias = self._stride_inputs(stride, params)
+        n, blend_n, active, bias = t.stride_inputs(stride, params)
         run_stride(t.impedance, n, t.dt, self._substeps, blend_n, previous, params, self._profiles(n), t.world,
                    t.controller, t.sensors, bias, active, self.plant, self.control_state, self.sensor_state, self.k0,
                    self._samples)
@@ -233,7 +235,7 @@ class CompositionBackend(_SampleBackend):
         from cogait.devices.lokomat.composition import run_stride
 
         t = self.trial
-        n, blend_n, active, bias = self._stride_inputs(stride, params)
+        n, blend_n, active, bias = t.stride_inputs(stride, params)
         ran = run_stride(t.impedance, n, t.max_samples, t.dt, self._substeps, blend_n, previous, params, t.table,
                          t.world, t.controller, t.sensors, bias, active, self.plant, self.control_state,
                          self.sensor_state, self.k0, self._samples)
@@ -255,9 +257,9 @@ class DeviceBackend:
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         t = self.trial
-        n = t.samples_in(params)
-        self.device.start_stride(n, stride >= t.scenario.patient.onset_stride, t.force_bias.step(n * t.dt))
-        self.controller.start_stride(n, t.blend_samples(n), previous, params)
+        n, blend_n, active, bias = t.stride_inputs(stride, params)
+        self.device.start_stride(n, active, bias)
+        self.controller.start_stride(n, blend_n, previous, params)
         k = 0
         while not self.controller.heel_strike() and k < t.max_samples:
             sensors = self.device.read_sensors()
