@@ -116,25 +116,15 @@ class LokomatConfig:
 
     def __post_init__(self):
         check_choice("algorithm", self.algorithm, ALGORITHMS)
-        if self.controller is not None:
-            check_choice("controller", self.controller, CONTROLLERS)
+        _ = self.device, self.scenario  # their classes check the device's and the scenario's fields
         check_choice("estimator", self.estimator, ESTIMATORS)
-        check_choice("model_rule", self.model_rule, MODEL_RULES)
-        check_integer("strides", self.strides, 1, 100_000)
-        check_range("stride_period_s", self.stride_period_s, 0.5, 10.0, "s")
-        check_range("sample_time_s", self.sample_time_s, 1e-5, 0.01, "s")
-        check_integer("substeps", self.substeps, 1, 100)
-        check_integer("baseline_strides", self.baseline_strides, 1, 10_000)
         check_integer("estimator_window", self.estimator_window, 1, 50, "strides")
         check_range("estimator_forgetting", self.estimator_forgetting, 0.0, 1.0)
         if self.estimator in BASELINE_ESTIMATORS and self.baseline_strides > self.patient.onset_stride:
             raise ConfigError("baseline_strides", self.baseline_strides,
                               f"<= patient.onset_stride ({self.patient.onset_stride}): the passive baseline "
                               "must be recorded before the patient acts", "strides")
-        check_integer("seed", self.seed, 0, 2**63 - 1)
         check_integer("phase_bins", self.phase_bins, 8, 1000)
-        check_integer("record_every", self.record_every, 1, 100_000)
-        check_range("blend_fraction", self.blend_fraction, 0.0, 0.5, low_open=True)
         if self.stride_period_s / self.sample_time_s < 4 * self.phase_bins:
             raise ConfigError("phase_bins", self.phase_bins, "at most a quarter of the samples per stride")
         # before any work: a range of motion that cannot hold the nominal gait within the boxes (the laws check
