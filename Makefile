@@ -22,7 +22,7 @@ run: $(STAMP)
 	$(BIN)/cogait demo
 
 lint: $(TEST_STAMP)
-	$(BIN)/ruff check cogait tests benchmarks examples
+	$(BIN)/ruff check cogait tests benchmarks examples experiments
 
 test: lint
 	$(BIN)/python -m pytest -q

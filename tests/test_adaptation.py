@@ -170,15 +170,19 @@ def test_no_active_torque_no_change():
         np.testing.assert_allclose(new, current.pack(), atol=1e-9, err_msg=algorithm)
 
 
-def test_seed_open_loop_direct_reading_reverses_knee_amplitude():
-    """As documented (direct_dynamics), the seed's open-loop M^-1 tau_hat reading moves a2 away from the patient."""
-    def seed_reading(algorithm):
-        return dataclasses.replace(default_adaptation(algorithm), acceleration_model="open_loop",
-                                   torque_model="full")
+@pytest.mark.parametrize("wish", ["a1", "a2"])
+def test_direct_law_signs_of_eq12_and_eq11(wish):
+    """Eq. (12) as printed (-M^-1 tau_hat) moves an amplitude toward a spring-like patient; eq. (11)'s +M^-1
+    tau_hat moves it away (adaptation.jezernik2004.signs)."""
+    def reading(model):
+        return lambda algorithm: dataclasses.replace(default_adaptation(algorithm), acceleration_model=model,
+                                                     torque_model="full")
 
-    desired = TrajectoryParams.from_degrees(a2=1.05)
-    new, _ = _laws(seed_reading)["direct"].adapt(_spring_stride(desired))
-    assert new[3] < 1.0
+    index = {"a1": 0, "a2": 3}[wish]
+    stride = _spring_stride(TrajectoryParams.from_degrees(**{wish: 1.05}))
+    toward, _ = _laws(reading("open_loop"))["direct"].adapt(stride)
+    away, _ = _laws(reading("open_loop_eq11"))["direct"].adapt(stride)
+    assert toward[index] > 1.0 > away[index]
 
 
 def test_impedance_law_offset_step_is_closed_form():

@@ -51,3 +51,40 @@ def test_no_adaptation_before_the_baseline_and_none_never():
     none = simulate_open_loop(LokomatConfig(algorithm="none", patient=VirtualPatient(desired=FIG5)))
     np.testing.assert_array_equal(none.params, np.tile(TrajectoryParams().pack(), (101, 1)))
     assert none.metrics["hip_torque_change"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_stride_map_jacobian_is_the_impedance_law_closed_form():
+    """For the impedance law the offsets' stride map is d_next = d + w K_patient (d_des - d) / K (closed form), so
+    d d_next / d d = 1 - w K_patient / K."""
+    from cogait.devices.lokomat.gains import ImpedanceGains
+    from cogait.devices.lokomat.open_loop import stride_map_jacobian
+
+    config = LokomatConfig(algorithm="impedance", patient=VirtualPatient())
+    jacobian = stride_map_jacobian(config, TrajectoryParams().pack())
+    w = config.adaptation_settings().extent_w
+    want = 1.0 - w * np.array([150.0, 80.0]) / ImpedanceGains().stiffness()
+    np.testing.assert_allclose(jacobian[[2, 5], [2, 5]], want, rtol=1e-6)
+
+
+def test_seed_inverse_law_has_a_growing_knee_mode_only_with_inertia():
+    """At the desired gait the seed's inverse law's stride map (open loop) has an eigenvalue above one when a2 and d2
+    are fitted together with eq. (7)'s full model, none when a2 alone is fitted or with the quasi-static part."""
+    import dataclasses
+
+    from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+    from cogait.devices.lokomat.open_loop import stride_map_jacobian
+
+    held, zero = (1.0, 1.0), (0.0, 0.0)
+    knee_only = {"hip_a": held, "hip_c": held, "knee_c": held, "hip_d_deg": zero}
+    a2_only = knee_only | {"knee_d_deg": zero}
+
+    def largest(bounds: dict, torque_model: str) -> float:
+        settings = dataclasses.replace(seed_adaptation("inverse"), torque_model=torque_model,
+                                       bounds=ParameterBounds(**bounds))
+        config = LokomatConfig(algorithm="inverse", patient=VirtualPatient(), adaptation=settings)
+        return np.max(np.abs(np.linalg.eigvals(stride_map_jacobian(config, TrajectoryParams().pack(), 1e-6))))
+
+    assert largest(knee_only, "full") > 1.005
+    assert largest(a2_only, "full") < 0.99
+    assert largest(knee_only, "quasi_static") < 0.95
+    assert largest({}, "quasi_static") < 0.95

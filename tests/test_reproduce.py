@@ -192,3 +192,18 @@ def test_cogait_configuration_meets_the_issue_goals():
         assert block[algorithm]["knee_error_change"]["mean"] <= -0.60, algorithm
         assert block[algorithm]["hip_torque_change"]["mean"] <= -0.70, algorithm
         assert block[algorithm]["knee_torque_change"]["mean"] <= -0.70, algorithm
+
+
+@pytest.mark.parametrize("configuration", ["seed_method", "seed_protocol"])
+def test_seed_direct_law_converges_as_printed(configuration):
+    """The seed's direct law (eq. 12's minus, eq. 6 for d, its w) lowers the mean hip and knee error on Table I's
+    ten gaits, closed loop and open loop, and no trial's error grows by more than 5 % (the rule that chose w)."""
+    from cogait.devices.lokomat.open_loop import simulate_open_loop
+    from cogait.devices.lokomat.simulate import simulate
+
+    run = simulate_open_loop if configuration == "seed_protocol" else simulate
+    errors = np.array([[m["hip_error_change"], m["knee_error_change"]]
+                       for m in (run(trial_config("direct", desired, configuration, i)).metrics
+                                 for i, desired in enumerate(DESIRED_TRAJECTORIES))])
+    assert np.all(errors.mean(axis=0) < -0.2)
+    assert np.all(errors < 0.05)

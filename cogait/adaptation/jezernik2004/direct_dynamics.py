@@ -1,8 +1,9 @@
 """Direct-dynamics-based adaptation, Jezernik 2004 section II-E, eqs. (11)-(14).
 
-The active torque is read as a wish for another acceleration (eq. 11-12, cogait's sign convention):
+The active torque is read as a wish for another acceleration (eq. 12 as printed, tau_hat the active
+torque in cogait's sign, :mod:`cogait.estimation.base`):
 
-    delta q_ddot = M(q_r)^-1 tau_hat,    q_ddot_NEW = q_ddot_OLD + w delta q_ddot
+    delta q_ddot = -M(q_r)^-1 tau_hat,    q_ddot_NEW = q_ddot_OLD + w delta q_ddot
 
 a and c are fitted to q_ddot_NEW (eq. 13); accelerations carry no information on the offsets, so d is
 fitted with the torque functional of eq. (6) as in the inverse law. Only M is needed for a and c.
@@ -12,9 +13,14 @@ Z1, Z2 (eq. 10) rate the d fit, Z3, Z4 (eq. 14) the acceleration fit.
 drive torque tau_BS answers the patient through the position loop, so the motion the estimated
 torque would cause is the periodic solution of (K_c + D_c s + M s^2) delta q = tau_hat per joint
 (K_c, D_c the loop's joint stiffness and damping, M the stride-mean diagonal inertia), and
-delta q_ddot = s^2 delta q. For a spring-like patient the open-loop reading points the amplitude the
-wrong way (M^-1 tau_hat is in phase with the angle error, an amplitude change's acceleration is in
-anti-phase); the closed-loop reading does not.
+delta q_ddot = s^2 delta q.
+
+Both readings move an amplitude toward the patient: a spring-like patient's torque is in phase with
+the angle error, while an amplitude change's acceleration is in anti-phase with its angle change
+(-omega^2 delta q), which is eq. (12)'s minus (and, below the loop's resonance, the sign of
+s^2 (K_c + D_c s + M s^2)^-1). ``"open_loop_eq11"`` keeps the other sign, eq. (11)'s last term
++M^-1 tau_hat: it moves every amplitude away from the patient and diverges (README, "Why the seed's
+forms fall short"); it is there to rerun that experiment, not to adapt.
 """
 
 from __future__ import annotations
@@ -33,11 +39,14 @@ from cogait.adaptation.jezernik2004.periodic import dft_matrices, harmonic_respo
 from cogait.adaptation.jezernik2004.reference_torque import model_torque, reference_profile
 from cogait.adaptation.jezernik2004.residuals import DIRECT
 from cogait.adaptation.jezernik2004.settings import DYNAMIC, EXTENT_W, OFFSET_EXTENT_W, AdaptationSettings
+from cogait.adaptation.jezernik2004.signs import ACCELERATION_SIGN, EQ11_ACCELERATION_SIGN, TORQUE_TARGET_SIGN
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait
 from cogait.models.two_link import mass_matrix_entries
 
 HARMONICS = 4
+#: the open-loop models' sign of M^-1 tau_hat in delta q_ddot: eq. (12) as printed, or eq. (11)'s last term
+OPEN_LOOP_SIGN = {"open_loop": ACCELERATION_SIGN, "open_loop_eq11": EQ11_ACCELERATION_SIGN}
 _NO_MATRIX = np.empty((0, 0))  # the open-loop model needs no Fourier matrices
 
 
@@ -76,10 +85,11 @@ _ALGORITHM = np.int64(DIRECT)
 
 @numba.njit(cache=True, nogil=True)
 def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, upper, extremes, table, period, model,
-                         closed_loop, loop_stiffness, loop_damping, loop_extra_inertia, fwd_re, fwd_im, back_re,
-                         back_im):
+                         closed_loop, acceleration_sign, loop_stiffness, loop_damping, loop_extra_inertia, fwd_re,
+                         fwd_im, back_re, back_im):
     """Eqs. (11)-(14) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2, Z3, Z4)).
 
+    ``acceleration_sign`` is the open-loop model's sign of M^-1 tau_hat (-1 eq. 12, +1 eq. 11's last term).
     ``closed_loop`` selects the closed-loop acceleration model, with the position loop's joint
     stiffness, damping and extra inertia and the first HARMONICS harmonics' Fourier matrices
     (:func:`cogait.adaptation.jezernik2004.periodic.dft_matrices`).
@@ -97,10 +107,10 @@ def direct_dynamics_step(times, tau_hat, params, duration, settings, lower, uppe
         harmonic_response(tau_hat, 2.0 * np.pi / duration, loop_stiffness, loop_damping, inertia, 2, fwd_re, fwd_im,
                           back_re, back_im, change)
     else:
-        change = inertia_solve(q, tau_hat, model)
+        change = acceleration_sign * inertia_solve(q, tau_hat, model)
     delta_qdd = settings[EXTENT_W] * change  # eq. (12)
     torque_base = model_torque(times, params, table, period, model, dynamic)
-    torque_target = settings[OFFSET_EXTENT_W] * tau_hat
+    torque_target = TORQUE_TARGET_SIGN * settings[OFFSET_EXTENT_W] * tau_hat
     target = np.empty((m, 4))
     target[:, :2] = qdd_old + delta_qdd
     target[:, 2:] = torque_target
@@ -142,21 +152,22 @@ class DirectDynamicsLaw(NominalGaitTables):
 
     @cached_property
     def _loop(self) -> tuple:
-        """(closed_loop, stiffness, damping, extra inertia) as the stride kernel takes them."""
-        closed = self.settings.acceleration_model == "closed_loop"
+        """(closed_loop, open-loop sign, stiffness, damping, extra inertia) as the stride kernel takes them."""
+        model = self.settings.acceleration_model
+        sign = OPEN_LOOP_SIGN.get(model, 0.0)
         zeros = np.zeros(2)
         as_array = lambda x: zeros if x is None else np.asarray(x, dtype=np.float64)  # noqa: E731
-        return (closed, as_array(self.loop_stiffness), as_array(self.loop_damping),
+        return (model == "closed_loop", sign, as_array(self.loop_stiffness), as_array(self.loop_damping),
                 as_array(self.loop_extra_inertia))
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         """(new coupled parameters (6,), diagnostics with Z1..Z4)."""
-        closed, stiffness, damping, extra = self._loop
+        closed, sign, stiffness, damping, extra = self._loop
         m = data.times_s.shape[0]
         matrices = dft_matrices(m, min(HARMONICS, m // 2)) if closed else (_NO_MATRIX,) * 4
         lower, upper = self.settings.bounds.arrays()
         p, z = direct_dynamics_step(data.times_s, data.tau_hat, data.params, data.stride_duration_s,
                                     self.settings.pack(), lower, upper, self._extremes, self._table,
-                                    self.gait.stride_period_s, self.model, closed, stiffness, damping, extra,
+                                    self.gait.stride_period_s, self.model, closed, sign, stiffness, damping, extra,
                                     *matrices)
         return p, {"z1": float(z[0]), "z2": float(z[1]), "z3": float(z[2]), "z4": float(z[3])}

@@ -4,8 +4,8 @@ The change of reference delta q_r is sought whose model torque change (eq. 7, PA
 
     delta tau(delta q_r) = tau(q_r + delta q_r) - tau(q_r)
 
-matches w times the estimated active torque (eq. 6; with cogait's sign convention the seed's
-"-tau_PAT,ACT" is our +tau_hat, see estimation.active_torque): a patient who pushes toward flexion
+matches w times the estimated active torque (eq. 6; the seed's "-tau_PAT,ACT" is cogait's +tau_hat, see
+:mod:`cogait.adaptation.jezernik2004.signs`): a patient who pushes toward flexion
 gets a reference that needs more flexing torque, i.e. more flexion. Z1, Z2 of eq. (10) rate the fit.
 """
 
@@ -22,6 +22,7 @@ from cogait.adaptation.jezernik2004.fit import fit, z_factor
 from cogait.adaptation.jezernik2004.reference_torque import model_torque
 from cogait.adaptation.jezernik2004.residuals import INVERSE
 from cogait.adaptation.jezernik2004.settings import DYNAMIC, EXTENT_W, AdaptationSettings
+from cogait.adaptation.jezernik2004.signs import TORQUE_TARGET_SIGN
 from cogait.gait.nominal import NominalGait
 
 # the law's residual kind as a typed integer, not a literal: one compiled optimiser serves all three laws
@@ -33,7 +34,7 @@ def inverse_dynamics_step(times, tau_hat, params, settings, lower, upper, extrem
     """Eqs. (6)-(10) for one stride, packed ``settings``: (new coupled parameters (6,), (Z1, Z2))."""
     dynamic = settings[DYNAMIC]
     base = model_torque(times, params, table, period, model, dynamic)
-    target = settings[EXTENT_W] * tau_hat
+    target = TORQUE_TARGET_SIGN * settings[EXTENT_W] * tau_hat
     p, r = fit(_ALGORITHM, params, times, target, base, np.ones(2), settings, lower, upper, table, period, model)
     # the torque change the fit's own model attributes to the new parameters: the target less the residual
     # there (rows 2k + j), which saves evaluating the model once more

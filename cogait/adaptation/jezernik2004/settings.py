@@ -19,7 +19,7 @@ from cogait.layout import Layout
 OPTIMISERS = ("steepest_descent", "levenberg_marquardt")
 STEEPEST_DESCENT, LEVENBERG_MARQUARDT = range(2)
 TORQUE_MODELS = ("full", "quasi_static", "quasi_static_per_joint")
-ACCELERATION_MODELS = ("open_loop", "closed_loop")
+ACCELERATION_MODELS = ("open_loop", "closed_loop", "open_loop_eq11")
 
 #: the packed settings, as the laws' stride kernels take them (AdaptationSettings.pack)
 SETTINGS = Layout("adaptation_settings", [
@@ -47,8 +47,10 @@ class AdaptationSettings:
     "quasi_static_per_joint" also drops the gravity coupling between the joints: each joint's torque
     change comes from its own parameters only, so a joint held at the therapist's bound does not push
     the other joint to make up for it.
-    ``acceleration_model`` (direct law): the seed's open-loop reading of eq. (11), dq_ddot = M^-1 tau_hat,
-    or the acceleration that tau_hat causes in the position-controlled orthosis ("closed_loop").
+    ``acceleration_model`` (direct law): the seed's eq. (12) as printed, dq_ddot = -M^-1 tau_hat
+    ("open_loop"), the acceleration that tau_hat causes in the position-controlled orthosis
+    ("closed_loop"), or eq. (11)'s last term +M^-1 tau_hat, which diverges ("open_loop_eq11", kept to
+    show that it does).
     ``offset_extent_w`` is the w of the direct law's offset (eq. 6) part; None means ``extent_w``.
     """
 

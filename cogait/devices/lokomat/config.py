@@ -181,14 +181,17 @@ def default_adaptation(algorithm: str, estimator: str = "compensated_baseline") 
     return AdaptationSettings(extent_w=0.6)
 
 
-SEED_EXTENT_W = {"inverse": 0.1, "direct": 0.1, "impedance": 1.0}
+SEED_EXTENT_W = {"inverse": 0.1, "direct": 0.08, "impedance": 1.0}
 
 
 def seed_adaptation(algorithm: str) -> AdaptationSettings:
-    """The seed's method: eq. (7)/(11) as printed, steepest descent K = 10, q = 0.8.
+    """The seed's method: eqs. (7) and (12) as printed, steepest descent K = 10, q = 0.8, first step 0.5.
 
-    The seed prints no w; 0.1 is the largest that keeps its inverse law stable with the double moving
-    average here, 1 is the impedance law's natural value.
+    The seed prints neither w nor the first step size eta_0. Each law's w is the largest of 0.1, 0.09,
+    0.08, ... for which, closed loop with the seed's double moving average, no Table I trial's hip or
+    knee error grows by more than 5 % (a stability rule, blind to the paper's numbers): 0.1 for the
+    inverse law, 0.08 for the direct law (at 0.09 one knee grows by 17 %, at 0.1 by 178 %, the
+    estimator's delay loop going unstable); 1 is the impedance law's natural value.
     """
     return AdaptationSettings(extent_w=SEED_EXTENT_W.get(algorithm, 1.0), optimiser="steepest_descent",
                               iterations=10, step_scale=0.5, step_decay=0.8)

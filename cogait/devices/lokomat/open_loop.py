@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from cogait.adaptation.base import StrideData
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
@@ -27,6 +28,7 @@ from cogait.devices.lokomat.reference import stride_samples
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import build_law, compile_kernels, z_factors
 from cogait.devices.lokomat.trial import CHANNELS, controller_model
+from cogait.errors import ConfigError
 from cogait.estimation.base import GivenTorque
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
@@ -61,13 +63,39 @@ class OpenLoopBackend:
         self.config = config
         self.gait = gait
 
-    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+    def stride_data(self, params: np.ndarray, active: bool = True) -> StrideData:
+        """What the law sees of a stride on reference ``params``: the phase bins' times and the patient's torque."""
         c = self.config
         duration = stride_samples(params, self.gait.stride_period_s, c.sample_time_s) * c.sample_time_s
         times = bin_times(c.phase_bins, duration)
-        tau = (interaction_torque(c, self.gait, params, times, duration)
-               if stride >= c.patient.onset_stride else np.zeros((times.size, 2)))
-        return Stride(duration, profile=tau, active_rms=np.sqrt(np.mean(tau**2, axis=0)))
+        tau = interaction_torque(c, self.gait, params, times, duration) if active else np.zeros((times.size, 2))
+        return StrideData(times, tau, params, duration)
+
+    def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        data = self.stride_data(params, active=stride >= self.config.patient.onset_stride)
+        tau = data.tau_hat
+        return Stride(data.stride_duration_s, profile=tau, active_rms=np.sqrt(np.mean(tau**2, axis=0)))
+
+
+def stride_map_jacobian(config: LokomatConfig, params: np.ndarray, step: float = 1e-5) -> np.ndarray:
+    """d p_next / d p (6, 6) of the config's law in this protocol at ``params``, by central differences.
+
+    One stride maps the reference p to the law's next p (the patient acting); at the desired gait p is a
+    fixed point, and the stride loop leaves it where an eigenvalue of this matrix has modulus above one.
+    """
+    gait = NominalGait(config.stride_period_s)
+    law = build_law(config, gait, controller_model(config.device, config.patient.person).pack())
+    if law is None:
+        raise ConfigError("algorithm", config.algorithm, "an adapting algorithm (inverse, direct, impedance)")
+    backend = OpenLoopBackend(config, gait)
+    jacobian = np.empty((6, 6))
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = step
+        up, _ = law.adapt(backend.stride_data(params + e))
+        down, _ = law.adapt(backend.stride_data(params - e))
+        jacobian[:, i] = (up - down) / (2.0 * step)
+    return jacobian
 
 
 def simulate_open_loop(config: LokomatConfig) -> LokomatResult:
