@@ -1,6 +1,6 @@
 """The benchmark's baseline and the dynamics' cross-check: the Lokomat's plant stepped by MuJoCo from a Python loop.
 
-:class:`MujocoBackend` is a stride backend (:class:`cogait.sim.stride_loop.StrideBackend`), so
+:class:`MujocoBackend` is a stride backend (:class:`cogait.devices.stride_loop.StrideBackend`), so
 ``simulate(config, backend=MujocoBackend)`` runs the same trial (same estimator, adaptation, metrics) with
 the per-sample work done the way a Python user of MuJoCo would: a Python loop over samples that calls
 cogait's own controller (:class:`cogait.devices.lokomat.device.LokomatController`), sensor steps
@@ -32,14 +32,11 @@ from cogait.devices.lokomat.composition import sense_angles
 from cogait.devices.lokomat.device import LokomatController
 from cogait.devices.lokomat.reference import leg_phase
 from cogait.devices.lokomat.sensors import measured_torque, noise_draws
+from cogait.devices.stride_loop import Stride
 from cogait.errors import ConfigError
 from cogait.models.drive import DRIVE, drive_torque, joint_friction_torque, transmission_gain_and_slope
 from cogait.patient.treadmill import TREADMILL
-from cogait.patient.virtual_patient import PATIENT, active_torque, desired_motion
-from cogait.sim.stride_loop import Stride
-
-_STIFFNESS = (PATIENT.ix.hip_stiffness, PATIENT.ix.knee_stiffness)
-_DAMPING = (PATIENT.ix.hip_damping, PATIENT.ix.knee_damping)
+from cogait.patient.virtual_patient import PATIENT, desired_motion, patient_torque
 
 
 def two_legs_mjcf(legs: np.ndarray, dt: float) -> str:
@@ -122,7 +119,10 @@ class MujocoBackend:
             current = self.controller.command({"angle": measured, "drive_torque": self._sensor_state[:, :, torque]})
             for leg in range(2):
                 des1, des2, desd1, desd2 = desired_motion(leg_phase(k, n, leg), rate, ratio, t.table, patient)
-                desired = ((des1, desd1), (des2, desd2))
+                hip, knee = 2 * leg, 2 * leg + 1
+                act[leg] = patient_torque(des1, des2, desd1, desd2, data.qpos[hip], data.qpos[knee], data.qvel[hip],
+                                          data.qvel[knee], patient, t.world.legs[leg])
+                act[leg] *= on
                 for j in range(2):
                     dof = 2 * leg + j
                     q, qd = data.qpos[dof], data.qvel[dof]
@@ -132,8 +132,6 @@ class MujocoBackend:
                     rotor = drives[j][DRIVE.ix.rotor_inertia]
                     motor[leg, j] = drive_torque(current[leg, j], k_t, qd, drives[j]) - rotor * k_t * slope * qd * qd
                     arm[leg, j] = k_t * drives[j][DRIVE.ix.force_arm]
-                    act[leg, j] = on * active_torque(desired[j][0], desired[j][1], q, qd, patient[_STIFFNESS[j]],
-                                                     patient[_DAMPING[j]])
                     tau[dof] = motor[leg, j] + act[leg, j] - joint_friction_torque(qd, friction[j])
                     model.dof_armature[dof] = rotor * k_t * k_t
             data.qfrc_applied[:] = tau

@@ -18,9 +18,10 @@ SLOWER = TrajectoryParams.from_degrees(a1=0.95, c1=1.05, d1=3.0, a2=1.05, c2=1.0
 COLUMNS = ("hip_error_change", "knee_error_change", "hip_torque_change", "knee_torque_change")
 
 
-def _config(algorithm: str, treadmill: bool, strides: int = 40, onset: int = 10, desired=FIG5) -> LokomatConfig:
+def _config(algorithm: str, treadmill: bool, strides: int = 40, onset: int = 10, desired=FIG5,
+            coupling: str = "joint") -> LokomatConfig:
     return LokomatConfig(algorithm=algorithm, strides=strides, baseline_strides=onset,
-                         patient=VirtualPatient(desired=desired, onset_stride=onset),
+                         patient=VirtualPatient(desired=desired, onset_stride=onset, coupling=coupling),
                          treadmill=TreadmillContact(enabled=treadmill))
 
 
@@ -40,6 +41,15 @@ def test_fused_kernel_equals_the_composition_on_whole_trials(algorithm, treadmil
     config = _config(algorithm, treadmill)
     fused = run_trial(config)
     assert fused.metrics["hip_error_change"] < -0.5  # the trial adapted: agreeing results are informative
+    _assert_same_trial(fused, simulate(config, backend=CompositionBackend))
+
+
+@pytest.mark.parametrize("algorithm", ["inverse", "impedance"])
+def test_fused_kernel_equals_the_composition_with_a_brace_coupled_patient(algorithm, run_trial):
+    """With the patient pushing at the braces, the fused kernel and the composition give the same trial to 1e-9."""
+    config = _config(algorithm, True, coupling="brace")
+    fused = run_trial(config)
+    assert fused.metrics["hip_error_change"] < -0.3
     _assert_same_trial(fused, simulate(config, backend=CompositionBackend))
 
 

@@ -38,10 +38,10 @@ def _fig5_config(algorithm: str, **kwargs) -> LokomatConfig:
 
 
 def _short_config(algorithm: str, desired: TrajectoryParams, strides: int = 12, onset: int = 4,
-                  **kwargs) -> LokomatConfig:
+                  coupling: str = "joint", **kwargs) -> LokomatConfig:
     """A short trial: passive for ``onset`` strides (the baseline), then the patient acts and adaptation runs."""
     return LokomatConfig(algorithm=algorithm, strides=strides, baseline_strides=onset,
-                         patient=VirtualPatient(desired=desired, onset_stride=onset), **kwargs)
+                         patient=VirtualPatient(desired=desired, onset_stride=onset, coupling=coupling), **kwargs)
 
 
 # --- MuJoCo as the plant: a second implementation of the orthosis + leg dynamics ---------------------------------
@@ -55,14 +55,16 @@ def _mujoco_backend():
     return MujocoBackend
 
 
-@pytest.mark.parametrize(("algorithm", "feedforward", "noise"),
-                         [("impedance", True, NO_NOISE), ("impedance", False, NO_NOISE), ("inverse", True, NO_NOISE),
-                          ("impedance", True, SensorNoise())],
-                         ids=["impedance", "impedance_no_feedforward", "inverse", "impedance_noisy"])
-def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, run_trial):
+@pytest.mark.parametrize(("algorithm", "feedforward", "noise", "coupling"),
+                         [("impedance", True, NO_NOISE, "joint"), ("impedance", False, NO_NOISE, "joint"),
+                          ("inverse", True, NO_NOISE, "joint"), ("impedance", True, SensorNoise(), "joint"),
+                          ("inverse", True, NO_NOISE, "brace")],
+                         ids=["impedance", "impedance_no_feedforward", "inverse", "impedance_noisy", "inverse_brace"])
+def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, coupling, run_trial):
     """With MuJoCo integrating the same legs (the drives' rotor inertia as armature) under the same controller, sensor
     and patient steps, the trial is the kernel's: angles within 1e-9 deg RMS, parameters and metrics within 1e-9."""
-    config = _short_config(algorithm, FIG5, noise=noise, impedance_gains=ImpedanceGains(model_feedforward=feedforward))
+    config = _short_config(algorithm, FIG5, coupling=coupling, noise=noise,
+                           impedance_gains=ImpedanceGains(model_feedforward=feedforward))
     kernel = run_trial(config)
     mujoco = simulate(config, backend=_mujoco_backend())
     assert mujoco.record.shape == kernel.record.shape

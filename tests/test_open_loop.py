@@ -10,6 +10,7 @@ import pytest
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, seed_adaptation
 from cogait.devices.lokomat.open_loop import interaction_torque, simulate_open_loop
+from cogait.devices.lokomat.trial import LokomatTrial
 from cogait.gait.nominal import NominalGait
 from cogait.patient.virtual_patient import VirtualPatient
 
@@ -22,7 +23,7 @@ def test_interaction_torque_is_the_spring_on_an_offset():
     config = LokomatConfig(patient=patient)
     gait = NominalGait()
     times = (np.arange(100) + 0.5) * 0.02
-    tau = interaction_torque(config, gait, TrajectoryParams().pack(), times, 2.0)
+    tau = interaction_torque(config, gait, TrajectoryParams().pack(), times, 2.0, LokomatTrial(config).world.legs[0])
     np.testing.assert_allclose(tau[:, 0], 150.0 * math.radians(-4.0), rtol=1e-5)  # phase-table accuracy
     np.testing.assert_allclose(tau[:, 1], 80.0 * math.radians(3.0), rtol=1e-5)
 

@@ -163,7 +163,8 @@ def test_table1_report_contract():
         assert set(out[alg]) == set(COLUMNS)
         for col in COLUMNS:
             x = np.array([r[col] for r in report.rows["cogait"][alg]])
-            assert set(out[alg][col]) == {"mean", "sd"}
+            assert set(out[alg][col]) == {"mean", "sd", "values"}
+            assert out[alg][col]["values"] == x.tolist()
             assert out[alg][col]["mean"] == pytest.approx(x.mean(), rel=1e-12)
             assert out[alg][col]["sd"] == pytest.approx(x.std(ddof=1), rel=1e-12)
     assert isinstance(out["wilcoxon_p"], float) and 0.0 < out["wilcoxon_p"] <= 1.0
@@ -194,16 +195,38 @@ def test_cogait_configuration_meets_the_issue_goals():
         assert block[algorithm]["knee_torque_change"]["mean"] <= -0.70, algorithm
 
 
+@pytest.mark.parametrize("coupling", ["joint", "brace"])
 @pytest.mark.parametrize("configuration", ["seed_method", "seed_protocol"])
-def test_seed_direct_law_converges_as_printed(configuration):
-    """The seed's direct law (eq. 12's minus, eq. 6 for d, its w) lowers the mean hip and knee error on Table I's
-    ten gaits, closed loop and open loop, and no trial's error grows by more than 5 % (the rule that chose w)."""
+def test_seed_direct_law_converges_as_printed(configuration, coupling):
+    """The seed's direct law (eq. 12's minus, eq. 6 for d, its w) lowers the mean hip and knee error on Table I's ten
+    gaits, closed loop and open loop, with either coupling; with joint springs no trial's error grows by more than
+    5 % (the rule that chose w)."""
+    import dataclasses
+
     from cogait.devices.lokomat.open_loop import simulate_open_loop
     from cogait.devices.lokomat.simulate import simulate
 
     run = simulate_open_loop if configuration == "seed_protocol" else simulate
-    errors = np.array([[m["hip_error_change"], m["knee_error_change"]]
-                       for m in (run(trial_config("direct", desired, configuration, i)).metrics
-                                 for i, desired in enumerate(DESIRED_TRAJECTORIES))])
-    assert np.all(errors.mean(axis=0) < -0.2)
-    assert np.all(errors < 0.05)
+    errors = []
+    for i, desired in enumerate(DESIRED_TRAJECTORIES):
+        config = trial_config("direct", desired, configuration, i)
+        config = dataclasses.replace(config, patient=dataclasses.replace(config.patient, coupling=coupling))
+        metrics = run(config).metrics
+        errors.append([metrics["hip_error_change"], metrics["knee_error_change"]])
+    errors = np.array(errors)
+    assert np.all(errors.mean(axis=0) < -0.05), errors.mean(axis=0)
+    if coupling == "joint":
+        assert np.all(errors.mean(axis=0) < -0.2) and np.all(errors < 0.05)
+
+
+def test_cogait_with_the_patient_at_the_braces():
+    """With the patient pushing at the braces cogait's three laws still meet the torque goals (<= -70 %) and lower
+    both errors by at least half their goals (README: the braces leave a direction the patient barely pushes along)."""
+    from cogait.sim.reproduce import reproduce_jezernik2004
+
+    block = reproduce_jezernik2004(configurations=("cogait_brace",)).block("cogait_brace")
+    for algorithm in ("inverse", "direct", "impedance"):
+        assert block[algorithm]["hip_torque_change"]["mean"] <= -0.70, algorithm
+        assert block[algorithm]["knee_torque_change"]["mean"] <= -0.70, algorithm
+        assert block[algorithm]["hip_error_change"]["mean"] <= -0.40, algorithm
+        assert block[algorithm]["knee_error_change"]["mean"] <= -0.30, algorithm

@@ -1,4 +1,4 @@
-"""The device-independent stride loop (cogait.sim.stride_loop): phase binning, the record, estimation, adaptation."""
+"""The device-independent stride loop (cogait.devices.stride_loop): phase bins, the record, estimation, adaptation."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from cogait.devices.stride_loop import Stride, StrideChannels, phase_bins, run_stride_loop, summarise_samples
 from cogait.errors import ModelError
 from cogait.estimation.base import GivenTorque
 from cogait.layout import Layout
-from cogait.sim.stride_loop import Stride, StrideChannels, phase_bins, run_stride_loop, summarise_samples
 
 # two limbs, one joint each: measured and true torque per limb
 LAYOUT = Layout("test_samples", [("a_measured", "N m"), ("b_measured", "N m"), ("a_true", "N m"),

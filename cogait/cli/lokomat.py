@@ -21,6 +21,7 @@ from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_
 from cogait.devices.lokomat.config import ALGORITHMS, CONTROLLERS, LokomatConfig, default_adaptation
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
+from cogait.patient.virtual_patient import COUPLINGS
 
 #: LokomatConfig / AdaptationSettings field -> the option a user typed, for error messages.
 _OPTION_OF_FIELD = {"strides": "--strides", "stride_period_s": "--stride-period", "seed": "--seed",
@@ -54,6 +55,9 @@ def add_trial_options(p: argparse.ArgumentParser, strides: int = 100) -> None:
     p.add_argument("--patient", type=patient_type, default=None, metavar="a1=..,c1=..,d1=..",
                    help="the patient's desired gait, comma-separated a1,c1,d1,a2,c2,d2 (d in deg; "
                         "keys left out stay nominal 1, 1, 0)")
+    p.add_argument("--coupling", type=choice("--coupling", COUPLINGS), default=None, metavar=_metavar(COUPLINGS),
+                   help="how the virtual patient pushes: joint (default), a spring-damper at each joint; brace, "
+                        "a spring-damper at each brace (the seed's), acting as a force at the cuff on both joints")
     p.add_argument("--strides", type=int_at_least("--strides", 1), default=None, metavar="N",
                    help=f"number of strides (default: {strides})")
     p.add_argument("--seed", type=int_at_least("--seed", 0), default=None, metavar="N",
@@ -106,6 +110,8 @@ def scenario_mapping(args: argparse.Namespace) -> dict:
             data[key] = value
     if getattr(args, "patient", None) is not None:
         data.setdefault("patient", {})["desired"] = args.patient.to_degrees()
+    if getattr(args, "coupling", None) is not None:
+        data.setdefault("patient", {})["coupling"] = args.coupling
     for option, key in (("optimiser", "optimiser"), ("extent", "extent_w")):
         value = getattr(args, option, None)
         if value is not None:

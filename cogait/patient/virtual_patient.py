@@ -27,14 +27,20 @@ from cogait.body.anthropometry import TABLES, Person
 from cogait.errors import ConfigError, check_choice, check_nonnegative, check_range
 from cogait.gait.phase_table import interpolate
 from cogait.layout import Layout
+from cogait.models.two_link import L1, L2
+from cogait.patient.brace_coupling import brace_torque
 
 #: the packed patient (:meth:`VirtualPatient.pack`): the walked desired gait of eq. (5), the spring-damper and timing
 PATIENT = Layout("patient", [
     ("desired_hip_a", ""), ("desired_hip_c", ""), ("desired_hip_d", "rad"),
     ("desired_knee_a", ""), ("desired_knee_c", ""), ("desired_knee_d", "rad"),
     ("hip_stiffness", "N m/rad"), ("knee_stiffness", "N m/rad"), ("hip_damping", "N m s/rad"),
-    ("knee_damping", "N m s/rad"), ("resync_window", ""), ("preferred_stride", "s")])
+    ("knee_damping", "N m s/rad"), ("resync_window", ""), ("preferred_stride", "s"),
+    ("coupling", ""), ("thigh_brace_stiffness", "N/m"), ("shank_brace_stiffness", "N/m"),
+    ("thigh_brace_damping", "N s/m"), ("shank_brace_damping", "N s/m"), ("thigh_cuff", ""), ("shank_cuff", "")])
 _IX = PATIENT.ix
+COUPLINGS = ("joint", "brace")
+JOINT_COUPLING, BRACE_COUPLING = range(2)
 STIFFNESS_HIP, STIFFNESS_KNEE, DAMPING_HIP, DAMPING_KNEE = (_IX.hip_stiffness, _IX.knee_stiffness, _IX.hip_damping,
                                                             _IX.knee_damping)
 WINDOW, PREFERRED_STRIDE = _IX.resync_window, _IX.preferred_stride
@@ -42,10 +48,15 @@ WINDOW, PREFERRED_STRIDE = _IX.resync_window, _IX.preferred_stride
 
 @dataclass(frozen=True)
 class VirtualPatient:
-    """A patient who wants the gait ``desired`` and pushes toward it through a spring-damper.
+    """A patient who wants the gait ``desired`` and pushes toward it through spring-dampers.
 
-    Stiffness [N m/rad] and damping [N m s/rad] per joint set the magnitude of the active torque; the
+    ``coupling`` "joint": a spring-damper per joint, stiffness [N m/rad] and damping [N m s/rad]; the
     defaults give 5-15 N m for the seed's Fig. 5 example, the order of what Lokomat users produce.
+    ``coupling`` "brace" (the seed's, section II-G): a spring-damper at each brace, [N/m] and [N s/m], the
+    cuffs at ``thigh_cuff_fraction`` of the thigh from the hip and ``shank_cuff_fraction`` of the shank
+    from the knee (:mod:`cogait.patient.brace_coupling`). Their defaults stiffen the hip, linearised
+    at the straight leg, about as the joint springs do (about 150 N m/rad); the shank cuff's lever makes
+    the knee's own stiffness about a tenth of that (15 N m/rad) and couples the joints (-44 N m/rad).
     The true leg segments come from ``segment_table`` for ``person``, scattered per leg by
     +-``segment_scatter`` (uniform, drawn from the trial's seed), so a controller's model never matches.
     """
@@ -60,6 +71,13 @@ class VirtualPatient:
     person: Person = field(default_factory=Person)
     segment_table: str = "winter"
     segment_scatter: float = 0.10
+    coupling: str = "joint"
+    thigh_brace_stiffness_n_per_m: float = 300.0
+    shank_brace_stiffness_n_per_m: float = 300.0
+    thigh_brace_damping_n_s_per_m: float = 10.0
+    shank_brace_damping_n_s_per_m: float = 10.0
+    thigh_cuff_fraction: float = 0.5
+    shank_cuff_fraction: float = 0.5
 
     def __post_init__(self):
         for name in ("hip_stiffness_nm_per_rad", "knee_stiffness_nm_per_rad"):
@@ -71,6 +89,13 @@ class VirtualPatient:
         check_range("resync_fraction", self.resync_fraction, 0.0, 0.5, low_open=True)
         check_choice("segment_table", self.segment_table, TABLES)
         check_range("segment_scatter", self.segment_scatter, 0.0, 0.5)
+        check_choice("coupling", self.coupling, COUPLINGS)
+        for name in ("thigh_brace_stiffness_n_per_m", "shank_brace_stiffness_n_per_m"):
+            check_nonnegative(name, getattr(self, name), "N/m")
+        for name in ("thigh_brace_damping_n_s_per_m", "shank_brace_damping_n_s_per_m"):
+            check_nonnegative(name, getattr(self, name), "N s/m")
+        for name in ("thigh_cuff_fraction", "shank_cuff_fraction"):
+            check_range(name, getattr(self, name), 0.0, 1.0, low_open=True)
 
     @property
     def walked(self) -> TrajectoryParams:
@@ -78,14 +103,23 @@ class VirtualPatient:
         return self.desired.coupled()
 
     def pack(self, stride_period_s: float) -> np.ndarray:
-        """[a1, c, d1, a2, c, d2 (walked), K_hip, K_knee, D_hip, D_knee, resync_fraction, preferred
-        stride duration [s]] for a nominal stride period [s]."""
+        """The PATIENT array for a nominal stride period [s]: the walked desired gait, the coupling's gains (the
+        other coupling's zero), the resync fraction and the preferred stride duration [s]."""
         w = self.walked
+        joint = 1.0 if self.coupling == "joint" else 0.0
+        brace = 1.0 - joint
         return PATIENT.pack(desired_hip_a=w.a1, desired_hip_c=w.c1, desired_hip_d=w.d1_rad, desired_knee_a=w.a2,
-                            desired_knee_c=w.c2, desired_knee_d=w.d2_rad, hip_stiffness=self.hip_stiffness_nm_per_rad,
-                            knee_stiffness=self.knee_stiffness_nm_per_rad, hip_damping=self.hip_damping_nm_s_per_rad,
-                            knee_damping=self.knee_damping_nm_s_per_rad, resync_window=self.resync_fraction,
-                            preferred_stride=w.c1 * stride_period_s)
+                            desired_knee_c=w.c2, desired_knee_d=w.d2_rad,
+                            hip_stiffness=joint * self.hip_stiffness_nm_per_rad,
+                            knee_stiffness=joint * self.knee_stiffness_nm_per_rad,
+                            hip_damping=joint * self.hip_damping_nm_s_per_rad,
+                            knee_damping=joint * self.knee_damping_nm_s_per_rad, resync_window=self.resync_fraction,
+                            preferred_stride=w.c1 * stride_period_s, coupling=COUPLINGS.index(self.coupling),
+                            thigh_brace_stiffness=brace * self.thigh_brace_stiffness_n_per_m,
+                            shank_brace_stiffness=brace * self.shank_brace_stiffness_n_per_m,
+                            thigh_brace_damping=brace * self.thigh_brace_damping_n_s_per_m,
+                            shank_brace_damping=brace * self.shank_brace_damping_n_s_per_m,
+                            thigh_cuff=self.thigh_cuff_fraction, shank_cuff=self.shank_cuff_fraction)
 
 
 MAX_RATIO = 3.0  # above this no smooth, monotone re-synchronisation exists within one stride
@@ -144,6 +178,19 @@ def active_torque(q_desired, qd_desired, q, qd, stiffness, damping):
     return stiffness * (q_desired - q) + damping * (qd_desired - qd)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def patient_torque(des1, des2, desd1, desd2, q1, q2, qd1, qd2, patient, leg):
+    """The active torques (hip, knee) [N m] of one leg (packed ``leg``, :data:`cogait.models.two_link.LEG`) between
+    the desired motion (des, desd) and the actual one (q, qd) [rad, rad/s], through the patient's coupling."""
+    if patient[_IX.coupling] == BRACE_COUPLING:
+        return brace_torque(des1, des2, desd1, desd2, q1, q2, qd1, qd2, leg[L1], patient[_IX.thigh_cuff] * leg[L1],
+                            patient[_IX.shank_cuff] * leg[L2], patient[_IX.thigh_brace_stiffness],
+                            patient[_IX.shank_brace_stiffness], patient[_IX.thigh_brace_damping],
+                            patient[_IX.shank_brace_damping])
+    return (active_torque(des1, desd1, q1, qd1, patient[STIFFNESS_HIP], patient[DAMPING_HIP]),
+            active_torque(des2, desd2, q2, qd2, patient[STIFFNESS_KNEE], patient[DAMPING_KNEE]))
+
+
 @numba.njit(cache=True, nogil=True)
 def desired_profile(u, rate, ratio, table, patient):
     """:func:`desired_motion` for an array of leg phases: (q, q_dot) arrays of shape (m, 2)."""
@@ -152,6 +199,16 @@ def desired_profile(u, rate, ratio, table, patient):
     for k in range(u.shape[0]):
         q[k, 0], q[k, 1], qd[k, 0], qd[k, 1] = desired_motion(u[k], rate, ratio, table, patient)
     return q, qd
+
+
+@numba.njit(cache=True, nogil=True)
+def patient_torque_profile(q_desired, qd_desired, q, qd, patient, leg):
+    """:func:`patient_torque` along arrays (m, 2) of desired and actual angles and velocities: (m, 2) [N m]."""
+    out = np.empty((q.shape[0], 2))
+    for k in range(q.shape[0]):
+        out[k, 0], out[k, 1] = patient_torque(q_desired[k, 0], q_desired[k, 1], qd_desired[k, 0], qd_desired[k, 1],
+                                              q[k, 0], q[k, 1], qd[k, 0], qd[k, 1], patient, leg)
+    return out
 
 
 @numba.njit(cache=True, nogil=True)

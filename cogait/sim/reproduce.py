@@ -6,14 +6,16 @@ list its desired trajectories; cogait's ten are below, the Fig. 5 example first,
 +-10 %, period +-5 % and offsets +-5 deg. The impedance algorithm uses the first seven, as the seed
 tested seven.
 
-Three configurations run on the same patients:
+Four configurations run on the same patients:
 - ``cogait``: closed loop, cogait's defaults (compensated passive baseline, Levenberg-Marquardt, the
-  models of :func:`cogait.devices.lokomat.config.default_adaptation`);
+  models of :func:`cogait.devices.lokomat.config.default_adaptation`), the patient pushing at its joints;
+- ``cogait_brace``: the same with the patient pushing at the braces (the seed's virtual patient);
 - ``seed_method``: closed loop, the seed's choices (double moving average, steepest descent, eqs. 7
-  and 12 as printed);
+  and 12 as printed, :func:`cogait.devices.lokomat.config.seed_adaptation`), the patient at the braces;
 - ``seed_protocol``: the seed's own protocol for the inverse and direct laws, open loop on the true
-  interaction torques (:mod:`cogait.devices.lokomat.open_loop`), with the seed's method. (The seed ran
-  only its impedance law closed loop; that row is ``seed_method``'s.)
+  interaction torques (:mod:`cogait.devices.lokomat.open_loop`), with the seed's method and patient. (The
+  seed ran only its impedance law closed loop; that row is ``seed_method``'s.)
+Every trial runs its 100 strides to the end: no configuration picks a stopping stride.
 Columns are fractions (-0.41 is the seed's -41 %): relative error change at hip and knee and relative
 interaction-torque change at hip and knee, as defined in :mod:`cogait.devices.lokomat.metrics`.
 """
@@ -62,13 +64,15 @@ DESIRED_TRAJECTORIES = (
     {"a1": 0.97, "c1": 1.03, "d1": 5.0, "a2": 0.90, "c2": 1.03, "d2": -5.0},
     {"a1": 1.03, "c1": 1.0, "d1": -1.0, "a2": 1.12, "c2": 1.0, "d2": 5.0},
 )
-CONFIGURATIONS = ("cogait", "seed_method", "seed_protocol")
+CONFIGURATIONS = ("cogait", "cogait_brace", "seed_method", "seed_protocol")
+#: the patient's coupling in each configuration: the seed's rows use the seed's (section II-G)
+COUPLING = {"cogait": "joint", "cogait_brace": "brace", "seed_method": "brace", "seed_protocol": "brace"}
 OPEN_LOOP_ALGORITHMS = ("inverse", "direct")
 
 
 def trial_config(algorithm: str, desired: dict, configuration: str, seed: int) -> LokomatConfig:
     """The LokomatConfig of one Table I trial."""
-    patient = VirtualPatient(desired=TrajectoryParams.from_degrees(**desired))
+    patient = VirtualPatient(desired=TrajectoryParams.from_degrees(**desired), coupling=COUPLING[configuration])
     if configuration in ("seed_method", "seed_protocol"):
         return LokomatConfig(algorithm=algorithm, estimator="double_moving_average", patient=patient,
                              adaptation=seed_adaptation(algorithm), seed=seed)
@@ -76,11 +80,12 @@ def trial_config(algorithm: str, desired: dict, configuration: str, seed: int) -
 
 
 def summarise(rows: list[dict]) -> dict:
-    """{column: {"mean", "sd"}} over trials (sample SD)."""
+    """{column: {"mean", "sd", "values"}} over trials (sample SD; values per trial, in trial order)."""
     out = {}
     for col in COLUMNS:
         x = np.array([r[col] for r in rows], dtype=float)
-        out[col] = {"mean": float(np.mean(x)), "sd": float(np.std(x, ddof=1)) if x.size > 1 else 0.0}
+        out[col] = {"mean": float(np.mean(x)), "sd": float(np.std(x, ddof=1)) if x.size > 1 else 0.0,
+                    "values": x.tolist()}
     return out
 
 
@@ -131,6 +136,8 @@ class Table1Report:
         """The JSON contract: cogait's results per algorithm at the top, plus the seed-method run,
         the seed's printed numbers and the protocol."""
         top = self.block("cogait")
+        if self.rows.get("cogait_brace"):
+            top["cogait_brace"] = self.block("cogait_brace")
         top["seed_method"] = self.block("seed_method")
         if self.rows.get("seed_protocol"):
             top["seed_protocol"] = self.block("seed_protocol")
@@ -138,7 +145,7 @@ class Table1Report:
                               for alg, cols in SEED_TABLE1.items()}
         example = trial_config("inverse", DESIRED_TRAJECTORIES[0], "cogait", self.seed)
         top["protocol"] = {"strides": example.strides, "stride_period_s": example.stride_period_s,
-                           "onset_stride": example.patient.onset_stride,
+                           "onset_stride": example.patient.onset_stride, "coupling": dict(COUPLING),
                            "trials": dict(TRIALS_PER_ALGORITHM), "desired_trajectories_deg": DESIRED_TRAJECTORIES,
                            "seed": self.seed,
                            "wilcoxon_p": "smallest p over the four columns (inverse vs direct, paired), "
@@ -151,7 +158,10 @@ class Table1Report:
         head = ["algorithm", "source", "hip error", "knee error", "hip torque", "knee torque"]
         lines = [" | ".join(f"{h:>14s}" for h in head)]
         lines.append("-" * len(lines[0]))
-        blocks = {"cogait": self.block("cogait"), "seed method": self.block("seed_method")}
+        blocks = {"cogait": self.block("cogait")}
+        if self.rows.get("cogait_brace"):
+            blocks["cogait, braces"] = self.block("cogait_brace")
+        blocks["seed method"] = self.block("seed_method")
         if self.rows.get("seed_protocol"):
             blocks["seed open loop"] = self.block("seed_protocol")
         for alg in ALGORITHMS:

@@ -27,8 +27,10 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
     for conf, results in report.examples.items():
         for alg, result in results.items():
             paths += trial_figures(result, out_dir, prefix=f"{conf}_{alg}_")
-    blocks = {"cogait (LM, compensated baseline)": report.block("cogait"),
-              "seed method, closed loop": report.block("seed_method")}
+    blocks = {"cogait (LM, compensated baseline)": report.block("cogait")}
+    if report.rows.get("cogait_brace"):
+        blocks["cogait, patient at the braces"] = report.block("cogait_brace")
+    blocks["seed method, closed loop"] = report.block("seed_method")
     if report.rows.get("seed_protocol"):
         blocks["seed method, open loop (seed's protocol)"] = report.block("seed_protocol")
     fig, axes = plt.subplots(1, len(ALGORITHMS), figsize=(13, 4), sharey=True)
@@ -58,9 +60,9 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("relative change [%] (mean ± SD)")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=9)
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9)
     fig.suptitle("Table I: relative change of trajectory error and interaction torque (negative is better)")
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     path = out_dir / "table1.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)

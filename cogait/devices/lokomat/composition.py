@@ -41,14 +41,12 @@ from cogait.devices.lokomat.plant import leg_step
 from cogait.devices.lokomat.reference import blend_weights, heel_strike, joint_reference, leg_phase
 from cogait.devices.lokomat.sensors import measured_angle, measured_torque, noise_draws
 from cogait.patient.treadmill import ground_force
-from cogait.patient.virtual_patient import PATIENT, active_torque, desired_motion
+from cogait.patient.virtual_patient import PATIENT, desired_motion, patient_torque
 
 _P = PLANT_STATE.ix
 _ANGLE_SD, _FORCE_SD = SENSOR_NOISE.ix.angle, SENSOR_NOISE.ix.force
 _TAU = SENSOR_STATE.ix.drive_torque
 _PAT = PATIENT.ix
-_STIFFNESS = (_PAT.hip_stiffness, _PAT.knee_stiffness)
-_DAMPING = (_PAT.hip_damping, _PAT.knee_damping)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -96,8 +94,9 @@ def advance(k, n, dt, substeps, active, legs, drives, friction, patient, treadmi
         qd1, qd2 = plant[leg, 0, _P.velocity], plant[leg, 1, _P.velocity]
         tau1 = tau2 = arm1 = arm2 = act1 = act2 = 0.0
         for sub in range(substeps):
-            act1 = active * active_torque(des1, desd1, q1, qd1, patient[_STIFFNESS[0]], patient[_DAMPING[0]])
-            act2 = active * active_torque(des2, desd2, q2, qd2, patient[_STIFFNESS[1]], patient[_DAMPING[1]])
+            act1, act2 = patient_torque(des1, des2, desd1, desd2, q1, q2, qd1, qd2, patient, legs[leg])
+            act1 *= active
+            act2 *= active
             q1, q2, qd1, qd2, t1, t2, a1, a2 = leg_step(h, q1, q2, qd1, qd2, current[leg, 0], current[leg, 1], act1,
                                                         act2, fx, fz, legs[leg], drives[0], drives[1], friction[0],
                                                         friction[1])

@@ -113,6 +113,7 @@ class LokomatConfig:
     phase_bins: int = 50
     record_every: int = 10
     blend_fraction: float = 0.1
+    velocity_filter_hz: float = 40.0
 
     def __post_init__(self):
         check_choice("algorithm", self.algorithm, ALGORITHMS)
@@ -146,7 +147,7 @@ class LokomatConfig:
     def device(self) -> LokomatDevice:
         """The device half: hardware, controller and gains, the controller's model, the control period."""
         return LokomatDevice(self.hardware, self.controller_kind, self.position_gains, self.impedance_gains,
-                             self.model_rule, self.sample_time_s, self.noise.velocity_filter_hz, self.blend_fraction)
+                             self.model_rule, self.sample_time_s, self.velocity_filter_hz, self.blend_fraction)
 
     @property
     def scenario(self) -> LokomatScenario:
@@ -187,11 +188,14 @@ SEED_EXTENT_W = {"inverse": 0.1, "direct": 0.08, "impedance": 1.0}
 def seed_adaptation(algorithm: str) -> AdaptationSettings:
     """The seed's method: eqs. (7) and (12) as printed, steepest descent K = 10, q = 0.8, first step 0.5.
 
-    The seed prints neither w nor the first step size eta_0. Each law's w is the largest of 0.1, 0.09,
-    0.08, ... for which, closed loop with the seed's double moving average, no Table I trial's hip or
-    knee error grows by more than 5 % (a stability rule, blind to the paper's numbers): 0.1 for the
-    inverse law, 0.08 for the direct law (at 0.09 one knee grows by 17 %, at 0.1 by 178 %, the
-    estimator's delay loop going unstable); 1 is the impedance law's natural value.
+    The seed prints neither w nor the first step size eta_0 (cogait's steepest descent scales it by the
+    cost's curvature, step_scale 0.5). Each law's w is the largest of 0.1, 0.09, 0.08, ... for which,
+    closed loop with the seed's double moving average and a patient pushing at its joints, no Table I
+    trial's hip or knee error grows by more than 5 % (a stability rule, blind to the paper's numbers):
+    0.1 for the inverse law, 0.08 for the direct law (at 0.09 one knee grows by 17 %, at 0.1 by 178 %,
+    the estimator's delay loop going unstable); 1 is the impedance law's natural value. With the patient
+    at the braces some knees move away at any w from 0.04 to 0.1: that is the braces' cross-coupling
+    (README), not the loop's stability.
     """
     return AdaptationSettings(extent_w=SEED_EXTENT_W.get(algorithm, 1.0), optimiser="steepest_descent",
                               iterations=10, step_scale=0.5, step_decay=0.8)

@@ -65,6 +65,8 @@ def describe(metrics: dict) -> str:
     text += f"; estimator: {metrics.get('estimator', '?').replace('_', ' ')}"
     if metrics.get("protocol") == "open_loop":
         text += " (open loop)"
+    if metrics.get("coupling") == "brace":
+        text += "; patient coupled at the braces"
     return text + ("\n" + ", ".join(models) if models else "")
 
 

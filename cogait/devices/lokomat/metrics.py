@@ -62,6 +62,7 @@ def trial_metrics(config: LokomatConfig, adapting: bool, final_params: np.ndarra
         "algorithm": config.algorithm,
         "controller": config.controller_kind,
         "protocol": protocol,
+        "coupling": config.patient.coupling,
         "estimator": config.estimator if protocol == "closed_loop" else "true interaction torque",
         "optimiser": settings.optimiser if adapting else "none",
         "extent_w": settings.extent_w,

@@ -27,33 +27,25 @@ from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.reference import stride_samples
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.simulate import build_law, compile_kernels, z_factors
-from cogait.devices.lokomat.trial import CHANNELS, controller_model
+from cogait.devices.lokomat.trial import CHANNELS, LokomatTrial, controller_model
+from cogait.devices.stride_loop import Stride, bin_times, run_stride_loop
 from cogait.errors import ConfigError
 from cogait.estimation.base import GivenTorque
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
-from cogait.patient.virtual_patient import (
-    DAMPING_HIP,
-    DAMPING_KNEE,
-    PREFERRED_STRIDE,
-    STIFFNESS_HIP,
-    STIFFNESS_KNEE,
-    desired_profile,
-)
-from cogait.sim.stride_loop import Stride, bin_times, run_stride_loop
+from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_profile, patient_torque_profile
 
 
 def interaction_torque(config: LokomatConfig, gait: NominalGait, p: np.ndarray, times: np.ndarray,
-                       duration_s: float) -> np.ndarray:
-    """The patient's spring-damper torque (m, 2) [N m] along the reference p, the orthosis following it."""
+                       duration_s: float, leg: np.ndarray) -> np.ndarray:
+    """The patient's torque (m, 2) [N m] along the reference p, the orthosis following it, through the patient's
+    coupling on the packed ``leg`` (its lengths place the braces)."""
     patient = config.patient.pack(gait.stride_period_s)
     q_ref, qd_ref = TrajectoryParams.from_array(p).angles_and_rates(gait, times)
     ratio = duration_s / patient[PREFERRED_STRIDE]
     q_des, qd_des = desired_profile(times / duration_s, 1.0 / duration_s, ratio, phase_table_of(gait),
                                     patient)
-    stiffness = patient[[STIFFNESS_HIP, STIFFNESS_KNEE]]
-    damping = patient[[DAMPING_HIP, DAMPING_KNEE]]
-    return stiffness * (q_des - q_ref) + damping * (qd_des - qd_ref)
+    return patient_torque_profile(q_des, qd_des, q_ref, qd_ref, patient, leg)
 
 
 class OpenLoopBackend:
@@ -62,13 +54,15 @@ class OpenLoopBackend:
     def __init__(self, config: LokomatConfig, gait: NominalGait):
         self.config = config
         self.gait = gait
+        self.leg = LokomatTrial(config).world.legs[0]  # the closed loop's right leg: its lengths place the braces
 
     def stride_data(self, params: np.ndarray, active: bool = True) -> StrideData:
         """What the law sees of a stride on reference ``params``: the phase bins' times and the patient's torque."""
         c = self.config
         duration = stride_samples(params, self.gait.stride_period_s, c.sample_time_s) * c.sample_time_s
         times = bin_times(c.phase_bins, duration)
-        tau = interaction_torque(c, self.gait, params, times, duration) if active else np.zeros((times.size, 2))
+        tau = (interaction_torque(c, self.gait, params, times, duration, self.leg) if active
+               else np.zeros((times.size, 2)))
         return StrideData(times, tau, params, duration)
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:

@@ -27,14 +27,12 @@ class SensorNoise:
 
     angle_sd_deg: float = 0.05
     force_sd_n: float = 5.0
-    velocity_filter_hz: float = 40.0
     force_offset_sd_n: float = 0.0
     force_drift_n_per_sqrt_min: float = 0.0
 
     def __post_init__(self):
         check_nonnegative("angle_sd_deg", self.angle_sd_deg, "deg")
         check_nonnegative("force_sd_n", self.force_sd_n, "N")
-        check_range("velocity_filter_hz", self.velocity_filter_hz, 1.0, 500.0, "Hz")
         check_range("force_offset_sd_n", self.force_offset_sd_n, 0.0, 1000.0, "N")
         check_range("force_drift_n_per_sqrt_min", self.force_drift_n_per_sqrt_min, 0.0, 1000.0, "N/sqrt(min)")
 

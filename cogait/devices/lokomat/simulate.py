@@ -2,7 +2,7 @@
 
 ``simulate(config)`` is the one entry used by the CLI, the reproduction, the tests and the benchmark. It
 builds the trial's arrays (:class:`~cogait.devices.lokomat.trial.LokomatTrial`), the estimator and the
-law the config names, and hands them to the stride loop (:func:`cogait.sim.stride_loop.run_stride_loop`)
+law the config names, and hands them to the stride loop (:func:`cogait.devices.stride_loop.run_stride_loop`)
 with a backend: the fused kernel by default, or any other that runs a stride (the composition, the
 simulated device stepped sample by sample, the benchmark's MuJoCo plant). Left and right legs walk half a
 stride apart; the stride boundary is the right heel strike.
@@ -24,10 +24,10 @@ from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, see
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.trial import CHANNELS, FusedBackend, LokomatTrial
+from cogait.devices.stride_loop import run_stride_loop
 from cogait.estimation.active_torque import make_estimator
 from cogait.gait.nominal import NominalGait
 from cogait.patient.virtual_patient import VirtualPatient
-from cogait.sim.stride_loop import run_stride_loop
 
 __all__ = ["build_law", "compile_kernels", "simulate", "z_factors"]
 

@@ -2,7 +2,7 @@
 
 :class:`LokomatTrial` is the trial's read-only model (MuJoCo's MjModel): the true legs, drives, friction,
 patient and treadmill of the simulated world, the controller's gains and model, the sensors' noise, and
-the initial state. The backends run one stride each (:class:`cogait.sim.stride_loop.StrideBackend`):
+the initial state. The backends run one stride each (:class:`cogait.devices.stride_loop.StrideBackend`):
 
 - :class:`FusedBackend`, the fused kernel (:mod:`cogait.devices.lokomat._fast`), the default;
 - :class:`CompositionBackend`, the per-sample composition (:mod:`composition`), compiled per stride;
@@ -41,11 +41,11 @@ from cogait.devices.lokomat.channels import (
 )
 from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
 from cogait.devices.lokomat.reference import stride_samples
+from cogait.devices.stride_loop import Stride, StrideChannels
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
 from cogait.patient.treadmill import ground_force
-from cogait.sim.stride_loop import Stride, StrideChannels
 from cogait.units import RAD_PER_DEG
 
 #: the stride loop's view of the samples: both legs share one reference, the left half a stride on

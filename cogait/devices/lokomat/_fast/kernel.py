@@ -76,13 +76,22 @@ from cogait.models.drive import (
 )
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
-from cogait.models.two_link import N_PARAMS
-from cogait.patient.virtual_patient import DAMPING_HIP, DAMPING_KNEE, STIFFNESS_HIP, STIFFNESS_KNEE
+from cogait.models.two_link import L1, L2, N_PARAMS
+from cogait.patient.brace_coupling import brace_torque
+from cogait.patient.virtual_patient import (
+    BRACE_COUPLING,
+    DAMPING_HIP,
+    DAMPING_KNEE,
+    PATIENT,
+    STIFFNESS_HIP,
+    STIFFNESS_KNEE,
+)
 
 _C = CONTROLLER.ix
 _SD = SENSOR_NOISE.ix
 _A1, _D1, _A2, _D2 = A_INDEX[0], D_INDEX[0], A_INDEX[1], D_INDEX[1]  # eq. (5)'s a and d per joint
 _P = PLANT_STATE.ix
+_PAT = PATIENT.ix
 _S = CONTROLLER_STATE.ix
 _TAU = SENSOR_STATE.ix.drive_torque
 _N_QUANTITIES = len(QUANTITIES)
@@ -158,6 +167,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
                         g_k[_C.force_ki]))
     feedforward = 1.0 if g_h[_C.feedforward] != 0.0 else 0.0
     pat = zip_joints((patient[STIFFNESS_HIP], patient[DAMPING_HIP]), (patient[STIFFNESS_KNEE], patient[DAMPING_KNEE]))
+    brace = _brace_constants(patient, legs_true)
     drive_h = to_fixed_tuple(drives[0], N_DRIVE_PARAMS)
     drive_k = to_fixed_tuple(drives[1], N_DRIVE_PARAMS)
     drive = zip_joints(drive_h, drive_k)
@@ -177,8 +187,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         dblend = 6.0 * x * (1.0 - x) * inv_blend
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (a_old + da * blend, d_old + dd * blend, da, dd, dblend, ddblend, feedforward)
-        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant_lc,
-                                     model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
+        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, drive, fric, leg,
+                                     plant_lc, model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
         store_quad3(samples, k, _ANGLE, st[4])
         store_quad3(samples, k, _REFERENCE, qr)
         store_quad3(samples, k, _ACTIVE, act)
@@ -187,8 +197,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, leg_model,
-                   force_offset, noise_table, key, counter, substeps):
+def _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, drive, fric, leg, plant, model_lc,
+                   leg_model, force_offset, noise_table, key, counter, substeps):
     """One control sample of all four joints, lane by lane (:mod:`cogait.devices.lokomat._fast.lanes`; lanes right hip,
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
@@ -250,7 +260,10 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         s1, s2 = halves(s)
         c1, c2 = halves(c)
         s12 = s1 * c2 - c1 * s2
-        act = active * (pat[0] * (des - q) + pat[1] * (desd - qd))
+        if brace[0]:
+            act = active * _brace_torques(q, qd, des, desd, brace)
+        else:
+            act = active * (pat[0] * (des - q) + pat[1] * (desd - qd))
         # the treadmill's ankle force through J^T (zero in swing and when it is off)
         jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, leg)
         other = act - joint_friction_torque(qd, fric) + join(jx1, jx2) * fx + join(jz1, jz2) * fz
@@ -288,6 +301,30 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fri
         s, c, sp, cp = rotate_small_both(s, c, sp, cp, step)
         q = q + step
     return (q, qd, s, c, qm, vf, integral, taum, sr, cr, qr, sp, cp), act, qr
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _brace_constants(patient, legs):
+    """(brace coupling on, per leg (right, left) the thigh's length and the cuffs' distances [m], the braces'
+    stiffnesses [N/m] and dampings [N s/m]) for :func:`_brace_torques`."""
+    thigh = (legs[0, L1], legs[1, L1])
+    thigh_cuff = (patient[_PAT.thigh_cuff] * legs[0, L1], patient[_PAT.thigh_cuff] * legs[1, L1])
+    shank_cuff = (patient[_PAT.shank_cuff] * legs[0, L2], patient[_PAT.shank_cuff] * legs[1, L2])
+    gains = (patient[_PAT.thigh_brace_stiffness], patient[_PAT.shank_brace_stiffness],
+             patient[_PAT.thigh_brace_damping], patient[_PAT.shank_brace_damping])
+    return patient[_PAT.coupling] == BRACE_COUPLING, thigh, thigh_cuff, shank_cuff, gains
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _brace_torques(q, qd, des, desd, brace):
+    """The braces' active torques of both legs as a quad (:mod:`cogait.patient.brace_coupling`), leg by leg: the
+    brace coupling is not the hot path the joint springs are."""
+    _, thigh, thigh_cuff, shank_cuff, (kt, ks, dt, ds) = brace
+    right = brace_torque(lane(des, 0), lane(des, 2), lane(desd, 0), lane(desd, 2), lane(q, 0), lane(q, 2),
+                         lane(qd, 0), lane(qd, 2), thigh[0], thigh_cuff[0], shank_cuff[0], kt, ks, dt, ds)
+    left = brace_torque(lane(des, 1), lane(des, 3), lane(desd, 1), lane(desd, 3), lane(q, 1), lane(q, 3),
+                        lane(qd, 1), lane(qd, 3), thigh[1], thigh_cuff[1], shank_cuff[1], kt, ks, dt, ds)
+    return quad(right[0], left[0], right[1], left[1])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
