@@ -25,6 +25,15 @@ class ConfigError(CogaitError, ValueError):
         super().__init__(f"{field}: got {value!r}; allowed: {allowed}{unit_text}")
 
 
+class UnknownFieldError(ConfigError):
+    """A key that names no field: ``<field>: no such field; allowed: one of ...`` (the key is the field; its value
+    says nothing)."""
+
+    def __init__(self, field: str, allowed: str):
+        super().__init__(field, field, allowed)
+        Exception.__init__(self, f"{field}: no such field; allowed: {allowed}")
+
+
 class ModelError(CogaitError):
     """A model was evaluated outside its domain (e.g. a singular inertia matrix)."""
 

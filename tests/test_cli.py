@@ -189,6 +189,7 @@ def fake_reproduce(monkeypatch):
 
     module = types.ModuleType("cogait.sim.reproduce")
     module.reproduce_jezernik2004 = reproduce_jezernik2004
+    module.reproduce_config = lambda seed=0: {"paper": "fake", "seed": seed}
     monkeypatch.setitem(sys.modules, "cogait.sim.reproduce", module)
     return calls
 
@@ -203,7 +204,9 @@ def test_reproduce_prints_table_writes_json_and_figures(fake_reproduce, tmp_path
     assert rc == 0, captured.err
     assert fake_reproduce == [{"seed": 3, "progress": False}]  # stderr is not a TTY under capsys
     assert "TABLE I (fake)" in captured.out
-    assert json.loads(out.read_text()) == {"table": [1, 2, 3]}
+    written = json.loads(out.read_text())
+    assert written["table"] == [1, 2, 3] and written["config"] == {"paper": "fake", "seed": 3}
+    assert set(written) == {"cogait_version", "git_commit", "config", "table"}
     assert (figures / "fig.png").exists()
 
 

@@ -10,8 +10,8 @@ import argparse
 from pathlib import Path
 
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
-from cogait.cli.lokomat import format_summary
-from cogait.cli.parsing import check_output_paths, int_at_least
+from cogait.cli.lokomat import dump_toml, format_summary
+from cogait.cli.parsing import check_output_paths, int_at_least, note, say
 
 #: The desired motion of the seed's Fig. 5 example (d in degrees).
 FIG5_PATIENT_DEG = {"a1": 1.05, "c1": 1.0, "d1": -4.0, "a2": 0.95, "c2": 1.0, "d2": -4.0}
@@ -27,24 +27,37 @@ def register(subparsers) -> None:
                    help="output folder (default: out)")
     d.add_argument("--seed", type=int_at_least("--seed", 0), default=0, metavar="N",
                    help="random seed (default: 0)")
+    d.add_argument("--dump-config", action="store_true", help="print the demo's scenario as TOML and exit")
     d.set_defaults(handler=run_demo)
 
 
-def run_demo(args: argparse.Namespace) -> int:
-    """Simulate, print the summary, write JSON and figures."""
-    check_output_paths(args.out / "demo.json", args.out)
+def demo_config(seed: int):
+    """The demo's trial: the impedance law, the seed's Fig. 5 patient, 100 strides."""
     from cogait.devices.lokomat.config import LokomatConfig
-    from cogait.devices.lokomat.simulate import simulate
     from cogait.patient.virtual_patient import VirtualPatient
 
     desired = TrajectoryParams.from_degrees(**FIG5_PATIENT_DEG)
-    config = LokomatConfig(algorithm="impedance", patient=VirtualPatient(desired=desired),
-                           strides=DEMO_STRIDES, seed=args.seed)
-    result = simulate(config)
-    print(format_summary(result.metrics))
+    return LokomatConfig(algorithm="impedance", patient=VirtualPatient(desired=desired), strides=DEMO_STRIDES,
+                         seed=seed)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Simulate, print the summary, write the figures and then the JSON."""
+    config = demo_config(args.seed)
+    if args.dump_config:
+        say(dump_toml(config.to_mapping()))
+        return 0
     json_path = args.out / "demo.json"
-    result.to_json(json_path)
-    print(f"wrote {json_path}")
+    check_output_paths(figures_dir=args.out, figures_option="--out")
+    check_output_paths(json_path, json_option="--out")
+    from cogait.devices.lokomat.simulate import simulate
+
+    result = simulate(config, record=False)
+    say(format_summary(result.metrics))
+    for text in result.metrics["diagnostics"]["notes"]:
+        note(text)
     for path in result.plot(args.out, prefix="demo_"):
-        print(f"wrote {path}")
+        say(f"wrote {path}")
+    result.to_json(json_path)
+    say(f"wrote {json_path}")
     return 0

@@ -17,8 +17,18 @@ from pathlib import Path
 from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES
 from cogait.adaptation.jezernik2004.settings import OPTIMISERS
 from cogait.cli import scenario
-from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_least, patient_type
+from cogait.cli.parsing import (
+    STDOUT,
+    check_output_paths,
+    choice,
+    finite_float,
+    int_at_least,
+    note,
+    patient_type,
+    say,
+)
 from cogait.devices.lokomat.config import ALGORITHMS, CONTROLLERS, LokomatConfig, default_adaptation
+from cogait.devices.lokomat.result import json_text
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.patient.virtual_patient import COUPLINGS
@@ -94,7 +104,11 @@ def register(subparsers) -> None:
                      help="closed_loop (default): orthosis, controller, sensors and estimator simulated at 1 kHz; "
                           "open_loop: the seed's protocol for its inverse and direct laws, the true interaction "
                           "torque fed to the law each stride")
-    sim.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the metrics as JSON")
+    sim.add_argument("--json", type=Path, default=None, metavar="PATH",
+                     help="write the metrics as JSON, with cogait's version, the git commit and the resolved "
+                          "config ('-': to standard output, the summary then on stderr)")
+    sim.add_argument("--dump-config", action="store_true",
+                     help="print the resolved scenario as TOML (a --config file for this trial) and exit")
     sim.add_argument("--figures", type=Path, default=None, metavar="DIR",
                      help="write the trial figures (PNG) into DIR")
     sim.set_defaults(handler=run_simulate)
@@ -189,26 +203,44 @@ def trial_notes(config: LokomatConfig) -> list[str]:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """Build the config (errors before any work), simulate, print, then write JSON and figures."""
+    """Build the config and check the outputs (errors before any work), simulate, print, then write the figures and
+    the JSON."""
+    from cogait.devices.lokomat.diagnostics import unreachable_wishes
     from cogait.devices.lokomat.open_loop import simulate_open_loop
     from cogait.devices.lokomat.simulate import simulate
 
     config = build_config(args)
+    if args.dump_config:
+        say(dump_toml(config.to_mapping()))
+        return 0
     check_output_paths(args.json, args.figures)
-    for note in trial_notes(config):
-        print(f"cogait: note: {note}", file=sys.stderr)
-    result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config)
-    print(format_summary(result.metrics))
+    for text in trial_notes(config) + unreachable_wishes(config):
+        note(text)
+    result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config, record=False)
+    to_stdout = args.json is not None and str(args.json) == STDOUT
+    show = (lambda text: print(text, file=sys.stderr)) if to_stdout else say
+    show(format_summary(result.metrics))
     undefined = [joint for joint in ("hip", "knee") if not math.isfinite(result.metrics[f"{joint}_error_change"])]
     if undefined:
         what = "the error changes are" if len(undefined) == 2 else f"the {undefined[0]} error change is"
         where = "gait" if len(undefined) == 2 else f"{undefined[0]} trajectory"
-        print(f"cogait: note: {what} n/a: the patient's desired {where} is the initial (nominal) one",
-              file=sys.stderr)
-    if args.json is not None:
-        result.to_json(args.json)
-        print(f"wrote {args.json}")
+        note(f"{what} n/a: the patient's desired {where} is the initial (nominal) one")
+    for text in result.metrics["diagnostics"]["notes"]:
+        note(text)
     if args.figures is not None:
         for path in result.plot(args.figures):
-            print(f"wrote {path}")
+            show(f"wrote {path}")
+    if to_stdout:
+        say(json_text(result.json_payload()))
+    elif args.json is not None:
+        result.to_json(args.json)
+        show(f"wrote {args.json}")
     return 0
+
+
+def dump_toml(mapping: dict) -> str:
+    """A resolved scenario as TOML text, with a header saying what it is."""
+    import tomli_w
+
+    return "# cogait scenario, resolved: every field in force (cogait lokomat simulate --config FILE)\n" + \
+        tomli_w.dumps(mapping)

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -53,7 +55,10 @@ class CliParser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one stderr line and exit code 2 (no usage block)."""
 
     def error(self, message: str):  # noqa: D401 - argparse API
-        print_error(_tidy(message))
+        text = _tidy(message)
+        if text.startswith("the following arguments are required"):
+            text += f" (see {self.prog} --help)"
+        print_error(text)
         self.exit(EXIT_USAGE)
 
 
@@ -73,14 +78,23 @@ def choice(option: str, choices: tuple[str, ...]) -> Callable[[str], str]:
     return convert
 
 
+# numbers as people write them: Python's int() and float() also take "1_000" (a digit group) and "infinity"
+_INTEGER = re.compile(r"[+-]?\d+")
+_DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def strict_float(text: str) -> float:
+    """The decimal number ``text`` (e.g. -4, 0.5, 1e-3); ValueError for anything else ("1_0", "nan", "inf")."""
+    if not _DECIMAL.fullmatch(text.strip()):
+        raise ValueError(text)
+    return float(text)
+
+
 def int_at_least(option: str, low: int, unit: str = "") -> Callable[[str], int]:
-    """Type: an integer >= ``low`` (no fractions, no NaN)."""
+    """Type: an integer >= ``low`` (no fractions, no NaN, no digit groups)."""
 
     def convert(text: str) -> int:
-        try:
-            value = int(text.strip())
-        except ValueError:
-            value = None
+        value = int(text) if _INTEGER.fullmatch(text.strip()) else None
         if value is None or value < low:
             _fail(ConfigError(option, text, f"an integer >= {low}", unit))
         return value
@@ -101,7 +115,7 @@ def finite_float(option: str, unit: str = "", positive: bool = False,
 
     def convert(text: str) -> float:
         try:
-            value = float(text)
+            value = strict_float(text)
         except ValueError:
             value = math.nan
         bad = not math.isfinite(value) or (positive and value <= 0.0) or (nonnegative and value < 0.0)
@@ -136,7 +150,7 @@ def parse_patient(text: str, option: str = "--patient") -> TrajectoryParams:
             raise ConfigError(f"{option} {key}", raw, "each key at most once")
         unit = "deg" if key.startswith("d") else ""
         try:
-            value = float(raw)
+            value = strict_float(raw)
         except ValueError:
             raise ConfigError(f"{option} {key}", raw, "a finite number", unit) from None
         if not math.isfinite(value):
@@ -159,17 +173,64 @@ def patient_type(text: str) -> TrajectoryParams:
 patient_type.__name__ = "patient"
 
 
-def check_output_paths(json_path=None, figures_dir=None) -> None:
-    """Refuse, before any work, output paths that cannot be written: a --json that is a folder or whose
-    parent is a file, a --figures that is a file."""
-    if json_path is not None:
+STDOUT = "-"  # --json - writes the JSON to standard output
+
+
+def _nearest_existing(path: Path) -> Path:
+    for candidate in (path, *path.parents):
+        if candidate.exists():
+            return candidate
+    return Path.cwd()
+
+
+def _check_writable_folder(option: str, shown: Path, folder: Path) -> None:
+    """Refuse ``folder`` unless it, or its nearest existing ancestor, is a folder a file can be created in (probed
+    with a file that is removed at once: permissions alone do not tell, e.g. for root or a read-only mount)."""
+    existing = _nearest_existing(folder)
+    if not existing.is_dir():
+        raise ConfigError(option, str(shown), f"a path whose folders can be made ({existing} is a file)")
+    try:
+        fd, probe = tempfile.mkstemp(dir=existing, prefix=".cogait-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise ConfigError(option, str(shown), f"a writable location (no file can be created in {existing}: "
+                                              f"{e.strerror})") from None
+
+
+def check_output_paths(json_path=None, figures_dir=None, json_option: str = "--json",
+                       figures_option: str = "--figures") -> None:
+    """Refuse, before any work and writing nothing, output paths that cannot be written: a JSON path that is a
+    folder or lies under a file or an unwritable folder, a figures folder that is a file or cannot be made.
+    ``json_path`` "-" is standard output."""
+    if json_path is not None and str(json_path) != STDOUT:
         path = Path(json_path)
         if path.is_dir():
-            raise ConfigError("--json", str(path), "a file path, not a folder")
-        for parent in path.parents:
-            if parent.exists():
-                if not parent.is_dir():
-                    raise ConfigError("--json", str(path), f"a path inside a folder ({parent} is a file)")
-                break
-    if figures_dir is not None and Path(figures_dir).exists() and not Path(figures_dir).is_dir():
-        raise ConfigError("--figures", str(figures_dir), "a folder (this is a file)")
+            raise ConfigError(json_option, str(path), "a file path, not a folder")
+        _check_writable_folder(json_option, path, path.parent)
+    if figures_dir is not None:
+        folder = Path(figures_dir)
+        if folder.exists() and not folder.is_dir():
+            raise ConfigError(figures_option, str(folder), "a folder (this is a file)")
+        _check_writable_folder(figures_option, folder, folder)
+
+
+def say(*lines: str) -> None:
+    """Print to standard output; once its reader has gone (``cogait demo | head -1``), print nothing more and go on
+    with the work (the figures and the JSON still get written)."""
+    if getattr(say, "closed", False):
+        return
+    try:
+        for line in lines:
+            print(line)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        say.closed = True
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's flush at exit must not fail on the closed pipe again
+        os.close(devnull)
+
+
+def note(text: str) -> None:
+    """``cogait: note: <text>`` on stderr: a valid run that may not do what its user expects."""
+    print(f"{PROG}: note: {one_line(text)}", file=sys.stderr)

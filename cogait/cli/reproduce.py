@@ -12,8 +12,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from cogait.cli.parsing import check_output_paths, int_at_least
-from cogait.devices.lokomat.result import write_json_atomic
+from cogait.cli.lokomat import dump_toml
+from cogait.cli.parsing import STDOUT, check_output_paths, int_at_least, say
+from cogait.devices.lokomat.result import json_text, write_json_atomic
+from cogait.provenance import stamp
 
 PAPERS = ("jezernik2004",)
 
@@ -26,25 +28,37 @@ def register(subparsers) -> None:
     j = papers.add_parser("jezernik2004", help="Jezernik, Colombo, Morari 2004: Table I, Figs. 5-7",
                           description="Table I (trajectory-error and torque changes of the three "
                                       "adaptation algorithms) and Figs. 5-7 of Jezernik et al. 2004.")
-    j.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the table as JSON")
+    j.add_argument("--json", type=Path, default=None, metavar="PATH",
+                   help="write the table as JSON, with cogait's version, the git commit and every trial's "
+                        "config ('-': to standard output)")
     j.add_argument("--figures", type=Path, default=Path("out/jezernik2004"), metavar="DIR",
                    help="where the figures go (default: out/jezernik2004)")
     j.add_argument("--seed", type=int_at_least("--seed", 0), default=0, metavar="N",
                    help="random seed (default: 0)")
+    j.add_argument("--dump-config", action="store_true",
+                   help="print every configuration's trial scenario as TOML and exit")
     j.set_defaults(handler=run_jezernik2004)
 
 
 def run_jezernik2004(args: argparse.Namespace) -> int:
-    """Run the reproduction, print the table, then write the JSON and the figures."""
-    check_output_paths(args.json, args.figures)
-    from cogait.sim.reproduce import reproduce_jezernik2004
+    """Run the reproduction, print the table, then write the figures and the JSON."""
+    from cogait.sim.reproduce import reproduce_config, reproduce_jezernik2004
 
+    if args.dump_config:
+        say(dump_toml(reproduce_config(args.seed)))
+        return 0
+    check_output_paths(args.json, args.figures)
     report = reproduce_jezernik2004(seed=args.seed, progress=sys.stderr.isatty())
-    print(report.format_table())
-    if args.json is not None:
-        write_json_atomic(args.json, report.to_dict())
-        print(f"wrote {args.json}")
+    to_stdout = args.json is not None and str(args.json) == STDOUT
+    show = (lambda text: print(text, file=sys.stderr)) if to_stdout else say
+    show(report.format_table())
     if args.figures is not None:
         for path in report.plot(args.figures):
-            print(f"wrote {path}")
+            show(f"wrote {path}")
+    payload = stamp(reproduce_config(args.seed)) | report.to_dict()
+    if to_stdout:
+        say(json_text(payload))
+    elif args.json is not None:
+        write_json_atomic(args.json, payload)
+        show(f"wrote {args.json}")
     return 0

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
-from cogait.errors import ConfigError
+from cogait.errors import ConfigError, UnknownFieldError
 
 NONE = "none"  # TOML has no null: an optional field set to None is written as this string
 
@@ -110,7 +110,7 @@ def build(cls, data: dict, prefix: str, base=None):
     values = {}
     for key, value in data.items():
         if key not in fields:
-            raise ConfigError(f"{prefix}{key}", key, "one of " + ", ".join(fields))
+            raise UnknownFieldError(f"{prefix}{key}", "one of " + ", ".join(fields))
         current = getattr(base, key) if base is not None else _default(fields[key])
         values[key] = _convert(hints[key], value, f"{prefix}{key}", current)
     try:

@@ -30,16 +30,22 @@ from cogait.layout import Layout
 class StrideChannels:
     """Which per-sample channels (``layout``) hold, per limb and joint, the measured torque (binned for the
     estimator) and the true active torque (simulation truth, for metrics only), and each limb's phase at the
-    stride's start as a fraction of a stride (the limbs share one reference, so their bins are averaged)."""
+    stride's start as a fraction of a stride (the limbs share one reference, so their bins are averaged).
+    ``angle`` and ``reference`` (optional, same shape) give the tracking error the loop watches per stride."""
 
     layout: Layout
     measured: tuple[tuple[int, ...], ...]
     truth: tuple[tuple[int, ...], ...]
     limb_phase: tuple[Fraction, ...]
+    angle: tuple[tuple[int, ...], ...] | None = None
+    reference: tuple[tuple[int, ...], ...] | None = None
 
     def __post_init__(self):
         if not (len(self.measured) == len(self.truth) == len(self.limb_phase)):
             raise ValueError("StrideChannels: one row of measured and truth columns and one phase per limb")
+        if (self.angle is None) != (self.reference is None) or (
+                self.angle is not None and not (len(self.angle) == len(self.reference) == len(self.measured))):
+            raise ValueError("StrideChannels: angle and reference columns together, one row per limb")
 
 
 @dataclass
@@ -67,7 +73,9 @@ class StrideLoopResult:
     """Per stride: ``params`` (strides + 1, P) in force (the last row the final set), the law's
     ``diagnostics`` {name: (strides,)} (NaN where it did not adapt), the RMS true active torque and the RMS
     estimate (strides, joints); the decimated ``record`` (rows, 1 + channels: time [s], then the channels),
-    the simulated and the adaptation time [s]."""
+    the simulated and the adaptation time [s]; per stride and joint the RMS tracking error (angle - reference)
+    and the largest measured torque's magnitude, over the limbs and every ``record_every``-th sample (NaN
+    without such channels or samples)."""
 
     params: np.ndarray
     diagnostics: dict
@@ -76,6 +84,8 @@ class StrideLoopResult:
     record: np.ndarray
     simulated_s: float
     adaptation_s: float
+    tracking_rms: np.ndarray
+    peak_measured: np.ndarray
 
 
 @lru_cache(maxsize=64)
@@ -201,6 +211,25 @@ def summarise_samples(samples, n, measured, truth, bins, counts, profile, active
 
 
 @numba.njit(cache=True, nogil=True)
+def watch_stride(samples, n, step, angle, reference, measured, tracking_rms, peak):
+    """Over every ``step``-th of a stride's n samples and all limbs: each joint's RMS of angle - reference into
+    ``tracking_rms`` and largest |measured| into ``peak`` (a look, not a pass: the stride's binning is the pass)."""
+    limbs, joints = measured.shape
+    for j in range(joints):
+        total = 0.0
+        largest = 0.0
+        count = 0
+        for k in range(0, n, step):
+            for limb in range(limbs):
+                e = samples[k, angle[limb, j]] - samples[k, reference[limb, j]]
+                total += e * e
+                largest = max(largest, abs(samples[k, measured[limb, j]]))
+                count += 1
+        tracking_rms[j] = math.sqrt(total / count)
+        peak[j] = largest
+
+
+@numba.njit(cache=True, nogil=True)
 def _column_rms(x, out):
     """The RMS of each column of x (m, k) into out (k,)."""
     for j in range(x.shape[1]):
@@ -231,6 +260,12 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     diagnostics: dict[str, np.ndarray] = {}
     act_rms = np.empty((strides, joints))
     est_rms = np.empty((strides, joints))
+    tracking = np.full((strides, joints), np.nan)
+    peak = np.full((strides, joints), np.nan)
+    watched = channels.angle is not None
+    if watched:
+        angle_cols = np.array(channels.angle, dtype=np.int64)
+        reference_cols = np.array(channels.reference, dtype=np.int64)
     record = np.empty((max_record_rows, 1 + channels.layout.size))
     profile = np.empty((n_bins, joints))
     est_state = estimator.init_state((n_bins, joints))
@@ -252,6 +287,9 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
                 raise ModelError(f"stride {stride}: the simulated leg diverged (its measured torques are no longer "
                                  f"finite); {divergence_advice}")
             rows_total += rows
+            if watched:
+                watch_stride(out.samples, n, record_every, angle_cols, reference_cols, measured_cols,
+                             tracking[stride], peak[stride])
             k0 += n
             measured = profile
         else:
@@ -278,4 +316,4 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     # faults and a memory pass, about a tenth of a 100-stride trial
     return StrideLoopResult(params=params_hist, diagnostics=diagnostics, active_torque_rms=act_rms,
                             estimate_rms=est_rms, record=record[:rows_total], simulated_s=simulated,
-                            adaptation_s=adapt_time)
+                            adaptation_s=adapt_time, tracking_rms=tracking, peak_measured=peak)

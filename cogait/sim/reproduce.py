@@ -188,6 +188,16 @@ class Table1Report:
         return table1_figures(self, Path(out_dir))
 
 
+def reproduce_config(seed: int = 0) -> dict:
+    """The reproduction's resolved configuration: per configuration and algorithm the first trial's scenario
+    (the others differ only in patient.desired, listed in the JSON's protocol, and in seed, the first's plus
+    the trial's index)."""
+    return {"paper": "jezernik2004", "seed": seed,
+            "trials": {conf: {alg: trial_config(alg, DESIRED_TRAJECTORIES[0], conf, seed).to_mapping()
+                              for alg in (OPEN_LOOP_ALGORITHMS if conf == "seed_protocol" else ALGORITHMS)}
+                       for conf in CONFIGURATIONS}}
+
+
 def reproduce_jezernik2004(seed: int = 0, progress: bool = False,
                            configurations: tuple[str, ...] = CONFIGURATIONS) -> Table1Report:
     """Run every Table I trial in the given configurations (74 trials of 200 s for all three)."""
@@ -203,7 +213,8 @@ def reproduce_jezernik2004(seed: int = 0, progress: bool = False,
                           examples={c: {} for c in configurations}, seed=seed)
     for conf, alg, i in tqdm(jobs, desc="Table I trials", unit="trial", disable=not progress):
         config = trial_config(alg, DESIRED_TRAJECTORIES[i], conf, seed + i)
-        result: LokomatResult = simulate_open_loop(config) if conf == "seed_protocol" else simulate(config)
+        result: LokomatResult = (simulate_open_loop(config) if conf == "seed_protocol"
+                                 else simulate(config, record=False))
         report.rows[conf][alg].append(result.metrics)
         if i == 0:
             report.examples[conf][alg] = result

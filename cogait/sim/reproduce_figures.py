@@ -24,9 +24,14 @@ def table1_figures(report, out_dir: Path) -> list[Path]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
+    from cogait.sim.reproduce import TRIALS_PER_ALGORITHM
+
     for conf, results in report.examples.items():
         for alg, result in results.items():
-            paths += trial_figures(result, out_dir, prefix=f"{conf}_{alg}_")
+            desired = ", ".join(f"{k}={v:g}" for k, v in result.metrics["desired_params"].items())
+            label = (f"Table I, {conf}: trial 1 of {TRIALS_PER_ALGORITHM[alg]} (the seed's Fig. 5 gait: "
+                     f"{desired}; seed {result.config.seed})")
+            paths += trial_figures(result, out_dir, prefix=f"{conf}_{alg}_", label=label)
     blocks = {"cogait (LM, compensated baseline)": report.block("cogait")}
     if report.rows.get("cogait_brace"):
         blocks["cogait, patient at the braces"] = report.block("cogait_brace")

@@ -13,7 +13,7 @@ physically plausible for a Lokomat-class orthosis, and say so:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from cogait.adaptation.jezernik2004.coupling import angle_extremes, check_range_of_motion
 from cogait.adaptation.jezernik2004.settings import AdaptationSettings
@@ -24,6 +24,7 @@ from cogait.errors import ConfigError, check_choice, check_integer, check_range
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
+from cogait.mapping import to_mapping
 from cogait.models.drive import BallScrewLinkage, DcMotor, JointFriction, LinearDrive
 from cogait.patient.treadmill import TreadmillContact
 from cogait.patient.virtual_patient import VirtualPatient
@@ -40,20 +41,35 @@ HIP_DRIVE_ROM_DEG = (-12.0, 33.0)
 KNEE_DRIVE_ROM_DEG = (0.0, 75.0)
 
 
+#: the orthosis segments' length as built [m]; a trial adjusts them to the patient's (trial.fit_orthosis)
+ORTHOSIS_LENGTH_M = 0.43
+
+
 def _orthosis_segments() -> LegSegments:
     # Lokomat-class leg: aluminium tubes, braces, drives; lengths are set to the patient's.
-    return LegSegments(Segment(4.5, 0.43, 0.20, 0.08), Segment(2.5, 0.43, 0.20, 0.04))
+    return LegSegments(Segment(4.5, ORTHOSIS_LENGTH_M, 0.20, 0.08), Segment(2.5, ORTHOSIS_LENGTH_M, 0.20, 0.04))
 
 
 @dataclass(frozen=True)
 class LokomatHardware:
-    """Orthosis segments (without patient), drives and joint friction of one leg (both legs alike)."""
+    """Orthosis segments (without patient), drives and joint friction of one leg (both legs alike).
+
+    The segments' lengths are not settable: like a Lokomat's, they are adjusted to the patient's legs
+    (patient.person and patient.segment_table give those)."""
 
     orthosis: LegSegments = field(default_factory=_orthosis_segments)
     hip_drive: LinearDrive = LinearDrive(HIP_LINKAGE, DcMotor())
     knee_drive: LinearDrive = LinearDrive(KNEE_LINKAGE, DcMotor())
     hip_friction: JointFriction = JointFriction()
     knee_friction: JointFriction = JointFriction()
+
+    def __post_init__(self):
+        for name in ("thigh", "shank"):
+            length = getattr(self.orthosis, name).length_m
+            if length != ORTHOSIS_LENGTH_M:
+                raise ConfigError(f"orthosis.{name}.length_m", length,
+                                  "left unset: the orthosis's segments are adjusted to the patient's legs (set "
+                                  "patient.person.height_m or patient.segment_table instead)", "m")
 
 
 @dataclass(frozen=True)
@@ -155,6 +171,32 @@ class LokomatConfig:
         return LokomatScenario(self.patient, self.noise, self.treadmill, self.seed, self.strides, self.stride_period_s,
                                self.baseline_strides, self.substeps, self.record_every)
 
+    def to_mapping(self) -> dict:
+        """The resolved scenario in the TOML files' structure (:mod:`cogait.cli.scenario` reads it back): the
+        controller and adaptation settings in force, every field that applies to them, none that does not (the
+        other controller's gains, the other coupling's springs, the settings of another law or optimiser)."""
+        config = {"controller": self.controller_kind}
+        skip = {"controller", "adaptation", "patient"}
+        if self.controller_kind == "position":
+            skip.add("impedance_gains")
+        else:
+            skip.add("position_gains")
+        if self.algorithm == "none":
+            skip |= {"estimator", "estimator_window", "estimator_forgetting"}
+        elif self.estimator != "double_moving_average":
+            skip |= {"estimator_window", "estimator_forgetting"}
+        config |= to_mapping(self, frozenset(skip))
+        for segment in ("thigh", "shank"):  # adjusted to the patient's: not a setting (LokomatHardware)
+            del config["hardware"]["orthosis"][segment]["length_m"]
+        joint_fields = {"hip_stiffness_nm_per_rad", "knee_stiffness_nm_per_rad", "hip_damping_nm_s_per_rad",
+                        "knee_damping_nm_s_per_rad"}
+        brace_fields = {f for f in VirtualPatient.__dataclass_fields__ if "brace" in f or "cuff" in f}
+        config["patient"] = to_mapping(self.patient, frozenset(brace_fields if self.patient.coupling == "joint"
+                                                               else joint_fields))
+        if self.algorithm != "none":
+            config["adaptation"] = adaptation_mapping(self.algorithm, self.adaptation_settings())
+        return {key: config[key] for key in (f.name for f in fields(self)) if key in config}
+
     def adaptation_settings(self) -> AdaptationSettings:
         """The adaptation settings in force (the per-algorithm default when none were given)."""
         return self.adaptation if self.adaptation is not None else default_adaptation(self.algorithm, self.estimator)
@@ -180,6 +222,24 @@ def default_adaptation(algorithm: str, estimator: str = "compensated_baseline") 
         return AdaptationSettings(extent_w=0.75 if delayed else 3.0, offset_extent_w=0.04 if delayed else 0.075,
                                   torque_model="quasi_static_per_joint", acceleration_model="closed_loop")
     return AdaptationSettings(extent_w=0.6)
+
+
+def adaptation_mapping(algorithm: str, settings: AdaptationSettings) -> dict:
+    """The settings' mapping with only what ``algorithm`` and its optimiser use (the direct law's offset w
+    resolved)."""
+    skip = set()
+    if algorithm != "direct":
+        skip |= {"acceleration_model", "offset_extent_w"}
+    if algorithm == "impedance":
+        skip.add("torque_model")
+    if settings.optimiser == "levenberg_marquardt":
+        skip |= {"step_scale", "step_decay"}
+    else:
+        skip.add("damping0")
+    out = to_mapping(settings, frozenset(skip))
+    if algorithm == "direct" and settings.offset_extent_w is None:
+        out["offset_extent_w"] = settings.extent_w
+    return out
 
 
 SEED_EXTENT_W = {"inverse": 0.1, "direct": 0.08, "impedance": 1.0}

@@ -1,10 +1,11 @@
 """Paper-style figures of one simulated Lokomat trial (after Jezernik, Colombo, Morari 2004, Figs. 5-7).
 
-- ``fig5``: interaction (active patient) torque RMS per stride, hip and knee, and the Z factors of each
-  stride's fit (Z1, Z2 in one panel; Z3, Z4 in another where the algorithm computes them).
+- ``fig5``: interaction (active patient) torque RMS per stride, hip and knee, true and estimated, and the Z
+  factors of each stride's fit (Z1, Z2 in one panel; Z3, Z4 in another where the algorithm computes them).
 - ``fig6``: initial, desired and adapted hip and knee trajectories over one nominal stride (solid,
   dashed, dash-dot, as the seed's Fig. 6).
-- ``fig7``: the six trajectory parameters over strides, the patient's desired values dashed.
+- ``fig7``: the six trajectory parameters over strides, the patient's desired values dashed, the therapist's
+  bounds dotted.
 
 Stride numbers on the axes count from 1. Figures are drawn on :class:`matplotlib.figure.Figure`
 directly (Agg canvas), so no window is ever opened and pyplot's global state is not touched.
@@ -27,17 +28,18 @@ JOINT_LABELS = ("hip", "knee")
 _COLOURS = ("tab:blue", "tab:orange")
 
 
-def trial_figures(result, out_dir: Path, prefix: str = "") -> list[Path]:
+def trial_figures(result, out_dir: Path, prefix: str = "", label: str = "") -> list[Path]:
     """Write ``{prefix}fig5.png``, ``{prefix}fig6.png`` and ``{prefix}fig7.png`` under ``out_dir``.
 
-    ``result`` is a :class:`cogait.devices.lokomat.result.LokomatResult`. Returns the written paths.
+    ``result`` is a :class:`cogait.devices.lokomat.result.LokomatResult`; ``label`` (e.g. which trial of a study
+    it is) heads each title. Returns the written paths.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     writers = (("fig5", _fig5_torques_and_z), ("fig6", _fig6_trajectories), ("fig7", _fig7_parameters))
     paths = []
     for name, draw in writers:
-        fig = draw(result)
+        fig = draw(result, label)
         path = out / f"{prefix}{name}.png"
         _save(fig, path)
         paths.append(path)
@@ -70,6 +72,11 @@ def describe(metrics: dict) -> str:
     return text + ("\n" + ", ".join(models) if models else "")
 
 
+def _heading(title: str, result, label: str) -> str:
+    """A figure's title: what it shows, which trial (``label``, when given) and what made it."""
+    return "\n".join(x for x in (title, label, describe(result.metrics)) if x)
+
+
 def _save(fig: Figure, path: Path) -> None:
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=DPI)
@@ -88,7 +95,7 @@ def _stride_markers(ax, result) -> None:
         ax.axvline(baseline + 0.5, color="0.3", linestyle="-.", linewidth=0.8, label="adaptation starts")
 
 
-def _fig5_torques_and_z(result) -> Figure:
+def _fig5_torques_and_z(result, label: str = "") -> Figure:
     rms = np.asarray(result.active_torque_rms_nm)
     z = np.asarray(result.z_factors)
     strides = np.arange(1, rms.shape[0] + 1)
@@ -99,11 +106,14 @@ def _fig5_torques_and_z(result) -> Figure:
     axes = fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0]
 
     ax = axes[0]
+    estimate = np.asarray(result.estimate_rms_nm)
     for j, joint in enumerate(JOINT_LABELS):
-        ax.plot(strides, rms[:, j], color=_COLOURS[j], linewidth=1.4, label=joint)
+        ax.plot(strides, rms[:, j], color=_COLOURS[j], linewidth=1.4, label=f"{joint}, true")
+        ax.plot(strides, estimate[:, j], color=_COLOURS[j], linewidth=1.0, linestyle="--",
+                label=f"{joint}, estimated")
     _stride_markers(ax, result)
     ax.set_ylabel("interaction torque\nRMS per stride [N m]")
-    ax.set_title("A: interaction torques", loc="left", fontsize=10)
+    ax.set_title("A: interaction torques, true and as the estimator saw them", loc="left", fontsize=10)
     ax.legend(loc="best", fontsize=8, frameon=False)
 
     panels = []
@@ -122,7 +132,7 @@ def _fig5_torques_and_z(result) -> Figure:
         ax.set_ylim(bottom=0.0)
     axes[-1].set_xlabel("stride")
     axes[-1].set_xlim(0.5, strides[-1] + 0.5)
-    fig.suptitle("Interaction torques and Z factors\n" + describe(result.metrics), fontsize=10)
+    fig.suptitle(_heading("Interaction torques and Z factors", result, label), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -131,7 +141,7 @@ def _degrees_to_params(values: dict) -> TrajectoryParams:
     return TrajectoryParams.from_degrees(**{k: float(values[k]) for k in PARAM_NAMES})
 
 
-def _fig6_trajectories(result) -> Figure:
+def _fig6_trajectories(result, label: str = "") -> Figure:
     period = float(getattr(result.config, "stride_period_s", 2.0))
     gait = NominalGait(period)
     initial = TrajectoryParams.from_array(np.asarray(result.params[0], dtype=float))
@@ -152,7 +162,7 @@ def _fig6_trajectories(result) -> Figure:
         ax.legend(loc="best", fontsize=8, frameon=False)
     axes[-1].set_xlabel(f"time from heel strike [s] (nominal stride {period:g} s)")
     axes[-1].set_xlim(0.0, period)
-    fig.suptitle("Initial, desired and adapted trajectories\n" + describe(result.metrics), fontsize=10)
+    fig.suptitle(_heading("Initial, desired and adapted trajectories", result, label), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -165,10 +175,34 @@ def _min_span(ax, span: float) -> None:
     ax.ticklabel_format(axis="y", useOffset=False)
 
 
-def _fig7_parameters(result) -> Figure:
+def _bounds(result) -> dict | None:
+    """{parameter: (low, high)} of the therapist's boxes (d in deg), or None without an adapting law."""
+    config = result.config
+    if result.metrics.get("algorithm", "none") == "none" or not hasattr(config, "adaptation_settings"):
+        return None
+    lower, upper = config.adaptation_settings().bounds.arrays()
+    scale = np.where([name.startswith("d") for name in PARAM_NAMES], DEG_PER_RAD, 1.0)
+    return {name: (lower[i] * scale[i], upper[i] * scale[i]) for i, name in enumerate(PARAM_NAMES)}
+
+
+def _bound_lines(ax, bounds: tuple[float, float]) -> None:
+    """Dotted lines at the bounds; the axis keeps its data's range unless the data comes near a bound, so a
+    parameter far from its box is not flattened, and one at its bound shows it."""
+    low, high = ax.get_ylim()
+    span = high - low
+    for k, bound in enumerate(bounds):
+        ax.axhline(bound, color="tab:red", linestyle=(0, (1, 2)), linewidth=1.0,
+                   label="therapist's bounds" if k == 0 else None)
+        if low - 0.1 * span <= bound <= high + 0.1 * span:
+            low, high = min(low, bound - 0.05 * span), max(high, bound + 0.05 * span)
+    ax.set_ylim(low, high)
+
+
+def _fig7_parameters(result, label: str = "") -> Figure:
     params = np.array(result.params, dtype=float)
     params[:, [2, 5]] *= DEG_PER_RAD
     desired = result.metrics["desired_params"]
+    bounds = _bounds(result)
     x = np.arange(1, params.shape[0] + 1)  # row s is in force during stride s + 1; the last is final
     fig = Figure(figsize=(9.0, 7.0))
     axes = fig.subplots(3, 2, sharex=True)
@@ -183,6 +217,8 @@ def _fig7_parameters(result) -> Figure:
                     label="adapted")
             ax.axhline(float(desired[name]), color="tab:green", linestyle="--", linewidth=1.2,
                        label="desired")
+            if bounds is not None:
+                _bound_lines(ax, bounds[name])
             _stride_markers(ax, result)
             ax.set_ylabel(f"{name} [{unit}]")
             _min_span(ax, min_span)
@@ -192,6 +228,6 @@ def _fig7_parameters(result) -> Figure:
                 ax.legend(loc="best", fontsize=8, frameon=False)
         axes[-1, j].set_xlabel("stride")
     axes[-1, 0].set_xlim(0.5, x[-1] + 0.5)
-    fig.suptitle("Trajectory parameters over strides\n" + describe(result.metrics), fontsize=10)
+    fig.suptitle(_heading("Trajectory parameters over strides", result, label), fontsize=10)
     fig.tight_layout()
     return fig

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
-from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.config import LokomatConfig, adaptation_mapping
 from cogait.gait.nominal import NominalGait
 
 
@@ -58,17 +58,17 @@ def trial_metrics(config: LokomatConfig, adapting: bool, final_params: np.ndarra
     error = relative_error_change(TrajectoryParams(), final, desired, gait)
     torque = torque_change(active_torque_rms, config.patient.onset_stride)
     strides = active_torque_rms.shape[0]
+    # the law's settings that apply to it, none that do not (an impedance run has no torque model)
+    applied = adaptation_mapping(config.algorithm, settings) if adapting else {}
+    law = {key: applied[key] for key in ("optimiser", "extent_w", "offset_extent_w", "torque_model",
+                                         "acceleration_model") if key in applied}
     return {
         "algorithm": config.algorithm,
         "controller": config.controller_kind,
         "protocol": protocol,
         "coupling": config.patient.coupling,
         "estimator": config.estimator if protocol == "closed_loop" else "true interaction torque",
-        "optimiser": settings.optimiser if adapting else "none",
-        "extent_w": settings.extent_w,
-        "offset_extent_w": settings.offset_extent_w if settings.offset_extent_w is not None else settings.extent_w,
-        "torque_model": settings.torque_model,
-        "acceleration_model": settings.acceleration_model,
+        **law,
         "hip_error_change": float(error[0]),
         "knee_error_change": float(error[1]),
         "hip_torque_change": float(torque[0]),

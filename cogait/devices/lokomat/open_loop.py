@@ -23,6 +23,7 @@ from cogait.adaptation.base import StrideData
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.channels import RECORD
 from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.diagnostics import trial_diagnostics
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.reference import stride_samples
 from cogait.devices.lokomat.result import LokomatResult
@@ -104,6 +105,8 @@ def simulate_open_loop(config: LokomatConfig) -> LokomatResult:
     metrics = trial_metrics(config, law is not None, loop.params[-1], loop.active_torque_rms, loop.simulated_s,
                             time.perf_counter() - start, loop.adaptation_s, protocol="open_loop")
     metrics["compile_s"] = compile_s
+    diagnostics, notes = trial_diagnostics(config, loop.params, loop.tracking_rms, loop.peak_measured, metrics)
+    metrics["diagnostics"] = diagnostics | {"notes": notes}
     return LokomatResult(config=config, record=RECORD.empty(0), params=loop.params,
                          z_factors=z_factors(loop.diagnostics, config.strides),
                          active_torque_rms_nm=loop.active_torque_rms,

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cogait.devices.lokomat.channels import RECORD, RESULT_JOINTS
+from cogait.provenance import stamp
 
 CHANNELS = RESULT_JOINTS
 
@@ -62,9 +63,14 @@ class LokomatResult:
         """Measured drive torque tau_BS (T, 4) [N m]."""
         return self._column("measured_torque")
 
+    def json_payload(self) -> dict:
+        """What the JSON holds: cogait's version, the git commit and the resolved config
+        (:func:`cogait.provenance.stamp`), then the metrics (with their diagnostics)."""
+        return stamp(self.config.to_mapping()) | self.metrics
+
     def to_json(self, path: str | os.PathLike) -> None:
-        """Write the metrics as JSON, atomically (a failure leaves no half-written file)."""
-        write_json_atomic(path, self.metrics)
+        """Write :meth:`json_payload` as JSON, atomically (a failure leaves no half-written file)."""
+        write_json_atomic(path, self.json_payload())
 
     def save(self, path: str | os.PathLike) -> None:
         """Write all arrays and the metrics to an .npz file."""
@@ -92,19 +98,31 @@ def _strict(value):
     return value
 
 
+def json_text(payload: dict) -> str:
+    """``payload`` as strict JSON text (NaN and infinities as null), indented."""
+    return json.dumps(_strict(payload), indent=2, allow_nan=False)
+
+
 def write_json_atomic(path: str | os.PathLike, payload: dict) -> None:
-    """Serialise first (NaN as null), then write a temporary file beside ``path`` and rename it into place."""
-    text = json.dumps(_strict(payload), indent=2, allow_nan=False)
+    """Serialise first (NaN as null), then write a temporary file beside ``path`` and rename it into place. An
+    OSError names ``path``, never the temporary file."""
+    text = json_text(payload)
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(6)}.tmp"
-    # created exclusively with mode 0666, which the umask trims as for any new file (mkstemp's private
-    # 0600 would outlive the rename)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        # created exclusively with mode 0666, which the umask trims as for any new file (mkstemp's private
+        # 0600 would outlive the rename)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as e:
+        raise OSError(e.errno, f"cannot write {target}: {e.strerror}") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text + "\n")
         os.replace(tmp, target)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(e.errno, f"cannot write {target}: {e.strerror}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -21,6 +21,7 @@ from cogait.adaptation.jezernik2004.impedance import ImpedanceLaw
 from cogait.adaptation.jezernik2004.inverse_dynamics import InverseDynamicsLaw
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig, default_adaptation, seed_adaptation
+from cogait.devices.lokomat.diagnostics import trial_diagnostics
 from cogait.devices.lokomat.metrics import trial_metrics
 from cogait.devices.lokomat.result import LokomatResult
 from cogait.devices.lokomat.trial import CHANNELS, FusedBackend, LokomatTrial
@@ -104,32 +105,40 @@ def compile_kernels() -> float:
     return time.perf_counter() - start
 
 
-def simulate(config: LokomatConfig, backend=None) -> LokomatResult:
+def simulate(config: LokomatConfig, backend=None, record: bool = True) -> LokomatResult:
     """Run one closed-loop trial; the result's metrics include wall_s (simulation) and compile_s (JIT).
 
     ``backend(trial, params0)`` makes the stride backend (:mod:`cogait.devices.lokomat.trial`): the fused
     kernel when None; estimation, adaptation and metrics stay the same whichever runs the strides.
+    ``record`` False keeps no time series (the result's record is empty; metrics, per-stride arrays and
+    figures need none); a record that would not fit in memory is refused before the run (ConfigError).
     """
+    trial = LokomatTrial(config)
+    if record:
+        trial.check_record_memory()
     compile_s = compile_kernels() if backend is None else 0.0
-    result = _run(config, FusedBackend if backend is None else backend)
+    result = _run(config, FusedBackend if backend is None else backend, trial, record)
     result.metrics["compile_s"] = compile_s
     return result
 
 
-def _run(config: LokomatConfig, make_backend) -> LokomatResult:
+def _run(config: LokomatConfig, make_backend, trial: LokomatTrial | None = None,
+         record: bool = True) -> LokomatResult:
     start = time.perf_counter()
-    trial = LokomatTrial(config)
+    trial = LokomatTrial(config) if trial is None else trial
     estimator = make_estimator(config.estimator, config.baseline_strides, config.estimator_window,
                                config.estimator_forgetting)
     law = build_law(config, trial.gait, trial.model_leg)
     params0 = TrajectoryParams().pack()
     loop = run_stride_loop(make_backend(trial, params0), CHANNELS, estimator, law, params0, strides=config.strides,
                            adapt_from=config.baseline_strides, n_bins=config.phase_bins, dt=trial.dt,
-                           record_every=config.record_every, max_record_rows=trial.max_record_rows(),
+                           record_every=config.record_every, max_record_rows=trial.max_record_rows() if record else 0,
                            expected_torque=trial.expected_torque, divergence_advice=trial.divergence_advice())
     wall = time.perf_counter() - start
     metrics = trial_metrics(config, law is not None, loop.params[-1], loop.active_torque_rms, loop.simulated_s, wall,
                             loop.adaptation_s)
+    diagnostics, notes = trial_diagnostics(config, loop.params, loop.tracking_rms, loop.peak_measured, metrics)
+    metrics["diagnostics"] = diagnostics | {"notes": notes}
     return LokomatResult(config=config, record=loop.record, params=loop.params,
                          z_factors=z_factors(loop.diagnostics, config.strides),
                          active_torque_rms_nm=loop.active_torque_rms, estimate_rms_nm=loop.estimate_rms,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from fractions import Fraction
 from functools import cached_property
 
@@ -28,10 +29,12 @@ from cogait.body.segments import LegSegments
 from cogait.control.velocity_filter import filter_pole
 from cogait.devices.lokomat.channels import (
     ACTIVE_TORQUE,
+    ANGLE,
     CONTROLLER,
     CONTROLLER_STATE,
     MEASURED_TORQUE,
     PLANT_STATE,
+    REFERENCE,
     SAMPLES,
     SENSOR_NOISE,
     SENSOR_STATE,
@@ -42,14 +45,25 @@ from cogait.devices.lokomat.channels import (
 from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
 from cogait.devices.lokomat.reference import stride_samples
 from cogait.devices.stride_loop import Stride, StrideChannels
+from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
 from cogait.patient.treadmill import ground_force
 from cogait.units import RAD_PER_DEG
 
+
+def _physical_memory_bytes() -> int:
+    """This machine's physical memory [bytes], 0 where the system does not say."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
 #: the stride loop's view of the samples: both legs share one reference, the left half a stride on
-CHANNELS = StrideChannels(SAMPLES, MEASURED_TORQUE, ACTIVE_TORQUE, (Fraction(0), Fraction(1, 2)))
+CHANNELS = StrideChannels(SAMPLES, MEASURED_TORQUE, ACTIVE_TORQUE, (Fraction(0), Fraction(1, 2)), angle=ANGLE,
+                          reference=REFERENCE)
 
 
 def fit_orthosis(device: LokomatDevice, patient: LegSegments) -> LegSegments:
@@ -150,6 +164,17 @@ class LokomatTrial:
     def max_record_rows(self) -> int:
         """The record's rows over the whole trial, at most."""
         return self.scenario.strides * (self.max_samples // self.scenario.record_every + 2)
+
+    def check_record_memory(self) -> None:
+        """Refuse (ConfigError on record_every) a record that would take more than half of this machine's memory."""
+        need = self.max_record_rows() * (1 + SAMPLES.size) * 8
+        have = _physical_memory_bytes()
+        if have and need > have // 2:
+            least = math.ceil(self.scenario.record_every * need / (have // 2))
+            raise ConfigError("record_every", self.scenario.record_every,
+                              f">= {least} for {self.scenario.strides} strides: the record would take "
+                              f"{need / 2**30:.1f} GiB of this machine's {have / 2**30:.1f} GiB (or run fewer "
+                              "strides, or no record: simulate(..., record=False), as the CLI does)", "samples")
 
     def initial_state(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(plant, controller, sensor) states with both legs on the reference of eq. (5) ``params`` at their
