@@ -1,11 +1,11 @@
 """Why the seed's inverse-dynamics law first improves the knee, then undoes it (Jezernik 2004, section II-D).
 
 Run: python experiments/jezernik2004_inverse_knee.py [out_dir]
-In the seed's open-loop protocol, on Table I's ten desired gaits, the seed's method (eq. 7's full model,
-six parameters, steepest descent K = 10, w = 0.1) is run as printed and with one thing changed at a time:
-the period c held at 1, eq. (7)'s quasi-static part only. Then the stride-to-stride map p -> p_next of the
-law is linearised at the desired gait (open_loop.stride_map_jacobian) with the fit restricted to subsets of
-the parameters: an eigenvalue above one is a mode that grows every stride. Writes
+In the seed's open-loop protocol, on Table I's ten desired gaits with the patient at its joints, the seed's
+method (eq. 7's full model, six parameters, steepest descent K = 10, w = 0.1) is run as printed and with one
+thing changed at a time: the period c held at 1, eq. (7)'s quasi-static part only. Then the stride-to-stride
+map p -> p_next of the law is linearised at the desired gait (open_loop.stride_map_jacobian) with the fit
+restricted to subsets of the parameters: an eigenvalue above one is a mode that grows every stride. Writes
 ``inverse_knee.png`` (default out/experiments/): the mean knee error change over strides, and the largest
 eigenvalue per subset and model.
 """
@@ -26,6 +26,7 @@ from cogait.gait.nominal import NominalGait
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.sim.reproduce import DESIRED_TRAJECTORIES, trial_config
 
+COUPLING = "joint"  # the law's own behaviour, without the braces' cross-coupling (README)
 HELD = (1.0, 1.0)
 NO_OFFSET = (0.0, 0.0)
 VARIANTS = {  # label: changes to the seed's settings
@@ -49,7 +50,8 @@ def knee_error_curves(changes: dict) -> np.ndarray:
     curves = []
     for i, desired in enumerate(DESIRED_TRAJECTORIES):
         config = trial_config("inverse", desired, "seed_protocol", i)
-        config = dataclasses.replace(config, adaptation=dataclasses.replace(config.adaptation, **changes))
+        config = dataclasses.replace(config, adaptation=dataclasses.replace(config.adaptation, **changes),
+                                     patient=dataclasses.replace(config.patient, coupling=COUPLING))
         result = simulate_open_loop(config)
         want = config.patient.walked
         curves.append([relative_error_change(TrajectoryParams(), TrajectoryParams.from_array(p), want, gait)[1]

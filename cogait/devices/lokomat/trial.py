@@ -237,10 +237,12 @@ class FusedBackend(_SampleBackend):
     """Strides by the fused kernel, with each stride length's profile filled once."""
 
     def __init__(self, trial: LokomatTrial, params0: np.ndarray):
+        from cogait.devices.lokomat._fast.patient import patient_springs
         from cogait.devices.lokomat._fast.profile import StrideProfiles
 
         super().__init__(trial, params0)
         self._profiles = StrideProfiles(trial.dt, trial.table, trial.world.patient, trial.world.treadmill)
+        self._springs = patient_springs(trial.world.patient, trial.world.legs)
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         from cogait.devices.lokomat._fast.kernel import run_stride
@@ -248,8 +250,8 @@ class FusedBackend(_SampleBackend):
         t = self.trial
         n, blend_n, active, bias = t.stride_inputs(stride, params)
         run_stride(t.impedance, n, t.dt, self._substeps, blend_n, previous, params, self._profiles(n), t.world,
-                   t.controller, t.sensors, bias, active, self.plant, self.control_state, self.sensor_state, self.k0,
-                   self._samples)
+                   self._springs, t.controller, t.sensors, bias, active, self.plant, self.control_state,
+                   self.sensor_state, self.k0, self._samples)
         return self._done(n)
 
 

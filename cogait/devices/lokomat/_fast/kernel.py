@@ -50,6 +50,7 @@ from cogait.devices.lokomat._fast.lanes import (
     zip_joints,
     zip_pairs,
 )
+from cogait.devices.lokomat._fast.patient import patient_torques, springs_lanes
 from cogait.devices.lokomat._fast.profile import D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
 from cogait.devices.lokomat._fast.two_link import (
     ankle_jacobian_trig,
@@ -76,22 +77,12 @@ from cogait.models.drive import (
 )
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
-from cogait.models.two_link import L1, L2, N_PARAMS
-from cogait.patient.brace_coupling import brace_torque
-from cogait.patient.virtual_patient import (
-    BRACE_COUPLING,
-    DAMPING_HIP,
-    DAMPING_KNEE,
-    PATIENT,
-    STIFFNESS_HIP,
-    STIFFNESS_KNEE,
-)
+from cogait.models.two_link import N_PARAMS
 
 _C = CONTROLLER.ix
 _SD = SENSOR_NOISE.ix
 _A1, _D1, _A2, _D2 = A_INDEX[0], D_INDEX[0], A_INDEX[1], D_INDEX[1]  # eq. (5)'s a and d per joint
 _P = PLANT_STATE.ix
-_PAT = PATIENT.ix
 _S = CONTROLLER_STATE.ix
 _TAU = SENSOR_STATE.ix.drive_torque
 _N_QUANTITIES = len(QUANTITIES)
@@ -104,12 +95,13 @@ _ANGLE, _REFERENCE, _ACTIVE, _MEASURED = range(_N_QUANTITIES)  # SAMPLES is quan
 # diverging leg still shows as NaN or inf; both change results in the last bits, and with them the
 # machine (FMA or not) can show in the last digits of a trial's metrics.
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
-def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, world, controller, sensors, force_bias,
-               active, plant, control_state, sensor_state, k0, samples):
+def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, world, springs, controller, sensors,
+               force_bias, active, plant, control_state, sensor_state, k0, samples):
     """:func:`cogait.devices.lokomat.composition.run_stride` for a stride of n samples with its ``profile``
-    (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's tuples."""
+    (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's tuples,
+    ``springs`` the world's patient as :func:`cogait.devices.lokomat._fast.patient.patient_springs` gives it."""
     legs, drives, friction = world.legs, world.drives, world.friction
-    patient, treadmill = world.patient, world.treadmill
+    treadmill = world.treadmill
     gains, model_leg, model_drives = controller.gains, controller.model_leg, controller.model_drives
     model_treadmill = controller.model_treadmill
     sigma, noise_table, noise_key = sensors.sigma, sensors.noise_table, sensors.noise_key
@@ -130,18 +122,18 @@ def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, w
     # gained nothing and doubled the compile time)
     if impedance:
         _stride(False, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
-                patient, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
+                springs, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
                 samples_q, k0)
     else:
         _stride(True, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
-                patient, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
+                springs, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
                 samples_q, k0)
     return n
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives, joint_fric,
-            gains_array, patient, patient_active, noise_sigma, noise_table, noise_key, force_offset, plant,
+            gains_array, springs, patient_active, noise_sigma, noise_table, noise_key, force_offset, plant,
             control_state, sensor_state, samples, k0):
     """:func:`run_stride` for PD (``position`` True) or impedance control with ``substeps`` plant steps per
     sample."""
@@ -166,8 +158,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
                        (g_k[_C.kp], g_k[_C.kd], g_k[_C.stiffness], g_k[_C.damping], g_k[_C.force_kp],
                         g_k[_C.force_ki]))
     feedforward = 1.0 if g_h[_C.feedforward] != 0.0 else 0.0
-    pat = zip_joints((patient[STIFFNESS_HIP], patient[DAMPING_HIP]), (patient[STIFFNESS_KNEE], patient[DAMPING_KNEE]))
-    brace = _brace_constants(patient, legs_true)
+    pat = springs_lanes(springs)
     drive_h = to_fixed_tuple(drives[0], N_DRIVE_PARAMS)
     drive_k = to_fixed_tuple(drives[1], N_DRIVE_PARAMS)
     drive = zip_joints(drive_h, drive_k)
@@ -187,8 +178,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         dblend = 6.0 * x * (1.0 - x) * inv_blend
         ddblend = (6.0 - 12.0 * x) * inv_blend * inv_blend if x < 1.0 else 0.0
         ref = (a_old + da * blend, d_old + dd * blend, da, dd, dblend, ddblend, feedforward)
-        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, drive, fric, leg,
-                                     plant_lc, model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
+        st, act, qr = _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant_lc,
+                                     model_lc, model_leg, offset, noise_table, key, 2 * (k0 + k), substeps)
         store_quad3(samples, k, _ANGLE, st[4])
         store_quad3(samples, k, _REFERENCE, qr)
         store_quad3(samples, k, _ACTIVE, act)
@@ -197,8 +188,8 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, drive, fric, leg, plant, model_lc,
-                   leg_model, force_offset, noise_table, key, counter, substeps):
+def _joints_sample(position, st, profile, k, ref, consts, gains, pat, drive, fric, leg, plant, model_lc, leg_model,
+                   force_offset, noise_table, key, counter, substeps):
     """One control sample of all four joints, lane by lane (:mod:`cogait.devices.lokomat._fast.lanes`; lanes right hip,
     left hip, right knee, left knee): (new state tuple, true active torque [N m], reference angle [rad]),
     each a quad. The legs' coupled dynamics (each leg's hip with its knee) run on (right, left) pairs."""
@@ -260,10 +251,7 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, dri
         s1, s2 = halves(s)
         c1, c2 = halves(c)
         s12 = s1 * c2 - c1 * s2
-        if brace[0]:
-            act = active * _brace_torques(q, qd, des, desd, brace)
-        else:
-            act = active * (pat[0] * (des - q) + pat[1] * (desd - qd))
+        act = active * patient_torques(pat, q, qd, des, desd)
         # the treadmill's ankle force through J^T (zero in swing and when it is off)
         jx1, jx2, jz1, jz2 = ankle_jacobian_trig(c1, s1, c1 * c2 + s1 * s2, s12, leg)
         other = act - joint_friction_torque(qd, fric) + join(jx1, jx2) * fx + join(jz1, jz2) * fz
@@ -301,30 +289,6 @@ def _joints_sample(position, st, profile, k, ref, consts, gains, pat, brace, dri
         s, c, sp, cp = rotate_small_both(s, c, sp, cp, step)
         q = q + step
     return (q, qd, s, c, qm, vf, integral, taum, sr, cr, qr, sp, cp), act, qr
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _brace_constants(patient, legs):
-    """(brace coupling on, per leg (right, left) the thigh's length and the cuffs' distances [m], the braces'
-    stiffnesses [N/m] and dampings [N s/m]) for :func:`_brace_torques`."""
-    thigh = (legs[0, L1], legs[1, L1])
-    thigh_cuff = (patient[_PAT.thigh_cuff] * legs[0, L1], patient[_PAT.thigh_cuff] * legs[1, L1])
-    shank_cuff = (patient[_PAT.shank_cuff] * legs[0, L2], patient[_PAT.shank_cuff] * legs[1, L2])
-    gains = (patient[_PAT.thigh_brace_stiffness], patient[_PAT.shank_brace_stiffness],
-             patient[_PAT.thigh_brace_damping], patient[_PAT.shank_brace_damping])
-    return patient[_PAT.coupling] == BRACE_COUPLING, thigh, thigh_cuff, shank_cuff, gains
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _brace_torques(q, qd, des, desd, brace):
-    """The braces' active torques of both legs as a quad (:mod:`cogait.patient.brace_coupling`), leg by leg: the
-    brace coupling is not the hot path the joint springs are."""
-    _, thigh, thigh_cuff, shank_cuff, (kt, ks, dt, ds) = brace
-    right = brace_torque(lane(des, 0), lane(des, 2), lane(desd, 0), lane(desd, 2), lane(q, 0), lane(q, 2),
-                         lane(qd, 0), lane(qd, 2), thigh[0], thigh_cuff[0], shank_cuff[0], kt, ks, dt, ds)
-    left = brace_torque(lane(des, 1), lane(des, 3), lane(desd, 1), lane(desd, 3), lane(q, 1), lane(q, 3),
-                        lane(qd, 1), lane(qd, 3), thigh[1], thigh_cuff[1], shank_cuff[1], kt, ks, dt, ds)
-    return quad(right[0], left[0], right[1], left[1])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
