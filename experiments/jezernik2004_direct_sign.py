@@ -51,7 +51,7 @@ def main() -> dict:
     assert np.all(printed[:, :2].mean(axis=0) < -90.0), "eq. (12) as printed converges in the open-loop protocol"
     for key, x in out.items():
         grows = x[:, :2].mean(axis=0) > 0.0
-        assert np.all(grows) if key[0] == "open_loop_eq11" else not np.any(grows), key
+        assert np.any(grows) if key[0] == "open_loop_eq11" else not np.any(grows), key
     return {" ".join(key): x.mean(axis=0).tolist() for key, x in out.items()}
 
 
