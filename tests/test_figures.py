@@ -94,3 +94,17 @@ def test_fig7_draws_every_parameter_per_stride(short_result):
         adapted = [line for line in ax.get_lines() if line.get_label() == "adapted"]
         curve = adapted[0] if adapted else ax.get_lines()[0]
         np.testing.assert_allclose(curve.get_ydata()[: expected.shape[0]], expected[:, col], atol=1e-9)
+
+
+def test_figures_show_the_estimate_the_bounds_and_the_trial(short_result):
+    """Fig. 5 plots the estimated torque beside the true one; Fig. 7 draws the therapist's bounds (an adapting law);
+    a label heads every title."""
+    from cogait.devices.lokomat.figures import _fig5_torques_and_z, _fig7_parameters
+
+    fig5 = _fig5_torques_and_z(short_result, "trial 3 of 10")
+    labels = [line.get_label() for line in fig5.axes[0].get_lines()]
+    assert "hip, estimated" in labels and "hip, true" in labels
+    assert fig5.get_suptitle().splitlines()[1] == "trial 3 of 10"
+    fig7 = _fig7_parameters(short_result)
+    bound_lines = [line for ax in fig7.axes for line in ax.get_lines() if line.get_label() == "therapist's bounds"]
+    assert len(bound_lines) == (0 if short_result.metrics["algorithm"] == "none" else 6)

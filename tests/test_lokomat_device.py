@@ -335,7 +335,7 @@ def test_passive_baseline_must_end_before_the_patient_acts():
 
 
 def test_save_writes_every_array(run_trial, tmp_path):
-    """LokomatResult.save() writes the record, per-stride arrays and metrics that np.load reads back."""
+    """LokomatResult.save() writes the record, per-stride arrays and the JSON payload that np.load reads back."""
     import json
 
     result = run_trial(LokomatConfig(algorithm="impedance", strides=35, patient=VirtualPatient(
@@ -346,7 +346,9 @@ def test_save_writes_every_array(run_trial, tmp_path):
         np.testing.assert_array_equal(data["angle_rad"], result.angle_rad)
         np.testing.assert_array_equal(data["params"], result.params)
         np.testing.assert_array_equal(data["active_torque_rms_nm"], result.active_torque_rms_nm)
-        assert json.loads(str(data["metrics"]))["hip_error_change"] == result.metrics["hip_error_change"]
+        payload = json.loads(str(data["metrics"]))
+        assert payload["hip_error_change"] == result.metrics["hip_error_change"]
+        assert payload["config"] == result.config.to_mapping() and "cogait_version" in payload
 
 
 def test_json_is_written_whole_with_the_umask_mode(tmp_path):

@@ -73,12 +73,12 @@ class LokomatResult:
         write_json_atomic(path, self.json_payload())
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write all arrays and the metrics to an .npz file."""
+        """Write all arrays and the JSON payload (provenance and metrics) to an .npz file."""
         np.savez_compressed(path, time_s=self.time_s, angle_rad=self.angle_rad,
                             reference_rad=self.reference_rad, active_torque_nm=self.active_torque_nm,
                             measured_torque_nm=self.measured_torque_nm, params=self.params,
                             z_factors=self.z_factors, active_torque_rms_nm=self.active_torque_rms_nm,
-                            estimate_rms_nm=self.estimate_rms_nm, metrics=json.dumps(self.metrics))
+                            estimate_rms_nm=self.estimate_rms_nm, metrics=json_text(self.json_payload()))
 
     def plot(self, out_dir: str | os.PathLike, prefix: str = "") -> list[Path]:
         """Paper-style figures (Fig. 5-7 of the seed) as PNG files; returns their paths."""
