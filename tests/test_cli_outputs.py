@@ -60,7 +60,7 @@ def test_fields_that_do_not_apply_are_left_out():
     inverse = LokomatConfig(algorithm="inverse").to_mapping()
     assert "acceleration_model" not in inverse["adaptation"] and "impedance_gains" not in inverse
     none = LokomatConfig(algorithm="none").to_mapping()
-    assert "adaptation" not in none and "estimator" not in none
+    assert "adaptation" not in none and "estimator_window" not in none  # the estimate is still shown (Fig. 5)
 
 
 def test_impedance_metrics_report_no_torque_model(tmp_path, capsys):
@@ -237,3 +237,34 @@ def test_an_unknown_key_is_named_once(capsys):
     assert run_cli(short("--set", "foo=1")) == 2
     err = capsys.readouterr().err
     assert "foo: no such field; allowed: one of algorithm" in err and "got 'foo'" not in err
+
+
+def test_unknown_desired_key_and_moved_field_are_named_once():
+    """An unknown key under patient.desired and a field that moved (noise.velocity_filter_hz) say so plainly."""
+    from cogait.errors import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        scenario.lokomat_config({"patient": {"desired": {"x9": 1.0}}})
+    assert str(info.value).startswith("patient.desired.x9: no such field; allowed: one of a1")
+    with pytest.raises(ConfigError) as info:
+        scenario.lokomat_config({"noise": {"velocity_filter_hz": 30.0}})
+    assert "velocity_filter_hz (the controller's, at the top level)" in str(info.value)
+    assert scenario.lokomat_config({"velocity_filter_hz": 30.0}).device.velocity_filter_hz == 30.0
+
+
+def test_every_config_reads_back_from_its_mapping():
+    """to_mapping() read back as a scenario gives the same mapping, for each law, coupling and estimator."""
+    for config in (LokomatConfig(algorithm="none", estimator="double_moving_average", baseline_strides=29),
+                   LokomatConfig(algorithm="direct", estimator="double_moving_average"),
+                   LokomatConfig(algorithm="impedance", controller="position"),
+                   scenario.lokomat_config({"algorithm": "inverse", "patient": {"coupling": "brace"},
+                                            "adaptation": {"optimiser": "steepest_descent"}})):
+        mapping = config.to_mapping()
+        assert scenario.lokomat_config(mapping).to_mapping() == mapping
+
+
+def test_a_period_beyond_its_bounds_gets_one_note(tmp_path, capsys):
+    """c1 = c2 = 0.7 (one walked period) gives one note, not one per joint."""
+    assert run_cli(short("--patient", "c1=0.7,c2=0.7", "--json", str(tmp_path / "c.json"))) == 0
+    err = capsys.readouterr().err
+    assert err.count("the patient wants c") == 1

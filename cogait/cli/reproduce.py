@@ -45,7 +45,8 @@ def run_jezernik2004(args: argparse.Namespace) -> int:
     from cogait.sim.reproduce import reproduce_config, reproduce_jezernik2004
 
     if args.dump_config:
-        say(dump_toml(reproduce_config(args.seed)))
+        say(dump_toml(reproduce_config(args.seed), "cogait reproduce jezernik2004: each configuration's first "
+                                                   "trial scenario (under trials, each a --config scenario)"))
         return 0
     check_output_paths(args.json, args.figures)
     report = reproduce_jezernik2004(seed=args.seed, progress=sys.stderr.isatty())

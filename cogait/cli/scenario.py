@@ -35,10 +35,12 @@ import types
 import typing
 from pathlib import Path
 
-from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.errors import ConfigError, UnknownFieldError
 
+#: fields that moved, old dotted path -> new one, so that an old scenario file is told where
+MOVED = {"noise.velocity_filter_hz": "velocity_filter_hz (the controller's, at the top level)"}
 NONE = "none"  # TOML has no null: an optional field set to None is written as this string
 
 
@@ -110,7 +112,9 @@ def build(cls, data: dict, prefix: str, base=None):
     values = {}
     for key, value in data.items():
         if key not in fields:
-            raise UnknownFieldError(f"{prefix}{key}", "one of " + ", ".join(fields))
+            moved = MOVED.get(f"{prefix}{key}")
+            raise UnknownFieldError(f"{prefix}{key}", f"{moved} (the field moved there)" if moved
+                                    else "one of " + ", ".join(fields))
         current = getattr(base, key) if base is not None else _default(fields[key])
         values[key] = _convert(hints[key], value, f"{prefix}{key}", current)
     try:
@@ -132,6 +136,9 @@ def _default(field: dataclasses.Field):
 def _trajectory(data, prefix: str) -> TrajectoryParams:
     if not isinstance(data, dict):
         raise ConfigError(prefix.rstrip("."), data, "a table of a1, c1, d1, a2, c2, d2 (d in deg)")
+    for key in data:
+        if key not in PARAM_NAMES:
+            raise UnknownFieldError(f"{prefix}{key}", "one of " + ", ".join(PARAM_NAMES) + " (d in deg)")
     try:
         return TrajectoryParams.from_degrees(**{k: _number(v, f"{prefix}{k}") for k, v in data.items()})
     except ConfigError as e:

@@ -55,8 +55,8 @@ class VirtualPatient:
     ``coupling`` "brace" (the seed's, section II-G): a spring-damper at each brace, [N/m] and [N s/m], the
     cuffs at ``thigh_cuff_fraction`` of the thigh from the hip and ``shank_cuff_fraction`` of the shank
     from the knee (:mod:`cogait.patient.brace_coupling`). Their defaults stiffen the hip, linearised
-    at the straight leg, about as the joint springs do (about 150 N m/rad); the shank cuff's lever makes
-    the knee's own stiffness about a tenth of that (15 N m/rad) and couples the joints (-44 N m/rad).
+    at the straight leg, about as the joint springs do (138 N m/rad against 150); the shank cuff's lever
+    makes the knee's own stiffness a tenth of that (14 N m/rad) and couples the joints (-42 N m/rad).
     The true leg segments come from ``segment_table`` for ``person``, scattered per leg by
     +-``segment_scatter`` (uniform, drawn from the trial's seed), so a controller's model never matches.
     """

@@ -200,7 +200,7 @@ def reproduce_config(seed: int = 0) -> dict:
 
 def reproduce_jezernik2004(seed: int = 0, progress: bool = False,
                            configurations: tuple[str, ...] = CONFIGURATIONS) -> Table1Report:
-    """Run every Table I trial in the given configurations (74 trials of 200 s for all three)."""
+    """Run every Table I trial in the given configurations (101 trials of 200 s for all four)."""
     from tqdm import tqdm
 
     for conf in configurations:

@@ -19,8 +19,8 @@ Both readings move an amplitude toward the patient: a spring-like patient's torq
 the angle error, while an amplitude change's acceleration is in anti-phase with its angle change
 (-omega^2 delta q), which is eq. (12)'s minus (and, below the loop's resonance, the sign of
 s^2 (K_c + D_c s + M s^2)^-1). ``"open_loop_eq11"`` keeps the other sign, eq. (11)'s last term
-+M^-1 tau_hat: it moves every amplitude away from the patient and diverges (README, "Why the seed's
-forms fall short"); it is there to rerun that experiment, not to adapt.
++M^-1 tau_hat: it moves the amplitudes away from the patient and diverges in the open-loop protocol and with
+joint springs (README, "Why the seed's forms fall short"); it is there to rerun that experiment, not to adapt.
 """
 
 from __future__ import annotations

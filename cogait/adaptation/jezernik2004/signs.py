@@ -7,11 +7,12 @@ cogait's estimate tau_hat is the active torque itself, positive toward flexion
   of the measured drive torque, which eq. (4) makes the active torque's negative. The reference's
   torque change is to match +tau_hat: a spring-like push toward flexion asks for more flexion, whose
   gravity torque (dG/dq positive definite over the gait) grows toward flexion too.
-- in eqs. (11)-(12), delta q_ddot = -M^-1 delta tau_PAT,ACT, it is the torque acting on the orthosis
-  (eq. 11's last term), so delta q_ddot = -M^-1 tau_hat. The minus is what makes the law converge: the
-  push is in phase with the angle error, an amplitude change's acceleration in anti-phase
-  (-omega^2 delta q). Reading eq. (12)'s symbol as eq. (6)'s (delta q_ddot = +M^-1 tau_hat) moves every
-  amplitude away from the patient (README, "Why the seed's forms fall short").
+- in eq. (12), delta q_ddot = -M^-1 delta tau_PAT,ACT, cogait reads it as the active torque itself, as in
+  eq. (11), so delta q_ddot = -M^-1 tau_hat. Eq. (11) alone would suggest +M^-1 tau_PAT,ACT; the printed
+  minus is what makes the law converge: a spring-like push is in phase with the angle error, while an
+  amplitude change's acceleration is in anti-phase with its angle change (-omega^2 delta q). Reading
+  eq. (12)'s symbol as eq. (6)'s (delta q_ddot = +M^-1 tau_hat, the "open_loop_eq11" option) moves the
+  amplitudes away from the patient (README, "Why the seed's forms fall short").
 
 ``tests/test_adaptation.py`` checks each sign by the direction it moves a parameter.
 """

@@ -181,9 +181,7 @@ class LokomatConfig:
             skip.add("impedance_gains")
         else:
             skip.add("position_gains")
-        if self.algorithm == "none":
-            skip |= {"estimator", "estimator_window", "estimator_forgetting"}
-        elif self.estimator != "double_moving_average":
+        if self.estimator != "double_moving_average":
             skip |= {"estimator_window", "estimator_forgetting"}
         config |= to_mapping(self, frozenset(skip))
         for segment in ("thigh", "shank"):  # adjusted to the patient's: not a setting (LokomatHardware)

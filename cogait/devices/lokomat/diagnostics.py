@@ -64,13 +64,16 @@ def trial_diagnostics(config: LokomatConfig, params: np.ndarray, tracking_rms: n
                              f"{LAST_STRIDES} strides: the controller is soft (its gains) or overloaded")
         for j, share in out["drive_saturation"].items():
             if share > 0.0:
-                notes.append(f"the {j} drive reached its current limit in {100 * share:.0f} % of the strides "
-                             "(hardware.*_drive.motor.current_limit_a, the gains, or the load)")
+                margin = 100 * (1 - SATURATION_SHARE)
+                notes.append(f"the {j} drive came within {margin:.0f} % of the least torque it can give (its current "
+                             f"limit at its weakest linkage angle) in {100 * share:.0f} % of the strides: it may "
+                             "saturate (hardware.*_drive.motor.current_limit_a, the gains, or the load)")
     else:
         tracking = np.zeros(2)
     if metrics.get("algorithm", "none") != "none":
         lower, upper = config.adaptation_settings().bounds.arrays()
-        adapted = params[config.baseline_strides + 1:]
+        adapted = params[config.baseline_strides + 1:-1]  # the strides run on adapted references (the last
+        # row, the final set, repeats the last stride's)
         tol = 1e-9 * np.maximum(1.0, np.abs(np.concatenate([lower, upper])))
         on_bound = (np.abs(adapted - lower) <= tol[:6]) | (np.abs(adapted - upper) <= tol[6:])
         held = {name: int(on_bound[:, i].sum()) for i, name in enumerate(PARAM_NAMES)
@@ -110,8 +113,9 @@ def unreachable_wishes(config: LokomatConfig) -> list[str]:
     wanted = config.patient.walked.pack()
     notes = []
     for i, name in enumerate(PARAM_NAMES):
-        if lower[i] <= wanted[i] <= upper[i]:
-            continue
+        if lower[i] <= wanted[i] <= upper[i] or (name == "c2" and wanted[4] == wanted[1] and not
+                                                 lower[1] <= wanted[1] <= upper[1]):
+            continue  # (the walked c2 is c1: one note for the shared period)
         bound = lower[i] if wanted[i] < lower[i] else upper[i]
         scale, unit = (DEG_PER_RAD, " deg") if name.startswith("d") else (1.0, "")
         walked = " (the stride both joints walk)" if name.startswith("c") else ""

@@ -101,6 +101,9 @@ def compile_kernels() -> float:
             _run(LokomatConfig(algorithm=algorithm, strides=3, baseline_strides=1,
                                adaptation=dataclasses.replace(settings, iterations=1),
                                patient=VirtualPatient(onset_stride=1)), FusedBackend)
+    # the fused kernel compiles once per patient coupling (its springs' type)
+    _run(LokomatConfig(algorithm="none", strides=2, baseline_strides=1,
+                       patient=VirtualPatient(onset_stride=1, coupling="brace")), FusedBackend)
     _compiled = True
     return time.perf_counter() - start
 
