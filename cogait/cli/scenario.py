@@ -35,13 +35,14 @@ import types
 import typing
 from pathlib import Path
 
+from cogait import mapping
 from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.errors import ConfigError, UnknownFieldError
+from cogait.mapping import NONE
 
 #: fields that moved, old dotted path -> new one, so that an old scenario file is told where
 MOVED = {"noise.velocity_filter_hz": "velocity_filter_hz (the controller's, at the top level)"}
-NONE = "none"  # TOML has no null: an optional field set to None is written as this string
 
 
 def read_toml(path: Path) -> dict:
@@ -184,20 +185,7 @@ def _convert(hint, value, field: str, current=None):
 
 
 def to_mapping(obj) -> dict:
-    """The scenario mapping of a config (the inverse of :func:`lokomat_config`; d in degrees)."""
-    if isinstance(obj, TrajectoryParams):
-        return obj.to_degrees()
-    out = {}
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if value is None:
-            if f.name != "adaptation":  # a None adaptation means the algorithm's defaults: leave it out
-                out[f.name] = NONE
-            continue
-        if dataclasses.is_dataclass(value):
-            out[f.name] = to_mapping(value)
-        elif isinstance(value, tuple):
-            out[f.name] = list(value)
-        else:
-            out[f.name] = value
-    return out
+    """The scenario mapping of a config as given, every field (the inverse of :func:`lokomat_config`; d in degrees).
+    A None adaptation, the algorithm's defaults, is left out; :meth:`LokomatConfig.to_mapping` resolves them."""
+    return mapping.to_mapping(obj, frozenset({"adaptation"}) if getattr(obj, "adaptation", ()) is None
+                              else frozenset())
