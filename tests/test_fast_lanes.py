@@ -19,7 +19,7 @@ from cogait.devices.lokomat._fast.lanes import (
     quad,
     splat,
     splat_quad,
-    store_quad,
+    store_quad3,
     swap_halves,
     zip_joints,
 )
@@ -163,7 +163,7 @@ def _shuffles(x, array):
     swapped = join(knees, hips)
     exchanged = swap_halves(q)
     loaded = load_quad(array, 1, 2)
-    store_quad(array[2], 3, q)
+    store_quad3(array, 2, 3, q)
     params = zip_joints((x[0], x[1]), (x[2], x[3]))
     out = np.empty((6, 4))
     for j in range(4):
@@ -178,7 +178,7 @@ def _shuffles(x, array):
 
 
 def test_halves_join_load_and_zip_place_every_lane():
-    """halves/join/swap_halves move pairs, load/store_quad touch one row only, zip_joints gives (h, h, k, k)."""
+    """halves/join/swap_halves move pairs, load_quad/store_quad3 touch one row only, zip_joints gives (h, h, k, k)."""
     x = np.array([1.0, 2.0, 3.0, 4.0])
     array = np.arange(48.0).reshape(3, 4, 4)
     got = _shuffles(x, array)

@@ -202,24 +202,6 @@ def load_quad(typingctx, array, i, j):
 
 
 @intrinsic
-def store_quad(typingctx, array, i, v):
-    """``array[i, 0:4] = v`` for a C-contiguous float64 array of shape (., 4), in one store.
-
-    No bounds check: the caller checks the array's shape once, outside its loop."""
-    if not (isinstance(array, types.Array) and array.ndim == 2 and array.dtype == types.float64
-            and array.layout == "C" and v == Quad):
-        return None
-
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        zero = ir.Constant(ir.IntType(64), 0)
-        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1], zero])
-        builder.store(args[2], builder.bitcast(ptr, _vector(4).as_pointer()), align=8)
-        return context.get_dummy_value()
-    return types.none(array, types.intp, Quad), codegen
-
-
-@intrinsic
 def store_quad3(typingctx, array, i, j, v):
     """``array[i, j, 0:4] = v`` for a C-contiguous float64 array of shape (., ., 4), in one store.
 
