@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES
 from cogait.adaptation.jezernik2004.settings import OPTIMISERS
 from cogait.cli import scenario
 from cogait.cli.parsing import (
-    STDOUT,
+    JsonOutput,
     check_output_paths,
     choice,
     finite_float,
@@ -28,7 +27,6 @@ from cogait.cli.parsing import (
     say,
 )
 from cogait.devices.lokomat.config import ALGORITHMS, CONTROLLERS, LokomatConfig, default_adaptation
-from cogait.devices.lokomat.result import json_text
 from cogait.errors import ConfigError
 from cogait.estimation.active_torque import ESTIMATORS
 from cogait.patient.virtual_patient import COUPLINGS
@@ -221,9 +219,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     for text in trial_notes(config) + unreachable_wishes(config):
         note(text)
     result = simulate_open_loop(config) if args.protocol == "open_loop" else simulate(config, record=False)
-    to_stdout = args.json is not None and str(args.json) == STDOUT
-    show = (lambda text: print(text, file=sys.stderr)) if to_stdout else say
-    show(format_summary(result.metrics))
+    output = JsonOutput(args.json)
+    output.show(format_summary(result.metrics))
     undefined = [joint for joint in ("hip", "knee") if not math.isfinite(result.metrics[f"{joint}_error_change"])]
     if undefined:
         what = "the error changes are" if len(undefined) == 2 else f"the {undefined[0]} error change is"
@@ -233,12 +230,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         note(text)
     if args.figures is not None:
         for path in result.plot(args.figures):
-            show(f"wrote {path}")
-    if to_stdout:
-        say(json_text(result.json_payload()))
-    elif args.json is not None:
-        result.to_json(args.json)
-        show(f"wrote {args.json}")
+            output.show(f"wrote {path}")
+    output.write(result.json_payload())
     return 0
 
 

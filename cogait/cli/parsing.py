@@ -231,6 +231,32 @@ def say(*lines: str) -> None:
         os.close(devnull)
 
 
+class JsonOutput:
+    """Where a ``--json PATH`` goes: a file, standard output ("-"), or nowhere (None). While the JSON takes
+    standard output, the human report (:meth:`show`) goes to stderr."""
+
+    def __init__(self, path):
+        self.path = path
+        self.to_stdout = path is not None and str(path) == STDOUT
+
+    def show(self, text: str) -> None:
+        """Print a line of the report for people."""
+        if self.to_stdout:
+            print(text, file=sys.stderr)
+        else:
+            say(text)
+
+    def write(self, payload: dict) -> None:
+        """Write ``payload`` where the JSON goes (a file atomically, then a 'wrote' line)."""
+        from cogait.devices.lokomat.result import json_text, write_json_atomic
+
+        if self.to_stdout:
+            say(json_text(payload))
+        elif self.path is not None:
+            write_json_atomic(self.path, payload)
+            self.show(f"wrote {self.path}")
+
+
 def note(text: str) -> None:
     """``cogait: note: <text>`` on stderr: a valid run that may not do what its user expects."""
     print(f"{PROG}: note: {one_line(text)}", file=sys.stderr)

@@ -13,8 +13,7 @@ import sys
 from pathlib import Path
 
 from cogait.cli.lokomat import dump_toml
-from cogait.cli.parsing import STDOUT, check_output_paths, int_at_least, say
-from cogait.devices.lokomat.result import json_text, write_json_atomic
+from cogait.cli.parsing import JsonOutput, check_output_paths, int_at_least, say
 from cogait.provenance import stamp
 
 PAPERS = ("jezernik2004",)
@@ -50,16 +49,10 @@ def run_jezernik2004(args: argparse.Namespace) -> int:
         return 0
     check_output_paths(args.json, args.figures)
     report = reproduce_jezernik2004(seed=args.seed, progress=sys.stderr.isatty())
-    to_stdout = args.json is not None and str(args.json) == STDOUT
-    show = (lambda text: print(text, file=sys.stderr)) if to_stdout else say
-    show(report.format_table())
+    output = JsonOutput(args.json)
+    output.show(report.format_table())
     if args.figures is not None:
         for path in report.plot(args.figures):
-            show(f"wrote {path}")
-    payload = stamp(reproduce_config(args.seed)) | report.to_dict()
-    if to_stdout:
-        say(json_text(payload))
-    elif args.json is not None:
-        write_json_atomic(args.json, payload)
-        show(f"wrote {args.json}")
+            output.show(f"wrote {path}")
+    output.write(stamp(reproduce_config(args.seed)) | report.to_dict())
     return 0
