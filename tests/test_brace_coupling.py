@@ -112,3 +112,15 @@ def test_brace_patient_rejects_bad_values():
                 {"shank_cuff_fraction": 1.5}, {"thigh_brace_damping_n_s_per_m": -2.0}):
         with pytest.raises(ConfigError):
             VirtualPatient(**bad)
+
+
+def test_each_couplings_fields_are_the_patients_and_the_other_is_unused():
+    """COUPLING_FIELDS names VirtualPatient fields; a patient's unused fields are exactly the other coupling's."""
+    import dataclasses
+
+    from cogait.patient.virtual_patient import COUPLING_FIELDS
+
+    names = {f.name for f in dataclasses.fields(VirtualPatient)}
+    assert all(fields <= names for fields in COUPLING_FIELDS.values())
+    assert VirtualPatient(coupling="joint").unused_fields() == COUPLING_FIELDS["brace"]
+    assert VirtualPatient(coupling="brace").unused_fields() == COUPLING_FIELDS["joint"]

@@ -41,6 +41,14 @@ PATIENT = Layout("patient", [
 _IX = PATIENT.ix
 COUPLINGS = ("joint", "brace")
 JOINT_COUPLING, BRACE_COUPLING = range(2)
+#: the VirtualPatient fields each coupling reads
+COUPLING_FIELDS = {
+    "joint": frozenset({"hip_stiffness_nm_per_rad", "knee_stiffness_nm_per_rad", "hip_damping_nm_s_per_rad",
+                        "knee_damping_nm_s_per_rad"}),
+    "brace": frozenset({"thigh_brace_stiffness_n_per_m", "shank_brace_stiffness_n_per_m",
+                        "thigh_brace_damping_n_s_per_m", "shank_brace_damping_n_s_per_m", "thigh_cuff_fraction",
+                        "shank_cuff_fraction"}),
+}
 STIFFNESS_HIP, STIFFNESS_KNEE, DAMPING_HIP, DAMPING_KNEE = (_IX.hip_stiffness, _IX.knee_stiffness, _IX.hip_damping,
                                                             _IX.knee_damping)
 WINDOW, PREFERRED_STRIDE = _IX.resync_window, _IX.preferred_stride
@@ -96,6 +104,10 @@ class VirtualPatient:
             check_nonnegative(name, getattr(self, name), "N s/m")
         for name in ("thigh_cuff_fraction", "shank_cuff_fraction"):
             check_range(name, getattr(self, name), 0.0, 1.0, low_open=True)
+
+    def unused_fields(self) -> frozenset[str]:
+        """The fields of the coupling not in force (the other coupling's springs)."""
+        return frozenset().union(*(f for name, f in COUPLING_FIELDS.items() if name != self.coupling))
 
     @property
     def walked(self) -> TrajectoryParams:

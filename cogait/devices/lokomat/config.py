@@ -186,11 +186,7 @@ class LokomatConfig:
         config |= to_mapping(self, frozenset(skip))
         for segment in ("thigh", "shank"):  # adjusted to the patient's: not a setting (LokomatHardware)
             del config["hardware"]["orthosis"][segment]["length_m"]
-        joint_fields = {"hip_stiffness_nm_per_rad", "knee_stiffness_nm_per_rad", "hip_damping_nm_s_per_rad",
-                        "knee_damping_nm_s_per_rad"}
-        brace_fields = {f for f in VirtualPatient.__dataclass_fields__ if "brace" in f or "cuff" in f}
-        config["patient"] = to_mapping(self.patient, frozenset(brace_fields if self.patient.coupling == "joint"
-                                                               else joint_fields))
+        config["patient"] = to_mapping(self.patient, self.patient.unused_fields())
         if self.algorithm != "none":
             config["adaptation"] = adaptation_mapping(self.algorithm, self.adaptation_settings())
         return {key: config[key] for key in (f.name for f in fields(self)) if key in config}
