@@ -19,14 +19,18 @@ LAYOUT = Layout("test_samples", [("a_measured", "N m"), ("b_measured", "N m"), (
 CHANNELS = StrideChannels(LAYOUT, ((0,), (1,)), ((2,), (3,)), (Fraction(0), Fraction(1, 2)))
 
 
-def _summary(samples, n_bins=10, k0=0, record_every=7, rows=1000):
+def _summary(samples, n_bins=10, k0=0, record_every=7, rows=1000, angle=None, reference=None):
     profile = np.empty((n_bins, 1))
     rms = np.empty(1)
     record = np.empty((rows, 1 + LAYOUT.size))
+    tracking, peak = np.full(1, np.nan), np.full(1, np.nan)
+    unwatched = np.empty((0, 1), dtype=np.int64)
     bins, counts = phase_bins(samples.shape[0], n_bins, CHANNELS.limb_phase)
     written = summarise_samples(samples, samples.shape[0], np.array(CHANNELS.measured), np.array(CHANNELS.truth),
-                                bins, counts, profile, rms, k0, 0.001, record_every, record, 0)
-    return profile, rms, record[:max(written, 0)], written
+                                bins, counts, profile, rms, k0, 0.001, record_every, record, 0,
+                                unwatched if angle is None else np.array(angle),
+                                unwatched if reference is None else np.array(reference), tracking, peak)
+    return profile, rms, record[:max(written, 0)], written, tracking, peak
 
 
 @pytest.mark.parametrize("n", [200, 199, 213])
@@ -37,7 +41,7 @@ def test_bins_average_each_limb_in_its_own_phase(n):
     samples = np.zeros((n, LAYOUT.size))
     samples[:, 0] = [math.floor(Fraction(k, n) * 10) for k in range(n)]
     samples[:, 1] = [10 + math.floor(((Fraction(k, n) + Fraction(1, 2)) % 1) * 10) for k in range(n)]
-    profile, _, _, _ = _summary(samples)
+    profile, *_ = _summary(samples)
     np.testing.assert_allclose(profile[:, 0], 5 + np.arange(10), atol=1e-12)
 
 
@@ -53,12 +57,27 @@ def test_active_rms_and_record_rows():
     are multiples of record_every, stamped k dt."""
     rng = np.random.default_rng(1)
     samples = rng.standard_normal((120, LAYOUT.size))
-    _, rms, record, written = _summary(samples, k0=5, record_every=7)
+    _, rms, record, written, *_ = _summary(samples, k0=5, record_every=7)
     assert rms[0] == pytest.approx(np.sqrt(np.mean(samples[:, 2:4] ** 2)), rel=1e-12)
     picked = [k for k in range(120) if (5 + k) % 7 == 0]
     assert written == len(picked)
     np.testing.assert_array_equal(record[:, 1:], samples[picked])
     np.testing.assert_allclose(record[:, 0], (5 + np.array(picked)) * 0.001)
+
+
+@pytest.mark.parametrize("rows", [1000, 3])
+def test_tracking_and_peak_look_at_the_recorded_samples(rows):
+    """Tracking RMS (angle - reference) and the largest |measured| are over both limbs at the samples the record keeps
+    (global index a multiple of record_every), whether or not the record has room for them."""
+    rng = np.random.default_rng(2)
+    samples = rng.standard_normal((120, LAYOUT.size))
+    # channel 2 as angle and 3 as reference for limb a, the reverse for limb b
+    *_, tracking, peak = _summary(samples, k0=5, record_every=7, rows=rows, angle=((2,), (3,)),
+                                  reference=((3,), (2,)))
+    picked = [k for k in range(120) if (5 + k) % 7 == 0]
+    error = samples[picked, 2] - samples[picked, 3]
+    assert tracking[0] == pytest.approx(np.sqrt(np.mean(error ** 2)), rel=1e-12)
+    assert peak[0] == np.max(np.abs(samples[picked, 0:2]))
 
 
 def test_a_non_finite_measurement_is_reported():

@@ -50,8 +50,10 @@ class StrideChannels:
 
 @dataclass
 class Stride:
-    """What a backend hands back for one stride of ``duration_s`` [s]: its ``samples`` (n, channels), or, from a
-    backend without samples, the stride's ``profile`` (n_bins, joints) and ``active_rms`` (joints,) directly."""
+    """What a backend hands back for one stride of ``duration_s`` [s]: its ``samples`` (n, channels) for the loop
+    to bin, or the stride's ``profile`` (n_bins, joints) and ``active_rms`` (joints,) as the loop would bin them
+    (:func:`summarise_samples`), with the ``samples`` to record (a backend that bins as it runs) or without
+    (a backend without samples)."""
 
     duration_s: float
     samples: np.ndarray | None = None
@@ -171,12 +173,11 @@ def _bin_block(samples, n, measured, truth, bins, la, lb, ja, jb, sums, squares)
 
 @numba.njit(cache=True, nogil=True)
 def summarise_samples(samples, n, measured, truth, bins, counts, profile, active_rms, k0, dt, record_every, record,
-                      row0):
+                      row0, angle, reference, tracking_rms, peak):
     """One pass over a stride's n samples: the mean measured torque per phase bin of each limb (``bins`` and
     ``counts`` of :func:`phase_bins`), averaged over the limbs, into ``profile`` (n_bins, joints); the RMS true
-    active torque per joint over limbs and samples into ``active_rms``; every sample whose global index k0 + k
-    is a multiple of ``record_every`` into ``record`` from row ``row0`` (time, then the channels) while rows
-    remain. Returns the rows written, or -1 when a measured torque is not finite (the simulated leg diverged)."""
+    active torque per joint over limbs and samples into ``active_rms``; then :func:`record_samples`. Returns
+    its rows, or -1 when a measured torque is not finite (the simulated leg diverged)."""
     limbs, joints = measured.shape
     n_bins = profile.shape[0]
     sums = np.zeros((limbs, n_bins, joints))
@@ -185,19 +186,35 @@ def summarise_samples(samples, n, measured, truth, bins, counts, profile, active
         for ja in range(0, joints, 2):
             _bin_block(samples, n, measured, truth, bins, la, min(la + 1, limbs - 1), ja, min(ja + 1, joints - 1),
                        sums, squares)
-    finite = True
     for b in range(n_bins):
         for j in range(joints):
             total = 0.0
             for limb in range(limbs):
                 total += sums[limb, b, j] / counts[limb, b]
             profile[b, j] = total / limbs
-            finite = finite and math.isfinite(total)  # a NaN or an infinity in a bin's samples stays in its sum
     for j in range(joints):
         total = 0.0
         for limb in range(limbs):
             total += squares[limb, j]
         active_rms[j] = math.sqrt(total / (limbs * n))
+    return record_samples(samples, n, measured, profile, k0, dt, record_every, record, row0, angle, reference,
+                          tracking_rms, peak)
+
+
+@numba.njit(cache=True, nogil=True)
+def record_samples(samples, n, measured, profile, k0, dt, record_every, record, row0, angle, reference, tracking_rms,
+                   peak):
+    """Every sample of a stride's n whose global index k0 + k is a multiple of ``record_every`` into ``record``
+    from row ``row0`` (time, then the channels) while rows remain; over those samples and the limbs (the
+    record's look, whether or not it has room) each joint's RMS of ``angle`` - ``reference`` into
+    ``tracking_rms`` and largest |measured| into ``peak``, unless ``angle`` has no rows. Returns the rows
+    written, or -1 when the stride's binned ``profile`` is not finite (a NaN or an infinity in a bin's samples
+    stays in its mean: the simulated leg diverged)."""
+    limbs, joints = measured.shape
+    finite = True
+    for b in range(profile.shape[0]):
+        for j in range(joints):
+            finite = finite and math.isfinite(profile[b, j])
     rows = 0
     first = (record_every - k0 % record_every) % record_every
     for k in range(first, n, record_every):
@@ -207,26 +224,19 @@ def summarise_samples(samples, n, measured, truth, bins, counts, profile, active
         for c in range(samples.shape[1]):
             record[row0 + rows, 1 + c] = samples[k, c]
         rows += 1
-    return rows if finite else -1
-
-
-@numba.njit(cache=True, nogil=True)
-def watch_stride(samples, n, step, angle, reference, measured, tracking_rms, peak):
-    """Over every ``step``-th of a stride's n samples and all limbs: each joint's RMS of angle - reference into
-    ``tracking_rms`` and largest |measured| into ``peak`` (a look, not a pass: the stride's binning is the pass)."""
-    limbs, joints = measured.shape
-    for j in range(joints):
-        total = 0.0
-        largest = 0.0
-        count = 0
-        for k in range(0, n, step):
+    if angle.shape[0] > 0 and first < n:
+        for j in range(joints):
+            error_sq = 0.0
+            largest = 0.0
             for limb in range(limbs):
-                e = samples[k, angle[limb, j]] - samples[k, reference[limb, j]]
-                total += e * e
-                largest = max(largest, abs(samples[k, measured[limb, j]]))
-                count += 1
-        tracking_rms[j] = math.sqrt(total / count)
-        peak[j] = largest
+                a, r, m = angle[limb, j], reference[limb, j], measured[limb, j]
+                for k in range(first, n, record_every):
+                    e = samples[k, a] - samples[k, r]
+                    error_sq += e * e
+                    largest = max(largest, abs(samples[k, m]))
+            tracking_rms[j] = math.sqrt(error_sq / (limbs * ((n - 1 - first) // record_every + 1)))
+            peak[j] = largest
+    return rows if finite else -1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -262,10 +272,9 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     est_rms = np.empty((strides, joints))
     tracking = np.full((strides, joints), np.nan)
     peak = np.full((strides, joints), np.nan)
-    watched = channels.angle is not None
-    if watched:
-        angle_cols = np.array(channels.angle, dtype=np.int64)
-        reference_cols = np.array(channels.reference, dtype=np.int64)
+    no_columns = np.empty((0, joints), dtype=np.int64)  # nothing to watch
+    angle_cols = no_columns if channels.angle is None else np.array(channels.angle, dtype=np.int64)
+    reference_cols = no_columns if channels.reference is None else np.array(channels.reference, dtype=np.int64)
     record = np.empty((max_record_rows, 1 + channels.layout.size))
     profile = np.empty((n_bins, joints))
     est_state = estimator.init_state((n_bins, joints))
@@ -280,18 +289,22 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
         out = backend.run_stride(stride, prev, params)
         if out.samples is not None:
             n = out.samples.shape[0]
-            bins, counts = _phase_bins(n, n_bins, limb_phase)
-            rows = summarise_samples(out.samples, n, measured_cols, truth_cols, bins, counts, profile, act_rms[stride],
-                                     k0, dt, record_every, record, rows_total)
+            if out.profile is None:
+                bins, counts = _phase_bins(n, n_bins, limb_phase)
+                rows = summarise_samples(out.samples, n, measured_cols, truth_cols, bins, counts, profile,
+                                         act_rms[stride], k0, dt, record_every, record, rows_total, angle_cols,
+                                         reference_cols, tracking[stride], peak[stride])
+                measured = profile
+            else:
+                rows = record_samples(out.samples, n, measured_cols, out.profile, k0, dt, record_every, record,
+                                      rows_total, angle_cols, reference_cols, tracking[stride], peak[stride])
+                measured = out.profile
+                act_rms[stride] = out.active_rms
             if rows < 0:
                 raise ModelError(f"stride {stride}: the simulated leg diverged (its measured torques are no longer "
                                  f"finite); {divergence_advice}")
             rows_total += rows
-            if watched:
-                watch_stride(out.samples, n, record_every, angle_cols, reference_cols, measured_cols,
-                             tracking[stride], peak[stride])
             k0 += n
-            measured = profile
         else:
             measured = out.profile
             act_rms[stride] = out.active_rms

@@ -44,7 +44,7 @@ from cogait.devices.lokomat.channels import (
 )
 from cogait.devices.lokomat.config import LokomatConfig, LokomatDevice
 from cogait.devices.lokomat.reference import stride_samples
-from cogait.devices.stride_loop import Stride, StrideChannels
+from cogait.devices.stride_loop import Stride, StrideChannels, phase_bins
 from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
@@ -234,7 +234,8 @@ class _SampleBackend:
 
 
 class FusedBackend(_SampleBackend):
-    """Strides by the fused kernel, with each stride length's profile filled once."""
+    """Strides by the fused kernel, with each stride length's profile filled once; the kernel bins each stride
+    as it runs it (the stride loop records its samples)."""
 
     def __init__(self, trial: LokomatTrial, params0: np.ndarray):
         from cogait.devices.lokomat._fast.patient import patient_springs
@@ -243,16 +244,28 @@ class FusedBackend(_SampleBackend):
         super().__init__(trial, params0)
         self._profiles = StrideProfiles(trial.dt, trial.table, trial.world.patient, trial.world.treadmill)
         self._springs = patient_springs(trial.world.patient, trial.world.legs)
+        # plain tuples, which numba types in C on each call (the kernel names their fields again)
+        self._world, self._controller, self._sensors = tuple(trial.world), tuple(trial.controller), tuple(trial.sensors)
+        self._torque_profile = np.empty((trial.config.phase_bins, 2))
+        self._active_rms = np.empty(2)
+        self._tables: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # n -> profile, bins, counts
 
     def run_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         from cogait.devices.lokomat._fast.kernel import run_stride
 
         t = self.trial
         n, blend_n, active, bias = t.stride_inputs(stride, params)
-        run_stride(t.impedance, n, t.dt, self._substeps, blend_n, previous, params, self._profiles(n), t.world,
-                   self._springs, t.controller, t.sensors, bias, active, self.plant, self.control_state,
-                   self.sensor_state, self.k0, self._samples)
-        return self._done(n)
+        tables = self._tables.get(n)
+        if tables is None:  # a trial visits few stride lengths
+            tables = self._tables[n] = (self._profiles(n), *phase_bins(n, self._torque_profile.shape[0],
+                                                                       CHANNELS.limb_phase))
+        profile, bins, counts = tables
+        run_stride(t.impedance, n, t.dt, self._substeps, blend_n, previous, params, profile, self._world,
+                   self._springs, self._controller, self._sensors, bias, active, self.plant, self.control_state,
+                   self.sensor_state, self.k0, self._samples, bins, counts, self._torque_profile, self._active_rms)
+        stride_out = self._done(n)
+        stride_out.profile, stride_out.active_rms = self._torque_profile, self._active_rms
+        return stride_out
 
 
 class CompositionBackend(_SampleBackend):

@@ -66,6 +66,9 @@ from cogait.devices.lokomat.channels import (
     SAMPLES,
     SENSOR_NOISE,
     SENSOR_STATE,
+    ControllerModel,
+    Sensors,
+    World,
 )
 from cogait.models.drive import (
     FORCE_ARM,
@@ -96,10 +99,20 @@ _ANGLE, _REFERENCE, _ACTIVE, _MEASURED = range(_N_QUANTITIES)  # SAMPLES is quan
 # machine (FMA or not) can show in the last digits of a trial's metrics.
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, world, springs, controller, sensors,
-               force_bias, active, plant, control_state, sensor_state, k0, samples):
+               force_bias, active, plant, control_state, sensor_state, k0, samples, bins, counts, torque_profile,
+               active_rms):
     """:func:`cogait.devices.lokomat.composition.run_stride` for a stride of n samples with its ``profile``
-    (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's tuples,
-    ``springs`` the world's patient as :func:`cogait.devices.lokomat._fast.patient.patient_springs` gives it."""
+    (n, N_COLUMNS, 4); returns n. ``world``, ``controller`` and ``sensors`` are the composition's World,
+    ControllerModel and Sensors as plain tuples (``tuple(world)``): numba types a namedtuple argument in Python,
+    about 3 us a call each, a plain tuple in C. ``springs`` is the world's patient as
+    :func:`cogait.devices.lokomat._fast.patient.patient_springs` gives it (its type picks the coupling).
+
+    It also bins the stride as it runs, as the stride loop would from the samples (:func:`cogait.devices.
+    stride_loop.summarise_samples`): the measured torque's mean per phase bin of each leg (``bins`` and ``counts``
+    of :func:`cogait.devices.stride_loop.phase_bins`), averaged over the legs, into ``torque_profile`` (n_bins, 2
+    joints), and the RMS true active torque per joint into ``active_rms`` (2,). Beside the plant's serial chain
+    these sums cost nothing; a pass over the samples afterwards cost 5-8 % of a PD trial (measured)."""
+    world, controller, sensors = World(*world), ControllerModel(*controller), Sensors(*sensors)
     legs, drives, friction = world.legs, world.drives, world.friction
     treadmill = world.treadmill
     gains, model_leg, model_drives = controller.gains, controller.model_leg, controller.model_drives
@@ -109,34 +122,44 @@ def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, w
             or drives.shape[1] != N_DRIVE_PARAMS or friction.shape[1] != N_JOINT_FRICTION_PARAMS
             or legs.shape[1] != N_PARAMS or model_leg.shape[0] != N_PARAMS or samples.shape[0] < n
             or samples.shape[1] != _N_SAMPLES or force_bias.shape[0] != 2 or force_bias.shape[1] != 2
+            or bins.shape[0] != 2 or bins.shape[1] != n or counts.shape[0] != 2
+            or counts.shape[1] != torque_profile.shape[0] or torque_profile.shape[1] != 2 or active_rms.shape[0] != 2
             or np.any(model_drives != drives) or np.any(model_treadmill != treadmill)
             or gains[0, _C.velocity_alpha] != gains[1, _C.velocity_alpha]
             or gains[0, _C.feedforward] != gains[1, _C.feedforward]):
         raise ValueError("run_stride: the profile must have n rows, the packed drives, frictions and legs their "
                          "full length, samples room for n rows, force_bias (2, 2), the controller's drive "
                          "and treadmill models must be the world's, and both joints must share one velocity filter "
-                         "and one feedforward switch")
+                         "and one feedforward switch; bins (2, n), counts (2, n_bins), torque_profile (n_bins, 2) "
+                         "and active_rms (2,)")
     samples_q = samples.reshape((samples.shape[0], _N_QUANTITIES, N_LANES))
+    sums = np.zeros((2, counts.shape[1], 2))  # (legs, bins, joints)
     # the controller's mode passed as a constant: the compiler specialises the loop on it, so the per-sample
     # code has no branch left for it (the substep count stays a variable: specialising on one substep
     # gained nothing and doubled the compile time)
     if impedance:
-        _stride(False, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
-                springs, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
-                samples_q, k0)
+        squares = _stride(False, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives,
+                          friction, gains, springs, active, sigma, noise_table, noise_key, force_bias, plant,
+                          control_state, sensor_state, samples_q, k0, bins, sums)
     else:
-        _stride(True, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives, friction, gains,
-                springs, active, sigma, noise_table, noise_key, force_bias, plant, control_state, sensor_state,
-                samples_q, k0)
+        squares = _stride(True, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives,
+                          friction, gains, springs, active, sigma, noise_table, noise_key, force_bias, plant,
+                          control_state, sensor_state, samples_q, k0, bins, sums)
+    for b in range(counts.shape[1]):
+        for joint in range(2):
+            torque_profile[b, joint] = 0.5 * (sums[0, b, joint] / counts[0, b] + sums[1, b, joint] / counts[1, b])
+    for joint in range(2):
+        active_rms[joint] = np.sqrt((lane(squares, 2 * joint) + lane(squares, 2 * joint + 1)) / (2 * n))
     return n
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})
 def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_true, leg_model, drives, joint_fric,
             gains_array, springs, patient_active, noise_sigma, noise_table, noise_key, force_offset, plant,
-            control_state, sensor_state, samples, k0):
+            control_state, sensor_state, samples, k0, bins, sums):
     """:func:`run_stride` for PD (``position`` True) or impedance control with ``substeps`` plant steps per
-    sample."""
+    sample; adds the measured torques into their legs' ``bins`` in ``sums`` (legs, bins, joints) and returns
+    the true active torques' sums of squares (a quad)."""
     rate = 1.0 / (n * dt)  # du/dt [1/s]
     inv_blend_n = 1.0 / blend_n
     inv_blend = 1.0 / (blend_n * dt)
@@ -171,6 +194,7 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
     leg = zip_pairs(legs[0], legs[1])
     plant_lc = zip_pairs(leg_constants(legs[0]), leg_constants(legs[1]))
     st = _load(plant, control_state, sensor_state, ref_old, profile, drive_h, drive_k)
+    squares = splat_quad(0.0)
     for k in range(n):
         # the reference parameters, blended over the first blend_n samples (a smoothstep in time)
         x = 1.0 if k >= blend_n else k * inv_blend_n  # exactly 1 after the blend: no stray acceleration
@@ -184,7 +208,14 @@ def _stride(position, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs_
         store_quad3(samples, k, _REFERENCE, qr)
         store_quad3(samples, k, _ACTIVE, act)
         store_quad3(samples, k, _MEASURED, st[7])
+        right, left = bins[0, k], bins[1, k]
+        sums[0, right, 0] += lane(st[7], 0)
+        sums[1, left, 0] += lane(st[7], 1)
+        sums[0, right, 1] += lane(st[7], 2)
+        sums[1, left, 1] += lane(st[7], 3)
+        squares = squares + act * act
     _store(plant, control_state, sensor_state, st)
+    return squares
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
