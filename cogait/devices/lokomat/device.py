@@ -18,7 +18,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from cogait.devices.lokomat.channels import ACTIVE_TORQUE, ANGLE, MEASURED_TORQUE, REFERENCE, SENSOR_STATE
+from cogait.devices.lokomat.channels import (
+    ACTIVE_TORQUE,
+    ANGLE,
+    MEASURED_TORQUE,
+    PLANT_STATE,
+    REFERENCE,
+    SENSOR_STATE,
+)
 from cogait.devices.lokomat.composition import advance, control, sense_angles
 from cogait.devices.lokomat.reference import heel_strike
 
@@ -29,9 +36,10 @@ class SimulatedLokomat:
     """The trial's simulated orthosis, patient and treadmill (:class:`~cogait.devices.lokomat.trial.LokomatTrial`),
     from both legs on the reference ``params0`` at their heel-strike phases.
 
-    ``read_sensors()`` gives {"angle": (legs, joints) [rad], "drive_torque": (legs, joints) [N m]}: the
-    potentiometers now and the force sensors' last reading; ``write_command`` takes the motor currents
-    (legs, joints) [A]. Disabled, the drives get no current.
+    ``read_sensors()`` gives {"angle": (legs, joints) [rad], "drive_torque": (legs, joints) [N m], "sequence":
+    the reading's number}: the potentiometers now and the force sensors' last reading; ``write_command`` takes
+    the motor currents (legs, joints) [A]. Disabled, the drives get no current; braked (:meth:`brake`, the
+    safe state's last step), the joints are also held still until the drives are enabled again.
     """
 
     def __init__(self, trial, params0: np.ndarray):
@@ -41,6 +49,7 @@ class SimulatedLokomat:
         self._current = np.zeros((2, 2))
         self._active_torque = np.zeros((2, 2))
         self._enabled = False
+        self._braked = False
         self._sample = 0  # the global sample index: the noise's counter
         self._k = 0
         self._n = 1
@@ -65,7 +74,7 @@ class SimulatedLokomat:
         s = t.sensors
         angles = np.empty((2, 2))
         sense_angles(self._plant, s.sigma, s.noise_table, s.noise_key[0], self._sample, angles)
-        return {"angle": angles, "drive_torque": self._sensor_state[:, :, _TAU].copy()}
+        return {"angle": angles, "drive_torque": self._sensor_state[:, :, _TAU].copy(), "sequence": self._sample}
 
     def write_command(self, command: np.ndarray) -> None:
         """Hold the motor currents (legs, joints) [A] over the next period (zero while disabled)."""
@@ -75,6 +84,11 @@ class SimulatedLokomat:
         """One control period of the world: patient, treadmill, plant and force sensors."""
         t = self.trial
         w, s = t.world, t.sensors
+        if self._braked:  # the brakes hold the joints where they stopped; the clock and the stride go on
+            self._plant[:, :, PLANT_STATE.ix.velocity] = 0.0
+            self._k += 1
+            self._sample += 1
+            return
         advance(self._k, self._n, t.dt, t.scenario.substeps, self._active, w.legs, w.drives, w.friction, w.patient,
                 w.treadmill, t.table, s.sigma, s.noise_table, s.noise_key[0], self._bias, self._sample, self._current,
                 self._plant, self._sensor_state, self._active_torque)
@@ -82,8 +96,18 @@ class SimulatedLokomat:
         self._sample += 1
 
     def enable(self) -> None:
-        """Switch the drives on."""
+        """Switch the drives on (and release the brakes)."""
         self._enabled = True
+        self._braked = False
+
+    def brake(self) -> None:
+        """Switch the drives off and engage the brakes: the joints stop and stay where they are."""
+        self.disable()
+        self._braked = True
+
+    @property
+    def braked(self) -> bool:
+        return self._braked
 
     def disable(self) -> None:
         """Switch the drives off: no current from the next period on."""

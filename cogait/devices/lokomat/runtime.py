@@ -1,0 +1,162 @@
+"""The simulated Lokomat as the real-time session drives it (:class:`cogait.runtime.session.Session`).
+
+One control period at a time: the device (:class:`~cogait.devices.lokomat.device.SimulatedLokomat`) and its
+controller (:class:`~cogait.devices.lokomat.device.LokomatController`) as the offline ``DeviceBackend`` steps them,
+plus what the session needs around them: the stride's start and end, what the controller's model expects the
+drives to carry now (the supervisor's interaction torque), a compliant version of the command, the safe state's
+compliant hold, and the adaptation (estimator and law) that the session's worker runs between strides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
+from cogait.devices.lokomat.channels import CONTROLLER, SAMPLES
+from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.device import LokomatController, SimulatedLokomat
+from cogait.devices.lokomat.simulate import build_law
+from cogait.devices.lokomat.trial import CHANNELS, LokomatTrial
+from cogait.devices.stride_loop import bin_times
+from cogait.estimation.active_torque import make_estimator
+
+#: the safe state's compliant hold: a fraction of the position gains, toward the posture the fault found
+HOLD_GAIN_SHARE = 0.2
+#: compliant mode: the share of the controller's command the drives still give
+COMPLIANT_SHARE = 0.3
+
+#: runtime-settable controller gains: key -> (joint, CONTROLLER field, unit, low, high)
+GAIN_KEYS = {
+    "gains.hip_kp": (0, "kp", "A/rad", 0.0, 1000.0),
+    "gains.hip_kd": (0, "kd", "A s/rad", 0.0, 50.0),
+    "gains.knee_kp": (1, "kp", "A/rad", 0.0, 1000.0),
+    "gains.knee_kd": (1, "kd", "A s/rad", 0.0, 50.0),
+    "gains.hip_stiffness": (0, "stiffness", "N m/rad", 1.0, 5000.0),
+    "gains.hip_damping": (0, "damping", "N m s/rad", 0.0, 200.0),
+    "gains.knee_stiffness": (1, "stiffness", "N m/rad", 1.0, 5000.0),
+    "gains.knee_damping": (1, "damping", "N m s/rad", 0.0, 200.0),
+}
+
+
+class LokomatRuntime:
+    """The simulated Lokomat of ``config`` for the real-time session (legs x joints = 2 x 2)."""
+
+    name = "lokomat"
+    channels = CHANNELS
+    samples = SAMPLES
+    param_names = PARAM_NAMES
+    gain_keys = GAIN_KEYS
+    compliant_share = COMPLIANT_SHARE
+
+    def __init__(self, config: LokomatConfig):
+        self.config = config
+        self.trial = LokomatTrial(config)
+        self.dt = self.trial.dt
+        self.n_bins = config.phase_bins
+        self.params0 = TrajectoryParams().pack()
+        self.device = SimulatedLokomat(self.trial, self.params0)
+        self.controller = LokomatController(self.trial, self.device.controller_start())
+        self.max_samples = self.trial.max_samples
+        self._expected = None
+        self._n = 1
+        self._k = 0
+        self._hold: np.ndarray | None = None
+        self._current = np.zeros((2, 2))
+        self.bounds = config.adaptation_settings().bounds.arrays()
+
+    # -- the stride ---------------------------------------------------------------------------------------
+    def start_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> None:
+        """A right heel strike: the next stride follows ``params``, blended in from ``previous``."""
+        n, blend_n, active, bias = self.trial.stride_inputs(stride, params)
+        self.device.start_stride(n, active, bias)
+        self.controller.start_stride(n, blend_n, previous, params)
+        self._n, self._k = n, 0
+        self._expected = self.trial.expected_torque(params, bin_times(self.n_bins, n * self.dt))
+
+    def heel_strike(self) -> bool:
+        return self.controller.heel_strike() or self._k >= self.max_samples
+
+    def expected_torque(self) -> np.ndarray | None:
+        """What the controller's model expects each drive to carry now (legs, joints) [N m]."""
+        if self._expected is None:
+            return None
+        out = np.empty((2, 2))
+        for leg, phase in enumerate(CHANNELS.limb_phase):
+            u = (self._k / self._n + float(phase)) % 1.0
+            out[leg] = self._expected[min(int(u * self.n_bins), self.n_bins - 1)]
+        return out
+
+    # -- one period ---------------------------------------------------------------------------------------
+    def read(self) -> dict:
+        return self.device.read_sensors()
+
+    def command(self, sensors: dict, share: float = 1.0) -> None:
+        """The controller's command for ``sensors``, the drives giving ``share`` of it (compliant mode < 1)."""
+        current = self.controller.command(sensors)
+        self.device.write_command(current if share == 1.0 else share * current)
+        self._hold = None
+
+    def hold(self, sensors: dict, velocity: np.ndarray) -> None:
+        """The safe state's first part: a soft PD toward the posture at its start (``velocity`` [rad/s], the
+        supervisor's estimate)."""
+        if self._hold is None:
+            self._hold = sensors["angle"].copy()
+        gains = self.trial.controller.gains
+        kp = HOLD_GAIN_SHARE * gains[:, CONTROLLER.ix.kp]
+        kd = HOLD_GAIN_SHARE * gains[:, CONTROLLER.ix.kd]
+        self._current[:] = kp * (self._hold - sensors["angle"]) - kd * velocity
+        self.device.write_command(self._current)
+
+    def brake(self) -> None:
+        self.device.brake()
+
+    def enable(self) -> None:
+        self._hold = None
+        self.device.enable()
+
+    def disable(self) -> None:
+        self.device.disable()
+
+    @property
+    def braked(self) -> bool:
+        return self.device.braked
+
+    def step(self, sensors: dict, row: np.ndarray) -> None:
+        """One period of the world; the period's SAMPLES row into ``row``."""
+        self.device.step()
+        self.device.sample_channels(sensors, self.controller.reference, row)
+        self._k += 1
+
+    # -- what the operator may change ---------------------------------------------------------------------
+    def set_gain(self, key: str, value: float) -> None:
+        joint, field, _, _, _ = GAIN_KEYS[key]
+        self.trial.controller.gains[joint, CONTROLLER.names.index(field)] = value  # read by the next cycle
+
+    def gain(self, key: str) -> float:
+        joint, field, _, _, _ = GAIN_KEYS[key]
+        return float(self.trial.controller.gains[joint, CONTROLLER.names.index(field)])
+
+    def default_bounds(self):
+        """The therapist's range (the adaptation settings' a/c/d boxes) and a largest change per stride of 0.05
+        in a and c and 2 deg in d."""
+        from cogait.runtime.session import AdaptationBounds
+        from cogait.units import RAD_PER_DEG
+
+        lower, upper = self.bounds
+        step = np.array([0.05, 0.05, 2.0 * RAD_PER_DEG] * 2)
+        return AdaptationBounds(lower.copy(), upper.copy(), step)
+
+    def make_adaptation(self, algorithm: str, extent: float | None = None):
+        """(estimator, law) for ``algorithm`` at extent w (None: the config's); the law None for 'none'."""
+        config = self.config
+        if algorithm != config.algorithm:
+            config = dataclasses.replace(config, algorithm=algorithm, adaptation=None)
+        if extent is not None and algorithm != "none":
+            config = dataclasses.replace(config, adaptation=dataclasses.replace(config.adaptation_settings(),
+                                                                                extent_w=extent))
+        estimator = make_estimator(config.estimator, config.baseline_strides, config.estimator_window,
+                                   config.estimator_forgetting)
+        return estimator, build_law(config, self.trial.gait, self.trial.model_leg)
+

@@ -1,0 +1,137 @@
+"""A fault injector around a simulated device's runtime adapter and its adaptation worker, for the tests of every
+fault code and for rehearsing faults from the dashboard.
+
+Each injected fault starts at a cycle (the adapter's own count of reads) and lasts ``cycles`` reads:
+
+- ``drop``: the readings are lost; the device hands back its last one again (sequence and values);
+- ``delay``: the readings arrive ``lag`` cycles late (each with its own, older sequence number);
+- ``freeze``: the values repeat exactly while the sequence goes on (a sensor stuck behind a live bus);
+- ``nan``: one channel reads NaN;
+- ``spike``: ``angle_deg`` [deg] and/or ``torque_nm`` [N m] added to one joint's reading;
+- ``device_error``: reading the sensors raises;
+- ``law_error``: the adaptation law raises (on the worker, at the next stride it adapts).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogait.units import RAD_PER_DEG
+
+KINDS = ("drop", "delay", "freeze", "nan", "spike", "device_error", "law_error")
+
+
+class InjectedError(RuntimeError):
+    """The error an injected device or law fault raises."""
+
+
+@dataclass
+class Injection:
+    kind: str
+    start: int
+    cycles: int
+    leg: int = 0
+    joint: int = 0
+    angle_deg: float = 0.0
+    torque_nm: float = 0.0
+    lag: int = 5
+
+    def active(self, k: int) -> bool:
+        return self.start <= k < self.start + self.cycles
+
+
+class FaultInjector:
+    """``device`` (a runtime adapter) with faults injected into what it reads; everything else passes through."""
+
+    def __init__(self, device):
+        self._device = device
+        self._injections: list[Injection] = []
+        self._reads = 0
+        self._last: dict | None = None
+        self._history: deque = deque(maxlen=64)
+
+    def __getattr__(self, name):
+        return getattr(self._device, name)
+
+    def inject(self, kind: str, start: int | None = None, cycles: int = 1, **options) -> Injection:
+        """Schedule a fault of ``kind`` from read ``start`` (None: the next) for ``cycles`` reads."""
+        if kind not in KINDS:
+            raise ValueError(f"injected fault {kind!r}; allowed: {', '.join(KINDS)}")
+        injection = Injection(kind, self._reads if start is None else start, cycles, **options)
+        self._injections.append(injection)
+        return injection
+
+    def clear(self) -> None:
+        self._injections.clear()
+
+    def _now(self, kind: str) -> Injection | None:
+        for injection in self._injections:
+            if injection.kind == kind and injection.active(self._reads):
+                return injection
+        return None
+
+    def read(self) -> dict:
+        k = self._reads
+        try:
+            if self._now("device_error"):
+                raise InjectedError(f"injected device error at read {k}")
+            fresh = self._device.read()
+            fresh = {"angle": fresh["angle"].copy(), "drive_torque": fresh["drive_torque"].copy(),
+                     "sequence": fresh["sequence"]}
+            self._history.append(fresh)
+            out = fresh
+            if self._now("drop") and self._last is not None:
+                out = self._last
+            delay = self._now("delay")
+            if delay is not None and len(self._history) > delay.lag:
+                out = self._history[-1 - delay.lag]
+            if self._now("freeze") and self._last is not None:
+                out = {"angle": self._last["angle"].copy(), "drive_torque": self._last["drive_torque"].copy(),
+                       "sequence": out["sequence"]}
+            nan = self._now("nan")
+            spike = self._now("spike")
+            if nan is not None or spike is not None:
+                out = {"angle": out["angle"].copy(), "drive_torque": out["drive_torque"].copy(),
+                       "sequence": out["sequence"]}
+                if nan is not None:
+                    out["angle"][nan.leg, nan.joint] = np.nan
+                if spike is not None:
+                    out["angle"][spike.leg, spike.joint] += spike.angle_deg * RAD_PER_DEG
+                    out["drive_torque"][spike.leg, spike.joint] += spike.torque_nm
+            self._last = out
+            return out
+        finally:
+            self._reads += 1
+
+
+class FaultyWorker:
+    """An adaptation worker whose law raises while the injector says so (``law_error``)."""
+
+    def __init__(self, worker, injector: FaultInjector):
+        self._worker = worker
+        self._injector = injector
+
+    def __getattr__(self, name):
+        return getattr(self._worker, name)
+
+    def submit(self, stride, duration_s, profile, params) -> None:
+        injections = self._injector._injections
+        due = [i for i in injections if i.kind == "law_error" and i.start <= self._injector._reads]
+        if not due:
+            self._worker.submit(stride, duration_s, profile, params)
+            return
+        injections.remove(due[0])  # one stride's law raises
+        law = self._worker.law
+        self._worker.law = _RaisingLaw()
+        try:
+            self._worker.submit(stride, duration_s, profile, params)
+        finally:
+            self._worker.law = law
+
+
+class _RaisingLaw:
+    def adapt(self, data):
+        raise InjectedError("injected error in the adaptation law")

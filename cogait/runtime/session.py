@@ -1,0 +1,325 @@
+"""One real-time session: a device stepped one control period per cycle, guarded by the supervisor, with its
+reference adapted stride by stride by a worker that never holds up a cycle.
+
+Each cycle (:meth:`Session.cycle`):
+
+    commands queued by the operator take effect   (a gain from this cycle on, the law from the next stride)
+    sensors = device.read()                        (an error here is a DEVICE_ERROR)
+    faults = supervisor.check_cycle(...)           (each acts, by its action)
+    running:   device.command(sensors)             compliant: the same at a share of the command
+    safe state: device.hold(...) for compliant_hold_s, then device.brake()
+    device.step(sensors, row)                      (the period's samples row; the signals' publisher gets it)
+    at the right heel strike: the stride's samples binned -> worker.submit; the newest result, bounded, is the
+    reference of the next stride
+
+The worker (:class:`InlineAdaptation` in tests and benchmarks, a thread of the parent process in
+:mod:`cogait.runtime.process`) runs the estimator and the law; its result applies from the stride after it
+arrives. The session knows the device only through the runtime adapter's methods (for the Lokomat,
+:class:`cogait.devices.lokomat.runtime.LokomatRuntime`).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cogait.devices.stride_loop import bin_times, phase_bins, summarise_samples
+from cogait.runtime.faults import CODES, Action, FaultLog, Priority
+from cogait.runtime.supervisor import SafetyLimits, Supervisor
+
+
+class State(enum.Enum):
+    """What the session is doing; ``value`` is what /api/status reports."""
+
+    STOPPED = "stopped"
+    RUNNING = "running"
+    COMPLIANT = "compliant"
+    SAFE_HOLD = "safe_hold"
+    BRAKED = "braked"
+
+
+@dataclass
+class StrideResult:
+    """What the worker hands back: the reference for the strides after ``stride`` and the law's diagnostics."""
+
+    stride: int
+    params: np.ndarray
+    error: str | None = None
+    diagnostics: dict = field(default_factory=dict)
+
+
+class InlineAdaptation:
+    """The estimator and law run at once on submit (a worker for tests and benchmarks: no concurrency)."""
+
+    def __init__(self, estimator, law, expected_torque, n_bins: int, joints: int, adapt_from: int = 0):
+        self.estimator, self.law = estimator, law
+        self.adapt_from = adapt_from
+        self.expected_torque = expected_torque
+        self._state = estimator.init_state((n_bins, joints))
+        self._result: StrideResult | None = None
+        self.enabled = True
+
+    def submit(self, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> None:
+        self._result = adapt_stride(self, stride, duration_s, profile, params)
+
+    def result(self) -> StrideResult | None:
+        out, self._result = self._result, None
+        return out
+
+
+def adapt_stride(worker, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> StrideResult:
+    """The estimator and (when enabled, from stride ``worker.adapt_from`` on) the law on one stride's binned torque:
+    what every worker computes.
+    An exception in either becomes the result's ``error`` (the session's ADAPTATION_ERROR)."""
+    from cogait.adaptation.base import StrideData
+
+    try:
+        times = bin_times(profile.shape[0], duration_s)
+        reference = worker.expected_torque(params, times) if worker.estimator.uses_reference_torque else None
+        tau_hat, worker._state = worker.estimator.update(profile, reference, worker._state)
+        if worker.law is None or not worker.enabled or stride < worker.adapt_from:
+            return StrideResult(stride, params)
+        new, diagnostics = worker.law.adapt(StrideData(times, tau_hat, params, duration_s))
+        return StrideResult(stride, np.array(new, dtype=np.float64), diagnostics=dict(diagnostics))
+    except Exception as error:  # a law's failure must not reach the loop: the session turns it into a fault
+        return StrideResult(stride, params, error=f"{type(error).__name__}: {error}")
+
+
+@dataclass(frozen=True)
+class AdaptationBounds:
+    """The therapist's range per parameter (lower, upper) and the largest change per stride (both (P,))."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    max_step: np.ndarray
+
+    def apply(self, previous: np.ndarray, proposed: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The proposed parameters moved at most ``max_step`` from ``previous`` and kept in range; whether
+        anything had to be clipped."""
+        stepped = np.clip(proposed, previous - self.max_step, previous + self.max_step)
+        bounded = np.clip(stepped, self.lower, self.upper)
+        return bounded, not np.array_equal(bounded, proposed)
+
+
+class Session:
+    """The session of ``device`` (a runtime adapter) under ``limits``, its adaptation by ``worker``."""
+
+    def __init__(self, device, worker, limits: SafetyLimits | None = None, bounds: AdaptationBounds | None = None,
+                 publish=None):
+        self.device = device
+        self.worker = worker
+        self.limits = limits if limits is not None else SafetyLimits()
+        self.dt = device.dt
+        self.log = FaultLog()
+        self.supervisor = Supervisor(self.limits, self.dt, self.log)
+        self.publish = publish  # publish(cycle, time_s, state, row): the recorder's and the dashboard's feed
+        self.state = State.STOPPED
+        self.cycle_count = 0
+        self.stride = 0
+        self.params = device.params0.copy()
+        self._previous = self.params
+        self.bounds = bounds
+        self.adaptation_enabled = True
+        self._channels = device.channels
+        self._measured = np.array(self._channels.measured, dtype=np.int64)
+        self._truth = np.array(self._channels.truth, dtype=np.int64)
+        self._samples = device.samples.empty(device.max_samples)
+        self._k = 0
+        self._safe_since: float | None = None
+        self._compliant_since: float | None = None
+        self._pending_gains: list[tuple[str, float]] = []
+        self._sequence0 = self._cycle0 = 0
+        self._last_profile: np.ndarray | None = None
+        self._last_sound: dict | None = None
+        self._last_n = 1
+        self._limb_phase = tuple(float(p) for p in self._channels.limb_phase)
+        self._usual = np.empty((len(self._limb_phase), self._measured.shape[1]))
+        self.last_result: StrideResult | None = None
+        self.time_s = 0.0
+
+    # -- operator commands (applied by the next cycle) -----------------------------------------------------
+    def start(self) -> None:
+        """Enable the drives and walk from the next heel strike (refused while a fault is latched)."""
+        if self.supervisor.latched or self.state is not State.STOPPED:
+            return
+        self.device.enable()
+        self.device.start_stride(self.stride, self._previous, self.params)
+        # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
+        self._sequence0, self._cycle0 = self.device.read()["sequence"], self.cycle_count
+        self._k = 0
+        self.state = State.RUNNING
+
+    def stop(self) -> None:
+        """A controlled stop: the safe state without a fault (compliant hold, then brake)."""
+        if self.state in (State.RUNNING, State.COMPLIANT):
+            self._enter_safe_state()
+
+    def emergency_stop(self, source: str = "api") -> None:
+        """Latch an emergency stop: the safe state from this cycle on, until :meth:`reset`."""
+        self.supervisor.emergency_stop(self.time_s, self.cycle_count, source)
+        self._enter_safe_state()
+
+    def reset(self) -> bool:
+        """Clear the latched faults once the device is braked (or stopped); returns whether it did."""
+        if self.state not in (State.BRAKED, State.STOPPED):
+            return False
+        self.supervisor.reset()
+        self.state = State.STOPPED
+        return True
+
+    def set_gain(self, key: str, value: float) -> None:
+        """A controller gain, from the next cycle on."""
+        self._pending_gains.append((key, value))
+
+    # -- the cycle -----------------------------------------------------------------------------------------
+    def cycle(self, late: bool = False) -> None:
+        """One control period; ``late``: the loop started it more than half a period late."""
+        t = self.time_s
+        for key, value in self._pending_gains:
+            self.device.set_gain(key, value)
+        self._pending_gains.clear()
+        for fault in self.supervisor.check_deadline(late, t, self.cycle_count):
+            self._act(fault.code)
+        try:
+            sensors = self.device.read()
+            if self.state in (State.RUNNING, State.COMPLIANT, State.SAFE_HOLD):  # braked or stopped: drives off
+                faults = self.supervisor.check_cycle(
+                    t, self.cycle_count, sensors["angle"], sensors["drive_torque"], sensors["sequence"],
+                    self._sequence0 + self.cycle_count - self._cycle0,
+                    self._usual_torque() if self.state is State.RUNNING else None,
+                    self.state is State.COMPLIANT)
+                for fault in faults:
+                    self._act(fault.code)
+                if self.supervisor.sound:
+                    self._last_sound = sensors
+                elif self._last_sound is not None:  # a NaN or an impossible value must not reach the controller
+                    sensors = self._last_sound
+            self._drive(sensors, t)
+            row = self._samples[min(self._k, self._samples.shape[0] - 1)]
+            self.device.step(sensors, row)
+        except Exception as error:  # the device or its controller failed: the loop must go on to a safe state
+            self.supervisor.device_error(t, self.cycle_count, error)
+            self._enter_safe_state()
+            try:
+                self.device.brake()
+                self.state = State.BRAKED
+            except Exception:  # noqa: S110 - nothing more can be done from software; the fault is latched
+                pass
+            row = None
+        if self.publish is not None and row is not None:
+            self.publish(self.cycle_count, t, self.state, row)
+        if self.state in (State.RUNNING, State.COMPLIANT):
+            self._k += 1
+            if self.device.heel_strike():
+                self._end_stride()
+        self.cycle_count += 1
+        self.time_s = self.cycle_count * self.dt
+
+    def _usual_torque(self) -> np.ndarray | None:
+        """What the drives carried at this phase over the last stride (legs, joints) [N m]: its binned measured
+        torque, interpolated between the bins' centres at each limb's phase now (the last stride's length
+        standing in for this one's). The interaction torque is the reading's departure from it: a spasm or a
+        sudden resistance, not the model's errors, which recur stride after stride."""
+        profile = self._last_profile
+        if profile is None:
+            return None
+        n_bins = profile.shape[0]
+        out = self._usual
+        for limb, phase in enumerate(self._limb_phase):
+            x = ((self._k / self._last_n + phase) % 1.0) * n_bins - 0.5  # in bin centres
+            i = int(np.floor(x))
+            w = x - i
+            out[limb] = (1.0 - w) * profile[i % n_bins] + w * profile[(i + 1) % n_bins]
+        return out
+
+    def _drive(self, sensors: dict, t: float) -> None:
+        if self.state is State.RUNNING:
+            self.device.command(sensors)
+        elif self.state is State.COMPLIANT:
+            self.device.command(sensors, share=self.device.compliant_share)
+            if t - self._compliant_since >= self.limits.interaction_hold_s:
+                self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
+                self.supervisor.recovered(t)
+        elif self.state is State.SAFE_HOLD:
+            if t - self._safe_since < self.limits.compliant_hold_s:
+                self.device.hold(sensors, self.supervisor.velocity)
+            else:
+                self.device.brake()
+                self.state = State.BRAKED
+
+    def _act(self, code: str) -> None:
+        action = CODES[code].action
+        if action is Action.SAFE_STATE:
+            self._enter_safe_state()
+        elif action is Action.COMPLIANT and self.state is State.RUNNING:
+            self.state = State.COMPLIANT
+            self._compliant_since = self.time_s
+        elif action is Action.STOP_ADAPTATION:
+            self.adaptation_enabled = False
+
+    def _enter_safe_state(self) -> None:
+        if self.state in (State.RUNNING, State.COMPLIANT):
+            self.state = State.SAFE_HOLD
+            self._safe_since = self.time_s
+        elif self.state is State.STOPPED:
+            self.device.brake()
+            self.state = State.BRAKED
+
+    def _end_stride(self) -> None:
+        n = self._k
+        profile = np.empty((self.device.n_bins, self._measured.shape[1]))
+        active_rms = np.empty(self._measured.shape[1])
+        bins, counts = phase_bins(n, self.device.n_bins, self._channels.limb_phase)
+        no_record = np.empty((0, 1 + self._samples.shape[1]))
+        unwatched = np.empty((0, self._measured.shape[1]), dtype=np.int64)
+        finite = summarise_samples(self._samples, n, self._measured, self._truth, bins, counts, profile, active_rms,
+                                   0, self.dt, 1, no_record, 0, unwatched, unwatched, np.empty(2), np.empty(2)) >= 0
+        if finite:
+            self._last_profile, self._last_n = profile, n
+            if self.adaptation_enabled:
+                self.worker.submit(self.stride, n * self.dt, profile, self.params)
+        # the newest result in: this stride's from a worker that answers at once, else an earlier stride's
+        result = self.worker.result()
+        self._previous = self.params
+        if result is not None:
+            self._apply(result)
+        self.stride += 1
+        self._k = 0
+        self.device.start_stride(self.stride, self._previous, self.params)
+
+    def _apply(self, result: StrideResult) -> None:
+        self.last_result = result
+        t, cycle = self.time_s, self.cycle_count
+        if result.error is not None or not np.all(np.isfinite(result.params)):
+            self.log.raise_fault("ADAPTATION_ERROR", t, cycle, result.error or "non-finite reference parameters")
+            self.adaptation_enabled = False
+            return
+        if not self.adaptation_enabled:
+            return
+        if result.stride < self.stride - 1:  # a worker in parallel answers during the next stride, not later
+            self.log.raise_fault("ADAPTATION_LATE", t, cycle, f"the result for stride {result.stride} came at the end "
+                                 f"of stride {self.stride}")
+        params = result.params
+        if self.bounds is not None:
+            params, clipped = self.bounds.apply(self.params, params)
+            if clipped:
+                self.log.raise_fault("ADAPTATION_BOUND", t, cycle, "clipped to the therapist's range and step: "
+                                     + ", ".join(f"{v:.4g}" for v in params))
+        self.params = params
+
+    # -- what the dashboard shows --------------------------------------------------------------------------
+    def highest_latched(self) -> Priority | None:
+        return max((f.kind.priority for f in self.supervisor.latched), default=None)
+
+    def status_state(self) -> str:
+        """``state`` for /api/status: 'estop' while an emergency stop is latched, 'fault' while another
+        high-priority fault is, else the session's state."""
+        codes = {f.code for f in self.supervisor.latched}
+        if "ESTOP" in codes:
+            return "estop"
+        if codes:
+            return "fault"
+        return self.state.value
+

@@ -1,0 +1,256 @@
+"""The safety supervisor: checks every cycle's sensors and every stride's adaptation, and acts.
+
+Per cycle it watches, per joint (legs x joints): the angle inside the patient's range of motion (itself inside the
+device's), the angular velocity (the angle's finite difference, low-passed) and the drive torque under their
+caps, the interaction torque (measured minus what the controller's model expects along the reference) under its
+limit, and each sensor for a stale sequence number, an exactly repeated reading, a non-finite value or one outside
+its physical range, 3 cycles in a row. Per stride it bounds the adaptation: each parameter inside the therapist's
+range and within a largest change per stride. An emergency stop latches. What each fault does is in
+:mod:`cogait.runtime.faults`; the session (:mod:`cogait.runtime.session`) carries it out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from cogait.errors import ConfigError, check_positive
+from cogait.runtime.faults import CODES, Action, Fault, FaultLog
+from cogait.units import RAD_PER_DEG
+
+#: readings in a row before a sensor is called stale, frozen, non-finite or out of range
+SENSOR_CYCLES = 3
+#: cycles in a row more than half a period late before the loop is called unable to keep its deadline
+DEADLINE_CYCLES = 10
+
+
+def _check_range(name: str, value: tuple[float, float], outer: tuple[float, float] | None, unit: str) -> None:
+    lo, hi = value
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ConfigError(name, value, "finite low < high", unit)
+    if outer is not None and not (outer[0] <= lo and hi <= outer[1]):
+        raise ConfigError(name, value, f"inside the device's range [{outer[0]:g}, {outer[1]:g}]", unit)
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """What the supervisor holds the session to, per joint (hip, knee) where two values are given.
+
+    The device's range of motion bounds the patient's, which the therapist sets. The interaction torque (the
+    drive torque's departure from the last stride's at the same phase, low-passed at ``interaction_filter_hz``)
+    above its limit makes the session compliant for ``interaction_hold_s``; above it again within as long after,
+    the session goes to its safe state (compliant, the drives' torque profile is not the last stride's, so the
+    check waits for the walk to resume). The defaults are cogait's: the torque caps just under the simulated drives' least capacity (178 and
+    116 N m), and limits about three times what a simulated FIG5 patient reaches walking under either
+    controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee, measured).
+    """
+
+    device_hip_rom_deg: tuple[float, float] = (-30.0, 55.0)
+    device_knee_rom_deg: tuple[float, float] = (-20.0, 100.0)
+    hip_rom_deg: tuple[float, float] = (-25.0, 50.0)
+    knee_rom_deg: tuple[float, float] = (-15.0, 95.0)
+    velocity_cap_deg_s: tuple[float, float] = (300.0, 500.0)
+    torque_cap_nm: tuple[float, float] = (170.0, 110.0)
+    interaction_limit_nm: tuple[float, float] = (40.0, 30.0)
+    interaction_hold_s: float = 1.0
+    velocity_filter_hz: float = 20.0
+    interaction_filter_hz: float = 5.0
+    sensor_angle_range_deg: tuple[float, float] = (-90.0, 180.0)
+    sensor_torque_range_nm: tuple[float, float] = (-400.0, 400.0)
+    compliant_hold_s: float = 0.5
+
+    def __post_init__(self):
+        _check_range("device_hip_rom_deg", self.device_hip_rom_deg, None, "deg")
+        _check_range("device_knee_rom_deg", self.device_knee_rom_deg, None, "deg")
+        _check_range("hip_rom_deg", self.hip_rom_deg, self.device_hip_rom_deg, "deg")
+        _check_range("knee_rom_deg", self.knee_rom_deg, self.device_knee_rom_deg, "deg")
+        _check_range("sensor_angle_range_deg", self.sensor_angle_range_deg, None, "deg")
+        _check_range("sensor_torque_range_nm", self.sensor_torque_range_nm, None, "N m")
+        for name, unit in (("velocity_cap_deg_s", "deg/s"), ("torque_cap_nm", "N m"),
+                           ("interaction_limit_nm", "N m")):
+            for value in getattr(self, name):
+                check_positive(name, value, unit)
+        for name in ("interaction_hold_s", "velocity_filter_hz", "interaction_filter_hz", "compliant_hold_s"):
+            check_positive(name, getattr(self, name), "s" if name.endswith("_s") else "Hz")
+
+    def rom_rad(self) -> np.ndarray:
+        """(joints, 2): the patient's [low, high] per joint [rad]."""
+        return np.array([self.hip_rom_deg, self.knee_rom_deg]) * RAD_PER_DEG
+
+
+class Supervisor:
+    """Checks a session of period ``dt`` [s] against ``limits``; faults go to ``log``.
+
+    :meth:`check_cycle` returns the new faults of one cycle; the session acts on them by their action."""
+
+    def __init__(self, limits: SafetyLimits, dt: float, log: FaultLog, legs: int = 2, joints: int = 2):
+        self.limits = limits
+        self.dt = dt
+        self.log = log
+        shape = (legs, joints)
+        rom = limits.rom_rad()
+        self._low, self._high = rom[:, 0], rom[:, 1]
+        self._velocity_cap = np.array(limits.velocity_cap_deg_s) * RAD_PER_DEG
+        self._torque_cap = np.array(limits.torque_cap_nm)
+        self._interaction_limit = np.array(limits.interaction_limit_nm)
+        self._angle_range = np.array(limits.sensor_angle_range_deg) * RAD_PER_DEG
+        self._torque_range = np.array(limits.sensor_torque_range_nm)
+        self._alpha = math.exp(-2.0 * math.pi * limits.velocity_filter_hz * dt)
+        self._beta = math.exp(-2.0 * math.pi * limits.interaction_filter_hz * dt)
+        self._previous_angle: np.ndarray | None = None
+        self._previous_torque: np.ndarray | None = None
+        self.velocity = np.zeros(shape)
+        self._no_expectation = np.zeros(shape)
+        self.interaction = np.zeros(shape)  # low-passed [N m]
+        self._counts = {code: 0 for code in ("SENSOR_STALE", "SENSOR_FROZEN", "SENSOR_NAN", "SENSOR_RANGE")}
+        self._late = 0
+        self._recovered_at: float | None = None
+        self.sound = True  # whether the last reading was finite and in range (else the session keeps the last sound)
+        self.latched: list[Fault] = []  # the high-priority faults that hold the safe state until a reset
+
+    def _fault(self, code: str, t: float, cycle: int, detail: str) -> Fault:
+        fault = self.log.raise_fault(code, t, cycle, detail)
+        if CODES[code].action is Action.SAFE_STATE:
+            self.latched.append(fault)
+        return fault
+
+    def emergency_stop(self, t: float, cycle: int, source: str) -> Fault:
+        """Latch an emergency stop (from the dashboard or the API)."""
+        return self._fault("ESTOP", t, cycle, f"emergency stop from {source}")
+
+    def device_error(self, t: float, cycle: int, error: BaseException) -> Fault:
+        """The device (or its controller) raised ``error``."""
+        return self._fault("DEVICE_ERROR", t, cycle, f"{type(error).__name__}: {error}")
+
+    def recovered(self, t: float) -> None:
+        """The session left compliant mode at ``t`` [s]: an excess within ``interaction_hold_s`` persists."""
+        self._recovered_at = t
+
+    def reset(self) -> bool:
+        """Clear the latch (the operator's explicit reset); returns whether something was latched."""
+        was = bool(self.latched)
+        self.latched.clear()
+        self._counts = dict.fromkeys(self._counts, 0)
+        self._late = 0
+        self._recovered_at = None
+        self._previous_angle = self._previous_torque = None
+        return was
+
+    def check_deadline(self, late: bool, t: float, cycle: int) -> list[Fault]:
+        """The loop's cycle started more than half a period late (``late``) or not."""
+        self._late = self._late + 1 if late else 0
+        if self._late == DEADLINE_CYCLES:
+            return [self._fault("LOOP_DEADLINE", t, cycle, f"{DEADLINE_CYCLES} cycles in a row late")]
+        return []
+
+    def _sensor_check(self, code: str, bad: bool, t: float, cycle: int, detail: str) -> list[Fault]:
+        self._counts[code] = self._counts[code] + 1 if bad else 0
+        if self._counts[code] == SENSOR_CYCLES:
+            return [self._fault(code, t, cycle, detail)]
+        return []
+
+    def check_cycle(self, t: float, cycle: int, angle: np.ndarray, torque: np.ndarray, sequence: int,
+                    newest: int, expected_torque: np.ndarray | None, compliant: bool) -> list[Fault]:
+        """One cycle's sensors: ``angle`` [rad] and ``torque`` [N m] (legs, joints), the reading's ``sequence``
+        number against the ``newest`` the device should have given by now (a reading behind it, lost or late,
+        is stale), and the torque the controller's model expects now (legs, joints) [N m] (None: no interaction
+        check). ``compliant`` says the session is already compliant. Returns the new faults."""
+        stale = sequence < newest
+        has_previous = self._previous_angle is not None
+        if not has_previous:
+            self._previous_angle, self._previous_torque = np.empty_like(angle), np.empty_like(torque)
+        expected = self._no_expectation if expected_torque is None else expected_torque
+        flags = _screen(angle, torque, expected, expected_torque is not None, self._previous_angle,
+                        self._previous_torque, has_previous and not stale, self.velocity, self._alpha,
+                        self.interaction, self._beta, self.dt,
+                        self._low, self._high, self._velocity_cap, self._torque_cap, self._interaction_limit,
+                        self._angle_range, self._torque_range)
+        self.sound = not flags & (_NAN | _RANGE)
+        new: list[Fault] = []
+        new += self._sensor_check("SENSOR_NAN", bool(flags & _NAN), t, cycle, "angle or torque not finite")
+        new += self._sensor_check("SENSOR_STALE", stale, t, cycle, f"reading {sequence}, {newest - sequence} behind")
+        new += self._sensor_check("SENSOR_FROZEN", bool(flags & _FROZEN) and not stale, t, cycle,
+                                  "a reading repeated exactly")
+        new += self._sensor_check("SENSOR_RANGE", bool(flags & _RANGE), t, cycle,
+                                  "a reading outside its physical range")
+        if flags & (_NAN | _RANGE):
+            return new
+        if flags & _ROM:
+            leg, joint = np.argwhere((angle < self._low) | (angle > self._high))[0]
+            new.append(self._fault("ROM_EXCEEDED", t, cycle, f"{_joint(leg, joint)} at "
+                                   f"{angle[leg, joint] / RAD_PER_DEG:.1f} deg outside "
+                                   f"[{self._low[joint] / RAD_PER_DEG:g}, {self._high[joint] / RAD_PER_DEG:g}] deg"))
+        if flags & _VELOCITY:
+            leg, joint = np.argwhere(np.abs(self.velocity) > self._velocity_cap)[0]
+            new.append(self._fault("VELOCITY_LIMIT", t, cycle, f"{_joint(leg, joint)} at "
+                                   f"{self.velocity[leg, joint] / RAD_PER_DEG:.0f} deg/s, cap "
+                                   f"{self._velocity_cap[joint] / RAD_PER_DEG:g} deg/s"))
+        if flags & _TORQUE:
+            leg, joint = np.argwhere(np.abs(torque) > self._torque_cap)[0]
+            new.append(self._fault("TORQUE_LIMIT", t, cycle, f"{_joint(leg, joint)} at {torque[leg, joint]:.1f} N m, "
+                                   f"cap {self._torque_cap[joint]:g} N m"))
+        if flags & _INTERACTION and not compliant:
+            interaction = np.abs(self.interaction)
+            leg, joint = np.argwhere(interaction > self._interaction_limit)[0]
+            detail = (f"{_joint(leg, joint)} at {interaction[leg, joint]:.1f} N m, limit "
+                      f"{self._interaction_limit[joint]:g} N m")
+            again = self._recovered_at is not None and t - self._recovered_at < self.limits.interaction_hold_s
+            if again:
+                new.append(self._fault("INTERACTION_PERSISTS", t, cycle, detail + f", again within "
+                                       f"{self.limits.interaction_hold_s:g} s of the last compliant spell"))
+            else:
+                new.append(self._fault("INTERACTION_TORQUE", t, cycle, detail))
+        return new
+
+
+_NAN, _FROZEN, _RANGE, _ROM, _VELOCITY, _TORQUE, _INTERACTION = (1 << i for i in range(7))
+
+
+@numba.njit(cache=True, nogil=True)
+def _screen(angle, torque, expected, has_expected, previous_angle, previous_torque, has_previous, velocity, alpha,
+            interaction, beta, dt, low, high, velocity_cap, torque_cap, interaction_limit, angle_range, torque_range):
+    """One cycle's readings (legs, joints) screened at once: the flags of what is wrong. Updates the low-passed
+    finite-difference ``velocity`` (when the readings are sound and there is a previous one) and the low-passed
+    ``interaction`` torque (the reading less the ``expected``), and stores the readings as the previous ones."""
+    flags = 0
+    legs, joints = angle.shape
+    same_angle = same_torque = has_previous
+    for leg in range(legs):
+        for j in range(joints):
+            q, tau = angle[leg, j], torque[leg, j]
+            if not (np.isfinite(q) and np.isfinite(tau)):
+                flags |= _NAN
+            elif q < angle_range[0] or q > angle_range[1] or tau < torque_range[0] or tau > torque_range[1]:
+                flags |= _RANGE
+            same_angle = same_angle and q == previous_angle[leg, j]
+            same_torque = same_torque and tau == previous_torque[leg, j]
+    if has_previous and (same_angle or same_torque):
+        flags |= _FROZEN
+    if flags & (_NAN | _RANGE) == 0:
+        for leg in range(legs):
+            for j in range(joints):
+                q, tau = angle[leg, j], torque[leg, j]
+                if has_previous:
+                    velocity[leg, j] = alpha * velocity[leg, j] + (1.0 - alpha) * (q - previous_angle[leg, j]) / dt
+                if q < low[j] or q > high[j]:
+                    flags |= _ROM
+                if abs(velocity[leg, j]) > velocity_cap[j]:
+                    flags |= _VELOCITY
+                if abs(tau) > torque_cap[j]:
+                    flags |= _TORQUE
+                if has_expected:
+                    interaction[leg, j] = beta * interaction[leg, j] + (1.0 - beta) * (tau - expected[leg, j])
+                    if abs(interaction[leg, j]) > interaction_limit[j]:
+                        flags |= _INTERACTION
+                else:
+                    interaction[leg, j] = 0.0
+    previous_angle[:] = angle
+    previous_torque[:] = torque
+    return flags
+
+
+def _joint(leg: int, joint: int) -> str:
+    return f"{('right', 'left')[leg]} {('hip', 'knee')[joint]}"

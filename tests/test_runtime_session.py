@@ -1,0 +1,247 @@
+"""The real-time session (cogait.runtime.session) stepped in-process: the offline trial reproduced, and one test per
+fault code that injects the fault and checks the safe state (or the action) and the time to reach it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
+from cogait.devices.lokomat import LokomatConfig, simulate
+from cogait.devices.lokomat.runtime import LokomatRuntime
+from cogait.devices.lokomat.trial import DeviceBackend
+from cogait.patient.virtual_patient import VirtualPatient
+from cogait.runtime.faults import CODES, Action
+from cogait.runtime.injector import FaultInjector, FaultyWorker
+from cogait.runtime.session import AdaptationBounds, InlineAdaptation, Session, State, StrideResult
+from cogait.runtime.supervisor import DEADLINE_CYCLES, SENSOR_CYCLES, SafetyLimits
+
+FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)
+BASELINE = 2
+
+
+def _config(algorithm="impedance", strides=12):
+    return LokomatConfig(algorithm=algorithm, strides=strides, baseline_strides=BASELINE,
+                         patient=VirtualPatient(desired=FIG5, onset_stride=BASELINE))
+
+
+def _session(algorithm="impedance", bounds=None, limits=None):
+    runtime = LokomatRuntime(_config(algorithm))
+    injector = FaultInjector(runtime)
+    estimator, law = runtime.make_adaptation(algorithm)
+    worker = FaultyWorker(InlineAdaptation(estimator, law, runtime.trial.expected_torque, runtime.n_bins, 2,
+                                           adapt_from=BASELINE), injector)
+    session = Session(injector, worker, limits=limits, bounds=bounds)
+    session.start()
+    return session, injector
+
+
+def _walk(session, strides):
+    while session.stride < strides:
+        session.cycle()
+        assert session.state is State.RUNNING, [f.to_dict() for f in session.log.faults]
+
+
+def _cycles_until(session, state, limit=5000):
+    """Cycles run until the session is in ``state`` (counting the one that got it there)."""
+    for k in range(1, limit + 1):
+        session.cycle()
+        if session.state is state:
+            return k
+    raise AssertionError(f"not {state} after {limit} cycles: {session.state}")
+
+
+def _codes(session):
+    return [f.code for f in session.log.faults]
+
+
+def test_session_with_an_inline_worker_is_the_offline_trial():
+    """Stepped cycle by cycle with the law answering at once, the session's references are the offline trial's."""
+    config = _config("impedance", strides=8)
+    offline = simulate(config, backend=DeviceBackend)
+    session, _ = _session("impedance")
+    _walk(session, 7)
+    np.testing.assert_allclose(session.params, offline.params[7], rtol=1e-12, atol=0)
+    assert not np.array_equal(session.params, offline.params[0])  # it adapted
+    assert session.log.faults == []
+
+
+def _walking_session(algorithm="impedance", **kwargs):
+    session, injector = _session(algorithm, **kwargs)
+    _walk(session, BASELINE + 1)
+    return session, injector
+
+
+def _assert_safe_state(session, code, cycles_to_hold, expected_cycles):
+    """``code`` raised and latched; the hold reached within ``expected_cycles``; then braked after the compliant
+    hold, with the status saying 'fault' (or 'estop')."""
+    assert code in _codes(session)
+    assert cycles_to_hold <= expected_cycles, (code, cycles_to_hold)
+    hold_cycles = round(session.limits.compliant_hold_s / session.dt)
+    assert _cycles_until(session, State.BRAKED) <= hold_cycles + 1
+    assert session.device.braked
+    assert session.status_state() == ("estop" if code == "ESTOP" else "fault")
+    fault = next(f for f in session.log.faults if f.code == code)
+    assert fault.kind.action is Action.SAFE_STATE and fault.to_dict()["priority"] == "high"
+
+
+def test_estop_reaches_the_safe_state_within_two_cycles_and_latches():
+    """ESTOP: the next cycle holds compliantly, then the drives brake; start is refused until reset."""
+    session, _ = _walking_session()
+    session.emergency_stop("test")
+    k = _cycles_until(session, State.SAFE_HOLD) if session.state is not State.SAFE_HOLD else 0
+    _assert_safe_state(session, "ESTOP", k, 2)
+    session.start()
+    assert session.state is State.BRAKED  # latched
+    assert session.reset() and session.state is State.STOPPED and session.status_state() == "stopped"
+    session.start()
+    assert session.state is State.RUNNING
+
+
+@pytest.mark.parametrize(("code", "kind", "options"), [
+    ("SENSOR_STALE", "drop", {}),
+    ("SENSOR_STALE", "delay", {"lag": 5}),
+    ("SENSOR_FROZEN", "freeze", {}),
+    ("SENSOR_NAN", "nan", {"joint": 1}),
+    ("SENSOR_RANGE", "spike", {"torque_nm": 1000.0}),
+])
+def test_a_sensor_fault_for_three_cycles_reaches_the_safe_state(code, kind, options):
+    """A sensor stale, frozen, non-finite or out of range: the safe state on its third bad cycle."""
+    session, injector = _walking_session()
+    injector.inject(kind, cycles=50, **options)
+    _assert_safe_state(session, code, _cycles_until(session, State.SAFE_HOLD), SENSOR_CYCLES)
+
+
+def test_a_sensor_fault_for_two_cycles_is_ridden_out():
+    """Two bad cycles in a row do not stop the session (the watchdog wants three)."""
+    session, injector = _walking_session()
+    injector.inject("nan", cycles=SENSOR_CYCLES - 1)
+    for _ in range(200):
+        session.cycle()
+    assert session.state is State.RUNNING and session.log.faults == []
+
+
+@pytest.mark.parametrize(("code", "options"), [
+    ("ROM_EXCEEDED", {"joint": 1, "angle_deg": -60.0}),
+    ("VELOCITY_LIMIT", {"joint": 0, "angle_deg": 8.0}),
+    ("TORQUE_LIMIT", {"joint": 0, "torque_nm": 250.0}),
+])
+def test_a_limit_breached_reaches_the_safe_state_at_once(code, options):
+    """Range of motion, velocity cap, torque cap: the safe state on the cycle that sees the breach."""
+    session, injector = _walking_session()
+    injector.inject("spike", cycles=1, **options)
+    _assert_safe_state(session, code, _cycles_until(session, State.SAFE_HOLD), 1)
+
+
+def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
+    """INTERACTION_TORQUE: an 80 N m push (the impedance force loop yields to part of it) for 0.3 s -> compliant within 0.1 s, running again after the spell."""
+    session, injector = _walking_session()
+    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
+    assert _cycles_until(session, State.COMPLIANT) <= 100
+    assert "INTERACTION_TORQUE" in _codes(session)
+    assert CODES["INTERACTION_TORQUE"].priority.name == "MEDIUM"
+    assert _cycles_until(session, State.RUNNING) <= round(2 * session.limits.interaction_hold_s / session.dt)
+    assert not session.supervisor.latched
+
+
+def test_a_lasting_spasm_goes_from_compliant_to_the_safe_state():
+    """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s."""
+    session, injector = _walking_session()
+    injector.inject("spike", cycles=5000, joint=0, torque_nm=80.0)
+    _cycles_until(session, State.COMPLIANT)
+    _cycles_until(session, State.RUNNING)
+    _assert_safe_state(session, "INTERACTION_PERSISTS", _cycles_until(session, State.SAFE_HOLD), 100)
+
+
+def test_a_device_error_brakes_at_once():
+    """DEVICE_ERROR: an exception from the device's sensors -> braked in the same cycle, latched."""
+    session, injector = _walking_session()
+    injector.inject("device_error", cycles=1)
+    session.cycle()
+    assert session.state is State.BRAKED and "DEVICE_ERROR" in _codes(session)
+    assert session.status_state() == "fault"
+
+
+def test_missed_deadlines_in_a_row_reach_the_safe_state():
+    """LOOP_DEADLINE: 10 late cycles in a row -> safe state on the tenth; fewer are counted, not acted on."""
+    session, _ = _walking_session()
+    for _ in range(DEADLINE_CYCLES - 1):
+        session.cycle(late=True)
+    session.cycle(late=False)
+    assert session.state is State.RUNNING
+    k = 0
+    for k in range(1, DEADLINE_CYCLES + 1):  # noqa: B007 - k is the count
+        session.cycle(late=True)
+        if session.state is State.SAFE_HOLD:
+            break
+    _assert_safe_state(session, "LOOP_DEADLINE", k, DEADLINE_CYCLES)
+
+
+def test_an_error_in_the_law_stops_the_adaptation_and_the_walk_goes_on():
+    """ADAPTATION_ERROR: the law raises -> adaptation off, the reference kept, the session still running."""
+    session, injector = _walking_session()
+    injector.inject("law_error")
+    before = session.params.copy()
+    stride = session.stride
+    _walk(session, stride + 2)
+    assert "ADAPTATION_ERROR" in _codes(session) and not session.adaptation_enabled
+    np.testing.assert_array_equal(session.params, before)
+    assert session.status_state() == "running"
+
+
+def test_adaptation_is_clipped_to_the_therapists_step():
+    """ADAPTATION_BOUND: a step larger than allowed per stride is clipped to it, and said."""
+    runtime_bounds = LokomatRuntime(_config()).default_bounds()
+    tiny = AdaptationBounds(runtime_bounds.lower, runtime_bounds.upper, np.full(6, 1e-5))
+    session, _ = _session(bounds=tiny)
+    before = session.params.copy()
+    _walk(session, BASELINE + 2)
+    assert "ADAPTATION_BOUND" in _codes(session)
+    assert np.max(np.abs(session.params - before)) <= 2e-5 + 1e-15
+
+
+def test_a_result_two_strides_late_is_said_and_still_bounded():
+    """ADAPTATION_LATE: a result for a stride two or more back is applied from the next stride, with a low fault."""
+
+    class SlowWorker:
+        def __init__(self):
+            self.held = []
+
+        def submit(self, stride, duration_s, profile, params):
+            self.held.append(StrideResult(stride, params * np.array([1.001, 1, 1, 1, 1, 1])))
+
+        def result(self):
+            return self.held.pop(0) if len(self.held) > 2 else None
+
+    runtime = LokomatRuntime(_config())
+    session = Session(runtime, SlowWorker())
+    session.start()
+    _walk(session, 5)
+    assert "ADAPTATION_LATE" in _codes(session)
+    assert CODES["ADAPTATION_LATE"].priority.name == "LOW"
+
+
+def test_every_fault_code_is_tested():
+    """Each fault code of the table appears in this file's tests."""
+    with open(__file__) as f:
+        source = f.read()
+    untested = [code for code in CODES if f'"{code}"' not in source]
+    assert untested == []
+
+
+def test_a_gain_applies_from_the_next_cycle():
+    """A changed gain is in the controller's array after one cycle, not before."""
+    session, _ = _walking_session()
+    runtime = session.device
+    session.set_gain("gains.hip_stiffness", 321.0)
+    assert runtime.gain("gains.hip_stiffness") != 321.0
+    session.cycle()
+    assert runtime.gain("gains.hip_stiffness") == 321.0
+
+
+def test_limits_are_validated():
+    """A patient's range outside the device's is refused, naming the field and the allowed range."""
+    from cogait.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="knee_rom_deg"):
+        SafetyLimits(knee_rom_deg=(-30.0, 95.0))
