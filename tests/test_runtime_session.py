@@ -134,7 +134,8 @@ def test_a_limit_breached_reaches_the_safe_state_at_once(code, options):
 
 
 def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
-    """INTERACTION_TORQUE: an 80 N m push (the impedance force loop yields to part of it) for 0.3 s -> compliant within 0.1 s, running again after the spell."""
+    """INTERACTION_TORQUE: an 80 N m push for 0.3 s -> compliant within 0.1 s, running again after the spell (the
+    impedance force loop yields to part of the push)."""
     session, injector = _walking_session()
     injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
     assert _cycles_until(session, State.COMPLIANT) <= 100

@@ -43,9 +43,10 @@ class SafetyLimits:
     drive torque's departure from the last stride's at the same phase, low-passed at ``interaction_filter_hz``)
     above its limit makes the session compliant for ``interaction_hold_s``; above it again within as long after,
     the session goes to its safe state (compliant, the drives' torque profile is not the last stride's, so the
-    check waits for the walk to resume). The defaults are cogait's: the torque caps just under the simulated drives' least capacity (178 and
-    116 N m), and limits about three times what a simulated FIG5 patient reaches walking under either
-    controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee, measured).
+    check waits for the walk to resume). The defaults are cogait's: the torque caps just under the simulated
+    drives' least capacity (178 and 116 N m), and limits about three times what a simulated FIG5 patient
+    reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,
+    measured).
     """
 
     device_hip_rom_deg: tuple[float, float] = (-30.0, 55.0)
