@@ -5,7 +5,12 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: run test bench lint clean clean-jit
+WEB := cogait/runtime/web
+WEB_STAMP := $(WEB)/node_modules/.installed
+# root in CI and in the sandbox; elsewhere apt-get needs sudo
+APT := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)
+
+.PHONY: run test bench soak serve setup browser lint clean clean-jit
 
 # `make run` needs the package only; the tests and the benchmark also need MuJoCo, pytest and ruff
 $(STAMP): pyproject.toml
@@ -21,14 +26,32 @@ $(TEST_STAMP): $(STAMP)
 run: $(STAMP)
 	$(BIN)/cogait demo
 
+# the dashboard's chart package (uPlot), pinned by package-lock.json, from the npm registry
+$(WEB_STAMP): $(WEB)/package-lock.json
+	cd $(WEB) && npm ci --no-audit --no-fund --loglevel=error
+	touch $(WEB_STAMP)
+
+# Debian's Chromium, which the dashboard's end-to-end test drives through Playwright (no browser download)
+browser:
+	@test -x /usr/bin/chromium || ($(APT) update -q && DEBIAN_FRONTEND=noninteractive $(APT) install -y -q chromium)
+
+setup: $(TEST_STAMP) $(WEB_STAMP) browser
+
+serve: $(STAMP) $(WEB_STAMP)
+	$(BIN)/cogait serve --device lokomat --port 8765
+
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check cogait tests benchmarks examples experiments
 
-test: lint
+test: lint $(WEB_STAMP) browser
 	$(BIN)/python -m pytest -q
 
 bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/bench_lokomat.py
+
+# 10 minutes at 1 kHz with dashboards connected (SOAK_S=60 for a shorter run)
+soak: $(TEST_STAMP) $(WEB_STAMP)
+	$(BIN)/python benchmarks/soak.py
 
 # numba checks a cached kernel against its own file only: after editing a module other kernels call,
 # delete the caches so that every kernel is compiled from the current sources
@@ -36,4 +59,4 @@ clean-jit:
 	find cogait benchmarks tests -name '*.nbi' -delete -o -name '*.nbc' -delete
 
 clean: clean-jit
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache $(WEB)/node_modules

@@ -3,6 +3,8 @@
     cogait lokomat simulate [options]      one Lokomat trial (see ``cogait lokomat simulate --help``)
     cogait reproduce jezernik2004          Table I and Figs. 5-7 of Jezernik et al. 2004
     cogait demo                            the default trial; summary, JSON and figures under out/
+    cogait serve --device lokomat          the real-time loop and the therapist's dashboard
+    cogait session summary|export FILE     a recorded session
 
 Exit codes: 0 success, 2 bad input (one line on stderr naming the field, the value and what is
 allowed; nothing written), 1 a file could not be written, 130 interrupted.
@@ -15,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from cogait import __version__
-from cogait.cli import demo, lokomat, reproduce
+from cogait.cli import demo, lokomat, reproduce, serve, session
 from cogait.cli.parsing import EXIT_USAGE, PROG, CliParser, print_error
 from cogait.errors import CogaitError
 
@@ -28,6 +30,8 @@ def build_parser() -> CliParser:
     lokomat.register(commands)
     reproduce.register(commands)
     demo.register(commands)
+    serve.register(commands)
+    session.register(commands)
     return parser
 
 

@@ -102,11 +102,14 @@ class FaultLog:
 
     _LEVELS = {Priority.HIGH: logging.ERROR, Priority.MEDIUM: logging.WARNING, Priority.LOW: logging.INFO}
 
-    def __init__(self):
+    def __init__(self, on_fault=None):
         self.faults: list[Fault] = []
+        self.on_fault = on_fault  # called with each new fault (the loop process sends it to the server)
 
     def raise_fault(self, code: str, time_s: float, cycle: int, detail: str) -> Fault:
         fault = Fault(code, time_s, cycle, detail)
         self.faults.append(fault)
         LOG.log(self._LEVELS[fault.kind.priority], "fault %s at %.3f s (cycle %d): %s", code, time_s, cycle, detail)
+        if self.on_fault is not None:
+            self.on_fault(fault)
         return fault

@@ -19,11 +19,12 @@ from cogait.runtime.timing import LoopStats
 
 class FixedRateLoop:
     """Calls ``step(cycle)`` at ``rate_hz``; ``clock()`` [ns] and ``sleep(seconds)`` default to the process's
-    monotonic clock and ``time.sleep`` (tests give a simulated clock)."""
+    monotonic clock and ``time.sleep`` (tests give a simulated clock). During a step, :attr:`lateness_ns` and
+    :attr:`late` say how late it started."""
 
     def __init__(self, rate_hz: float, step: Callable[[int], object], spin_s: float = 3e-4,
                  clock: Callable[[], int] = time.perf_counter_ns, sleep: Callable[[float], None] = time.sleep,
-                 window: int = 10_000):
+                 window: int = 10_000, detailed_stats: bool = True):
         check_range("rate_hz", rate_hz, 1.0, 20_000.0, "Hz")
         check_range("spin_s", spin_s, 0.0, 1.0, "s")
         self.period_ns = round(1e9 / rate_hz)
@@ -31,8 +32,11 @@ class FixedRateLoop:
         self.spin_ns = round(spin_s * 1e9)
         self.clock = clock
         self.sleep = sleep
-        self.stats = LoopStats(self.period_ns, window)
+        self.stats = LoopStats(self.period_ns, window, detailed=detailed_stats)
         self.cycle = 0
+        self.start_ns = 0  # when the cycle in progress started (the clock's time)
+        self.lateness_ns = 0  # how late it started
+        self.late = False  # whether that is more than half a period (an overrun)
         self._stop = False
 
     def stop(self) -> None:
@@ -54,6 +58,9 @@ class FixedRateLoop:
                 self.stats.skip(int(behind))
                 tick += int(behind)
                 deadline = t0 + tick * self.period_ns
+            self.start_ns = start
+            self.lateness_ns = start - deadline
+            self.late = 2 * self.lateness_ns > self.period_ns
             self.step(self.cycle)
             end = self.clock()
             self.stats.add(start, deadline, end)

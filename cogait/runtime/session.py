@@ -23,6 +23,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from cogait.devices.stride_loop import bin_times, phase_bins, summarise_samples
@@ -87,6 +88,21 @@ def adapt_stride(worker, stride: int, duration_s: float, profile: np.ndarray, pa
         return StrideResult(stride, params, error=f"{type(error).__name__}: {error}")
 
 
+@numba.njit(cache=True, nogil=True)
+def usual_torque(profile, k, n, limb_phase, out):
+    """A stride's binned torque ``profile`` (n_bins, joints) at sample k of a stride of n samples, for each limb
+    at its phase (``limb_phase`` (limbs,), a fraction of a stride), interpolated between the bins' centres into
+    ``out`` (limbs, joints)."""
+    n_bins = profile.shape[0]
+    for limb in range(limb_phase.shape[0]):
+        x = ((k / n + limb_phase[limb]) % 1.0) * n_bins - 0.5  # in bin centres
+        i = int(np.floor(x))
+        w = x - i
+        lo, hi = i % n_bins, (i + 1) % n_bins
+        for j in range(profile.shape[1]):
+            out[limb, j] = (1.0 - w) * profile[lo, j] + w * profile[hi, j]
+
+
 @dataclass(frozen=True)
 class AdaptationBounds:
     """The therapist's range per parameter (lower, upper) and the largest change per stride (both (P,))."""
@@ -134,7 +150,7 @@ class Session:
         self._last_profile: np.ndarray | None = None
         self._last_sound: dict | None = None
         self._last_n = 1
-        self._limb_phase = tuple(float(p) for p in self._channels.limb_phase)
+        self._limb_phase = np.array([float(p) for p in self._channels.limb_phase])
         self._usual = np.empty((len(self._limb_phase), self._measured.shape[1]))
         self.last_result: StrideResult | None = None
         self.time_s = 0.0
@@ -144,7 +160,8 @@ class Session:
         """Enable the drives and walk from the next heel strike (refused while a fault is latched)."""
         if self.supervisor.latched or self.state is not State.STOPPED:
             return
-        self.device.enable()
+        self.device.begin(self.params)
+        self._previous = self.params
         self.device.start_stride(self.stride, self._previous, self.params)
         # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
         self._sequence0, self._cycle0 = self.device.read()["sequence"], self.cycle_count
@@ -218,21 +235,13 @@ class Session:
         self.time_s = self.cycle_count * self.dt
 
     def _usual_torque(self) -> np.ndarray | None:
-        """What the drives carried at this phase over the last stride (legs, joints) [N m]: its binned measured
-        torque, interpolated between the bins' centres at each limb's phase now (the last stride's length
-        standing in for this one's). The interaction torque is the reading's departure from it: a spasm or a
-        sudden resistance, not the model's errors, which recur stride after stride."""
-        profile = self._last_profile
-        if profile is None:
+        """What the drives carried at this phase over the last stride (legs, joints) [N m] (:func:`usual_torque`):
+        the interaction torque is the reading's departure from it, a spasm or a sudden resistance, not the
+        model's errors, which recur stride after stride."""
+        if self._last_profile is None:
             return None
-        n_bins = profile.shape[0]
-        out = self._usual
-        for limb, phase in enumerate(self._limb_phase):
-            x = ((self._k / self._last_n + phase) % 1.0) * n_bins - 0.5  # in bin centres
-            i = int(np.floor(x))
-            w = x - i
-            out[limb] = (1.0 - w) * profile[i % n_bins] + w * profile[(i + 1) % n_bins]
-        return out
+        usual_torque(self._last_profile, self._k, self._last_n, self._limb_phase, self._usual)
+        return self._usual
 
     def _drive(self, sensors: dict, t: float) -> None:
         if self.state is State.RUNNING:

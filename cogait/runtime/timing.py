@@ -44,6 +44,19 @@ class _Quantity:
         self.max_ns = max(self.max_ns, value_ns)
         self.histogram[np.searchsorted(_EDGES, value_ns, side="right")] += 1
 
+    def add_many(self, values_ns: np.ndarray) -> None:
+        """:meth:`add` for each of ``values_ns`` in order, at once."""
+        values_ns = np.asarray(values_ns, dtype=np.int64)
+        if values_ns.size == 0:
+            return
+        keep = values_ns[-self.ring.size:]
+        index = (self.count + values_ns.size - keep.size + np.arange(keep.size)) % self.ring.size
+        self.ring[index] = keep
+        self.count += values_ns.size
+        self.max_ns = max(self.max_ns, int(values_ns.max()))
+        self.histogram += np.bincount(np.searchsorted(_EDGES, values_ns, side="right"),
+                                      minlength=self.histogram.size)
+
     def window_values(self) -> np.ndarray:
         return self.ring[:min(self.count, self.ring.size)]
 
@@ -72,7 +85,7 @@ def _name(p: float) -> str:
 class LoopStats:
     """Timing statistics of a loop of period ``period_ns``, over the last ``window`` cycles and since the start."""
 
-    def __init__(self, period_ns: int, window: int = 10_000):
+    def __init__(self, period_ns: int, window: int = 10_000, detailed: bool = True):
         if period_ns <= 0 or window <= 0:
             raise ValueError("LoopStats: the period and the window must be positive")
         self.period_ns = int(period_ns)
@@ -83,18 +96,48 @@ class LoopStats:
         self.overruns = 0
         self.skipped = 0
         self._last_start: int | None = None
+        self.last_execution_ns = 0
+        self.detailed = detailed  # False: count cycles and overruns only (a loop that publishes its timings)
 
     def add(self, start_ns: int, deadline_ns: int, end_ns: int) -> None:
         """File one cycle: when it started, when it should have, and when its work ended [ns]."""
         late = start_ns - deadline_ns
+        if not self.detailed:
+            self.last_execution_ns = end_ns - start_ns
+            self.cycles += 1
+            if 2 * late > self.period_ns:
+                self.overruns += 1
+            return
         if self._last_start is not None:
             self.jitter.add(abs(start_ns - self._last_start - self.period_ns))
         self._last_start = start_ns
         self.lateness.add(max(late, 0))
         self.execution.add(end_ns - start_ns)
+        self.last_execution_ns = end_ns - start_ns
         self.cycles += 1
         if 2 * late > self.period_ns:
             self.overruns += 1
+
+    def add_many(self, start_ns: np.ndarray, deadline_ns: np.ndarray, end_ns: np.ndarray) -> None:
+        """:meth:`add` for each cycle of the arrays, in order, at once (the server files the loop's published
+        cycles so)."""
+        start_ns, deadline_ns, end_ns = (np.asarray(a, dtype=np.int64) for a in (start_ns, deadline_ns, end_ns))
+        if start_ns.size == 0:
+            return
+        previous = np.concatenate([[start_ns[0] if self._last_start is None else self._last_start], start_ns[:-1]])
+        jitter = np.abs(start_ns - previous - self.period_ns)
+        self.jitter.add_many(jitter if self._last_start is not None else jitter[1:])
+        self._last_start = int(start_ns[-1])
+        late = start_ns - deadline_ns
+        self.lateness.add_many(np.maximum(late, 0))
+        self.execution.add_many(end_ns - start_ns)
+        self.last_execution_ns = int(end_ns[-1] - start_ns[-1])
+        self.cycles += start_ns.size
+        self.overruns += int(np.count_nonzero(2 * late > self.period_ns))
+
+    def gap(self) -> None:
+        """Cycles went unfiled (a reader lost them): the next cycle's period is not measured."""
+        self._last_start = None
 
     def skip(self, ticks: int) -> None:
         """Count ``ticks`` deadlines the loop let pass without a cycle (it fell more than a period behind)."""

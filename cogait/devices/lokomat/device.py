@@ -16,6 +16,7 @@ acts yet, and the force sensors' bias; :meth:`SimulatedLokomat.start_stride` tel
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from cogait.devices.lokomat.channels import (
@@ -55,6 +56,12 @@ class SimulatedLokomat:
         self._n = 1
         self._active = 0.0
         self._bias = np.zeros((2, 2))
+
+    def place(self, params: np.ndarray) -> np.ndarray:
+        """Put the simulated legs where a trial on ``params`` starts (both at their heel-strike phases, settled):
+        what the therapist does before a walk. Returns the controller's initial state for it."""
+        self._plant, controller_start, self._sensor_state = self.trial.initial_state(params)
+        return controller_start
 
     def controller_start(self) -> np.ndarray:
         """The controller's initial state (legs, joints, CONTROLLER_STATE): its filters settled on the legs'
@@ -117,12 +124,21 @@ class SimulatedLokomat:
     def sample_channels(self, sensors: dict[str, np.ndarray], reference: np.ndarray, row: np.ndarray) -> None:
         """The period's SAMPLES row: the angles read, the controller's reference, the patient's true active
         torque and the force sensors' new reading."""
-        for leg in range(2):
-            for j in range(2):
-                row[ANGLE[leg][j]] = sensors["angle"][leg, j]
-                row[REFERENCE[leg][j]] = reference[leg, j]
-                row[ACTIVE_TORQUE[leg][j]] = self._active_torque[leg, j]
-                row[MEASURED_TORQUE[leg][j]] = self._sensor_state[leg, j, _TAU]
+        _sample_row(sensors["angle"], reference, self._active_torque, self._sensor_state, _CHANNEL_COLUMNS, row)
+
+
+#: SAMPLES' columns (quantity: angle, reference, active, measured; leg; joint)
+_CHANNEL_COLUMNS = np.array([ANGLE, REFERENCE, ACTIVE_TORQUE, MEASURED_TORQUE], dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _sample_row(angle, reference, active, sensor_state, columns, row):
+    for leg in range(2):
+        for j in range(2):
+            row[columns[0, leg, j]] = angle[leg, j]
+            row[columns[1, leg, j]] = reference[leg, j]
+            row[columns[2, leg, j]] = active[leg, j]
+            row[columns[3, leg, j]] = sensor_state[leg, j, _TAU]
 
 
 class LokomatController:
@@ -133,6 +149,7 @@ class LokomatController:
         self.trial = trial
         self._state = state
         self._current = np.empty((2, 2))
+        self._torques = SENSOR_STATE.empty(2, 2)
         self.reference = np.zeros((2, 2))  # the last command's reference angles [rad]
         self._k = 0
         self._n = 1
@@ -154,7 +171,7 @@ class LokomatController:
         t = self.trial
         c = t.controller
         # the force sensors' readings as the SENSOR_STATE array the compiled step takes
-        torques = SENSOR_STATE.empty(2, 2)
+        torques = self._torques
         torques[:, :, SENSOR_STATE.ix.drive_torque] = sensors["drive_torque"]
         control(t.impedance, c.gains, c.model_leg, c.model_drives, c.model_treadmill, self._k, self._n, self._blend_n,
                 t.dt, self._old, self._new, t.table, sensors["angle"], torques, self._state, self._current,

@@ -2,9 +2,9 @@
 
 One control period at a time: the device (:class:`~cogait.devices.lokomat.device.SimulatedLokomat`) and its
 controller (:class:`~cogait.devices.lokomat.device.LokomatController`) as the offline ``DeviceBackend`` steps them,
-plus what the session needs around them: the stride's start and end, what the controller's model expects the
-drives to carry now (the supervisor's interaction torque), a compliant version of the command, the safe state's
-compliant hold, and the adaptation (estimator and law) that the session's worker runs between strides.
+plus what the session needs around them: the stride's start and end, a compliant version of the command, the safe
+state's compliant hold and brake, the gains the operator may change, and the adaptation (estimator and law) that
+the session's worker runs between strides.
 """
 
 from __future__ import annotations
@@ -13,14 +13,20 @@ import dataclasses
 
 import numpy as np
 
-from cogait.adaptation.jezernik2004.parameterisation import PARAM_NAMES, TrajectoryParams
+from cogait.adaptation.jezernik2004.parameterisation import (
+    A_LIMITS,
+    C_LIMITS,
+    D_LIMITS_DEG,
+    PARAM_NAMES,
+    TrajectoryParams,
+)
 from cogait.devices.lokomat.channels import CONTROLLER, SAMPLES
-from cogait.devices.lokomat.config import LokomatConfig
+from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig
 from cogait.devices.lokomat.device import LokomatController, SimulatedLokomat
 from cogait.devices.lokomat.simulate import build_law
 from cogait.devices.lokomat.trial import CHANNELS, LokomatTrial
-from cogait.devices.stride_loop import bin_times
 from cogait.estimation.active_torque import make_estimator
+from cogait.units import RAD_PER_DEG
 
 #: the safe state's compliant hold: a fraction of the position gains, toward the posture the fault found
 HOLD_GAIN_SHARE = 0.2
@@ -49,6 +55,15 @@ class LokomatRuntime:
     param_names = PARAM_NAMES
     gain_keys = GAIN_KEYS
     compliant_share = COMPLIANT_SHARE
+    algorithms = ALGORITHMS
+
+    @staticmethod
+    def param_limits(name: str) -> tuple[float, float, str, float]:
+        """What the therapist's range of parameter ``name`` may span: (low, high, unit, the unit in the
+        parameter's own: radians per degree for d)."""
+        if name[0] == "d":
+            return (*D_LIMITS_DEG, "deg", RAD_PER_DEG)
+        return (*(A_LIMITS if name[0] == "a" else C_LIMITS), "", 1.0)
 
     def __init__(self, config: LokomatConfig):
         self.config = config
@@ -57,9 +72,9 @@ class LokomatRuntime:
         self.n_bins = config.phase_bins
         self.params0 = TrajectoryParams().pack()
         self.device = SimulatedLokomat(self.trial, self.params0)
+        self.device.brake()  # standing still until the session starts
         self.controller = LokomatController(self.trial, self.device.controller_start())
         self.max_samples = self.trial.max_samples
-        self._expected = None
         self._n = 1
         self._k = 0
         self._hold: np.ndarray | None = None
@@ -73,20 +88,9 @@ class LokomatRuntime:
         self.device.start_stride(n, active, bias)
         self.controller.start_stride(n, blend_n, previous, params)
         self._n, self._k = n, 0
-        self._expected = self.trial.expected_torque(params, bin_times(self.n_bins, n * self.dt))
 
     def heel_strike(self) -> bool:
         return self.controller.heel_strike() or self._k >= self.max_samples
-
-    def expected_torque(self) -> np.ndarray | None:
-        """What the controller's model expects each drive to carry now (legs, joints) [N m]."""
-        if self._expected is None:
-            return None
-        out = np.empty((2, 2))
-        for leg, phase in enumerate(CHANNELS.limb_phase):
-            u = (self._k / self._n + float(phase)) % 1.0
-            out[leg] = self._expected[min(int(u * self.n_bins), self.n_bins - 1)]
-        return out
 
     # -- one period ---------------------------------------------------------------------------------------
     def read(self) -> dict:
@@ -111,6 +115,13 @@ class LokomatRuntime:
 
     def brake(self) -> None:
         self.device.brake()
+
+    def begin(self, params: np.ndarray) -> None:
+        """Start a walk on ``params`` from the right heel strike: the simulated patient is placed there (a real
+        orthosis would be moved there first) and the drives are enabled."""
+        self.controller = LokomatController(self.trial, self.device.place(params))
+        self._hold = None
+        self.device.enable()
 
     def enable(self) -> None:
         self._hold = None
@@ -142,7 +153,6 @@ class LokomatRuntime:
         """The therapist's range (the adaptation settings' a/c/d boxes) and a largest change per stride of 0.05
         in a and c and 2 deg in d."""
         from cogait.runtime.session import AdaptationBounds
-        from cogait.units import RAD_PER_DEG
 
         lower, upper = self.bounds
         step = np.array([0.05, 0.05, 2.0 * RAD_PER_DEG] * 2)

@@ -1,0 +1,95 @@
+"""``cogait serve``: the real-time loop with a simulated device, and the therapist's dashboard in the browser.
+
+    cogait serve --device lokomat --port 8765 [--rate-hz 1000] [--record DIR] [--config FILE]
+
+The first line on stdout is the dashboard's URL with its access token; faults and the server's messages go to
+stderr. Ctrl-C (or SIGTERM) stops the walk, closes the recording and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import socket
+import sys
+from pathlib import Path
+
+from cogait.cli.parsing import check_output_paths, choice, finite_float, int_at_least, say
+from cogait.errors import ConfigError
+
+DEVICES = ("lokomat",)
+
+
+def register(subparsers) -> None:
+    """Add ``serve``."""
+    p = subparsers.add_parser("serve", help="run the real-time loop with a simulated device and its dashboard",
+                              description="Start the 1 kHz loop in its own process with a simulated device, and "
+                                          "serve the dashboard on 127.0.0.1; the first stdout line is its URL.")
+    p.add_argument("--device", type=choice("--device", DEVICES), default="lokomat", metavar="{" + ",".join(DEVICES)
+                   + "}", help="the simulated device (default: lokomat)")
+    p.add_argument("--port", type=int_at_least("--port", 1), default=8765, metavar="N",
+                   help="TCP port on 127.0.0.1 (default: 8765)")
+    p.add_argument("--rate-hz", type=finite_float("--rate-hz", "Hz", positive=True), default=1000.0, metavar="HZ",
+                   help="loop rate (default: 1000)")
+    p.add_argument("--spin-s", type=finite_float("--spin-s", "s"), default=None, metavar="S",
+                   help="how long before each deadline the loop stops sleeping and spins (default: the whole "
+                        "period, which the measurements in the README favour)")
+    p.add_argument("--record", type=Path, default=None, metavar="DIR", help="record the session as MCAP into DIR")
+    p.add_argument("--config", type=Path, default=None, metavar="FILE",
+                   help="the scenario as TOML (as `cogait lokomat simulate --config`; default: the demo's)")
+    p.set_defaults(handler=run_serve)
+
+
+def _config(args):
+    if args.config is None:
+        from cogait.cli.demo import demo_config
+
+        return demo_config(0)
+    from cogait.cli.scenario import lokomat_config, read_toml
+
+    return lokomat_config(read_toml(args.config))
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    from cogait.errors import check_range
+    from cogait.runtime.process import LoopOptions
+
+    if args.port > 65535:
+        raise ConfigError("--port", args.port, "1 .. 65535")
+    check_range("--rate-hz", args.rate_hz, 50.0, 5000.0, "Hz")
+    period = 1.0 / args.rate_hz
+    spin = period if args.spin_s is None else args.spin_s
+    check_range("--spin-s", spin, 0.0, 1.0, "s")
+    if args.record is not None:
+        check_output_paths(figures_dir=args.record, figures_option="--record")
+    config = _config(args)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind(("127.0.0.1", args.port))
+    except OSError as error:
+        sock.close()
+        raise ConfigError("--port", args.port, f"a free port on 127.0.0.1 ({error.strerror})") from None
+
+    import uvicorn
+
+    from cogait.runtime.host import RuntimeHost
+    from cogait.runtime.server import create_app
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
+                        stream=sys.stderr)
+    host = RuntimeHost(args.device, config, LoopOptions(rate_hz=args.rate_hz, spin_s=spin), record_dir=args.record)
+    try:
+        app, token = create_app(host)
+        sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
+        say(f"http://127.0.0.1:{args.port}/?token={token}")
+        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off"))
+        signal.signal(signal.SIGTERM, lambda *_: setattr(server, "should_exit", True))
+        server.run(sockets=[sock])
+    finally:
+        host.close()
+        sock.close()
+        if host.recorder is not None:
+            print(f"recorded {host.recorder.path}", file=sys.stderr)
+    return 0

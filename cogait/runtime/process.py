@@ -1,0 +1,311 @@
+"""The loop in a process of its own, and the server-side handle that starts, commands and watches it.
+
+Why a process: on a 2-core machine a 1 kHz Python loop alone keeps its period to a few microseconds, but one busy
+Python thread beside it in the same interpreter makes it wait for the GIL (5 ms switch interval: measured p50
+4.9 ms, most cycles skipped; README). So the loop process runs nothing but the loop: the session, the device and
+the supervisor, no thread of its own. It publishes each cycle's signals and its status through shared memory
+(:mod:`shared`) and exchanges the few discrete messages (operator commands, stride summaries, the adaptation's
+results, faults) over a pipe it polls once per cycle, which costs microseconds and never blocks. The server
+process holds the web server, the adaptation worker (a thread: the law's ~0.1 ms per stride cannot delay a cycle
+from there) and the recorder.
+"""
+
+from __future__ import annotations
+
+import gc
+import multiprocessing as mp
+import os
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogait.runtime.shared import SIGNAL_HEAD, STATES, SharedState, signal_layout
+from cogait.runtime.timing import LoopStats
+
+#: cycles between status refreshes (5 ms at 1 kHz)
+STATUS_EVERY = 5
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """The loop's rate [Hz], how long before each deadline it spins [s] (default: the whole period, measured best
+    on a 2-core machine: README) and the signal ring's rows."""
+
+    rate_hz: float = 1000.0
+    spin_s: float | None = None
+    capacity: int = 1 << 15
+
+    @property
+    def spin(self) -> float:
+        return 1.0 / self.rate_hz if self.spin_s is None else self.spin_s
+
+
+class PipeWorker:
+    """The loop's side of the adaptation worker: strides out over the pipe, results in from the pump."""
+
+    def __init__(self, conn):
+        self.conn = conn
+        self.inbox = None
+
+    def submit(self, stride, duration_s, profile, params) -> None:
+        self.conn.send(("stride", stride, duration_s, profile.copy(), np.asarray(params).copy()))
+
+    def result(self):
+        result, self.inbox = self.inbox, None
+        return result
+
+
+def make_device(device: str, config):
+    """The runtime adapter of ``device`` for ``config``."""
+    if device == "lokomat":
+        from cogait.devices.lokomat.runtime import LokomatRuntime
+
+        return LokomatRuntime(config)
+    raise ValueError(f"device {device!r}; allowed: lokomat")
+
+
+def warm_up(device_name: str, config) -> None:
+    """Compile (or load) every kernel a session calls, on a throwaway session, so that no cycle of the real one
+    waits for the compiler: a stride's end, a fault, the safe state, the timing summary."""
+    from cogait.runtime.faults import LOG
+    from cogait.runtime.session import InlineAdaptation, Session
+
+    LOG.disabled = True  # the rehearsal's faults are not the session's
+    device = make_device(device_name, config)
+    estimator, law = device.make_adaptation(config.algorithm)
+    session = Session(device, InlineAdaptation(estimator, law, device.trial.expected_torque, device.n_bins,
+                                               len(device.channels.measured[0])))
+    session.start()
+    for _ in range(4 * device.n_bins):  # a stride's end needs a sample in every phase bin
+        session.cycle()
+    session._end_stride()
+    for _ in range(20):
+        session.cycle()
+    session.emergency_stop("warm-up")
+    while session.state.value != "braked":
+        session.cycle()
+    stats = LoopStats(1_000_000)
+    for k in range(3):
+        stats.add(k * 1_000_000, k * 1_000_000, k * 1_000_000 + 10)
+    stats.summary()
+    LOG.disabled = False
+
+
+def claim_cpu() -> int | None:
+    """Pin the calling process to the last CPU it may use and raise its priority where allowed; returns the CPU
+    (None on one CPU). With the server's threads kept off that CPU (:func:`leave_cpu`), nothing but the kernel
+    competes with the loop for it."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return None
+    os.sched_setaffinity(0, {cpus[-1]})
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
+    except OSError:  # not allowed without privileges: the affinity does most of it
+        pass
+    return cpus[-1]
+
+
+def leave_cpu(cpu: int | None) -> None:
+    """Keep the calling thread, and the threads it starts from now on, off ``cpu``."""
+    cpus = os.sched_getaffinity(0)
+    if cpu is not None and len(cpus) > 1:
+        os.sched_setaffinity(0, cpus - {cpu})
+
+
+def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOptions) -> None:  # the loop process
+    from cogait.runtime.loop import FixedRateLoop
+    from cogait.runtime.session import Session
+
+    cpu = claim_cpu()
+    warm_up(device_name, config)
+    device = make_device(device_name, config)
+    shared = SharedState(signal_layout(device.samples), len(device.param_names), options.capacity, name=shm_name)
+    worker = PipeWorker(conn)
+    session = Session(device, worker, bounds=device.default_bounds())
+    session.log.on_fault = lambda fault: conn.send(("fault", fault.to_dict()))
+    loop: FixedRateLoop | None = None
+    width = shared.width
+    head = len(SIGNAL_HEAD)
+
+    def publish(cycle, t, state, row):
+        out = shared.row()
+        out[0], out[1], out[2], out[3] = cycle, t, STATES.index(session.status_state()), session.stride
+        out[4] = loop.start_ns / 1e9
+        out[5] = loop.lateness_ns / 1e3
+        out[6] = loop.stats.last_execution_ns / 1e3
+        out[head:width] = row
+        shared.commit()
+
+    session.publish = publish
+
+    def handle(message):
+        kind = message[0]
+        if kind == "result":
+            worker.inbox = message[1]
+        elif kind == "start":
+            session.start()
+        elif kind == "stop":
+            session.stop()
+        elif kind == "estop":
+            session.emergency_stop(message[1])
+        elif kind == "reset":
+            session.reset()
+        elif kind == "gain":
+            session.set_gain(message[1], message[2])
+        elif kind == "bounds":
+            session.bounds = message[1]
+        elif kind == "adaptation":
+            session.adaptation_enabled = message[1]
+        elif kind == "quit":
+            session.stop()
+            loop.stop()
+
+    def step(cycle):
+        try:
+            while conn.poll():
+                handle(conn.recv())
+        except (EOFError, OSError):  # the server is gone: nothing may walk unattended
+            session.emergency_stop("loss of the server")
+            loop.stop()
+        session.cycle(loop.late)
+        if cycle % STATUS_EVERY == 0:
+            stats = loop.stats
+            shared.write_status({
+                "state": STATES.index(session.status_state()), "cycle_count": stats.cycles, "stride": session.stride,
+                "overruns": stats.overruns, "skipped": stats.skipped,
+                "adaptation_enabled": float(session.adaptation_enabled), "faults": len(session.log.faults),
+                "rate_hz": options.rate_hz, "alive": 1.0}, session.params)
+
+    # the loop only counts its overruns; the server files each cycle's timing from the rows
+    loop = FixedRateLoop(options.rate_hz, step, spin_s=options.spin, detailed_stats=False)
+    # the collector's full passes over numba's and numpy's objects take milliseconds; the loop makes no reference
+    # cycles of its own, so it runs without one (what is alive now is frozen out of any later pass)
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    conn.send(("ready", cpu))
+    try:
+        loop.run()
+    finally:
+        shared.write_status({"alive": 0.0, "state": STATES.index(session.status_state())}, session.params)
+        shared.close()
+        conn.close()
+
+
+class LoopProcess:
+    """Starts the loop process for ``device`` and ``config`` and talks to it: commands out, the adaptation worker
+    (a thread here), faults in; ``shared`` gives its signals and status."""
+
+    def __init__(self, device: str, config, options: LoopOptions | None = None, on_fault=None, on_stride=None):
+        self.options = options if options is not None else LoopOptions()
+        self.device = make_device(device, config)  # the server's copy: the adaptation's models, the names
+        self.shared = SharedState(signal_layout(self.device.samples), len(self.device.param_names),
+                                  self.options.capacity)
+        self.faults: list[dict] = []
+        self.on_fault, self.on_stride = on_fault, on_stride
+        self.algorithm = config.algorithm
+        self.extent = config.adaptation_settings().extent_w
+        self.adaptation_enabled = True
+        self.bounds = self.device.default_bounds()
+        self.strides: list[dict] = []
+        self._send_lock = threading.Lock()
+        self._worker_lock = threading.Lock()
+        self._new_worker()
+        context = mp.get_context("spawn")  # a fresh interpreter: no server threads forked into the loop
+        self._conn, child = context.Pipe()
+        self.process = context.Process(target=loop_main, args=(child, device, config, self.shared.name, self.options),
+                                       daemon=True, name="cogait-loop")
+        self.process.start()
+        child.close()
+        message = self._conn.recv() if self._conn.poll(120.0) else None
+        if message is None or message[0] != "ready":
+            self.process.kill()
+            raise RuntimeError("the loop process did not start")
+        self.cpu = message[1]
+        leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
+        self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
+        self._pump.start()
+
+    def _new_worker(self) -> None:
+        from cogait.runtime.session import InlineAdaptation
+
+        estimator, law = self.device.make_adaptation(self.algorithm, self.extent if self.algorithm != "none" else None)
+        with self._worker_lock:
+            self.worker = InlineAdaptation(estimator, law, self.device.trial.expected_torque, self.device.n_bins,
+                                           len(self.device.channels.measured[0]),
+                                           adapt_from=self.device.config.baseline_strides)
+            self.worker.enabled = self.adaptation_enabled
+
+    def send(self, *message) -> None:
+        with self._send_lock:
+            self._conn.send(message)
+
+    def _receive(self) -> None:
+        from cogait.runtime.session import adapt_stride
+
+        while True:
+            try:
+                message = self._conn.recv()
+            except (EOFError, OSError):
+                return
+            if message[0] == "stride":
+                _, stride, duration_s, profile, params = message
+                with self._worker_lock:
+                    result = adapt_stride(self.worker, stride, duration_s, profile, params)
+                self.send("result", result)
+                record = {"stride": stride, "duration_s": duration_s, "params": result.params.tolist(),
+                          "error": result.error}
+                self.strides.append(record)
+                if self.on_stride is not None:
+                    self.on_stride(record)
+            elif message[0] == "fault":
+                self.faults.append(message[1])
+                if self.on_fault is not None:
+                    self.on_fault(message[1])
+
+    # -- what the server changes ------------------------------------------------------------------------------
+    def set_adaptation(self, enabled: bool) -> None:
+        self.adaptation_enabled = enabled
+        with self._worker_lock:
+            self.worker.enabled = enabled
+        self.send("adaptation", enabled)
+
+    def set_law(self, algorithm: str | None = None, extent: float | None = None) -> None:
+        """A new law or extent w from the next stride on (the estimator starts again)."""
+        if algorithm is not None:
+            self.algorithm = algorithm
+        if extent is not None:
+            self.extent = extent
+        self._new_worker()
+
+    def set_bounds(self, bounds) -> None:
+        self.bounds = bounds
+        self.send("bounds", bounds)
+
+    def status(self) -> tuple[dict, np.ndarray]:
+        return self.shared.read_status()
+
+    def wait_for(self, predicate, timeout_s: float = 0.5) -> bool:
+        """Wait until the status satisfies ``predicate`` (refreshed every few cycles)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if predicate(self.status()[0]):
+                return True
+            time.sleep(0.002)
+        return False
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        if self.process.is_alive():
+            try:
+                self.send("quit")
+            except OSError:
+                pass
+            self.process.join(timeout_s)
+            if self.process.is_alive():
+                self.process.kill()
+                self.process.join(timeout_s)
+        self._conn.close()
+        self.shared.close(unlink=True)

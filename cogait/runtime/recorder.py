@@ -1,0 +1,126 @@
+"""Lossless session recording as MCAP: chunked, with CRCs, flushed at least once a second by a writer thread that
+the loop never waits for.
+
+The server's monitor hands the writer blocks of the loop's signal rows through a bounded queue; a block that finds
+the queue full is dropped and counted (the count is written into the recording every second and shown on the
+dashboard). Inside: the software version, the git commit, the resolved configuration and the random seed (a
+metadata record), one JSON message per cycle on ``/signals`` with the layout's channel names, the faults on
+``/faults``, each stride's adaptation on ``/strides`` and the recorder's own counts on ``/recorder``. JSON with
+a JSON Schema per channel is what Foxglove opens without a plugin.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from cogait import __version__
+from cogait.layout import Layout
+from cogait.provenance import git_commit
+
+FLUSH_EVERY_S = 1.0
+
+
+def _schema(layout: Layout) -> bytes:
+    return json.dumps({"type": "object", "title": layout.name, "properties": {
+        name: {"type": "number", "description": unit} for name, unit in zip(layout.names, layout.units, strict=True)
+    }}).encode()
+
+
+_EVENT_SCHEMA = json.dumps({"type": "object"}).encode()
+
+
+class Recorder:
+    """Records one session into ``directory``/session-<time>.mcap; :meth:`put` never blocks."""
+
+    def __init__(self, directory: Path, signals: Layout, config_mapping: dict, seed: int, queue_blocks: int = 256):
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        self.path = directory / time.strftime("session-%Y%m%d-%H%M%S.mcap")
+        self.signals = signals
+        self.records = 0
+        self.dropped = 0
+        self.flushes = 0
+        self.overruns = 0
+        self.flushed_records = 0  # records on disk at the last flush
+        self._queue: queue.Queue = queue.Queue(maxsize=queue_blocks)
+        self._stream = open(self.path, "wb")  # noqa: SIM115 - the writer thread owns it until close()
+        self._writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.NONE,
+                              enable_crcs=True, enable_data_crcs=True)
+        self._writer.start(profile="", library=f"cogait {__version__}")
+        self._writer.add_metadata("cogait", {"version": __version__, "git_commit": git_commit() or "",
+                                             "config": json.dumps(config_mapping), "seed": str(seed)})
+        signal_schema = self._writer.register_schema(signals.name, "jsonschema", _schema(signals))
+        event_schema = self._writer.register_schema("event", "jsonschema", _EVENT_SCHEMA)
+        self._signals = self._writer.register_channel("/signals", "json", signal_schema)
+        self._events = {topic: self._writer.register_channel(topic, "json", event_schema)
+                        for topic in ("/faults", "/strides", "/recorder")}
+        self._writer.flush()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True, name="cogait-recorder")
+        self._thread.start()
+
+    def put(self, rows: np.ndarray) -> None:
+        """A block of signal rows (rows, channels); dropped and counted when the queue is full."""
+        try:
+            self._queue.put_nowait(("rows", rows))
+        except queue.Full:
+            self.dropped += rows.shape[0]
+
+    def event(self, topic: str, payload: dict) -> None:
+        try:
+            self._queue.put_nowait((topic, payload))
+        except queue.Full:
+            self.dropped += 1
+
+    def _run(self) -> None:
+        names = self.signals.names
+        last_flush = time.monotonic()
+        while True:
+            try:
+                kind, payload = self._queue.get(timeout=0.1)
+            except queue.Empty:
+                kind = None
+            if kind == "rows":
+                for row in payload.tolist():
+                    t_ns = int(row[1] * 1e9)
+                    data = json.dumps(dict(zip(names, row, strict=True))).encode()
+                    self._writer.add_message(self._signals, log_time=t_ns, data=data, publish_time=t_ns)
+                    self.records += 1
+            elif kind is not None:
+                t_ns = int(payload.get("time_s", 0.0) * 1e9)
+                self._writer.add_message(self._events[kind], log_time=t_ns, data=json.dumps(payload).encode(),
+                                         publish_time=t_ns)
+                self.records += 1
+            now = time.monotonic()
+            stopping = self._stop.is_set() and self._queue.empty()
+            if now - last_flush >= FLUSH_EVERY_S or stopping:
+                self._write_counts()
+                self._writer.flush()
+                os.fsync(self._stream.fileno())
+                self.flushes += 1
+                self.flushed_records = self.records
+                last_flush = now
+            if stopping:
+                return
+
+    def _write_counts(self) -> None:
+        t_ns = time.monotonic_ns()
+        payload = {"records": self.records + 1, "dropped": self.dropped, "overruns": self.overruns}
+        self._writer.add_message(self._events["/recorder"], log_time=t_ns, data=json.dumps(payload).encode(),
+                                 publish_time=t_ns)
+        self.records += 1
+
+    def close(self) -> None:
+        """Write what is queued, the summary and the footer."""
+        self._stop.set()
+        self._thread.join()
+        self._writer.finish()
+        self._stream.close()

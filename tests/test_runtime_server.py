@@ -1,0 +1,195 @@
+"""The loop in its own process behind the dashboard's API (cogait.runtime.host, cogait.runtime.server): the contract's
+routes and keys, the token, every command checked, e-stop to the safe state within 2 cycles, the signal stream."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from cogait.cli.demo import demo_config
+from cogait.runtime.host import RuntimeHost
+from cogait.runtime.server import create_app
+from cogait.runtime.shared import STATES
+
+TOKEN = "test-token"
+
+
+@pytest.fixture(scope="module")
+def served():
+    """One loop process (demo scenario, 1 kHz) and its app for the module's tests."""
+    host = RuntimeHost("lokomat", demo_config(0))
+    app, token = create_app(host, TOKEN)
+    with TestClient(app) as client:
+        yield host, client
+    host.close()
+
+
+def _post(client, body, token=TOKEN):
+    return client.post(f"/api/command?token={token}", content=json.dumps(body))
+
+
+def _status(client):
+    response = client.get(f"/api/status?token={TOKEN}")
+    assert response.status_code == 200
+    return response.json()
+
+
+def _wait_state(client, state, timeout_s=3.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        status = _status(client)
+        if status["state"] == state:
+            return status
+        time.sleep(0.02)
+    raise AssertionError(f"not {state}: {_status(client)['state']}")
+
+
+def _ensure_running(host, client):
+    status = _status(client)
+    if status["state"] in ("estop", "fault", "safe_hold", "braked"):
+        _wait_state(client, "estop" if status["state"] == "estop" else status["state"], 3.0)
+        time.sleep(0.6)  # the compliant hold, then the brake
+        assert _post(client, {"cmd": "reset"}).status_code == 200
+    host.commands._tokens = host.commands.burst  # the tests' own commands must not hit the rate limit
+    assert _post(client, {"cmd": "start"}).status_code == 200
+    return _wait_state(client, "running")
+
+
+def test_status_has_the_contract_keys(served):
+    """GET /api/status: state, cycle_count, period_jitter_us {p50, p99, max}, overruns, faults, params a1..d2."""
+    _, client = served
+    status = _status(client)
+    assert {"state", "cycle_count", "period_jitter_us", "overruns", "faults", "params"} <= set(status)
+    assert {"p50", "p99", "max"} <= set(status["period_jitter_us"])
+    assert list(status["params"]) == ["a1", "c1", "d1", "a2", "c2", "d2"]
+    assert status["state"] in STATES and isinstance(status["faults"], list)
+    time.sleep(0.06)  # past the status cache (50 ms)
+    assert _status(client)["cycle_count"] > status["cycle_count"]  # the loop runs
+
+
+@pytest.mark.parametrize("token", [None, "wrong"])
+def test_no_or_a_wrong_token_is_refused(served, token):
+    """Without the start-up token every route answers 401 and the WebSocket closes."""
+    _, client = served
+    query = "" if token is None else f"?token={token}"
+    assert client.get(f"/api/status{query}").status_code == 401
+    assert client.post(f"/api/command{query}", content='{"cmd": "estop"}').status_code == 401
+    assert client.get(f"/{query}").status_code == 401
+    with pytest.raises(Exception), client.websocket_connect(f"/ws{query}") as ws:  # noqa: B017 - closed: 1008
+        ws.receive_text()
+    assert _status(client)["state"] != "estop"  # the refused e-stop did nothing
+
+
+@pytest.mark.parametrize(("body", "message"), [
+    ({"cmd": "fly"}, "unknown command 'fly'"),
+    ({"cmd": "set", "key": "adaptation.speed", "value": 1.0}, "unknown key 'adaptation.speed'"),
+    ({"cmd": "set", "key": "adaptation.w", "value": "fast"}, "is not a number"),
+    ({"cmd": "set", "key": "adaptation.w", "value": 50}, "out of range; allowed: [0, 10]"),
+    ({"cmd": "set", "key": "gains.hip_stiffness", "value": -3}, "out of range"),
+    ({"cmd": "set", "key": "bounds.a1.low", "value": 1.2}, "exclude the nominal"),
+    ({"cmd": "set", "key": "adaptation.algorithm", "value": "magic"}, "allowed: none, inverse, direct, impedance"),
+    ({"cmd": "adaptation", "enabled": "yes"}, "allowed: true or false"),
+    (["estop"], 'a JSON object with a string "cmd"'),
+])
+def test_an_invalid_command_is_refused_with_a_message_and_the_loop_goes_on(served, body, message):
+    """Unknown command or key, wrong type, out of range: 400 with what is allowed; the loop keeps running."""
+    host, client = served
+    host.commands._tokens = host.commands.burst
+    before = _status(client)
+    response = _post(client, body)
+    assert response.status_code == 400 and message in response.json()["error"]
+    time.sleep(0.06)  # past the status cache (50 ms)
+    after = _status(client)
+    assert after["cycle_count"] > before["cycle_count"] and after["state"] == before["state"]
+
+
+def test_a_body_that_is_not_json_is_refused(served):
+    """A body that is not JSON: 400."""
+    _, client = served
+    response = client.post(f"/api/command?token={TOKEN}", content=b"{not json")
+    assert response.status_code == 400 and "not JSON" in response.json()["error"]
+
+
+def test_settings_apply_and_show_in_the_status(served):
+    """adaptation.w, a gain, a range and adaptation on/off each answer 200 with the new status."""
+    host, client = served
+    host.commands._tokens = host.commands.burst
+    assert _post(client, {"cmd": "set", "key": "adaptation.w", "value": 0.5}).json()["adaptation"]["w"] == 0.5
+    status = _post(client, {"cmd": "set", "key": "gains.hip_stiffness", "value": 450.0}).json()
+    assert status["gains"]["gains.hip_stiffness"] == 450.0
+    status = _post(client, {"cmd": "set", "key": "bounds.d1.high", "value": 10.0}).json()
+    assert status["bounds"]["d1"][1] == pytest.approx(10.0)
+    assert _post(client, {"cmd": "adaptation", "enabled": False}).json()["adaptation"]["enabled"] is False
+    assert _post(client, {"cmd": "adaptation", "enabled": True}).json()["adaptation"]["enabled"] is True
+
+
+def test_estop_reaches_the_safe_state_within_two_cycles(served):
+    """POST estop while walking: the first cycle in the e-stop state starts at most 2 periods after the server had
+    the request (the loop's rows carry the same monotonic clock as the server's); reset needs the brake first."""
+    host, client = served
+    _ensure_running(host, client)
+    time.sleep(0.2)
+    sent = time.perf_counter()
+    response = _post(client, {"cmd": "estop"})
+    assert response.status_code == 200 and response.json()["state"] == "estop"
+    rows, _, _ = host.loop.shared.rows_since(max(0, host.loop.shared.count - 2000))
+    names = host.signals.names
+    stopped = rows[rows[:, names.index("state")] == STATES.index("estop")]
+    first = stopped[stopped[:, names.index("start")] >= sent][0]
+    period = 1.0 / host.options.rate_hz
+    assert sent <= host.estop_sent_s and (first[names.index("start")] - host.estop_sent_s) / period <= 2.0
+    assert any(f["code"] == "ESTOP" and f["priority"] == "high" for f in _status(client)["faults"])
+    time.sleep(0.7)
+    assert _post(client, {"cmd": "start"}).json()["state"] == "estop"  # latched
+    assert _post(client, {"cmd": "reset"}).json()["state"] == "stopped"
+
+
+def test_the_websocket_streams_signals_at_50_hz(served):
+    """/ws: a header with the channel names, then frames of signal rows at >= 50 Hz with the status in some."""
+    host, client = served
+    with client.websocket_connect(f"/ws?token={TOKEN}") as ws:
+        header = json.loads(ws.receive_text())
+        assert header["channels"][:2] == ["cycle", "time"] and "right_hip_angle" in header["channels"]
+        start = time.monotonic()
+        frames, rows, statuses = 0, 0, 0
+        while time.monotonic() - start < 1.0:
+            frame = json.loads(ws.receive_text())
+            frames += 1
+            rows += len(frame["rows"])
+            statuses += "status" in frame
+    assert frames >= 45 and rows >= 80 and statuses >= 5  # 50 frames, 100 rows, 10 statuses a second
+
+
+def test_commands_faster_than_the_limit_get_429(served):
+    """More commands than the bucket holds, at once: 429 with a message, and the loop goes on."""
+    host, client = served
+    host.commands._tokens = host.commands.burst
+    codes = [_post(client, {"cmd": "adaptation", "enabled": True}).status_code for _ in range(host.commands.burst + 5)]
+    assert codes.count(429) >= 4 and codes[0] == 200
+    host.commands._tokens = host.commands.burst
+
+
+def test_the_page_and_its_chart_package_are_served(served):
+    """The page with its token, and uPlot from the npm package (installed by make setup) under /static."""
+    _, client = served
+    page = client.get(f"/?token={TOKEN}")
+    assert page.status_code == 200 and "EMERGENCY STOP" in page.text and TOKEN in page.text
+    script = client.get(f"/static/uPlot.iife.min.js?token={TOKEN}")
+    assert script.status_code == 200 and "uPlot" in script.text
+
+
+def test_the_loop_keeps_its_rate_under_status_polling(served):
+    """Polling the status 200 times as fast as possible does not slow the loop: cycles advance at the rate."""
+    _, client = served
+    first = _status(client)
+    t0 = time.monotonic()
+    for _ in range(200):
+        _status(client)
+    elapsed = time.monotonic() - t0
+    cycles = _status(client)["cycle_count"] - first["cycle_count"]
+    assert cycles == pytest.approx(elapsed * 1000.0, rel=0.1, abs=30)
+    assert np.isfinite(first["period_jitter_us"]["p99"])
