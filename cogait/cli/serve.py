@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import socket
 import sys
 from pathlib import Path
@@ -33,8 +32,8 @@ def register(subparsers) -> None:
     p.add_argument("--rate-hz", type=finite_float("--rate-hz", "Hz", positive=True), default=1000.0, metavar="HZ",
                    help="loop rate (default: 1000)")
     p.add_argument("--spin-s", type=finite_float("--spin-s", "s"), default=None, metavar="S",
-                   help="how long before each deadline the loop stops sleeping and spins (default: the whole "
-                        "period, which the measurements in the README favour)")
+                   help="how long before each deadline the loop stops sleeping and spins (default: 0.2 ms with "
+                        "real-time rights, else the whole period; the README's measurements)")
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="record the session as MCAP into DIR")
     p.add_argument("--config", type=Path, default=None, metavar="FILE",
                    help="the scenario as TOML (as `cogait lokomat simulate --config`; default: the demo's)")
@@ -58,9 +57,8 @@ def run_serve(args: argparse.Namespace) -> int:
     if args.port > 65535:
         raise ConfigError("--port", args.port, "1 .. 65535")
     check_range("--rate-hz", args.rate_hz, 50.0, 5000.0, "Hz")
-    period = 1.0 / args.rate_hz
-    spin = period if args.spin_s is None else args.spin_s
-    check_range("--spin-s", spin, 0.0, 1.0, "s")
+    if args.spin_s is not None:
+        check_range("--spin-s", args.spin_s, 0.0, 1.0 / args.rate_hz, "s")
     if args.record is not None:
         check_output_paths(figures_dir=args.record, figures_option="--record")
     config = _config(args)
@@ -79,14 +77,17 @@ def run_serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         stream=sys.stderr)
-    host = RuntimeHost(args.device, config, LoopOptions(rate_hz=args.rate_hz, spin_s=spin), record_dir=args.record)
+    options = LoopOptions(rate_hz=args.rate_hz, spin_s=args.spin_s)
+    host = RuntimeHost(args.device, config, options, record_dir=args.record)
     try:
         app, token = create_app(host)
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
         server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off"))
-        signal.signal(signal.SIGTERM, lambda *_: setattr(server, "should_exit", True))
-        server.run(sockets=[sock])
+        try:
+            server.run(sockets=[sock])
+        except KeyboardInterrupt:  # uvicorn shuts down on Ctrl-C or SIGTERM, then raises the signal again
+            pass
     finally:
         host.close()
         sock.close()

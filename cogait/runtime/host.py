@@ -168,6 +168,8 @@ class RuntimeHost:
                 "path": str(self.recorder.path), "records": self.recorder.records, "dropped": self.recorder.dropped,
                 "flushed_records": self.recorder.flushed_records},
             "lost_rows": self.lost,
+            "loop": {"cpu": self.loop.cpu, "realtime": self.loop.realtime, "spin_s": self.loop.spin_s},
+            "estop_sent_s": self.estop_sent_s,
         }
 
     def _bounds_dict(self) -> dict:
@@ -184,7 +186,8 @@ class RuntimeHost:
         with self._lock:
             total = self.history_count
             fresh = min(total - since, len(self.history))
-            rows = [row.tolist() for row in list(self.history)[len(self.history) - fresh:]] if fresh > 0 else []
+            rows = [self.history[i].tolist() for i in range(len(self.history) - fresh, len(self.history))] \
+                if fresh > 0 else []
         return rows, total
 
     # -- the operator's commands --------------------------------------------------------------------------------

@@ -26,20 +26,27 @@ from cogait.runtime.timing import LoopStats
 
 #: cycles between status refreshes (5 ms at 1 kHz)
 STATUS_EVERY = 5
+#: the loop's real-time priority (SCHED_FIFO 1..99) and its spin before each deadline when it has it
+REALTIME_PRIORITY = 50
+REALTIME_SPIN_S = 2e-4
 
 
 @dataclass(frozen=True)
 class LoopOptions:
-    """The loop's rate [Hz], how long before each deadline it spins [s] (default: the whole period, measured best
-    on a 2-core machine: README) and the signal ring's rows."""
+    """The loop's rate [Hz], how long before each deadline it spins [s] and the signal ring's rows.
+
+    The spin by default: a real-time loop sleeps until ``REALTIME_SPIN_S`` before each deadline (a FIFO task that
+    spins its whole period is throttled by the kernel, 50 ms of every second); otherwise it spins the whole period,
+    which measured best on a 2-core machine without real-time rights (README)."""
 
     rate_hz: float = 1000.0
     spin_s: float | None = None
     capacity: int = 1 << 15
 
-    @property
-    def spin(self) -> float:
-        return 1.0 / self.rate_hz if self.spin_s is None else self.spin_s
+    def spin(self, realtime: bool) -> float:
+        if self.spin_s is not None:
+            return self.spin_s
+        return min(REALTIME_SPIN_S, 1.0 / self.rate_hz) if realtime else 1.0 / self.rate_hz
 
 
 class PipeWorker:
@@ -93,19 +100,26 @@ def warm_up(device_name: str, config) -> None:
     LOG.disabled = False
 
 
-def claim_cpu() -> int | None:
-    """Pin the calling process to the last CPU it may use and raise its priority where allowed; returns the CPU
-    (None on one CPU). With the server's threads kept off that CPU (:func:`leave_cpu`), nothing but the kernel
-    competes with the loop for it."""
+def claim_cpu() -> tuple[int | None, bool]:
+    """Pin the calling process to the last CPU it may use and give it the real-time FIFO class where allowed (else
+    a raised nice level); returns (the CPU or None on one CPU, whether it runs real-time). With the server's
+    threads kept off that CPU (:func:`leave_cpu`), only the kernel competes with the loop for it, and a real-time
+    loop preempts any other program (a browser, a compiler) the moment its sleep ends."""
     cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) < 2:
-        return None
-    os.sched_setaffinity(0, {cpus[-1]})
+    cpu = None
+    if len(cpus) >= 2:
+        cpu = cpus[-1]
+        os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+        return cpu, True
+    except (OSError, AttributeError):  # not allowed without privileges, or not Linux
+        pass
     try:
         os.setpriority(os.PRIO_PROCESS, 0, -10)
-    except OSError:  # not allowed without privileges: the affinity does most of it
+    except OSError:
         pass
-    return cpus[-1]
+    return cpu, False
 
 
 def leave_cpu(cpu: int | None) -> None:
@@ -119,8 +133,8 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     from cogait.runtime.loop import FixedRateLoop
     from cogait.runtime.session import Session
 
-    cpu = claim_cpu()
     warm_up(device_name, config)
+    cpu, realtime = claim_cpu()
     device = make_device(device_name, config)
     shared = SharedState(signal_layout(device.samples), len(device.param_names), options.capacity, name=shm_name)
     worker = PipeWorker(conn)
@@ -180,13 +194,13 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
                 "rate_hz": options.rate_hz, "alive": 1.0}, session.params)
 
     # the loop only counts its overruns; the server files each cycle's timing from the rows
-    loop = FixedRateLoop(options.rate_hz, step, spin_s=options.spin, detailed_stats=False)
+    loop = FixedRateLoop(options.rate_hz, step, spin_s=options.spin(realtime), detailed_stats=False)
     # the collector's full passes over numba's and numpy's objects take milliseconds; the loop makes no reference
     # cycles of its own, so it runs without one (what is alive now is frozen out of any later pass)
     gc.collect()
     gc.freeze()
     gc.disable()
-    conn.send(("ready", cpu))
+    conn.send(("ready", cpu, realtime, loop.spin_ns / 1e9))
     try:
         loop.run()
     finally:
@@ -224,7 +238,7 @@ class LoopProcess:
         if message is None or message[0] != "ready":
             self.process.kill()
             raise RuntimeError("the loop process did not start")
-        self.cpu = message[1]
+        _, self.cpu, self.realtime, self.spin_s = message
         leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
         self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
         self._pump.start()

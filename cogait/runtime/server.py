@@ -5,7 +5,8 @@
 - ``GET /api/status?token=T``: state, cycles, period jitter, overruns, faults, parameters, gains, ranges;
 - ``POST /api/command?token=T``: one command (JSON), checked before it reaches the loop: 200 with the new status,
   400 with a message for anything not allowed, 429 when commands come faster than 10 a second;
-- ``WS /ws?token=T``: the signals at 50 Hz (every 10th cycle's row, a frame every 20 ms) with the status.
+- ``WS /ws?token=T``: the signals at 50 Hz (every 10th cycle's row, a frame every 20 ms, the same frame to every
+  client) with the status ten times a second.
 
 Every route wants the token printed at start-up; without it, 401 (the WebSocket closes with 1008).
 """
@@ -82,26 +83,65 @@ def create_app(host: RuntimeHost, token: str | None = None) -> tuple[FastAPI, st
         except CommandError as error:
             return JSONResponse({"error": str(error)}, error.status)
 
+    broadcast = Broadcast(host)
+
     @app.websocket("/ws")
     async def signals(websocket: WebSocket, token: str | None = None):
         if not allowed(token):
             await websocket.close(code=1008)
             return
         await websocket.accept()
-        _, since = host.signal_frame(1 << 62)
         await websocket.send_text(json.dumps({"channels": list(host.signals.names),
                                               "params": list(host.device.param_names)}))
-        ticks = 0
+        frames = broadcast.join()
         try:
             while True:
-                await asyncio.sleep(FRAME_S)
-                rows, since = host.signal_frame(since)
-                frame = {"rows": rows}
-                ticks += 1
-                if ticks % 5 == 0:  # the status ten times a second
-                    frame["status"] = host.status()
-                await websocket.send_text(json.dumps(frame))
+                await websocket.send_text(await frames.get())
         except (WebSocketDisconnect, RuntimeError, ConnectionError):
             return
+        finally:
+            broadcast.leave(frames)
 
     return app, token
+
+
+class Broadcast:
+    """One frame every 20 ms, encoded once and queued to every client: a client too slow for the stream loses its
+    oldest frames, never the others' (each queue holds 8)."""
+
+    def __init__(self, host: RuntimeHost):
+        self.host = host
+        self.clients: set[asyncio.Queue] = set()
+        self._task: asyncio.Task | None = None
+
+    def join(self) -> asyncio.Queue:
+        if self._task is None:
+            self._task = asyncio.get_running_loop().create_task(self._run())
+        frames: asyncio.Queue = asyncio.Queue(maxsize=8)
+        self.clients.add(frames)
+        return frames
+
+    def leave(self, frames: asyncio.Queue) -> None:
+        self.clients.discard(frames)
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        _, since = self.host.signal_frame(1 << 62)
+        tick = 0
+        deadline = loop.time()
+        while True:
+            deadline += FRAME_S
+            await asyncio.sleep(max(0.0, deadline - loop.time()))
+            if not self.clients:
+                _, since = self.host.signal_frame(1 << 62)
+                continue
+            rows, since = self.host.signal_frame(since)
+            frame = {"rows": rows}
+            tick += 1
+            if tick % 5 == 0:  # the status ten times a second
+                frame["status"] = self.host.status()
+            text = json.dumps(frame)
+            for frames in list(self.clients):
+                if frames.full():
+                    frames.get_nowait()
+                frames.put_nowait(text)
