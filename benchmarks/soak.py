@@ -70,6 +70,18 @@ async def crowd(url: str, clients: int, seconds: float) -> list[int]:
     return await asyncio.gather(*(client() for _ in range(clients)))
 
 
+def steal_ms() -> dict[str, float]:
+    """Each CPU's time stolen by the hypervisor since boot [ms] (/proc/stat's 8th field, in clock ticks)."""
+    tick_ms = 1000.0 / os.sysconf("SC_CLK_TCK")
+    out = {}
+    with open("/proc/stat") as f:
+        for line in f:
+            parts = line.split()
+            if parts[0].startswith("cpu") and parts[0] != "cpu":
+                out[parts[0]] = float(parts[8]) * tick_ms
+    return out
+
+
 def main() -> int:
     from playwright.sync_api import sync_playwright
 
@@ -92,6 +104,7 @@ def main() -> int:
             page.goto(url)
             call(url, "/api/command", {"cmd": "start"})
             start = time.monotonic()
+            stolen0 = steal_ms()
             time.sleep(max(0.0, SOAK_S / 2 - LOAD_S / 2))
             before = call(url, "/api/status")
             t_load = time.monotonic()
@@ -101,6 +114,7 @@ def main() -> int:
             during = call(url, "/api/status")
             time.sleep(max(0.0, SOAK_S - (time.monotonic() - start)))
             walked = call(url, "/api/status")
+            stolen = {cpu: v - stolen0[cpu] for cpu, v in steal_ms().items()}
             call(url, "/api/command", {"cmd": "estop"})
             time.sleep(1.0)
             final = call(url, "/api/status")
@@ -149,6 +163,8 @@ def main() -> int:
           + ", ".join(f"{k}={v:.3f}" for k, v in walked["params"].items()))
     print(f"{'loop CPU / real-time / spin [ms]':34s} {str(walked['loop']['cpu']):>10s} / "
           f"{str(walked['loop']['realtime']):<6s} / {1e3 * walked['loop']['spin_s']:.2f}")
+    print(f"{'time stolen by the hypervisor [ms]':34s} " + ", ".join(f"{cpu} {v:.0f}" for cpu, v in stolen.items())
+          + f"   (the loop on cpu{walked['loop']['cpu']})")
     print(f"faults: {[f['code'] for f in final['faults']]}")
     return 0
 

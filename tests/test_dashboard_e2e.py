@@ -17,7 +17,7 @@ FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "-
 
 
 @pytest.fixture(scope="module")
-def browser():
+def debian_chromium():
     if not Path(CHROMIUM).exists():
         pytest.fail(f"{CHROMIUM} is missing: `make setup` (or `make test`) installs Debian's chromium")
     from playwright.sync_api import sync_playwright
@@ -28,12 +28,12 @@ def browser():
         instance.close()
 
 
-def test_the_dashboard_drives_the_loop(browser, tmp_path):
+def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
     """Start, extent w, adaptation off, a refused gain (its error shown), e-stop: each reaches the loop, whose
     status the page and the API agree on; the signals stream; a screenshot is saved."""
     served = Served()
     try:
-        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        page = debian_chromium.new_page(viewport={"width": 1400, "height": 1000})
         page.goto(served.url)
         page.wait_for_function("window.COGAIT_FRAMES > 10", timeout=15000)  # the WebSocket streams
         page.click("#start")

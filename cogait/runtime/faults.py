@@ -28,9 +28,11 @@ class Action(enum.Enum):
     """What a fault does to the session."""
 
     SAFE_STATE = "safe state (compliant hold, then brake), latched until reset"
-    COMPLIANT = "compliant mode; safe state if it persists"
+    BRAKE = "brake at once, latched until reset"
+    COMPLIANT = "compliant mode for a while, then walking again"
     STOP_ADAPTATION = "adaptation off, the last reference kept"
     CLIP = "the adaptation's step clipped into the therapist's range"
+    LATER = "applied from the next stride"
 
 
 @dataclass(frozen=True)
@@ -52,18 +54,19 @@ _CODES = [
     FaultCode("INTERACTION_TORQUE", Priority.MEDIUM, Action.COMPLIANT,
               "the interaction torque exceeded its limit (a spasm or strong resistance)"),
     FaultCode("INTERACTION_PERSISTS", Priority.HIGH, Action.SAFE_STATE,
-              "the interaction torque stayed above its limit in compliant mode"),
-    FaultCode("SENSOR_STALE", Priority.HIGH, Action.SAFE_STATE, "no new sensor reading for 3 cycles"),
+              "the interaction torque exceeded its limit again soon after a compliant spell"),
+    FaultCode("SENSOR_STALE", Priority.HIGH, Action.SAFE_STATE,
+              "the sensors' reading was lost or late (behind the device's newest) for 3 cycles"),
     FaultCode("SENSOR_FROZEN", Priority.HIGH, Action.SAFE_STATE, "a sensor repeated its exact reading for 3 cycles"),
     FaultCode("SENSOR_NAN", Priority.HIGH, Action.SAFE_STATE, "a sensor read NaN or infinity for 3 cycles"),
     FaultCode("SENSOR_RANGE", Priority.HIGH, Action.SAFE_STATE,
               "a sensor read outside its physical range for 3 cycles"),
-    FaultCode("DEVICE_ERROR", Priority.HIGH, Action.SAFE_STATE, "the device raised an error"),
+    FaultCode("DEVICE_ERROR", Priority.HIGH, Action.BRAKE, "the device (or its controller) raised an error"),
     FaultCode("LOOP_DEADLINE", Priority.HIGH, Action.SAFE_STATE, "the loop missed its deadline on 10 cycles in a row"),
     FaultCode("ADAPTATION_ERROR", Priority.MEDIUM, Action.STOP_ADAPTATION,
               "the adaptation law raised an error or gave a non-finite reference"),
-    FaultCode("ADAPTATION_LATE", Priority.LOW, Action.CLIP,
-              "the adaptation's result came after its stride had ended: applied from the next"),
+    FaultCode("ADAPTATION_LATE", Priority.LOW, Action.LATER,
+              "the adaptation's result came more than a stride late"),
     FaultCode("ADAPTATION_BOUND", Priority.LOW, Action.CLIP,
               "the adaptation asked for a parameter outside the therapist's range or a larger step than allowed"),
 ]

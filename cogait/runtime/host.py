@@ -135,11 +135,13 @@ class RuntimeHost:
         """The session's status, at most ``max_age_s`` old (many dashboards ask many times a second)."""
         with self._lock:
             cached = self._status_cache
-        if cached is not None and time.monotonic() - cached[0] < max_age_s:
+        read_at = time.monotonic()
+        if cached is not None and read_at - cached[0] < max_age_s:
             return cached[1]
         status = self._status()
-        with self._lock:
-            self._status_cache = (time.monotonic(), status)
+        with self._lock:  # a slower reader that started earlier must not put back an older status
+            if self._status_cache is None or self._status_cache[0] < read_at:
+                self._status_cache = (read_at, status)
         return status
 
     def _status(self) -> dict:

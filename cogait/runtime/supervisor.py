@@ -114,7 +114,7 @@ class Supervisor:
 
     def _fault(self, code: str, t: float, cycle: int, detail: str) -> Fault:
         fault = self.log.raise_fault(code, t, cycle, detail)
-        if CODES[code].action is Action.SAFE_STATE:
+        if CODES[code].action in (Action.SAFE_STATE, Action.BRAKE):  # held until the operator's reset
             self.latched.append(fault)
         return fault
 
