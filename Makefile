@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-WEB := cogait/runtime/web
+WEB := cogait/dashboard/web
 WEB_STAMP := $(WEB)/node_modules/.installed
 # root in CI and in the sandbox; elsewhere apt-get needs sudo
 APT := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)

@@ -1,6 +1,7 @@
 """The fixed-rate loop's timing on this machine (issue 11: the numbers that choose the process layout).
 
-Run: python benchmarks/loop_timing.py [seconds]
+Run: python benchmarks/loop_timing.py [seconds] [--realtime]   (--realtime: the loop alone as `cogait serve` runs
+it, on its own CPU in the FIFO class, for the machine's floor)
 At 1 kHz, sleeping then spinning to each deadline, with a step of about 20 us of numpy work: alone, and with one
 busy Python thread in the same interpreter (the GIL's switch interval then decides when the loop runs). Prints
 period jitter and lateness p50 / p99 / p99.9 / max [us], overruns and skipped cycles.
@@ -43,7 +44,27 @@ def measure(seconds: float, busy_thread: bool) -> dict:
     return stats.summary()
 
 
+def realtime(seconds: float) -> dict:
+    """The same loop as `cogait serve` runs it: its own CPU, the FIFO class where allowed (spin 0.2 ms), nothing
+    else running: the floor this machine puts under the session's figures."""
+    import os
+
+    from cogait.runtime.process import REALTIME_SPIN_S, claim_cpu
+
+    cpu, fifo = claim_cpu()
+    spin = REALTIME_SPIN_S if fifo else 1e-3
+    stats = FixedRateLoop(1000.0, _step_work(), spin_s=spin).run(int(seconds * 1000))
+    s = stats.summary()
+    j = s["period_jitter_us"]["since_start"]
+    print(f"{'alone, own CPU' + (', FIFO' if fifo else ''):28s} jitter p50 {j['p50']:7.1f} p99 {j['p99']:7.1f} "
+          f"p99.9 {j['p99.9']:7.1f} max {j['max']:8.1f} us | overruns {s['overruns']} skipped {s['skipped']} of "
+          f"{s['cycle_count']} cycles (cpu {cpu}, pid {os.getpid()})")
+    return s
+
+
 def main(seconds: float = 5.0) -> dict:
+    if "--realtime" in sys.argv:
+        return realtime(seconds)
     out = {}
     for label, busy in (("loop alone", False), ("with a busy Python thread", True)):
         s = measure(seconds, busy)
@@ -56,4 +77,4 @@ def main(seconds: float = 5.0) -> dict:
 
 
 if __name__ == "__main__":
-    main(*(float(a) for a in sys.argv[1:]))
+    main(*(float(a) for a in sys.argv[1:] if not a.startswith("--")))

@@ -60,11 +60,14 @@ async def crowd(url: str, clients: int, seconds: float) -> list[int]:
 
     async def client() -> int:
         frames = 0
-        async with websockets.connect(f"ws://127.0.0.1:{PORT}/ws?token={token}", max_size=None) as ws:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                await asyncio.wait_for(ws.recv(), timeout=5)
-                frames += 1
+        try:
+            async with websockets.connect(f"ws://127.0.0.1:{PORT}/ws?token={token}", max_size=None) as ws:
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    await asyncio.wait_for(ws.recv(), timeout=max(0.1, end - time.monotonic()))
+                    frames += 1
+        except (TimeoutError, OSError, websockets.ConnectionClosed):
+            pass  # a client starved or cut off counts the frames it got
         return frames
 
     return await asyncio.gather(*(client() for _ in range(clients)))

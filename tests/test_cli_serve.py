@@ -14,6 +14,7 @@ import time
 import urllib.request
 
 import pytest
+from mcap.reader import make_reader
 
 from cogait.cli.main import main
 from cogait.runtime.session_file import read_recording
@@ -100,6 +101,13 @@ def test_session_summary_and_export(tmp_path):
     finally:
         served.stop()
     (path,) = (tmp_path / "rec").glob("*.mcap")
+    with open(path, "rb") as f:  # the mcap library's indexed reader (what viewers use): summary, schemas, messages
+        reader = make_reader(f)
+        summary_section = reader.get_summary()
+        assert summary_section is not None and summary_section.statistics.message_count > 1000
+        topics = {channel.topic for channel in summary_section.channels.values()}
+        assert topics == {"/signals", "/faults", "/strides", "/recorder"}
+        assert all(schema.encoding == "jsonschema" for schema in summary_section.schemas.values())
     out = tmp_path / "s.json"
     assert main(["session", "summary", str(path), "--json", str(out)]) == 0
     summary = json.loads(out.read_text())

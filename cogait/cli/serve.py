@@ -72,8 +72,8 @@ def run_serve(args: argparse.Namespace) -> int:
 
     import uvicorn
 
+    from cogait.dashboard.server import create_app
     from cogait.runtime.host import RuntimeHost
-    from cogait.runtime.server import create_app
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         stream=sys.stderr)
@@ -83,7 +83,8 @@ def run_serve(args: argparse.Namespace) -> int:
         app, token = create_app(host)
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
-        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off"))
+        # a dashboard left open must not hold the shutdown: its WebSocket is closed after 2 s
+        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off", timeout_graceful_shutdown=2))
         try:
             server.run(sockets=[sock])
         except KeyboardInterrupt:  # uvicorn shuts down on Ctrl-C or SIGTERM, then raises the signal again

@@ -52,7 +52,8 @@ class Recorder:
         self.flushed_records = 0  # records on disk at the last flush
         self._queue: queue.Queue = queue.Queue(maxsize=queue_blocks)
         self._stream = open(self.path, "wb")  # noqa: SIM115 - the writer thread owns it until close()
-        self._writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.NONE,
+        # zstd per chunk: the per-cycle JSON shrinks about tenfold for a few ms of the writer thread a second
+        self._writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD,
                               enable_crcs=True, enable_data_crcs=True)
         self._writer.start(profile="", library=f"cogait {__version__}")
         self._writer.add_metadata("cogait", {"version": __version__, "git_commit": git_commit() or "",

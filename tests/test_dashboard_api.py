@@ -1,4 +1,4 @@
-"""The loop in its own process behind the dashboard's API (cogait.runtime.host, cogait.runtime.server): the contract's
+"""The loop in its own process behind the dashboard's API (cogait.runtime.host, cogait.dashboard.server): the contract's
 routes and keys, the token, every command checked, e-stop to the safe state within 2 cycles, the signal stream."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import pytest
 from fastapi.testclient import TestClient
 
 from cogait.cli.demo import demo_config
+from cogait.dashboard.server import create_app
 from cogait.runtime.host import RuntimeHost
-from cogait.runtime.server import create_app
 from cogait.runtime.shared import STATES
 
 TOKEN = "test-token"

@@ -1,6 +1,6 @@
 """The therapist's dashboard: a FastAPI app over a :class:`~cogait.runtime.host.RuntimeHost`.
 
-- ``GET /?token=T``: the page (:mod:`cogait.runtime.web`), its chart code from the npm package uPlot that
+- ``GET /?token=T``: the page (``web/``), its chart code from the npm package uPlot that
   ``make setup`` installs (nothing third-party is in the repository);
 - ``GET /api/status?token=T``: state, cycles, period jitter, overruns, faults, parameters, gains, ranges;
 - ``POST /api/command?token=T``: one command (JSON), checked before it reaches the loop: 200 with the new status,

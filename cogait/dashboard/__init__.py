@@ -1,0 +1,1 @@
+"""The therapist's dashboard: the web app over a running session (:mod:`cogait.runtime.host`) and its page."""
