@@ -230,6 +230,17 @@ def test_every_fault_code_is_tested():
     assert untested == []
 
 
+def test_a_controlled_stop_holds_brakes_and_walks_again():
+    """stop: the compliant hold, then the brakes, no fault; start walks again without a reset."""
+    session, _ = _walking_session()
+    session.stop()
+    assert session.state is State.SAFE_HOLD
+    assert _cycles_until(session, State.BRAKED) <= round(session.limits.compliant_hold_s / session.dt) + 1
+    assert session.log.faults == [] and session.status_state() == "braked"
+    session.start()
+    _walk(session, session.stride + 2)
+
+
 def test_a_gain_applies_from_the_next_cycle():
     """A changed gain is in the controller's array after one cycle, not before."""
     session, _ = _walking_session()

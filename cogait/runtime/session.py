@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from cogait.devices.stride_loop import bin_times, phase_bins, summarise_samples
-from cogait.runtime.faults import CODES, Action, FaultLog, Priority
+from cogait.runtime.faults import CODES, Action, FaultLog
 from cogait.runtime.supervisor import SafetyLimits, Supervisor
 
 
@@ -157,10 +157,11 @@ class Session:
 
     # -- operator commands (applied by the next cycle) -----------------------------------------------------
     def start(self) -> None:
-        """Enable the drives and walk from the next heel strike (refused while a fault is latched)."""
-        if self.supervisor.latched or self.state is not State.STOPPED:
+        """Enable the drives and walk from a heel strike (refused while a fault is latched: reset first)."""
+        if self.supervisor.latched or self.state not in (State.STOPPED, State.BRAKED):
             return
         self.device.begin(self.params)
+        self.supervisor.new_walk()
         self._previous = self.params
         self.device.start_stride(self.stride, self._previous, self.params)
         # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
@@ -281,10 +282,12 @@ class Session:
         profile = np.empty((self.device.n_bins, self._measured.shape[1]))
         active_rms = np.empty(self._measured.shape[1])
         bins, counts = phase_bins(n, self.device.n_bins, self._channels.limb_phase)
-        no_record = np.empty((0, 1 + self._samples.shape[1]))
-        unwatched = np.empty((0, self._measured.shape[1]), dtype=np.int64)
+        joints = self._measured.shape[1]
+        no_record = np.empty((0, 1 + self._samples.shape[1]))  # the session's recorder has the rows already
+        unwatched = np.empty((0, joints), dtype=np.int64)
         finite = summarise_samples(self._samples, n, self._measured, self._truth, bins, counts, profile, active_rms,
-                                   0, self.dt, 1, no_record, 0, unwatched, unwatched, np.empty(2), np.empty(2)) >= 0
+                                   0, self.dt, 1, no_record, 0, unwatched, unwatched, np.empty(joints),
+                                   np.empty(joints)) >= 0
         if finite:
             self._last_profile, self._last_n = profile, n
             if self.adaptation_enabled:
@@ -319,9 +322,6 @@ class Session:
         self.params = params
 
     # -- what the dashboard shows --------------------------------------------------------------------------
-    def highest_latched(self) -> Priority | None:
-        return max((f.kind.priority for f in self.supervisor.latched), default=None)
-
     def status_state(self) -> str:
         """``state`` for /api/status: 'estop' while an emergency stop is latched, 'fault' while another
         high-priority fault is, else the session's state."""

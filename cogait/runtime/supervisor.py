@@ -130,6 +130,13 @@ class Supervisor:
         """The session left compliant mode at ``t`` [s]: an excess within ``interaction_hold_s`` persists."""
         self._recovered_at = t
 
+    def new_walk(self) -> None:
+        """The device was placed for a new walk: its last readings and the velocity from them no longer apply."""
+        self._previous_angle = self._previous_torque = None
+        self.velocity[:] = 0.0
+        self.interaction[:] = 0.0
+        self._counts = dict.fromkeys(self._counts, 0)
+
     def reset(self) -> bool:
         """Clear the latch (the operator's explicit reset); returns whether something was latched."""
         was = bool(self.latched)
