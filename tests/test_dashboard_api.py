@@ -143,8 +143,11 @@ def test_estop_reaches_the_safe_state_within_two_cycles(served):
     period = 1.0 / host.options.rate_hz
     assert sent <= host.estop_sent_s and (first[names.index("start")] - host.estop_sent_s) / period <= 2.0
     assert any(f["code"] == "ESTOP" and f["priority"] == "high" for f in _status(client)["faults"])
+    refused = _post(client, {"cmd": "reset"})  # during the compliant hold: not yet
+    assert refused.status_code == 409 and "brakes first" in refused.json()["error"]
     time.sleep(0.7)
-    assert _post(client, {"cmd": "start"}).json()["state"] == "estop"  # latched
+    refused = _post(client, {"cmd": "start"})  # latched
+    assert refused.status_code == 409 and "reset first" in refused.json()["error"]
     assert _post(client, {"cmd": "reset"}).json()["state"] == "stopped"
 
 

@@ -67,6 +67,21 @@ def test_a_late_cycle_is_an_overrun_and_a_lost_period_is_skipped():
     assert gaps[21] < 1_000_000  # back on the grid at the next deadline, not one period after the late start
 
 
+def test_a_loop_that_skips_periods_says_each_cycle_is_late():
+    """Work of 3 periods every cycle: each start lands on a moved deadline, yet every cycle after the first is
+    flagged late (what the supervisor's missed-deadline check counts), not only those over half a period."""
+    clock = SimulatedClock()
+    flags = []
+
+    def step(cycle):
+        flags.append(loop.late)
+        clock.work(3_000_000)
+
+    loop = FixedRateLoop(1000.0, step, spin_s=2e-4, clock=clock, sleep=clock.sleep)
+    stats = loop.run(12)
+    assert stats.skipped >= 20 and all(flags[1:]) and not flags[0]
+
+
 def test_stop_ends_the_loop_after_the_current_cycle():
     """stop() from inside a step returns after that cycle."""
     clock = SimulatedClock()

@@ -21,7 +21,10 @@ from pathlib import Path
 from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 
+from cogait.runtime.faults import LOG
 from cogait.runtime.host import CommandError, RuntimeHost
+from cogait.runtime.process import LoopGone
+from cogait.runtime.strict_json import json_text
 
 WEB = Path(__file__).with_name("web")
 FRAME_S = 0.02
@@ -65,7 +68,7 @@ def create_app(host: RuntimeHost, token: str | None = None) -> tuple[FastAPI, st
     def status(token: str | None = None):
         if not allowed(token):
             return unauthorised()
-        return host.status()
+        return JSONResponse(json.loads(json_text(host.status())))
 
     @app.post("/api/command")
     async def command(request: Request, token: str | None = None):
@@ -76,10 +79,13 @@ def create_app(host: RuntimeHost, token: str | None = None) -> tuple[FastAPI, st
         except (json.JSONDecodeError, UnicodeDecodeError) as error:
             return JSONResponse({"error": f"the body is not JSON: {error}"}, 400)
         if isinstance(body, dict) and body.get("cmd") == "estop":
-            host.emergency_stop()  # from the event loop itself, before any thread hop
+            try:
+                host.emergency_stop()  # from the event loop itself, before any thread hop
+            except LoopGone as error:
+                return JSONResponse({"error": f"estop: {error}"}, 503)
             body = {"cmd": "estop", "sent": True}
         try:
-            return await asyncio.to_thread(host.command, body)
+            return JSONResponse(json.loads(json_text(await asyncio.to_thread(host.command, body))))
         except CommandError as error:
             return JSONResponse({"error": str(error)}, error.status)
 
@@ -91,7 +97,7 @@ def create_app(host: RuntimeHost, token: str | None = None) -> tuple[FastAPI, st
             await websocket.close(code=1008)
             return
         await websocket.accept()
-        await websocket.send_text(json.dumps({"channels": list(host.signals.names),
+        await websocket.send_text(json_text({"channels": list(host.signals.names),
                                               "params": list(host.device.param_names)}))
         frames = broadcast.join()
         try:
@@ -130,17 +136,21 @@ class Broadcast:
         tick = 0
         deadline = loop.time()
         while True:
-            deadline += FRAME_S
+            deadline = max(deadline + FRAME_S, loop.time() - FRAME_S)  # after a stall, no burst of frames
             await asyncio.sleep(max(0.0, deadline - loop.time()))
-            if not self.clients:
-                _, since = self.host.signal_frame(1 << 62)
+            try:
+                if not self.clients:
+                    _, since = self.host.signal_frame(1 << 62)
+                    continue
+                rows, since = self.host.signal_frame(since)
+                frame = {"rows": rows}
+                tick += 1
+                if tick % 5 == 0:  # the status ten times a second
+                    frame["status"] = await asyncio.to_thread(self.host.status)
+                text = json_text(frame)
+            except Exception:  # one bad frame must not end the stream for every dashboard
+                LOG.exception("dashboard frame")
                 continue
-            rows, since = self.host.signal_frame(since)
-            frame = {"rows": rows}
-            tick += 1
-            if tick % 5 == 0:  # the status ten times a second
-                frame["status"] = self.host.status()
-            text = json.dumps(frame)
             for frames in list(self.clients):
                 if frames.full():
                     frames.get_nowait()

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cogait.mapping import to_mapping
-from cogait.runtime.process import LoopOptions, LoopProcess
+from cogait.runtime.process import LoopGone, LoopOptions, LoopProcess
 from cogait.runtime.shared import STATES
 from cogait.runtime.timing import LoopStats
 
@@ -83,6 +83,7 @@ class RuntimeHost:
         self._lock = threading.Lock()
         self._status_cache: tuple[float, dict] | None = None
         self.estop_sent_s: float | None = None
+        self.last_time_s = 0.0  # the session time of the last cycle the monitor filed
         self._stop = threading.Event()
         if record_dir is not None:
             from cogait.runtime.recorder import Recorder
@@ -117,6 +118,7 @@ class RuntimeHost:
                 if self.recorder is not None:
                     self.recorder.overruns = self.stats.overruns
                     self.recorder.put(rows)
+                self.last_time_s = float(rows[-1, 1])
                 for row in rows[(-self._next_history) % DECIMATE::DECIMATE]:
                     self.history.append(row)
                     self.history_count += 1
@@ -127,8 +129,8 @@ class RuntimeHost:
             self.recorder.event("/faults", fault)
 
     def _on_stride(self, record: dict) -> None:
-        if self.recorder is not None:
-            self.recorder.event("/strides", record | {"time_s": time.monotonic()})
+        if self.recorder is not None:  # stamped with the session time of the last cycle filed
+            self.recorder.event("/strides", record | {"time_s": self.last_time_s})
 
     # -- what the API reads -------------------------------------------------------------------------------------
     def status(self, max_age_s: float = 0.05) -> dict:
@@ -146,12 +148,13 @@ class RuntimeHost:
 
     def _status(self) -> dict:
         status, params = self.loop.status()
+        alive = bool(status["alive"]) and self.loop.process.is_alive()
         with self._lock:
             summary = self.stats.summary()
         jitter = summary["period_jitter_us"]
         return {
-            "state": STATES[int(status["state"])] if status["alive"] else "stopped",
-            "alive": bool(status["alive"]),
+            "state": STATES[int(status["state"])] if alive else "loop_gone",
+            "alive": alive,
             "cycle_count": int(status["cycle_count"]),
             "stride": int(status["stride"]),
             "rate_hz": self.options.rate_hz,
@@ -162,13 +165,14 @@ class RuntimeHost:
             "skipped": int(status["skipped"]),
             "faults": list(self.loop.faults),
             "params": dict(zip(self.device.param_names, params.tolist(), strict=True)),
-            "adaptation": {"enabled": self.loop.adaptation_enabled, "algorithm": self.loop.algorithm,
+            # the loop's own flag: it turns adaptation off itself on an ADAPTATION_ERROR
+            "adaptation": {"enabled": bool(status["adaptation_enabled"]), "algorithm": self.loop.algorithm,
                            "w": self.loop.extent},
             "gains": {key: self.device.gain(key) for key in self.device.gain_keys},
             "bounds": self._bounds_dict(),
             "recording": None if self.recorder is None else {
                 "path": str(self.recorder.path), "records": self.recorder.records, "dropped": self.recorder.dropped,
-                "flushed_records": self.recorder.flushed_records},
+                "flushed_records": self.recorder.flushed_records, "error": self.recorder.error},
             "lost_rows": self.lost,
             "loop": {"cpu": self.loop.cpu, "realtime": self.loop.realtime, "spin_s": self.loop.spin_s},
             "estop_sent_s": self.estop_sent_s,
@@ -197,29 +201,49 @@ class RuntimeHost:
         """Check and carry out one command; returns the new status (CommandError when not allowed)."""
         if isinstance(body, dict) and body.get("cmd") == "estop":
             if not body.get("sent"):
-                self.emergency_stop()  # before anything else, and never rate-limited
+                try:
+                    self.emergency_stop()  # before anything else, and never rate-limited
+                except LoopGone as error:
+                    raise CommandError(f"estop: {error}", status=503) from None
         elif not self.commands.take():
             raise CommandError("too many commands; allowed: 10 per second on average", status=429)
         if not isinstance(body, dict) or not isinstance(body.get("cmd"), str):
             raise CommandError('a command is a JSON object with a string "cmd"; allowed: start, stop, estop, '
                                'reset, set, adaptation')
         cmd = body["cmd"]
+        try:
+            self._carry_out(cmd, body)
+        except LoopGone as error:
+            raise CommandError(f"{cmd}: {error}", status=503) from None
+        return self.status(max_age_s=0.0)
+
+    def _carry_out(self, cmd: str, body: dict) -> None:
         if cmd in ("start", "stop", "reset"):
             self.loop.send(cmd)
+            # the status shows the command's effect within a few cycles; a refusal is said
+            wanted = {"start": ("running",), "stop": ("safe_hold", "braked", "stopped"), "reset": ("stopped",)}[cmd]
+            if not self.loop.wait_for(lambda s: STATES[int(s["state"])] in wanted, timeout_s=0.2):
+                state = STATES[int(self.loop.status()[0]["state"])]
+                latched = ", ".join(sorted({f["code"] for f in self.loop.faults[-20:]})) or "none"
+                why = {"start": f"refused in state {state!r}: a latched fault needs a reset first (recent faults: "
+                                f"{latched})",
+                       "reset": f"refused in state {state!r}: the safe state must reach the brakes first "
+                                f"(about {self.loop.device_hold_s:g} s)",
+                       "stop": f"nothing to stop in state {state!r}"}[cmd]
+                raise CommandError(f"{cmd}: {why}", status=409)
         elif cmd == "estop":
-            self.loop.wait_for(lambda s: STATES[int(s["state"])] == "estop")
+            if not self.loop.wait_for(lambda s: STATES[int(s["state"])] == "estop"):
+                raise CommandError("estop: sent, but the loop did not confirm its safe state within 0.5 s", 503)
         elif cmd == "adaptation":
             enabled = body.get("enabled")
             if not isinstance(enabled, bool):
                 raise CommandError(f"adaptation: enabled {enabled!r}; allowed: true or false")
             self.loop.set_adaptation(enabled)
+            self.loop.wait_for(lambda s: bool(s["adaptation_enabled"]) == enabled, timeout_s=0.2)
         elif cmd == "set":
             self._set(body.get("key"), body.get("value"))
         else:
             raise CommandError(f"unknown command {cmd!r}; allowed: start, stop, estop, reset, set, adaptation")
-        if cmd in ("start", "stop", "reset"):
-            time.sleep(0.02)  # a few cycles: the status shows the command's effect
-        return self.status(max_age_s=0.0)
 
     def emergency_stop(self) -> None:
         """Send the e-stop to the loop at once (no rate limit: it is never refused); stamps when
@@ -265,6 +289,10 @@ class RuntimeHost:
         nominal = self.device.params0[i]
         if not lower[i] <= nominal <= upper[i]:
             raise CommandError(f"{key}: {x:g} would exclude the nominal {nominal / scale:g} {unit}".strip())
+        current = float(self.loop.status()[1][i])
+        if not lower[i] <= current <= upper[i]:  # the reference would jump into the range at once
+            raise CommandError(f"{key}: {x:g} would exclude the current {current / scale:.4g} {unit}; allowed: a "
+                               "range that contains it".strip())
         self.loop.set_bounds(dataclasses.replace(b, lower=lower, upper=upper))
 
     def close(self) -> None:

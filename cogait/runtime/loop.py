@@ -60,7 +60,8 @@ class FixedRateLoop:
                 deadline = t0 + tick * self.period_ns
             self.start_ns = start
             self.lateness_ns = start - deadline
-            self.late = 2 * self.lateness_ns > self.period_ns
+            # periods skipped are late too, whatever the moved deadline says
+            self.late = behind >= 1 or 2 * self.lateness_ns > self.period_ns
             self.step(self.cycle)
             end = self.clock()
             self.stats.add(start, deadline, end)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import gc
 import multiprocessing as mp
 import os
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.runtime.shared import SIGNAL_HEAD, STATES, SharedState, signal_layout
+from cogait.runtime.supervisor import SafetyLimits
 from cogait.runtime.timing import LoopStats
 
 #: cycles between status refreshes (5 ms at 1 kHz)
@@ -49,15 +51,24 @@ class LoopOptions:
         return min(REALTIME_SPIN_S, 1.0 / self.rate_hz) if realtime else 1.0 / self.rate_hz
 
 
-class PipeWorker:
-    """The loop's side of the adaptation worker: strides out over the pipe, results in from the pump."""
+class LoopStartError(RuntimeError):
+    """The loop process died or hung while starting."""
 
-    def __init__(self, conn):
-        self.conn = conn
+
+class LoopGone(RuntimeError):
+    """The loop process has ended or its pipe is broken."""
+
+
+class PipeWorker:
+    """The loop's side of the adaptation worker: strides out through ``send`` (the pipe), results in from the
+    loop's message pump."""
+
+    def __init__(self, send):
+        self.send = send
         self.inbox = None
 
     def submit(self, stride, duration_s, profile, params) -> None:
-        self.conn.send(("stride", stride, duration_s, profile.copy(), np.asarray(params).copy()))
+        self.send(("stride", stride, duration_s, profile.copy(), np.asarray(params).copy()))
 
     def result(self):
         result, self.inbox = self.inbox, None
@@ -137,10 +148,25 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     cpu, realtime = claim_cpu()
     device = make_device(device_name, config)
     shared = SharedState(signal_layout(device.samples), len(device.param_names), options.capacity, name=shm_name)
-    worker = PipeWorker(conn)
+    # the server stops the loop with "quit"; Ctrl-C in the terminal reaches this process too, and must not cut a
+    # walk short without its safe state
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    link = {"open": True}
+
+    def send(message) -> None:
+        """To the server, if it is still there (losing it is handled by the next poll)."""
+        if link["open"]:
+            try:
+                conn.send(message)
+            except OSError:
+                link["open"] = False
+
+    worker = PipeWorker(send)
     session = Session(device, worker, bounds=device.default_bounds())
-    session.log.on_fault = lambda fault: conn.send(("fault", fault.to_dict()))
+    session.log.on_fault = lambda fault: send(("fault", fault.to_dict()))
     loop: FixedRateLoop | None = None
+    stopping = {"since": None}  # the cycle a quit or the server's loss began the safe stop
     width = shared.width
     head = len(SIGNAL_HEAD)
 
@@ -175,16 +201,26 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             session.adaptation_enabled = message[1]
         elif kind == "quit":
             session.stop()
-            loop.stop()
+            stopping["since"] = cycle_now[0]
+
+    cycle_now = [0]
+    # a quit or the server's loss lets the safe state finish (the hold, then the brakes) before the loop ends
+    hold_cycles = round(session.limits.compliant_hold_s * options.rate_hz) + 10
 
     def step(cycle):
-        try:
-            while conn.poll():
-                handle(conn.recv())
-        except (EOFError, OSError):  # the server is gone: nothing may walk unattended
-            session.emergency_stop("loss of the server")
-            loop.stop()
+        cycle_now[0] = cycle
+        if link["open"]:
+            try:
+                while conn.poll():
+                    handle(conn.recv())
+            except (EOFError, OSError):  # the server is gone: nothing may walk unattended
+                link["open"] = False
+                session.emergency_stop("loss of the server")
+                stopping["since"] = cycle
         session.cycle(loop.late)
+        if stopping["since"] is not None and (session.state.value in ("braked", "stopped")
+                                              or cycle - stopping["since"] > hold_cycles):
+            loop.stop()
         if cycle % STATUS_EVERY == 0:
             stats = loop.stats
             shared.write_status({
@@ -204,9 +240,12 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     try:
         loop.run()
     finally:
-        shared.write_status({"alive": 0.0, "state": STATES.index(session.status_state())}, session.params)
-        shared.close()
-        conn.close()
+        try:
+            device.brake()  # whatever ended the loop, the drives end braked
+        finally:
+            shared.write_status({"alive": 0.0, "state": STATES.index(session.status_state())}, session.params)
+            shared.close()
+            conn.close()
 
 
 class LoopProcess:
@@ -224,6 +263,7 @@ class LoopProcess:
         self.extent = config.adaptation_settings().extent_w
         self.adaptation_enabled = True
         self.bounds = self.device.default_bounds()
+        self.device_hold_s = SafetyLimits().compliant_hold_s  # the safe state's hold before the brakes
         self.strides: list[dict] = []
         self._send_lock = threading.Lock()
         self._worker_lock = threading.Lock()
@@ -234,10 +274,14 @@ class LoopProcess:
                                        daemon=True, name="cogait-loop")
         self.process.start()
         child.close()
-        message = self._conn.recv() if self._conn.poll(120.0) else None
+        try:
+            message = self._conn.recv() if self._conn.poll(120.0) else None
+        except (EOFError, OSError):
+            message = None
         if message is None or message[0] != "ready":
             self.process.kill()
-            raise RuntimeError("the loop process did not start")
+            self.shared.close(unlink=True)
+            raise LoopStartError(f"the {device} loop process did not start (exit code {self.process.exitcode})")
         _, self.cpu, self.realtime, self.spin_s = message
         leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
         self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
@@ -254,8 +298,14 @@ class LoopProcess:
             self.worker.enabled = self.adaptation_enabled
 
     def send(self, *message) -> None:
-        with self._send_lock:
-            self._conn.send(message)
+        """To the loop (LoopGone when it is not there any more)."""
+        if not self.process.is_alive():
+            raise LoopGone(f"the loop process has ended (exit code {self.process.exitcode})")
+        try:
+            with self._send_lock:
+                self._conn.send(message)
+        except OSError as error:
+            raise LoopGone(f"the loop process does not answer ({error})") from None
 
     def _receive(self) -> None:
         from cogait.runtime.session import adapt_stride

@@ -24,6 +24,8 @@ from mcap.writer import CompressionType, Writer
 from cogait import __version__
 from cogait.layout import Layout
 from cogait.provenance import git_commit
+from cogait.runtime.faults import LOG
+from cogait.runtime.strict_json import json_text
 
 FLUSH_EVERY_S = 1.0
 
@@ -64,12 +66,18 @@ class Recorder:
         self._events = {topic: self._writer.register_channel(topic, "json", event_schema)
                         for topic in ("/faults", "/strides", "/recorder")}
         self._writer.flush()
+        self._last_ns = 0
+        self.error: str | None = None  # what stopped the writer (a full disk), shown in the status
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name="cogait-recorder")
         self._thread.start()
 
     def put(self, rows: np.ndarray) -> None:
-        """A block of signal rows (rows, channels); dropped and counted when the queue is full."""
+        """A block of signal rows (rows, channels); dropped and counted when the queue is full (or the writer
+        has stopped)."""
+        if self.error is not None:
+            self.dropped += rows.shape[0]
+            return
         try:
             self._queue.put_nowait(("rows", rows))
         except queue.Full:
@@ -82,6 +90,13 @@ class Recorder:
             self.dropped += 1
 
     def _run(self) -> None:
+        try:
+            self._write()
+        except Exception as error:  # the session goes on without its recording, and says so
+            self.error = f"{type(error).__name__}: {error}"
+            LOG.error("recording stopped: %s", self.error)
+
+    def _write(self) -> None:
         names = self.signals.names
         last_flush = time.monotonic()
         while True:
@@ -92,13 +107,15 @@ class Recorder:
             if kind == "rows":
                 for row in payload.tolist():
                     t_ns = int(row[1] * 1e9)
-                    data = json.dumps(dict(zip(names, row, strict=True))).encode()
+                    data = json_text(dict(zip(names, row, strict=True))).encode()
                     self._writer.add_message(self._signals, log_time=t_ns, data=data, publish_time=t_ns)
                     self.records += 1
+                    self._last_ns = t_ns
             elif kind is not None:
                 t_ns = int(payload.get("time_s", 0.0) * 1e9)
-                self._writer.add_message(self._events[kind], log_time=t_ns, data=json.dumps(payload).encode(),
+                self._writer.add_message(self._events[kind], log_time=t_ns, data=json_text(payload).encode(),
                                          publish_time=t_ns)
+                self._last_ns = max(self._last_ns, t_ns)
                 self.records += 1
             now = time.monotonic()
             stopping = self._stop.is_set() and self._queue.empty()
@@ -113,15 +130,18 @@ class Recorder:
                 return
 
     def _write_counts(self) -> None:
-        t_ns = time.monotonic_ns()
+        t_ns = self._last_ns  # the session's time, as every other message
         payload = {"records": self.records + 1, "dropped": self.dropped, "overruns": self.overruns}
         self._writer.add_message(self._events["/recorder"], log_time=t_ns, data=json.dumps(payload).encode(),
                                  publish_time=t_ns)
         self.records += 1
 
     def close(self) -> None:
-        """Write what is queued, the summary and the footer."""
+        """Write what is queued, the summary and the footer (what a failed writer left stays as it is)."""
         self._stop.set()
         self._thread.join()
-        self._writer.finish()
-        self._stream.close()
+        try:
+            if self.error is None:
+                self._writer.finish()
+        finally:
+            self._stream.close()

@@ -193,14 +193,16 @@ class Session:
 
     # -- the cycle -----------------------------------------------------------------------------------------
     def cycle(self, late: bool = False) -> None:
-        """One control period; ``late``: the loop started it more than half a period late."""
+        """One control period; ``late``: the loop started it more than half a period late (or skipped periods).
+        Nothing raised in it ends the loop: an error anywhere in the cycle is a DEVICE_ERROR and the brakes."""
         t = self.time_s
-        for key, value in self._pending_gains:
-            self.device.set_gain(key, value)
-        self._pending_gains.clear()
-        for fault in self.supervisor.check_deadline(late, t, self.cycle_count):
-            self._act(fault.code)
+        row = None
         try:
+            for key, value in self._pending_gains:
+                self.device.set_gain(key, value)
+            self._pending_gains.clear()
+            for fault in self.supervisor.check_deadline(late, t, self.cycle_count):
+                self._act(fault.code)
             sensors = self.device.read()
             if self.state in (State.RUNNING, State.COMPLIANT, State.SAFE_HOLD):  # braked or stopped: drives off
                 faults = self.supervisor.check_cycle(
@@ -217,23 +219,28 @@ class Session:
             self._drive(sensors, t)
             row = self._samples[min(self._k, self._samples.shape[0] - 1)]
             self.device.step(sensors, row)
-        except Exception as error:  # the device or its controller failed: the loop must go on to a safe state
-            self.supervisor.device_error(t, self.cycle_count, error)
-            self._enter_safe_state()
-            try:
-                self.device.brake()
-                self.state = State.BRAKED
-            except Exception:  # noqa: S110 - nothing more can be done from software; the fault is latched
-                pass
-            row = None
-        if self.publish is not None and row is not None:
-            self.publish(self.cycle_count, t, self.state, row)
-        if self.state in (State.RUNNING, State.COMPLIANT):
-            self._k += 1
-            if self.device.heel_strike():
-                self._end_stride()
+            if self.publish is not None:
+                self.publish(self.cycle_count, t, self.state, row)
+            if self.state in (State.RUNNING, State.COMPLIANT):
+                self._k += 1
+                if self.device.heel_strike():
+                    self._end_stride()
+        except Exception as error:  # the device, its controller or the session failed: brake, latch, go on
+            self._fail(t, error)
         self.cycle_count += 1
         self.time_s = self.cycle_count * self.dt
+
+    def _fail(self, t: float, error: BaseException) -> None:
+        if not any(f.code == "DEVICE_ERROR" for f in self.supervisor.latched):  # once, not every cycle
+            try:
+                self.supervisor.device_error(t, self.cycle_count, error)
+            except Exception:  # noqa: S110 - even the fault's report failed; the brakes still come first
+                pass
+        try:
+            self.device.brake()
+        except Exception:  # noqa: S110 - nothing more can be done from software; the fault is latched
+            pass
+        self.state = State.BRAKED
 
     def _usual_torque(self) -> np.ndarray | None:
         """What the drives carried at this phase over the last stride (legs, joints) [N m] (:func:`usual_torque`):

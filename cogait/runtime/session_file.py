@@ -68,7 +68,7 @@ def read_recording(path: Path) -> Recording:
                         out.counts = payload
                 elif isinstance(record, Footer):
                     out.complete = True
-        except (McapError, ValueError, EOFError, OSError) as error:
+        except (McapError, ValueError, KeyError, EOFError, OSError) as error:
             if out.records == 0 and not out.metadata:
                 raise ConfigError("FILE", str(path), f"an MCAP recording of cogait ({error})") from None
             out.error = f"{type(error).__name__}: {error}"

@@ -109,6 +109,7 @@ class Supervisor:
         self._counts = {code: 0 for code in ("SENSOR_STALE", "SENSOR_FROZEN", "SENSOR_NAN", "SENSOR_RANGE")}
         self._late = 0
         self._recovered_at: float | None = None
+        self._active = 0  # the limit flags of the last cycle: a limit's fault is raised at its onset, once
         self.sound = True  # whether the last reading was finite and in range (else the session keeps the last sound)
         self.latched: list[Fault] = []  # the high-priority faults that hold the safe state until a reset
 
@@ -131,11 +132,15 @@ class Supervisor:
         self._recovered_at = t
 
     def new_walk(self) -> None:
-        """The device was placed for a new walk: its last readings and the velocity from them no longer apply."""
+        """The device was placed for a new walk: its last readings, the velocity and interaction from them, the
+        last compliant spell and the late cycles no longer apply."""
         self._previous_angle = self._previous_torque = None
         self.velocity[:] = 0.0
         self.interaction[:] = 0.0
         self._counts = dict.fromkeys(self._counts, 0)
+        self._recovered_at = None
+        self._late = 0
+        self._active = 0
 
     def reset(self) -> bool:
         """Clear the latch (the operator's explicit reset); returns whether something was latched."""
@@ -144,6 +149,7 @@ class Supervisor:
         self._counts = dict.fromkeys(self._counts, 0)
         self._late = 0
         self._recovered_at = None
+        self._active = 0
         self._previous_angle = self._previous_torque = None
         return was
 
@@ -186,17 +192,19 @@ class Supervisor:
                                   "a reading outside its physical range")
         if flags & (_NAN | _RANGE):
             return new
-        if flags & _ROM:
+        onset = flags & ~self._active
+        self._active = flags & (_ROM | _VELOCITY | _TORQUE)
+        if onset & _ROM:
             leg, joint = np.argwhere((angle < self._low) | (angle > self._high))[0]
             new.append(self._fault("ROM_EXCEEDED", t, cycle, f"{_joint(leg, joint)} at "
                                    f"{angle[leg, joint] / RAD_PER_DEG:.1f} deg outside "
                                    f"[{self._low[joint] / RAD_PER_DEG:g}, {self._high[joint] / RAD_PER_DEG:g}] deg"))
-        if flags & _VELOCITY:
+        if onset & _VELOCITY:
             leg, joint = np.argwhere(np.abs(self.velocity) > self._velocity_cap)[0]
             new.append(self._fault("VELOCITY_LIMIT", t, cycle, f"{_joint(leg, joint)} at "
                                    f"{self.velocity[leg, joint] / RAD_PER_DEG:.0f} deg/s, cap "
                                    f"{self._velocity_cap[joint] / RAD_PER_DEG:g} deg/s"))
-        if flags & _TORQUE:
+        if onset & _TORQUE:
             leg, joint = np.argwhere(np.abs(torque) > self._torque_cap)[0]
             new.append(self._fault("TORQUE_LIMIT", t, cycle, f"{_joint(leg, joint)} at {torque[leg, joint]:.1f} N m, "
                                    f"cap {self._torque_cap[joint]:g} N m"))

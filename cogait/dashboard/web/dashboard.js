@@ -10,7 +10,8 @@ function say(text, ok) { const m = $("message"); m.textContent = text; m.classNa
 async function command(body) {
   const response = await fetch(`api/command?token=${encodeURIComponent(token)}`, {
     method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(body)});
-  const reply = await response.json();
+  let reply = null;
+  try { reply = await response.json(); } catch (error) { reply = {error: `error ${response.status}: not JSON`}; }
   if (!response.ok) { say(reply.error || `error ${response.status}`, false); return null; }
   say(`${body.cmd}${body.key ? " " + body.key : ""}: done`, true);
   showStatus(reply);
