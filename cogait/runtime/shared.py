@@ -5,8 +5,9 @@ The loop writes, the server reads. The ring's rows are the loop's per-cycle sign
 device's sample channels); a row is written before the ring's count moves past it, so a reader that copies the rows
 up to the count it read first, and checks afterwards that the writer has not lapped them, never reads a half-written
 row. The status block is a seqlock: the writer makes its sequence odd, writes, makes it even; a reader retries
-while the sequence is odd or changed under it. On x86-64 and AArch64 alike, numpy's stores of aligned float64 are
-single stores; the loop is the only writer.
+while the sequence is odd or changed under it. Both rely on stores becoming visible in program order, which
+x86-64 guarantees (its memory model is total store order); on a weaker one (AArch64) they would need barriers.
+The loop is the only writer.
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ class SharedState:
         """(a copy of the rows from ``start`` on, at most ``limit``, the next start, the rows lost because the
         writer lapped them)."""
         end = self.count
-        lost = max(0, end - self.capacity - start)
+        room = self.capacity - 1  # the slot after the newest row may be being written
+        lost = max(0, end - room - start)
         start += lost
         if limit is not None:
             end = min(end, start + limit)
@@ -90,7 +92,7 @@ class SharedState:
             return np.empty((0, self.width)), start, lost
         index = np.arange(start, end) % self.capacity
         rows = self.ring[index].copy()
-        overrun = max(0, self.count - self.capacity - start)  # lapped while copying: those rows are not to be trusted
+        overrun = max(0, self.count - room - start)  # lapped while copying: those rows are not to be trusted
         if overrun:
             rows = rows[overrun:]
             lost += overrun
