@@ -171,6 +171,19 @@ def _bin_block(samples, n, measured, truth, bins, la, lb, ja, jb, sums, squares)
             squares[lb, jb] = qbb
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def bin_means(sums, counts, profile):
+    """Each limb's mean per phase bin (``sums`` (limbs, n_bins, joints) over ``counts`` (limbs, n_bins)), averaged
+    over the limbs, into ``profile`` (n_bins, joints)."""
+    limbs, n_bins, joints = sums.shape
+    for b in range(n_bins):
+        for j in range(joints):
+            total = 0.0
+            for limb in range(limbs):
+                total += sums[limb, b, j] / counts[limb, b]
+            profile[b, j] = total / limbs
+
+
 @numba.njit(cache=True, nogil=True)
 def summarise_samples(samples, n, measured, truth, bins, counts, profile, active_rms, k0, dt, record_every, record,
                       row0, angle, reference, tracking_rms, peak):
@@ -186,12 +199,7 @@ def summarise_samples(samples, n, measured, truth, bins, counts, profile, active
         for ja in range(0, joints, 2):
             _bin_block(samples, n, measured, truth, bins, la, min(la + 1, limbs - 1), ja, min(ja + 1, joints - 1),
                        sums, squares)
-    for b in range(n_bins):
-        for j in range(joints):
-            total = 0.0
-            for limb in range(limbs):
-                total += sums[limb, b, j] / counts[limb, b]
-            profile[b, j] = total / limbs
+    bin_means(sums, counts, profile)
     for j in range(joints):
         total = 0.0
         for limb in range(limbs):

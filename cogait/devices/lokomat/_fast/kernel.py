@@ -70,6 +70,7 @@ from cogait.devices.lokomat.channels import (
     Sensors,
     World,
 )
+from cogait.devices.stride_loop import bin_means
 from cogait.models.drive import (
     FORCE_ARM,
     GAIN_SCALE,
@@ -145,9 +146,7 @@ def run_stride(impedance, n, dt, substeps, blend_n, ref_old, ref_new, profile, w
         squares = _stride(True, substeps, n, dt, blend_n, ref_old, ref_new, profile, legs, model_leg, drives,
                           friction, gains, springs, active, sigma, noise_table, noise_key, force_bias, plant,
                           control_state, sensor_state, samples_q, k0, bins, sums)
-    for b in range(counts.shape[1]):
-        for joint in range(2):
-            torque_profile[b, joint] = 0.5 * (sums[0, b, joint] / counts[0, b] + sums[1, b, joint] / counts[1, b])
+    bin_means(sums, counts, torque_profile)
     for joint in range(2):
         active_rms[joint] = np.sqrt((lane(squares, 2 * joint) + lane(squares, 2 * joint + 1)) / (2 * n))
     return n
