@@ -28,9 +28,7 @@ def _config(algorithm="impedance", strides=12):
 def _session(algorithm="impedance", bounds=None, limits=None):
     runtime = LokomatRuntime(_config(algorithm))
     injector = FaultInjector(runtime)
-    estimator, law = runtime.make_adaptation(algorithm)
-    worker = FaultyWorker(InlineAdaptation(estimator, law, runtime.trial.expected_torque, runtime.n_bins, 2,
-                                           adapt_from=BASELINE), injector)
+    worker = FaultyWorker(InlineAdaptation.for_device(runtime, algorithm), injector)
     session = Session(injector, worker, limits=limits, bounds=bounds)
     session.start()
     return session, injector
@@ -239,6 +237,15 @@ def test_a_controlled_stop_holds_brakes_and_walks_again():
     assert session.log.faults == [] and session.status_state() == "braked"
     session.start()
     _walk(session, session.stride + 2)
+
+
+def test_the_readme_shows_the_fault_table():
+    """The README's fault table is the one the code declares (codes, priorities, actions, meanings)."""
+    from pathlib import Path
+
+    from cogait.runtime.faults import fault_table_markdown
+
+    assert fault_table_markdown() in (Path(__file__).parents[1] / "README.md").read_text()
 
 
 def test_a_gain_applies_from_the_next_cycle():

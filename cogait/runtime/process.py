@@ -92,9 +92,7 @@ def warm_up(device_name: str, config) -> None:
 
     LOG.disabled = True  # the rehearsal's faults are not the session's
     device = make_device(device_name, config)
-    estimator, law = device.make_adaptation(config.algorithm)
-    session = Session(device, InlineAdaptation(estimator, law, device.trial.expected_torque, device.n_bins,
-                                               len(device.channels.measured[0])))
+    session = Session(device, InlineAdaptation.for_device(device, config.algorithm))
     session.start()
     for _ in range(4 * device.n_bins):  # a stride's end needs a sample in every phase bin
         session.cycle()
@@ -264,7 +262,6 @@ class LoopProcess:
         self.adaptation_enabled = True
         self.bounds = self.device.default_bounds()
         self.device_hold_s = SafetyLimits().compliant_hold_s  # the safe state's hold before the brakes
-        self.strides: list[dict] = []
         self._send_lock = threading.Lock()
         self._worker_lock = threading.Lock()
         self._new_worker()
@@ -290,12 +287,11 @@ class LoopProcess:
     def _new_worker(self) -> None:
         from cogait.runtime.session import InlineAdaptation
 
-        estimator, law = self.device.make_adaptation(self.algorithm, self.extent if self.algorithm != "none" else None)
+        worker = InlineAdaptation.for_device(self.device, self.algorithm,
+                                             self.extent if self.algorithm != "none" else None)
+        worker.enabled = self.adaptation_enabled
         with self._worker_lock:
-            self.worker = InlineAdaptation(estimator, law, self.device.trial.expected_torque, self.device.n_bins,
-                                           len(self.device.channels.measured[0]),
-                                           adapt_from=self.device.config.baseline_strides)
-            self.worker.enabled = self.adaptation_enabled
+            self.worker = worker
 
     def send(self, *message) -> None:
         """To the loop (LoopGone when it is not there any more)."""
@@ -320,11 +316,9 @@ class LoopProcess:
                 with self._worker_lock:
                     result = adapt_stride(self.worker, stride, duration_s, profile, params)
                 self.send("result", result)
-                record = {"stride": stride, "duration_s": duration_s, "params": result.params.tolist(),
-                          "error": result.error}
-                self.strides.append(record)
                 if self.on_stride is not None:
-                    self.on_stride(record)
+                    self.on_stride({"stride": stride, "duration_s": duration_s, "params": result.params.tolist(),
+                                    "error": result.error})
             elif message[0] == "fault":
                 self.faults.append(message[1])
                 if self.on_fault is not None:

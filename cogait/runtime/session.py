@@ -62,6 +62,14 @@ class InlineAdaptation:
         self._result: StrideResult | None = None
         self.enabled = True
 
+    @classmethod
+    def for_device(cls, device, algorithm: str, extent: float | None = None) -> InlineAdaptation:
+        """The worker of a runtime adapter ``device`` for ``algorithm`` at extent w (None: the config's), adapting
+        from the device's first stride after its baseline."""
+        estimator, law = device.make_adaptation(algorithm, extent)
+        return cls(estimator, law, device.expected_torque, device.n_bins, len(device.channels.measured[0]),
+                   adapt_from=device.adapt_from)
+
     def submit(self, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> None:
         self._result = adapt_stride(self, stride, duration_s, profile, params)
 
@@ -152,7 +160,6 @@ class Session:
         self._last_n = 1
         self._limb_phase = np.array([float(p) for p in self._channels.limb_phase])
         self._usual = np.empty((len(self._limb_phase), self._measured.shape[1]))
-        self.last_result: StrideResult | None = None
         self.time_s = 0.0
 
     # -- operator commands (applied by the next cycle) -----------------------------------------------------
@@ -309,7 +316,6 @@ class Session:
         self.device.start_stride(self.stride, self._previous, self.params)
 
     def _apply(self, result: StrideResult) -> None:
-        self.last_result = result
         t, cycle = self.time_s, self.cycle_count
         if result.error is not None or not np.all(np.isfinite(result.params)):
             self.log.raise_fault("ADAPTATION_ERROR", t, cycle, result.error or "non-finite reference parameters")

@@ -75,11 +75,13 @@ class LokomatRuntime:
         self.device.brake()  # standing still until the session starts
         self.controller = LokomatController(self.trial, self.device.controller_start())
         self.max_samples = self.trial.max_samples
-        self._n = 1
+        #: what the adaptation worker needs of the device: the controller model's expected torque along a
+        #: reference, and the stride from which the law adapts
+        self.expected_torque = self.trial.expected_torque
+        self.adapt_from = config.baseline_strides
         self._k = 0
         self._hold: np.ndarray | None = None
         self._current = np.zeros((2, 2))
-        self.bounds = config.adaptation_settings().bounds.arrays()
 
     # -- the stride ---------------------------------------------------------------------------------------
     def start_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> None:
@@ -87,7 +89,7 @@ class LokomatRuntime:
         n, blend_n, active, bias = self.trial.stride_inputs(stride, params)
         self.device.start_stride(n, active, bias)
         self.controller.start_stride(n, blend_n, previous, params)
-        self._n, self._k = n, 0
+        self._k = 0
 
     def heel_strike(self) -> bool:
         return self.controller.heel_strike() or self._k >= self.max_samples
@@ -123,13 +125,6 @@ class LokomatRuntime:
         self._hold = None
         self.device.enable()
 
-    def enable(self) -> None:
-        self._hold = None
-        self.device.enable()
-
-    def disable(self) -> None:
-        self.device.disable()
-
     @property
     def braked(self) -> bool:
         return self.device.braked
@@ -154,7 +149,7 @@ class LokomatRuntime:
         in a and c and 2 deg in d."""
         from cogait.runtime.session import AdaptationBounds
 
-        lower, upper = self.bounds
+        lower, upper = self.config.adaptation_settings().bounds.arrays()
         step = np.array([0.05, 0.05, 2.0 * RAD_PER_DEG] * 2)
         return AdaptationBounds(lower.copy(), upper.copy(), step)
 
