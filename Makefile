@@ -10,7 +10,7 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 # root in CI and in the sandbox; elsewhere apt-get needs sudo
 APT := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)
 
-.PHONY: run test bench soak serve setup browser lint clean clean-jit
+.PHONY: run test bench bench-against soak serve setup browser lint clean clean-jit
 
 # `make run` needs the package only; the tests and the benchmark also need MuJoCo, pytest and ruff
 $(STAMP): pyproject.toml
@@ -48,6 +48,11 @@ test: lint $(WEB_STAMP) browser
 
 bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/bench_lokomat.py
+
+# bench's fused trials against an older revision's, alternating processes (default: before the redesign)
+REV ?= 15d5364
+bench-against: $(TEST_STAMP)
+	$(BIN)/python benchmarks/against_revision.py $(REV)
 
 # 10 minutes at 1 kHz with dashboards connected (SOAK_S=60 for a shorter run)
 soak: $(TEST_STAMP) $(WEB_STAMP)
