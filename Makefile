@@ -7,6 +7,8 @@ TEST_STAMP := $(VENV)/.installed-test
 
 WEB := cogait/dashboard/web
 WEB_STAMP := $(WEB)/node_modules/.installed
+FOXGLOVE := tests/foxglove
+FOXGLOVE_STAMP := $(FOXGLOVE)/node_modules/.installed
 # root in CI and in the sandbox; elsewhere apt-get needs sudo
 APT := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)
 
@@ -31,11 +33,16 @@ $(WEB_STAMP): $(WEB)/package-lock.json
 	cd $(WEB) && npm ci --no-audit --no-fund --loglevel=error
 	touch $(WEB_STAMP)
 
+# the MCAP reader Foxglove opens files with (@mcap/core, zstd), for the tests of the recordings
+$(FOXGLOVE_STAMP): $(FOXGLOVE)/package-lock.json
+	cd $(FOXGLOVE) && npm ci --no-audit --no-fund --loglevel=error
+	touch $(FOXGLOVE_STAMP)
+
 # Debian's Chromium, which the dashboard's end-to-end test drives through Playwright (no browser download)
 browser:
 	@test -x /usr/bin/chromium || ($(APT) update -q && DEBIAN_FRONTEND=noninteractive $(APT) install -y -q chromium)
 
-setup: $(TEST_STAMP) $(WEB_STAMP) browser
+setup: $(TEST_STAMP) $(WEB_STAMP) $(FOXGLOVE_STAMP) browser
 
 serve: $(STAMP) $(WEB_STAMP)
 	$(BIN)/cogait serve --device lokomat --port 8765
@@ -43,7 +50,7 @@ serve: $(STAMP) $(WEB_STAMP)
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check cogait tests benchmarks examples experiments
 
-test: lint $(WEB_STAMP) browser
+test: lint $(WEB_STAMP) $(FOXGLOVE_STAMP) browser
 	$(BIN)/python -m pytest -q
 
 bench: $(TEST_STAMP)
@@ -64,4 +71,4 @@ clean-jit:
 	find cogait benchmarks tests -name '*.nbi' -delete -o -name '*.nbc' -delete
 
 clean: clean-jit
-	rm -rf $(VENV) out .pytest_cache $(WEB)/node_modules
+	rm -rf $(VENV) out .pytest_cache $(WEB)/node_modules $(FOXGLOVE)/node_modules

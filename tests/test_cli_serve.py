@@ -1,5 +1,6 @@
 """`cogait serve` and `cogait session` as a user runs them: the URL first on stdout, a recording that survives
-SIGKILL up to its last flush, its summary and CSV export, and bad input refused with exit code 2."""
+SIGKILL up to its last flush, its summary and CSV export, Foxglove's reader opening both, and bad input refused
+with exit code 2."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
@@ -20,6 +22,7 @@ from cogait.cli.main import main
 from cogait.runtime.session_file import read_recording
 
 COGAIT = [sys.executable, "-m", "cogait.cli.main"]
+FOXGLOVE = Path(__file__).resolve().parent / "foxglove"  # Foxglove's MCAP reader, from the npm registry
 
 
 def free_port() -> int:
@@ -71,28 +74,27 @@ def test_serve_prints_its_url_first_and_runs_the_loop():
     assert served.process.returncode == 0
 
 
-def test_a_killed_session_keeps_everything_up_to_its_last_flush(tmp_path):
-    """SIGKILL to the server and the loop: the recording reads back, CRCs checked, at least every record the
-    recorder had flushed when asked just before the kill."""
-    served = Served("--record", str(tmp_path))
+@pytest.fixture(scope="module")
+def killed_recording(tmp_path_factory):
+    """A session SIGKILLed (server and loop) 3.5 s into a walk: its recording, and the records the recorder said
+    it had flushed just before the kill."""
+    folder = tmp_path_factory.mktemp("killed")
+    served = Served("--record", str(folder))
     try:
         served.call("/api/command", {"cmd": "start"})
         time.sleep(3.5)
         flushed = served.call("/api/status")["recording"]["flushed_records"]
-        assert flushed > 1500
     finally:
         served.kill()
-    (path,) = tmp_path.glob("*.mcap")
-    recording = read_recording(path)
-    assert not recording.complete and recording.records >= flushed
-    cycles = [row[0] for row in recording.rows]
-    assert cycles == list(range(int(cycles[0]), int(cycles[0]) + len(cycles)))  # none lost in between
-    assert recording.metadata["version"] and json.loads(recording.metadata["config"])["patient"]
+    (path,) = folder.glob("*.mcap")
+    return path, flushed
 
 
-def test_session_summary_and_export(tmp_path):
-    """A session stopped cleanly: the summary has the contract's keys (JSON), the export writes the CSV files."""
-    served = Served("--record", str(tmp_path / "rec"))
+@pytest.fixture(scope="module")
+def stopped_recording(tmp_path_factory):
+    """A session that walked 1.5 s, was e-stopped and ended cleanly (SIGINT): its recording."""
+    folder = tmp_path_factory.mktemp("stopped")
+    served = Served("--record", str(folder))
     try:
         served.call("/api/command", {"cmd": "start"})
         time.sleep(1.5)
@@ -100,7 +102,25 @@ def test_session_summary_and_export(tmp_path):
         time.sleep(0.3)
     finally:
         served.stop()
-    (path,) = (tmp_path / "rec").glob("*.mcap")
+    (path,) = folder.glob("*.mcap")
+    return path
+
+
+def test_a_killed_session_keeps_everything_up_to_its_last_flush(killed_recording):
+    """SIGKILL to the server and the loop: the recording reads back, CRCs checked, at least every record the
+    recorder had flushed when asked just before the kill."""
+    path, flushed = killed_recording
+    assert flushed > 1500
+    recording = read_recording(path)
+    assert not recording.complete and recording.records >= flushed
+    cycles = [row[0] for row in recording.rows]
+    assert cycles == list(range(int(cycles[0]), int(cycles[0]) + len(cycles)))  # none lost in between
+    assert recording.metadata["version"] and json.loads(recording.metadata["config"])["patient"]
+
+
+def test_session_summary_and_export(stopped_recording, tmp_path):
+    """A session stopped cleanly: the summary has the contract's keys (JSON), the export writes the CSV files."""
+    path = stopped_recording
     with open(path, "rb") as f:  # the mcap library's indexed reader (what viewers use): summary, schemas, messages
         reader = make_reader(f)
         summary_section = reader.get_summary()
@@ -119,6 +139,83 @@ def test_session_summary_and_export(tmp_path):
         rows = list(csv.reader(f))
     assert rows[0][:2] == ["cycle", "time"] and len(rows) == summary["cycles"] + 1
     assert "ESTOP" in (tmp_path / "csv" / "faults.csv").read_text()
+
+
+def test_foxglove_opens_a_finished_recording(stopped_recording):
+    """Foxglove's reader (@mcap/core, zstd, CRCs) opens a finished recording by its index, every channel's JSON
+    Schema is one Foxglove builds fields from, and it reads every record the Python reader reads."""
+    opened = foxglove_read(stopped_recording)
+    recording = read_recording(stopped_recording)
+    assert opened["reader"] == "indexed" and opened["metadata"] == ["cogait"]
+    assert set(opened["channels"]) == {"/signals", "/faults", "/strides", "/recorder"}
+    assert opened["counts"]["/signals"] == len(recording.rows) > 1000
+    assert opened["counts"]["/faults"] == len(recording.faults) == 1
+    assert sum(opened["counts"].values()) == recording.records
+    for topic, channel in opened["channels"].items():
+        assert (channel["messageEncoding"], channel["schemaEncoding"]) == ("json", "jsonschema"), topic
+        assert foxglove_schema_problems(channel["schema"]) == [], topic
+        for message in opened["messages"].get(topic, []):
+            assert message_problems(message, channel["schema"]) == [], topic
+    assert opened["messages"]["/faults"][0]["code"] == "ESTOP"
+
+
+def test_foxglove_streams_a_killed_recording(killed_recording):
+    """A killed recording has no index: Foxglove's stream reader reads it from the start, CRCs checked, at least
+    every record flushed before the kill, as the Python reader does."""
+    path, flushed = killed_recording
+    opened = foxglove_read(path)
+    assert opened["reader"] == "stream"
+    assert sum(opened["counts"].values()) == read_recording(path).records >= flushed
+
+
+def foxglove_read(path) -> dict:
+    """What tests/foxglove/read_mcap.mjs (Foxglove's MCAP reader under node) found in the recording at ``path``."""
+    if not (FOXGLOVE / "node_modules").is_dir():
+        pytest.fail(f"{FOXGLOVE}/node_modules is missing: `make setup` (or `make test`) installs Foxglove's reader")
+    out = subprocess.run(["node", str(FOXGLOVE / "read_mcap.mjs"), str(path)], capture_output=True, text=True,
+                         check=True, timeout=60)
+    return json.loads(out.stdout)
+
+
+# the JSON types Foxglove makes a field of (its JSON Schema reader, packages/mcap-support: parseJsonSchema)
+_FIELD_TYPES = {"boolean", "string", "number", "integer", "object", "array"}
+_ITEM_TYPES = {"boolean", "string", "number", "integer", "object"}
+
+
+def foxglove_schema_problems(schema: dict, path: str = "") -> list[str]:
+    """Why Foxglove would refuse a JSON Schema for a json channel: it takes an object with its properties, each of
+    one type it knows (arrays of one such item type), strings plain or base64, and recurses into objects."""
+    if schema.get("type") != "object" or not isinstance(schema.get("properties"), dict):
+        return [f"{path or 'root'}: an object with properties"]
+    problems = []
+    for name, field in schema["properties"].items():
+        where = f"{path}.{name}" if path else name
+        kind = field.get("type")
+        if not isinstance(kind, str) or kind not in _FIELD_TYPES:
+            problems.append(f"{where}: type {kind!r}")
+        elif kind == "object":
+            problems += foxglove_schema_problems(field, where)
+        elif kind == "array":
+            item = field.get("items", {})
+            if not isinstance(item.get("type"), str) or item["type"] not in _ITEM_TYPES:
+                problems.append(f"{where}: items of type {item.get('type')!r}")
+            elif item["type"] == "object":
+                problems += foxglove_schema_problems(item, where)
+        elif kind == "string" and field.get("contentEncoding") not in (None, "base64"):
+            problems.append(f"{where}: contentEncoding {field['contentEncoding']!r}")
+    return problems
+
+
+_PYTHON_TYPES = {"number": (int, float), "integer": (int,), "string": (str,), "boolean": (bool,),
+                 "array": (list,), "object": (dict,)}
+
+
+def message_problems(message: dict, schema: dict) -> list[str]:
+    """The message's fields that its schema does not declare, or declares with another type (null is a value
+    left out)."""
+    properties = schema["properties"]
+    return [name for name, value in message.items() if name not in properties or (
+        value is not None and not isinstance(value, _PYTHON_TYPES[properties[name]["type"]]))]
 
 
 @pytest.mark.parametrize("argv", [

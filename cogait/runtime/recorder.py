@@ -30,13 +30,39 @@ from cogait.runtime.strict_json import json_text
 FLUSH_EVERY_S = 1.0
 
 
-def _schema(layout: Layout) -> bytes:
-    return json.dumps({"type": "object", "title": layout.name, "properties": {
-        name: {"type": "number", "description": unit} for name, unit in zip(layout.names, layout.units, strict=True)
-    }}).encode()
+def _object(title: str, properties: dict[str, tuple]) -> dict:
+    """A JSON Schema of an object of ``properties`` {name: (JSON type, description)}, each declared: Foxglove
+    builds its fields from the properties, and refuses an object schema without them, or a property without a
+    single type (a null, as the stride's error without one, is read as a value left out)."""
+    return {"type": "object", "title": title, "properties": {
+        name: {"type": kind, "description": text} if kind != "array" else
+        {"type": "array", "items": {"type": "number"}, "description": text}
+        for name, (kind, text) in properties.items()}}
 
 
-_EVENT_SCHEMA = json.dumps({"type": "object"}).encode()
+def signal_schema(layout: Layout) -> dict:
+    """/signals: one number per channel of the layout, its unit as the description."""
+    return _object(layout.name, {name: ("number", unit) for name, unit in zip(layout.names, layout.units,
+                                                                              strict=True)})
+
+
+#: the schemas of the event topics, as the server hands their messages to the recorder
+EVENT_SCHEMAS = {
+    "/faults": _object("fault", {
+        "code": ("string", "the fault's code (the README's fault table)"),
+        "time_s": ("number", "s, session time"), "cycle": ("integer", "the loop's cycle"),
+        "detail": ("string", "what was seen"), "priority": ("string", "high, medium or low (IEC 60601-1-8)"),
+        "action": ("string", "what the supervisor did")}),
+    "/strides": _object("stride", {
+        "stride": ("integer", "the stride's number"), "duration_s": ("number", "s"),
+        "params": ("array", "the reference's parameters from the next stride on: a1 c1 d1 a2 c2 d2 (d in rad)"),
+        "error": ("string", "why the adaptation failed (null when it did not)"),
+        "time_s": ("number", "s, session time of the last cycle recorded")}),
+    "/recorder": _object("recorder", {
+        "records": ("integer", "records written, this one included"),
+        "dropped": ("integer", "records dropped (the queue was full)"),
+        "overruns": ("integer", "loop cycles that started more than half a period late")}),
+}
 
 
 class Recorder:
@@ -60,17 +86,18 @@ class Recorder:
         self._writer.start(profile="", library=f"cogait {__version__}")
         self._writer.add_metadata("cogait", {"version": __version__, "git_commit": git_commit() or "",
                                              "config": json.dumps(config_mapping), "seed": str(seed)})
-        signal_schema = self._writer.register_schema(signals.name, "jsonschema", _schema(signals))
-        event_schema = self._writer.register_schema("event", "jsonschema", _EVENT_SCHEMA)
-        self._signals = self._writer.register_channel("/signals", "json", signal_schema)
-        self._events = {topic: self._writer.register_channel(topic, "json", event_schema)
-                        for topic in ("/faults", "/strides", "/recorder")}
+        self._signals = self._channel("/signals", signal_schema(signals))
+        self._events = {topic: self._channel(topic, schema) for topic, schema in EVENT_SCHEMAS.items()}
         self._writer.flush()
         self._last_ns = 0
         self.error: str | None = None  # what stopped the writer (a full disk), shown in the status
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name="cogait-recorder")
         self._thread.start()
+
+    def _channel(self, topic: str, schema: dict) -> int:
+        schema_id = self._writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
+        return self._writer.register_channel(topic, "json", schema_id)
 
     def put(self, rows: np.ndarray) -> None:
         """A block of signal rows (rows, channels); dropped and counted when the queue is full (or the writer
