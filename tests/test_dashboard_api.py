@@ -170,10 +170,15 @@ def test_the_websocket_streams_signals_at_50_hz(served):
 def test_commands_faster_than_the_limit_get_429(served):
     """More commands than the bucket holds, at once: 429 with a message, and the loop goes on."""
     host, client = served
+    rate, host.commands.rate = host.commands.rate, 0.0  # no refill while the burst goes out, however slow the host
     host.commands._tokens = host.commands.burst
-    codes = [_post(client, {"cmd": "adaptation", "enabled": True}).status_code for _ in range(host.commands.burst + 5)]
-    assert codes.count(429) >= 4 and codes[0] == 200
-    host.commands._tokens = host.commands.burst
+    try:
+        responses = [_post(client, {"cmd": "adaptation", "enabled": True}) for _ in range(host.commands.burst + 5)]
+    finally:
+        host.commands.rate, host.commands._tokens = rate, host.commands.burst
+    codes = [r.status_code for r in responses]
+    assert codes == [200] * host.commands.burst + [429] * 5
+    assert "too many commands" in responses[-1].json()["error"]
 
 
 def test_the_page_and_its_chart_package_are_served(served):

@@ -309,7 +309,7 @@ class LoopProcess:
         while True:
             try:
                 message = self._conn.recv()
-            except (EOFError, OSError):
+            except (EOFError, OSError, TypeError):  # TypeError: our end closed under the read (its handle is None)
                 return
             if message[0] == "stride":
                 _, stride, duration_s, profile, params = message
@@ -365,5 +365,8 @@ class LoopProcess:
             if self.process.is_alive():
                 self.process.kill()
                 self.process.join(timeout_s)
+        # the pump reads to the end of the pipe, which the loop's exit closed: closing our end under a blocked
+        # read would fail inside it instead
+        self._pump.join(timeout_s)
         self._conn.close()
         self.shared.close(unlink=True)
