@@ -8,13 +8,16 @@ import pytest
 
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat import LokomatConfig, simulate
+from cogait.devices.lokomat.channels import PLANT_STATE
 from cogait.devices.lokomat.runtime import LokomatRuntime
 from cogait.devices.lokomat.trial import DeviceBackend
+from cogait.gait.minimum_jerk import MinimumJerkMove
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.runtime.faults import CODES, Action
 from cogait.runtime.injector import FaultInjector, FaultyWorker
-from cogait.runtime.session import AdaptationBounds, InlineAdaptation, Session, State, StrideResult
+from cogait.runtime.session import HOMING, AdaptationBounds, InlineAdaptation, Session, State, StrideResult
 from cogait.runtime.supervisor import DEADLINE_CYCLES, SENSOR_CYCLES, SafetyLimits
+from cogait.units import RAD_PER_DEG
 
 FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)
 BASELINE = 2
@@ -92,8 +95,9 @@ def test_estop_reaches_the_safe_state_within_two_cycles_and_latches():
     session.start()
     assert session.state is State.BRAKED  # latched
     assert session.reset() and session.state is State.STOPPED and session.status_state() == "stopped"
-    session.start()
-    assert session.state is State.RUNNING
+    session.start()  # the brakes held the legs mid-stride: homing first
+    assert session.state is State.HOMING
+    _cycles_until(session, State.RUNNING)
 
 
 @pytest.mark.parametrize(("code", "kind", "options"), [
@@ -236,6 +240,7 @@ def test_a_controlled_stop_holds_brakes_and_walks_again():
     assert _cycles_until(session, State.BRAKED) <= round(session.limits.compliant_hold_s / session.dt) + 1
     assert session.log.faults == [] and session.status_state() == "braked"
     session.start()
+    _cycles_until(session, State.RUNNING)  # after the homing
     _walk(session, session.stride + 2)
 
 
@@ -264,3 +269,64 @@ def test_limits_are_validated():
 
     with pytest.raises(ConfigError, match="knee_rom_deg"):
         SafetyLimits(knee_rom_deg=(-30.0, 95.0))
+
+
+def _braked_mid_stride():
+    """A session stopped 0.7 s into a stride and braked there, with the legs' angles at the brakes (legs, joints)."""
+    session, _ = _walking_session()
+    for _ in range(700):
+        session.cycle()
+    session.stop()
+    _cycles_until(session, State.BRAKED)
+    return session, session.device.device._plant[:, :, PLANT_STATE.ix.angle].copy()
+
+
+def test_a_walk_from_where_the_brakes_held_the_legs_starts_with_a_minimum_jerk_homing():
+    """start from a braked posture: the legs follow a minimum-jerk move to the walk's first posture (within 0.5 deg,
+    no joint faster than 1.2 x its 30 deg/s peak), settle, and walk from still without a fault."""
+    session, braked = _braked_mid_stride()
+    target = session.device.start_posture(session.params)
+    assert np.max(np.abs(target - braked)) > 10 * RAD_PER_DEG  # far enough to need the move
+    session.start()
+    assert session.state is State.HOMING and session.status_state() == "homing"
+    move = MinimumJerkMove.within(braked, target, HOMING.peak_velocity_rad_s, HOMING.least_s)
+    plant = session.device.device._plant
+    error = speed = 0.0
+    cycles = 0
+    while session.state is State.HOMING:
+        planned, _ = move.at(cycles * session.dt)
+        session.cycle()
+        cycles += 1
+        error = max(error, np.max(np.abs(plant[:, :, PLANT_STATE.ix.angle] - planned)))
+        speed = max(speed, np.max(np.abs(plant[:, :, PLANT_STATE.ix.velocity])))
+    assert abs(cycles * session.dt - (move.duration_s + HOMING.settle_s)) <= 2 * session.dt
+    assert error < 0.5 * RAD_PER_DEG and speed < 1.2 * HOMING.peak_velocity_rad_s
+    assert np.max(np.abs(plant[:, :, PLANT_STATE.ix.velocity])) < 2 * RAD_PER_DEG  # settled: still
+    _walk(session, session.stride + 3)
+    assert session.log.faults == []
+
+
+def test_the_safe_state_interrupts_a_homing():
+    """stop and estop during the homing: the compliant hold, then the brakes, as in a walk."""
+    for command in ("stop", "emergency_stop"):
+        session, _ = _braked_mid_stride()
+        session.start()
+        for _ in range(300):
+            session.cycle()
+        assert session.state is State.HOMING
+        getattr(session, command)()
+        assert session.state is State.SAFE_HOLD
+        assert _cycles_until(session, State.BRAKED) <= round(session.limits.compliant_hold_s / session.dt) + 1
+
+
+def test_a_homing_starts_only_away_from_the_first_posture():
+    """start on legs within HOMING.tolerance_rad of the walk's first posture walks at once (the offline trial's
+    start), and the walk's first posture is the reference's at heel strike."""
+    runtime = LokomatRuntime(_config())
+    session = Session(runtime, InlineAdaptation.for_device(runtime, "impedance"))
+    target = runtime.start_posture(session.params)
+    assert np.max(np.abs(runtime.read()["angle"] - target)) <= HOMING.tolerance_rad
+    session.start()
+    assert session.state is State.RUNNING
+    session.cycle()
+    np.testing.assert_allclose(runtime.controller.reference, target, atol=1e-12)

@@ -221,7 +221,8 @@ class RuntimeHost:
         if cmd in ("start", "stop", "reset"):
             self.loop.send(cmd)
             # the status shows the command's effect within a few cycles; a refusal is said
-            wanted = {"start": ("running",), "stop": ("safe_hold", "braked", "stopped"), "reset": ("stopped",)}[cmd]
+            wanted = {"start": ("homing", "running"), "stop": ("safe_hold", "braked", "stopped"),
+                      "reset": ("stopped",)}[cmd]
             if not self.loop.wait_for(lambda s: STATES[int(s["state"])] in wanted, timeout_s=0.2):
                 state = STATES[int(self.loop.status()[0]["state"])]
                 latched = ", ".join(sorted({f["code"] for f in self.loop.faults[-20:]})) or "none"

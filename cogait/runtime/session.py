@@ -6,6 +6,7 @@ Each cycle (:meth:`Session.cycle`):
     commands queued by the operator take effect   (a gain from this cycle on, the law from the next stride)
     sensors = device.read()                        (an error here is a DEVICE_ERROR)
     faults = supervisor.check_cycle(...)           (each acts, by its action)
+    homing:    device.home(...) along a minimum-jerk move to the walk's first posture, then the walk from still
     running:   device.command(sensors)             compliant: the same at a share of the command
     safe state: device.hold(...) for compliant_hold_s, then device.brake()
     device.step(sensors, row)                      (the period's samples row; the signals' publisher gets it)
@@ -27,14 +28,32 @@ import numba
 import numpy as np
 
 from cogait.devices.stride_loop import bin_times, phase_bins, summarise_samples
+from cogait.gait.minimum_jerk import MinimumJerkMove
 from cogait.runtime.faults import CODES, Action, FaultLog
 from cogait.runtime.supervisor import SafetyLimits, Supervisor
+from cogait.units import RAD_PER_DEG
+
+
+@dataclass(frozen=True)
+class Homing:
+    """How a walk's start takes the legs to its first posture: a minimum-jerk move whose fastest joint peaks at
+    ``peak_velocity_rad_s`` (30 deg/s), taking at least ``least_s``, then ``settle_s`` still there; none when every
+    joint is within ``tolerance_rad`` (1 deg) of it already."""
+
+    peak_velocity_rad_s: float = 30.0 * RAD_PER_DEG
+    least_s: float = 1.0
+    settle_s: float = 0.3
+    tolerance_rad: float = 1.0 * RAD_PER_DEG
+
+
+HOMING = Homing()
 
 
 class State(enum.Enum):
     """What the session is doing; ``value`` is what /api/status reports."""
 
     STOPPED = "stopped"
+    HOMING = "homing"
     RUNNING = "running"
     COMPLIANT = "compliant"
     SAFE_HOLD = "safe_hold"
@@ -151,8 +170,9 @@ class Session:
         self._truth = np.array(self._channels.truth, dtype=np.int64)
         self._samples = device.samples.empty(device.max_samples)
         self._k = 0
-        self._safe_since: float | None = None
-        self._compliant_since: float | None = None
+        # each spell's first cycle: spells are timed in whole cycles (t_k = k dt), not by subtracting times
+        self._safe_from = self._compliant_from = self._homing_from = 0
+        self._homing: MinimumJerkMove | None = None
         self._pending_gains: list[tuple[str, float]] = []
         self._sequence0 = self._cycle0 = 0
         self._last_profile: np.ndarray | None = None
@@ -164,21 +184,34 @@ class Session:
 
     # -- operator commands (applied by the next cycle) -----------------------------------------------------
     def start(self) -> None:
-        """Enable the drives and walk from a heel strike (refused while a fault is latched: reset first)."""
+        """Enable the drives and walk from a heel strike (refused while a fault is latched: reset first). Legs
+        away from the walk's first posture are taken there first (homing, :data:`HOMING`), then walk from still."""
         if self.supervisor.latched or self.state not in (State.STOPPED, State.BRAKED):
             return
-        self.device.begin(self.params)
         self.supervisor.new_walk()
+        reading = self.device.read()
+        # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
+        self._sequence0, self._cycle0 = reading["sequence"], self.cycle_count
+        target = self.device.start_posture(self.params)
+        if np.max(np.abs(target - reading["angle"])) <= HOMING.tolerance_rad:
+            self._walk(placed=True)
+            return
+        self._homing = MinimumJerkMove.within(reading["angle"], target, HOMING.peak_velocity_rad_s,
+                                              HOMING.least_s)
+        self._homing_from = self.cycle_count
+        self.device.stand()
+        self.state = State.HOMING
+
+    def _walk(self, placed: bool) -> None:
+        self.device.begin(self.params, placed)
         self._previous = self.params
         self.device.start_stride(self.stride, self._previous, self.params)
-        # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
-        self._sequence0, self._cycle0 = self.device.read()["sequence"], self.cycle_count
         self._k = 0
         self.state = State.RUNNING
 
     def stop(self) -> None:
         """A controlled stop: the safe state without a fault (compliant hold, then brake)."""
-        if self.state in (State.RUNNING, State.COMPLIANT):
+        if self.state in (State.HOMING, State.RUNNING, State.COMPLIANT):
             self._enter_safe_state()
 
     def emergency_stop(self, source: str = "api") -> None:
@@ -211,7 +244,7 @@ class Session:
             for fault in self.supervisor.check_deadline(late, t, self.cycle_count):
                 self._act(fault.code)
             sensors = self.device.read()
-            if self.state in (State.RUNNING, State.COMPLIANT, State.SAFE_HOLD):  # braked or stopped: drives off
+            if self.state not in (State.STOPPED, State.BRAKED):  # braked or stopped: the drives are off
                 faults = self.supervisor.check_cycle(
                     t, self.cycle_count, sensors["angle"], sensors["drive_torque"], sensors["sequence"],
                     self._sequence0 + self.cycle_count - self._cycle0,
@@ -232,6 +265,9 @@ class Session:
                 self._k += 1
                 if self.device.heel_strike():
                     self._end_stride()
+            elif self.state is State.HOMING and self._spell(self._homing_from) >= self._cycles(
+                    self._homing.duration_s + HOMING.settle_s):
+                self._walk(placed=False)  # from the next cycle on
         except Exception as error:  # the device, its controller or the session failed: brake, latch, go on
             self._fail(t, error)
         self.cycle_count += 1
@@ -258,16 +294,26 @@ class Session:
         usual_torque(self._last_profile, self._k, self._last_n, self._limb_phase, self._usual)
         return self._usual
 
+    def _spell(self, first_cycle: int) -> int:
+        """The cycles of a spell that began at ``first_cycle``, before this one."""
+        return self.cycle_count - first_cycle
+
+    def _cycles(self, duration_s: float) -> int:
+        return round(duration_s / self.dt)
+
     def _drive(self, sensors: dict, t: float) -> None:
-        if self.state is State.RUNNING:
+        if self.state is State.HOMING:
+            target, target_velocity = self._homing.at(self._spell(self._homing_from) * self.dt)
+            self.device.home(sensors, target, target_velocity, self.supervisor.velocity)
+        elif self.state is State.RUNNING:
             self.device.command(sensors)
         elif self.state is State.COMPLIANT:
             self.device.command(sensors, share=self.device.compliant_share)
-            if t - self._compliant_since >= self.limits.interaction_hold_s:
+            if self._spell(self._compliant_from) >= self._cycles(self.limits.interaction_hold_s):
                 self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
                 self.supervisor.recovered(t)
         elif self.state is State.SAFE_HOLD:
-            if t - self._safe_since < self.limits.compliant_hold_s:
+            if self._spell(self._safe_from) < self._cycles(self.limits.compliant_hold_s):
                 self.device.hold(sensors, self.supervisor.velocity)
             else:
                 self.device.brake()
@@ -279,14 +325,14 @@ class Session:
             self._enter_safe_state()
         elif action is Action.COMPLIANT and self.state is State.RUNNING:
             self.state = State.COMPLIANT
-            self._compliant_since = self.time_s
+            self._compliant_from = self.cycle_count
         elif action is Action.STOP_ADAPTATION:
             self.adaptation_enabled = False
 
     def _enter_safe_state(self) -> None:
-        if self.state in (State.RUNNING, State.COMPLIANT):
+        if self.state in (State.HOMING, State.RUNNING, State.COMPLIANT):
             self.state = State.SAFE_HOLD
-            self._safe_since = self.time_s
+            self._safe_from = self.cycle_count
         elif self.state is State.STOPPED:
             self.device.brake()
             self.state = State.BRAKED

@@ -28,7 +28,7 @@ STATUS = Layout("runtime_status", [
     ("adaptation_enabled", "1"), ("faults", "1"), ("rate_hz", "Hz"), ("alive", "1"),
 ])
 #: the session states as numbers in the status block and the rows, and back
-STATES = ("stopped", "running", "compliant", "safe_hold", "braked", "estop", "fault")
+STATES = ("stopped", "homing", "running", "compliant", "safe_hold", "braked", "estop", "fault")
 
 
 def signal_layout(samples: Layout) -> Layout:

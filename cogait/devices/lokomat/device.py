@@ -22,6 +22,7 @@ import numpy as np
 from cogait.devices.lokomat.channels import (
     ACTIVE_TORQUE,
     ANGLE,
+    CONTROLLER_STATE,
     MEASURED_TORQUE,
     PLANT_STATE,
     REFERENCE,
@@ -56,6 +57,8 @@ class SimulatedLokomat:
         self._n = 1
         self._active = 0.0
         self._bias = np.zeros((2, 2))
+        self._standing = False
+        self._no_load = np.zeros_like(trial.world.treadmill)
 
     def place(self, params: np.ndarray) -> np.ndarray:
         """Put the simulated legs where a trial on ``params`` starts (both at their heel-strike phases, settled):
@@ -63,14 +66,27 @@ class SimulatedLokomat:
         self._plant, controller_start, self._sensor_state = self.trial.initial_state(params)
         return controller_start
 
+    def start_posture(self, params: np.ndarray) -> np.ndarray:
+        """The joint angles (legs, joints) [rad] at which a walk on ``params`` starts (both legs at their
+        heel-strike phases)."""
+        return self.trial.initial_state(params)[0][:, :, PLANT_STATE.ix.angle]
+
     def controller_start(self) -> np.ndarray:
         """The controller's initial state (legs, joints, CONTROLLER_STATE): its filters settled on the legs'
         initial motion, as after a run-in."""
         return self._controller_start.copy()
 
+    def stand(self) -> None:
+        """The patient stands in the orthosis, passive, the harness carrying the body's weight (no belt load),
+        until the next :meth:`start_stride`; the drives are enabled (a walk's homing)."""
+        self._standing = True
+        self._active = 0.0
+        self.enable()
+
     def start_stride(self, n: int, patient_active: bool, force_bias: np.ndarray) -> None:
         """A right heel strike: the next stride takes n samples, the patient acts in it or not, and the force
         sensors carry ``force_bias`` (legs, joints) [N]."""
+        self._standing = False
         self._k, self._n = 0, n
         self._active = 1.0 if patient_active else 0.0
         self._bias = np.asarray(force_bias, dtype=np.float64)
@@ -96,8 +112,9 @@ class SimulatedLokomat:
             self._k += 1
             self._sample += 1
             return
+        treadmill = self._no_load if self._standing else w.treadmill
         advance(self._k, self._n, t.dt, t.scenario.substeps, self._active, w.legs, w.drives, w.friction, w.patient,
-                w.treadmill, t.table, s.sigma, s.noise_table, s.noise_key[0], self._bias, self._sample, self._current,
+                treadmill, t.table, s.sigma, s.noise_table, s.noise_key[0], self._bias, self._sample, self._current,
                 self._plant, self._sensor_state, self._active_torque)
         self._k += 1
         self._sample += 1
@@ -144,6 +161,13 @@ def _sample_row(angle, reference, active, sensor_state, columns, row):
 class LokomatController:
     """The Lokomat's controller (PD or impedance, :mod:`controller`) following the eq.-(5) reference stride by
     stride, with its own model of the legs, drives and treadmill load (the trial's ``controller`` arrays)."""
+
+    @classmethod
+    def at_rest(cls, trial, angles: np.ndarray) -> LokomatController:
+        """The controller starting on legs standing still at the measured ``angles`` (legs, joints) [rad]."""
+        state = CONTROLLER_STATE.zeros(2, 2)
+        state[:, :, CONTROLLER_STATE.ix.previous_angle] = angles
+        return cls(trial, state)
 
     def __init__(self, trial, state: np.ndarray):
         self.trial = trial

@@ -109,19 +109,42 @@ class LokomatRuntime:
         supervisor's estimate)."""
         if self._hold is None:
             self._hold = sensors["angle"].copy()
+        self._position_control(HOLD_GAIN_SHARE, self._hold, 0.0, sensors["angle"], velocity)
+
+    def _position_control(self, share: float, target, target_velocity, angle, velocity) -> None:
+        """The PD of eq. (2) at ``share`` of its gains toward ``target`` [rad] moving at ``target_velocity``
+        [rad/s], without the model's feedforward."""
         gains = self.trial.controller.gains
-        kp = HOLD_GAIN_SHARE * gains[:, CONTROLLER.ix.kp]
-        kd = HOLD_GAIN_SHARE * gains[:, CONTROLLER.ix.kd]
-        self._current[:] = kp * (self._hold - sensors["angle"]) - kd * velocity
+        self._current[:] = share * (gains[:, CONTROLLER.ix.kp] * (target - angle)
+                                    + gains[:, CONTROLLER.ix.kd] * (target_velocity - velocity))
         self.device.write_command(self._current)
 
     def brake(self) -> None:
         self.device.brake()
 
-    def begin(self, params: np.ndarray) -> None:
-        """Start a walk on ``params`` from the right heel strike: the simulated patient is placed there (a real
-        orthosis would be moved there first) and the drives are enabled."""
-        self.controller = LokomatController(self.trial, self.device.place(params))
+    # -- a walk's start -----------------------------------------------------------------------------------
+    def start_posture(self, params: np.ndarray) -> np.ndarray:
+        """The joint angles (legs, joints) [rad] at which a walk on ``params`` starts."""
+        return self.device.start_posture(params)
+
+    def stand(self) -> None:
+        """Enable the drives with the patient standing, passive, the harness carrying the weight (the homing)."""
+        self._hold = None
+        self.device.stand()
+
+    def home(self, sensors: dict, target: np.ndarray, target_velocity: np.ndarray, velocity: np.ndarray) -> None:
+        """One period of the homing: the PD of eq. (2) at its full gains along the move's ``target`` [rad] and
+        ``target_velocity`` [rad/s] (``velocity``: the supervisor's estimate)."""
+        self._position_control(1.0, target, target_velocity, sensors["angle"], velocity)
+
+    def begin(self, params: np.ndarray, placed: bool) -> None:
+        """Start a walk on ``params`` from the right heel strike, the drives enabled. ``placed``: the simulated
+        patient is put there, walking (as after a run-in, the offline trial's start: the legs stood on the start
+        posture already); else the legs start still from where the homing brought them."""
+        if placed:
+            self.controller = LokomatController(self.trial, self.device.place(params))
+        else:
+            self.controller = LokomatController.at_rest(self.trial, self.read()["angle"])
         self._hold = None
         self.device.enable()
 
