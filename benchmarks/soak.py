@@ -11,6 +11,9 @@ prints them beside the goals and the seed's own (a 1 ms loop on xPC Target, Jeze
 - the recording: every cycle there, none dropped;
 - 100 clients without the loop losing its rate.
 
+A walk the supervisor stops (a stall of the host long enough for LOOP_DEADLINE) is reset and started again, so that
+the patient walks throughout; the restarts are counted.
+
 Usage: python benchmarks/soak.py   (SOAK_S=60 LOAD_S=15 for a short run)
 """
 
@@ -24,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.error
 import urllib.request
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -73,6 +77,23 @@ async def crowd(url: str, clients: int, seconds: float) -> list[int]:
     return await asyncio.gather(*(client() for _ in range(clients)))
 
 
+def keep_walking(url: str, seconds: float, restarts: list[float]) -> None:
+    """Sleep ``seconds``, checking the session every 0.5 s: a walk the supervisor stopped (on this host, a stall of
+    the loop's CPU long enough for LOOP_DEADLINE) is reset once braked and started again, homing first; the times
+    of the restarts go to ``restarts``. The soak measures the loop under a walking patient, not a braked one."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        time.sleep(min(0.5, max(0.0, end - time.monotonic())))
+        if call(url, "/api/status")["state"] != "fault":
+            continue
+        try:
+            call(url, "/api/command", {"cmd": "reset"})
+            call(url, "/api/command", {"cmd": "start"})
+            restarts.append(time.monotonic())
+        except urllib.error.HTTPError:  # not braked yet: the safe state's hold is still on
+            pass
+
+
 def steal_ms() -> dict[str, float]:
     """Each CPU's time stolen by the hypervisor since boot [ms] (/proc/stat's 8th field, in clock ticks)."""
     tick_ms = 1000.0 / os.sysconf("SC_CLK_TCK")
@@ -108,14 +129,15 @@ def main() -> int:
             call(url, "/api/command", {"cmd": "start"})
             start = time.monotonic()
             stolen0 = steal_ms()
-            time.sleep(max(0.0, SOAK_S / 2 - LOAD_S / 2))
+            restarts: list[float] = []
+            keep_walking(url, max(0.0, SOAK_S / 2 - LOAD_S / 2), restarts)
             before = call(url, "/api/status")
             t_load = time.monotonic()
             with ThreadPoolExecutor(1) as pool:  # Playwright's sync API holds this thread's event loop
                 frames = pool.submit(asyncio.run, crowd(url, CLIENTS, LOAD_S)).result()
             load_window = (t_load - start, time.monotonic() - start)
             during = call(url, "/api/status")
-            time.sleep(max(0.0, SOAK_S - (time.monotonic() - start)))
+            keep_walking(url, max(0.0, SOAK_S - (time.monotonic() - start)), restarts)
             walked = call(url, "/api/status")
             stolen = {cpu: v - stolen0[cpu] for cpu, v in steal_ms().items()}
             call(url, "/api/command", {"cmd": "estop"})
@@ -168,7 +190,8 @@ def main() -> int:
           f"{str(walked['loop']['realtime']):<6s} / {1e3 * walked['loop']['spin_s']:.2f}")
     print(f"{'time stolen by the hypervisor [ms]':34s} " + ", ".join(f"{cpu} {v:.0f}" for cpu, v in stolen.items())
           + f"   (the loop on cpu{walked['loop']['cpu']})")
-    print(f"faults: {[f['code'] for f in final['faults']]}")
+    print(f"faults: {[f['code'] for f in final['faults']]}; walks restarted after a fault (reset, homing, walk): "
+          f"{len(restarts)}" + (f" at {', '.join(f'{t - start:.0f}' for t in restarts)} s" if restarts else ""))
     return 0
 
 
