@@ -68,7 +68,10 @@ class PipeWorker:
         self.inbox = None
 
     def submit(self, stride, duration_s, profile, params) -> None:
-        self.send(("stride", stride, duration_s, profile.copy(), np.asarray(params).copy()))
+        # the profile and the parameters as one buffer of bytes: pickling two arrays took 0.12-0.17 ms of the
+        # stride's last cycle (measured), a bytes object a few microseconds
+        packed = np.concatenate((profile.ravel(), np.asarray(params, dtype=np.float64))).tobytes()
+        self.send(("stride", stride, duration_s, profile.shape, packed))
 
     def result(self):
         result, self.inbox = self.inbox, None
@@ -312,7 +315,9 @@ class LoopProcess:
             except (EOFError, OSError, TypeError):  # TypeError: our end closed under the read (its handle is None)
                 return
             if message[0] == "stride":
-                _, stride, duration_s, profile, params = message
+                _, stride, duration_s, shape, packed = message
+                flat = np.frombuffer(packed)
+                profile, params = flat[:shape[0] * shape[1]].reshape(shape), flat[shape[0] * shape[1]:]
                 with self._worker_lock:
                     result = adapt_stride(self.worker, stride, duration_s, profile, params)
                 self.send("result", result)
