@@ -10,7 +10,7 @@ from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat import LokomatConfig, simulate
 from cogait.devices.lokomat.channels import PLANT_STATE
 from cogait.devices.lokomat.runtime import LokomatRuntime
-from cogait.devices.lokomat.trial import DeviceBackend
+from cogait.devices.lokomat.trial import CHANNELS, DeviceBackend
 from cogait.gait.minimum_jerk import MinimumJerkMove
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.runtime.faults import CODES, Action
@@ -283,7 +283,8 @@ def _braked_mid_stride():
 
 def test_a_walk_from_where_the_brakes_held_the_legs_starts_with_a_minimum_jerk_homing():
     """start from a braked posture: the legs follow a minimum-jerk move to the walk's first posture (within 0.5 deg,
-    no joint faster than 1.2 x its 30 deg/s peak), settle, and walk from still without a fault."""
+    no joint faster than 1.2 x its 30 deg/s peak; recorded as the reference), settle, and walk from still without
+    a fault."""
     session, braked = _braked_mid_stride()
     target = session.device.start_posture(session.params)
     assert np.max(np.abs(target - braked)) > 10 * RAD_PER_DEG  # far enough to need the move
@@ -291,6 +292,9 @@ def test_a_walk_from_where_the_brakes_held_the_legs_starts_with_a_minimum_jerk_h
     assert session.state is State.HOMING and session.status_state() == "homing"
     move = MinimumJerkMove.within(braked, target, HOMING.peak_velocity_rad_s, HOMING.least_s)
     plant = session.device.device._plant
+    rows = []
+    session.publish = lambda cycle, t, state, row: rows.append(row.copy())
+    reference_columns = np.array(CHANNELS.reference)
     error = speed = 0.0
     cycles = 0
     while session.state is State.HOMING:
@@ -299,6 +303,8 @@ def test_a_walk_from_where_the_brakes_held_the_legs_starts_with_a_minimum_jerk_h
         cycles += 1
         error = max(error, np.max(np.abs(plant[:, :, PLANT_STATE.ix.angle] - planned)))
         speed = max(speed, np.max(np.abs(plant[:, :, PLANT_STATE.ix.velocity])))
+        # the recorded reference is the move the session follows (from the measured, noisy posture)
+        np.testing.assert_array_equal(rows[-1][reference_columns], session._homing.at((cycles - 1) * session.dt)[0])
     assert abs(cycles * session.dt - (move.duration_s + HOMING.settle_s)) <= 2 * session.dt
     assert error < 0.5 * RAD_PER_DEG and speed < 1.2 * HOMING.peak_velocity_rad_s
     assert np.max(np.abs(plant[:, :, PLANT_STATE.ix.velocity])) < 2 * RAD_PER_DEG  # settled: still

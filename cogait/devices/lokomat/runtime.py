@@ -81,6 +81,9 @@ class LokomatRuntime:
         self.adapt_from = config.baseline_strides
         self._k = 0
         self._hold: np.ndarray | None = None
+        #: what the drives follow now, recorded as the reference channels: the controller's reference while it
+        #: commands, the homing's target, the safe state's held posture
+        self._target = np.zeros((2, 2))
         self._current = np.zeros((2, 2))
 
     # -- the stride ---------------------------------------------------------------------------------------
@@ -102,6 +105,7 @@ class LokomatRuntime:
         """The controller's command for ``sensors``, the drives giving ``share`` of it (compliant mode < 1)."""
         current = self.controller.command(sensors)
         self.device.write_command(current if share == 1.0 else share * current)
+        self._target[:] = self.controller.reference
         self._hold = None
 
     def hold(self, sensors: dict, velocity: np.ndarray) -> None:
@@ -115,6 +119,7 @@ class LokomatRuntime:
         """The PD of eq. (2) at ``share`` of its gains toward ``target`` [rad] moving at ``target_velocity``
         [rad/s], without the model's feedforward."""
         gains = self.trial.controller.gains
+        self._target[:] = target
         self._current[:] = share * (gains[:, CONTROLLER.ix.kp] * (target - angle)
                                     + gains[:, CONTROLLER.ix.kd] * (target_velocity - velocity))
         self.device.write_command(self._current)
@@ -155,7 +160,7 @@ class LokomatRuntime:
     def step(self, sensors: dict, row: np.ndarray) -> None:
         """One period of the world; the period's SAMPLES row into ``row``."""
         self.device.step()
-        self.device.sample_channels(sensors, self.controller.reference, row)
+        self.device.sample_channels(sensors, self._target, row)
         self._k += 1
 
     # -- what the operator may change ---------------------------------------------------------------------
