@@ -151,7 +151,7 @@ def main() -> int:
     recording = read_recording(path)
     rows = np.array(recording.rows)
     names = recording.channels
-    col = {n: names.index(n) for n in ("cycle", "time", "state", "stride", "start", "lateness")}
+    col = {n: names.index(n) for n in ("cycle", "time", "state", "stride", "start", "lateness", "previous_execution")}
     cycles = rows[:, col["cycle"]]
     late = rows[:, col["lateness"]] > 500.0
     stride_change = np.flatnonzero(np.diff(rows[:, col["stride"]]) != 0) + 1
@@ -174,6 +174,14 @@ def main() -> int:
     print(f"{'overruns':34s} {walked['overruns']:>10d} of {n:<11d} {'<= 0.01 %':>12s}")
     print(f"{'  share':34s} {100.0 * walked['overruns'] / max(n, 1):23.4f}%")
     print(f"{'  at a stride end (adaptation)':34s} {int(np.count_nonzero(late & near_stride_end)):>24d} {'0':>12s}")
+    # a row carries the execution of the cycle before it: a stride's first row, the last cycle's of the stride before
+    execution = rows[1:, col["previous_execution"]]
+    at_end = np.zeros(len(execution), dtype=bool)
+    at_end[stride_change - 1] = True
+    print(f"{'cycle execution p50 / p99 [us]':34s} {np.median(execution[~at_end]):11.1f} / "
+          f"{np.percentile(execution[~at_end], 99):<10.1f} {'< 1000':>12s}")
+    print(f"{'  the last cycle of a stride':34s} {np.median(execution[at_end]):11.1f} / "
+          f"{execution[at_end].max():<10.1f}   (p50 / max: binning, the hand-over, the next stride)")
     print(f"{'  during the 100-client load':34s} {int(np.count_nonzero(late & in_load)):>24d}")
     print(f"{'skipped cycles':34s} {walked['skipped']:>24d}")
     print(f"{'e-stop API -> safe state [cycles]':34s} {estop_cycles:24.2f} {'<= 2':>12s}")

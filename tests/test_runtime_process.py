@@ -1,11 +1,16 @@
 """The loop in its own process (cogait.runtime.process): it ends only through its safe state — on the server's
-quit and on the server's loss — and a Ctrl-C meant for the server does not stop it."""
+quit and on the server's loss — a Ctrl-C meant for the server does not stop it, and its strides reach the
+adaptation worker and come back."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
+import socket
 import time
+
+import numpy as np
 
 from cogait.cli.demo import demo_config
 from cogait.runtime.process import LoopProcess
@@ -42,9 +47,13 @@ def test_losing_the_server_stops_the_walk_safely():
     """The server's end of the pipe gone: an e-stop ('loss of the server'), the hold, the brakes, a clean exit."""
     loop = _walking()
     try:
-        loop._conn.close()
+        # as when the server dies: its end shut, whoever is reading it (the pump thread blocks in a read, and a
+        # close() alone leaves the socket open until that read returns)
+        socket.socket(fileno=os.dup(loop._conn.fileno())).shutdown(socket.SHUT_RDWR)
         assert _final_state(loop) == "estop" and loop.process.exitcode == 0
     finally:
+        loop._closing.set()  # what close() does before it lets the shared block go
+        loop._adapter.join(1.0)
         loop.shared.close(unlink=True)
 
 
@@ -60,3 +69,22 @@ def test_ctrl_c_does_not_reach_the_loop():
         loop.close()
 
 
+
+
+def test_each_stride_reaches_the_worker_and_its_result_the_next_strides():
+    """Through shared memory and back: every stride is adapted once, in order, and the loop walks on the result."""
+    config = dataclasses.replace(demo_config(0), baseline_strides=1)
+    adapted = []
+    loop = LoopProcess("lokomat", config, on_stride=adapted.append)
+    try:
+        params0 = loop.device.params0.copy()
+        loop.send("start")
+        assert loop.wait_for(lambda s: len(adapted) >= 4 and s["stride"] >= 5, timeout_s=15.0)
+        status, params = loop.status()
+        assert [record["stride"] for record in adapted[:4]] == [0, 1, 2, 3]
+        assert all(record["error"] is None for record in adapted)
+        assert not np.allclose(params, params0)  # the law moved the reference, and the loop took it
+        assert loop.strides_lost == 0 and STATES[int(status["state"])] == "running"
+        assert not [fault for fault in loop.faults if fault["code"] == "ADAPTATION_LATE"]
+    finally:
+        loop.close()

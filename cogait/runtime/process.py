@@ -5,7 +5,9 @@ Python thread beside it in the same interpreter makes it wait for the GIL (5 ms 
 4.9 ms, most cycles skipped; README). So the loop process runs nothing but the loop: the session, the device and
 the supervisor, no thread of its own. It publishes each cycle's signals and its status through shared memory
 (:mod:`shared`) and exchanges the few discrete messages (operator commands, stride summaries, the adaptation's
-results, faults) over a pipe it polls once per cycle, which costs microseconds and never blocks. The server
+results, faults) over a pipe it polls once per cycle, which costs microseconds and never blocks. A stride's summary
+goes out through shared memory too, not the pipe: the pipe's write cost the stride's last cycle 0.1 ms (measured),
+and the server's adaptation thread polls for it every few milliseconds, well inside the stride it has. The server
 process holds the web server, the adaptation worker (a thread: the law's ~0.1 ms per stride cannot delay a cycle
 from there) and the recorder.
 """
@@ -31,6 +33,8 @@ STATUS_EVERY = 5
 #: the loop's real-time priority (SCHED_FIFO 1..99) and its spin before each deadline when it has it
 REALTIME_PRIORITY = 50
 REALTIME_SPIN_S = 2e-4
+#: how often the server's adaptation thread looks for a stride's summary [s]
+STRIDE_POLL_S = 0.002
 
 
 @dataclass(frozen=True)
@@ -59,23 +63,26 @@ class LoopGone(RuntimeError):
     """The loop process has ended or its pipe is broken."""
 
 
-class PipeWorker:
-    """The loop's side of the adaptation worker: strides out through ``send`` (the pipe), results in from the
+class SharedWorker:
+    """The loop's side of the adaptation worker: strides out through the shared stride ring, results in from the
     loop's message pump."""
 
-    def __init__(self, send):
-        self.send = send
+    def __init__(self, shared: SharedState):
+        self.shared = shared
         self.inbox = None
 
     def submit(self, stride, duration_s, profile, params) -> None:
-        # the profile and the parameters as one buffer of bytes: pickling two arrays took 0.12-0.17 ms of the
-        # stride's last cycle (measured), a bytes object a few microseconds
-        packed = np.concatenate((profile.ravel(), np.asarray(params, dtype=np.float64))).tobytes()
-        self.send(("stride", stride, duration_s, profile.shape, packed))
+        self.shared.post_stride(stride, duration_s, profile, params)
 
     def result(self):
         result, self.inbox = self.inbox, None
         return result
+
+
+def shared_state(device, options: LoopOptions, name: str | None = None) -> SharedState:
+    """The shared block of ``device``'s session: created (``name`` None) or attached."""
+    return SharedState(signal_layout(device.samples), len(device.param_names),
+                       (device.n_bins, len(device.channels.measured)), options.capacity, name=name)
 
 
 def make_device(device: str, config):
@@ -143,12 +150,12 @@ def leave_cpu(cpu: int | None) -> None:
 
 def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOptions) -> None:  # the loop process
     from cogait.runtime.loop import FixedRateLoop
-    from cogait.runtime.session import Session
+    from cogait.runtime.session import Session, StrideResult
 
     warm_up(device_name, config)
     cpu, realtime = claim_cpu()
     device = make_device(device_name, config)
-    shared = SharedState(signal_layout(device.samples), len(device.param_names), options.capacity, name=shm_name)
+    shared = shared_state(device, options, shm_name)
     # the server stops the loop with "quit"; Ctrl-C in the terminal reaches this process too, and must not cut a
     # walk short without its safe state
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -163,7 +170,7 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             except OSError:
                 link["open"] = False
 
-    worker = PipeWorker(send)
+    worker = SharedWorker(shared)
     session = Session(device, worker, bounds=device.default_bounds())
     session.log.on_fault = lambda fault: send(("fault", fault.to_dict()))
     loop: FixedRateLoop | None = None
@@ -184,8 +191,9 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
 
     def handle(message):
         kind = message[0]
-        if kind == "result":
-            worker.inbox = message[1]
+        if kind == "result":  # plain values: unpickling a StrideResult with its diagnostics costs more
+            _, stride, params, error = message
+            worker.inbox = StrideResult(stride, np.frombuffer(params), error)
         elif kind == "start":
             session.start()
         elif kind == "stop":
@@ -256,8 +264,7 @@ class LoopProcess:
     def __init__(self, device: str, config, options: LoopOptions | None = None, on_fault=None, on_stride=None):
         self.options = options if options is not None else LoopOptions()
         self.device = make_device(device, config)  # the server's copy: the adaptation's models, the names
-        self.shared = SharedState(signal_layout(self.device.samples), len(self.device.param_names),
-                                  self.options.capacity)
+        self.shared = shared_state(self.device, self.options)
         self.faults: list[dict] = []
         self.on_fault, self.on_stride = on_fault, on_stride
         self.algorithm = config.algorithm
@@ -286,6 +293,11 @@ class LoopProcess:
         leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
         self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
         self._pump.start()
+        self._closing = threading.Event()
+        self._next_stride = 0
+        self.strides_lost = 0
+        self._adapter = threading.Thread(target=self._adapt, daemon=True, name="cogait-adaptation")
+        self._adapter.start()
 
     def _new_worker(self) -> None:
         from cogait.runtime.session import InlineAdaptation
@@ -307,27 +319,35 @@ class LoopProcess:
             raise LoopGone(f"the loop process does not answer ({error})") from None
 
     def _receive(self) -> None:
-        from cogait.runtime.session import adapt_stride
-
         while True:
             try:
                 message = self._conn.recv()
             except (EOFError, OSError, TypeError):  # TypeError: our end closed under the read (its handle is None)
                 return
-            if message[0] == "stride":
-                _, stride, duration_s, shape, packed = message
-                flat = np.frombuffer(packed)
-                profile, params = flat[:shape[0] * shape[1]].reshape(shape), flat[shape[0] * shape[1]:]
-                with self._worker_lock:
-                    result = adapt_stride(self.worker, stride, duration_s, profile, params)
-                self.send("result", result)
-                if self.on_stride is not None:
-                    self.on_stride({"stride": stride, "duration_s": duration_s, "params": result.params.tolist(),
-                                    "error": result.error})
-            elif message[0] == "fault":
+            if message[0] == "fault":
                 self.faults.append(message[1])
                 if self.on_fault is not None:
                     self.on_fault(message[1])
+
+    def _adapt(self) -> None:
+        """The adaptation worker: each stride the loop posts, adapted, its result sent back."""
+        from cogait.runtime.session import adapt_stride
+
+        while not self._closing.wait(STRIDE_POLL_S):
+            strides, self._next_stride, lost = self.shared.strides_since(self._next_stride)
+            self.strides_lost += lost  # only if this thread stalled for STRIDE_SLOTS strides
+            for summary in strides:
+                with self._worker_lock:
+                    result = adapt_stride(self.worker, summary.stride, summary.duration_s, summary.profile,
+                                          summary.params)
+                try:
+                    self.send("result", result.stride, np.asarray(result.params, dtype=np.float64).tobytes(),
+                              result.error)
+                except LoopGone:
+                    return
+                if self.on_stride is not None:
+                    self.on_stride({"stride": summary.stride, "duration_s": summary.duration_s,
+                                    "params": result.params.tolist(), "error": result.error})
 
     # -- what the server changes ------------------------------------------------------------------------------
     def set_adaptation(self, enabled: bool) -> None:
@@ -370,6 +390,8 @@ class LoopProcess:
             if self.process.is_alive():
                 self.process.kill()
                 self.process.join(timeout_s)
+        self._closing.set()
+        self._adapter.join(timeout_s)
         # the pump reads to the end of the pipe, which the loop's exit closed: closing our end under a blocked
         # read would fail inside it instead
         self._pump.join(timeout_s)

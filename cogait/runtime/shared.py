@@ -1,17 +1,20 @@
-"""What the loop process shares with the server process without a lock: a ring of signal rows and a status block,
-in one block of shared memory.
+"""What the loop process shares with the server process without a lock, in one block of shared memory: a ring of
+signal rows, a ring of stride summaries and a status block.
 
-The loop writes, the server reads. The ring's rows are the loop's per-cycle signals (:data:`SIGNAL_HEAD` then the
-device's sample channels); a row is written before the ring's count moves past it, so a reader that copies the rows
-up to the count it read first, and checks afterwards that the writer has not lapped them, never reads a half-written
-row. The status block is a seqlock: the writer makes its sequence odd, writes, makes it even; a reader retries
-while the sequence is odd or changed under it. Both rely on stores becoming visible in program order, which
+The loop writes, the server reads. The signal ring's rows are the loop's per-cycle signals (:data:`SIGNAL_HEAD` then
+the device's sample channels); the stride ring's are each stride's binned profile and reference, for the adaptation
+worker (a pipe's write cost the stride's last cycle 0.1 ms, measured; a row here costs a copy). A row is written
+before its ring's count moves past it, so a reader that copies the rows up to the count it read first, and checks
+afterwards that the writer has not lapped them, never reads a half-written row. The status block is a seqlock: the
+writer makes its sequence odd, writes, makes it even; a reader retries while the sequence is odd or changed under
+it. Both rely on stores becoming visible in program order, which
 x86-64 guarantees (its memory model is total store order); on a weaker one (AArch64) they would need barriers.
 The loop is the only writer.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from multiprocessing import shared_memory
 
 import numpy as np
@@ -30,40 +33,115 @@ STATUS = Layout("runtime_status", [
 #: the session states as numbers in the status block and the rows, and back
 STATES = ("stopped", "homing", "running", "compliant", "safe_hold", "braked", "estop", "fault")
 
+#: stride summaries the loop may post before the server reads them (a stride takes about a second)
+STRIDE_SLOTS = 8
+
 
 def signal_layout(samples: Layout) -> Layout:
     """A signal row: the head, then the device's sample channels."""
     return Layout("runtime_signals", [*SIGNAL_HEAD, *zip(samples.names, samples.units, strict=True)])
 
 
+class Ring:
+    """``capacity`` rows of ``width`` values in ``buffer``, after the count of rows written; one writer."""
+
+    def __init__(self, buffer: np.ndarray, capacity: int, width: int):
+        self.capacity, self.width = capacity, width
+        self._count = buffer[0:1]
+        self.rows = buffer[1:1 + capacity * width].reshape(capacity, width)
+
+    @staticmethod
+    def size(capacity: int, width: int) -> int:
+        """The values a ring of ``capacity`` rows of ``width`` takes."""
+        return 1 + capacity * width
+
+    # -- the writer (the loop) ----------------------------------------------------------------------------------
+    def row(self) -> np.ndarray:
+        """The next row to fill (then :meth:`commit`)."""
+        return self.rows[int(self._count[0]) % self.capacity]
+
+    def commit(self) -> None:
+        self._count[0] += 1.0
+
+    # -- readers (the server) -----------------------------------------------------------------------------------
+    @property
+    def count(self) -> int:
+        """Rows written since the start."""
+        return int(self._count[0])
+
+    def since(self, start: int, limit: int | None = None) -> tuple[np.ndarray, int, int]:
+        """(a copy of the rows from ``start`` on, at most ``limit``, the next start, the rows lost because the
+        writer lapped them)."""
+        end = self.count
+        room = self.capacity - 1  # the slot after the newest row may be being written
+        lost = max(0, end - room - start)
+        start += lost
+        if limit is not None:
+            end = min(end, start + limit)
+        if end <= start:
+            return np.empty((0, self.width)), start, lost
+        index = np.arange(start, end) % self.capacity
+        rows = self.rows[index].copy()
+        overrun = max(0, self.count - room - start)  # lapped while copying: those rows are not to be trusted
+        if overrun:
+            rows = rows[overrun:]
+            lost += overrun
+            start += overrun
+        return rows, end, lost
+
+
+@dataclass(frozen=True)
+class StrideSummary:
+    """What the adaptation worker gets of a stride: its number, duration [s], binned profile (n_bins, channels)
+    and the reference parameters it walked on."""
+
+    stride: int
+    duration_s: float
+    profile: np.ndarray
+    params: np.ndarray
+
+
 class SharedState:
-    """The ring (``capacity`` rows of ``signals``) and the status block (STATUS, then ``params`` values) in one
+    """The signal ring (``capacity`` rows of ``signals``), the stride ring (:data:`STRIDE_SLOTS` summaries of a
+    ``profile_shape`` profile and ``params`` values) and the status block (STATUS, then the ``params``) in one
     shared-memory block, created (``name`` None) or attached (by ``name``)."""
 
-    def __init__(self, signals: Layout, params: int, capacity: int = 1 << 15, name: str | None = None):
+    def __init__(self, signals: Layout, params: int, profile_shape: tuple[int, int], capacity: int = 1 << 15,
+                 name: str | None = None):
         self.signals = signals
         self.capacity = capacity
         self.width = signals.size
         self._status_size = STATUS.size + params
         self.n_params = params
-        size = 8 * (1 + self._status_size + capacity * self.width)
+        self.profile_shape = profile_shape
+        stride_width = 2 + profile_shape[0] * profile_shape[1] + params
+        signal_size = Ring.size(capacity, self.width)
+        size = 8 * (self._status_size + signal_size + Ring.size(STRIDE_SLOTS, stride_width))
         self._shm = shared_memory.SharedMemory(name=name, create=name is None, size=size if name is None else 0)
         buffer = np.ndarray((size // 8,), dtype=np.float64, buffer=self._shm.buf)
-        self._count = buffer[0:1]
-        self.status = buffer[1:1 + self._status_size]
-        self.ring = buffer[1 + self._status_size:1 + self._status_size + capacity * self.width].reshape(
-            capacity, self.width)
+        self.status = buffer[:self._status_size]
+        self.signal_ring = Ring(buffer[self._status_size:], capacity, self.width)
+        self.stride_ring = Ring(buffer[self._status_size + signal_size:], STRIDE_SLOTS, stride_width)
         if name is None:
             buffer[:] = 0.0
         self.name = self._shm.name
 
     # -- the writer (the loop) ----------------------------------------------------------------------------------
     def row(self) -> np.ndarray:
-        """The next row to fill (then :meth:`commit`)."""
-        return self.ring[int(self._count[0]) % self.capacity]
+        """The next signal row to fill (then :meth:`commit`)."""
+        return self.signal_ring.row()
 
     def commit(self) -> None:
-        self._count[0] += 1.0
+        self.signal_ring.commit()
+
+    def post_stride(self, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> None:
+        """A stride's summary for the adaptation worker."""
+        row = self.stride_ring.row()
+        size = profile.size
+        row[0], row[1] = stride, duration_s
+        row[2:2 + size] = profile.ravel()
+        row[2 + size:] = params
+        self.stride_ring.commit()
 
     def write_status(self, values: dict, params: np.ndarray) -> None:
         status = self.status
@@ -76,28 +154,21 @@ class SharedState:
     # -- readers (the server) -----------------------------------------------------------------------------------
     @property
     def count(self) -> int:
-        """Rows written since the start."""
-        return int(self._count[0])
+        """Signal rows written since the start."""
+        return self.signal_ring.count
 
     def rows_since(self, start: int, limit: int | None = None) -> tuple[np.ndarray, int, int]:
-        """(a copy of the rows from ``start`` on, at most ``limit``, the next start, the rows lost because the
-        writer lapped them)."""
-        end = self.count
-        room = self.capacity - 1  # the slot after the newest row may be being written
-        lost = max(0, end - room - start)
-        start += lost
-        if limit is not None:
-            end = min(end, start + limit)
-        if end <= start:
-            return np.empty((0, self.width)), start, lost
-        index = np.arange(start, end) % self.capacity
-        rows = self.ring[index].copy()
-        overrun = max(0, self.count - room - start)  # lapped while copying: those rows are not to be trusted
-        if overrun:
-            rows = rows[overrun:]
-            lost += overrun
-            start += overrun
-        return rows, end, lost
+        """(a copy of the signal rows from ``start`` on, at most ``limit``, the next start, the rows lost because
+        the writer lapped them)."""
+        return self.signal_ring.since(start, limit)
+
+    def strides_since(self, start: int) -> tuple[list[StrideSummary], int, int]:
+        """(the stride summaries posted from ``start`` on, the next start, those lost because the writer lapped
+        them)."""
+        rows, end, lost = self.stride_ring.since(start)
+        size = self.profile_shape[0] * self.profile_shape[1]
+        return [StrideSummary(int(row[0]), float(row[1]), row[2:2 + size].reshape(self.profile_shape),
+                              row[2 + size:]) for row in rows], end, lost
 
     def read_status(self) -> tuple[dict, np.ndarray]:
         for _ in range(1000):
@@ -109,7 +180,7 @@ class SharedState:
         raise RuntimeError("the loop's status block stayed inconsistent")
 
     def close(self, unlink: bool = False) -> None:
-        self.status = self.ring = self._count = None
+        self.status = self.signal_ring = self.stride_ring = None
         self._shm.close()
         if unlink:
             self._shm.unlink()
