@@ -66,12 +66,14 @@ async def crowd(url: str, clients: int, seconds: float) -> list[int]:
         frames = 0
         try:
             async with websockets.connect(f"ws://127.0.0.1:{PORT}/ws?token={token}", max_size=None) as ws:
-                end = time.monotonic() + seconds
-                while time.monotonic() < end:
-                    await asyncio.wait_for(ws.recv(), timeout=max(0.1, end - time.monotonic()))
-                    frames += 1
+                # one deadline for the whole run: a timeout around each frame cost the clients a sixth of their CPU,
+                # which they share with the server
+                async with asyncio.timeout(seconds):
+                    while True:
+                        await ws.recv()
+                        frames += 1
         except (TimeoutError, OSError, websockets.ConnectionClosed):
-            pass  # a client starved or cut off counts the frames it got
+            pass  # the run's end, or a client starved or cut off: it counts the frames it got
         return frames
 
     return await asyncio.gather(*(client() for _ in range(clients)))

@@ -61,14 +61,27 @@ class Served:
                 self.kill()
 
 
+def _first_frames(served: Served) -> tuple[str | None, dict, dict]:
+    """A WebSocket client that offers permessage-deflate, as browsers do: the extensions the server took, the
+    stream's header and its first frame."""
+    from websockets.sync.client import connect
+
+    token = served.url.split("token=")[1]
+    with connect(f"ws://127.0.0.1:{served.port}/ws?token={token}", open_timeout=10) as ws:
+        return ws.response.headers.get("Sec-WebSocket-Extensions"), json.loads(ws.recv(10)), json.loads(ws.recv(10))
+
+
 def test_serve_prints_its_url_first_and_runs_the_loop():
-    """The first stdout line is http://127.0.0.1:PORT/?token=TOKEN; /api/status answers with the loop running."""
+    """The first stdout line is http://127.0.0.1:PORT/?token=TOKEN; /api/status answers with the loop running;
+    the WebSocket streams uncompressed frames (a frame compressed once per client was the server's largest cost)."""
     served = Served()
     try:
         assert served.url.startswith(f"http://127.0.0.1:{served.port}/?token=") and len(served.url) > 40
         status = served.call("/api/status")
         assert status["state"] == "stopped" and status["alive"]
         assert served.call("/api/command", {"cmd": "start"})["state"] == "running"
+        extensions, head, frame = _first_frames(served)
+        assert extensions is None and "channels" in head and "rows" in frame
     finally:
         served.stop()
     assert served.process.returncode == 0

@@ -83,8 +83,11 @@ def run_serve(args: argparse.Namespace) -> int:
         app, token = create_app(host)
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
-        # a dashboard left open must not hold the shutdown: its WebSocket is closed after 2 s
-        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off", timeout_graceful_shutdown=2))
+        # a dashboard left open must not hold the shutdown: its WebSocket is closed after 2 s. Frames go
+        # uncompressed: permessage-deflate compressed each frame once per client, the server's largest cost under
+        # many dashboards (a third of its time with 100 clients, measured), for frames of a few kB
+        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off", timeout_graceful_shutdown=2,
+                                               ws_per_message_deflate=False))
         try:
             server.run(sockets=[sock])
         except KeyboardInterrupt:  # uvicorn shuts down on Ctrl-C or SIGTERM, then raises the signal again
