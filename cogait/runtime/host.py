@@ -167,7 +167,7 @@ class RuntimeHost:
             "params": dict(zip(self.device.param_names, params.tolist(), strict=True)),
             # the loop's own flag: it turns adaptation off itself on an ADAPTATION_ERROR
             "adaptation": {"enabled": bool(status["adaptation_enabled"]), "algorithm": self.loop.algorithm,
-                           "w": self.loop.extent},
+                           "w": self.loop.extent, "strides_lost": self.loop.strides_lost},
             "gains": {key: self.device.gain(key) for key in self.device.gain_keys},
             "bounds": self._bounds_dict(),
             "recording": None if self.recorder is None else {

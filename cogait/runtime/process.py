@@ -4,12 +4,11 @@ Why a process: on a 2-core machine a 1 kHz Python loop alone keeps its period to
 Python thread beside it in the same interpreter makes it wait for the GIL (5 ms switch interval: measured p50
 4.9 ms, most cycles skipped; README). So the loop process runs nothing but the loop: the session, the device and
 the supervisor, no thread of its own. It publishes each cycle's signals and its status through shared memory
-(:mod:`shared`) and exchanges the few discrete messages (operator commands, stride summaries, the adaptation's
-results, faults) over a pipe it polls once per cycle, which costs microseconds and never blocks. A stride's summary
-goes out through shared memory too, not the pipe: the pipe's write cost the stride's last cycle 0.1 ms (measured),
-and the server's adaptation thread polls for it every few milliseconds, well inside the stride it has. The server
-process holds the web server, the adaptation worker (a thread: the law's ~0.1 ms per stride cannot delay a cycle
-from there) and the recorder.
+(:mod:`shared`), each stride's summary too (a pipe's write cost the stride's last cycle 0.1 ms, measured; the
+server's adaptation thread polls for it every few milliseconds, well inside the stride it has), and exchanges the
+few discrete messages (operator commands, the adaptation's results, faults) over a pipe it polls once per cycle,
+which costs microseconds and never blocks. The server process holds the web server, the adaptation worker (a
+thread: the law's ~0.1 ms per stride cannot delay a cycle from there) and the recorder.
 """
 
 from __future__ import annotations
@@ -335,7 +334,7 @@ class LoopProcess:
 
         while not self._closing.wait(STRIDE_POLL_S):
             strides, self._next_stride, lost = self.shared.strides_since(self._next_stride)
-            self.strides_lost += lost  # only if this thread stalled for STRIDE_SLOTS strides
+            self.strides_lost += lost  # only if this thread stalled for STRIDE_SLOTS strides; /api/status shows it
             for summary in strides:
                 with self._worker_lock:
                     result = adapt_stride(self.worker, summary.stride, summary.duration_s, summary.profile,
