@@ -192,7 +192,7 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
         kind = message[0]
         if kind == "result":  # plain values: unpickling a StrideResult with its diagnostics costs more
             _, stride, params, error = message
-            worker.inbox = StrideResult(stride, np.frombuffer(params), error)
+            worker.inbox = StrideResult(stride, np.frombuffer(params).copy(), error)  # writable, as inline results are
         elif kind == "start":
             session.start()
         elif kind == "stop":
