@@ -73,3 +73,18 @@ def test_the_status_block_reads_back_what_was_written(shared):
     status, params = shared.read_status()
     assert status["state"] == 2.0 and status["cycle_count"] == 1234.0 and status["alive"] == 1.0
     assert status["sequence"] % 2 == 0 and np.array_equal(params, [1.0, 2.0, 3.0, 4.0])
+
+
+def test_the_stride_ring_holds_a_profile_of_bins_by_joints_not_by_limbs():
+    """A device of 2 limbs x 3 joints: the shared block's profile is (phase bins, 3), the limbs averaged."""
+    from types import SimpleNamespace
+
+    from cogait.runtime.process import LoopOptions, shared_state
+
+    device = SimpleNamespace(samples=Layout("test_samples", [("angle", "rad")]), param_names=("a", "b"), n_bins=4,
+                             channels=SimpleNamespace(measured=((0, 1, 2), (3, 4, 5))))
+    block = shared_state(device, LoopOptions(capacity=8))
+    try:
+        assert block.profile_shape == (4, 3)
+    finally:
+        block.close(unlink=True)

@@ -80,8 +80,10 @@ class SharedWorker:
 
 def shared_state(device, options: LoopOptions, name: str | None = None) -> SharedState:
     """The shared block of ``device``'s session: created (``name`` None) or attached."""
-    return SharedState(signal_layout(device.samples), len(device.param_names),
-                       (device.n_bins, len(device.channels.measured)), options.capacity, name=name)
+    from cogait.runtime.session import profile_shape
+
+    return SharedState(signal_layout(device.samples), len(device.param_names), profile_shape(device),
+                       options.capacity, name=name)
 
 
 def make_device(device: str, config):

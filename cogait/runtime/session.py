@@ -86,8 +86,7 @@ class InlineAdaptation:
         """The worker of a runtime adapter ``device`` for ``algorithm`` at extent w (None: the config's), adapting
         from the device's first stride after its baseline."""
         estimator, law = device.make_adaptation(algorithm, extent)
-        return cls(estimator, law, device.expected_torque, device.n_bins, len(device.channels.measured[0]),
-                   adapt_from=device.adapt_from)
+        return cls(estimator, law, device.expected_torque, *profile_shape(device), adapt_from=device.adapt_from)
 
     def submit(self, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> None:
         self._result = adapt_stride(self, stride, duration_s, profile, params)
@@ -95,6 +94,11 @@ class InlineAdaptation:
     def result(self) -> StrideResult | None:
         out, self._result = self._result, None
         return out
+
+
+def profile_shape(device) -> tuple[int, int]:
+    """A stride's binned profile on runtime adapter ``device``: (phase bins, joints), the limbs averaged."""
+    return device.n_bins, len(device.channels.measured[0])
 
 
 def adapt_stride(worker, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> StrideResult:

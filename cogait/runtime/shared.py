@@ -7,9 +7,8 @@ worker (a pipe's write cost the stride's last cycle 0.1 ms, measured; a row here
 before its ring's count moves past it, so a reader that copies the rows up to the count it read first, and checks
 afterwards that the writer has not lapped them, never reads a half-written row. The status block is a seqlock: the
 writer makes its sequence odd, writes, makes it even; a reader retries while the sequence is odd or changed under
-it. Both rely on stores becoming visible in program order, which
-x86-64 guarantees (its memory model is total store order); on a weaker one (AArch64) they would need barriers.
-The loop is the only writer.
+it. Both rely on stores becoming visible in program order, which x86-64 guarantees (its memory model is total store
+order); on a weaker one (AArch64) they would need barriers. The loop is the only writer.
 """
 
 from __future__ import annotations
@@ -109,10 +108,8 @@ class SharedState:
     def __init__(self, signals: Layout, params: int, profile_shape: tuple[int, int], capacity: int = 1 << 15,
                  name: str | None = None):
         self.signals = signals
-        self.capacity = capacity
         self.width = signals.size
         self._status_size = STATUS.size + params
-        self.n_params = params
         self.profile_shape = profile_shape
         stride_width = 2 + profile_shape[0] * profile_shape[1] + params
         signal_size = Ring.size(capacity, self.width)
