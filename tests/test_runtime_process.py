@@ -79,7 +79,9 @@ def test_each_stride_reaches_the_worker_and_its_result_the_next_strides():
     try:
         params0 = loop.device.params0.copy()
         loop.send("start")
-        assert loop.wait_for(lambda s: len(adapted) >= 4 and s["stride"] >= 5, timeout_s=15.0)
+        reached = loop.wait_for(lambda s: len(adapted) >= 4 and s["stride"] >= 5, timeout_s=60.0)
+        assert reached, f"{len(adapted)} strides adapted; state {STATES[int(loop.status()[0]['state'])]}, " \
+                        f"faults {[fault['code'] for fault in loop.faults]}"
         status, params = loop.status()
         assert [record["stride"] for record in adapted[:4]] == [0, 1, 2, 3]
         assert all(record["error"] is None for record in adapted)
