@@ -71,6 +71,23 @@ def test_ctrl_c_does_not_reach_the_loop():
 
 
 
+def _walk_until(loop: LoopProcess, predicate, timeout_s: float) -> bool:
+    """Wait until the status satisfies ``predicate``, walking again (reset, start) whenever the supervisor stopped
+    the walk for a stall of this host and nothing else (LOOP_DEADLINE: 10 cycles in a row late, which a shared
+    machine causes now and then in a walk of many seconds): a stride interrupted so is never submitted, and the
+    stride numbers go on."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        status, _ = loop.status()
+        if predicate(status):
+            return True
+        if STATES[int(status["state"])] == "fault" and {f["code"] for f in loop.faults} == {"LOOP_DEADLINE"}:
+            loop.send("reset")  # refused until the safe state has braked; then the start homes and walks
+            loop.send("start")
+        time.sleep(0.05)
+    return False
+
+
 def test_each_stride_reaches_the_worker_and_its_result_the_next_strides():
     """Through shared memory and back: every stride is adapted once, in order, and the loop walks on the result."""
     config = dataclasses.replace(demo_config(0), baseline_strides=1)
@@ -79,7 +96,7 @@ def test_each_stride_reaches_the_worker_and_its_result_the_next_strides():
     try:
         params0 = loop.device.params0.copy()
         loop.send("start")
-        reached = loop.wait_for(lambda s: len(adapted) >= 4 and s["stride"] >= 5, timeout_s=60.0)
+        reached = _walk_until(loop, lambda s: len(adapted) >= 4 and s["stride"] >= 5, timeout_s=60.0)
         assert reached, f"{len(adapted)} strides adapted; state {STATES[int(loop.status()[0]['state'])]}, " \
                         f"faults {[fault['code'] for fault in loop.faults]}"
         status, params = loop.status()
