@@ -30,9 +30,11 @@ class Action(enum.Enum):
     SAFE_STATE = "safe state (compliant hold, then brake), latched until reset"
     BRAKE = "brake at once, latched until reset"
     COMPLIANT = "compliant mode for a while, then walking again"
+    CONTROLLED_STOP = "a controlled stop (compliant hold, then brake), not latched"
     STOP_ADAPTATION = "adaptation off, the last reference kept"
     CLIP = "the adaptation's step clipped into the therapist's range"
     LATER = "applied from the next stride"
+    ALARM = "an alarm on the page while the condition lasts"
 
 
 @dataclass(frozen=True)
@@ -63,8 +65,27 @@ _CODES = [
               "a sensor read outside its physical range for 3 cycles"),
     FaultCode("DEVICE_ERROR", Priority.HIGH, Action.BRAKE, "the device (or its controller) raised an error"),
     FaultCode("LOOP_DEADLINE", Priority.HIGH, Action.SAFE_STATE, "the loop missed its deadline on 10 cycles in a row"),
+    FaultCode("LOOP_STALL", Priority.HIGH, Action.BRAKE,
+              "the loop was silent for longer than its stall limit (30 ms by default), a single long stall included"),
+    FaultCode("LOOP_GONE", Priority.HIGH, Action.BRAKE,
+              "the loop process ended (killed or crashed): the drives' watchdog braked, every command but status "
+              "is refused"),
+    FaultCode("DRIVE_WATCHDOG", Priority.HIGH, Action.BRAKE,
+              "the drives got no fresh command for their watchdog time: torque off, brakes on, as a drive's "
+              "amplifier does by itself"),
+    FaultCode("SERVER_LOST", Priority.HIGH, Action.SAFE_STATE,
+              "the server's heartbeat stopped for longer than its timeout (1 s by default) while walking"),
+    FaultCode("TRACKING_ERROR", Priority.HIGH, Action.SAFE_STATE,
+              "a joint stayed further from the reference the drives follow than its tracking limit"),
+    FaultCode("RECORDING_FAILED", Priority.MEDIUM, Action.CONTROLLED_STOP,
+              "the session's recording failed (a full or failed disk): the walk stops, the page says why"),
+    FaultCode("NO_OPERATOR", Priority.MEDIUM, Action.ALARM,
+              "no dashboard has been connected for 5 s while walking (with --deadman S: a controlled stop after "
+              "S s)"),
     FaultCode("ADAPTATION_ERROR", Priority.MEDIUM, Action.STOP_ADAPTATION,
               "the adaptation law raised an error or gave a non-finite reference"),
+    FaultCode("ADAPTATION_STALLED", Priority.MEDIUM, Action.STOP_ADAPTATION,
+              "the adaptation worker gave no answer for 2 strides, or died"),
     FaultCode("ADAPTATION_LATE", Priority.LOW, Action.LATER,
               "the adaptation's result came more than a stride late"),
     FaultCode("ADAPTATION_BOUND", Priority.LOW, Action.CLIP,
