@@ -89,6 +89,8 @@ def _assert_safe_state(session, code, cycles_to_hold, expected_cycles):
 def test_estop_reaches_the_safe_state_within_two_cycles_and_latches():
     """ESTOP: the next cycle holds compliantly, then the drives brake; start is refused until reset."""
     session, _ = _walking_session()
+    for _ in range(700):  # mid-stride
+        session.cycle()
     session.emergency_stop("test")
     k = _cycles_until(session, State.SAFE_HOLD) if session.state is not State.SAFE_HOLD else 0
     _assert_safe_state(session, "ESTOP", k, 2)
@@ -148,9 +150,10 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
 
 
 def test_a_lasting_spasm_goes_from_compliant_to_the_safe_state():
-    """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s."""
+    """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s (a
+    push the impedance yields to by less than the tracking limit: 50 N m at 400 N m/rad is 7 deg)."""
     session, injector = _walking_session()
-    injector.inject("spike", cycles=5000, joint=0, torque_nm=80.0)
+    injector.inject("spike", cycles=5000, joint=0, torque_nm=50.0)
     _cycles_until(session, State.COMPLIANT)
     _cycles_until(session, State.RUNNING)
     _assert_safe_state(session, "INTERACTION_PERSISTS", _cycles_until(session, State.SAFE_HOLD), 100)
@@ -251,16 +254,6 @@ def test_the_readme_shows_the_fault_table():
     from cogait.runtime.faults import fault_table_markdown
 
     assert fault_table_markdown() in (Path(__file__).parents[1] / "README.md").read_text()
-
-
-def test_a_gain_applies_from_the_next_cycle():
-    """A changed gain is in the controller's array after one cycle, not before."""
-    session, _ = _walking_session()
-    runtime = session.device
-    session.set_gain("gains.hip_stiffness", 321.0)
-    assert runtime.gain("gains.hip_stiffness") != 321.0
-    session.cycle()
-    assert runtime.gain("gains.hip_stiffness") == 321.0
 
 
 def test_limits_are_validated():

@@ -5,11 +5,19 @@ Each injected fault starts at a cycle (the adapter's own count of reads) and las
 
 - ``drop``: the readings are lost; the device hands back its last one again (sequence and values);
 - ``delay``: the readings arrive ``lag`` cycles late (each with its own, older sequence number);
-- ``freeze``: the values repeat exactly while the sequence goes on (a sensor stuck behind a live bus);
+- ``freeze``: the values repeat exactly while the sequence goes on (a sensor stuck behind a live bus): every
+  channel, or one (``quantity`` "angle" or "torque" at ``leg``, ``joint``);
 - ``nan``: one channel reads NaN;
 - ``spike``: ``angle_deg`` [deg] and/or ``torque_nm`` [N m] added to one joint's reading;
 - ``device_error``: reading the sensors raises;
-- ``law_error``: the adaptation law raises (on the worker, at the next stride it adapts).
+- ``drive_loss``: the drives give ``share`` of the command (0: an amplifier that stopped, the leg left to gravity);
+- ``command_nan``: the controller's command reads NaN at ``leg``, ``joint``;
+- ``command_scale``: the controller's command multiplied by ``scale`` (a gain gone wrong);
+- ``law_error``: the adaptation law raises (on the worker, at the next stride it adapts);
+- ``law_hang``: the adaptation law never returns (on the worker, from the next stride it adapts).
+
+The real loop process adds what only it can do (:mod:`cogait.runtime.process`): ``stall`` (the loop sleeps
+``ms``), ``server_silent`` (the server's heartbeat stops for ``ms``), and the recorder's ``recording_fail``.
 """
 
 from __future__ import annotations
@@ -21,7 +29,8 @@ import numpy as np
 
 from cogait.units import RAD_PER_DEG
 
-KINDS = ("drop", "delay", "freeze", "nan", "spike", "device_error", "law_error")
+KINDS = ("drop", "delay", "freeze", "nan", "spike", "device_error", "drive_loss", "command_nan", "command_scale",
+         "law_error", "law_hang")
 
 
 class InjectedError(RuntimeError):
@@ -38,6 +47,9 @@ class Injection:
     angle_deg: float = 0.0
     torque_nm: float = 0.0
     lag: int = 5
+    quantity: str = "all"
+    share: float = 0.0
+    scale: float = 3.0
 
     def active(self, k: int) -> bool:
         return self.start <= k < self.start + self.cycles
@@ -60,6 +72,8 @@ class FaultInjector:
         """Schedule a fault of ``kind`` from read ``start`` (None: the next) for ``cycles`` reads."""
         if kind not in KINDS:
             raise ValueError(f"injected fault {kind!r}; allowed: {', '.join(KINDS)}")
+        if kind == "freeze" and options.get("quantity", "all") not in ("all", "angle", "torque"):
+            raise ValueError(f"freeze quantity {options['quantity']!r}; allowed: all, angle, torque")
         injection = Injection(kind, self._reads if start is None else start, cycles, **options)
         self._injections.append(injection)
         return injection
@@ -88,9 +102,16 @@ class FaultInjector:
             delay = self._now("delay")
             if delay is not None and len(self._history) > delay.lag:
                 out = self._history[-1 - delay.lag]
-            if self._now("freeze") and self._last is not None:
-                out = {"angle": self._last["angle"].copy(), "drive_torque": self._last["drive_torque"].copy(),
-                       "sequence": out["sequence"]}
+            freeze = self._now("freeze")
+            if freeze is not None and self._last is not None:
+                if freeze.quantity == "all":
+                    out = {"angle": self._last["angle"].copy(), "drive_torque": self._last["drive_torque"].copy(),
+                           "sequence": out["sequence"]}
+                else:
+                    key = {"angle": "angle", "torque": "drive_torque"}[freeze.quantity]
+                    out = {"angle": out["angle"].copy(), "drive_torque": out["drive_torque"].copy(),
+                           "sequence": out["sequence"]}
+                    out[key][freeze.leg, freeze.joint] = self._last[key][freeze.leg, freeze.joint]
             nan = self._now("nan")
             spike = self._now("spike")
             if nan is not None or spike is not None:
@@ -107,6 +128,27 @@ class FaultInjector:
             self._reads += 1
 
 
+    def command(self, sensors: dict, share: float = 1.0) -> np.ndarray:
+        command = self._device.command(sensors, share)
+        nan = self._active_since_read("command_nan")
+        if nan is not None:
+            command = command.copy()
+            command[nan.leg, nan.joint] = np.nan
+        scale = self._active_since_read("command_scale")
+        return command * scale.scale if scale is not None else command
+
+    def write(self, command: np.ndarray) -> None:
+        loss = self._active_since_read("drive_loss")
+        self._device.write(command * loss.share if loss is not None else command)
+
+    def _active_since_read(self, kind: str) -> Injection | None:
+        """An injection of ``kind`` active for the cycle whose reading was the last one (its read counted)."""
+        for injection in self._injections:
+            if injection.kind == kind and injection.active(self._reads - 1):
+                return injection
+        return None
+
+
 class FaultyWorker:
     """An adaptation worker whose law raises while the injector says so (``law_error``)."""
 
@@ -119,19 +161,34 @@ class FaultyWorker:
 
     def submit(self, stride, duration_s, profile, params) -> None:
         injections = self._injector._injections
+        if any(i.kind == "law_hang" and i.start <= self._injector._reads for i in injections):
+            return  # an inline worker cannot hang without hanging the loop: it never answers instead
         due = [i for i in injections if i.kind == "law_error" and i.start <= self._injector._reads]
         if not due:
             self._worker.submit(stride, duration_s, profile, params)
             return
         injections.remove(due[0])  # one stride's law raises
         law = self._worker.law
-        self._worker.law = _RaisingLaw()
+        self._worker.law = RaisingLaw()
         try:
             self._worker.submit(stride, duration_s, profile, params)
         finally:
             self._worker.law = law
 
 
-class _RaisingLaw:
+class RaisingLaw:
+    """A law that raises (``law_error``)."""
+
     def adapt(self, data):
         raise InjectedError("injected error in the adaptation law")
+
+
+class HangingLaw:
+    """A law that never returns (``law_hang``) until ``release`` is set: a thread worker's law stuck in a solver."""
+
+    def __init__(self, release):
+        self.release = release
+
+    def adapt(self, data):
+        self.release.wait()
+        raise InjectedError("the hanging law was released")

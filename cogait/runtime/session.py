@@ -48,6 +48,15 @@ class Homing:
 
 HOMING = Homing()
 
+#: a gain the operator changes moves to its new value along a ramp this long [s], never in a step
+GAIN_RAMP_S = 0.5
+#: strides the worker may leave unanswered before the adaptation is called stalled (a worker in parallel answers
+#: within the next stride)
+STALLED_STRIDES = 2
+#: how long a drive command may stay at the drives' limit while walking or homing [s] (walking, cogait's
+#: controllers ask at most 0.71 of it, measured)
+SATURATED_S = 0.3
+
 
 class State(enum.Enum):
     """What the session is doing; ``value`` is what /api/status reports."""
@@ -58,6 +67,10 @@ class State(enum.Enum):
     COMPLIANT = "compliant"
     SAFE_HOLD = "safe_hold"
     BRAKED = "braked"
+
+
+class CommandRefused(RuntimeError):
+    """A drive command the session's check refused before it reached the drives."""
 
 
 @dataclass
@@ -178,6 +191,11 @@ class Session:
         self._safe_from = self._compliant_from = self._homing_from = 0
         self._homing: MinimumJerkMove | None = None
         self._pending_gains: list[tuple[str, float]] = []
+        self._ramps: dict[str, tuple[float, float, int]] = {}  # key: (from, to, first cycle)
+        self._last_command: np.ndarray | None = None
+        self._saturated = 0  # cycles in a row the drive command was held to the drives' limit
+        self.commands_written = 0  # what the drives' watchdog watches
+        self._unanswered: list[int] = []  # strides submitted to the worker and not answered yet
         self._sequence0 = self._cycle0 = 0
         self._last_profile: np.ndarray | None = None
         self._last_sound: dict | None = None
@@ -207,6 +225,8 @@ class Session:
         self.state = State.HOMING
 
     def _walk(self, placed: bool) -> None:
+        if self._last_profile is None:  # the first stride's interaction is measured against the model's
+            self._last_profile, self._last_n = self.device.expected_profile(self.params)
         self.device.begin(self.params, placed)
         self._previous = self.params
         self.device.start_stride(self.stride, self._previous, self.params)
@@ -232,28 +252,42 @@ class Session:
         return True
 
     def set_gain(self, key: str, value: float) -> None:
-        """A controller gain, from the next cycle on."""
+        """A controller gain, ramped to ``value`` over :data:`GAIN_RAMP_S` from the next cycle on."""
         self._pending_gains.append((key, value))
 
+    def raise_fault(self, code: str, detail: str) -> None:
+        """A fault found outside the cycle (the server's loss, the recorder's failure, a dead worker), acted on by
+        its code's action from this cycle on."""
+        if code == "SERVER_LOST" and not self.drives_on:
+            return  # nothing walks unattended
+        self.supervisor.external(code, self.time_s, self.cycle_count, detail)
+        self._act(code)
+
+    @property
+    def drives_on(self) -> bool:
+        """Whether the drives are enabled (homing, walking, compliant or in the safe state's hold)."""
+        return self.state not in (State.STOPPED, State.BRAKED)
+
     # -- the cycle -----------------------------------------------------------------------------------------
-    def cycle(self, late: bool = False) -> None:
-        """One control period; ``late``: the loop started it more than half a period late (or skipped periods).
-        Nothing raised in it ends the loop: an error anywhere in the cycle is a DEVICE_ERROR and the brakes."""
+    def cycle(self, late: bool = False, silent_s: float = 0.0, drives_tripped: bool = False) -> None:
+        """One control period; ``late``: the loop started it more than half a period late (or skipped periods),
+        ``silent_s`` [s] after the previous cycle started; ``drives_tripped``: the drives' watchdog has cut their
+        torque. Nothing raised in it ends the loop: an error anywhere in the cycle is a DEVICE_ERROR and the
+        brakes."""
         t = self.time_s
         row = None
         try:
-            for key, value in self._pending_gains:
-                self.device.set_gain(key, value)
-            self._pending_gains.clear()
-            for fault in self.supervisor.check_deadline(late, t, self.cycle_count):
+            self._ramp_gains()
+            for fault in self.supervisor.check_deadline(late, silent_s, t, self.cycle_count, self.drives_on):
                 self._act(fault.code)
+            if drives_tripped and self.drives_on:  # no stall explains it (that brakes first): say it
+                self.raise_fault("DRIVE_WATCHDOG", "the drives' watchdog cut the torque: no fresh command came in time")
             sensors = self.device.read()
-            if self.state not in (State.STOPPED, State.BRAKED):  # braked or stopped: the drives are off
+            if self.drives_on:  # braked or stopped: the drives are off
                 faults = self.supervisor.check_cycle(
                     t, self.cycle_count, sensors["angle"], sensors["drive_torque"], sensors["sequence"],
-                    self._sequence0 + self.cycle_count - self._cycle0,
-                    self._usual_torque() if self.state is State.RUNNING else None,
-                    self.state is State.COMPLIANT)
+                    self._sequence0 + self.cycle_count - self._cycle0, self._expected_torque(),
+                    self.state is State.COMPLIANT, self.device.reference)
                 for fault in faults:
                     self._act(fault.code)
                 if self.supervisor.sound:
@@ -287,7 +321,54 @@ class Session:
             self.device.brake()
         except Exception:  # noqa: S110 - nothing more can be done from software; the fault is latched
             pass
+        self._last_command = None
         self.state = State.BRAKED
+
+    def _ramp_gains(self) -> None:
+        for key, value in self._pending_gains:
+            self._ramps[key] = (self.device.gain(key), value, self.cycle_count)
+        self._pending_gains.clear()
+        done = []
+        for key, (start, end, first) in self._ramps.items():
+            share = min(1.0, (self.cycle_count - first + 1) / self._cycles(GAIN_RAMP_S))
+            self.device.set_gain(key, start + share * (end - start))
+            if share == 1.0:
+                done.append(key)
+        for key in done:
+            del self._ramps[key]
+
+    def _expected_torque(self) -> np.ndarray | None:
+        """The drive torque (legs, joints) [N m] the interaction is measured against: walking, the last stride's
+        at this phase (the controller's model's for the walk's first stride); homing, the model's holding the
+        legs on the move's posture; else none."""
+        if self.state is State.RUNNING:
+            return self._usual_torque()
+        if self.state is State.HOMING:
+            target, _ = self._homing.at(self._spell(self._homing_from) * self.dt)
+            return self.device.model_torque(target)
+        return None
+
+    def _write(self, command: np.ndarray) -> None:
+        """Check a drive command before it reaches the drives: a non-finite one is a DEVICE_ERROR (it never reaches
+        them); its change per period is rate-limited to the device's slew and its size held to the drives' limit
+        (the amplifier's own saturation, made explicit); one held at the limit for :data:`SATURATED_S` while
+        walking or homing is a DEVICE_ERROR too: the controller can no longer hold the legs."""
+        if not np.all(np.isfinite(command)):
+            raise CommandRefused(f"drive command {np.array2string(np.asarray(command), precision=2)} A: allowed "
+                                 "finite values")
+        if self._last_command is not None:
+            slew = self.device.command_slew_a
+            command = np.clip(command, self._last_command - slew, self._last_command + slew)
+        limit = self.device.current_limit_a
+        saturated = np.any(np.abs(command) > limit)
+        command = np.clip(command, -limit, limit)
+        self._saturated = self._saturated + 1 if saturated and self.state in (State.RUNNING, State.HOMING) else 0
+        if self._saturated >= self._cycles(SATURATED_S):
+            raise CommandRefused(f"the drive command stayed at the drives' limit (+-"
+                                 f"{np.array2string(limit, precision=1)} A) for {SATURATED_S * 1e3:g} ms")
+        self.device.write(command)
+        self._last_command = command
+        self.commands_written += 1
 
     def _usual_torque(self) -> np.ndarray | None:
         """What the drives carried at this phase over the last stride (legs, joints) [N m] (:func:`usual_torque`):
@@ -308,28 +389,38 @@ class Session:
     def _drive(self, sensors: dict, t: float) -> None:
         if self.state is State.HOMING:
             target, target_velocity = self._homing.at(self._spell(self._homing_from) * self.dt)
-            self.device.home(sensors, target, target_velocity, self.supervisor.velocity)
+            self._write(self.device.home(sensors, target, target_velocity, self.supervisor.velocity))
         elif self.state is State.RUNNING:
-            self.device.command(sensors)
+            self._write(self.device.command(sensors))
         elif self.state is State.COMPLIANT:
-            self.device.command(sensors, share=self.device.compliant_share)
+            self._write(self.device.command(sensors, share=self.device.compliant_share))
             if self._spell(self._compliant_from) >= self._cycles(self.limits.interaction_hold_s):
                 self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
                 self.supervisor.recovered(t)
         elif self.state is State.SAFE_HOLD:
             if self._spell(self._safe_from) < self._cycles(self.limits.compliant_hold_s):
-                self.device.hold(sensors, self.supervisor.velocity)
+                self._write(self.device.hold(sensors, self.supervisor.velocity))
             else:
-                self.device.brake()
-                self.state = State.BRAKED
+                self._brake()
+
+    def _brake(self) -> None:
+        self.device.brake()
+        self._last_command = None
+        self.state = State.BRAKED
 
     def _act(self, code: str) -> None:
         action = CODES[code].action
         if action is Action.SAFE_STATE:
             self._enter_safe_state()
+        elif action is Action.BRAKE:
+            self._brake()
+        elif action is Action.CONTROLLED_STOP:
+            self.stop()
         elif action is Action.COMPLIANT and self.state is State.RUNNING:
             self.state = State.COMPLIANT
             self._compliant_from = self.cycle_count
+        elif action is Action.COMPLIANT and self.state is State.HOMING:  # no walk to yield within: stop the move
+            self._enter_safe_state()
         elif action is Action.STOP_ADAPTATION:
             self.adaptation_enabled = False
 
@@ -338,8 +429,7 @@ class Session:
             self.state = State.SAFE_HOLD
             self._safe_from = self.cycle_count
         elif self.state is State.STOPPED:
-            self.device.brake()
-            self.state = State.BRAKED
+            self._brake()
 
     def _end_stride(self) -> None:
         n = self._k
@@ -356,11 +446,19 @@ class Session:
             self._last_profile, self._last_n = profile, n
             if self.adaptation_enabled:
                 self.worker.submit(self.stride, n * self.dt, profile, self.params)
+                self._unanswered.append(self.stride)
         # the newest result in: this stride's from a worker that answers at once, else an earlier stride's
         result = self.worker.result()
         self._previous = self.params
+        if not self.adaptation_enabled:
+            self._unanswered.clear()
         if result is not None:
+            self._unanswered = [s for s in self._unanswered if s > result.stride]
             self._apply(result)
+        elif self.adaptation_enabled and self._unanswered and self.stride - self._unanswered[0] >= STALLED_STRIDES:
+            self.raise_fault("ADAPTATION_STALLED", f"no answer for stride {self._unanswered[0]} after "
+                             f"{self.stride - self._unanswered[0]} more strides: adaptation off, the reference kept")
+            self._unanswered.clear()
         self.stride += 1
         self._k = 0
         self.device.start_stride(self.stride, self._previous, self.params)
@@ -379,6 +477,9 @@ class Session:
         params = result.params
         if self.bounds is not None:
             params, clipped = self.bounds.apply(self.params, params)
+            held = self.device.hold_in_range(params)  # a step clipped alone could leave the range of motion
+            clipped = clipped or not np.array_equal(held, params)
+            params = held
             if clipped:
                 self.log.raise_fault("ADAPTATION_BOUND", t, cycle, "clipped to the therapist's range and step: "
                                      + ", ".join(f"{v:.4g}" for v in params))

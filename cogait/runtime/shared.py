@@ -1,5 +1,5 @@
 """What the loop process shares with the server process without a lock, in one block of shared memory: a ring of
-signal rows, a ring of stride summaries and a status block.
+signal rows, a ring of stride summaries, a status block and two links, one written by each side.
 
 The loop writes, the server reads. The signal ring's rows are the loop's per-cycle signals (:data:`SIGNAL_HEAD` then
 the device's sample channels); the stride ring's are each stride's binned profile and reference, for the adaptation
@@ -7,7 +7,11 @@ worker (a pipe's write cost the stride's last cycle 0.1 ms, measured; a row here
 before its ring's count moves past it, so a reader that copies the rows up to the count it read first, and checks
 afterwards that the writer has not lapped them, never reads a half-written row. The status block is a seqlock: the
 writer makes its sequence odd, writes, makes it even; a reader retries while the sequence is odd or changed under
-it. Both rely on stores becoming visible in program order, which x86-64 guarantees (its memory model is total store
+it. The links are single values, each with one writer, read whole (an aligned 8-byte store is atomic on
+x86-64): the loop's (:data:`LOOP_LINK`, every cycle) carries its heartbeat and the drive commands it wrote, which the
+drives' watchdog watches; the server's (:data:`SERVER_LINK`) carries its heartbeat, the e-stop requests (the e-stop's
+own path into the loop, which no pipe, lock or queue can hold up) and the watchdog's trip. All rely on stores
+becoming visible in program order, which x86-64 guarantees (its memory model is total store
 order); on a weaker one (AArch64) they would need barriers. The loop is the only writer.
 """
 
@@ -29,6 +33,16 @@ STATUS = Layout("runtime_status", [
     ("sequence", "1"), ("state", "1"), ("cycle_count", "1"), ("stride", "1"), ("overruns", "1"), ("skipped", "1"),
     ("adaptation_enabled", "1"), ("faults", "1"), ("rate_hz", "Hz"), ("alive", "1"),
 ])
+#: what the loop writes every cycle: its heartbeat (the cycle), the drive commands written so far, whether the drives
+#: are enabled, the e-stop requests it has acted on and the start of the cycle that acted on the last one
+LOOP_LINK = Layout("loop_link", [("heartbeat", "1"), ("commands", "1"), ("drives_on", "1"), ("estops_seen", "1"),
+                                 ("estop_safe_s", "s")])
+#: what the server writes: its heartbeat, the e-stop requests and the last one's source (:data:`ESTOP_SOURCES`),
+#: and the drives' watchdog: tripped (torque off, brakes on) and how long the commands had stopped [s]
+SERVER_LINK = Layout("server_link", [("heartbeat", "1"), ("estop_requests", "1"), ("estop_source", "1"),
+                                     ("drive_tripped", "1"), ("drive_silent_s", "s")])
+#: who asked for an e-stop, by the code in SERVER_LINK's estop_source
+ESTOP_SOURCES = ("api", "dashboard", "e-stop listener", "script")
 #: the session states as numbers in the status block and the rows, and back
 STATES = ("stopped", "homing", "running", "compliant", "safe_hold", "braked", "estop", "fault")
 
@@ -113,14 +127,18 @@ class SharedState:
         self.profile_shape = profile_shape
         stride_width = 2 + profile_shape[0] * profile_shape[1] + params
         signal_size = Ring.size(capacity, self.width)
-        size = 8 * (self._status_size + signal_size + Ring.size(STRIDE_SLOTS, stride_width))
+        links = LOOP_LINK.size + SERVER_LINK.size
+        size = 8 * (links + self._status_size + signal_size + Ring.size(STRIDE_SLOTS, stride_width))
         self._shm = shared_memory.SharedMemory(name=name, create=name is None, size=size if name is None else 0)
-        buffer = np.ndarray((size // 8,), dtype=np.float64, buffer=self._shm.buf)
+        whole = np.ndarray((size // 8,), dtype=np.float64, buffer=self._shm.buf)
+        if name is None:
+            whole[:] = 0.0
+        self.loop_link = whole[:LOOP_LINK.size]
+        self.server_link = whole[LOOP_LINK.size:links]
+        buffer = whole[links:]
         self.status = buffer[:self._status_size]
         self.signal_ring = Ring(buffer[self._status_size:], capacity, self.width)
         self.stride_ring = Ring(buffer[self._status_size + signal_size:], STRIDE_SLOTS, stride_width)
-        if name is None:
-            buffer[:] = 0.0
         self.name = self._shm.name
 
     # -- the writer (the loop) ----------------------------------------------------------------------------------
@@ -177,7 +195,7 @@ class SharedState:
         raise RuntimeError("the loop's status block stayed inconsistent")
 
     def close(self, unlink: bool = False) -> None:
-        self.status = self.signal_ring = self.stride_ring = None
+        self.status = self.signal_ring = self.stride_ring = self.loop_link = self.server_link = None
         self._shm.close()
         if unlink:
             self._shm.unlink()

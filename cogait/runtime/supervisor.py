@@ -25,6 +25,8 @@ from cogait.units import RAD_PER_DEG
 SENSOR_CYCLES = 3
 #: cycles in a row more than half a period late before the loop is called unable to keep its deadline
 DEADLINE_CYCLES = 10
+#: cycles in a row a joint may stay beyond its tracking limit (a spasm's first moments, a fast reference)
+TRACKING_CYCLES = 20
 
 
 def _check_range(name: str, value: tuple[float, float], outer: tuple[float, float] | None, unit: str) -> None:
@@ -46,7 +48,10 @@ class SafetyLimits:
     check waits for the walk to resume). The defaults are cogait's: the torque caps just under the simulated
     drives' least capacity (178 and 116 N m), and limits about three times what a simulated FIG5 patient
     reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,
-    measured).
+    measured). A joint further than ``tracking_limit_deg`` from the reference the drives follow for
+    :data:`TRACKING_CYCLES` cycles is a tracking error (the same patient: at most 1.5 / 2.2 deg under impedance
+    control, 0.6 / 0.9 deg under PD, measured). A loop silent for longer than ``stall_ms`` (one long stall, a
+    SIGSTOP, a swapped-out page) has left the drives unattended: this host's harmless stalls reach 13-23 ms.
     """
 
     device_hip_rom_deg: tuple[float, float] = (-30.0, 55.0)
@@ -62,6 +67,8 @@ class SafetyLimits:
     sensor_angle_range_deg: tuple[float, float] = (-90.0, 180.0)
     sensor_torque_range_nm: tuple[float, float] = (-400.0, 400.0)
     compliant_hold_s: float = 0.5
+    tracking_limit_deg: tuple[float, float] = (10.0, 12.0)
+    stall_ms: float = 30.0
 
     def __post_init__(self):
         _check_range("device_hip_rom_deg", self.device_hip_rom_deg, None, "deg")
@@ -71,11 +78,12 @@ class SafetyLimits:
         _check_range("sensor_angle_range_deg", self.sensor_angle_range_deg, None, "deg")
         _check_range("sensor_torque_range_nm", self.sensor_torque_range_nm, None, "N m")
         for name, unit in (("velocity_cap_deg_s", "deg/s"), ("torque_cap_nm", "N m"),
-                           ("interaction_limit_nm", "N m")):
+                           ("interaction_limit_nm", "N m"), ("tracking_limit_deg", "deg")):
             for value in getattr(self, name):
                 check_positive(name, value, unit)
         for name in ("interaction_hold_s", "velocity_filter_hz", "interaction_filter_hz", "compliant_hold_s"):
             check_positive(name, getattr(self, name), "s" if name.endswith("_s") else "Hz")
+        check_positive("stall_ms", self.stall_ms, "ms")
 
     def rom_rad(self) -> np.ndarray:
         """(joints, 2): the patient's [low, high] per joint [rad]."""
@@ -99,10 +107,15 @@ class Supervisor:
         self._interaction_limit = np.array(limits.interaction_limit_nm)
         self._angle_range = np.array(limits.sensor_angle_range_deg) * RAD_PER_DEG
         self._torque_range = np.array(limits.sensor_torque_range_nm)
+        self._tracking_limit = np.array(limits.tracking_limit_deg) * RAD_PER_DEG
+        self._stall_s = limits.stall_ms / 1e3
         self._alpha = math.exp(-2.0 * math.pi * limits.velocity_filter_hz * dt)
         self._beta = math.exp(-2.0 * math.pi * limits.interaction_filter_hz * dt)
         self._previous_angle: np.ndarray | None = None
         self._previous_torque: np.ndarray | None = None
+        self._previous_reference = np.zeros(shape)
+        self._frozen_runs = np.zeros((2, *shape), dtype=np.int64)  # per channel: angle, torque
+        self._tracking_runs = np.zeros(shape, dtype=np.int64)
         self.velocity = np.zeros(shape)
         self._no_expectation = np.zeros(shape)
         self.interaction = np.zeros(shape)  # low-passed [N m]
@@ -110,6 +123,7 @@ class Supervisor:
         self._late = 0
         self._recovered_at: float | None = None
         self._active = 0  # the limit flags of the last cycle: a limit's fault is raised at its onset, once
+        self._raised = 0  # the limits raised since the walk began
         self.sound = True  # whether the last reading was finite and in range (else the session keeps the last sound)
         self.latched: list[Fault] = []  # the high-priority faults that hold the safe state until a reset
 
@@ -127,6 +141,11 @@ class Supervisor:
         """The device (or its controller) raised ``error``."""
         return self._fault("DEVICE_ERROR", t, cycle, f"{type(error).__name__}: {error}")
 
+    def external(self, code: str, t: float, cycle: int, detail: str) -> Fault:
+        """A fault found outside the cycle's readings (the server's loss, the drives' watchdog, the recorder):
+        raised, and latched by its action, as any other."""
+        return self._fault(code, t, cycle, detail)
+
     def recovered(self, t: float) -> None:
         """The session left compliant mode at ``t`` [s]: an excess within ``interaction_hold_s`` persists."""
         self._recovered_at = t
@@ -140,7 +159,9 @@ class Supervisor:
         self._counts = dict.fromkeys(self._counts, 0)
         self._recovered_at = None
         self._late = 0
-        self._active = 0
+        self._active = self._raised = 0
+        self._frozen_runs[:] = 0
+        self._tracking_runs[:] = 0
 
     def reset(self) -> bool:
         """Clear the latch (the operator's explicit reset); returns whether something was latched."""
@@ -149,13 +170,20 @@ class Supervisor:
         self._counts = dict.fromkeys(self._counts, 0)
         self._late = 0
         self._recovered_at = None
-        self._active = 0
+        self._active = self._raised = 0
         self._previous_angle = self._previous_torque = None
+        self._frozen_runs[:] = 0
+        self._tracking_runs[:] = 0
         return was
 
-    def check_deadline(self, late: bool, t: float, cycle: int) -> list[Fault]:
-        """The loop's cycle started more than half a period late (``late``) or not."""
+    def check_deadline(self, late: bool, silent_s: float, t: float, cycle: int, drives_on: bool) -> list[Fault]:
+        """The loop's cycle started more than half a period late (``late``) or not, ``silent_s`` [s] after the
+        previous one started. One silence longer than the stall limit is a stall (the drives went unattended
+        for it), however the cycles around it kept their deadlines; it matters only while the drives are on."""
         self._late = self._late + 1 if late else 0
+        if drives_on and silent_s > self._stall_s:
+            return [self._fault("LOOP_STALL", t, cycle, f"the loop was silent for {silent_s * 1e3:.0f} ms, limit "
+                                f"{self._stall_s * 1e3:g} ms")]
         if self._late == DEADLINE_CYCLES:
             return [self._fault("LOOP_DEADLINE", t, cycle, f"{DEADLINE_CYCLES} cycles in a row late")]
         return []
@@ -167,11 +195,15 @@ class Supervisor:
         return []
 
     def check_cycle(self, t: float, cycle: int, angle: np.ndarray, torque: np.ndarray, sequence: int,
-                    newest: int, expected_torque: np.ndarray | None, compliant: bool) -> list[Fault]:
+                    newest: int, expected_torque: np.ndarray | None, compliant: bool,
+                    reference: np.ndarray) -> list[Fault]:
         """One cycle's sensors: ``angle`` [rad] and ``torque`` [N m] (legs, joints), the reading's ``sequence``
         number against the ``newest`` the device should have given by now (a reading behind it, lost or late,
-        is stale), and the torque the controller's model expects now (legs, joints) [N m] (None: no interaction
-        check). ``compliant`` says the session is already compliant. Returns the new faults."""
+        is stale), the torque the controller's model expects now (legs, joints) [N m] (None: no interaction
+        check) and the ``reference`` angles the drives follow (legs, joints) [rad]. ``compliant`` says the
+        session is already compliant (the drives give only a share of the command: no tracking check). A
+        channel that repeats exactly while its joint's reference moves is frozen, one channel alone. Returns the
+        new faults."""
         stale = sequence < newest
         has_previous = self._previous_angle is not None
         if not has_previous:
@@ -181,19 +213,34 @@ class Supervisor:
                         self._previous_torque, has_previous and not stale, self.velocity, self._alpha,
                         self.interaction, self._beta, self.dt,
                         self._low, self._high, self._velocity_cap, self._torque_cap, self._interaction_limit,
-                        self._angle_range, self._torque_range)
+                        self._angle_range, self._torque_range, reference, self._previous_reference,
+                        self._frozen_runs, self._tracking_limit, self._tracking_runs, not compliant)
         self.sound = not flags & (_NAN | _RANGE)
         new: list[Fault] = []
         new += self._sensor_check("SENSOR_NAN", bool(flags & _NAN), t, cycle, "angle or torque not finite")
         new += self._sensor_check("SENSOR_STALE", stale, t, cycle, f"reading {sequence}, {newest - sequence} behind")
-        new += self._sensor_check("SENSOR_FROZEN", bool(flags & _FROZEN) and not stale, t, cycle,
-                                  "a reading repeated exactly")
+        frozen_detail = ""
+        if flags & _FROZEN and self._counts["SENSOR_FROZEN"] == SENSOR_CYCLES - 1:  # it is about to be raised
+            kind, leg, joint = np.unravel_index(np.argmax(self._frozen_runs), self._frozen_runs.shape)
+            frozen_detail = (f"{_joint(leg, joint)} {('angle', 'torque')[kind]} repeated exactly for "
+                             f"{self._frozen_runs[kind, leg, joint]} readings in a row")
+        new += self._sensor_check("SENSOR_FROZEN", bool(flags & _FROZEN) and not stale, t, cycle, frozen_detail)
         new += self._sensor_check("SENSOR_RANGE", bool(flags & _RANGE), t, cycle,
                                   "a reading outside its physical range")
         if flags & (_NAN | _RANGE):
             return new
-        onset = flags & ~self._active
-        self._active = flags & (_ROM | _VELOCITY | _TORQUE)
+        limits = flags & (_ROM | _VELOCITY | _TORQUE | _TRACKING)
+        # once per walk: a joint that oscillates about its bound in the safe state's hold would raise again and
+        # again, burying the fault that came first
+        onset = limits & ~self._active & ~self._raised
+        self._active = limits
+        self._raised |= onset
+        if onset & _TRACKING:
+            error = np.abs(reference - angle) / RAD_PER_DEG
+            leg, joint = np.argwhere(self._tracking_runs >= TRACKING_CYCLES)[0]
+            limit = self._tracking_limit[joint] / RAD_PER_DEG
+            new.append(self._fault("TRACKING_ERROR", t, cycle, f"{_joint(leg, joint)} {error[leg, joint]:.1f} deg "
+                                   f"from its reference for {TRACKING_CYCLES} cycles, limit {limit:g} deg"))
         if onset & _ROM:
             leg, joint = np.argwhere((angle < self._low) | (angle > self._high))[0]
             new.append(self._fault("ROM_EXCEEDED", t, cycle, f"{_joint(leg, joint)} at "
@@ -222,15 +269,20 @@ class Supervisor:
         return new
 
 
-_NAN, _FROZEN, _RANGE, _ROM, _VELOCITY, _TORQUE, _INTERACTION = (1 << i for i in range(7))
+_NAN, _FROZEN, _RANGE, _ROM, _VELOCITY, _TORQUE, _INTERACTION, _TRACKING = (1 << i for i in range(8))
 
 
 @numba.njit(cache=True, nogil=True)
 def _screen(angle, torque, expected, has_expected, previous_angle, previous_torque, has_previous, velocity, alpha,
-            interaction, beta, dt, low, high, velocity_cap, torque_cap, interaction_limit, angle_range, torque_range):
+            interaction, beta, dt, low, high, velocity_cap, torque_cap, interaction_limit, angle_range, torque_range,
+            reference, previous_reference, frozen_runs, tracking_limit, tracking_runs, tracking):
     """One cycle's readings (legs, joints) screened at once: the flags of what is wrong. Updates the low-passed
-    finite-difference ``velocity`` (when the readings are sound and there is a previous one) and the low-passed
-    ``interaction`` torque (the reading less the ``expected``), and stores the readings as the previous ones."""
+    finite-difference ``velocity`` (when the readings are sound and there is a previous one), the low-passed
+    ``interaction`` torque (the reading less the ``expected``), each channel's run of exact repeats while its
+    joint's reference moved (``frozen_runs`` (angle and torque, legs, joints); every channel of a kind repeated at
+    once counts whether or not the reference moved), and each joint's run beyond ``tracking_limit`` of its
+    ``reference`` (``tracking_runs``, counted when ``tracking``); stores the readings and the reference as the
+    previous ones."""
     flags = 0
     legs, joints = angle.shape
     same_angle = same_torque = has_previous
@@ -243,8 +295,18 @@ def _screen(angle, torque, expected, has_expected, previous_angle, previous_torq
                 flags |= _RANGE
             same_angle = same_angle and q == previous_angle[leg, j]
             same_torque = same_torque and tau == previous_torque[leg, j]
-    if has_previous and (same_angle or same_torque):
-        flags |= _FROZEN
+    if has_previous:
+        for leg in range(legs):
+            for j in range(joints):
+                moved = reference[leg, j] != previous_reference[leg, j]
+                for kind in range(2):
+                    value = angle[leg, j] if kind == 0 else torque[leg, j]
+                    before = previous_angle[leg, j] if kind == 0 else previous_torque[leg, j]
+                    if value != before:
+                        frozen_runs[kind, leg, j] = 0
+                    elif moved or (same_angle if kind == 0 else same_torque):
+                        frozen_runs[kind, leg, j] += 1
+                        flags |= _FROZEN
     if flags & (_NAN | _RANGE) == 0:
         for leg in range(legs):
             for j in range(joints):
@@ -263,8 +325,15 @@ def _screen(angle, torque, expected, has_expected, previous_angle, previous_torq
                         flags |= _INTERACTION
                 else:
                     interaction[leg, j] = 0.0
+                if tracking and abs(reference[leg, j] - q) > tracking_limit[j]:
+                    tracking_runs[leg, j] += 1
+                    if tracking_runs[leg, j] >= TRACKING_CYCLES:
+                        flags |= _TRACKING
+                else:
+                    tracking_runs[leg, j] = 0
     previous_angle[:] = angle
     previous_torque[:] = torque
+    previous_reference[:] = reference
     return flags
 
 

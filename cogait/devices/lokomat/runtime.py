@@ -13,6 +13,8 @@ import dataclasses
 
 import numpy as np
 
+from cogait.adaptation.jezernik2004.bounds import ParameterBounds
+from cogait.adaptation.jezernik2004.coupling import angle_extremes, couple
 from cogait.adaptation.jezernik2004.parameterisation import (
     A_LIMITS,
     C_LIMITS,
@@ -20,29 +22,45 @@ from cogait.adaptation.jezernik2004.parameterisation import (
     PARAM_NAMES,
     TrajectoryParams,
 )
+from cogait.devices.lokomat.actuator import torque_to_current
 from cogait.devices.lokomat.channels import CONTROLLER, SAMPLES
 from cogait.devices.lokomat.config import ALGORITHMS, LokomatConfig
 from cogait.devices.lokomat.device import LokomatController, SimulatedLokomat
 from cogait.devices.lokomat.simulate import build_law
 from cogait.devices.lokomat.trial import CHANNELS, LokomatTrial
+from cogait.devices.stride_loop import bin_times
 from cogait.estimation.active_torque import make_estimator
+from cogait.models.drive import DRIVE
+from cogait.models.two_link import inverse_dynamics
 from cogait.units import RAD_PER_DEG
 
-#: the safe state's compliant hold: a fraction of the position gains, toward the posture the fault found
-HOLD_GAIN_SHARE = 0.2
+#: the safe state's hold: the position PD at its full gains on the posture the fault found, with the controller's
+#: model carrying gravity (a fifth of the gains, the earlier hold, let the legs sag 1-9 deg before the brakes)
+HOLD_GAIN_SHARE = 1.0
 #: compliant mode: the share of the controller's command the drives still give
 COMPLIANT_SHARE = 0.3
+#: the drive command's change per period is rate-limited to SLEW_A_PER_CYCLE [A] (the PD on the noisy
+#: potentiometers changes it by up to 9.6 A a period walking, measured, so the limit is loose: it removes jumps
+#: across the whole range, such as a gain's step)
+SLEW_A_PER_CYCLE = 12.0
+#: the simulated drives' watchdog: no fresh command for this long and they take the torque off and brake [s]
+#: (a CiA 402 drive's heartbeat consumer time is of this order; the loop's stall limit, 30 ms, comes first)
+WATCHDOG_S = 0.05
 
-#: runtime-settable controller gains: key -> (joint, CONTROLLER field, unit, low, high)
+#: runtime-settable controller gains: key -> (joint, CONTROLLER field, unit, low, high). The ranges are what the
+#: drives can hold: an impedance stiffness at which a 10 deg deviation stays inside the torque cap (170 / 110 N m),
+#: PD gains from a quarter to twice the defaults (250 / 180 A/rad: at twice, 1.2 deg of error saturates the
+#: drive), damping at least a tenth of the default (none lets the impedance ring); within them a change is ramped
+#: over the session's GAIN_RAMP_S, never a step
 GAIN_KEYS = {
-    "gains.hip_kp": (0, "kp", "A/rad", 0.0, 1000.0),
-    "gains.hip_kd": (0, "kd", "A s/rad", 0.0, 50.0),
-    "gains.knee_kp": (1, "kp", "A/rad", 0.0, 1000.0),
-    "gains.knee_kd": (1, "kd", "A s/rad", 0.0, 50.0),
-    "gains.hip_stiffness": (0, "stiffness", "N m/rad", 1.0, 5000.0),
-    "gains.hip_damping": (0, "damping", "N m s/rad", 0.0, 200.0),
-    "gains.knee_stiffness": (1, "stiffness", "N m/rad", 1.0, 5000.0),
-    "gains.knee_damping": (1, "damping", "N m s/rad", 0.0, 200.0),
+    "gains.hip_kp": (0, "kp", "A/rad", 62.5, 500.0),
+    "gains.hip_kd": (0, "kd", "A s/rad", 0.58, 11.6),
+    "gains.knee_kp": (1, "kp", "A/rad", 45.0, 360.0),
+    "gains.knee_kd": (1, "kd", "A s/rad", 0.4, 8.0),
+    "gains.hip_stiffness": (0, "stiffness", "N m/rad", 40.0, 970.0),
+    "gains.hip_damping": (0, "damping", "N m s/rad", 2.0, 100.0),
+    "gains.knee_stiffness": (1, "stiffness", "N m/rad", 25.0, 630.0),
+    "gains.knee_damping": (1, "damping", "N m s/rad", 1.0, 60.0),
 }
 
 
@@ -85,6 +103,16 @@ class LokomatRuntime:
         #: commands, the homing's target, the safe state's held posture
         self._target = np.zeros((2, 2))
         self._current = np.zeros((2, 2))
+        self._hold_feedforward = np.zeros((2, 2))
+        self._watchdog = None
+        drives = self.trial.world.drives
+        #: the drives' motor current limits (joints,) [A]
+        self.current_limit_a = drives[:, DRIVE.ix.current_limit].copy()
+        self._extremes = angle_extremes(self.trial.table)
+        #: the session rate-limits every drive command's change per period to this (joints,) [A]
+        self.command_slew_a = np.full(2, SLEW_A_PER_CYCLE)
+        #: the drives' watchdog: no fresh command for this long and they take the torque off and brake [s]
+        self.watchdog_s = WATCHDOG_S
 
     # -- the stride ---------------------------------------------------------------------------------------
     def start_stride(self, stride: int, previous: np.ndarray, params: np.ndarray) -> None:
@@ -101,28 +129,72 @@ class LokomatRuntime:
     def read(self) -> dict:
         return self.device.read_sensors()
 
-    def command(self, sensors: dict, share: float = 1.0) -> None:
-        """The controller's command for ``sensors``, the drives giving ``share`` of it (compliant mode < 1)."""
+    def command(self, sensors: dict, share: float = 1.0) -> np.ndarray:
+        """The controller's command for ``sensors`` (legs, joints) [A], the drives to give ``share`` of it
+        (compliant mode < 1); the session checks it and :meth:`write` s it."""
         current = self.controller.command(sensors)
-        self.device.write_command(current if share == 1.0 else share * current)
         self._target[:] = self.controller.reference
         self._hold = None
+        return current if share == 1.0 else share * current
 
-    def hold(self, sensors: dict, velocity: np.ndarray) -> None:
-        """The safe state's first part: a soft PD toward the posture at its start (``velocity`` [rad/s], the
-        supervisor's estimate)."""
+    def hold(self, sensors: dict, velocity: np.ndarray) -> np.ndarray:
+        """The safe state's first part: the command [A] that holds the posture at its start (``velocity``
+        [rad/s], the supervisor's estimate), the controller's model carrying the legs' weight."""
         if self._hold is None:
             self._hold = sensors["angle"].copy()
-        self._position_control(HOLD_GAIN_SHARE, self._hold, 0.0, sensors["angle"], velocity)
+            self._hold_feedforward = self._gravity_current(self._hold)
+        command = self._position_control(HOLD_GAIN_SHARE, self._hold, 0.0, sensors["angle"], velocity) \
+            + self._hold_feedforward
+        return np.clip(command, -self.current_limit_a, self.current_limit_a)
 
-    def _position_control(self, share: float, target, target_velocity, angle, velocity) -> None:
+    def _position_control(self, share: float, target, target_velocity, angle, velocity) -> np.ndarray:
         """The PD of eq. (2) at ``share`` of its gains toward ``target`` [rad] moving at ``target_velocity``
-        [rad/s], without the model's feedforward."""
+        [rad/s], without the model's feedforward [A]."""
         gains = self.trial.controller.gains
         self._target[:] = target
         self._current[:] = share * (gains[:, CONTROLLER.ix.kp] * (target - angle)
                                     + gains[:, CONTROLLER.ix.kd] * (target_velocity - velocity))
-        self.device.write_command(self._current)
+        # the amplifier gives no more than its limit: asking more would only trip the session's command check
+        np.clip(self._current, -self.current_limit_a, self.current_limit_a, out=self._current)
+        return self._current
+
+    def _gravity_current(self, angle: np.ndarray) -> np.ndarray:
+        """The currents (legs, joints) [A] whose drive torques carry the controller's model of the legs standing
+        still at ``angle`` [rad] (its gravity, eq. 3 at rest)."""
+        torque = self.model_torque(angle)
+        drives = self.trial.controller.model_drives
+        return np.array([[torque_to_current(torque[leg, j], angle[leg, j], 0.0, 0.0, drives[j]) for j in range(2)]
+                         for leg in range(2)])
+
+    def model_torque(self, angle: np.ndarray) -> np.ndarray:
+        """What the controller's model expects the drives to carry holding the legs still at ``angle`` (legs,
+        joints) [rad]: its gravity (eq. 3 at rest) [N m]; the homing's moves are slow enough that their inertia
+        is a fraction of a newton-metre."""
+        leg = self.trial.model_leg
+        return np.array([inverse_dynamics(angle[i, 0], angle[i, 1], 0.0, 0.0, 0.0, 0.0, leg) for i in range(2)])
+
+    def expected_profile(self, params: np.ndarray) -> tuple[np.ndarray, int]:
+        """A stride's torque profile (phase bins, joints) [N m] as the controller's model expects it on ``params``,
+        and the stride's samples: what the first stride's interaction is measured against, before a stride has
+        been walked."""
+        n = self.trial.samples_in(params)
+        return self.expected_torque(params, bin_times(self.n_bins, n * self.dt)), n
+
+    def hold_in_range(self, params: np.ndarray) -> np.ndarray:
+        """``params`` with the reference's extremes held inside the law's range of motion (and the shared
+        period), as the law holds its own fits (eq. 5's a, d: :func:`couple`)."""
+        return couple(params, self.config.adaptation_settings(), self._extremes)
+
+    def arm_watchdog(self, link) -> None:
+        """Arm the drives' watchdog on ``link`` (``fed()`` on each command written, ``tripped`` once it has cut the
+        torque): a real driver arms its amplifier's own; the simulated drives' runs outside the loop's process."""
+        self._watchdog = link
+
+    def write(self, command: np.ndarray) -> None:
+        """Hold ``command`` (legs, joints) [A] over the next period (the session checked it)."""
+        self.device.write_command(command)
+        if self._watchdog is not None:
+            self._watchdog.fed()
 
     def brake(self) -> None:
         self.device.brake()
@@ -135,12 +207,14 @@ class LokomatRuntime:
     def stand(self) -> None:
         """Enable the drives with the patient standing, passive, the harness carrying the weight (the homing)."""
         self._hold = None
+        self._target[:] = self.read()["angle"]
         self.device.stand()
 
-    def home(self, sensors: dict, target: np.ndarray, target_velocity: np.ndarray, velocity: np.ndarray) -> None:
-        """One period of the homing: the PD of eq. (2) at its full gains along the move's ``target`` [rad] and
-        ``target_velocity`` [rad/s] (``velocity``: the supervisor's estimate)."""
-        self._position_control(1.0, target, target_velocity, sensors["angle"], velocity)
+    def home(self, sensors: dict, target: np.ndarray, target_velocity: np.ndarray,
+             velocity: np.ndarray) -> np.ndarray:
+        """One period's command [A] of the homing: the PD of eq. (2) at its full gains along the move's ``target``
+        [rad] and ``target_velocity`` [rad/s] (``velocity``: the supervisor's estimate)."""
+        return self._position_control(1.0, target, target_velocity, sensors["angle"], velocity)
 
     def begin(self, params: np.ndarray, placed: bool) -> None:
         """Start a walk on ``params`` from the right heel strike, the drives enabled. ``placed``: the simulated
@@ -154,11 +228,20 @@ class LokomatRuntime:
         self.device.enable()
 
     @property
+    def reference(self) -> np.ndarray:
+        """What the drives follow now (legs, joints) [rad]: the controller's reference, the homing's move or the
+        safe state's held posture, as of the last command."""
+        return self._target
+
+    @property
     def braked(self) -> bool:
         return self.device.braked
 
     def step(self, sensors: dict, row: np.ndarray) -> None:
-        """One period of the world; the period's SAMPLES row into ``row``."""
+        """One period of the world; the period's SAMPLES row into ``row``. Drives whose watchdog tripped are off
+        and braked before the period begins, as the amplifier itself would have done."""
+        if self._watchdog is not None and self._watchdog.tripped and not self.device.braked:
+            self.device.brake()
         self.device.step()
         self.device.sample_channels(sensors, self._target, row)
         self._k += 1
@@ -181,15 +264,31 @@ class LokomatRuntime:
         step = np.array([0.05, 0.05, 2.0 * RAD_PER_DEG] * 2)
         return AdaptationBounds(lower.copy(), upper.copy(), step)
 
-    def make_adaptation(self, algorithm: str, extent: float | None = None):
-        """(estimator, law) for ``algorithm`` at extent w (None: the config's); the law None for 'none'."""
+    def make_adaptation(self, algorithm: str, extent: float | None = None, bounds=None):
+        """(estimator, law) for ``algorithm`` at extent w (None: the config's) within the therapist's ``bounds``
+        (an AdaptationBounds; None: the config's); the law None for 'none'. A ConfigError for bounds the law
+        cannot hold (ranges of c that do not overlap, a range of motion they would leave)."""
         config = self.config
         if algorithm != config.algorithm:
             config = dataclasses.replace(config, algorithm=algorithm, adaptation=None)
+        settings = config.adaptation_settings()
         if extent is not None and algorithm != "none":
-            config = dataclasses.replace(config, adaptation=dataclasses.replace(config.adaptation_settings(),
-                                                                                extent_w=extent))
+            settings = dataclasses.replace(settings, extent_w=extent)
+        if bounds is not None:
+            settings = dataclasses.replace(settings, bounds=_parameter_bounds(settings.bounds, bounds))
+        if settings != config.adaptation_settings():
+            config = dataclasses.replace(config, adaptation=settings)
         estimator = make_estimator(config.estimator, config.baseline_strides, config.estimator_window,
                                    config.estimator_forgetting)
         return estimator, build_law(config, self.trial.gait, self.trial.model_leg)
 
+
+def _parameter_bounds(base: ParameterBounds, bounds) -> ParameterBounds:
+    """``base`` (the law's ranges) with the parameter boxes of the session's ``bounds`` (PARAM_NAMES order, d in
+    rad), its ranges of motion kept."""
+    lo, hi = bounds.lower, bounds.upper
+    box = {name: (float(lo[i]), float(hi[i])) for i, name in enumerate(("hip_a", "hip_c", "hip_d_deg", "knee_a",
+                                                                         "knee_c", "knee_d_deg"))}
+    for name in ("hip_d_deg", "knee_d_deg"):
+        box[name] = (box[name][0] / RAD_PER_DEG, box[name][1] / RAD_PER_DEG)
+    return dataclasses.replace(base, **box)
