@@ -44,16 +44,17 @@ def test_a_quit_while_walking_ends_braked():
 
 
 def test_losing_the_server_stops_the_walk_safely():
-    """The server's end of the pipe gone: an e-stop ('loss of the server'), the hold, the brakes, a clean exit."""
+    """The server's end of the pipe gone: SERVER_LOST (latched), the hold, the brakes, a clean exit."""
     loop = _walking()
     try:
         # as when the server dies: its end shut, whoever is reading it (the pump thread blocks in a read, and a
         # close() alone leaves the socket open until that read returns)
         socket.socket(fileno=os.dup(loop._conn.fileno())).shutdown(socket.SHUT_RDWR)
-        assert _final_state(loop) == "estop" and loop.process.exitcode == 0
+        assert _final_state(loop) == "fault" and loop.process.exitcode == 0
     finally:
         loop._closing.set()  # what close() does before it lets the shared block go
         loop._adapter.join(1.0)
+        loop.watchdog.close()
         loop.shared.close(unlink=True)
 
 

@@ -14,12 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
+from cogait.errors import ConfigError
 from cogait.mapping import to_mapping
 from cogait.runtime.process import LoopGone, LoopOptions, LoopProcess
 from cogait.runtime.shared import STATES
 from cogait.runtime.timing import LoopStats
 
 MONITOR_EVERY_S = 0.02
+#: how long a walk may go on with no dashboard connected before the NO_OPERATOR alarm [s]
+NO_OPERATOR_S = 5.0
+#: how long the e-stop's caller waits for the loop to confirm its safe state [s]
+ESTOP_CONFIRM_S = 0.5
 #: the dashboard's signal history: 10 s at 100 Hz
 HISTORY_ROWS = 1000
 DECIMATE = 10
@@ -54,6 +59,9 @@ class RateLimit:
 
 
 def _number(key: str, value, low: float, high: float, unit: str) -> float:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e15:  # float() would overflow
+        raise CommandError(f"{key}: an integer of {len(str(abs(value)))} digits is out of range; allowed: "
+                           f"[{low:g}, {high:g}] {unit}".strip())
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise CommandError(f"{key}: {value!r} is not a number; allowed: a number in [{low:g}, {high:g}] {unit}".strip())
     if not low <= value <= high:
@@ -64,11 +72,18 @@ def _number(key: str, value, low: float, high: float, unit: str) -> float:
 class RuntimeHost:
     """A session of ``device`` under ``config`` in its loop process, recorded into ``record_dir`` when given."""
 
-    def __init__(self, device: str, config, options: LoopOptions | None = None, record_dir: Path | None = None):
+    def __init__(self, device: str, config, options: LoopOptions | None = None, record_dir: Path | None = None,
+                 deadman_s: float | None = None):
         self.config = config
         self.options = options if options is not None else LoopOptions()
         self.recorder = None
-        self.loop = LoopProcess(device, config, self.options, on_fault=self._on_fault, on_stride=self._on_stride)
+        self.deadman_s = deadman_s  # with no dashboard for this long while walking: a controlled stop
+        self.clients = 0  # dashboards connected (the server counts its WebSockets)
+        self._alone_since: float | None = None  # when the last dashboard left while walking (monotonic)
+        self._no_operator_raised = False
+        self._faults_at_reset = 0  # the faults before the operator's last reset: later ones are the alarms
+        self.loop = LoopProcess(device, config, self.options, on_fault=self._on_fault, on_stride=self._on_stride,
+                                on_loop_gone=self._on_loop_gone)
         self.device = self.loop.device
         self.signals = self.loop.shared.signals
         self.period_ns = round(1e9 / self.options.rate_hz)
@@ -88,7 +103,10 @@ class RuntimeHost:
         if record_dir is not None:
             from cogait.runtime.recorder import Recorder
 
-            self.recorder = Recorder(record_dir, self.signals, to_mapping(config), config.seed)
+            stride_params = [(name, "rad" if self.device.param_limits(name)[2] == "deg" else "1")
+                             for name in self.device.param_names]
+            self.recorder = Recorder(record_dir, self.signals, to_mapping(config), config.seed,
+                                     on_failure=self._on_recording_failed, stride_params=stride_params)
         self._monitor = threading.Thread(target=self._watch, daemon=True, name="cogait-monitor")
         self._monitor.start()
 
@@ -123,6 +141,57 @@ class RuntimeHost:
                     self.history.append(row)
                     self.history_count += 1
                 self._next_history = self._next
+            self._watch_operator(STATES[int(rows[-1, 2])])
+
+    def _watch_operator(self, state: str) -> None:
+        """NO_OPERATOR: a walk with no dashboard connected for NO_OPERATOR_S (with ``deadman_s``, a controlled
+        stop after that long)."""
+        walking = state in ("homing", "running", "compliant")
+        if not walking or self.clients > 0:
+            self._alone_since, self._no_operator_raised = None, False
+            return
+        now = time.monotonic()
+        if self._alone_since is None:
+            self._alone_since = now
+        alone = now - self._alone_since
+        if alone >= NO_OPERATOR_S and not self._no_operator_raised:
+            self._no_operator_raised = True
+            self._server_fault("NO_OPERATOR", f"no dashboard connected for {NO_OPERATOR_S:g} s while walking")
+        if self.deadman_s is not None and alone >= self.deadman_s:
+            try:
+                self.loop.send("stop")
+            except LoopGone:
+                pass
+            self._alone_since = None
+            self._record_command("stop", "accepted", "deadman", value=f"no dashboard for {self.deadman_s:g} s")
+
+    def _server_fault(self, code: str, detail: str) -> dict:
+        """A fault the server found and the loop cannot raise (it is gone) or need not act on (an alarm)."""
+        from cogait.runtime.faults import CODES
+
+        kind = CODES[code]
+        fault = {"code": code, "time_s": self.last_time_s, "cycle": int(self.loop.status()[0]["cycle_count"]),
+                 "detail": detail, "priority": kind.priority.name.lower(), "action": kind.action.value}
+        self.loop.faults.append(fault)
+        self._on_fault(fault)
+        return fault
+
+    def _on_loop_gone(self, exit_code) -> None:
+        self._server_fault("LOOP_GONE", f"the loop process ended (exit code {exit_code}); the drives' watchdog "
+                                        "took the torque off and braked")
+
+    def _on_recording_failed(self, text: str) -> None:
+        try:
+            self.loop.send("raise", "RECORDING_FAILED", text)
+        except LoopGone:
+            pass
+
+    def _record_command(self, cmd: str, outcome: str, source: str, key=None, value=None) -> None:
+        if self.recorder is None:
+            return
+        from cogait.runtime.recorder import command_payload
+
+        self.recorder.event("/commands", command_payload(self.last_time_s, cmd, outcome, source, key, value))
 
     def _on_fault(self, fault: dict) -> None:
         if self.recorder is not None:
@@ -148,7 +217,7 @@ class RuntimeHost:
 
     def _status(self) -> dict:
         status, params = self.loop.status()
-        alive = bool(status["alive"]) and self.loop.process.is_alive()
+        alive = bool(status["alive"]) and not self.loop.gone
         with self._lock:
             summary = self.stats.summary()
         jitter = summary["period_jitter_us"]
@@ -164,11 +233,13 @@ class RuntimeHost:
             "overruns": int(status["overruns"]),
             "skipped": int(status["skipped"]),
             "faults": list(self.loop.faults),
-            "params": dict(zip(self.device.param_names, params.tolist(), strict=True)),
+            "params": self._params_dict(params),
             # the loop's own flag: it turns adaptation off itself on an ADAPTATION_ERROR
             "adaptation": {"enabled": bool(status["adaptation_enabled"]), "algorithm": self.loop.algorithm,
                            "w": self.loop.extent, "strides_lost": self.loop.strides_lost},
             "gains": {key: self.device.gain(key) for key in self.device.gain_keys},
+            "gain_limits": {key: {"low": low, "high": high, "unit": unit}
+                            for key, (_, _, unit, low, high) in self.device.gain_keys.items()},
             "bounds": self._bounds_dict(),
             "recording": None if self.recorder is None else {
                 "path": str(self.recorder.path), "records": self.recorder.records, "dropped": self.recorder.dropped,
@@ -176,7 +247,56 @@ class RuntimeHost:
             "lost_rows": self.lost,
             "loop": {"cpu": self.loop.cpu, "realtime": self.loop.realtime, "spin_s": self.loop.spin_s},
             "estop_sent_s": self.estop_sent_s,
+            "heartbeat_age_ms": round(self.loop.watchdog.heartbeat_age_s * 1e3, 1),
+            "drives_tripped": self.loop.watchdog.tripped,
+            "alarms": self._alarms(alive, STATES[int(status["state"])]),
         }
+
+    def _params_dict(self, params: np.ndarray) -> dict:
+        """The reference's parameters, d in degrees (DESIGN.md: degrees at the edges)."""
+        return {name: float(params[i]) / self.device.param_limits(name)[3]
+                for i, name in enumerate(self.device.param_names)}
+
+    def _alarms(self, alive: bool, state: str) -> list[dict]:
+        """What the page must show now, highest priority first: each with its code, priority and text (IEC
+        60601-1-8: an alarm lasts while its condition does; a latched fault's until the operator's reset)."""
+        from cogait.runtime.faults import CODES, Action, Priority
+
+        alarms = []
+
+        def alarm(code: str, text: str, since_s: float | None = None) -> None:
+            alarms.append({"code": code, "priority": CODES[code].priority.name.lower(), "text": text,
+                           "since_s": since_s})
+
+        age_ms = self.loop.watchdog.heartbeat_age_s * 1e3
+        if not alive:
+            alarm("LOOP_GONE", "the loop process has ended: the drives' watchdog braked them; every command but the "
+                               "status is refused. Restart cogait serve.")
+        elif age_ms > self.options.stall_ms:
+            alarm("LOOP_STALL", f"the loop has been silent for {age_ms:.0f} ms")
+        if self.loop.watchdog.tripped and alive:
+            alarm("DRIVE_WATCHDOG", "the drives' watchdog has taken the torque off and braked (reset to release)")
+        recent = self.loop.faults[self._faults_at_reset:]
+        latched = state in ("fault", "estop")
+        seen = set()
+        for fault in reversed(recent):
+            kind = CODES[fault["code"]]
+            if fault["code"] in seen or fault["code"] in ("LOOP_GONE",):
+                continue
+            if kind.action in (Action.SAFE_STATE, Action.BRAKE) and latched:
+                seen.add(fault["code"])
+                alarm(fault["code"], fault["detail"], fault["time_s"])
+        if self.recorder is not None and self.recorder.error is not None:
+            alarm("RECORDING_FAILED", f"the recording failed: {self.recorder.error}")
+        adaptation_off = not bool(self.loop.status()[0]["adaptation_enabled"])
+        for fault in reversed(recent):
+            if fault["code"] in ("ADAPTATION_STALLED", "ADAPTATION_ERROR") and adaptation_off:
+                alarm(fault["code"], fault["detail"], fault["time_s"])
+                break
+        if self._no_operator_raised:
+            alarm("NO_OPERATOR", f"no dashboard connected while walking (for over {NO_OPERATOR_S:g} s)")
+        order = {Priority.HIGH.name.lower(): 0, Priority.MEDIUM.name.lower(): 1, Priority.LOW.name.lower(): 2}
+        return sorted(alarms, key=lambda a: order[a["priority"]])
 
     def _bounds_dict(self) -> dict:
         b = self.loop.bounds
@@ -197,24 +317,35 @@ class RuntimeHost:
         return rows, total
 
     # -- the operator's commands --------------------------------------------------------------------------------
-    def command(self, body) -> dict:
-        """Check and carry out one command; returns the new status (CommandError when not allowed)."""
-        if isinstance(body, dict) and body.get("cmd") == "estop":
+    def command(self, body, source: str = "operator") -> dict:
+        """Check and carry out one command; returns the new status (CommandError when not allowed). Once the loop
+        is gone every command is refused (503); stop and e-stop are never rate-limited."""
+        cmd = body.get("cmd") if isinstance(body, dict) else None
+        if self.loop.gone:
+            raise CommandError(f"{cmd or 'command'}: the loop process has ended; the drives' watchdog braked them. "
+                               "Only the status answers: restart cogait serve", status=503)
+        if cmd == "estop":
             if not body.get("sent"):
                 try:
                     self.emergency_stop()  # before anything else, and never rate-limited
                 except LoopGone as error:
                     raise CommandError(f"estop: {error}", status=503) from None
-        elif not self.commands.take():
-            raise CommandError("too many commands; allowed: 10 per second on average", status=429)
-        if not isinstance(body, dict) or not isinstance(body.get("cmd"), str):
+        elif cmd != "stop" and not self.commands.take():
+            raise CommandError("too many commands; allowed: 10 per second on average (stop and estop are never "
+                               "limited)", status=429)
+        if not isinstance(body, dict) or not isinstance(cmd, str):
             raise CommandError('a command is a JSON object with a string "cmd"; allowed: start, stop, estop, '
                                'reset, set, adaptation')
-        cmd = body["cmd"]
         try:
             self._carry_out(cmd, body)
+        except CommandError as error:
+            self._record_command(cmd, f"{error.status} {error}", source, body.get("key"), body.get("value"))
+            raise
         except LoopGone as error:
+            self._record_command(cmd, f"503 {error}", source, body.get("key"), body.get("value"))
             raise CommandError(f"{cmd}: {error}", status=503) from None
+        self._record_command(cmd, "accepted", source, body.get("key"),
+                             body.get("value", body.get("enabled")))
         return self.status(max_age_s=0.0)
 
     def _carry_out(self, cmd: str, body: dict) -> None:
@@ -232,9 +363,13 @@ class RuntimeHost:
                                 f"(about {self.loop.device_hold_s:g} s)",
                        "stop": f"nothing to stop in state {state!r}"}[cmd]
                 raise CommandError(f"{cmd}: {why}", status=409)
+            if cmd == "reset":
+                self.loop.watchdog.release()
+                self._faults_at_reset = len(self.loop.faults)
         elif cmd == "estop":
-            if not self.loop.wait_for(lambda s: STATES[int(s["state"])] == "estop"):
+            if not self.wait_for_estop(ESTOP_CONFIRM_S):
                 raise CommandError("estop: sent, but the loop did not confirm its safe state within 0.5 s", 503)
+            self.loop.wait_for(lambda s: STATES[int(s["state"])] == "estop", timeout_s=0.05)  # the status, too
         elif cmd == "adaptation":
             enabled = body.get("enabled")
             if not isinstance(enabled, bool):
@@ -246,11 +381,21 @@ class RuntimeHost:
         else:
             raise CommandError(f"unknown command {cmd!r}; allowed: start, stop, estop, reset, set, adaptation")
 
-    def emergency_stop(self) -> None:
-        """Send the e-stop to the loop at once (no rate limit: it is never refused); stamps when
-        (:attr:`estop_sent_s`, the monotonic clock the loop's rows use)."""
+    def emergency_stop(self, source: str = "api") -> None:
+        """The e-stop, at once and never refused while there is a loop: written straight into shared memory, which
+        the loop reads every cycle. Stamps when (:attr:`estop_sent_s`, the monotonic clock the loop's rows use)."""
         self.estop_sent_s = time.perf_counter()
-        self.loop.send("estop", "api")
+        self.loop.emergency_stop(source)
+
+    def wait_for_estop(self, timeout_s: float) -> bool:
+        """Wait until the loop has acted on every e-stop request so far; whether it did within ``timeout_s``."""
+        requests = self.loop.estop_requests()
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if self.loop.estop_seen()[0] >= requests:
+                return True
+            time.sleep(0.0005)
+        return False
 
     def set_keys(self) -> list[str]:
         return (["adaptation.w", "adaptation.algorithm"] + list(self.device.gain_keys)
@@ -261,6 +406,7 @@ class RuntimeHost:
             raise CommandError(f"set: key {key!r}; allowed: {', '.join(self.set_keys())}")
         if key == "adaptation.w":
             self.loop.set_law(extent=_number(key, value, 0.0, 10.0, ""))
+            self.loop.send("adaptation", self.loop.adaptation_enabled)  # a refusal if the loop is gone
         elif key == "adaptation.algorithm":
             if value not in self.device.algorithms:
                 raise CommandError(f"{key}: {value!r}; allowed: {', '.join(self.device.algorithms)}")
@@ -268,7 +414,7 @@ class RuntimeHost:
         elif key in self.device.gain_keys:
             _, _, unit, low, high = self.device.gain_keys[key]
             self.loop.send("gain", key, _number(key, value, low, high, unit))
-            self.device.set_gain(key, float(value))  # the server's copy, for the status
+            self.device.set_gain(key, float(value))  # the server's copy, for the status (the loop ramps to it)
         elif key.startswith("bounds.") and key.count(".") == 2:
             self._set_bound(key, value)
         else:
@@ -294,11 +440,15 @@ class RuntimeHost:
         if not lower[i] <= current <= upper[i]:  # the reference would jump into the range at once
             raise CommandError(f"{key}: {x:g} would exclude the current {current / scale:.4g} {unit}; allowed: a "
                                "range that contains it".strip())
-        self.loop.set_bounds(dataclasses.replace(b, lower=lower, upper=upper))
+        try:  # the law adapts inside the range the page shows, not the config's
+            self.loop.set_bounds(dataclasses.replace(b, lower=lower, upper=upper))
+        except ConfigError as error:
+            raise CommandError(f"{key}: {x:g}: {error}") from None
 
     def close(self) -> None:
         self._stop.set()
         self._monitor.join()
         self.loop.close()
         if self.recorder is not None:
+            # the loop's last faults (the safe stop of a quit or a lost server) come over the pipe before it closes
             self.recorder.close()

@@ -37,6 +37,7 @@ class FixedRateLoop:
         self.start_ns = 0  # when the cycle in progress started (the clock's time)
         self.lateness_ns = 0  # how late it started
         self.late = False  # whether that is more than half a period (an overrun)
+        self.silent_ns = 0  # how long since the previous cycle started (a stall shows here, however it is skipped)
         self._stop = False
 
     def stop(self) -> None:
@@ -49,6 +50,7 @@ class FixedRateLoop:
         t0 = self.clock()
         tick = 0  # deadlines since t0, run or skipped
         ran = 0
+        previous = None
         while not self._stop and (cycles is None or ran < cycles):
             deadline = t0 + tick * self.period_ns
             self._wait_until(deadline)
@@ -59,6 +61,8 @@ class FixedRateLoop:
                 tick += int(behind)
                 deadline = t0 + tick * self.period_ns
             self.start_ns = start
+            self.silent_ns = 0 if previous is None else start - previous
+            previous = start
             self.lateness_ns = start - deadline
             # periods skipped are late too, whatever the moved deadline says
             self.late = behind >= 1 or 2 * self.lateness_ns > self.period_ns

@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cogait.runtime.shared import SIGNAL_HEAD, STATES, SharedState, signal_layout
+from cogait.runtime.shared import ESTOP_SOURCES, LOOP_LINK, SERVER_LINK, SIGNAL_HEAD, STATES, SharedState, signal_layout
 from cogait.runtime.supervisor import SafetyLimits
 from cogait.runtime.timing import LoopStats
+from cogait.runtime.watchdog import DriveLink, DriveWatchdog
 
 #: cycles between status refreshes (5 ms at 1 kHz)
 STATUS_EVERY = 5
@@ -38,7 +39,8 @@ STRIDE_POLL_S = 0.002
 
 @dataclass(frozen=True)
 class LoopOptions:
-    """The loop's rate [Hz], how long before each deadline it spins [s] and the signal ring's rows.
+    """The loop's rate [Hz], how long before each deadline it spins [s], the signal ring's rows, its stall limit, the
+    server's timeout and whether faults may be injected.
 
     The spin by default: a real-time loop sleeps until ``REALTIME_SPIN_S`` before each deadline (a FIFO task that
     spins its whole period is throttled by the kernel, 50 ms of every second); otherwise it spins the whole period,
@@ -47,6 +49,12 @@ class LoopOptions:
     rate_hz: float = 1000.0
     spin_s: float | None = None
     capacity: int = 1 << 15
+    #: a loop silent for longer than this is a stall (LOOP_STALL) [ms]
+    stall_ms: float = 30.0
+    #: a server silent for longer than this while walking is lost (SERVER_LOST) [s]
+    server_timeout_s: float = 1.0
+    #: whether faults may be injected (``cogait serve --inject-faults``): the loop's device behind the injector
+    inject_faults: bool = False
 
     def spin(self, realtime: bool) -> float:
         if self.spin_s is not None:
@@ -156,7 +164,14 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     warm_up(device_name, config)
     cpu, realtime = claim_cpu()
     device = make_device(device_name, config)
+    injector = None
+    if options.inject_faults:
+        from cogait.runtime.injector import FaultInjector
+
+        device = injector = FaultInjector(device)
     shared = shared_state(device, options, shm_name)
+    drive_link = DriveLink(shared)
+    device.arm_watchdog(drive_link)
     # the server stops the loop with "quit"; Ctrl-C in the terminal reaches this process too, and must not cut a
     # walk short without its safe state
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -172,12 +187,17 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
                 link["open"] = False
 
     worker = SharedWorker(shared)
-    session = Session(device, worker, bounds=device.default_bounds())
+    session = Session(device, worker, limits=SafetyLimits(stall_ms=options.stall_ms),
+                      bounds=device.default_bounds())
     session.log.on_fault = lambda fault: send(("fault", fault.to_dict()))
     loop: FixedRateLoop | None = None
     stopping = {"since": None}  # the cycle a quit or the server's loss began the safe stop
     width = shared.width
     head = len(SIGNAL_HEAD)
+    ours, theirs = shared.loop_link, shared.server_link
+    # the server's heartbeat and the e-stop requests, as last seen, and the cycle the heartbeat last moved
+    seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since": 0, "estops": theirs[SERVER_LINK.ix.estop_requests]}
+    server_timeout = round(options.server_timeout_s * options.rate_hz)
 
     def publish(cycle, t, state, row):
         out = shared.row()
@@ -199,8 +219,6 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             session.start()
         elif kind == "stop":
             session.stop()
-        elif kind == "estop":
-            session.emergency_stop(message[1])
         elif kind == "reset":
             session.reset()
         elif kind == "gain":
@@ -209,6 +227,14 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             session.bounds = message[1]
         elif kind == "adaptation":
             session.adaptation_enabled = message[1]
+        elif kind == "raise":  # a fault the server found: the recorder's failure, the worker's death
+            session.raise_fault(message[1], message[2])
+        elif kind == "inject" and injector is not None:
+            _, fault, options_ = message
+            if fault == "stall":  # the loop itself goes silent, as a SIGSTOP or a page fault would make it
+                time.sleep(options_.get("ms", 100.0) / 1e3)
+            else:
+                injector.inject(fault, **options_)
         elif kind == "quit":
             session.stop()
             stopping["since"] = cycle_now[0]
@@ -217,17 +243,36 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     # a quit or the server's loss lets the safe state finish (the hold, then the brakes) before the loop ends
     hold_cycles = round(session.limits.compliant_hold_s * options.rate_hz) + 10
 
+    def watch_server(cycle):
+        """The server's heartbeat (lost for ``server_timeout`` cycles while walking: SERVER_LOST) and its e-stop
+        requests, which reach the loop through shared memory alone."""
+        heartbeat = theirs[SERVER_LINK.ix.heartbeat]
+        if heartbeat != seen["heartbeat"]:
+            seen["heartbeat"], seen["since"] = heartbeat, cycle
+        elif cycle - seen["since"] == server_timeout:
+            session.raise_fault("SERVER_LOST", f"no heartbeat from the server for {options.server_timeout_s:g} s")
+        requests = theirs[SERVER_LINK.ix.estop_requests]
+        if requests != seen["estops"]:
+            seen["estops"] = requests
+            session.emergency_stop(ESTOP_SOURCES[int(theirs[SERVER_LINK.ix.estop_source])])
+            ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
+            ours[LOOP_LINK.ix.estops_seen] = requests
+
     def step(cycle):
         cycle_now[0] = cycle
+        watch_server(cycle)
         if link["open"]:
             try:
                 while conn.poll():
                     handle(conn.recv())
             except (EOFError, OSError):  # the server is gone: nothing may walk unattended
                 link["open"] = False
-                session.emergency_stop("loss of the server")
+                session.raise_fault("SERVER_LOST", "the server's pipe closed")
                 stopping["since"] = cycle
-        session.cycle(loop.late)
+        session.cycle(loop.late, loop.silent_ns / 1e9, drive_link.tripped)
+        ours[LOOP_LINK.ix.heartbeat] = cycle
+        ours[LOOP_LINK.ix.commands] = session.commands_written
+        ours[LOOP_LINK.ix.drives_on] = float(session.drives_on)
         if stopping["since"] is not None and (session.state.value in ("braked", "stopped")
                                               or cycle - stopping["since"] > hold_cycles):
             loop.stop()
@@ -253,6 +298,7 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
         try:
             device.brake()  # whatever ended the loop, the drives end braked
         finally:
+            ours[LOOP_LINK.ix.drives_on] = 0.0
             shared.write_status({"alive": 0.0, "state": STATES.index(session.status_state())}, session.params)
             shared.close()
             conn.close()
@@ -260,9 +306,12 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
 
 class LoopProcess:
     """Starts the loop process for ``device`` and ``config`` and talks to it: commands out, the adaptation worker
-    (a thread here), faults in; ``shared`` gives its signals and status."""
+    (a thread here), faults in; ``shared`` gives its signals and status. The drives' watchdog and the two
+    heartbeats run in a thread of their own (:class:`~cogait.runtime.watchdog.DriveWatchdog`); ``on_loop_gone``
+    is called once if the loop's process ends by itself."""
 
-    def __init__(self, device: str, config, options: LoopOptions | None = None, on_fault=None, on_stride=None):
+    def __init__(self, device: str, config, options: LoopOptions | None = None, on_fault=None, on_stride=None,
+                 on_loop_gone=None):
         self.options = options if options is not None else LoopOptions()
         self.device = make_device(device, config)  # the server's copy: the adaptation's models, the names
         self.shared = shared_state(self.device, self.options)
@@ -273,9 +322,13 @@ class LoopProcess:
         self.adaptation_enabled = True
         self.bounds = self.device.default_bounds()
         self.device_hold_s = SafetyLimits().compliant_hold_s  # the safe state's hold before the brakes
-        self._send_lock = threading.Lock()
-        self._worker_lock = threading.Lock()
-        self._new_worker()
+        self._send_lock = threading.Lock()  # only the pipe's writers share it: each send takes microseconds
+        # no handler ever waits on the worker: a new law is built by the caller and handed over, taken up by the
+        # adaptation thread before its next stride
+        self.worker = self._make_worker()
+        self._next_worker = None
+        self.worker_error: str | None = None  # why the adaptation thread died, if it did
+        self._release_hung = threading.Event()  # lets a hanging law injected for a rehearsal end at close
         context = mp.get_context("spawn")  # a fresh interpreter: no server threads forked into the loop
         self._conn, child = context.Pipe()
         self.process = context.Process(target=loop_main, args=(child, device, config, self.shared.name, self.options),
@@ -292,6 +345,7 @@ class LoopProcess:
             raise LoopStartError(f"the {device} loop process did not start (exit code {self.process.exitcode})")
         _, self.cpu, self.realtime, self.spin_s = message
         leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
+        self.watchdog = DriveWatchdog(self.shared, self.process, self.device.watchdog_s, on_loop_gone=on_loop_gone)
         self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
         self._pump.start()
         self._closing = threading.Event()
@@ -300,24 +354,49 @@ class LoopProcess:
         self._adapter = threading.Thread(target=self._adapt, daemon=True, name="cogait-adaptation")
         self._adapter.start()
 
-    def _new_worker(self) -> None:
+    def _make_worker(self):
         from cogait.runtime.session import InlineAdaptation
 
-        worker = InlineAdaptation.for_device(self.device, self.algorithm,
-                                             self.extent if self.algorithm != "none" else None)
+        estimator, law = self.device.make_adaptation(self.algorithm, self.extent if self.algorithm != "none" else None,
+                                                     self.bounds)
+        worker = InlineAdaptation(estimator, law, self.device.expected_torque, *_profile_shape(self.device),
+                                  adapt_from=self.device.adapt_from)
         worker.enabled = self.adaptation_enabled
-        with self._worker_lock:
-            self.worker = worker
+        return worker
+
+    @property
+    def gone(self) -> bool:
+        """Whether the loop's process has ended."""
+        return self.watchdog.loop_gone or not self.process.is_alive()
 
     def send(self, *message) -> None:
         """To the loop (LoopGone when it is not there any more)."""
-        if not self.process.is_alive():
-            raise LoopGone(f"the loop process has ended (exit code {self.process.exitcode})")
+        if self.gone:
+            raise LoopGone(f"the loop process has ended (exit code {self.process.exitcode}); only the status answers")
         try:
             with self._send_lock:
                 self._conn.send(message)
         except OSError as error:
             raise LoopGone(f"the loop process does not answer ({error})") from None
+
+    def emergency_stop(self, source: str = "api") -> None:
+        """The e-stop's own path: a request written straight into shared memory, which the loop reads every cycle
+        (no pipe, lock or queue that anything else could hold). LoopGone when there is no loop to stop."""
+        if self.gone:
+            raise LoopGone(f"the loop process has ended (exit code {self.process.exitcode}); the drives' watchdog "
+                           "has braked")
+        server = self.shared.server_link
+        server[SERVER_LINK.ix.estop_source] = ESTOP_SOURCES.index(source)
+        server[SERVER_LINK.ix.estop_requests] += 1.0
+
+    def estop_seen(self) -> tuple[float, float]:
+        """(the e-stop requests the loop has acted on, the start of the cycle that acted on the last one [s, the
+        monotonic clock])."""
+        link = self.shared.loop_link
+        return link[LOOP_LINK.ix.estops_seen], link[LOOP_LINK.ix.estop_safe_s]
+
+    def estop_requests(self) -> float:
+        return self.shared.server_link[SERVER_LINK.ix.estop_requests]
 
     def _receive(self) -> None:
         while True:
@@ -331,16 +410,29 @@ class LoopProcess:
                     self.on_fault(message[1])
 
     def _adapt(self) -> None:
-        """The adaptation worker: each stride the loop posts, adapted, its result sent back."""
+        """The adaptation worker: each stride the loop posts, adapted, its result sent back. Its death is a fault
+        (ADAPTATION_STALLED, raised in the loop); a law that hangs is found by the loop's deadline per stride."""
+        try:
+            self._adapt_strides()
+        except Exception as error:
+            self.worker_error = f"{type(error).__name__}: {error}"
+            try:
+                self.send("raise", "ADAPTATION_STALLED", f"the adaptation worker died ({self.worker_error})")
+            except LoopGone:
+                pass
+
+    def _adapt_strides(self) -> None:
         from cogait.runtime.session import adapt_stride
 
         while not self._closing.wait(STRIDE_POLL_S):
             strides, self._next_stride, lost = self.shared.strides_since(self._next_stride)
             self.strides_lost += lost  # only if this thread stalled for STRIDE_SLOTS strides; /api/status shows it
             for summary in strides:
-                with self._worker_lock:
-                    result = adapt_stride(self.worker, summary.stride, summary.duration_s, summary.profile,
-                                          summary.params)
+                if self._next_worker is not None:
+                    self.worker, self._next_worker = self._next_worker, None
+                self.worker.enabled = self.adaptation_enabled
+                result = adapt_stride(self.worker, summary.stride, summary.duration_s, summary.profile,
+                                      summary.params)
                 try:
                     self.send("result", result.stride, np.asarray(result.params, dtype=np.float64).tobytes(),
                               result.error)
@@ -352,22 +444,34 @@ class LoopProcess:
 
     # -- what the server changes ------------------------------------------------------------------------------
     def set_adaptation(self, enabled: bool) -> None:
-        self.adaptation_enabled = enabled
-        with self._worker_lock:
-            self.worker.enabled = enabled
         self.send("adaptation", enabled)
+        self.adaptation_enabled = enabled  # the adaptation thread reads it before its next stride
 
-    def set_law(self, algorithm: str | None = None, extent: float | None = None) -> None:
-        """A new law or extent w from the next stride on (the estimator starts again)."""
-        if algorithm is not None:
-            self.algorithm = algorithm
-        if extent is not None:
-            self.extent = extent
-        self._new_worker()
+    def set_law(self, algorithm: str | None = None, extent: float | None = None, bounds=None) -> None:
+        """A new law, extent w or range from the next stride on (the estimator starts again); a ConfigError for a
+        range the law cannot hold. Built here, in the caller's thread, and handed to the adaptation thread."""
+        previous = self.algorithm, self.extent, self.bounds
+        self.algorithm = algorithm if algorithm is not None else self.algorithm
+        self.extent = extent if extent is not None else self.extent
+        self.bounds = bounds if bounds is not None else self.bounds
+        try:
+            self._next_worker = self._make_worker()
+        except Exception:
+            self.algorithm, self.extent, self.bounds = previous
+            raise
 
     def set_bounds(self, bounds) -> None:
-        self.bounds = bounds
+        """The therapist's range: the session's clip and the law's own box, from the next stride."""
+        self.set_law(bounds=bounds)
         self.send("bounds", bounds)
+
+    def hang_law(self) -> None:
+        """Fault injection: the law never returns from the next stride on (until close)."""
+        from cogait.runtime.injector import HangingLaw
+
+        worker = self._make_worker()
+        worker.law = HangingLaw(self._release_hung)
+        self._next_worker = worker
 
     def status(self) -> tuple[dict, np.ndarray]:
         return self.shared.read_status()
@@ -385,16 +489,24 @@ class LoopProcess:
         if self.process.is_alive():
             try:
                 self.send("quit")
-            except OSError:
+            except (OSError, LoopGone):
                 pass
             self.process.join(timeout_s)
             if self.process.is_alive():
                 self.process.kill()
                 self.process.join(timeout_s)
         self._closing.set()
+        self._release_hung.set()
         self._adapter.join(timeout_s)
         # the pump reads to the end of the pipe, which the loop's exit closed: closing our end under a blocked
         # read would fail inside it instead
         self._pump.join(timeout_s)
+        self.watchdog.close()
         self._conn.close()
         self.shared.close(unlink=True)
+
+
+def _profile_shape(device) -> tuple[int, int]:
+    from cogait.runtime.session import profile_shape
+
+    return profile_shape(device)
