@@ -20,6 +20,7 @@ from mcap.reader import make_reader
 
 from cogait.cli.main import main
 from cogait.runtime.session_file import read_recording
+from cogait.runtime.shared import STATES
 
 COGAIT = [sys.executable, "-m", "cogait.cli.main"]
 FOXGLOVE = Path(__file__).resolve().parent / "foxglove"  # Foxglove's MCAP reader, from the npm registry
@@ -139,7 +140,7 @@ def test_session_summary_and_export(stopped_recording, tmp_path):
         summary_section = reader.get_summary()
         assert summary_section is not None and summary_section.statistics.message_count > 1000
         topics = {channel.topic for channel in summary_section.channels.values()}
-        assert topics == {"/signals", "/faults", "/strides", "/recorder"}
+        assert topics == {"/signals", "/faults", "/strides", "/commands", "/recorder"}
         assert all(schema.encoding == "jsonschema" for schema in summary_section.schemas.values())
     out = tmp_path / "s.json"
     assert main(["session", "summary", str(path), "--json", str(out)]) == 0
@@ -150,7 +151,9 @@ def test_session_summary_and_export(stopped_recording, tmp_path):
     assert main(["session", "export", str(path), "--csv", str(tmp_path / "csv")]) == 0
     with open(tmp_path / "csv" / "signals.csv") as f:
         rows = list(csv.reader(f))
-    assert rows[0][:2] == ["cycle", "time"] and len(rows) == summary["cycles"] + 1
+    assert rows[0][:4] == ["cycle", "time [s]", "state", "stride"] and len(rows) == summary["cycles"] + 1
+    assert {"running", "estop"} <= {row[2] for row in rows[1:]} <= set(STATES)  # the state by name
+    assert rows[1][0].isdigit() and rows[1][3].isdigit()  # counts as integers, not 12.0
     assert "ESTOP" in (tmp_path / "csv" / "faults.csv").read_text()
 
 
@@ -160,7 +163,7 @@ def test_foxglove_opens_a_finished_recording(stopped_recording):
     opened = foxglove_read(stopped_recording)
     recording = read_recording(stopped_recording)
     assert opened["reader"] == "indexed" and opened["metadata"] == ["cogait"]
-    assert set(opened["channels"]) == {"/signals", "/faults", "/strides", "/recorder"}
+    assert set(opened["channels"]) == {"/signals", "/faults", "/strides", "/commands", "/recorder"}
     assert opened["counts"]["/signals"] == len(recording.rows) > 1000
     assert opened["counts"]["/faults"] == len(recording.faults) == 1
     assert sum(opened["counts"].values()) == recording.records
@@ -170,6 +173,37 @@ def test_foxglove_opens_a_finished_recording(stopped_recording):
         for message in opened["messages"].get(topic, []):
             assert message_problems(message, channel["schema"]) == [], topic
     assert opened["messages"]["/faults"][0]["code"] == "ESTOP"
+
+
+def test_foxglove_streams_a_recording_whose_disk_filled(tmp_path, monkeypatch):
+    """Foxglove streams a disk-full recording to its footer: every record, each as its schema declares."""
+    from test_recorder import fill_the_disk
+
+    rec, _, _ = fill_the_disk(tmp_path, monkeypatch)
+    opened = foxglove_read(rec.path)
+    recording = read_recording(rec.path)
+    assert opened["reader"] == "stream" and recording.end == "recording_failed"
+    assert sum(opened["counts"].values()) == recording.records == rec.records
+    assert opened["messages"]["/faults"][-1]["code"] == "RECORDING_FAILED"
+    assert opened["messages"]["/recorder"][-1]["dropped"] == rec.dropped
+    assert opened["messages"]["/commands"][0]["cmd"] == "start"
+    for topic, channel in opened["channels"].items():
+        assert foxglove_schema_problems(channel["schema"]) == [], topic
+        for message in opened["messages"].get(topic, []):
+            assert message_problems(message, channel["schema"]) == [], topic
+
+
+def test_the_recording_keeps_the_wall_clock(stopped_recording):
+    """A served session's log times are epoch ns of now: each row's start plus the metadata's clock offset."""
+    recording = read_recording(stopped_recording)
+    offset = int(recording.metadata["clock_offset_ns"])
+    start = recording.channels.index("start")
+    with open(stopped_recording, "rb") as f:
+        signals = [(message.log_time, json.loads(message.data)) for _, channel, message
+                   in make_reader(f).iter_messages(topics=["/signals"])]
+    assert abs(signals[-1][0] - time.time_ns()) < 60e9
+    assert all(log == offset + round(row["start"] * 1e9) for log, row in signals[:100])
+    assert signals[0][1]["start"] == recording.rows[0][start]
 
 
 def test_foxglove_streams_a_killed_recording(killed_recording):

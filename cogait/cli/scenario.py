@@ -19,7 +19,8 @@ the patient's desired gait, written as at the command line: a1..d2 with d in deg
     hip_d_deg = [-10.0, 10.0]
 
 An optional field is set to None by the string "none" (TOML has no null), e.g.
-``offset_extent_w = "none"`` (the direct law's offsets then use extent_w).
+``offset_extent_w = "none"`` (the direct law's offsets then use extent_w); ``adaptation = "none"`` is the
+algorithm's default settings, as a table left out.
 
 ``--set patient.desired.d1=-4`` overrides one field (the value is read as a TOML value, or taken as a
 string when it is not one). Unknown keys and values of the wrong type are ConfigErrors naming the
@@ -92,6 +93,8 @@ def lokomat_config(data: dict) -> LokomatConfig:
     """A LokomatConfig from a scenario mapping (TOML tables as dicts)."""
     data = dict(data)
     adaptation = data.pop("adaptation", None)
+    if adaptation == NONE:  # the algorithm's defaults, as a config's mapping writes a None adaptation
+        adaptation = None
     config = build(LokomatConfig, data, "")
     if adaptation is not None:
         if not isinstance(adaptation, dict):
