@@ -12,7 +12,7 @@ FOXGLOVE_STAMP := $(FOXGLOVE)/node_modules/.installed
 # root in CI and in the sandbox; elsewhere apt-get needs sudo
 APT := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)
 
-.PHONY: run test bench bench-against soak serve setup browser lint clean clean-jit
+.PHONY: run test kernels bench bench-against soak serve setup browser lint clean clean-jit
 
 # `make run` needs the package only; the tests and the benchmark also need MuJoCo, pytest and ruff
 $(STAMP): pyproject.toml
@@ -25,7 +25,14 @@ $(TEST_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(TEST_STAMP)
 
-run: $(STAMP)
+# numba's JIT, ahead of the first run and with a line per module (a minute or two on a fresh clone, silent for
+# that long otherwise); each kernel lands in the on-disk cache that the demo and the tests then load. With the
+# caches warm it compiles nothing and prints nothing (a few seconds), so it runs every time: after
+# `make clean-jit` or an edited kernel it compiles again, out loud
+kernels: $(STAMP)
+	@$(BIN)/python -m cogait.cli.compile_ahead
+
+run: $(STAMP) kernels
 	$(BIN)/cogait demo
 
 # the dashboard's chart package (uPlot), pinned by package-lock.json, from the npm registry
@@ -50,7 +57,7 @@ serve: $(STAMP) $(WEB_STAMP)
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check cogait tests benchmarks examples experiments
 
-test: lint $(WEB_STAMP) $(FOXGLOVE_STAMP) browser
+test: lint kernels $(WEB_STAMP) $(FOXGLOVE_STAMP) browser
 	$(BIN)/python -m pytest -q
 
 bench: $(TEST_STAMP)

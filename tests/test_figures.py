@@ -97,8 +97,8 @@ def test_fig7_draws_every_parameter_per_stride(short_result):
 
 
 def test_figures_show_the_estimate_the_bounds_and_the_trial(short_result):
-    """Fig. 5 plots the estimated torque beside the true one; Fig. 7 draws the therapist's bounds (an adapting law);
-    a label heads every title."""
+    """Fig. 5 plots the estimated torque beside the true one; Fig. 7 draws both of the therapist's bounds in each of
+    its six panels (an adapting law); a label heads every title."""
     from cogait.devices.lokomat.figures import _fig5_torques_and_z, _fig7_parameters
 
     fig5 = _fig5_torques_and_z(short_result, "trial 3 of 10")
@@ -107,4 +107,127 @@ def test_figures_show_the_estimate_the_bounds_and_the_trial(short_result):
     assert fig5.get_suptitle().splitlines()[1] == "trial 3 of 10"
     fig7 = _fig7_parameters(short_result)
     bound_lines = [line for ax in fig7.axes for line in ax.get_lines() if line.get_label() == "therapist's bounds"]
-    assert len(bound_lines) == (0 if short_result.metrics["algorithm"] == "none" else 6)
+    assert len(bound_lines) == (0 if short_result.metrics["algorithm"] == "none" else 12)
+
+
+#: a long label as the Table I reproduction writes one (cogait.sim.reproduce_figures)
+LONG_LABEL = ("Table I, seed_protocol: trial 1 of 10 (the seed's Fig. 5 gait: a1=1.05, c1=1, d1=-4, a2=0.95, "
+              "c2=1, d2=-4; seed 0)")
+
+
+def _figure_drawers():
+    from cogait.devices.lokomat.figures import _fig5_torques_and_z, _fig6_trajectories, _fig7_parameters
+
+    return {"fig5": _fig5_torques_and_z, "fig6": _fig6_trajectories, "fig7": _fig7_parameters}
+
+
+def _shown(ax, line) -> bool:
+    """Whether some of ``line`` falls inside the axes' box, in display coordinates."""
+    path = line.get_transform().transform_path(line.get_path())
+    return path.intersects_bbox(ax.bbox, filled=False)
+
+
+def test_fig6_title_carries_the_trial_label(short_result):
+    """Fig. 6's title names the trial's label, not the name of its last curve."""
+    from cogait.devices.lokomat.figures import _fig6_trajectories
+
+    assert _fig6_trajectories(short_result, "trial 3 of 10").get_suptitle().splitlines()[1] == "trial 3 of 10"
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig6", "fig7"])
+def test_long_titles_fit_inside_the_figure(short_result, name, monkeypatch):
+    """With a long trial label every text the figure draws (its title first) lies inside the figure's edges."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    drawn = []  # (text, its box) as drawn: a tick outside the axes' limits keeps a Text that is never drawn
+    draw = Text.draw
+
+    def record(self, renderer):
+        draw(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            drawn.append((self.get_text(), self.get_window_extent(renderer)))
+
+    monkeypatch.setattr(Text, "draw", record)
+    fig = _figure_drawers()[name](short_result, LONG_LABEL)
+    FigureCanvasAgg(fig).draw()
+    edge = fig.bbox
+    assert fig.get_suptitle() in [text for text, _ in drawn]
+    for text, box in drawn:
+        assert edge.x0 - 0.5 <= box.x0 and box.x1 <= edge.x1 + 0.5, (text, box, edge.bounds)
+        assert edge.y0 - 0.5 <= box.y0 and box.y1 <= edge.y1 + 0.5, (text, box, edge.bounds)
+    assert " ".join(LONG_LABEL.split()) in " ".join(fig.get_suptitle().split())  # wrapped, not cut
+
+
+def test_fig7_legend_names_only_lines_in_view(short_result):
+    """Every entry of a Fig. 7 legend names a line that lies inside its panel's limits."""
+    from cogait.devices.lokomat.figures import _fig7_parameters
+
+    fig = _fig7_parameters(short_result)
+    legends = 0
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        legends += 1
+        for entry in legend.get_texts():
+            lines = [line for line in ax.get_lines() if line.get_label() == entry.get_text()]
+            assert any(_shown(ax, line) for line in lines), (ax.get_ylabel(), entry.get_text(), ax.get_ylim())
+    assert legends == 2
+
+
+def test_fig5_estimate_stays_visible_on_the_truth(short_result):
+    """Fig. 5's estimate is drawn above the true torque and with markers the true line lacks, so that it shows
+    where the two coincide (open loop the estimator is handed the truth)."""
+    from cogait.devices.lokomat.figures import _fig5_torques_and_z
+
+    lines = {line.get_label(): line for line in _fig5_torques_and_z(short_result).axes[0].get_lines()}
+    for joint in ("hip", "knee"):
+        true, estimate = lines[f"{joint}, true"], lines[f"{joint}, estimated"]
+        assert estimate.get_zorder() > true.get_zorder()
+        assert true.get_marker() in ("None", "", None, " ")
+        assert estimate.get_marker() not in ("None", "", None, " ")
+        assert estimate.get_markerfacecolor() != estimate.get_color()
+
+
+def _table1_report(means: dict):
+    """A Table I report of made-up trials: every column of every block near -40 %, except ``means``
+    {(configuration, algorithm, column): mean fraction}."""
+    import numpy as np
+
+    from cogait.sim.reproduce import ALGORITHMS, COLUMNS, TRIALS_PER_ALGORITHM, Table1Report
+
+    rng = np.random.default_rng(0)
+    rows = {}
+    for conf in ("cogait", "seed_method"):
+        rows[conf] = {}
+        for alg in ALGORITHMS:
+            n = TRIALS_PER_ALGORITHM[alg]
+            values = {c: means.get((conf, alg, c), -0.4) + 0.05 * rng.standard_normal(n) for c in COLUMNS}
+            rows[conf][alg] = [{c: float(values[c][i]) for c in COLUMNS} for i in range(n)]
+    return Table1Report(rows=rows, examples={})
+
+
+def test_table1_shows_every_bar_whole():
+    """Table I's bars are the blocks' means, each bar and its SD whisker inside the axis (+85 % is not cut)."""
+    import numpy as np
+
+    from cogait.sim.reproduce import ALGORITHMS
+    from cogait.sim.reproduce_figures import table1_figure
+
+    report = _table1_report({("seed_method", "inverse", "hip_torque_change"): 0.85,
+                             ("cogait", "direct", "knee_error_change"): -1.3})
+    fig = table1_figure(report)
+    for ax, alg in zip(fig.axes, ALGORITHMS, strict=True):
+        low, high = ax.get_ylim()
+        heights = []
+        for bars in (c for c in ax.containers if hasattr(c, "datavalues")):
+            values = np.asarray(bars.datavalues)
+            heights += list(values)
+            whiskers = bars.errorbar.lines[2][0].get_segments()
+            for y in [values, *(np.array([seg[:, 1] for seg in whiskers]).T)]:
+                assert np.all((low < np.asarray(y)) & (np.asarray(y) < high)), (alg, y, (low, high))
+        blocks = {conf: report.block(conf)[alg] for conf in ("cogait", "seed_method")}
+        for block in blocks.values():
+            for summary in block.values():
+                assert np.min(np.abs(np.asarray(heights) - 100 * summary["mean"])) < 1e-9

@@ -5,7 +5,7 @@
 - ``fig6``: initial, desired and adapted hip and knee trajectories over one nominal stride (solid,
   dashed, dash-dot, as the seed's Fig. 6).
 - ``fig7``: the six trajectory parameters over strides, the patient's desired values dashed, the therapist's
-  bounds dotted.
+  bounds dotted (an axis takes in a bound only when the data comes near it; a legend names only lines in view).
 
 Stride numbers on the axes count from 1. Figures are drawn on :class:`matplotlib.figure.Figure`
 directly (Agg canvas), so no window is ever opened and pyplot's global state is not touched.
@@ -13,6 +13,7 @@ directly (Agg canvas), so no window is ever opened and pyplot's global state is 
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from cogait.gait.nominal import NominalGait
 from cogait.units import DEG_PER_RAD
 
 DPI = 120
+TITLE_FONTSIZE = 10
 JOINT_LABELS = ("hip", "knee")
 _COLOURS = ("tab:blue", "tab:orange")
 
@@ -77,8 +79,58 @@ def _heading(title: str, result, label: str) -> str:
     return "\n".join(x for x in (title, label, describe(result.metrics)) if x)
 
 
+def _new_figure(figsize: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)  # a renderer from the start, so that the title can be measured before it is saved
+    return fig
+
+
+def _suptitle(fig: Figure, text: str) -> None:
+    """The figure's title, each line too wide for the figure wrapped at spaces into as few lines of even length as
+    fit: a trial's label and its law's description can be longer than the figure is wide, and a centred line
+    runs off both edges."""
+    title = fig.suptitle(text, fontsize=TITLE_FONTSIZE)
+    renderer = fig.canvas.get_renderer()
+    font = title.get_fontproperties()
+    room = 0.96 * fig.bbox.width
+
+    def fits(piece: str) -> bool:
+        return renderer.get_text_width_height_descent(piece, font, ismath=False)[0] <= room
+
+    lines = []
+    for line in text.splitlines():
+        pieces = [line]
+        for k in range(1, len(line.split()) + 1):
+            width = -(-len(line) // k)
+            pieces = textwrap.wrap(line, width, break_on_hyphens=False)
+            while len(pieces) > k:  # words do not split evenly: widen until k lines hold them
+                width += 1
+                pieces = textwrap.wrap(line, width, break_on_hyphens=False)
+            if all(fits(piece) for piece in pieces):
+                break
+        lines += pieces
+    title.set_text("\n".join(lines))
+
+
+def _shown(ax, line) -> bool:
+    """Whether any of ``line`` lies inside the axes' limits (drawn, it would be seen)."""
+    path = line.get_transform().transform_path(line.get_path())
+    return path.intersects_bbox(ax.bbox, filled=False)
+
+
+def _legend(ax) -> None:
+    """A legend of the lines the axes show, once per label: a line outside the limits (a therapist's bound
+    far from the data) is left out, for the legend would name a line no one can find."""
+    handles = {}
+    for line in ax.get_lines():
+        label = line.get_label()
+        if not label.startswith("_") and label not in handles and _shown(ax, line):
+            handles[label] = line
+    if handles:
+        ax.legend(handles=list(handles.values()), loc="best", fontsize=8, frameon=False)
+
+
 def _save(fig: Figure, path: Path) -> None:
-    FigureCanvasAgg(fig)
     fig.savefig(path, dpi=DPI)
 
 
@@ -102,19 +154,21 @@ def _fig5_torques_and_z(result, label: str = "") -> Figure:
     has_z34 = bool(np.isfinite(z[:, 2:4]).any())
     has_z12 = bool(np.isfinite(z[:, 0:2]).any())
     n_panels = 1 + has_z12 + has_z34
-    fig = Figure(figsize=(7.5, 2.4 + 1.9 * n_panels))
+    fig = _new_figure((7.5, 2.4 + 1.9 * n_panels))
     axes = fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0]
 
     ax = axes[0]
     estimate = np.asarray(result.estimate_rms_nm)
+    # open loop the estimator is handed the true torques: a dashed line alone would vanish into the solid one,
+    # so the estimate also carries open rings, drawn above the truth
+    every = max(1, round(len(strides) / 25))
     for j, joint in enumerate(JOINT_LABELS):
-        ax.plot(strides, rms[:, j], color=_COLOURS[j], linewidth=1.4, label=f"{joint}, true")
-        ax.plot(strides, estimate[:, j], color=_COLOURS[j], linewidth=1.0, linestyle="--",
-                label=f"{joint}, estimated")
+        ax.plot(strides, rms[:, j], color=_COLOURS[j], linewidth=1.4, zorder=2, label=f"{joint}, true")
+        ax.plot(strides, estimate[:, j], color=_COLOURS[j], linewidth=1.0, linestyle="--", marker="o",
+                markersize=3.5, markerfacecolor="white", markevery=every, zorder=3, label=f"{joint}, estimated")
     _stride_markers(ax, result)
     ax.set_ylabel("interaction torque\nRMS per stride [N m]")
     ax.set_title("A: interaction torques, true and as the estimator saw them", loc="left", fontsize=10)
-    ax.legend(loc="best", fontsize=8, frameon=False)
 
     panels = []
     if has_z12:
@@ -128,11 +182,12 @@ def _fig5_torques_and_z(result, label: str = "") -> Figure:
         ax.axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
         ax.set_ylabel("Z [-]")
         ax.set_title(title, loc="left", fontsize=10)
-        ax.legend(loc="best", fontsize=8, frameon=False)
         ax.set_ylim(bottom=0.0)
     axes[-1].set_xlabel("stride")
     axes[-1].set_xlim(0.5, strides[-1] + 0.5)
-    fig.suptitle(_heading("Interaction torques and Z factors", result, label), fontsize=10)
+    for ax in axes:
+        _legend(ax)
+    _suptitle(fig, _heading("Interaction torques and Z factors", result, label))
     fig.tight_layout()
     return fig
 
@@ -150,19 +205,20 @@ def _fig6_trajectories(result, label: str = "") -> Figure:
     t = np.linspace(0.0, period, 401)
     curves = (("initial", initial, "-", "0.35"), ("desired", desired, "--", "tab:green"),
               ("adapted", adapted, "-.", "tab:red"))
-    fig = Figure(figsize=(7.5, 6.0))
+    fig = _new_figure((7.5, 6.0))
     axes = fig.subplots(2, 1, sharex=True)
     for j, (ax, joint) in enumerate(zip(axes, JOINT_LABELS, strict=True)):
-        for label, params, style, colour in curves:
+        for name, params, style, colour in curves:
             ax.plot(t, params.angles(gait, t)[:, j] * DEG_PER_RAD, linestyle=style, color=colour,
-                    linewidth=1.5, label=label)
+                    linewidth=1.5, label=name)
         ax.set_ylabel(f"{joint} flexion [deg]")
         ax.set_title(f"{'AB'[j]}: {joint}", loc="left", fontsize=10)
         ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(loc="best", fontsize=8, frameon=False)
     axes[-1].set_xlabel(f"time from heel strike [s] (nominal stride {period:g} s)")
     axes[-1].set_xlim(0.0, period)
-    fig.suptitle(_heading("Initial, desired and adapted trajectories", result, label), fontsize=10)
+    for ax in axes:
+        _legend(ax)
+    _suptitle(fig, _heading("Initial, desired and adapted trajectories", result, label))
     fig.tight_layout()
     return fig
 
@@ -187,12 +243,12 @@ def _bounds(result) -> dict | None:
 
 def _bound_lines(ax, bounds: tuple[float, float]) -> None:
     """Dotted lines at the bounds; the axis keeps its data's range unless the data comes near a bound, so a
-    parameter far from its box is not flattened, and one at its bound shows it."""
+    parameter far from its box is not flattened, and one at its bound shows it. Both lines carry the label:
+    the legend names whichever of them is in view."""
     low, high = ax.get_ylim()
     span = high - low
-    for k, bound in enumerate(bounds):
-        ax.axhline(bound, color="tab:red", linestyle=(0, (1, 2)), linewidth=1.0,
-                   label="therapist's bounds" if k == 0 else None)
+    for bound in bounds:
+        ax.axhline(bound, color="tab:red", linestyle=(0, (1, 2)), linewidth=1.0, label="therapist's bounds")
         if low - 0.1 * span <= bound <= high + 0.1 * span:
             low, high = min(low, bound - 0.05 * span), max(high, bound + 0.05 * span)
     ax.set_ylim(low, high)
@@ -204,7 +260,7 @@ def _fig7_parameters(result, label: str = "") -> Figure:
     desired = result.metrics["desired_params"]
     bounds = _bounds(result)
     x = np.arange(1, params.shape[0] + 1)  # row s is in force during stride s + 1; the last is final
-    fig = Figure(figsize=(9.0, 7.0))
+    fig = _new_figure((9.0, 7.0))
     axes = fig.subplots(3, 2, sharex=True)
     # (letter, unit, smallest y span shown: tiny changes are not blown up to the full panel)
     quantities = (("a", "-", 0.04), ("c", "-", 0.04), ("d", "deg", 2.0))
@@ -225,9 +281,10 @@ def _fig7_parameters(result, label: str = "") -> Figure:
             ax.grid(True, linewidth=0.4, alpha=0.5)
             if row == 0:
                 ax.set_title(f"{joint} ({letter}{j + 1}, c{j + 1}, d{j + 1})", fontsize=10)
-                ax.legend(loc="best", fontsize=8, frameon=False)
         axes[-1, j].set_xlabel("stride")
     axes[-1, 0].set_xlim(0.5, x[-1] + 0.5)
-    fig.suptitle(_heading("Trajectory parameters over strides", result, label), fontsize=10)
+    for ax in axes[0]:  # once every limit is final: what the legend names must be in view
+        _legend(ax)
+    _suptitle(fig, _heading("Trajectory parameters over strides", result, label))
     fig.tight_layout()
     return fig
