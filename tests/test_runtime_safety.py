@@ -6,13 +6,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_runtime_session import _codes, _config, _cycles_until, _session, _walk, _walking_session
 
 from cogait.adaptation.jezernik2004.coupling import angle_extremes
 from cogait.devices.lokomat.runtime import GAIN_KEYS, LokomatRuntime
-from cogait.runtime.session import GAIN_RAMP_S, SATURATED_S, STALLED_STRIDES, AdaptationBounds, Session, State, StrideResult
+from cogait.runtime.session import (
+    GAIN_RAMP_S,
+    SATURATED_S,
+    STALLED_STRIDES,
+    AdaptationBounds,
+    Session,
+    State,
+    StrideResult,
+)
 from cogait.runtime.supervisor import SENSOR_CYCLES, TRACKING_CYCLES
 from cogait.units import RAD_PER_DEG
-from test_runtime_session import BASELINE, _codes, _config, _cycles_until, _session, _walk, _walking_session
 
 
 def _mid_stride(session, cycles=700):

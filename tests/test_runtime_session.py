@@ -228,11 +228,21 @@ def test_a_result_two_strides_late_is_said_and_still_bounded():
 
 
 def test_every_fault_code_is_tested():
-    """Each fault code of the table appears in this file's tests."""
-    with open(__file__) as f:
-        source = f.read()
-    untested = [code for code in CODES if f'"{code}"' not in source]
-    assert untested == []
+    """Each fault code of the table is asserted (or parametrized into an assertion) in the runtime's tests: its
+    string stands in an assert statement, an _assert helper's call or a parametrize list, not merely anywhere."""
+    import ast
+    from pathlib import Path
+
+    asserted = set()
+    for name in ("test_runtime_session.py", "test_runtime_safety.py", "test_runtime_watchdogs.py",
+                 "test_recorder.py"):
+        tree = ast.parse((Path(__file__).parent / name).read_text())
+        for node in ast.walk(tree):
+            called = getattr(node.func, "attr", getattr(node.func, "id", "")) if isinstance(node, ast.Call) else ""
+            if isinstance(node, ast.Assert) or called == "parametrize" or called.startswith("_assert"):
+                asserted |= {n.value for n in ast.walk(node) if isinstance(n, ast.Constant)
+                             and isinstance(n.value, str)}
+    assert sorted(code for code in CODES if code not in asserted) == []
 
 
 def test_a_controlled_stop_holds_brakes_and_walks_again():

@@ -138,3 +138,20 @@ def test_a_dead_adaptation_worker_is_a_fault(host):
     assert "died" in fault["detail"] and "MemoryError" in fault["detail"]
     assert not host.loop._adapter.is_alive()
     assert np.isfinite(host.status(0.0)["heartbeat_age_ms"])
+
+
+def test_a_walk_with_no_dashboard_raises_the_no_operator_alarm_and_the_deadman_stops_it(monkeypatch):
+    """NO_OPERATOR: walking with no dashboard connected -> the medium alarm; with a deadman time, a controlled
+    stop (no latch) after it."""
+    import cogait.runtime.host as host_module
+
+    monkeypatch.setattr(host_module, "NO_OPERATOR_S", 0.3)
+    host = RuntimeHost("lokomat", demo_config(0), LoopOptions(), deadman_s=1.0)
+    try:
+        _walk(host)
+        assert _wait(lambda: "NO_OPERATOR" in _codes(host), 2.0)
+        assert any(a["code"] == "NO_OPERATOR" and a["priority"] == "medium" for a in host.status(0.0)["alarms"])
+        assert host.loop.wait_for(lambda s: STATES[int(s["state"])] in ("safe_hold", "braked"), 3.0)
+        assert host.loop.wait_for(lambda s: STATES[int(s["state"])] == "braked", 2.0)  # not 'fault': no latch
+    finally:
+        host.close()

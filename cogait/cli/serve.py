@@ -1,9 +1,10 @@
 """``cogait serve``: the real-time loop with a simulated device, and the therapist's dashboard in the browser.
 
-    cogait serve --device lokomat --port 8765 [--rate-hz 1000] [--record DIR] [--config FILE]
+    cogait serve --device lokomat --port 8765 [--rate-hz 1000] [--record DIR] [--config FILE] [--stall-ms 30]
+                 [--server-timeout 1] [--deadman S] [--estop-port N] [--inject-faults]
 
-The first line on stdout is the dashboard's URL with its access token; faults and the server's messages go to
-stderr. Ctrl-C (or SIGTERM) stops the walk, closes the recording and exits.
+The first line on stdout is the dashboard's URL with its access token, the second the e-stop listener's; faults
+and the server's messages go to stderr. Ctrl-C (or SIGTERM) stops the walk, closes the recording and exits.
 """
 
 from __future__ import annotations
@@ -37,6 +38,19 @@ def register(subparsers) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="record the session as MCAP into DIR")
     p.add_argument("--config", type=Path, default=None, metavar="FILE",
                    help="the scenario as TOML (as `cogait lokomat simulate --config`; default: the demo's)")
+    p.add_argument("--stall-ms", type=finite_float("--stall-ms", "ms", positive=True), default=30.0, metavar="MS",
+                   help="a loop silent for longer than this is a stall: braked, LOOP_STALL (default: 30; this host's "
+                        "harmless stalls reach 13-23 ms)")
+    p.add_argument("--server-timeout", type=finite_float("--server-timeout", "s", positive=True), default=1.0,
+                   metavar="S", help="a server silent for longer than this while walking: a controlled stop, "
+                                     "SERVER_LOST (default: 1)")
+    p.add_argument("--deadman", type=finite_float("--deadman", "s", positive=True), default=None, metavar="S",
+                   help="with no dashboard connected for S seconds while walking, a controlled stop (default: only "
+                        "the NO_OPERATOR alarm after 5 s)")
+    p.add_argument("--estop-port", type=int_at_least("--estop-port", 1), default=None, metavar="N",
+                   help="the e-stop listener's own port on 127.0.0.1 (default: --port + 1)")
+    p.add_argument("--inject-faults", action="store_true",
+                   help="allow POST /api/inject for rehearsing faults (off by default: 404)")
     p.set_defaults(handler=run_serve)
 
 
@@ -61,6 +75,13 @@ def run_serve(args: argparse.Namespace) -> int:
         check_range("--spin-s", args.spin_s, 0.0, 1.0 / args.rate_hz, "s")
     if args.record is not None:
         check_output_paths(figures_dir=args.record, figures_option="--record")
+    check_range("--stall-ms", args.stall_ms, 5.0, 10_000.0, "ms")
+    check_range("--server-timeout", args.server_timeout, 0.05, 60.0, "s")
+    if args.deadman is not None:
+        check_range("--deadman", args.deadman, 1.0, 3600.0, "s")
+    estop_port = args.estop_port if args.estop_port is not None else args.port + 1
+    if estop_port > 65535 or estop_port == args.port:
+        raise ConfigError("--estop-port", estop_port, f"1 .. 65535, not --port {args.port}")
     config = _config(args)
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -77,12 +98,21 @@ def run_serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         stream=sys.stderr)
-    options = LoopOptions(rate_hz=args.rate_hz, spin_s=args.spin_s)
-    host = RuntimeHost(args.device, config, options, record_dir=args.record)
+    options = LoopOptions(rate_hz=args.rate_hz, spin_s=args.spin_s, stall_ms=args.stall_ms,
+                          server_timeout_s=args.server_timeout, inject_faults=args.inject_faults)
+    host = RuntimeHost(args.device, config, options, record_dir=args.record, deadman_s=args.deadman)
+    listener = None
     try:
         app, token = create_app(host)
+        from cogait.dashboard.estop_listener import EstopListener
+
+        try:
+            listener = EstopListener(host, token, estop_port, origins=(f"http://127.0.0.1:{args.port}",))
+        except OSError as error:
+            raise ConfigError("--estop-port", estop_port, f"a free port on 127.0.0.1 ({error.strerror})") from None
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
+        say(f"e-stop: POST http://127.0.0.1:{listener.port}/estop?token={token}")
         # a dashboard left open must not hold the shutdown: its WebSocket is closed after 2 s. Frames go
         # uncompressed: permessage-deflate compressed each frame once per client, the server's largest cost under
         # many dashboards (a third of its time with 100 clients, measured), for frames of a few kB
@@ -93,6 +123,8 @@ def run_serve(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:  # uvicorn shuts down on Ctrl-C or SIGTERM, then raises the signal again
             pass
     finally:
+        if listener is not None:
+            listener.close()
         host.close()
         sock.close()
         if host.recorder is not None:

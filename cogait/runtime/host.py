@@ -30,6 +30,25 @@ HISTORY_ROWS = 1000
 DECIMATE = 10
 
 
+_CHANNEL = {"cycles": (1, 60_000, "cycles"), "leg": (0, 1, ""), "joint": (0, 1, "")}
+#: what a rehearsal may inject (:meth:`RuntimeHost.inject`): kind -> {field: (low, high, unit)}; the README lists
+#: them. In the loop: the sensors' and the command's faults (cogait.runtime.injector), ``stall`` (the loop sleeps
+#: ``ms``); in the server: the law's hang, the server's silence, the recorder's failure
+INJECTABLE = {
+    "drop": _CHANNEL, "delay": {**_CHANNEL, "lag": (1, 50, "cycles")}, "freeze": {**_CHANNEL, "quantity": (None,) * 3},
+    "nan": _CHANNEL, "spike": {**_CHANNEL, "angle_deg": (-90.0, 90.0, "deg"), "torque_nm": (-500.0, 500.0, "N m")},
+    "device_error": _CHANNEL, "drive_loss": {**_CHANNEL, "share": (0.0, 1.0, "")}, "command_nan": _CHANNEL,
+    "command_scale": {**_CHANNEL, "scale": (0.0, 100.0, "")}, "stall": {"ms": (1.0, 5000.0, "ms")},
+    "law_hang": {}, "server_silent": {"ms": (1.0, 10_000.0, "ms")}, "recording_fail": {},
+}
+
+
+def json_options(options: dict) -> str:
+    import json
+
+    return json.dumps(options, sort_keys=True)
+
+
 class CommandError(ValueError):
     """An operator's command that is not allowed: ``message`` says what is, HTTP ``status`` 400 or 429."""
 
@@ -396,6 +415,41 @@ class RuntimeHost:
                 return True
             time.sleep(0.0005)
         return False
+
+    def inject(self, body) -> dict:
+        """A fault injected for a rehearsal (``cogait serve --inject-faults`` only): ``{"fault": KIND, ...}`` with
+        KIND one of :data:`INJECTABLE` and that kind's fields. CommandError (404) when injection is off."""
+        from cogait.runtime.injector import KINDS
+
+        if not self.options.inject_faults:
+            raise CommandError("fault injection is off: start cogait serve --inject-faults", status=404)
+        if not isinstance(body, dict) or body.get("fault") not in INJECTABLE:
+            raise CommandError(f"inject: fault {body.get('fault') if isinstance(body, dict) else body!r}; allowed: "
+                               f"{', '.join(INJECTABLE)}")
+        kind = body["fault"]
+        options = {k: v for k, v in body.items() if k != "fault"}
+        allowed = INJECTABLE[kind]
+        unknown = sorted(set(options) - set(allowed))
+        if unknown:
+            raise CommandError(f"inject {kind}: unknown field {unknown[0]!r}; allowed: {', '.join(allowed) or 'none'}")
+        for key, value in options.items():
+            low, high, unit = allowed[key]
+            options[key] = _number(f"inject {kind}.{key}", value, low, high, unit) if low is not None else value
+        for key in ("cycles", "leg", "joint", "lag"):
+            if key in options:
+                options[key] = int(options[key])
+        if kind == "law_hang":
+            self.loop.hang_law()
+        elif kind == "server_silent":
+            self.loop.watchdog.silence(options.get("ms", 1500.0) / 1e3)
+        elif kind == "recording_fail":
+            if self.recorder is None:
+                raise CommandError("inject recording_fail: this session is not recorded (start with --record DIR)")
+            self.recorder.fail("injected recording failure")
+        elif kind in KINDS or kind == "stall":
+            self.loop.send("inject", kind, options)
+        self._record_command("inject", "accepted", "operator", kind, json_options(options))
+        return {"injected": kind, **options}
 
     def set_keys(self) -> list[str]:
         return (["adaptation.w", "adaptation.algorithm"] + list(self.device.gain_keys)

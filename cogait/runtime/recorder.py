@@ -343,7 +343,13 @@ class Recorder:
                 self._flush()
                 last_flush = now
 
+    def fail(self, text: str) -> None:
+        """Fault injection: the writer's next write fails as a full disk's would."""
+        self._injected_failure = text
+
     def _take(self, kind: str, payload) -> None:
+        if getattr(self, "_injected_failure", None):
+            raise OSError(errno.ENOSPC, self._injected_failure)
         if kind == "rows":
             self._rows(payload)
             return

@@ -1,0 +1,75 @@
+"""The e-stop's own listener (cogait.dashboard.estop_listener): a request reaches the loop's safe state through
+shared memory alone, within a few cycles, and nothing but a valid token from no or the page's own Origin stops it."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import time
+
+import pytest
+
+from cogait.cli.demo import demo_config
+from cogait.dashboard.estop_listener import EstopListener
+from cogait.runtime.host import RuntimeHost
+from cogait.runtime.process import LoopOptions
+from cogait.runtime.shared import STATES
+
+PAGE = "http://127.0.0.1:8765"
+
+
+@pytest.fixture(scope="module")
+def served():
+    host = RuntimeHost("lokomat", demo_config(0), LoopOptions())
+    listener = EstopListener(host, "tok", 0, origins=(PAGE,))
+    yield host, listener
+    listener.close()
+    host.close()
+
+
+def _post(listener, path, headers=None):
+    connection = http.client.HTTPConnection("127.0.0.1", listener.port, timeout=5)
+    connection.request("POST", path, headers=headers or {})
+    response = connection.getresponse()
+    return response.status, json.loads(response.read() or b"null")
+
+
+def _walking(host):
+    if STATES[int(host.loop.status()[0]["state"])] != "running":
+        if STATES[int(host.loop.status()[0]["state"])] in ("estop", "fault"):
+            assert host.loop.wait_for(lambda s: STATES[int(s["state"])] in ("estop", "fault"), 1.0)
+            time.sleep(0.6)  # the hold, then the brakes
+            host.command({"cmd": "reset"})
+        host.command({"cmd": "start"})
+        assert host.loop.wait_for(lambda s: STATES[int(s["state"])] == "running", 15.0)
+
+
+def test_an_estop_from_the_listener_reaches_the_safe_state_within_a_few_cycles(served):
+    """POST /estop: confirmed, the cycle that acted starting within 3 ms of the request's arrival, each of 10 times."""
+    host, listener = served
+    latencies = []
+    for _ in range(10):
+        _walking(host)
+        status, body = _post(listener, "/estop?token=tok")
+        assert status == 200 and body["confirmed"], body
+        latencies.append(body["safe_after_ms"])
+        assert host.loop.wait_for(lambda s: STATES[int(s["state"])] == "estop", 0.1)
+    assert max(latencies) <= 3.0, latencies
+    assert any(f["code"] == "ESTOP" and "e-stop listener" in f["detail"] for f in host.loop.faults)
+
+
+@pytest.mark.parametrize(("path", "headers", "code"), [
+    ("/estop?token=wrong", {}, 401),
+    ("/estop?token=t%C3%B6k", {}, 401),
+    ("/estop", {}, 401),
+    ("/estop?token=tok", {"Origin": "http://evil.example"}, 403),
+    ("/other?token=tok", {}, 404),
+])
+def test_only_a_valid_token_from_the_page_or_a_script_stops(served, path, headers, code):
+    """A wrong, non-ASCII or missing token is 401, a foreign Origin 403, another path 404; none stops the walk."""
+    host, listener = served
+    _walking(host)
+    before = host.loop.estop_requests()
+    status, _ = _post(listener, path, headers)
+    assert status == code
+    assert host.loop.estop_requests() == before
