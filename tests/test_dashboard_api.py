@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from starlette.testclient import WebSocketDenialResponse
 
 from cogait.cli.demo import demo_config
 from cogait.dashboard.server import create_app
@@ -182,10 +183,14 @@ def test_commands_faster_than_the_limit_get_429(served):
 
 
 def test_the_page_and_its_chart_package_are_served(served):
-    """The page with its token, and uPlot from the npm package (installed by make setup) under /static."""
+    """The page (through the cookie its URL sets, the token no longer written into it), and uPlot from the npm
+    package (installed by make setup) under /static."""
     _, client = served
-    page = client.get(f"/?token={TOKEN}")
-    assert page.status_code == 200 and "EMERGENCY STOP" in page.text and TOKEN in page.text
+    try:
+        page = client.get(f"/?token={TOKEN}")
+        assert page.status_code == 200 and "EMERGENCY STOP" in page.text and TOKEN not in page.text
+    finally:
+        client.cookies.clear()  # the module's other tests say their token themselves
     script = client.get(f"/static/uPlot.iife.min.js?token={TOKEN}")
     assert script.status_code == 200 and "uPlot" in script.text
 
@@ -201,3 +206,95 @@ def test_the_loop_keeps_its_rate_under_status_polling(served):
     cycles = _status(client)["cycle_count"] - first["cycle_count"]
     assert cycles == pytest.approx(elapsed * 1000.0, rel=0.1, abs=30)
     assert np.isfinite(first["period_jitter_us"]["p99"])
+
+
+@pytest.mark.parametrize("token", [None, "wrong"])
+def test_the_websocket_refuses_a_bad_token_with_401(served, token):
+    """/ws without the token or with a wrong one: the handshake is refused with 401 and the message, as the README
+    says (it was closed with 1008, which servers answer with 403)."""
+    _, client = served
+    query = "" if token is None else f"?token={token}"
+    with pytest.raises(WebSocketDenialResponse) as refused, client.websocket_connect(f"/ws{query}"):
+        pass
+    assert refused.value.status_code == 401 and "valid token" in refused.value.json()["error"]
+
+
+def test_a_post_from_another_sites_page_is_refused_with_403(served):
+    """A POST with the right token but another site's Origin: 403 naming it, and nothing done (an e-stop not sent);
+    from the server's own origin, or with no Origin (a script), the command goes through."""
+    host, client = served
+    host.commands._tokens = host.commands.burst
+    estop_sent = host.estop_sent_s
+    for origin in ("http://evil.example", "null", "http://testserver:8080", "https://testserver"):
+        refused = client.post(f"/api/command?token={TOKEN}", content='{"cmd": "estop"}', headers={"Origin": origin})
+        assert refused.status_code == 403 and repr(origin) in refused.json()["error"]
+    assert host.estop_sent_s == estop_sent and _status(client)["state"] != "estop"
+    body = '{"cmd": "adaptation", "enabled": true}'
+    assert client.post(f"/api/command?token={TOKEN}", content=body,
+                       headers={"Origin": "http://testserver"}).status_code == 200
+    assert client.post(f"/api/command?token={TOKEN}", content=body).status_code == 200
+
+
+def test_the_start_up_url_trades_the_token_for_a_cookie_that_opens_every_route(served):
+    """/?token=T answers 303 to ./ with the token as an HttpOnly, SameSite=Strict cookie (the page carried the token in
+    its URL and its HTML); with that cookie alone the page, its files, the status, the stream and commands work;
+    a wrong cookie opens nothing."""
+    host, _ = served
+    app, _ = create_app(host, TOKEN)
+    with TestClient(app) as browser:
+        first = browser.get(f"/?token={TOKEN}", follow_redirects=False)
+        assert first.status_code == 303 and first.headers["location"] == "./"
+        cookie = first.headers["set-cookie"].lower()
+        assert "httponly" in cookie and "samesite=strict" in cookie and "path=/" in cookie
+        assert TOKEN in first.headers["set-cookie"]
+        browser.cookies = first.cookies
+        page = browser.get("/")
+        assert page.status_code == 200 and TOKEN not in page.text and 'data-role="operator"' in page.text
+        assert browser.get("/static/dashboard.js").status_code == 200
+        assert browser.get("/api/status").json()["state"] in STATES
+        assert browser.get("/api/whoami").json() == {"role": "operator"}
+        with browser.websocket_connect("/ws") as ws:
+            assert "channels" in json.loads(ws.receive_text())
+        host.commands._tokens = host.commands.burst
+        reply = browser.post("/api/command", json={"cmd": "adaptation", "enabled": True},
+                             headers={"Origin": "http://testserver"})
+        assert reply.status_code == 200 and reply.json()["adaptation"]["enabled"] is True
+        name = next(iter(first.cookies))
+        browser.cookies = {name: "not-the-token"}
+        assert browser.get("/api/status").status_code == 401 and browser.get("/").status_code == 401
+
+
+OBSERVER = "observer-token"
+
+
+def test_an_observer_link_shows_the_session_and_every_post_gets_403(served):
+    """create_app(observer=...): with the observer's token the page (controls hidden), status, whoami and stream
+    work; every command, the e-stop among them, gets 403 "read-only observer link" and does nothing; the operator's
+    token is unchanged, and observer=True makes a fresh token of its own."""
+    host, operator_client = served
+    app, token = create_app(host, TOKEN, observer=OBSERVER)
+    assert token == TOKEN and app.state.observer_token == OBSERVER
+    before = _status(operator_client)
+    estop_sent = host.estop_sent_s
+    with TestClient(app) as observer:
+        page = observer.get(f"/?token={OBSERVER}")  # through the cookie
+        assert page.status_code == 200 and 'data-role="observer"' in page.text and OBSERVER not in page.text
+        assert observer.get("/api/whoami").json() == {"role": "observer"}
+        assert observer.get("/api/status").json()["state"] == before["state"]
+        with observer.websocket_connect("/ws") as ws:
+            assert "channels" in json.loads(ws.receive_text()) and "rows" in json.loads(ws.receive_text())
+        observer.cookies.clear()
+        for body in ({"cmd": "estop"}, {"cmd": "start"}, {"cmd": "stop"}, {"cmd": "reset"},
+                     {"cmd": "adaptation", "enabled": False}, {"cmd": "set", "key": "adaptation.w", "value": 0.1}):
+            for query in (f"?token={OBSERVER}", ""):
+                if not query:
+                    observer.get(f"/?token={OBSERVER}")  # the cookie
+                refused = observer.post(f"/api/command{query}", json=body)
+                assert refused.status_code == 403 and "read-only observer link" in refused.json()["error"]
+        assert observer.get(f"/api/whoami?token={TOKEN}").json() == {"role": "operator"}
+    time.sleep(0.06)  # past the status cache (50 ms)
+    after = _status(operator_client)
+    assert host.estop_sent_s == estop_sent and after["state"] == before["state"]
+    assert after["adaptation"]["w"] == before["adaptation"]["w"]
+    fresh, _ = create_app(host, TOKEN, observer=True)
+    assert fresh.state.observer_token not in (None, TOKEN, OBSERVER) and len(fresh.state.observer_token) >= 24

@@ -49,6 +49,9 @@ def register(subparsers) -> None:
                         "the NO_OPERATOR alarm after 5 s)")
     p.add_argument("--estop-port", type=int_at_least("--estop-port", 1), default=None, metavar="N",
                    help="the e-stop listener's own port on 127.0.0.1 (default: --port + 1)")
+    p.add_argument("--observer", action="store_true",
+                   help="also print a read-only observer link (page, status, stream; no commands) on the third "
+                        "stdout line")
     p.add_argument("--inject-faults", action="store_true",
                    help="allow POST /api/inject for rehearsing faults (off by default: 404)")
     p.set_defaults(handler=run_serve)
@@ -103,7 +106,7 @@ def run_serve(args: argparse.Namespace) -> int:
     host = RuntimeHost(args.device, config, options, record_dir=args.record, deadman_s=args.deadman)
     listener = None
     try:
-        app, token = create_app(host)
+        app, token = create_app(host, observer=args.observer or None)
         from cogait.dashboard.estop_listener import EstopListener
 
         try:
@@ -113,11 +116,14 @@ def run_serve(args: argparse.Namespace) -> int:
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
         say(f"e-stop: POST http://127.0.0.1:{listener.port}/estop?token={token}")
+        if app.state.observer_token is not None:
+            say(f"observer: http://127.0.0.1:{args.port}/?token={app.state.observer_token}")
         # a dashboard left open must not hold the shutdown: its WebSocket is closed after 2 s. Frames go
         # uncompressed: permessage-deflate compressed each frame once per client, the server's largest cost under
         # many dashboards (a third of its time with 100 clients, measured), for frames of a few kB
+        # a WebSocket message is capped as a POST's body is (the dashboard sends none; uvicorn's default is 16 MiB)
         server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off", timeout_graceful_shutdown=2,
-                                               ws_per_message_deflate=False))
+                                               ws_per_message_deflate=False, ws_max_size=65536))
         try:
             server.run(sockets=[sock])
         except KeyboardInterrupt:  # uvicorn shuts down on Ctrl-C or SIGTERM, then raises the signal again

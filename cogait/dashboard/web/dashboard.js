@@ -1,6 +1,6 @@
-// cogait's dashboard: live signals over /ws, commands over /api/command, both with the start-up token.
+// cogait's dashboard: live signals over /ws, commands over /api/command; the browser sends the token as the
+// HttpOnly cookie that the start-up URL set, out of this script's reach.
 "use strict";
-const token = window.COGAIT_TOKEN;
 const DEG = 180 / Math.PI;
 const WINDOW_ROWS = 1000;  // 10 s at the stream's 100 Hz
 const $ = (id) => document.getElementById(id);
@@ -8,7 +8,7 @@ const $ = (id) => document.getElementById(id);
 function say(text, ok) { const m = $("message"); m.textContent = text; m.className = ok ? "ok" : ""; }
 
 async function command(body) {
-  const response = await fetch(`api/command?token=${encodeURIComponent(token)}`, {
+  const response = await fetch("api/command", {
     method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(body)});
   let reply = null;
   try { reply = await response.json(); } catch (error) { reply = {error: `error ${response.status}: not JSON`}; }
@@ -85,7 +85,7 @@ function showStatus(status) {
 
 function connect() {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
-  const ws = new WebSocket(`${scheme}://${location.host}/ws?token=${encodeURIComponent(token)}`);
+  const ws = new WebSocket(`${scheme}://${location.host}/ws`);
   ws.onmessage = (event) => {
     const message = JSON.parse(event.data);
     if (message.channels) { channels = message.channels; return; }
