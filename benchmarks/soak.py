@@ -11,8 +11,8 @@ prints them beside the goals and the seed's own (a 1 ms loop on xPC Target, Jeze
 - the recording: every cycle there, none dropped;
 - 100 clients without the loop losing its rate.
 
-A walk the supervisor stops (a stall of the host long enough for LOOP_DEADLINE) is reset and started again, so that
-the patient walks throughout; the restarts are counted.
+A walk the supervisor stops (a stall of the host long enough for LOOP_DEADLINE or LOOP_STALL) is reset and started
+again, so that the patient walks throughout; the restarts are counted.
 
 Usage: python benchmarks/soak.py   (SOAK_S=60 LOAD_S=15 for a short run)
 """
@@ -81,8 +81,9 @@ async def crowd(url: str, clients: int, seconds: float) -> list[int]:
 
 def keep_walking(url: str, seconds: float, restarts: list[float]) -> None:
     """Sleep ``seconds``, checking the session every 0.5 s: a walk the supervisor stopped (on this host, a stall of
-    the loop's CPU long enough for LOOP_DEADLINE) is reset once braked and started again, homing first; the times
-    of the restarts go to ``restarts``. The soak measures the loop under a walking patient, not a braked one."""
+    the loop's CPU long enough for LOOP_DEADLINE or LOOP_STALL) is reset once braked and started again, homing first;
+    the times of the restarts go to ``restarts``. The soak measures the loop under a walking patient, not a braked
+    one."""
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         time.sleep(min(0.5, max(0.0, end - time.monotonic())))

@@ -16,6 +16,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from loaded_host import TOLERANT_SERVER_TIMEOUT_S, TOLERANT_STALL_MS, TOLERANT_WATCHDOG_S
 from mcap.reader import make_reader
 
 from cogait.cli.main import main
@@ -37,7 +38,11 @@ class Served:
 
     def __init__(self, *args: str):
         self.port = free_port()
-        self.process = subprocess.Popen([*COGAIT, "serve", "--device", "lokomat", "--port", str(self.port), *args],
+        # the e-stop listener on any free port; a loaded host's stall limit (tests/loaded_host.py)
+        self.process = subprocess.Popen([*COGAIT, "serve", "--device", "lokomat", "--port", str(self.port),
+                                         "--estop-port", "0", "--stall-ms", str(TOLERANT_STALL_MS),
+                                         "--drive-watchdog-s", str(TOLERANT_WATCHDOG_S),
+                                         "--server-timeout", str(TOLERANT_SERVER_TIMEOUT_S), *args],
                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                         start_new_session=True)
         self.url = self.process.stdout.readline().strip()

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from loaded_host import tolerant
 from starlette.testclient import WebSocketDenialResponse
 
 from cogait.cli.demo import demo_config
@@ -22,7 +23,7 @@ TOKEN = "test-token"
 @pytest.fixture(scope="module")
 def served():
     """One loop process (demo scenario, 1 kHz) and its app for the module's tests."""
-    host = RuntimeHost("lokomat", demo_config(0))
+    host = RuntimeHost("lokomat", demo_config(0), tolerant())
     app, token = create_app(host, TOKEN)
     with TestClient(app) as client:
         yield host, client

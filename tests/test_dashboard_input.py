@@ -17,6 +17,7 @@ import uvicorn
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from loaded_host import tolerant
 from starlette.testclient import WebSocketDenialResponse
 from test_cli_serve import free_port
 from websockets.exceptions import InvalidStatus
@@ -36,7 +37,7 @@ FUZZ_EXAMPLES = int(os.environ.get("COGAIT_FUZZ_EXAMPLES", "2000"))
 @pytest.fixture(scope="module")
 def host():
     """One loop process (demo scenario, 1 kHz) for the module's tests."""
-    host = RuntimeHost("lokomat", demo_config(0))
+    host = RuntimeHost("lokomat", demo_config(0), tolerant())
     yield host
     host.close()
 

@@ -11,6 +11,7 @@ import socket
 import time
 
 import numpy as np
+from loaded_host import tolerant
 
 from cogait.cli.demo import demo_config
 from cogait.runtime.process import LoopProcess
@@ -18,7 +19,7 @@ from cogait.runtime.shared import STATES
 
 
 def _walking() -> LoopProcess:
-    loop = LoopProcess("lokomat", demo_config(0))
+    loop = LoopProcess("lokomat", demo_config(0), tolerant())
     loop.send("start")
     assert loop.wait_for(lambda s: STATES[int(s["state"])] == "running", timeout_s=3.0)
     time.sleep(0.3)
@@ -93,7 +94,7 @@ def test_each_stride_reaches_the_worker_and_its_result_the_next_strides():
     """Through shared memory and back: every stride is adapted once, in order, and the loop walks on the result."""
     config = dataclasses.replace(demo_config(0), baseline_strides=1)
     adapted = []
-    loop = LoopProcess("lokomat", config, on_stride=adapted.append)
+    loop = LoopProcess("lokomat", config, tolerant(), on_stride=adapted.append)
     try:
         params0 = loop.device.params0.copy()
         loop.send("start")

@@ -83,19 +83,30 @@ def _screened(supervisor, cycles, offset_deg, joint=0):
     return codes
 
 
+def test_a_dead_drive_is_a_tracking_error():
+    """TRACKING_ERROR: the drives giving no current, the legs fall behind their reference beyond the limit and the
+    walk reaches the safe state on it, before any other check."""
+    session, injector = _walking_session("impedance")
+    _mid_stride(session, 300)
+    injector.inject("drive_loss", cycles=10_000, share=0.0)
+    _cycles_until(session, State.SAFE_HOLD, limit=1000)
+    assert _codes(session) == ["TRACKING_ERROR"]
+
+
 def test_a_joint_off_its_reference_for_20_cycles_is_a_tracking_error():
-    """TRACKING_ERROR: a joint 11 deg from the reference the drives follow for 20 cycles; 19 are ridden out, and
-    9 deg are none."""
+    """TRACKING_ERROR: a joint 5.5 deg from the reference the drives follow for 20 cycles (hip limit 5 deg); 19 are
+    ridden out, 4.5 deg are none, and the knee's limit is its own (6 deg)."""
     from cogait.runtime.faults import FaultLog
     from cogait.runtime.supervisor import SafetyLimits, Supervisor
 
     def supervisor():
         return Supervisor(SafetyLimits(), 1e-3, FaultLog())
 
-    assert _screened(supervisor(), TRACKING_CYCLES - 1, 11.0) == []
-    assert _screened(supervisor(), TRACKING_CYCLES, 11.0) == ["TRACKING_ERROR"]
-    assert _screened(supervisor(), 200, 9.0) == []
-    assert _screened(supervisor(), 200, 13.0, joint=1) == ["TRACKING_ERROR"]
+    assert _screened(supervisor(), TRACKING_CYCLES - 1, 5.5) == []
+    assert _screened(supervisor(), TRACKING_CYCLES, 5.5) == ["TRACKING_ERROR"]
+    assert _screened(supervisor(), 200, 4.5) == []
+    assert _screened(supervisor(), 200, 5.5, joint=1) == []
+    assert _screened(supervisor(), 200, 6.5, joint=1) == ["TRACKING_ERROR"]
 
 
 def _recording_writes(session):
@@ -283,3 +294,19 @@ def test_tracking_is_not_checked_while_compliant():
     for _ in range(TRACKING_CYCLES * 3):
         session.cycle()
         assert not runs.any()
+
+
+def test_a_homing_brings_back_a_joint_the_brakes_held_outside_the_range():
+    """A knee braked 2 deg beyond the patient's range homes back into it without a fault; once walking, the range
+    is the patient's again."""
+    from cogait.devices.lokomat.channels import PLANT_STATE
+
+    session = _braked_mid_stride()
+    plant = session.device._device.device._plant
+    low = session.limits.rom_rad()[1, 0]
+    plant[1, 1, PLANT_STATE.ix.angle] = low - 2.0 * RAD_PER_DEG  # the left knee, hyperextended
+    session.start()
+    assert session.state is State.HOMING
+    _cycles_until(session, State.RUNNING, limit=6000)
+    assert session.log.faults == []
+    np.testing.assert_array_equal(session.supervisor.range_of_motion[0][:, 1], low)

@@ -150,10 +150,10 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
 
 
 def test_a_lasting_spasm_goes_from_compliant_to_the_safe_state():
-    """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s (a
-    push the impedance yields to by less than the tracking limit: 50 N m at 400 N m/rad is 7 deg)."""
-    session, injector = _walking_session()
-    injector.inject("spike", cycles=5000, joint=0, torque_nm=50.0)
+    """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s (the
+    tracking limit widened: the impedance yields 11 deg to this push, which is otherwise a TRACKING_ERROR first)."""
+    session, injector = _walking_session(limits=SafetyLimits(tracking_limit_deg=(30.0, 30.0)))
+    injector.inject("spike", cycles=5000, joint=0, torque_nm=80.0)
     _cycles_until(session, State.COMPLIANT)
     _cycles_until(session, State.RUNNING)
     _assert_safe_state(session, "INTERACTION_PERSISTS", _cycles_until(session, State.SAFE_HOLD), 100)

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from loaded_host import tolerant
 
 from cogait.cli.demo import demo_config
 from cogait.runtime.host import CommandError, RuntimeHost
@@ -103,7 +104,7 @@ def test_a_silent_server_stops_the_walk_with_a_latched_fault(host):
 def test_a_hung_law_stalls_the_adaptation_within_three_strides_and_nothing_waits_on_it():
     """ADAPTATION_STALLED: a law that never returns -> the fault within 3 strides and adaptation off; meanwhile
     every setting answers at once and the e-stop is confirmed."""
-    host = RuntimeHost("lokomat", dataclasses.replace(demo_config(0), baseline_strides=1), LoopOptions())
+    host = RuntimeHost("lokomat", dataclasses.replace(demo_config(0), baseline_strides=1), tolerant())
     try:
         _hung_law(host)
     finally:
@@ -146,7 +147,7 @@ def test_a_walk_with_no_dashboard_raises_the_no_operator_alarm_and_the_deadman_s
     import cogait.runtime.host as host_module
 
     monkeypatch.setattr(host_module, "NO_OPERATOR_S", 0.3)
-    host = RuntimeHost("lokomat", demo_config(0), LoopOptions(), deadman_s=1.0)
+    host = RuntimeHost("lokomat", demo_config(0), tolerant(), deadman_s=1.0)
     try:
         _walk(host)
         assert _wait(lambda: "NO_OPERATOR" in _codes(host), 2.0)

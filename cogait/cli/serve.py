@@ -44,11 +44,15 @@ def register(subparsers) -> None:
     p.add_argument("--server-timeout", type=finite_float("--server-timeout", "s", positive=True), default=1.0,
                    metavar="S", help="a server silent for longer than this while walking: a controlled stop, "
                                      "SERVER_LOST (default: 1)")
+    p.add_argument("--drive-watchdog-s", type=finite_float("--drive-watchdog-s", "s", positive=True), default=None,
+                   metavar="S", help="the simulated drives' watchdog: no fresh command for S seconds and they cut "
+                                     "their torque and brake (default: the device's, 0.05 for the Lokomat)")
     p.add_argument("--deadman", type=finite_float("--deadman", "s", positive=True), default=None, metavar="S",
                    help="with no dashboard connected for S seconds while walking, a controlled stop (default: only "
                         "the NO_OPERATOR alarm after 5 s)")
-    p.add_argument("--estop-port", type=int_at_least("--estop-port", 1), default=None, metavar="N",
-                   help="the e-stop listener's own port on 127.0.0.1 (default: --port + 1)")
+    p.add_argument("--estop-port", type=int_at_least("--estop-port", 0), default=None, metavar="N",
+                   help="the e-stop listener's own port on 127.0.0.1 (default: --port + 1; 0: any free port, which "
+                        "the second stdout line names)")
     p.add_argument("--observer", action="store_true",
                    help="also print a read-only observer link (page, status, stream; no commands) on the third "
                         "stdout line")
@@ -82,9 +86,11 @@ def run_serve(args: argparse.Namespace) -> int:
     check_range("--server-timeout", args.server_timeout, 0.05, 60.0, "s")
     if args.deadman is not None:
         check_range("--deadman", args.deadman, 1.0, 3600.0, "s")
+    if args.drive_watchdog_s is not None:
+        check_range("--drive-watchdog-s", args.drive_watchdog_s, 0.005, 5.0, "s")
     estop_port = args.estop_port if args.estop_port is not None else args.port + 1
     if estop_port > 65535 or estop_port == args.port:
-        raise ConfigError("--estop-port", estop_port, f"1 .. 65535, not --port {args.port}")
+        raise ConfigError("--estop-port", estop_port, f"0 .. 65535, not --port {args.port}")
     config = _config(args)
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -102,7 +108,8 @@ def run_serve(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         stream=sys.stderr)
     options = LoopOptions(rate_hz=args.rate_hz, spin_s=args.spin_s, stall_ms=args.stall_ms,
-                          server_timeout_s=args.server_timeout, inject_faults=args.inject_faults)
+                          server_timeout_s=args.server_timeout, inject_faults=args.inject_faults,
+                          drive_watchdog_s=args.drive_watchdog_s)
     host = RuntimeHost(args.device, config, options, record_dir=args.record, deadman_s=args.deadman)
     listener = None
     try:

@@ -122,6 +122,33 @@ def create_app(host: RuntimeHost, token: str | None = None, observer: str | bool
             return refuse(UNAUTHORISED, 401)
         return JSONResponse({"role": role})
 
+    @app.get("/api/strides")
+    def strides(request: Request, token: str | None = None):
+        if who(request, token) is None:
+            return refuse(UNAUTHORISED, 401)
+        return JSONResponse(json.loads(json_text({"strides": host.stride_history()})))
+
+    @app.post("/api/inject")
+    async def inject(request: Request, token: str | None = None):
+        if not host.options.inject_faults:  # the route does not exist unless the session was started for it
+            return refuse("no route /api/inject: start cogait serve --inject-faults to rehearse faults", 404)
+        refused = same_origin.refusal(request.scope)
+        if refused is not None:
+            return refuse(refused, 403)
+        role = who(request, token)
+        if role is None:
+            return refuse(UNAUTHORISED, 401)
+        if role != OPERATOR:
+            return refuse(READ_ONLY, 403)
+        try:
+            body = json_body.parse(await request.body())
+        except json_body.BadRequest as error:
+            return refuse(str(error), error.status)
+        try:
+            return JSONResponse(json.loads(json_text(await asyncio.to_thread(host.inject, body))))
+        except CommandError as error:
+            return refuse(str(error), error.status)
+
     @app.post("/api/command")
     async def command(request: Request, token: str | None = None):
         refused = same_origin.refusal(request.scope)
@@ -142,8 +169,8 @@ def create_app(host: RuntimeHost, token: str | None = None, observer: str | bool
             if isinstance(body, dict) and body.get("cmd") == "estop":
                 # strictly parsed, so this is the body's only "cmd": the robot stops before the other fields are
                 # looked at, since an e-stop must not be refused for a stray field
-                try:
-                    host.emergency_stop()  # from the event loop itself, before any thread hop
+                try:  # from the event loop itself, before any thread hop; the page's cookie says it is the page
+                    host.emergency_stop("api" if token is not None else "dashboard")
                 except LoopGone as error:
                     return refuse(f"estop: {error}", 503)
                 try:

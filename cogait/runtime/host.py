@@ -28,18 +28,23 @@ ESTOP_CONFIRM_S = 0.5
 #: the dashboard's signal history: 10 s at 100 Hz
 HISTORY_ROWS = 1000
 DECIMATE = 10
+#: the adapted strides the page can draw after a reload (about 5.5 hours of 2 s strides)
+HISTORY_STRIDES = 10_000
 
 
-_CHANNEL = {"cycles": (1, 60_000, "cycles"), "leg": (0, 1, ""), "joint": (0, 1, "")}
+_CHANNEL = {"cycles": (1, 60_000, "cycles"), "leg": (0, 1, ""), "joint": (0, 1, ""), "after": (0, 60_000, "cycles")}
 #: what a rehearsal may inject (:meth:`RuntimeHost.inject`): kind -> {field: (low, high, unit)}; the README lists
 #: them. In the loop: the sensors' and the command's faults (cogait.runtime.injector), ``stall`` (the loop sleeps
 #: ``ms``); in the server: the law's hang, the server's silence, the recorder's failure
 INJECTABLE = {
     "drop": _CHANNEL, "delay": {**_CHANNEL, "lag": (1, 50, "cycles")}, "freeze": {**_CHANNEL, "quantity": (None,) * 3},
-    "nan": _CHANNEL, "spike": {**_CHANNEL, "angle_deg": (-90.0, 90.0, "deg"), "torque_nm": (-500.0, 500.0, "N m")},
-    "device_error": _CHANNEL, "drive_loss": {**_CHANNEL, "share": (0.0, 1.0, "")}, "command_nan": _CHANNEL,
-    "command_scale": {**_CHANNEL, "scale": (0.0, 100.0, "")}, "stall": {"ms": (1.0, 5000.0, "ms")},
-    "law_hang": {}, "server_silent": {"ms": (1.0, 10_000.0, "ms")}, "recording_fail": {},
+    "nan": _CHANNEL, "spike": {**_CHANNEL, "angle_deg": (-180.0, 180.0, "deg"), "torque_nm": (-2000.0, 2000.0, "N m")},
+    "drift": {**_CHANNEL, "rate_deg_s": (-1000.0, 1000.0, "deg/s")}, "device_error": _CHANNEL,
+    "drive_loss": {**_CHANNEL, "share": (0.0, 1.0, "")}, "command_nan": _CHANNEL,
+    "command_scale": {**_CHANNEL, "scale": (-100.0, 100.0, "")}, "stall": {"ms": (1.0, 5000.0, "ms")},
+    "slow": {"cycles": (1, 1000, "cycles"), "ms": (0.1, 5.0, "ms")}, "drive_trip": {},
+    "law_error": {}, "law_hang": {}, "law_slow": {"s": (0.1, 30.0, "s")}, "law_jump": {"step": (-1.0, 1.0, "")},
+    "server_silent": {"ms": (1.0, 10_000.0, "ms")}, "recording_fail": {},
 }
 
 
@@ -98,6 +103,7 @@ class RuntimeHost:
         self.recorder = None
         self.deadman_s = deadman_s  # with no dashboard for this long while walking: a controlled stop
         self.clients = 0  # dashboards connected (the server counts its WebSockets)
+        self.strides: deque = deque(maxlen=HISTORY_STRIDES)  # the adaptation's records, for a page opened late
         self._alone_since: float | None = None  # when the last dashboard left while walking (monotonic)
         self._no_operator_raised = False
         self._faults_at_reset = 0  # the faults before the operator's last reset: later ones are the alarms
@@ -216,7 +222,17 @@ class RuntimeHost:
         if self.recorder is not None:
             self.recorder.event("/faults", fault)
 
+    def stride_history(self) -> list[dict]:
+        """Every stride adapted so far (the newest HISTORY_STRIDES): number, duration [s], the parameters from the
+        next stride on (d in degrees), the law's error; what a page opened mid-session draws."""
+        scale = [self.device.param_limits(name)[3] for name in self.device.param_names]
+        return [{"stride": r["stride"], "duration_s": r["duration_s"], "error": r["error"],
+                 "params": {name: value / s for name, value, s in zip(self.device.param_names, r["params"], scale,
+                                                                      strict=True)}}
+                for r in list(self.strides)]
+
     def _on_stride(self, record: dict) -> None:
+        self.strides.append(record)
         if self.recorder is not None:  # stamped with the session time of the last cycle filed
             self.recorder.event("/strides", record | {"time_s": self.last_time_s})
 
@@ -373,7 +389,7 @@ class RuntimeHost:
             # the status shows the command's effect within a few cycles; a refusal is said
             wanted = {"start": ("homing", "running"), "stop": ("safe_hold", "braked", "stopped"),
                       "reset": ("stopped",)}[cmd]
-            if not self.loop.wait_for(lambda s: STATES[int(s["state"])] in wanted, timeout_s=0.2):
+            if not self.loop.wait_for(lambda s: STATES[int(s["state"])] in wanted, timeout_s=0.5):
                 state = STATES[int(self.loop.status()[0]["state"])]
                 latched = ", ".join(sorted({f["code"] for f in self.loop.faults[-20:]})) or "none"
                 why = {"start": f"refused in state {state!r}: a latched fault needs a reset first (recent faults: "
@@ -435,18 +451,27 @@ class RuntimeHost:
         for key, value in options.items():
             low, high, unit = allowed[key]
             options[key] = _number(f"inject {kind}.{key}", value, low, high, unit) if low is not None else value
-        for key in ("cycles", "leg", "joint", "lag"):
+        for key in ("cycles", "leg", "joint", "lag", "after"):
             if key in options:
                 options[key] = int(options[key])
         if kind == "law_hang":
             self.loop.hang_law()
+        elif kind in ("law_error", "law_slow", "law_jump"):
+            from cogait.runtime.injector import JumpingLaw, RaisingLaw, SlowLaw
+
+            step = options.get("step", 0.2) * np.ones(len(self.device.param_names))
+            self.loop.replace_law({"law_error": lambda: RaisingLaw,  # once, then the law itself
+                                   "law_slow": lambda: SlowLaw(options.get("s", 3.0)),
+                                   "law_jump": lambda: JumpingLaw(step)}[kind]())
+        elif kind == "drive_trip":
+            self.loop.trip_drives()
         elif kind == "server_silent":
             self.loop.watchdog.silence(options.get("ms", 1500.0) / 1e3)
         elif kind == "recording_fail":
             if self.recorder is None:
                 raise CommandError("inject recording_fail: this session is not recorded (start with --record DIR)")
             self.recorder.fail("injected recording failure")
-        elif kind in KINDS or kind == "stall":
+        elif kind in KINDS or kind in ("stall", "slow"):
             self.loop.send("inject", kind, options)
         self._record_command("inject", "accepted", "operator", kind, json_options(options))
         return {"injected": kind, **options}

@@ -9,6 +9,7 @@ Each injected fault starts at a cycle (the adapter's own count of reads) and las
   channel, or one (``quantity`` "angle" or "torque" at ``leg``, ``joint``);
 - ``nan``: one channel reads NaN;
 - ``spike``: ``angle_deg`` [deg] and/or ``torque_nm`` [N m] added to one joint's reading;
+- ``drift``: one joint's angle reading slips at ``rate_deg_s`` [deg/s] (a potentiometer loose on its shaft);
 - ``device_error``: reading the sensors raises;
 - ``drive_loss``: the drives give ``share`` of the command (0: an amplifier that stopped, the leg left to gravity);
 - ``command_nan``: the controller's command reads NaN at ``leg``, ``joint``;
@@ -16,8 +17,11 @@ Each injected fault starts at a cycle (the adapter's own count of reads) and las
 - ``law_error``: the adaptation law raises (on the worker, at the next stride it adapts);
 - ``law_hang``: the adaptation law never returns (on the worker, from the next stride it adapts).
 
-The real loop process adds what only it can do (:mod:`cogait.runtime.process`): ``stall`` (the loop sleeps
-``ms``), ``server_silent`` (the server's heartbeat stops for ``ms``), and the recorder's ``recording_fail``.
+The real loop process adds what only it can do (:mod:`cogait.runtime.process`, :meth:`cogait.runtime.host.
+RuntimeHost.inject`): ``stall`` (the loop sleeps ``ms`` once), ``slow`` (the loop sleeps ``ms`` in each of ``cycles``
+cycles), ``server_silent`` (the server's heartbeat stops for ``ms``), ``drive_trip`` (the drives' watchdog cuts them
+by itself), the server worker's laws (``law_error``, ``law_hang``, ``law_slow`` answering after ``s``,
+``law_jump`` asking a step beyond the therapist's) and the recorder's ``recording_fail``.
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ import numpy as np
 
 from cogait.units import RAD_PER_DEG
 
-KINDS = ("drop", "delay", "freeze", "nan", "spike", "device_error", "drive_loss", "command_nan", "command_scale",
-         "law_error", "law_hang")
+KINDS = ("drop", "delay", "freeze", "nan", "spike", "drift", "device_error", "drive_loss", "command_nan",
+         "command_scale", "law_error", "law_hang")
 
 
 class InjectedError(RuntimeError):
@@ -50,6 +54,7 @@ class Injection:
     quantity: str = "all"
     share: float = 0.0
     scale: float = 3.0
+    rate_deg_s: float = 100.0
 
     def active(self, k: int) -> bool:
         return self.start <= k < self.start + self.cycles
@@ -114,6 +119,11 @@ class FaultInjector:
                     out[key][freeze.leg, freeze.joint] = self._last[key][freeze.leg, freeze.joint]
             nan = self._now("nan")
             spike = self._now("spike")
+            drift = self._now("drift")
+            if drift is not None:
+                out = {"angle": out["angle"].copy(), "drive_torque": out["drive_torque"], "sequence": out["sequence"]}
+                slipped = drift.rate_deg_s * (k - drift.start + 1) * self._device.dt
+                out["angle"][drift.leg, drift.joint] += slipped * RAD_PER_DEG
             if nan is not None or spike is not None:
                 out = {"angle": out["angle"].copy(), "drive_torque": out["drive_torque"].copy(),
                        "sequence": out["sequence"]}
@@ -177,10 +187,40 @@ class FaultyWorker:
 
 
 class RaisingLaw:
-    """A law that raises (``law_error``)."""
+    """A law that raises (``law_error``): once, then ``then`` adapts (None: it raises every time)."""
+
+    def __init__(self, then=None):
+        self.then = then
+        self.raised = False
 
     def adapt(self, data):
+        if self.then is not None and self.raised:
+            return self.then.adapt(data)
+        self.raised = True
         raise InjectedError("injected error in the adaptation law")
+
+
+class SlowLaw:
+    """A law that answers after ``seconds`` (``law_slow``): a result that comes more than a stride late."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def adapt(self, data):
+        import time
+
+        time.sleep(self.seconds)
+        return np.asarray(data.params, dtype=np.float64).copy(), {}
+
+
+class JumpingLaw:
+    """A law that asks for ``step`` more than the parameters in force (``law_jump``): clipped by the session."""
+
+    def __init__(self, step: np.ndarray):
+        self.step = np.asarray(step, dtype=np.float64)
+
+    def adapt(self, data):
+        return np.asarray(data.params, dtype=np.float64) + self.step, {}
 
 
 class HangingLaw:

@@ -55,6 +55,8 @@ class LoopOptions:
     server_timeout_s: float = 1.0
     #: whether faults may be injected (``cogait serve --inject-faults``): the loop's device behind the injector
     inject_faults: bool = False
+    #: the simulated drives' watchdog time [s] (None: the device's own, ``watchdog_s``)
+    drive_watchdog_s: float | None = None
 
     def spin(self, realtime: bool) -> float:
         if self.spin_s is not None:
@@ -220,7 +222,8 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
         elif kind == "stop":
             session.stop()
         elif kind == "reset":
-            session.reset()
+            if session.reset() and injector is not None:
+                injector.clear()  # a rehearsal's faults end with the operator's reset
         elif kind == "gain":
             session.set_gain(message[1], message[2])
         elif kind == "bounds":
@@ -231,15 +234,21 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             session.raise_fault(message[1], message[2])
         elif kind == "inject" and injector is not None:
             _, fault, options_ = message
-            if fault == "stall":  # the loop itself goes silent, as a SIGSTOP or a page fault would make it
-                time.sleep(options_.get("ms", 100.0) / 1e3)
-            else:
-                injector.inject(fault, **options_)
+            send(("injected", fault, session.cycle_count))
+            if fault == "stall":  # the loop goes silent after this cycle, as a SIGSTOP or a page fault would make it
+                slow["stall_s"] = options_.get("ms", 100.0) / 1e3
+            elif fault == "slow":  # every cycle late, none stalled: a loop that cannot keep its deadline
+                slow["cycles"], slow["s"] = options_.get("cycles", 20), options_.get("ms", 0.8) / 1e3
+            else:  # from the next reading, or ``after`` readings later
+                after = options_.pop("after", 0)
+                injector.inject(fault, start=injector._reads + after, **options_)
         elif kind == "quit":
             session.stop()
             stopping["since"] = cycle_now[0]
 
     cycle_now = [0]
+    # an injected slowness: cycles left and the extra time each takes [s]; a stall after this cycle [s]
+    slow = {"cycles": 0, "s": 0.0, "stall_s": 0.0}
     # a quit or the server's loss lets the safe state finish (the hold, then the brakes) before the loop ends
     hold_cycles = round(session.limits.compliant_hold_s * options.rate_hz) + 10
 
@@ -273,6 +282,14 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
         ours[LOOP_LINK.ix.heartbeat] = cycle
         ours[LOOP_LINK.ix.commands] = session.commands_written
         ours[LOOP_LINK.ix.drives_on] = float(session.drives_on)
+        if slow["cycles"] > 0:
+            slow["cycles"] -= 1
+            end = time.perf_counter() + slow["s"]
+            while time.perf_counter() < end:
+                pass
+        if slow["stall_s"] > 0.0:
+            time.sleep(slow["stall_s"])
+            slow["stall_s"] = 0.0
         if stopping["since"] is not None and (session.state.value in ("braked", "stopped")
                                               or cycle - stopping["since"] > hold_cycles):
             loop.stop()
@@ -316,6 +333,7 @@ class LoopProcess:
         self.device = make_device(device, config)  # the server's copy: the adaptation's models, the names
         self.shared = shared_state(self.device, self.options)
         self.faults: list[dict] = []
+        self.injections: list[tuple[str, int]] = []  # what a rehearsal injected in the loop, and when (its cycle)
         self.on_fault, self.on_stride = on_fault, on_stride
         self.algorithm = config.algorithm
         self.extent = config.adaptation_settings().extent_w
@@ -345,7 +363,8 @@ class LoopProcess:
             raise LoopStartError(f"the {device} loop process did not start (exit code {self.process.exitcode})")
         _, self.cpu, self.realtime, self.spin_s = message
         leave_cpu(self.cpu)  # this thread and those it starts: the server, the pump, the monitor, the recorder
-        self.watchdog = DriveWatchdog(self.shared, self.process, self.device.watchdog_s, on_loop_gone=on_loop_gone)
+        watchdog_s = self.options.drive_watchdog_s or self.device.watchdog_s
+        self.watchdog = DriveWatchdog(self.shared, self.process, watchdog_s, on_loop_gone=on_loop_gone)
         self._pump = threading.Thread(target=self._receive, daemon=True, name="cogait-pump")
         self._pump.start()
         self._closing = threading.Event()
@@ -408,6 +427,8 @@ class LoopProcess:
                 self.faults.append(message[1])
                 if self.on_fault is not None:
                     self.on_fault(message[1])
+            elif message[0] == "injected":  # (kind, the loop's cycle it took effect in)
+                self.injections.append(message[1:])
 
     def _adapt(self) -> None:
         """The adaptation worker: each stride the loop posts, adapted, its result sent back. Its death is a fault
@@ -469,9 +490,20 @@ class LoopProcess:
         """Fault injection: the law never returns from the next stride on (until close)."""
         from cogait.runtime.injector import HangingLaw
 
+        self.replace_law(lambda law: HangingLaw(self._release_hung))
+
+    def replace_law(self, law) -> None:
+        """Fault injection: ``law`` adapts from the next stride on (the worker's estimator afresh); a callable of
+        one argument is given the worker's own law to wrap."""
+        self._release_hung.set()  # a law hung by an earlier rehearsal lets go of the adaptation thread
+        self._release_hung = threading.Event()
         worker = self._make_worker()
-        worker.law = HangingLaw(self._release_hung)
+        worker.law = law(worker.law) if callable(law) else law
         self._next_worker = worker
+
+    def trip_drives(self) -> None:
+        """Fault injection: the drives' watchdog cuts them by itself (a bus fault, say)."""
+        self.watchdog.trip_now()
 
     def status(self) -> tuple[dict, np.ndarray]:
         return self.shared.read_status()

@@ -181,7 +181,8 @@ class Session:
         self.params = device.params0.copy()
         self._previous = self.params
         self.bounds = bounds
-        self.adaptation_enabled = True
+        self._adaptation_enabled = True
+        self._adapting_since = 0  # the stride adaptation was last turned on at: older results are stale
         self._channels = device.channels
         self._measured = np.array(self._channels.measured, dtype=np.int64)
         self._truth = np.array(self._channels.truth, dtype=np.int64)
@@ -193,6 +194,8 @@ class Session:
         self._pending_gains: list[tuple[str, float]] = []
         self._ramps: dict[str, tuple[float, float, int]] = {}  # key: (from, to, first cycle)
         self._last_command: np.ndarray | None = None
+        self._posture = np.zeros((2, 2))  # the last reading the supervisor passed (legs, joints) [rad]
+        self._hold_posture = self._posture
         self._saturated = 0  # cycles in a row the drive command was held to the drives' limit
         self.commands_written = 0  # what the drives' watchdog watches
         self._unanswered: list[int] = []  # strides submitted to the worker and not answered yet
@@ -210,8 +213,9 @@ class Session:
         away from the walk's first posture are taken there first (homing, :data:`HOMING`), then walk from still."""
         if self.supervisor.latched or self.state not in (State.STOPPED, State.BRAKED):
             return
-        self.supervisor.new_walk()
         reading = self.device.read()
+        self.supervisor.new_walk(homing_from=reading["angle"])
+        self._posture = reading["angle"].copy()
         # the device's reading numbers from here on advance one per cycle: the supervisor's staleness reference
         self._sequence0, self._cycle0 = reading["sequence"], self.cycle_count
         target = self.device.start_posture(self.params)
@@ -225,6 +229,7 @@ class Session:
         self.state = State.HOMING
 
     def _walk(self, placed: bool) -> None:
+        self.supervisor.walking()
         if self._last_profile is None:  # the first stride's interaction is measured against the model's
             self._last_profile, self._last_n = self.device.expected_profile(self.params)
         self.device.begin(self.params, placed)
@@ -264,6 +269,18 @@ class Session:
         self._act(code)
 
     @property
+    def adaptation_enabled(self) -> bool:
+        """Whether strides go to the worker and its results apply (the operator's switch; the session turns it off
+        on an ADAPTATION_ERROR or ADAPTATION_STALLED)."""
+        return self._adaptation_enabled
+
+    @adaptation_enabled.setter
+    def adaptation_enabled(self, enabled: bool) -> None:
+        if enabled and not self._adaptation_enabled:
+            self._adapting_since = self.stride  # a result in flight from before the switch is stale
+        self._adaptation_enabled = enabled
+
+    @property
     def drives_on(self) -> bool:
         """Whether the drives are enabled (homing, walking, compliant or in the safe state's hold)."""
         return self.state not in (State.STOPPED, State.BRAKED)
@@ -290,6 +307,8 @@ class Session:
                     self.state is State.COMPLIANT, self.device.reference)
                 for fault in faults:
                     self._act(fault.code)
+                if not faults and self.supervisor.sound:
+                    self._posture = sensors["angle"].copy()
                 if self.supervisor.sound:
                     self._last_sound = sensors
                 elif self._last_sound is not None:  # a NaN or an impossible value must not reach the controller
@@ -399,7 +418,12 @@ class Session:
                 self.supervisor.recovered(t)
         elif self.state is State.SAFE_HOLD:
             if self._spell(self._safe_from) < self._cycles(self.limits.compliant_hold_s):
-                self._write(self.device.hold(sensors, self.supervisor.velocity))
+                if self._hold_posture is None:
+                    # the posture the fault found: the last reading the supervisor passed (this cycle's, unless it
+                    # raised the fault: a spike, a sensor out of its place), inside the patient's range
+                    low, high = self.supervisor.range_of_motion
+                    self._hold_posture = np.clip(self._posture, low, high)
+                self._write(self.device.hold(sensors, self.supervisor.velocity, self._hold_posture))
             else:
                 self._brake()
 
@@ -428,6 +452,7 @@ class Session:
         if self.state in (State.HOMING, State.RUNNING, State.COMPLIANT):
             self.state = State.SAFE_HOLD
             self._safe_from = self.cycle_count
+            self._hold_posture = None  # taken by the hold's first cycle
         elif self.state is State.STOPPED:
             self._brake()
 
@@ -465,11 +490,11 @@ class Session:
 
     def _apply(self, result: StrideResult) -> None:
         t, cycle = self.time_s, self.cycle_count
+        if not self.adaptation_enabled or result.stride < self._adapting_since:
+            return  # from a stride before adaptation was (re-)enabled: stale
         if result.error is not None or not np.all(np.isfinite(result.params)):
             self.log.raise_fault("ADAPTATION_ERROR", t, cycle, result.error or "non-finite reference parameters")
             self.adaptation_enabled = False
-            return
-        if not self.adaptation_enabled:
             return
         if result.stride < self.stride - 1:  # a worker in parallel answers during the next stride, not later
             self.log.raise_fault("ADAPTATION_LATE", t, cycle, f"the result for stride {result.stride} came at the end "

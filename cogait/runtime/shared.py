@@ -17,6 +17,7 @@ order); on a weaker one (AArch64) they would need barriers. The loop is the only
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from multiprocessing import shared_memory
 
@@ -186,13 +187,19 @@ class SharedState:
                               row[2 + size:]) for row in rows], end, lost
 
     def read_status(self) -> tuple[dict, np.ndarray]:
-        for _ in range(1000):
+        # a writer descheduled mid-write (a busy host) leaves the sequence odd for a scheduler's quantum or more:
+        # retry for a while, yielding, rather than a fixed number of times
+        end = time.monotonic() + 0.2
+        while True:
             before = self.status[0]
             if before % 2.0 == 0.0:
                 values = self.status.copy()
                 if self.status[0] == before:
                     return dict(zip(STATUS.names, values[:STATUS.size].tolist(), strict=True)), values[STATUS.size:]
-        raise RuntimeError("the loop's status block stayed inconsistent")
+            if time.monotonic() > end:
+                raise RuntimeError("the loop's status block stayed inconsistent for 0.2 s (its writer is stopped "
+                                   "mid-write)")
+            time.sleep(0)
 
     def close(self, unlink: bool = False) -> None:
         self.status = self.signal_ring = self.stride_ring = self.loop_link = self.server_link = None

@@ -50,8 +50,9 @@ class SafetyLimits:
     reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,
     measured). A joint further than ``tracking_limit_deg`` from the reference the drives follow for
     :data:`TRACKING_CYCLES` cycles is a tracking error (the same patient: at most 1.5 / 2.2 deg under impedance
-    control, 0.6 / 0.9 deg under PD, measured). A loop silent for longer than ``stall_ms`` (one long stall, a
-    SIGSTOP, a swapped-out page) has left the drives unattended: this host's harmless stalls reach 13-23 ms.
+    control, 0.6 / 0.9 deg under PD, measured; with dead drives the legs fall 5 deg behind in about 0.2 s). A
+    loop silent for longer than ``stall_ms`` (one long stall, a SIGSTOP, a swapped-out page) has left the drives
+    unattended: this host's harmless stalls reach 13-23 ms.
     """
 
     device_hip_rom_deg: tuple[float, float] = (-30.0, 55.0)
@@ -67,7 +68,7 @@ class SafetyLimits:
     sensor_angle_range_deg: tuple[float, float] = (-90.0, 180.0)
     sensor_torque_range_nm: tuple[float, float] = (-400.0, 400.0)
     compliant_hold_s: float = 0.5
-    tracking_limit_deg: tuple[float, float] = (10.0, 12.0)
+    tracking_limit_deg: tuple[float, float] = (5.0, 6.0)
     stall_ms: float = 30.0
 
     def __post_init__(self):
@@ -101,7 +102,10 @@ class Supervisor:
         self.log = log
         shape = (legs, joints)
         rom = limits.rom_rad()
-        self._low, self._high = rom[:, 0], rom[:, 1]
+        self._rom_low, self._rom_high = np.tile(rom[:, 0], (legs, 1)), np.tile(rom[:, 1], (legs, 1))
+        self._low, self._high = self._rom_low.copy(), self._rom_high.copy()  # (legs, joints) in force now
+        device = np.array([limits.device_hip_rom_deg, limits.device_knee_rom_deg]) * RAD_PER_DEG
+        self._device_low, self._device_high = device[:, 0], device[:, 1]
         self._velocity_cap = np.array(limits.velocity_cap_deg_s) * RAD_PER_DEG
         self._torque_cap = np.array(limits.torque_cap_nm)
         self._interaction_limit = np.array(limits.interaction_limit_nm)
@@ -150,9 +154,16 @@ class Supervisor:
         """The session left compliant mode at ``t`` [s]: an excess within ``interaction_hold_s`` persists."""
         self._recovered_at = t
 
-    def new_walk(self) -> None:
+    def new_walk(self, homing_from: np.ndarray | None = None) -> None:
         """The device was placed for a new walk: its last readings, the velocity and interaction from them, the
-        last compliant spell and the late cycles no longer apply."""
+        last compliant spell and the late cycles no longer apply. ``homing_from`` (legs, joints) [rad]: the walk
+        starts with a homing from there, and a joint the brakes held outside the patient's range may be brought back
+        into it (the range widened to that posture, 1 deg beyond, never past the device's) until :meth:`walking`."""
+        self._low, self._high = self._rom_low.copy(), self._rom_high.copy()
+        if homing_from is not None:
+            margin = 1.0 * RAD_PER_DEG
+            np.minimum(self._low, np.maximum(homing_from - margin, self._device_low), out=self._low)
+            np.maximum(self._high, np.minimum(homing_from + margin, self._device_high), out=self._high)
         self._previous_angle = self._previous_torque = None
         self.velocity[:] = 0.0
         self.interaction[:] = 0.0
@@ -162,6 +173,15 @@ class Supervisor:
         self._active = self._raised = 0
         self._frozen_runs[:] = 0
         self._tracking_runs[:] = 0
+
+    @property
+    def range_of_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) (legs, joints) [rad] in force now: the patient's, or a homing's widened one."""
+        return self._low, self._high
+
+    def walking(self) -> None:
+        """The homing has ended: the patient's range of motion holds again."""
+        self._low[:], self._high[:] = self._rom_low, self._rom_high
 
     def reset(self) -> bool:
         """Clear the latch (the operator's explicit reset); returns whether something was latched."""
@@ -245,7 +265,8 @@ class Supervisor:
             leg, joint = np.argwhere((angle < self._low) | (angle > self._high))[0]
             new.append(self._fault("ROM_EXCEEDED", t, cycle, f"{_joint(leg, joint)} at "
                                    f"{angle[leg, joint] / RAD_PER_DEG:.1f} deg outside "
-                                   f"[{self._low[joint] / RAD_PER_DEG:g}, {self._high[joint] / RAD_PER_DEG:g}] deg"))
+                                   f"[{self._low[leg, joint] / RAD_PER_DEG:.3g}, "
+                                   f"{self._high[leg, joint] / RAD_PER_DEG:.3g}] deg"))
         if onset & _VELOCITY:
             leg, joint = np.argwhere(np.abs(self.velocity) > self._velocity_cap)[0]
             new.append(self._fault("VELOCITY_LIMIT", t, cycle, f"{_joint(leg, joint)} at "
@@ -313,7 +334,7 @@ def _screen(angle, torque, expected, has_expected, previous_angle, previous_torq
                 q, tau = angle[leg, j], torque[leg, j]
                 if has_previous:
                     velocity[leg, j] = alpha * velocity[leg, j] + (1.0 - alpha) * (q - previous_angle[leg, j]) / dt
-                if q < low[j] or q > high[j]:
+                if q < low[leg, j] or q > high[leg, j]:
                     flags |= _ROM
                 if abs(velocity[leg, j]) > velocity_cap[j]:
                     flags |= _VELOCITY

@@ -73,6 +73,10 @@ class DriveWatchdog:
         """The operator's reset, once the session is braked: the drives may be enabled again."""
         self.shared.server_link[SERVER_LINK.ix.drive_tripped] = 0.0
 
+    def trip_now(self) -> None:
+        """Fault injection: trip as if the commands had stopped."""
+        self._trip(0.0)
+
     def silence(self, seconds: float) -> None:
         """Stop the server's heartbeat for ``seconds`` (a rehearsal of a stalled server: fault injection)."""
         self._paused_until = time.monotonic() + seconds

@@ -1,0 +1,148 @@
+"""Every fault code reached through the real loop process and the server, by the injection route's kinds
+(`cogait serve --inject-faults`): the state each one leaves and the cycles it took, asserted."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import pytest
+from loaded_host import tolerant
+
+from cogait.cli.demo import demo_config
+from cogait.runtime.faults import CODES
+from cogait.runtime.host import CommandError, RuntimeHost
+from cogait.runtime.process import LoopOptions
+from cogait.runtime.shared import STATES
+
+#: code -> (the injection(s), the state in the cycle of the fault, the most cycles from the injection to the fault)
+CASES = {
+    "ROM_EXCEEDED": ({"fault": "spike", "joint": 1, "angle_deg": -60.0, "cycles": 1}, "fault", 5),
+    "VELOCITY_LIMIT": ({"fault": "spike", "joint": 0, "angle_deg": 8.0, "cycles": 1}, "fault", 5),
+    "TORQUE_LIMIT": ({"fault": "spike", "joint": 0, "torque_nm": 250.0, "cycles": 1}, "fault", 5),
+    "INTERACTION_TORQUE": ({"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300}, "compliant", 150),
+    # a push, then another as the compliant spell (1 s) has just ended
+    "INTERACTION_PERSISTS": ([{"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300},
+                              {"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300, "after": 1150}],
+                             "fault", 1600),
+    "TRACKING_ERROR": ({"fault": "drive_loss", "share": 0.0, "cycles": 3000}, "fault", 1500),
+    "SENSOR_STALE": ({"fault": "drop", "cycles": 10}, "fault", 8),
+    "SENSOR_FROZEN": ({"fault": "freeze", "quantity": "angle", "leg": 1, "joint": 1, "cycles": 50}, "fault", 8),
+    "SENSOR_NAN": ({"fault": "nan", "joint": 1, "cycles": 10}, "fault", 8),
+    "SENSOR_RANGE": ({"fault": "spike", "torque_nm": 1000.0, "cycles": 10}, "fault", 8),
+    "DEVICE_ERROR": ({"fault": "device_error", "cycles": 1}, "fault", 5),
+    "LOOP_DEADLINE": ({"fault": "slow", "ms": 1.6, "cycles": 40}, "fault", 40),
+    "LOOP_STALL": ({"fault": "stall", "ms": 400.0}, "fault", 5),
+    "DRIVE_WATCHDOG": ({"fault": "drive_trip"}, "fault", 20),
+    "SERVER_LOST": ({"fault": "server_silent", "ms": 6000.0}, "fault", 5100),
+    "RECORDING_FAILED": ({"fault": "recording_fail"}, "safe_hold", 1500),
+    "ADAPTATION_ERROR": ({"fault": "law_error"}, "running", 4000),
+    "ADAPTATION_LATE": ({"fault": "law_slow", "s": 3.0}, "running", 8000),
+    "ADAPTATION_BOUND": ({"fault": "law_jump", "step": 0.2}, "running", 4000),
+    "ADAPTATION_STALLED": ({"fault": "law_hang"}, "running", 8000),
+}
+#: the injections the server carries out itself (the status block's cycle, up to 5 cycles old, dates them)
+SERVER_SIDE = {"drive_trip", "server_silent", "recording_fail", "law_error", "law_hang", "law_slow", "law_jump"}
+#: reached in tests of their own, through the same processes: the e-stop (tests/test_estop_listener.py), the
+#: loop's death (tests/test_runtime_watchdogs.py), the walk with no dashboard (tests/test_runtime_watchdogs.py)
+ELSEWHERE = {"ESTOP", "LOOP_GONE", "NO_OPERATOR"}
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    config = dataclasses.replace(demo_config(0), baseline_strides=1)
+    host = RuntimeHost("lokomat", config, tolerant(inject_faults=True), record_dir=tmp_path_factory.mktemp("rec"))
+    host.clients = 1  # a dashboard is open (NO_OPERATOR is not the subject here)
+    yield host
+    host.close()
+
+
+def _wait(predicate, timeout_s=2.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.002)
+    return False
+
+
+def _state(host) -> str:
+    return STATES[int(host.loop.status()[0]["state"])]
+
+
+def _walking(host) -> None:
+    """Walking on a fresh reference, whatever the last case left."""
+    if _state(host) not in ("running",):
+        if not host.loop.wait_for(lambda s: STATES[int(s["state"])] in ("braked", "stopped", "estop", "fault")
+                                  and STATES[int(s["state"])] != "safe_hold", 5.0):
+            raise AssertionError(_state(host))
+        end = time.monotonic() + 3.0
+        while _state(host) in ("fault", "estop"):  # a latched fault's hold ends in the brakes, then a reset
+            try:
+                host.command({"cmd": "reset"})
+            except CommandError:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.1)
+        host.command({"cmd": "start"})
+        assert host.loop.wait_for(lambda s: STATES[int(s["state"])] == "running", 15.0), (
+            _state(host), host.loop.faults[-3:])
+    host.command({"cmd": "adaptation", "enabled": True})  # an earlier case may have turned it off
+    time.sleep(0.2)
+
+
+@pytest.mark.parametrize("code", list(CASES))
+def test_each_fault_code_through_the_real_loop(host, code):
+    """The injection reaches ``code`` in the loop process within its cycles, and the loop's row of that cycle shows
+    the state the code's action says."""
+    injection, state, most_cycles = CASES[code]
+    _walking(host)
+    if code.startswith("ADAPTATION"):  # the law runs from the stride after baseline_strides
+        assert host.loop.wait_for(lambda s: s["stride"] >= host.device.adapt_from + 1, 10.0)
+    before, injected = len(host.loop.faults), len(host.loop.injections)
+    cycle = int(host.loop.status()[0]["cycle_count"])
+    injections = injection if isinstance(injection, list) else [injection]
+    for one in injections:
+        host.inject(one)
+    injection = injections[0]
+    if injection["fault"] not in SERVER_SIDE:  # the loop says in which cycle it took the injection
+        assert _wait(lambda: len(host.loop.injections) > injected)
+        cycle = host.loop.injections[injected][1]
+    end = time.monotonic() + most_cycles / 1000 * 3 + 5
+    while time.monotonic() < end and not any(f["code"] == code for f in host.loop.faults[before:]):
+        time.sleep(0.005)
+    fault = next(f for f in host.loop.faults[before:] if f["code"] == code)
+    assert fault["cycle"] - cycle <= most_cycles + (5 if injection["fault"] in SERVER_SIDE else 0), fault
+    time.sleep(0.05)  # the fault's cycle published
+    rows, _, _ = host.loop.shared.rows_since(max(0, host.loop.shared.count - 30_000))
+    at = rows[rows[:, 0] >= fault["cycle"]]  # a cycle that failed (DEVICE_ERROR) publishes no row: the next one
+    assert at.shape[0] >= 1 and STATES[int(at[0, 2])] == state, (STATES[int(at[0, 2])], state)
+    assert fault["priority"] == CODES[code].priority.name.lower()
+
+
+def test_every_code_is_reached_through_the_real_loop():
+    """The cases above and the tests named in ELSEWHERE cover the whole fault table."""
+    assert set(CASES) | ELSEWHERE == set(CODES)
+
+
+def test_without_the_flag_there_is_nothing_to_inject():
+    """Injection is off unless the session was started for it (cogait serve --inject-faults): 404."""
+    host = RuntimeHost("lokomat", demo_config(0), LoopOptions())
+    try:
+        with pytest.raises(CommandError) as refused:
+            host.inject({"fault": "stall", "ms": 100.0})
+        assert refused.value.status == 404
+    finally:
+        host.close()
+
+
+def test_an_injection_names_its_fields(host):
+    """An unknown kind or field is refused naming what is allowed."""
+    with pytest.raises(CommandError, match="allowed: drop, delay"):
+        host.inject({"fault": "meteor"})
+    with pytest.raises(CommandError, match="unknown field 'speed'"):
+        host.inject({"fault": "stall", "speed": 3})
+    with pytest.raises(CommandError, match="out of range"):
+        host.inject({"fault": "stall", "ms": 1e9})
+
+
