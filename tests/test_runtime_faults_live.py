@@ -146,3 +146,30 @@ def test_an_injection_names_its_fields(host):
         host.inject({"fault": "stall", "ms": 1e9})
 
 
+
+
+def test_the_inject_route_reaches_the_loop_and_is_404_without_the_flag(host):
+    """POST /api/inject: an injection from the HTTP route reaches the loop (a stall, LOOP_STALL); a session started
+    without --inject-faults answers 404; a bad kind is 400 naming the allowed ones."""
+    import json
+
+    from fastapi.testclient import TestClient
+
+    from cogait.dashboard.server import create_app
+
+    _walking(host)
+    app, token = create_app(host, token="inject-test")
+    with TestClient(app) as client:
+        before = len(host.loop.faults)
+        response = client.post(f"/api/inject?token={token}", content=json.dumps({"fault": "stall", "ms": 400.0}))
+        assert response.status_code == 200 and response.json()["injected"] == "stall"
+        assert _wait(lambda: any(f["code"] == "LOOP_STALL" for f in host.loop.faults[before:]), 5.0)
+        refused = client.post(f"/api/inject?token={token}", content=json.dumps({"fault": "meteor"}))
+        assert refused.status_code == 400 and "allowed: drop" in refused.json()["error"]
+    plain = RuntimeHost("lokomat", demo_config(0), tolerant())
+    try:
+        app, token = create_app(plain, token="inject-test")
+        with TestClient(app) as client:
+            assert client.post(f"/api/inject?token={token}", content=b'{"fault": "stall"}').status_code == 404
+    finally:
+        plain.close()
