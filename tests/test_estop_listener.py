@@ -12,7 +12,7 @@ from loaded_host import tolerant
 
 from cogait.cli.demo import demo_config
 from cogait.dashboard.estop_listener import EstopListener
-from cogait.runtime.host import RuntimeHost
+from cogait.runtime.host import CommandError, RuntimeHost
 from cogait.runtime.shared import STATES
 
 PAGE = "http://127.0.0.1:8765"
@@ -36,10 +36,14 @@ def _post(listener, path, headers=None):
 
 def _walking(host):
     if STATES[int(host.loop.status()[0]["state"])] != "running":
-        if STATES[int(host.loop.status()[0]["state"])] in ("estop", "fault"):
-            assert host.loop.wait_for(lambda s: STATES[int(s["state"])] in ("estop", "fault"), 1.0)
-            time.sleep(0.6)  # the hold, then the brakes
-            host.command({"cmd": "reset"})
+        end = time.monotonic() + 5.0
+        while STATES[int(host.loop.status()[0]["state"])] in ("estop", "fault"):  # the hold, the brakes, a reset
+            try:
+                host.command({"cmd": "reset"})
+            except CommandError:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.1)
         host.command({"cmd": "start"})
         assert host.loop.wait_for(lambda s: STATES[int(s["state"])] == "running", 15.0)
 

@@ -4,9 +4,11 @@ does (a flood of requests, a 20 MB body, a busy event loop or thread pool) stand
 ``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1) writes the request straight into
 the shared block's server link, which the loop reads every cycle (:meth:`cogait.runtime.process.LoopProcess.
 emergency_stop`), then waits up to 50 ms for the loop to confirm it and answers with the latency it measured:
-``{"estop": true, "confirmed": true, "safe_after_ms": …}`` from the request's arrival to the start of the cycle that
-acted on it. It shares no lock, pool or queue with the dashboard's server: one thread per request (the standard
-library's threading HTTP server), the body never read beyond 1 kB, a wrong token 401, a foreign Origin 403.
+``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the request's arrival to the start
+of the cycle that acted on it, and that start on the monotonic clock (``time.perf_counter``), which a client on the
+same machine compares with its own send time. It shares no lock, pool or queue with the dashboard's server: one
+thread per request (the standard library's threading HTTP server), the body never read beyond 1 kB, a wrong token
+401, a foreign Origin 403.
 """
 
 from __future__ import annotations
@@ -81,7 +83,8 @@ class EstopListener:
                 confirmed = listener.host.wait_for_estop(CONFIRM_S)
                 safe_s = listener.host.loop.estop_seen()[1]
                 return self._answer(200, {"estop": True, "confirmed": confirmed,
-                                          "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None})
+                                          "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None,
+                                          "safe_at_s": safe_s if confirmed else None})
 
         self.server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
         self.server.daemon_threads = True

@@ -282,6 +282,8 @@ class RuntimeHost:
             "lost_rows": self.lost,
             "loop": {"cpu": self.loop.cpu, "realtime": self.loop.realtime, "spin_s": self.loop.spin_s},
             "estop_sent_s": self.estop_sent_s,
+            # the start of the loop's cycle that acted on the last e-stop (the monotonic clock, as estop_sent_s)
+            "estop_safe_s": float(self.loop.estop_seen()[1]) or None,
             "heartbeat_age_ms": round(self.loop.watchdog.heartbeat_age_s * 1e3, 1),
             "drives_tripped": self.loop.watchdog.tripped,
             "alarms": self._alarms(alive, STATES[int(status["state"])]),

@@ -198,8 +198,10 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     head = len(SIGNAL_HEAD)
     ours, theirs = shared.loop_link, shared.server_link
     # the server's heartbeat and the e-stop requests, as last seen, and the cycle the heartbeat last moved
-    seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since": 0, "estops": theirs[SERVER_LINK.ix.estop_requests]}
-    server_timeout = round(options.server_timeout_s * options.rate_hz)
+    # (timed on the loop's clock, not in cycles: cycles a loaded host skips are time the server had too)
+    seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since_ns": None, "lost": False,
+            "estops": theirs[SERVER_LINK.ix.estop_requests]}
+    server_timeout_ns = round(options.server_timeout_s * 1e9)
 
     def publish(cycle, t, state, row):
         out = shared.row()
@@ -256,9 +258,10 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
         """The server's heartbeat (lost for ``server_timeout`` cycles while walking: SERVER_LOST) and its e-stop
         requests, which reach the loop through shared memory alone."""
         heartbeat = theirs[SERVER_LINK.ix.heartbeat]
-        if heartbeat != seen["heartbeat"]:
-            seen["heartbeat"], seen["since"] = heartbeat, cycle
-        elif cycle - seen["since"] == server_timeout:
+        if heartbeat != seen["heartbeat"] or seen["since_ns"] is None:
+            seen["heartbeat"], seen["since_ns"], seen["lost"] = heartbeat, loop.start_ns, False
+        elif not seen["lost"] and loop.start_ns - seen["since_ns"] > server_timeout_ns:
+            seen["lost"] = True  # once per silence
             session.raise_fault("SERVER_LOST", f"no heartbeat from the server for {options.server_timeout_s:g} s")
         requests = theirs[SERVER_LINK.ix.estop_requests]
         if requests != seen["estops"]:
@@ -518,6 +521,7 @@ class LoopProcess:
         return False
 
     def close(self, timeout_s: float = 5.0) -> None:
+        self.watchdog.expect_exit()  # the loop's end from here on is the server's own doing, not LOOP_GONE
         if self.process.is_alive():
             try:
                 self.send("quit")

@@ -56,6 +56,7 @@ class DriveWatchdog:
         self._commands_seen = -1.0
         self._commands_at = time.monotonic()
         self._paused_until = 0.0
+        self._exit_expected = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name="cogait-watchdog")
         self._thread.start()
@@ -72,6 +73,10 @@ class DriveWatchdog:
     def release(self) -> None:
         """The operator's reset, once the session is braked: the drives may be enabled again."""
         self.shared.server_link[SERVER_LINK.ix.drive_tripped] = 0.0
+
+    def expect_exit(self) -> None:
+        """The server is ending the loop (its quit): the end that follows is no LOOP_GONE."""
+        self._exit_expected = True
 
     def trip_now(self) -> None:
         """Fault injection: trip as if the commands had stopped."""
@@ -95,7 +100,7 @@ class DriveWatchdog:
             if not self.process.is_alive():
                 self._trip(now - self._commands_at)
                 self.loop_gone = True
-                if self.on_loop_gone is not None:
+                if self.on_loop_gone is not None and not self._exit_expected:
                     self.on_loop_gone(self.process.exitcode)
                 return
             if now - self._commands_at > self.watchdog_s and not self.tripped:

@@ -137,11 +137,12 @@ class LokomatRuntime:
         self._hold = None
         return current if share == 1.0 else share * current
 
-    def hold(self, sensors: dict, velocity: np.ndarray) -> np.ndarray:
-        """The safe state's first part: the command [A] that holds the posture at its start (``velocity``
-        [rad/s], the supervisor's estimate), the controller's model carrying the legs' weight."""
+    def hold(self, sensors: dict, velocity: np.ndarray, posture: np.ndarray) -> np.ndarray:
+        """The safe state's first part: the command [A] that holds ``posture`` (legs, joints) [rad], the one the
+        fault found (``velocity`` [rad/s], the supervisor's estimate), the controller's model carrying the legs'
+        weight."""
         if self._hold is None:
-            self._hold = sensors["angle"].copy()
+            self._hold = posture.copy()
             self._hold_feedforward = self._gravity_current(self._hold)
         command = self._position_control(HOLD_GAIN_SHARE, self._hold, 0.0, sensors["angle"], velocity) \
             + self._hold_feedforward
