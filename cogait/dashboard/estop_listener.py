@@ -1,98 +1,163 @@
-"""The e-stop's own listener: a socket, a thread and a route of its own, so that nothing the dashboard's server
-does (a flood of requests, a 20 MB body, a busy event loop or thread pool) stands before an emergency stop.
+"""The e-stop's own listener: a process, a socket and a route of its own, so that nothing the dashboard's server
+does (a flood of requests, a 20 MB body, 100 clients' frames, a hung thread) stands before an emergency stop.
 
-``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1) writes the request straight into
-the shared block's server link, which the loop reads every cycle (:meth:`cogait.runtime.process.LoopProcess.
-emergency_stop`), then waits up to 50 ms for the loop to confirm it and answers with the latency it measured:
-``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the request's arrival to the start
-of the cycle that acted on it, and that start on the monotonic clock (``time.perf_counter``), which a client on the
-same machine compares with its own send time. It shares no lock, pool or queue with the dashboard's server: one
-thread per request (the standard library's threading HTTP server), the body never read beyond 1 kB, a wrong token
-401, a foreign Origin 403.
+``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1) adds one to the listener's own
+counter in the shared block's server link, which the loop reads every cycle, then waits up to 50 ms for the loop to
+confirm it and answers ``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the
+request's arrival to the start of the cycle that acted on it, and that start on the monotonic clock
+(``time.perf_counter``), which a client on the same machine compares with its own send time.
+
+Why a process: in the server's process the listener's thread had to take the GIL from whichever thread held it (the
+event loop draining a 20 MB body, encoding frames for 100 clients), up to the 5 ms switch interval each time:
+measured p99 7.4 ms under that load. Its own process shares no GIL, lock, pool or queue with the server; it takes
+the real-time FIFO class just under the loop's where it may (else a raised nice level), off the loop's CPU, so the
+scheduler runs it the moment a request arrives. One request at a time (an e-stop takes microseconds to file), the
+body never read beyond 1 kB, a wrong token 401, a foreign Origin 403.
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing as mp
+import os
 import secrets
-import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from http.server import BaseHTTPRequestHandler, HTTPServer
 from urllib.parse import parse_qs, urlsplit
-
-from cogait.runtime.process import LoopGone
 
 #: how long the listener waits for the loop's confirmation before it answers [s]
 CONFIRM_S = 0.05
+#: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
+LISTENER_PRIORITY = 40
 
 
 class EstopListener:
-    """Serves the e-stop on ``port`` (127.0.0.1) for ``host`` (a RuntimeHost) with ``token``; ``origins`` are the
-    pages allowed to call it from a browser (the dashboard's own)."""
+    """Serves the e-stop on ``port`` (127.0.0.1; 0: any free port, then :attr:`port`) for the session whose shared
+    block is ``host``'s, with ``token``; ``origins`` are the pages allowed to call it from a browser (the
+    dashboard's own). Raises OSError when the port cannot be had."""
 
     def __init__(self, host, token: str, port: int, origins: tuple[str, ...] = ()):
-        self.host = host
-        expected = token.encode()
-        listener = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def log_message(self, *args):  # the dashboard's log says what matters: the fault
-                pass
-
-            def _answer(self, status: int, payload: dict) -> None:
-                body = json.dumps(payload).encode()
-                self.send_response(status)
-                self.send_header("Content-Type", "application/json")
-                self.send_header("Content-Length", str(len(body)))
-                origin = self.headers.get("Origin")
-                if origin in origins:
-                    self.send_header("Access-Control-Allow-Origin", origin)
-                    self.send_header("Access-Control-Allow-Credentials", "true")
-                self.end_headers()
-                self.wfile.write(body)
-
-            def do_OPTIONS(self):  # noqa: N802 - the browser's preflight from the dashboard's page
-                self.send_response(204 if self.headers.get("Origin") in origins else 403)
-                origin = self.headers.get("Origin")
-                if origin in origins:
-                    self.send_header("Access-Control-Allow-Origin", origin)
-                    self.send_header("Access-Control-Allow-Methods", "POST")
-                    self.send_header("Access-Control-Allow-Credentials", "true")
-                self.send_header("Content-Length", "0")
-                self.end_headers()
-
-            def do_POST(self):  # noqa: N802
-                arrived = time.perf_counter()
-                url = urlsplit(self.path)
-                candidate = parse_qs(url.query).get("token", [""])[0].encode("utf-8", "replace")
-                length = min(int(self.headers.get("Content-Length") or 0), 1024)
-                if length > 0:
-                    self.rfile.read(length)
-                if url.path != "/estop":
-                    return self._answer(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"})
-                if not secrets.compare_digest(candidate, expected):
-                    return self._answer(401, {"error": "a valid token is required: the URL printed at start-up"})
-                origin = self.headers.get("Origin")
-                if origin is not None and origin not in origins:
-                    return self._answer(403, {"error": f"Origin {origin!r} may not stop this session; allowed: "
-                                                       f"{', '.join(origins) or 'none'} or no Origin (a script)"})
-                try:
-                    listener.host.emergency_stop("e-stop listener")
-                except LoopGone as error:
-                    return self._answer(503, {"error": f"estop: {error}"})
-                confirmed = listener.host.wait_for_estop(CONFIRM_S)
-                safe_s = listener.host.loop.estop_seen()[1]
-                return self._answer(200, {"estop": True, "confirmed": confirmed,
-                                          "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None,
-                                          "safe_at_s": safe_s if confirmed else None})
-
-        self.server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
-        self.server.daemon_threads = True
-        self.port = self.server.server_address[1]
-        self._thread = threading.Thread(target=self.server.serve_forever, daemon=True, name="cogait-estop")
-        self._thread.start()
+        context = mp.get_context("spawn")
+        ready, child = context.Pipe(duplex=False)
+        cpu = host.loop.cpu
+        self.process = context.Process(target=serve, args=(host.loop.shared.name, token, port, origins, cpu, child),
+                                       daemon=True, name="cogait-estop")
+        self.process.start()
+        child.close()
+        message = ready.recv() if ready.poll(30.0) else ("error", "the e-stop listener did not start")
+        ready.close()
+        if message[0] != "port":
+            self.process.kill()
+            raise OSError(98, message[1])
+        self.port = message[1]
 
     def close(self) -> None:
-        self.server.shutdown()
-        self.server.server_close()
-        self._thread.join()
+        self.process.terminate()
+        self.process.join(5.0)
+
+
+def _die_with_the_server() -> None:
+    """Ask the kernel to end this process when the server's ends, however it ends (Linux's PR_SET_PDEATHSIG): a
+    listener left behind would hold the port and answer for a session that is gone."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _claim_priority(loop_cpu: int | None) -> None:
+    cpus = os.sched_getaffinity(0)
+    if loop_cpu is not None and len(cpus) > 1:
+        os.sched_setaffinity(0, cpus - {loop_cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(LISTENER_PRIORITY))
+    except (OSError, AttributeError):
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, -5)
+        except OSError:
+            pass
+
+
+def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, ready) -> None:  # its process
+    from cogait.runtime.shared import LOOP_LINK, SERVER_LINK, attach_links
+
+    _die_with_the_server()
+    if os.getppid() == 1:  # the server ended before the request above
+        return
+    shm, loop_link, server_link = attach_links(shm_name)
+    expected = token.encode()
+
+    class Handler(BaseHTTPRequestHandler):
+        def log_message(self, *args):  # the dashboard's log says what matters: the fault
+            pass
+
+        def _answer(self, status: int, payload: dict) -> None:
+            body = json.dumps(payload).encode()
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(body)))
+            origin = self.headers.get("Origin")
+            if origin in origins:
+                self.send_header("Access-Control-Allow-Origin", origin)
+                self.send_header("Access-Control-Allow-Credentials", "true")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def do_OPTIONS(self):  # noqa: N802 - the browser's preflight from the dashboard's page
+            origin = self.headers.get("Origin")
+            self.send_response(204 if origin in origins else 403)
+            if origin in origins:
+                self.send_header("Access-Control-Allow-Origin", origin)
+                self.send_header("Access-Control-Allow-Methods", "POST")
+                self.send_header("Access-Control-Allow-Credentials", "true")
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def do_POST(self):  # noqa: N802
+            arrived = time.perf_counter()
+            url = urlsplit(self.path)
+            candidate = parse_qs(url.query).get("token", [""])[0].encode("utf-8", "replace")
+            try:
+                length = min(int(self.headers.get("Content-Length") or 0), 1024)
+            except ValueError:
+                length = 0
+            if length > 0:
+                self.rfile.read(length)
+            if url.path != "/estop":
+                return self._answer(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"})
+            if not secrets.compare_digest(candidate, expected):
+                return self._answer(401, {"error": "a valid token is required: the URL printed at start-up"})
+            origin = self.headers.get("Origin")
+            if origin is not None and origin not in origins:
+                return self._answer(403, {"error": f"Origin {origin!r} may not stop this session; allowed: "
+                                                   f"{', '.join(origins) or 'none'} or no Origin (a script)"})
+            requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
+            server_link[SERVER_LINK.ix.listener_estops] = requests  # this process is its only writer
+            end = arrived + CONFIRM_S
+            while loop_link[LOOP_LINK.ix.listener_estops_seen] < requests and time.perf_counter() < end:
+                time.sleep(0.0001)
+            confirmed = bool(loop_link[LOOP_LINK.ix.listener_estops_seen] >= requests)
+            safe_s = float(loop_link[LOOP_LINK.ix.estop_safe_s])
+            return self._answer(200 if confirmed else 503, {
+                "estop": True, "confirmed": confirmed,
+                "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None,
+                "safe_at_s": safe_s if confirmed else None,
+                **({} if confirmed else {"error": "estop: filed, but the loop did not confirm it within 50 ms: use "
+                                                  "the hardware emergency stop"})})
+
+    try:
+        server = HTTPServer(("127.0.0.1", port), Handler)
+    except OSError as error:
+        ready.send(("error", f"port {port}: {error.strerror}"))
+        return
+    _claim_priority(loop_cpu)
+    ready.send(("port", server.server_address[1]))
+    ready.close()
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
+        shm.close()

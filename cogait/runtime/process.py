@@ -200,7 +200,7 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     # the server's heartbeat and the e-stop requests, as last seen, and the cycle the heartbeat last moved
     # (timed on the loop's clock, not in cycles: cycles a loaded host skips are time the server had too)
     seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since_ns": None, "lost": False,
-            "estops": theirs[SERVER_LINK.ix.estop_requests]}
+            "estops": theirs[SERVER_LINK.ix.estop_requests], "listener": theirs[SERVER_LINK.ix.listener_estops]}
     server_timeout_ns = round(options.server_timeout_s * 1e9)
 
     def publish(cycle, t, state, row):
@@ -269,6 +269,12 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
             session.emergency_stop(ESTOP_SOURCES[int(theirs[SERVER_LINK.ix.estop_source])])
             ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
             ours[LOOP_LINK.ix.estops_seen] = requests
+        requests = theirs[SERVER_LINK.ix.listener_estops]
+        if requests != seen["listener"]:
+            seen["listener"] = requests
+            session.emergency_stop("e-stop listener")
+            ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
+            ours[LOOP_LINK.ix.listener_estops_seen] = requests
 
     def step(cycle):
         cycle_now[0] = cycle

@@ -35,13 +35,15 @@ STATUS = Layout("runtime_status", [
     ("adaptation_enabled", "1"), ("faults", "1"), ("rate_hz", "Hz"), ("alive", "1"),
 ])
 #: what the loop writes every cycle: its heartbeat (the cycle), the drive commands written so far, whether the drives
-#: are enabled, the e-stop requests it has acted on and the start of the cycle that acted on the last one
+#: are enabled, the e-stop requests it has acted on (the server's, the listener's) and the start of the cycle that
+#: acted on the last one
 LOOP_LINK = Layout("loop_link", [("heartbeat", "1"), ("commands", "1"), ("drives_on", "1"), ("estops_seen", "1"),
-                                 ("estop_safe_s", "s")])
-#: what the server writes: its heartbeat, the e-stop requests and the last one's source (:data:`ESTOP_SOURCES`),
-#: and the drives' watchdog: tripped (torque off, brakes on) and how long the commands had stopped [s]
+                                 ("estop_safe_s", "s"), ("listener_estops_seen", "1")])
+#: what the server's side writes: its heartbeat, the e-stop requests and the last one's source (:data:`ESTOP_SOURCES`),
+#: the drives' watchdog: tripped (torque off, brakes on) and how long the commands had stopped [s], and the e-stop
+#: listener's own requests (its process is the only writer of that one)
 SERVER_LINK = Layout("server_link", [("heartbeat", "1"), ("estop_requests", "1"), ("estop_source", "1"),
-                                     ("drive_tripped", "1"), ("drive_silent_s", "s")])
+                                     ("drive_tripped", "1"), ("drive_silent_s", "s"), ("listener_estops", "1")])
 #: who asked for an e-stop, by the code in SERVER_LINK's estop_source
 ESTOP_SOURCES = ("api", "dashboard", "e-stop listener", "script")
 #: the session states as numbers in the status block and the rows, and back
@@ -113,6 +115,14 @@ class StrideSummary:
     duration_s: float
     profile: np.ndarray
     params: np.ndarray
+
+
+def attach_links(name: str) -> tuple[shared_memory.SharedMemory, np.ndarray, np.ndarray]:
+    """The block ``name``'s two links alone (they lead it, whatever the layouts after them): (the block, the loop's
+    link, the server's link), for a process that needs nothing else (the e-stop listener)."""
+    shm = shared_memory.SharedMemory(name=name, create=False)
+    links = np.ndarray((LOOP_LINK.size + SERVER_LINK.size,), dtype=np.float64, buffer=shm.buf)
+    return shm, links[:LOOP_LINK.size], links[LOOP_LINK.size:]
 
 
 class SharedState:
