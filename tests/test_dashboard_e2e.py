@@ -217,9 +217,10 @@ def test_the_page_labels_its_units_and_fits_the_window(debian_chromium):
         for chart in ("paramsAC", "paramsD"):
             ticks = page.evaluate(f"cogait.charts.{chart}.axes[0]._values")  # uPlot's drawn tick labels
             assert ticks and all(t.isdigit() for t in ticks), ticks
-            drawn = page.evaluate(f"[cogait.charts.{chart}.scales.x.min, cogait.charts.{chart}.scales.x.max]")
-            last = page.evaluate(f"cogait.charts.{chart}.data[0].at(-1)")
-            assert drawn[0] <= x[0] and last <= drawn[1] <= last + 1  # the strides walked, not a padded 0-100
+            # read at once: a stride's end between two reads moves both
+            c = f"cogait.charts.{chart}"
+            low_x, high_x, last = page.evaluate(f"[{c}.scales.x.min, {c}.scales.x.max, {c}.data[0].at(-1)]")
+            assert low_x <= x[0] and last <= high_x <= last + 1  # the strides walked, not a padded 0-100
 
         # finding 5: a gain's name, unit and range; finding 9: the parameters and ranges in degrees, units said
         status = served.call("/api/status")
@@ -276,26 +277,14 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         page = _open(debian_chromium, served.url)
         assert float(page.text_content("#heartbeat")) >= 0  # beside the loop's timing
 
-        # an observer's page whose stream also carries a low-priority alarm (no fault raises one yet); passed on: the
-        # header and the frames with a status (ten a second, not fifty: each crosses this process)
+        # an observer's page whose every status also carries a low-priority alarm (no fault raises one yet): the
+        # page's own showStatus wrapped in the page (routing the WebSocket through this process made every frame
+        # cross it, which a loaded host could not keep up with)
         low = {"code": "ADAPTATION_LATE", "priority": "low", "text": "a test's low alarm", "since_s": None}
-
-        def add_low(ws):
-            server = ws.connect_to_server()
-
-            def forward(message):
-                frame = json.loads(message)
-                if "status" in frame:
-                    frame["status"]["alarms"].append(low)
-                elif "channels" not in frame:
-                    return
-                ws.send(json.dumps(frame))
-
-            server.on_message(forward)
-
         observer = debian_chromium.new_page(viewport={"width": 1024, "height": 900})
-        observer.route_web_socket("**/ws", add_low)
         observer.goto(observer_url)
+        observer.evaluate("low => { const shown = showStatus; "
+                          "showStatus = (s) => shown({...s, alarms: [...(s.alarms || []), low]}); }", low)
         observer.wait_for_function("window.COGAIT_FRAMES > 10", timeout=30000)
         assert observer.get_attribute("body", "data-role") == "observer"
         assert not observer.is_visible("#start") and not observer.is_visible("#estop")

@@ -107,10 +107,6 @@ def run_serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         stream=sys.stderr)
-    # a thread that wants the GIL (the e-stop listener's, the drives' watchdog) waits up to the switch interval for
-    # the thread that holds it (the event loop reading a 20 MB body, encoding 100 clients' frames): 5 ms by default,
-    # which alone broke the e-stop's goal (p99 7.4 ms, measured); 0.5 ms costs the server a little throughput
-    sys.setswitchinterval(5e-4)
     options = LoopOptions(rate_hz=args.rate_hz, spin_s=args.spin_s, stall_ms=args.stall_ms,
                           server_timeout_s=args.server_timeout, inject_faults=args.inject_faults,
                           drive_watchdog_s=args.drive_watchdog_s)

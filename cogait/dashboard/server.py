@@ -122,6 +122,18 @@ def create_app(host: RuntimeHost, token: str | None = None, observer: str | bool
             return refuse(UNAUTHORISED, 401)
         return JSONResponse({"role": role})
 
+    def operator_only(request: Request, token: str | None):
+        """The refusal of a POST that is not the operator's, from no other site (None: it may go on)."""
+        refused = same_origin.refusal(request.scope)
+        if refused is not None:
+            return refuse(refused, 403)
+        role = who(request, token)
+        if role is None:
+            return refuse(UNAUTHORISED, 401)
+        if role != OPERATOR:
+            return refuse(READ_ONLY, 403)
+        return None
+
     @app.get("/api/strides")
     def strides(request: Request, token: str | None = None):
         if who(request, token) is None:
@@ -132,14 +144,9 @@ def create_app(host: RuntimeHost, token: str | None = None, observer: str | bool
     async def inject(request: Request, token: str | None = None):
         if not host.options.inject_faults:  # the route does not exist unless the session was started for it
             return refuse("no route /api/inject: start cogait serve --inject-faults to rehearse faults", 404)
-        refused = same_origin.refusal(request.scope)
+        refused = operator_only(request, token)
         if refused is not None:
-            return refuse(refused, 403)
-        role = who(request, token)
-        if role is None:
-            return refuse(UNAUTHORISED, 401)
-        if role != OPERATOR:
-            return refuse(READ_ONLY, 403)
+            return refused
         try:
             body = json_body.parse(await request.body())
         except json_body.BadRequest as error:
@@ -151,14 +158,9 @@ def create_app(host: RuntimeHost, token: str | None = None, observer: str | bool
 
     @app.post("/api/command")
     async def command(request: Request, token: str | None = None):
-        refused = same_origin.refusal(request.scope)
+        refused = operator_only(request, token)
         if refused is not None:
-            return refuse(refused, 403)
-        role = who(request, token)
-        if role is None:
-            return refuse(UNAUTHORISED, 401)
-        if role != OPERATOR:
-            return refuse(READ_ONLY, 403)
+            return refused
         try:
             # on the event loop: BodyLimit keeps the body to 16 KiB (well under a millisecond to parse), and the
             # e-stop below must not wait for a thread
