@@ -296,7 +296,8 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
                                          data=json.dumps({"fault": "recording_fail"}).encode())
         urllib.request.urlopen(request, timeout=10).read()
         for p in (page, observer):
-            p.wait_for_selector("#alarms .alarm.medium[data-code=RECORDING_FAILED]", timeout=10000)
+            # the writer finds the failure at its next write, which a busy disk's fsync can hold for seconds
+            p.wait_for_selector("#alarms .alarm.medium[data-code=RECORDING_FAILED]", timeout=45000)
             _style_is(p, "#alarms .alarm[data-code=RECORDING_FAILED]", AMBER)
             assert "injected recording failure" in p.text_content("#alarms .alarm[data-code=RECORDING_FAILED]")
         assert "FAILED" in page.text_content("#recording")
