@@ -197,11 +197,16 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     width = shared.width
     head = len(SIGNAL_HEAD)
     ours, theirs = shared.loop_link, shared.server_link
-    # the server's heartbeat and the e-stop requests, as last seen, and the cycle the heartbeat last moved
-    # (timed on the loop's clock, not in cycles: cycles a loaded host skips are time the server had too)
-    seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since_ns": None, "lost": False,
-            "estops": theirs[SERVER_LINK.ix.estop_requests], "listener": theirs[SERVER_LINK.ix.listener_estops]}
+    # the server's heartbeat as last seen and when it last moved (timed on the loop's clock, not in cycles: cycles
+    # a loaded host skips are time the server had too), and each e-stop counter as last seen
+    seen = {"heartbeat": theirs[SERVER_LINK.ix.heartbeat], "since_ns": None, "lost": False}
     server_timeout_ns = round(options.server_timeout_s * 1e9)
+    # the two e-stop counters, each with one writer: (its field, the field acknowledging it, its source (None: the
+    # server's, which says who asked))
+    estop_counters = ((SERVER_LINK.ix.estop_requests, LOOP_LINK.ix.estops_seen, None),
+                      (SERVER_LINK.ix.listener_estops, LOOP_LINK.ix.listener_estops_seen, "e-stop listener"))
+    for counter, _, _ in estop_counters:
+        seen[counter] = theirs[counter]
 
     def publish(cycle, t, state, row):
         out = shared.row()
@@ -255,26 +260,21 @@ def loop_main(conn, device_name: str, config, shm_name: str, options: LoopOption
     hold_cycles = round(session.limits.compliant_hold_s * options.rate_hz) + 10
 
     def watch_server(cycle):
-        """The server's heartbeat (lost for ``server_timeout`` cycles while walking: SERVER_LOST) and its e-stop
-        requests, which reach the loop through shared memory alone."""
+        """The server's heartbeat (silent for longer than ``server_timeout_s`` while walking: SERVER_LOST) and the
+        e-stop requests, which reach the loop through shared memory alone."""
         heartbeat = theirs[SERVER_LINK.ix.heartbeat]
         if heartbeat != seen["heartbeat"] or seen["since_ns"] is None:
             seen["heartbeat"], seen["since_ns"], seen["lost"] = heartbeat, loop.start_ns, False
         elif not seen["lost"] and loop.start_ns - seen["since_ns"] > server_timeout_ns:
             seen["lost"] = True  # once per silence
             session.raise_fault("SERVER_LOST", f"no heartbeat from the server for {options.server_timeout_s:g} s")
-        requests = theirs[SERVER_LINK.ix.estop_requests]
-        if requests != seen["estops"]:
-            seen["estops"] = requests
-            session.emergency_stop(ESTOP_SOURCES[int(theirs[SERVER_LINK.ix.estop_source])])
-            ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
-            ours[LOOP_LINK.ix.estops_seen] = requests
-        requests = theirs[SERVER_LINK.ix.listener_estops]
-        if requests != seen["listener"]:
-            seen["listener"] = requests
-            session.emergency_stop("e-stop listener")
-            ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
-            ours[LOOP_LINK.ix.listener_estops_seen] = requests
+        for counter, acknowledged, source in estop_counters:
+            requests = theirs[counter]
+            if requests != seen[counter]:
+                seen[counter] = requests
+                session.emergency_stop(source or ESTOP_SOURCES[int(theirs[SERVER_LINK.ix.estop_source])])
+                ours[LOOP_LINK.ix.estop_safe_s] = loop.start_ns / 1e9
+                ours[acknowledged] = requests
 
     def step(cycle):
         cycle_now[0] = cycle
@@ -385,10 +385,8 @@ class LoopProcess:
     def _make_worker(self):
         from cogait.runtime.session import InlineAdaptation
 
-        estimator, law = self.device.make_adaptation(self.algorithm, self.extent if self.algorithm != "none" else None,
-                                                     self.bounds)
-        worker = InlineAdaptation(estimator, law, self.device.expected_torque, *_profile_shape(self.device),
-                                  adapt_from=self.device.adapt_from)
+        worker = InlineAdaptation.for_device(self.device, self.algorithm,
+                                             self.extent if self.algorithm != "none" else None, self.bounds)
         worker.enabled = self.adaptation_enabled
         return worker
 
@@ -547,8 +545,3 @@ class LoopProcess:
         self._conn.close()
         self.shared.close(unlink=True)
 
-
-def _profile_shape(device) -> tuple[int, int]:
-    from cogait.runtime.session import profile_shape
-
-    return profile_shape(device)

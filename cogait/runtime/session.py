@@ -95,10 +95,10 @@ class InlineAdaptation:
         self.enabled = True
 
     @classmethod
-    def for_device(cls, device, algorithm: str, extent: float | None = None) -> InlineAdaptation:
-        """The worker of a runtime adapter ``device`` for ``algorithm`` at extent w (None: the config's), adapting
-        from the device's first stride after its baseline."""
-        estimator, law = device.make_adaptation(algorithm, extent)
+    def for_device(cls, device, algorithm: str, extent: float | None = None, bounds=None) -> InlineAdaptation:
+        """The worker of a runtime adapter ``device`` for ``algorithm`` at extent w (None: the config's) within the
+        therapist's ``bounds`` (None: the config's), adapting from the device's first stride after its baseline."""
+        estimator, law = device.make_adaptation(algorithm, extent, bounds)
         return cls(estimator, law, device.expected_torque, *profile_shape(device), adapt_from=device.adapt_from)
 
     def submit(self, stride: int, duration_s: float, profile: np.ndarray, params: np.ndarray) -> None:

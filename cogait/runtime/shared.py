@@ -44,8 +44,8 @@ LOOP_LINK = Layout("loop_link", [("heartbeat", "1"), ("commands", "1"), ("drives
 #: listener's own requests (its process is the only writer of that one)
 SERVER_LINK = Layout("server_link", [("heartbeat", "1"), ("estop_requests", "1"), ("estop_source", "1"),
                                      ("drive_tripped", "1"), ("drive_silent_s", "s"), ("listener_estops", "1")])
-#: who asked for an e-stop, by the code in SERVER_LINK's estop_source
-ESTOP_SOURCES = ("api", "dashboard", "e-stop listener", "script")
+#: who asked the server for an e-stop, by the code in SERVER_LINK's estop_source (the listener has its own counter)
+ESTOP_SOURCES = ("api", "dashboard")
 #: the session states as numbers in the status block and the rows, and back
 STATES = ("stopped", "homing", "running", "compliant", "safe_hold", "braked", "estop", "fault")
 
