@@ -130,8 +130,9 @@ def test_settings_apply_and_show_in_the_status(served):
 
 
 def test_estop_reaches_the_safe_state_within_two_cycles(served):
-    """POST estop while walking: the first cycle in the e-stop state starts at most 2 periods after the server had
-    the request (the loop's rows carry the same monotonic clock as the server's); reset needs the brake first."""
+    """POST estop while walking: the first cycle in the e-stop state is at most the second cycle to start after the
+    server wrote the e-stop (the loop's rows carry the same monotonic clock as the server's); reset needs the brake
+    first. Counted in cycles, not periods: a loaded host may hold the loop itself for longer than a period."""
     host, client = served
     _ensure_running(host, client)
     time.sleep(0.2)
@@ -140,10 +141,10 @@ def test_estop_reaches_the_safe_state_within_two_cycles(served):
     assert response.status_code == 200 and response.json()["state"] == "estop"
     rows, _, _ = host.loop.shared.rows_since(max(0, host.loop.shared.count - 2000))
     names = host.signals.names
-    stopped = rows[rows[:, names.index("state")] == STATES.index("estop")]
-    first = stopped[stopped[:, names.index("start")] >= sent][0]
-    period = 1.0 / host.options.rate_hz
-    assert sent <= host.estop_sent_s and (first[names.index("start")] - host.estop_sent_s) / period <= 2.0
+    assert sent <= host.estop_sent_s
+    after = rows[rows[:, names.index("start")] >= host.estop_sent_s]
+    in_estop = np.flatnonzero(after[:, names.index("state")] == STATES.index("estop"))
+    assert in_estop.size and in_estop[0] <= 1, f"the e-stop's first cycle is cycle {in_estop[:1]} after it was sent"
     assert any(f["code"] == "ESTOP" and f["priority"] == "high" for f in _status(client)["faults"])
     refused = _post(client, {"cmd": "reset"})  # during the compliant hold: not yet
     assert refused.status_code == 409 and "brakes first" in refused.json()["error"]
@@ -197,15 +198,20 @@ def test_the_page_and_its_chart_package_are_served(served):
 
 
 def test_the_loop_keeps_its_rate_under_status_polling(served):
-    """Polling the status 200 times as fast as possible does not slow the loop: cycles advance at the rate."""
-    _, client = served
+    """Polling the status 200 times as fast as possible does not slow the loop: the cycles' median period during the
+    polling is the period, and 9 cycles in 10 start within half a period of their deadline (a rare stall of the
+    loaded host is no slowing; a status that cost the loop time would lengthen 200 of the cycles)."""
+    host, client = served
     first = _status(client)
-    t0 = time.monotonic()
+    start = host.loop.shared.count
     for _ in range(200):
         _status(client)
-    elapsed = time.monotonic() - t0
-    cycles = _status(client)["cycle_count"] - first["cycle_count"]
-    assert cycles == pytest.approx(elapsed * 1000.0, rel=0.1, abs=30)
+    rows, _, _ = host.loop.shared.rows_since(start)
+    period = 1.0 / host.options.rate_hz
+    periods = np.diff(rows[:, host.signals.names.index("start")]) / period
+    assert len(periods) > 100
+    assert np.median(periods) == pytest.approx(1.0, abs=0.05)
+    assert np.quantile(periods, 0.9) < 1.5
     assert np.isfinite(first["period_jitter_us"]["p99"])
 
 
@@ -224,7 +230,7 @@ def test_a_post_from_another_sites_page_is_refused_with_403(served):
     """A POST with the right token but another site's Origin: 403 naming it, and nothing done (an e-stop not sent);
     from the server's own origin, or with no Origin (a script), the command goes through."""
     host, client = served
-    host.commands._tokens = host.commands.burst
+    _ensure_running(host, client)  # not in the e-stop, whatever the tests before left
     estop_sent = host.estop_sent_s
     for origin in ("http://evil.example", "null", "http://testserver:8080", "https://testserver"):
         refused = client.post(f"/api/command?token={TOKEN}", content='{"cmd": "estop"}', headers={"Origin": origin})

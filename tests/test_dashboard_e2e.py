@@ -20,7 +20,10 @@ from test_cli_serve import Served
 CHROMIUM = "/usr/bin/chromium"
 # what this machine's closed network needs: no background connections, no GPU, a fresh profile
 FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         # the tests keep two pages open at once: neither may be throttled as a background or hidden one
+         "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
+         "--disable-backgrounding-occluded-windows"]
 
 # the page's colours (dashboard.css): IEC 60601-1-8's high red, medium amber, low blue; grey for a neutral state
 RED, AMBER, BLUE, GREY = "rgb(198, 40, 40)", "rgb(240, 160, 0)", "rgb(21, 101, 192)", "rgb(107, 114, 128)"
@@ -52,9 +55,30 @@ SERVE = ("--stall-ms", str(TOLERANT_STALL_MS), "--drive-watchdog-s", str(TOLERAN
 
 def _open(browser, url: str, width: int = 1400, height: int = 1000):
     page = browser.new_page(viewport={"width": width, "height": height})
+    _watch(page)
     page.goto(url)
-    page.wait_for_function("window.COGAIT_FRAMES > 10", timeout=30000)  # the WebSocket streams
+    _streams(page)
     return page
+
+
+def _watch(page) -> None:
+    """Keep the page's console errors and uncaught exceptions, for a failure's message."""
+    page.cogait_errors = []
+    page.on("console", lambda m: m.type == "error" and page.cogait_errors.append(m.text))
+    page.on("pageerror", lambda e: page.cogait_errors.append(str(e)))
+
+
+def _streams(page, frames: int = 10, timeout: float = 30000) -> None:
+    """Wait until the page has handled more than ``frames`` WebSocket frames; say what the page had if not."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        page.wait_for_function(f"window.COGAIT_FRAMES > {frames}", timeout=timeout)
+    except PlaywrightTimeout:
+        seen = page.evaluate("({frames: window.COGAIT_FRAMES, state: document.getElementById('state').dataset.state,"
+                             " alarms: document.getElementById('alarms').textContent})")
+        raise AssertionError(f"the page streamed no {frames} frames in {timeout / 1000:.0f} s: {seen}; "
+                             f"its errors: {page.cogait_errors}") from None
 
 
 def _state_is(page, state: str, timeout: float = 10000) -> None:
@@ -282,10 +306,11 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         # cross it, which a loaded host could not keep up with)
         low = {"code": "ADAPTATION_LATE", "priority": "low", "text": "a test's low alarm", "since_s": None}
         observer = debian_chromium.new_page(viewport={"width": 1024, "height": 900})
+        _watch(observer)
         observer.goto(observer_url)
         observer.evaluate("low => { const shown = showStatus; "
                           "showStatus = (s) => shown({...s, alarms: [...(s.alarms || []), low]}); }", low)
-        observer.wait_for_function("window.COGAIT_FRAMES > 10", timeout=30000)
+        _streams(observer)
         assert observer.get_attribute("body", "data-role") == "observer"
         assert not observer.is_visible("#start") and not observer.is_visible("#estop")
         assert not observer.is_visible("#apply-gains")
