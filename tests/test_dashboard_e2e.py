@@ -95,6 +95,23 @@ def _style_is(page, selector: str, value: str, prop: str = "background-color") -
                            f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=10000)
 
 
+def _message_has(page, text: str) -> None:
+    """Wait until the page's message line says ``text`` (a command's answer may come after the stream's status)."""
+    page.wait_for_function(f"document.getElementById('message').textContent.includes({text!r})", timeout=10000)
+
+
+def _reset_when_braked(served) -> None:
+    """Reset the session once the e-stop's compliant hold has ended in the brakes (409 before)."""
+    def reset() -> bool:
+        try:
+            return served.call("/api/command", {"cmd": "reset"})["state"] == "stopped"
+        except urllib.error.HTTPError as refused:
+            assert refused.code == 409
+            return False
+
+    assert _wait(reset, 10.0, 0.3)
+
+
 def _wait(predicate, timeout_s: float, step_s: float = 0.1) -> bool:
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
@@ -328,17 +345,37 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         assert "FAILED" in page.text_content("#recording")
         observer.wait_for_function("[...document.querySelectorAll('#alarms .alarm')].pop().className === 'alarm low'")
 
-        # a refused e-stop, then one the network lost: each a red alarm at the top, loud; the next one that the loop
-        # confirms clears it
+        # the button's e-stop goes by the listener (a process of its own) with the page's cookie: the loop files
+        # it as the listener's, and /api/command (failing here) is not needed
+        page.route("**/api/command", lambda route: route.fulfill(status=503, json={"error": "a test's refusal"}))
+        page.click("#estop")
+        _state_is(page, "estop")
+        assert "e-stop listener" in [f for f in served.call("/api/status")["faults"] if f["code"] == "ESTOP"][-1][
+            "detail"]
+        _message_has(page, "the loop confirmed its safe state")
+        assert "by the server" not in page.text_content("#message")
+        page.unroute("**/api/command")
+        _reset_when_braked(served)
+
+        # a listener that fails leaves the dashboard's route; a refused e-stop on both, then one the network lost
+        # on both: each a red alarm at the top, loud; the next one that the loop confirms clears it
+        listener = "**/estop"
+        page.route(listener, lambda route: route.abort())
+        page.click("#estop")
+        _state_is(page, "estop")
+        _message_has(page, "by the server")
+        _reset_when_braked(served)
         for fail in (lambda route: route.fulfill(status=503, json={"error": "estop: a test's refusal"}),
                      lambda route: route.abort()):
             page.route("**/api/command", fail)
+            page.route(listener, fail)
             page.click("#estop")
             page.wait_for_selector("#alarms .alarm.high[data-code=ESTOP_FAILED]", timeout=10000)
             assert _style(page, "#alarms .alarm[data-code=ESTOP_FAILED]") == RED
             assert "NOT CONFIRMED" in page.text_content("#alarms .alarm[data-code=ESTOP_FAILED]")
             assert "NOT confirmed" in page.text_content("#message")
             page.unroute("**/api/command")
+            page.unroute(listener)
         page.click("#estop")
         _state_is(page, "estop")
         page.wait_for_selector("#alarms .alarm[data-code=ESTOP_FAILED]", state="detached", timeout=10000)

@@ -11,6 +11,7 @@ import pytest
 from loaded_host import tolerant
 
 from cogait.cli.demo import demo_config
+from cogait.dashboard.access import Access
 from cogait.dashboard.estop_listener import EstopListener
 from cogait.runtime.host import CommandError, RuntimeHost
 from cogait.runtime.shared import STATES
@@ -69,6 +70,12 @@ def test_an_estop_from_the_listener_reaches_the_safe_state_within_a_few_cycles(s
     ("/estop", {}, 401),
     ("/estop?token=tok", {"Origin": "http://evil.example"}, 403),
     ("/other?token=tok", {}, 404),
+    # the cookie stands for the token (the page's button), but not an observer's, nor a wrong token's value, and a
+    # wrong ?token= is refused whatever the cookie says
+    ("/estop", {"Cookie": f"{Access('tok').cookie_names['operator']}=wrong"}, 401),
+    ("/estop", {"Cookie": f"{Access('tok', 'obs').cookie_names['observer']}=obs"}, 401),
+    ("/estop?token=wrong", {"Cookie": f"{Access('tok').cookie_names['operator']}=tok"}, 401),
+    ("/estop", {"Cookie": 'a="unterminated'}, 401),
 ])
 def test_only_a_valid_token_from_the_page_or_a_script_stops(served, path, headers, code):
     """A wrong, non-ASCII or missing token is 401, a foreign Origin 403, another path 404; none stops the walk."""
@@ -78,3 +85,17 @@ def test_only_a_valid_token_from_the_page_or_a_script_stops(served, path, header
     status, _ = _post(listener, path, headers)
     assert status == code
     assert host.loop.estop_requests() == before
+
+
+def test_the_operator_s_cookie_stops_as_the_token_does(served):
+    """The page's button sends no token but the operator's cookie, from the page's Origin: confirmed, and the
+    answer is readable by that page (CORS with credentials)."""
+    host, listener = served
+    _walking(host)
+    name, value = Access("tok").cookie("operator")
+    connection = http.client.HTTPConnection("127.0.0.1", listener.port, timeout=5)
+    connection.request("POST", "/estop", headers={"Cookie": f"other=1; {name}={value}", "Origin": PAGE})
+    response = connection.getresponse()
+    assert response.status == 200 and json.loads(response.read())["confirmed"]
+    assert response.getheader("Access-Control-Allow-Origin") == PAGE
+    assert response.getheader("Access-Control-Allow-Credentials") == "true"

@@ -120,6 +120,7 @@ def run_serve(args: argparse.Namespace) -> int:
             listener = EstopListener(host, token, estop_port, origins=(f"http://127.0.0.1:{args.port}",))
         except OSError as error:
             raise ConfigError("--estop-port", estop_port, f"a free port on 127.0.0.1 ({error.strerror})") from None
+        host.estop_port = listener.port
         sock.listen(128)  # a client that comes as soon as the URL is printed waits in the backlog
         say(f"http://127.0.0.1:{args.port}/?token={token}")
         say(f"e-stop: POST http://127.0.0.1:{listener.port}/estop?token={token}")

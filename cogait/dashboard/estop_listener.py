@@ -1,7 +1,8 @@
 """The e-stop's own listener: a process, a socket and a route of its own, so that nothing the dashboard's server
 does (a flood of requests, a 20 MB body, 100 clients' frames, a hung thread) stands before an emergency stop.
 
-``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1) adds one to the listener's own
+``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1; the operator's cookie stands for the
+token, as on every route of the dashboard's, so the page's button comes here first) adds one to the listener's own
 counter in the shared block's server link, which the loop reads every cycle, then waits up to 50 ms for the loop to
 confirm it and answers ``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the
 request's arrival to the start of the cycle that acted on it, and that start on the monotonic clock
@@ -20,8 +21,8 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
-import secrets
 import time
+from http.cookies import CookieError, SimpleCookie
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from urllib.parse import parse_qs, urlsplit
 
@@ -81,14 +82,26 @@ def _claim_priority(loop_cpu: int | None) -> None:
             pass
 
 
+def _cookies(header: str | None) -> dict[str, str]:
+    """A request's cookies by name (none where the header does not parse)."""
+    jar = SimpleCookie()
+    try:
+        jar.load(header or "")
+    except CookieError:
+        return {}
+    return {name: morsel.value for name, morsel in jar.items()}
+
+
 def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, ready) -> None:  # its process
     from cogait.runtime.shared import LOOP_LINK, SERVER_LINK, attach_links
 
     _die_with_the_server()
     if os.getppid() == 1:  # the server ended before the request above
         return
+    from cogait.dashboard.access import OPERATOR, Access
+
     shm, loop_link, server_link = attach_links(shm_name)
-    expected = token.encode()
+    access = Access(token)  # the operator's alone: an observer may not stop the session
 
     class Handler(BaseHTTPRequestHandler):
         def log_message(self, *args):  # the dashboard's log says what matters: the fault
@@ -119,7 +132,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
         def do_POST(self):  # noqa: N802
             arrived = time.perf_counter()
             url = urlsplit(self.path)
-            candidate = parse_qs(url.query).get("token", [""])[0].encode("utf-8", "replace")
+            query_token = parse_qs(url.query).get("token", [None])[0]
             try:
                 length = min(int(self.headers.get("Content-Length") or 0), 1024)
             except ValueError:
@@ -128,7 +141,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
                 self.rfile.read(length)
             if url.path != "/estop":
                 return self._answer(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"})
-            if not secrets.compare_digest(candidate, expected):
+            if access.role(query_token, _cookies(self.headers.get("Cookie"))) != OPERATOR:
                 return self._answer(401, {"error": "a valid token is required: the URL printed at start-up"})
             origin = self.headers.get("Origin")
             if origin is not None and origin not in origins:

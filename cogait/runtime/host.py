@@ -123,6 +123,8 @@ class RuntimeHost:
         self._lock = threading.Lock()
         self._status_cache: tuple[float, dict] | None = None
         self.estop_sent_s: float | None = None
+        #: the e-stop listener's port on 127.0.0.1 (cogait serve sets it), which the page's button calls first
+        self.estop_port: int | None = None
         self.last_time_s = 0.0  # the session time of the last cycle the monitor filed
         self._stop = threading.Event()
         if record_dir is not None:
@@ -282,6 +284,7 @@ class RuntimeHost:
             "lost_rows": self.lost,
             "loop": {"cpu": self.loop.cpu, "realtime": self.loop.realtime, "spin_s": self.loop.spin_s},
             "estop_sent_s": self.estop_sent_s,
+            "estop_port": self.estop_port,
             # the start of the loop's cycle that acted on the last e-stop (the monotonic clock, as estop_sent_s)
             "estop_safe_s": float(self.loop.estop_seen()[1]) or None,
             "heartbeat_age_ms": round(self.loop.watchdog.heartbeat_age_s * 1e3, 1),

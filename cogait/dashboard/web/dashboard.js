@@ -1,5 +1,6 @@
-// cogait's dashboard: live signals over /ws, commands over /api/command; the browser sends the token as the
-// HttpOnly cookie that the start-up URL set, out of this script's reach, so every URL here is relative.
+// cogait's dashboard: live signals over /ws, commands over /api/command, the e-stop by its own listener first; the
+// browser sends the token as the HttpOnly cookie that the start-up URL set, out of this script's reach, so every URL
+// here is relative but the listener's (the same host, its own port).
 //
 // Units: the stream's angles are radians (shown in degrees), its torques N m, its times s and µs; the status's
 // parameters and ranges have d in degrees (a and c are unitless) and its gains carry their unit in gain_limits.
@@ -81,16 +82,35 @@ function estopFailed(text) {
   say(`emergency stop NOT confirmed: ${text}`, false);
   renderAlarms();
 }
+/** The e-stop by its listener (a process of its own, which neither a flood of requests nor a busy server delays):
+ * {ok} when the loop confirmed it, else {ok: false, error}. A POST without a body or a header of its own is a simple
+ * request: no preflight stands before it, and the operator's cookie goes with it (cookies ignore the port). */
+async function listenerEstop() {
+  const port = status && status.estop_port;
+  if (!port) return {ok: false, error: "no e-stop listener"};
+  try {
+    const response = await fetch(`${location.protocol}//${location.hostname}:${port}/estop`,
+                                 {method: "POST", credentials: "include", keepalive: true, cache: "no-store"});
+    const reply = await response.json().catch(() => null);
+    if (response.ok && reply && reply.confirmed) return {ok: true};
+    return {ok: false, error: (reply && reply.error) || `the e-stop listener answered ${response.status}`};
+  } catch (error) {
+    return {ok: false, error: `no answer from the e-stop listener (${error.message || error})`};
+  }
+}
+
+// The listener first; where it fails, the dashboard's own route: two paths, either of which stops the loop.
 async function sendEstop() {
   const slow = setTimeout(() => estopFailed(`no answer from the server within ${ESTOP_ANSWER_MS / 1000} s`),
                           ESTOP_ANSWER_MS);
-  const answer = await post({cmd: "estop"});
+  const first = await listenerEstop();
+  const answer = first.ok ? {ok: true, reply: null} : await post({cmd: "estop"});
   clearTimeout(slow);
-  if (!answer.ok) { estopFailed(answer.error); return; }
+  if (!answer.ok) { estopFailed(`${first.error}; ${answer.error}`); return; }
   clientAlarms.delete("ESTOP_FAILED");
   $("estop").classList.remove("failed");
-  say("emergency stop: the loop confirmed its safe state", true);
-  showStatus(answer.reply);
+  say(`emergency stop: the loop confirmed its safe state${first.ok ? "" : ` (by the server: ${first.error})`}`, true);
+  if (answer.reply) showStatus(answer.reply); else refreshStatus();
 }
 $("estop").addEventListener("pointerdown", (event) => {
   if (event.button !== 0) return;
