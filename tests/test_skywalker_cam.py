@@ -69,8 +69,8 @@ def test_position_and_velocity_are_continuous_at_every_junction(design):
     left_slope = (cam.f(design, at) - cam.f(design, at - h)) / h
     right_slope = (cam.f(design, at + h) - cam.f(design, at)) / h
     np.testing.assert_allclose(left_f, right_f, atol=1e-12)
-    # a one-sided difference is off by about h |f''| / 2
-    np.testing.assert_allclose(left_slope, right_slope, atol=h * 6.0 * design.stroke_m / design.flank_rad ** 2)
+    # a one-sided difference is off by up to h |f''| / 2 (f'' at most 6 s / b^2), plus the junction's own rounding
+    np.testing.assert_allclose(left_slope, right_slope, atol=h * 6.0 * design.stroke_m / design.flank_rad ** 2 + 1e-9)
     jumps = continuity(design)
     assert jumps["c1_continuous"]
     # the cubic's acceleration jumps by 6 s / b^2 where a flank meets a dwell: the check sees that it is only C^1

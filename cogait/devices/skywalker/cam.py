@@ -42,9 +42,11 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from cogait.errors import ConfigError, check_integer, check_range
+from cogait.layout import Layout
 from cogait.units import GRAVITY_M_S2
 
 #: Where the raised treadmill's weight goes on a dwell, where eq. (18) gives tau = 0 for any force.
@@ -55,21 +57,6 @@ DWELL_LOAD_PATH = ("on a dwell df/dtheta = 0, so eq. (18) gives zero cam torque 
 #: Table 1's walking speeds, 1-1.5 mph, at their upper end, and Table 2's gamma (m/s).
 TABLE1_SPEED_M_S = 0.67
 TABLE2_SPEED_M_S = 1.25
-
-
-def cubic(u):
-    """p(u) = 3u^2 - 2u^3: 0 -> 1 on [0, 1] with zero slope at both ends (the seed's 3rd-order flank, Fig. 4a)."""
-    return u * u * (3.0 - 2.0 * u)
-
-
-def cubic_d1(u):
-    """dp/du = 6u(1 - u)."""
-    return 6.0 * u * (1.0 - u)
-
-
-def cubic_d2(u):
-    """d^2p/du^2 = 6 - 12u."""
-    return 6.0 - 12.0 * u
 
 
 @dataclass(frozen=True)
@@ -186,38 +173,64 @@ class CamDesign:
 
 
 # -- the profile (eq. 17) -----------------------------------------------------------------------------------------
-def _pieces(design: CamDesign, theta):
-    """(position within the lobe, which piece, flank parameter u) for cam angles ``theta`` (rad)."""
-    b, d = design.flank_rad, design.lowered_dwell_rad
-    phase = np.mod(np.asarray(theta, dtype=float), design.lobe_rad)
-    lowering = phase < b
-    lowered = (phase >= b) & (phase < b + d)
-    raising = (phase >= b + d) & (phase < 2.0 * b + d)
-    u = np.where(lowering, phase / b, np.where(raising, (phase - b - d) / b, 0.0))
-    return lowering, lowered, raising, u
+#: a cam's profile packed for the compiled plant (:func:`drop`)
+PROFILE = Layout("cam_profile", [("stroke", "m"), ("flank", "rad"), ("lowered_dwell", "rad"), ("lobe", "rad")])
+_C = PROFILE.ix
+
+
+def profile(design: CamDesign) -> np.ndarray:
+    """The packed :data:`PROFILE` of ``design``."""
+    return PROFILE.pack(stroke=design.stroke_m, flank=design.flank_rad, lowered_dwell=design.lowered_dwell_rad,
+                        lobe=design.lobe_rad)
+
+
+@numba.njit(cache=True, nogil=True)
+def drop(theta, prof):
+    """(f, df/dtheta, d^2f/dtheta^2) at the cam angle ``theta`` [rad]: the treadmill's drop below its raised
+    position [m, positive down] (eq. 17), the follower's velocity per unit cam speed (eq. 18's lever) [m/rad] and its
+    acceleration per unit cam speed squared [m/rad^2]. Each flank is s p(u) or s (1 - p(u)) with p(u) = 3u^2 - 2u^3,
+    u the flank's fraction turned; the dwells are flat."""
+    s, b, d = prof[_C.stroke], prof[_C.flank], prof[_C.lowered_dwell]
+    phase = theta % prof[_C.lobe]
+    if phase < b:
+        sign, u, base = 1.0, phase / b, 0.0
+    elif phase < b + d:
+        return s, 0.0, 0.0
+    elif phase < 2.0 * b + d:
+        sign, u, base = -1.0, (phase - b - d) / b, s
+    else:
+        return 0.0, 0.0, 0.0
+    return (base + sign * s * u * u * (3.0 - 2.0 * u), sign * s / b * 6.0 * u * (1.0 - u),
+            sign * s / (b * b) * (6.0 - 12.0 * u))
+
+
+@numba.njit(cache=True, nogil=True)
+def _drops(theta, prof):
+    out = np.empty((theta.size, 3))
+    for i in range(theta.size):
+        out[i, 0], out[i, 1], out[i, 2] = drop(theta[i], prof)
+    return out
+
+
+def _profile_at(design: CamDesign, theta) -> np.ndarray:
+    """(..., 3): :func:`drop` at every angle of ``theta``."""
+    theta = np.asarray(theta, dtype=float)
+    return _drops(theta.ravel(), profile(design)).reshape(*theta.shape, 3)
 
 
 def f(design: CamDesign, theta):
     """y = f(theta), the treadmill's drop below its raised position (m, positive down; eq. 17)."""
-    lowering, lowered, raising, u = _pieces(design, theta)
-    s = design.stroke_m
-    y = np.where(lowering, s * cubic(u), 0.0)
-    y = np.where(lowered, s, y)
-    return np.where(raising, s * (1.0 - cubic(u)), y)
+    return _profile_at(design, theta)[..., 0]
 
 
 def df_dtheta(design: CamDesign, theta):
     """df/dtheta (m/rad): the follower's velocity per unit cam speed, and eq. (18)'s lever."""
-    lowering, _, raising, u = _pieces(design, theta)
-    k = design.stroke_m / design.flank_rad
-    return np.where(lowering, k * cubic_d1(u), np.where(raising, -k * cubic_d1(u), 0.0))
+    return _profile_at(design, theta)[..., 1]
 
 
 def d2f_dtheta2(design: CamDesign, theta):
     """d^2f/dtheta^2 (m/rad^2): the follower's acceleration per unit cam speed squared (at constant speed)."""
-    lowering, _, raising, u = _pieces(design, theta)
-    k = design.stroke_m / design.flank_rad ** 2
-    return np.where(lowering, k * cubic_d2(u), np.where(raising, -k * cubic_d2(u), 0.0))
+    return _profile_at(design, theta)[..., 2]
 
 
 def radius(design: CamDesign, theta):
@@ -289,8 +302,12 @@ def flank_pressure_angle_max(stroke_m: float, min_radius_m: float, flank_rad: fl
     """The largest |pressure angle| on a cubic flank of ``flank_rad`` (rad), any lobe count. On the lowering flank
     r = r_min + s (1 - p(u)) and |dr/dtheta| = s p'(u) / b, so |phi| = atan(s p'(u) / (b r)); the raising flank is
     its mirror image and has the same maximum, near the small radius where the lever s p'/b is long."""
+    flank = PROFILE.pack(stroke=stroke_m, flank=flank_rad, lowered_dwell=0.0, lobe=3.0 * flank_rad)
+
     def phi(u):
-        return np.arctan(stroke_m * cubic_d1(u) / (flank_rad * (min_radius_m + stroke_m * (1.0 - cubic(u)))))
+        y, lever, _ = _drops(np.atleast_1d(np.asarray(u, dtype=float)) * flank_rad, flank).T
+        angle = np.arctan(lever / (min_radius_m + stroke_m - y))
+        return angle if np.ndim(u) else float(angle[0])
 
     return _max_on_unit(phi)[1]
 
