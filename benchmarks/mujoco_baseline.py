@@ -35,7 +35,7 @@ from cogait.devices.lokomat.sensors import measured_torque, noise_draws
 from cogait.devices.stride_loop import Stride
 from cogait.errors import ConfigError
 from cogait.models.drive import DRIVE, drive_torque, joint_friction_torque, transmission_gain_and_slope
-from cogait.patient.treadmill import TREADMILL
+from cogait.patient.stance_load import TREADMILL
 from cogait.patient.virtual_patient import PATIENT, desired_motion, patient_torque
 
 

@@ -10,7 +10,7 @@ from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat.config import LokomatConfig
 from cogait.devices.lokomat.simulate import simulate
 from cogait.devices.lokomat.trial import CompositionBackend, DeviceBackend
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 
 FIG5 = TrajectoryParams.from_degrees(a1=1.05, c1=1.0, d1=-4.0, a2=0.95, c2=1.0, d2=-4.0)
@@ -22,7 +22,7 @@ def _config(algorithm: str, treadmill: bool, strides: int = 40, onset: int = 10,
             coupling: str = "joint") -> LokomatConfig:
     return LokomatConfig(algorithm=algorithm, strides=strides, baseline_strides=onset,
                          patient=VirtualPatient(desired=desired, onset_stride=onset, coupling=coupling),
-                         treadmill=TreadmillContact(enabled=treadmill))
+                         treadmill=PrescribedStanceLoad(enabled=treadmill))
 
 
 def _assert_same_trial(a, b, rtol=1e-9):

@@ -9,12 +9,12 @@ from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
 from cogait.devices.lokomat._fast import profile as P
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 
 GAIT = NominalGait(2.0)
 DT = 0.001
-TREADMILL = TreadmillContact(enabled=True, body_weight_unloading=0.7, stance_fraction=0.6, belt_friction=0.1)
+TREADMILL = PrescribedStanceLoad(enabled=True, body_weight_unloading=0.7, stance_fraction=0.6, belt_friction=0.1)
 
 
 def _profile(n: int, patient: VirtualPatient) -> np.ndarray:

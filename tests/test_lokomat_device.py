@@ -18,7 +18,7 @@ from cogait.devices.lokomat.scenario import SensorNoise
 from cogait.devices.lokomat.simulate import simulate
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import TABLE_SIZE, interpolate, phase_table
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
@@ -85,7 +85,7 @@ def test_mujoco_backend_refuses_what_it_does_not_model():
     from cogait.errors import ConfigError
 
     with pytest.raises(ConfigError, match="treadmill.enabled"):
-        simulate(_short_config("impedance", FIG5, treadmill=TreadmillContact(enabled=True)), backend=backend)
+        simulate(_short_config("impedance", FIG5, treadmill=PrescribedStanceLoad(enabled=True)), backend=backend)
     with pytest.raises(ConfigError, match="substeps"):
         simulate(_short_config("impedance", FIG5, substeps=2), backend=backend)
 
@@ -110,7 +110,7 @@ def test_treadmill_without_load_is_bit_identical_to_none(run_trial):
     """An enabled treadmill that carries nothing (unloading 1.0) leaves the trial bit-identical to no treadmill."""
     plain = run_trial(_short_config("impedance", FIG5))
     unloaded = run_trial(_short_config("impedance", FIG5,
-                                       treadmill=TreadmillContact(enabled=True, body_weight_unloading=1.0)))
+                                       treadmill=PrescribedStanceLoad(enabled=True, body_weight_unloading=1.0)))
     np.testing.assert_array_equal(unloaded.record, plain.record)
     np.testing.assert_array_equal(unloaded.params, plain.params)
 

@@ -7,7 +7,7 @@ import pytest
 
 from cogait.body.anthropometry import Person, leg_segments
 from cogait.models.two_link import ankle_jacobian, ankle_position
-from cogait.patient.treadmill import TreadmillContact, ground_force
+from cogait.patient.stance_load import PrescribedStanceLoad, ground_force
 from cogait.patient.virtual_patient import MAX_RATIO, patient_phases
 
 U = np.linspace(0.0, 1.0, 4001)[:-1]
@@ -37,13 +37,13 @@ def test_patient_phase_derivative_is_the_slope():
 
 def test_ground_force_is_zero_in_swing_and_a_half_sine_in_stance():
     """In stance F_z is the half-sine of the unloaded weight and F_x = -mu F_z; in swing both are zero."""
-    contact = TreadmillContact(enabled=True, body_weight_unloading=0.8, stance_fraction=0.6, belt_friction=0.1)
-    p = contact.pack(75.0, 9.81)
+    load = PrescribedStanceLoad(enabled=True, body_weight_unloading=0.8, stance_fraction=0.6, belt_friction=0.1)
+    p = load.pack(75.0, 9.81)
     peak = 0.2 * 75.0 * 9.81
     fx, fz = ground_force(0.3, p)
     assert fz == pytest.approx(peak) and fx == pytest.approx(-0.1 * peak)
     assert ground_force(0.7, p) == (0.0, 0.0)
-    assert ground_force(0.3, TreadmillContact(enabled=False).pack(75.0, 9.81)) == (0.0, 0.0)
+    assert ground_force(0.3, PrescribedStanceLoad(enabled=False).pack(75.0, 9.81)) == (0.0, 0.0)
 
 
 def test_treadmill_joint_torque_is_virtual_work():

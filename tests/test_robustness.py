@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from cogait.devices.lokomat.scenario import SensorNoise
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.sim.reproduce import COLUMNS, DESIRED_TRAJECTORIES, TRIALS_PER_ALGORITHM, trial_config
 
 GOALS = {"hip_error_change": -0.8, "knee_error_change": -0.6, "hip_torque_change": -0.7, "knee_torque_change": -0.7}
 
 
 def _table1_trials(run_trial, algorithm: str, stiffness_scale: float, estimator: str | None = None,
-                   treadmill: TreadmillContact | None = None, noise: SensorNoise | None = None) -> np.ndarray:
+                   treadmill: PrescribedStanceLoad | None = None, noise: SensorNoise | None = None) -> np.ndarray:
     """(trials, 4) of the four columns for the algorithm's Table I trials with the patient's stiffness scaled."""
     rows = []
     for i in range(TRIALS_PER_ALGORITHM[algorithm]):
@@ -56,7 +56,7 @@ def test_seed_estimator_with_its_default_w_never_runs_away(algorithm, stiffness_
 @pytest.mark.parametrize("algorithm", ["inverse", "direct", "impedance"])
 def test_defaults_meet_the_goals_with_the_treadmill_carrying_weight(algorithm, run_trial):
     """With the stance-phase treadmill load on (20 % of body weight) each law's Table I means still meet the goals."""
-    means = _table1_trials(run_trial, algorithm, 1.0, treadmill=TreadmillContact(enabled=True)).mean(axis=0)
+    means = _table1_trials(run_trial, algorithm, 1.0, treadmill=PrescribedStanceLoad(enabled=True)).mean(axis=0)
     for col, mean in zip(COLUMNS, means, strict=True):
         assert mean <= GOALS[col], (col, mean)
 

@@ -3,7 +3,7 @@
 Per sample and leg, in the order the real loop runs: the reference (eq. 5, :mod:`reference`), the angle
 sensors (:mod:`sensors`), the controller with its actuator map (:mod:`controller`), then the world moves
 on for one control period: the virtual patient's active torque (:mod:`cogait.patient.virtual_patient`),
-the treadmill's ankle force (:mod:`cogait.patient.treadmill`), the plant (:mod:`plant`, ``substeps``
+the treadmill's ankle force (:mod:`cogait.patient.stance_load`), the plant (:mod:`plant`, ``substeps``
 steps) and the force sensors, which hold their reading for the next sample's force loop.
 
 :func:`sense_angles`, :func:`control` and :func:`advance` are the three steps; :func:`run_stride` runs
@@ -40,7 +40,7 @@ from cogait.devices.lokomat.controller import leg_currents
 from cogait.devices.lokomat.plant import leg_step
 from cogait.devices.lokomat.reference import blend_weights, heel_strike, joint_reference, leg_phase
 from cogait.devices.lokomat.sensors import measured_angle, measured_torque, noise_draws
-from cogait.patient.treadmill import ground_force
+from cogait.patient.stance_load import ground_force
 from cogait.patient.virtual_patient import PATIENT, desired_motion, patient_torque
 
 _P = PLANT_STATE.ix

@@ -26,7 +26,7 @@ from cogait.gait.nominal import NominalGait
 from cogait.gait.phase_table import phase_table_of
 from cogait.mapping import to_mapping
 from cogait.models.drive import BallScrewLinkage, DcMotor, JointFriction, LinearDrive
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 
 ALGORITHMS = ("none", "inverse", "direct", "impedance")
@@ -124,7 +124,7 @@ class LokomatConfig:
     hardware: LokomatHardware = field(default_factory=LokomatHardware)
     model_rule: str = "seed"
     noise: SensorNoise = field(default_factory=SensorNoise)
-    treadmill: TreadmillContact = field(default_factory=TreadmillContact)
+    treadmill: PrescribedStanceLoad = field(default_factory=PrescribedStanceLoad)
     seed: int = 0
     phase_bins: int = 50
     record_every: int = 10

@@ -20,7 +20,7 @@ from cogait.control.velocity_filter import filtered_velocity
 from cogait.devices.lokomat.actuator import torque_to_current
 from cogait.devices.lokomat.channels import CONTROLLER, CONTROLLER_STATE
 from cogait.models.two_link import ankle_jacobian, inverse_dynamics
-from cogait.patient.treadmill import ground_force
+from cogait.patient.stance_load import ground_force
 
 _C = CONTROLLER.ix
 _S = CONTROLLER_STATE.ix

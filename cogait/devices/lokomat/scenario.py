@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from cogait.errors import check_integer, check_nonnegative, check_range
-from cogait.patient.treadmill import TreadmillContact
+from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 
 
@@ -45,7 +45,7 @@ class LokomatScenario:
 
     patient: VirtualPatient = field(default_factory=VirtualPatient)
     noise: SensorNoise = field(default_factory=SensorNoise)
-    treadmill: TreadmillContact = field(default_factory=TreadmillContact)
+    treadmill: PrescribedStanceLoad = field(default_factory=PrescribedStanceLoad)
     seed: int = 0
     strides: int = 100
     stride_period_s: float = 2.0

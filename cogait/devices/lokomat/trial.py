@@ -49,7 +49,7 @@ from cogait.errors import ConfigError
 from cogait.gait.nominal import NominalGait, fourier_series
 from cogait.gait.phase_table import phase_table_of
 from cogait.models import noise
-from cogait.patient.treadmill import ground_force
+from cogait.patient.stance_load import ground_force
 from cogait.units import RAD_PER_DEG
 
 

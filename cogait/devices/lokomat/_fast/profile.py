@@ -20,7 +20,7 @@ import numpy as np
 from cogait.devices.lokomat.reference import leg_phase
 from cogait.gait.phase_table import D2F_COLUMN, DF_COLUMN, F_COLUMN, interpolate, lerp
 from cogait.layout import Layout
-from cogait.patient.treadmill import ground_force
+from cogait.patient.stance_load import ground_force
 from cogait.patient.virtual_patient import PREFERRED_STRIDE, desired_motion
 
 PROFILE = Layout("profile", [("f", "rad"), ("df", "rad"), ("d2f", "rad"), ("desired", "rad"),

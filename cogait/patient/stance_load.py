@@ -26,13 +26,13 @@ import numpy as np
 from cogait.errors import check_range
 from cogait.layout import Layout
 
-#: a packed treadmill load (:meth:`TreadmillContact.pack`)
+#: a packed treadmill load (:meth:`PrescribedStanceLoad.pack`)
 TREADMILL = Layout("treadmill", [("peak_force", "N"), ("stance_fraction", ""), ("belt_friction", "")])
 _PEAK, _STANCE, _FRICTION = TREADMILL.ix
 
 
 @dataclass(frozen=True)
-class TreadmillContact:
+class PrescribedStanceLoad:
     """Stance-phase ground force on the ankle; off unless ``enabled``."""
 
     enabled: bool = False
