@@ -25,6 +25,10 @@ FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "-
          "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
          "--disable-backgrounding-occluded-windows"]
 
+# how often a wait evaluates its condition [ms]: Playwright's default polls at each animation frame, which a loaded
+# host's renderer stops producing for a page at times (a CI run timed out on a page that had shown 714 frames)
+POLL_MS = 100
+
 # the page's colours (dashboard.css): IEC 60601-1-8's high red, medium amber, low blue; grey for a neutral state
 RED, AMBER, BLUE, GREY = "rgb(198, 40, 40)", "rgb(240, 160, 0)", "rgb(21, 101, 192)", "rgb(107, 114, 128)"
 # each chart (its element, its uPlot instance on window.cogait.charts) and its axes' labels
@@ -73,7 +77,7 @@ def _streams(page, frames: int = 10, timeout: float = 30000) -> None:
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
     try:
-        page.wait_for_function(f"window.COGAIT_FRAMES > {frames}", timeout=timeout)
+        _until(page, f"window.COGAIT_FRAMES > {frames}", timeout=timeout)
     except PlaywrightTimeout:
         seen = page.evaluate("({frames: window.COGAIT_FRAMES, state: document.getElementById('state').dataset.state,"
                              " alarms: document.getElementById('alarms').textContent})")
@@ -81,8 +85,13 @@ def _streams(page, frames: int = 10, timeout: float = 30000) -> None:
                              f"its errors: {page.cogait_errors}") from None
 
 
+def _until(page, expression: str, timeout: float = 30000) -> None:
+    """Wait until ``expression`` is true in ``page``, evaluated every POLL_MS."""
+    page.wait_for_function(expression, timeout=timeout, polling=POLL_MS)
+
+
 def _state_is(page, state: str, timeout: float = 10000) -> None:
-    page.wait_for_function(f"document.getElementById('state').dataset.state === {state!r}", timeout=timeout)
+    _until(page, f"document.getElementById('state').dataset.state === {state!r}", timeout=timeout)
 
 
 def _style(page, selector: str, prop: str = "background-color") -> str:
@@ -91,13 +100,13 @@ def _style(page, selector: str, prop: str = "background-color") -> str:
 
 def _style_is(page, selector: str, value: str, prop: str = "background-color") -> None:
     """Wait until the first element of ``selector`` has that computed style (the page redraws as statuses arrive)."""
-    page.wait_for_function(f"(document.querySelector({selector!r}) && getComputedStyle(document.querySelector("
+    _until(page, f"(document.querySelector({selector!r}) && getComputedStyle(document.querySelector("
                            f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=10000)
 
 
 def _message_has(page, text: str) -> None:
     """Wait until the page's message line says ``text`` (a command's answer may come after the stream's status)."""
-    page.wait_for_function(f"document.getElementById('message').textContent.includes({text!r})", timeout=10000)
+    _until(page, f"document.getElementById('message').textContent.includes({text!r})", timeout=10000)
 
 
 def _reset_when_braked(served) -> None:
@@ -131,8 +140,10 @@ def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
         page = _open(debian_chromium, served.url)
         dialogs, estops = [], []
         page.on("dialog", lambda dialog: (dialogs.append(dialog.message), dialog.dismiss()))
-        page.on("request", lambda r: estops.append(r.url) if r.method == "POST" and r.url.endswith("api/command")
-                and json.loads(r.post_data or "{}") == {"cmd": "estop"} else None)
+        # an e-stop request: to the e-stop listener (the button's first path), or an estop command to the server
+        page.on("request", lambda r: estops.append(r.url) if r.method == "POST" and (
+            r.url.endswith("/estop") or r.url.endswith("api/command")
+            and json.loads(r.post_data or "{}") == {"cmd": "estop"}) else None)
         page.click("#start")
         _state_is(page, "running")
         assert served.call("/api/status")["state"] == "running"
@@ -140,23 +151,23 @@ def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
 
         page.fill("#w", "0.4")
         page.click("#apply-adaptation")
-        page.wait_for_function("document.getElementById('message').textContent.includes('adaptation.w')")
+        _until(page, "document.getElementById('message').textContent.includes('adaptation.w')")
         assert served.call("/api/status")["adaptation"]["w"] == 0.4
 
         page.uncheck("#adaptation")
-        page.wait_for_function("document.getElementById('message').textContent.startsWith('adaptation')")
+        _until(page, "document.getElementById('message').textContent.startsWith('adaptation')")
         assert served.call("/api/status")["adaptation"]["enabled"] is False
 
         # finding 8: a refused value is said beside its field, which goes back to the value in force
         field = "input[data-key='gains.hip_stiffness']"
         page.fill(field, "-5")
         page.click("#apply-gains")
-        page.wait_for_function("document.getElementById('message').textContent.includes('out of range')")
+        _until(page, "document.getElementById('message').textContent.includes('out of range')")
         in_force = served.call("/api/status")["gains"]["gains.hip_stiffness"]
         assert in_force > 0  # refused, not applied
         beside = page.text_content(".field-error[data-for='gains.hip_stiffness']")
         assert "out of range" in beside and "gains.hip_stiffness" in beside
-        page.wait_for_function(f"document.querySelector({field!r}).value === {str(int(in_force))!r}", timeout=10000)
+        _until(page, f"document.querySelector({field!r}).value === {str(int(in_force))!r}", timeout=10000)
 
         # finding 6: a plain stop brakes, and braked is neutral (grey), not red
         page.click("#stop")
@@ -172,12 +183,13 @@ def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
         status = served.call("/api/status")
         assert status["state"] == "estop" and status["faults"][-1]["code"] == "ESTOP"
         assert status["cycle_count"] > before  # the loop runs on in its safe state
-        assert len(estops) == 1 and dialogs == []  # one click, one request, no confirmation asked
+        assert len(estops) == 1 and estops[0].endswith("/estop") and dialogs == []  # one click, one request (the
+        # listener's: it confirmed), no confirmation asked
         assert _style(page, "#state") == RED
-        page.wait_for_function("document.querySelector('#alarms .alarm.high[data-code=ESTOP]') !== null")
+        _until(page, "document.querySelector('#alarms .alarm.high[data-code=ESTOP]') !== null")
         assert _style(page, "#alarms .alarm[data-code=ESTOP]") == RED  # finding 4: the banner, in red
         assert page.eval_on_selector("#alarms .alarm", "e => e.dataset.code") == "ESTOP"  # first: highest priority
-        page.wait_for_function("document.getElementById('faults').textContent.includes('ESTOP')")
+        _until(page, "document.getElementById('faults').textContent.includes('ESTOP')")
         assert page.get_attribute("#faults li[data-code=ESTOP]", "class") == "active high"
         assert _style(page, "#faults li[data-code=ESTOP]", "color") == RED
         shot = tmp_path / "dashboard.png"
@@ -199,7 +211,7 @@ def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
         assert _wait(reset, 8.0, 0.2), page.text_content("#message")
         assert served.call("/api/status")["alarms"] == []
         for p in (page, beside, _open(debian_chromium, served.url, 1024, 900)):
-            p.wait_for_function("document.querySelector('#faults li[data-code=ESTOP]').className === 'cleared'")
+            _until(p, "document.querySelector('#faults li[data-code=ESTOP]').className === 'cleared'")
             assert _style(p, "#faults li[data-code=ESTOP]", "color") != RED
             assert p.query_selector_all("#faults li.active") == [] and p.query_selector_all("#alarms .alarm") == []
     finally:
@@ -236,15 +248,15 @@ def test_the_page_labels_its_units_and_fits_the_window(debian_chromium):
     try:
         _walk(served, strides=3)
         page = _open(debian_chromium, served.url, 1024, 900)
-        page.wait_for_function("window.COGAIT_STRIDES >= 3")
+        _until(page, "window.COGAIT_STRIDES >= 3")
         page.reload()  # what a page opened mid-session draws: the history so far, not only what came since
-        page.wait_for_function("window.COGAIT_FRAMES > 5 && window.COGAIT_STRIDES >= 3")
+        _until(page, "window.COGAIT_FRAMES > 5 && window.COGAIT_STRIDES >= 3")
 
         # finding 1: every axis says its quantity and unit
         for element, (chart, labels) in CHARTS.items():  # uPlot draws its axes on the canvas, from these
             assert page.evaluate(f"cogait.charts.{chart}.axes.map(a => a.show && a.label)") == labels
             assert page.evaluate(f"cogait.charts.{chart}.root.parentElement.id") == element
-        page.wait_for_function("cogait.charts.hip.data[0].length > 100")  # a second of the stream
+        _until(page, "cogait.charts.hip.data[0].length > 100")  # a second of the stream
         hip = page.evaluate("cogait.charts.hip.data[1].filter(Number.isFinite)")
         assert len(hip) > 100 and 5 < max(abs(v) for v in hip) < 90  # degrees: in radians it would stay under 1.6
 
@@ -289,10 +301,10 @@ def test_the_page_labels_its_units_and_fits_the_window(debian_chromium):
                 assert box["left"] - 1 <= item["left"] and item["right"] <= min(box["right"], 1024) + 1, (chart, item)
         narrow = page.evaluate("cogait.charts.hip.width")
         page.set_viewport_size({"width": 1600, "height": 900})
-        page.wait_for_function(f"cogait.charts.hip.width > {narrow + 100}")
+        _until(page, f"cogait.charts.hip.width > {narrow + 100}")
         assert abs(page.evaluate("cogait.charts.hip.width - document.getElementById('chart-hip').clientWidth")) <= 2
         page.set_viewport_size({"width": 1024, "height": 900})
-        page.wait_for_function(f"cogait.charts.hip.width <= {narrow + 2}")
+        _until(page, f"cogait.charts.hip.width <= {narrow + 2}")
     finally:
         served.stop()
 
@@ -343,7 +355,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
             _style_is(p, "#alarms .alarm[data-code=RECORDING_FAILED]", AMBER)
             assert "injected recording failure" in p.text_content("#alarms .alarm[data-code=RECORDING_FAILED]")
         assert "FAILED" in page.text_content("#recording")
-        observer.wait_for_function("[...document.querySelectorAll('#alarms .alarm')].pop().className === 'alarm low'")
+        _until(observer, "[...document.querySelectorAll('#alarms .alarm')].pop().className === 'alarm low'")
 
         # the button's e-stop goes by the listener (a process of its own) with the page's cookie: the loop files
         # it as the listener's, and /api/command (failing here) is not needed
