@@ -477,3 +477,21 @@ def test_inverse_kinematics_and_reach():
     assert not lp.is_reachable(0.0, -(r_max - 0.01), pt, margin_m=0.02)
     # the seed's heel-strike point (x 0.50, 0.90 below the hip) lies outside the Table 2 heel's reach (SEED-NOTES)
     assert not lp.is_reachable(0.50, -0.90, pt)
+
+
+def test_the_capped_cartesian_mass_keeps_its_eigenvectors_and_clips_its_eigenvalues():
+    """cap_mass: numpy's eigenvalues of the result are min(lambda_i, cap) with the same eigenvectors; below the
+    cap the matrix is returned as it was."""
+    from cogait.models.cartesian import cap_mass
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        a = rng.normal(size=(2, 2))
+        m = a @ a.T * rng.uniform(0.1, 60.0) + np.eye(2) * 0.1
+        cap = rng.uniform(1.0, 40.0)
+        c11, c12, c22 = cap_mass(m[0, 0], m[0, 1], m[1, 1], cap)
+        capped = np.array([[c11, c12], [c12, c22]])
+        values, vectors = np.linalg.eigh(m)
+        np.testing.assert_allclose(np.linalg.eigvalsh(capped), np.minimum(values, cap), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(capped @ vectors, vectors * np.minimum(values, cap), rtol=1e-8, atol=1e-8)
+    assert cap_mass(2.0, 0.5, 3.0, 10.0) == (2.0, 0.5, 3.0)

@@ -123,6 +123,33 @@ def force_for_acceleration(q1, q2, qd1, qd2, ax, az, p, pt, sigma_threshold, dam
     return mx11 * ax + mx12 * az + cx + gx, mx12 * ax + mx22 * az + cz + gz, lam
 
 
+@numba.njit(cache=True, nogil=True)
+def cap_mass(mx11, mx12, mx22, cap):
+    """M_x with its eigenvalues held to at most ``cap`` [kg] (its eigenvectors kept): the apparent mass a law may
+    multiply by. Near the straight-knee singularity M_x grows like 1 / sigma_min^2 along the leg's axis, where the
+    leg is all but rigid, so eq. (11)'s M_x (x0_ddot + B e_dot + K e) asks thousands of newtons for millimetres of
+    error there; capped, that direction's closed loop is slower (its stiffness is cap K instead of M_x K) and the
+    others keep eq. (13)."""
+    half_trace = 0.5 * (mx11 + mx22)
+    gap = math.sqrt(0.25 * (mx11 - mx22) ** 2 + mx12 * mx12)
+    big, small = half_trace + gap, half_trace - gap
+    if big <= cap:
+        return mx11, mx12, mx22
+    if gap == 0.0:
+        return cap, 0.0, cap
+    # the unit eigenvector of the big eigenvalue
+    if abs(mx12) > 0.0:
+        vx, vz = mx12, big - mx11
+    else:
+        vx, vz = (1.0, 0.0) if mx11 >= mx22 else (0.0, 1.0)
+    norm = math.hypot(vx, vz)
+    vx, vz = vx / norm, vz / norm
+    small = min(small, cap)
+    # M = small I + (big - small) v v^T with big replaced by cap
+    d = cap - small
+    return small + d * vx * vx, d * vx * vz, small + d * vz * vz
+
+
 # ---- array API (tests, analysis; not for hot paths) ----------------------------------------------------------
 
 def _check_guard(sigma_threshold: float, damping_max: float) -> None:
