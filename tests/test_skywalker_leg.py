@@ -495,3 +495,19 @@ def test_the_capped_cartesian_mass_keeps_its_eigenvectors_and_clips_its_eigenval
         np.testing.assert_allclose(np.linalg.eigvalsh(capped), np.minimum(values, cap), rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(capped @ vectors, vectors * np.minimum(values, cap), rtol=1e-8, atol=1e-8)
     assert cap_mass(2.0, 0.5, 3.0, 10.0) == (2.0, 0.5, 3.0)
+
+
+def test_a_dorsiflexed_foot_is_the_neutral_one_turned_about_the_ankle():
+    """FootGeometry(dorsiflexion_rad=a): heel, toe and the foot's centre of mass are the neutral ones rotated by a
+    about the ankle, toes up (closer to the knee along the shank); the distances from the ankle are kept."""
+    neutral, turned = ol.FootGeometry(), ol.FootGeometry(dorsiflexion_rad=0.2)
+    l2, length = 0.45, 0.27
+    for a, b in ((neutral.heel(l2), turned.heel(l2)), (neutral.toe(l2, length), turned.toe(l2, length))):
+        rel_a = np.array(a) - [l2, 0.0]
+        rel_b = np.array(b) - [l2, 0.0]
+        rotation = np.array([[np.cos(0.2), -np.sin(0.2)], [np.sin(0.2), np.cos(0.2)]])
+        np.testing.assert_allclose(rel_b, rotation @ rel_a, atol=1e-15)
+    assert turned.toe(l2, length)[0] < neutral.toe(l2, length)[0]  # the toe is higher: toes up
+    body_a, body_b = neutral.foot_body(ol.TABLE2_FOOT, l2), turned.foot_body(ol.TABLE2_FOOT, l2)
+    assert np.hypot(body_a.com_along_m - l2, body_a.com_forward_m) == pytest.approx(
+        np.hypot(body_b.com_along_m - l2, body_b.com_forward_m))

@@ -23,13 +23,14 @@ foot; inertia about its own centre of mass), ``shank_length`` the knee-to-ankle 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from cogait.body.segments import Segment
-from cogait.errors import check_nonnegative, check_positive
+from cogait.errors import ConfigError, check_nonnegative, check_positive
 from cogait.layout import Layout
 from cogait.models import two_link as tl
 from cogait.models.link_point import pack_point
@@ -136,24 +137,35 @@ class FootGeometry:
     ankle_height_m: float = 0.08
     heel_behind_ankle_m: float = 0.05
     com_height_m: float = 0.0
+    dorsiflexion_rad: float = 0.0
 
     def __post_init__(self):
         check_nonnegative("ankle_height_m", self.ankle_height_m, "m")
         check_nonnegative("heel_behind_ankle_m", self.heel_behind_ankle_m, "m")
         check_nonnegative("com_height_m", self.com_height_m, "m")
+        if not -0.5 <= self.dorsiflexion_rad <= 0.5:
+            raise ConfigError("dorsiflexion_rad", self.dorsiflexion_rad, "[-0.5, 0.5] rad")
+
+    def _placed(self, shank_length_m: float, below_ankle_m: float, ahead_of_ankle_m: float) -> tuple[float, float]:
+        """A point of the foot given from the ankle (below it, ahead of it, at a neutral ankle) in link 2's frame
+        (along, forward) [m], the foot turned toes-up about the ankle by ``dorsiflexion_rad`` (a fixed ankle set
+        in dorsiflexion, as an ankle-foot orthosis against drop-foot may be)."""
+        c, s = math.cos(self.dorsiflexion_rad), math.sin(self.dorsiflexion_rad)
+        return (shank_length_m + c * below_ankle_m - s * ahead_of_ankle_m, s * below_ankle_m + c * ahead_of_ankle_m)
 
     def heel(self, shank_length_m: float) -> tuple[float, float]:
         """The heel (the back of the sole) in link 2's frame (along, forward) [m]."""
-        return shank_length_m + self.ankle_height_m, -self.heel_behind_ankle_m
+        return self._placed(shank_length_m, self.ankle_height_m, -self.heel_behind_ankle_m)
 
     def toe(self, shank_length_m: float, foot_length_m: float) -> tuple[float, float]:
         """The toe (the front of the sole) in link 2's frame (along, forward) [m]."""
-        return shank_length_m + self.ankle_height_m, foot_length_m - self.heel_behind_ankle_m
+        return self._placed(shank_length_m, self.ankle_height_m, foot_length_m - self.heel_behind_ankle_m)
 
     def foot_body(self, foot: Segment, shank_length_m: float) -> PlanarBody:
         """The foot as a rigid body in link 2's frame."""
-        return PlanarBody(foot.mass_kg, shank_length_m + self.ankle_height_m - self.com_height_m,
-                          foot.com_from_proximal_m - self.heel_behind_ankle_m, foot.inertia_com_kgm2)
+        along, forward = self._placed(shank_length_m, self.ankle_height_m - self.com_height_m,
+                                      foot.com_from_proximal_m - self.heel_behind_ankle_m)
+        return PlanarBody(foot.mass_kg, along, forward, foot.inertia_com_kgm2)
 
 
 @dataclass(frozen=True)

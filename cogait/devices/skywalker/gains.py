@@ -11,10 +11,10 @@ Two sets:
   2.3 s against a 0.8 s stance, so an error never recovers within a stance.
 - ``tuned``: the same set scaled in time by :data:`TIME_SCALE`: B -> alpha B and K -> alpha^2 K. That keeps each
   phase's damping ratio (heel 0.92, stance 0.82, toe 0.63) and the order of eq. (19), and moves every pole out by
-  alpha. alpha = 20 puts the stance's poles at -35 +- 24j rad/s: an error decays as exp(-35 t), a 10 mm one to 2 mm
-  in 46 ms and a 20 mm one in 66 ms, inside the issue's 0.1 s recovery; the stance's natural frequency (6.8 Hz)
-  stays far below the 1 kHz loop's and the 30 Hz camera's, which the controller does not close its loop on in
-  stance (the encoders see the heel there).
+  alpha. alpha = 12 puts the stance's poles at -21 +- 14j rad/s: an error decays as exp(-21 t), a 10 mm one to 2 mm
+  in 77 ms, inside the issue's 0.1 s recovery; the stance's natural frequency (4.1 Hz) stays far below the 1 kHz
+  loop's, and a stiffer set threw a heel that landed 10 mm below its point off the belt (the leg is light, the
+  treadmill can only push).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 from cogait.errors import ConfigError, check_positive
 
 #: the tuned set's time scale over Table 2's (see the module docstring)
-TIME_SCALE = 20.0
+TIME_SCALE = 12.0
 #: the phases whose impedance eq. (19) sets, in its order
 PHASES = ("heel_strike", "stance", "toe_off")
 

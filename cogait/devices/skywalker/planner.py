@@ -33,14 +33,25 @@ PLAN = Layout("stance_plan", [("t0", "s"), ("x_h", "m"), ("speed", "m/s"), ("t_f
 _P = PLAN.ix
 
 
-def quartic_coefficients(z_h: float, z_s0: float, z_t: float, t_f: float) -> tuple[float, float, float, float,
-                                                                                   float]:
-    """(a0, a1, a2, a3, a4) of eq. (5): the quartic of eq. (3) through the five boundary conditions of eq. (4)."""
-    check_positive("t_f", t_f, "s")
+@numba.njit(cache=True, nogil=True)
+def quartic_coefficients(z_h, z_s0, z_t, t_f):
+    """(a0, a1, a2, a3, a4) of eq. (5): the quartic of eq. (3) through the five boundary conditions of eq. (4)
+    (t_f > 0: :class:`StanceShape` checks it)."""
     return (z_h, 0.0,
             (-11.0 * z_h + 16.0 * z_s0 - 5.0 * z_t) / t_f ** 2,
             (18.0 * z_h - 32.0 * z_s0 + 14.0 * z_t) / t_f ** 3,
             -(8.0 * z_h - 16.0 * z_s0 + 8.0 * z_t) / t_f ** 4)
+
+
+@numba.njit(cache=True, nogil=True)
+def write_plan(out, t0, x_h, z_h, speed, t_f, mid_rise, toe_off_rise):
+    """Write into ``out`` (a :data:`PLAN`-shaped array or a slice of one) the stance that starts at ``t0`` [s] from
+    the heel-strike point (``x_h``, ``z_h``) [m], going back at ``speed`` [m/s] for ``t_f`` [s], its mid-stance and
+    toe-off ``mid_rise`` and ``toe_off_rise`` [m] above the heel-strike level: what the controller does online at
+    each heel strike."""
+    a0, a1, a2, a3, a4 = quartic_coefficients(z_h, z_h + mid_rise, z_h + toe_off_rise, t_f)
+    out[_P.t0], out[_P.x_h], out[_P.speed], out[_P.t_f] = t0, x_h, speed, t_f
+    out[_P.a0], out[_P.a1], out[_P.a2], out[_P.a3], out[_P.a4] = a0, a1, a2, a3, a4
 
 
 @dataclass(frozen=True)
@@ -66,9 +77,9 @@ class StanceShape:
     def plan(self, t0: float, x_h: float, z_h: float) -> np.ndarray:
         """The packed :data:`PLAN` of a stance that starts at time ``t0`` [s] from the heel-strike point
         (``x_h``, ``z_h``) [m]: the point placed online at the pre-landing heel's projection onto the treadmill."""
-        a = quartic_coefficients(z_h, z_h + self.mid_rise_m, z_h + self.toe_off_rise_m, self.stance_s)
-        return PLAN.pack(t0=t0, x_h=x_h, speed=self.speed_m_s, t_f=self.stance_s, a0=a[0], a1=a[1], a2=a[2],
-                         a3=a[3], a4=a[4])
+        out = PLAN.zeros()
+        write_plan(out, t0, x_h, z_h, self.speed_m_s, self.stance_s, self.mid_rise_m, self.toe_off_rise_m)
+        return out
 
 
 def heel_strike_point(heel_x_m: float, treadmill_z_m: float) -> tuple[float, float]:

@@ -1,0 +1,67 @@
+"""Every packed array of the Skywalker, declared once (cogait.layout): the plant's state and parameters, what the
+device measures, what it commands, the controller's state and parameters, and the recorded channels.
+
+One leg's side of the split treadmill: its belt, its cam and its camera. SI units throughout; angles in rad.
+"""
+
+from __future__ import annotations
+
+from cogait.layout import Layout
+
+#: the gait phases of the planner (seed 002, Fig. 6), in the order the controller moves through them
+PHASES = ("swing", "heel_strike", "stance", "toe_off")
+SWING, HEEL_STRIKE, STANCE, TOE_OFF = range(len(PHASES))
+
+#: the simulated world's state: the leg, the cam (which carries the treadmill: its drop is f(cam)), the belt
+PLANT_STATE = Layout("skywalker_state", [
+    ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
+    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s")])
+
+#: the plant's scalars (the leg, its heel and toe, the contact and the cam's profile are arrays of their own)
+PLANT = Layout("skywalker_plant", [
+    ("top_z", "m"),  # the raised treadmill's surface, below the hip (negative)
+    ("treadmill_mass", "kg"), ("cam_inertia", "kg m^2"), ("cam_damping", "N m s/rad"),
+    ("belt_time_constant", "s"), ("knee_stop_stiffness", "N m/rad"), ("knee_stop_damping", "N m s/rad"),
+    ("gravity", "m/s^2"), ("substeps", "1"), ("inclination", "rad")])
+
+#: what the device measures each period: the heel marker (an idealised 1 kHz one by default) and the encoders
+SENSORS = Layout("skywalker_sensors", [
+    ("heel_x", "m"), ("heel_z", "m"), ("heel_vx", "m/s"), ("heel_vz", "m/s"),
+    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s")])
+
+#: what the controller commands each period: the cam motor's torque (at the cam) and the belt's speed
+COMMAND = Layout("skywalker_command", [("cam_torque", "N m"), ("belt_speed", "m/s")])
+
+#: the controller's own state: its phase, the stance plan (cogait.devices.skywalker.planner.PLAN's fields), the toe's
+#: offset from the heel's plan once the toe is the contact point, the swing's cam plan
+CONTROLLER_STATE = Layout("skywalker_controller", [
+    ("phase", "1"), ("phase_since", "s"),
+    ("plan_t0", "s"), ("plan_x_h", "m"), ("plan_speed", "m/s"), ("plan_t_f", "s"),
+    ("plan_a0", "m"), ("plan_a1", "m/s"), ("plan_a2", "m/s^2"), ("plan_a3", "m/s^3"), ("plan_a4", "m/s^4"),
+    ("toe_dx", "m"), ("toe_dz", "m"),
+    ("swing_t0", "s"), ("swing_cam0", "rad"), ("strikes", "1"), ("contact_vx", "m/s")])
+
+#: the controller's parameters (its model of the leg, heel, toe and cam are arrays of their own)
+CONTROLLER = Layout("skywalker_controller_params", [
+    ("b_heel", "1/s"), ("b_stance", "1/s"), ("b_toe", "1/s"),
+    ("k_heel", "1/s^2"), ("k_stance", "1/s^2"), ("k_toe", "1/s^2"),
+    ("heel_strike_s", "s"), ("toe_share", "1"), ("period", "s"),
+    ("speed", "m/s"), ("stance_s", "s"), ("mid_rise", "m"), ("toe_off_rise", "m"),
+    ("top_z", "m"), ("strike_cam", "rad"), ("lowered_cam", "rad"),
+    ("lower_s", "s"), ("raise_s", "s"), ("raised_by_s", "s"), ("min_swing_s", "s"),
+    ("contact_tolerance", "m"), ("lift_tolerance", "m"),
+    ("treadmill_mass", "kg"), ("cam_inertia", "kg m^2"), ("treadmill_damping", "N s/m"),
+    ("cam_kp", "1/s^2"), ("cam_kd", "1/s"),
+    ("belt_drag", "N s/m"), ("cam_torque_limit", "N m"), ("cam_speed_limit", "rad/s"), ("belt_speed_limit", "m/s"),
+    ("sigma_threshold", "m/rad"), ("damping_max", "m/rad"), ("mass_cap", "kg"), ("preload", "N"),
+    ("gravity", "m/s^2"), ("inclination", "rad")])
+
+#: the recorded channels, one row per control period
+CHANNELS = Layout("skywalker_channels", [
+    ("time", "s"), ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
+    ("heel_x", "m"), ("heel_z", "m"), ("toe_x", "m"), ("toe_z", "m"),
+    ("surface_z", "m"), ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_speed", "m/s"),
+    ("heel_normal", "N"), ("heel_tangential", "N"), ("toe_normal", "N"), ("toe_tangential", "N"),
+    ("cam_torque", "N m"), ("belt_command", "m/s"), ("cam_torque_asked", "N m"), ("belt_command_asked", "m/s"),
+    ("phase", "1"), ("contact_x", "m"), ("contact_z", "m"), ("target_x", "m"), ("target_z", "m"),
+    ("force_x", "N"), ("force_z", "N"), ("hip_disturbance", "N m"), ("knee_disturbance", "N m")])

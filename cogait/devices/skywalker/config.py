@@ -1,0 +1,222 @@
+"""The Skywalker's configuration: the geometry (where the hip hangs over the treadmill, the cam's stroke, the foot,
+the raise's timing), the stance's shape, the gains, the hardware's limits, the contact, and the trial.
+
+Two named geometries (``--geometry``):
+
+- ``paper``: the seed's numbers as printed (Table 1's 0.09 m stroke, Table 2's points with the hip at their origin
+  and heel strike on the raised treadmill, Table 2's stance). SEED-NOTES 002 says how they fail: the heel-strike
+  point lies beyond the leg's reach, the stance needs the treadmill to pull, a 0.09 m drop does not clear a
+  swinging leg, and on the raised dwell the cam cannot make a vertical force at all.
+- ``default``: a geometry that walks (see :data:`DEFAULT_GEOMETRY` for each choice and its reason).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cogait.devices.skywalker.cam import CamDesign, drop, profile
+from cogait.devices.skywalker.channels import CONTROLLER, PLANT
+from cogait.devices.skywalker.gains import GAIN_SETS, ImpedanceGains
+from cogait.devices.skywalker.planner import StanceShape
+from cogait.errors import ConfigError, check_nonnegative, check_positive, check_range
+from cogait.models.belt_contact import BeltContact
+from cogait.models.offset_link import FootGeometry, LegWithFoot, table2_leg
+from cogait.units import GRAVITY_M_S2
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Where the leg hangs over its treadmill [m, s]: the raised surface's depth below the (fixed) hip, the drop at
+    which heels strike (the stance's working point on the cam's lowering flank, where eq. 18's lever df/dtheta is not
+    zero), the cam's stroke, the foot, the first heel strike's place ahead of the hip, and the swing's cam timing
+    (lowering, raising, and how long after the swing began the treadmill is back at the heel-strike level)."""
+
+    top_depth_m: float
+    strike_drop_m: float
+    stroke_m: float
+    heel_strike_x_m: float
+    lower_s: float
+    raise_s: float
+    raised_by_s: float
+    foot: FootGeometry = FootGeometry()
+
+    def __post_init__(self):
+        check_positive("top_depth_m", self.top_depth_m, "m")
+        check_positive("stroke_m", self.stroke_m, "m")
+        check_range("strike_drop_m", self.strike_drop_m, 0.0, self.stroke_m, "m")
+        for name in ("lower_s", "raise_s", "raised_by_s"):
+            check_positive(name, getattr(self, name), "s")
+        if self.raise_s > self.raised_by_s:
+            raise ConfigError("raise_s", self.raise_s, f"at most raised_by_s ({self.raised_by_s} s)")
+
+    @property
+    def strike_z_m(self) -> float:
+        """The heel-strike level's height (negative: below the hip) [m]."""
+        return -(self.top_depth_m + self.strike_drop_m)
+
+
+#: Table 1 and Table 2 as printed (the hip at Table 2's origin; heel strike on the raised treadmill)
+PAPER_GEOMETRY = Geometry(top_depth_m=0.90, strike_drop_m=0.0, stroke_m=0.09, heel_strike_x_m=0.50,
+                          lower_s=0.4, raise_s=0.4, raised_by_s=0.8)
+#: a geometry that walks (each choice from cogait.devices.skywalker.feasibility's force along the plan): heel strike
+#: 0.90 m below the hip as Table 2's y_h, but 0.30 m ahead of it (Table 2's 0.50 m is out of the heel's reach at
+#: that depth) and 0.03 m down the cam's lowering flank (the raised top 0.87 m below the hip), where eq. (18) has a
+#: lever; a 0.25 m stroke, so that the leg swings through straight (its heel hangs 1.00 m below the hip) over the
+#: lowered belt; the raise timed to end 0.7 s into the swing
+DEFAULT_GEOMETRY = Geometry(top_depth_m=0.89, strike_drop_m=0.03, stroke_m=0.25, heel_strike_x_m=0.30,
+                            lower_s=0.3, raise_s=0.3, raised_by_s=0.7, foot=FootGeometry(dorsiflexion_rad=0.3))
+GEOMETRIES = {"default": DEFAULT_GEOMETRY, "paper": PAPER_GEOMETRY}
+#: the stances: Table 2's for the paper; for the default, Table 1's walking speed (1.5 mph, 0.67 m/s, rounded up to
+#: 0.75 m/s) over Table 2's 0.8 s, a 0.6 m stance a passive leg under a fixed hip can follow with the treadmill only
+#: pushing (min 30 N, friction 0.29 of the normal force; at 1.25 m/s the 1 m stance leaves the heel's reach or needs
+#: a pull), a 3 cm dip at mid-stance (the mirrored pelvis motion of level walking) and back to 1 cm above the
+#: heel-strike level
+STANCES = {"paper": StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, speed_m_s=1.25, stance_s=0.8),
+           "default": StanceShape(mid_rise_m=-0.03, toe_off_rise_m=0.01, speed_m_s=0.75, stance_s=0.8)}
+
+@dataclass(frozen=True)
+class Hardware:
+    """The treadmill's body and its drives: the treadmill's mass (the issue's 30-50 kg), the cam's and motor's
+    inertia at the cam (20:1 gearbox), the cam's viscous loss, the cam motor's torque and speed at the cam, the belt's
+    speed loop and top speed, the belt's drag on a foot (the contact's c_t: eq. 15's k, read in the foot's frame)."""
+
+    treadmill_mass_kg: float = 40.0
+    cam_inertia_kgm2: float = 0.12
+    cam_damping_nm_s_per_rad: float = 0.5
+    cam_torque_limit_nm: float = 800.0
+    cam_speed_limit_rad_s: float = 2.0
+    belt_time_constant_s: float = 0.01
+    belt_speed_limit_m_s: float = 3.0
+    inclination_rad: float = 0.0
+
+    def __post_init__(self):
+        check_positive("treadmill_mass_kg", self.treadmill_mass_kg, "kg")
+        check_positive("cam_inertia_kgm2", self.cam_inertia_kgm2, "kg m^2")
+        check_nonnegative("cam_damping_nm_s_per_rad", self.cam_damping_nm_s_per_rad, "N m s/rad")
+        check_positive("cam_torque_limit_nm", self.cam_torque_limit_nm, "N m")
+        check_positive("cam_speed_limit_rad_s", self.cam_speed_limit_rad_s, "rad/s")
+        check_positive("belt_time_constant_s", self.belt_time_constant_s, "s")
+        check_positive("belt_speed_limit_m_s", self.belt_speed_limit_m_s, "m/s")
+        check_range("inclination_rad", self.inclination_rad, -0.3, 0.3, "rad")
+
+
+@dataclass(frozen=True)
+class SkywalkerConfig:
+    """One offline trial: ``geometry`` and ``gains`` by name, the hardware, the contact, the knee's extension stop,
+    the heel marker's noise, the strides, and the phase timing of the planner."""
+
+    geometry: str = "default"
+    gains: str = "tuned"
+    strides: int = 5
+    seed: int = 0
+    hardware: Hardware = field(default_factory=Hardware)
+    contact: BeltContact = field(default_factory=BeltContact)
+    knee_stop_stiffness_nm_per_rad: float = 300.0
+    knee_stop_damping_nm_s_per_rad: float = 5.0
+    marker_noise_m: float = 0.0002
+    marker_rate_noise_m_s: float = 0.002
+    start_below_m: float = 0.01
+    heel_strike_s: float = 0.05
+    toe_share: float = 0.2
+    treadmill_damping_n_s_per_m: float = 800.0
+    cam_bandwidth_hz: float = 8.0
+    mass_cap_kg: float = 15.0
+    preload_n: float = 20.0
+    substeps: int = 4
+    period_s: float = 0.001
+
+    def __post_init__(self):
+        if self.geometry not in GEOMETRIES:
+            raise ConfigError("geometry", self.geometry, f"one of {', '.join(GEOMETRIES)}")
+        if self.gains not in GAIN_SETS:
+            raise ConfigError("gains", self.gains, f"one of {', '.join(GAIN_SETS)}")
+        if not isinstance(self.strides, int) or not 1 <= self.strides <= 10000:
+            raise ConfigError("strides", self.strides, "an integer in [1, 10000]")
+        check_nonnegative("marker_noise_m", self.marker_noise_m, "m")
+        check_nonnegative("marker_rate_noise_m_s", self.marker_rate_noise_m_s, "m/s")
+        check_range("start_below_m", self.start_below_m, 0.0, 0.05, "m")
+        check_range("toe_share", self.toe_share, 0.0, 0.9, "1")
+        check_positive("heel_strike_s", self.heel_strike_s, "s")
+        check_positive("cam_bandwidth_hz", self.cam_bandwidth_hz, "Hz")
+        check_positive("mass_cap_kg", self.mass_cap_kg, "kg")
+        check_nonnegative("preload_n", self.preload_n, "N")
+        if not isinstance(self.substeps, int) or not 1 <= self.substeps <= 64:
+            raise ConfigError("substeps", self.substeps, "an integer in [1, 64]")
+        check_range("period_s", self.period_s, 1e-4, 0.01, "s")
+
+    @property
+    def the_geometry(self) -> Geometry:
+        return GEOMETRIES[self.geometry]
+
+    @property
+    def shape(self) -> StanceShape:
+        return STANCES[self.geometry]
+
+    @property
+    def the_gains(self) -> ImpedanceGains:
+        return GAIN_SETS[self.gains]
+
+    def cam(self) -> CamDesign:
+        """The cam of this geometry's stroke (Table 1's otherwise)."""
+        return CamDesign(stroke_m=self.the_geometry.stroke_m)
+
+
+def flank_angle(prof: np.ndarray, drop_m: float) -> float:
+    """The cam angle on the first lowering flank at which the treadmill has dropped ``drop_m`` [rad] (bisection:
+    the flank is monotonic)."""
+    lo, hi = 0.0, float(prof[1])
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if drop(mid, prof)[0] < drop_m:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class Packed:
+    """A trial's packed arrays: the plant's (the true leg, heel, toe, contact, cam and scalars) and the
+    controller's (its parameters and its own model of the leg, heel, toe and cam)."""
+
+    leg: np.ndarray
+    heel: np.ndarray
+    toe: np.ndarray
+    contact: np.ndarray
+    profile: np.ndarray
+    plant: np.ndarray
+    controller: np.ndarray
+    model: LegWithFoot
+
+
+def pack(config: SkywalkerConfig) -> Packed:
+    """The packed arrays of ``config`` (the controller's model is the same leg: Table 2's)."""
+    geometry, hw = config.the_geometry, config.hardware
+    leg = table2_leg(geometry.foot)
+    prof = profile(config.cam())
+    plant = PLANT.pack(top_z=-geometry.top_depth_m, treadmill_mass=hw.treadmill_mass_kg,
+                       cam_inertia=hw.cam_inertia_kgm2, cam_damping=hw.cam_damping_nm_s_per_rad,
+                       belt_time_constant=hw.belt_time_constant_s,
+                       knee_stop_stiffness=config.knee_stop_stiffness_nm_per_rad,
+                       knee_stop_damping=config.knee_stop_damping_nm_s_per_rad, gravity=GRAVITY_M_S2,
+                       substeps=config.substeps, inclination=hw.inclination_rad)
+    gains, shape = config.the_gains, config.shape
+    omega = 2.0 * math.pi * config.cam_bandwidth_hz
+    controller = CONTROLLER.pack(
+        b_heel=gains.heel_strike_b_per_s, b_stance=gains.stance_b_per_s, b_toe=gains.toe_off_b_per_s,
+        k_heel=gains.heel_strike_k_per_s2, k_stance=gains.stance_k_per_s2, k_toe=gains.toe_off_k_per_s2,
+        heel_strike_s=config.heel_strike_s, toe_share=config.toe_share, period=config.period_s, speed=shape.speed_m_s,
+        stance_s=shape.stance_s, mid_rise=shape.mid_rise_m, toe_off_rise=shape.toe_off_rise_m,
+        top_z=-geometry.top_depth_m, strike_cam=flank_angle(prof, geometry.strike_drop_m),
+        lowered_cam=float(prof[1]), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
+        raised_by_s=geometry.raised_by_s, min_swing_s=0.5 * geometry.raised_by_s, contact_tolerance=0.002,
+        lift_tolerance=0.003, treadmill_mass=hw.treadmill_mass_kg, cam_inertia=hw.cam_inertia_kgm2,
+        treadmill_damping=config.treadmill_damping_n_s_per_m, cam_kp=omega ** 2, cam_kd=2.0 * omega,
+        belt_drag=config.contact.drag_n_s_per_m, cam_torque_limit=hw.cam_torque_limit_nm,
+        cam_speed_limit=hw.cam_speed_limit_rad_s, belt_speed_limit=hw.belt_speed_limit_m_s,
+        sigma_threshold=0.03, damping_max=0.03, mass_cap=config.mass_cap_kg, preload=config.preload_n,
+        gravity=GRAVITY_M_S2, inclination=hw.inclination_rad)
+    return Packed(leg.params, leg.heel, leg.toe, config.contact.pack(), prof, plant, controller, leg)

@@ -1,0 +1,192 @@
+"""The Skywalker's controller, one period at a time: the gait-phase planner's state machine and the Cartesian
+impedance law, realised by the belt's speed and the cam's torque (seed 002, eqs. 10-19).
+
+It sees what the device measures (DESIGN.md): the heel marker (position and velocity) and the treadmill's encoders
+(cam angle and rate, belt speed); never the simulated truth. The leg's angles come from the heel by its own model's
+inverse kinematics (the knee bent the clinical way) and their rates from the heel's velocity through the damped
+inverse of the heel's Jacobian.
+
+Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
+
+- **swing**: the treadmill is lowered and raised by a position loop on the cam (a minimum-jerk lowering to the
+  flank's bottom, then a raise timed to be back at the heel-strike level ``raised_by_s`` after the swing began);
+  the belt runs at gamma; nothing touches the leg.
+- **heel_strike**: from the moment the heel reaches the treadmill's level, the first ``heel_strike_s`` of the
+  stance plan with the heel-strike gains. P_h is placed online at the heel's projection onto the treadmill (eq. 10).
+- **stance**: the plan of eqs. (1)-(5), the heel as the contact point, the stance gains.
+- **toe_off**: once the heel lifts (or the stance's last ``toe_share``), the toe is the contact point; its target is
+  the heel's plan shifted by the toe's offset from it at the switch (so the target does not jump), then P_t. At the
+  plan's end the swing begins: the cam lowers the treadmill away from the toe.
+
+The law (eq. 11): u = M_x (x0_ddot + B_x e_dot + K_x e) + C_x + G_x at the contact point, by the model's
+Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is turned into the treadmill's frame
+(eq. 14) and realised as:
+
+- **F_x by the belt** (eq. 15). A foot that does not slip on the belt (the seed's assumption behind eq. 15) moves
+  with it: the belt's speed is the contact point's x velocity, and F_x = k omega_1 is whatever force that takes. So
+  the law's x acceleration (x0_ddot + B e_dot + K e, eq. 11's bracket) is integrated into the belt's speed command,
+  and eq. (13) holds along x as long as the foot sticks; a belt held at gamma could not correct an x error
+  (SEED-NOTES 002).
+- **F_y by the cam** (eq. 18): tau = -F_up f'(theta), where F_up = F_z + m (g + z0_ddot) - b (z_s_dot - v_z) is
+  the force the cam must put on the treadmill so that it pushes the leg with F_z while carrying its own weight and
+  planned acceleration; b damps the treadmill against the contact point's measured vertical speed v_z (the
+  treadmill-on-heel mode, which the contact's own losses damp only lightly, and a heel coming back down after a
+  disturbance lands on a surface that moves with it). On a dwell (f' = 0) no torque makes a vertical force: the
+  stance works on the lowering flank, the dwell is where the treadmill is parked.
+
+Every command is then held to its actuator's limit (cam torque, cam speed, belt speed), and both the asked and the
+given values are returned, so the limits are reported.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from cogait.devices.skywalker.cam import drop
+from cogait.devices.skywalker.channels import (
+    CONTROLLER,
+    CONTROLLER_STATE,
+    HEEL_STRIKE,
+    SENSORS,
+    STANCE,
+    SWING,
+    TOE_OFF,
+)
+from cogait.devices.skywalker.planner import stance_target, write_plan
+from cogait.models.cartesian import cap_mass, cartesian_dynamics, damped_inverse
+from cogait.models.link_point import point_inverse_kinematics, point_jacobian, point_position
+
+_C = CONTROLLER.ix
+_X = CONTROLLER_STATE.ix
+_M = SENSORS.ix
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def min_jerk(t, duration, start, end):
+    """(position, velocity, acceleration) of a minimum-jerk move from ``start`` to ``end`` over ``duration``,
+    ``t`` after it began (held at the ends)."""
+    if t <= 0.0 or duration <= 0.0:
+        return (start if t <= 0.0 else end), 0.0, 0.0
+    if t >= duration:
+        return end, 0.0, 0.0
+    u = t / duration
+    d = end - start
+    return (start + d * u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u),
+            d / duration * 30.0 * u * u * (1.0 - u) ** 2,
+            d / duration ** 2 * 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+
+
+@numba.njit(cache=True, nogil=True)
+def cam_plan(t, cs, cp):
+    """The swing's cam target (angle, rate, acceleration) at ``t``: down the flank to ``lowered_cam`` in
+    ``lower_s``, then up to ``strike_cam`` in ``raise_s``, arriving ``raised_by_s`` after the swing began."""
+    since = t - cs[_X.swing_t0]
+    raise_start = cp[_C.raised_by_s] - cp[_C.raise_s]
+    if since < raise_start:
+        return min_jerk(since, cp[_C.lower_s], cs[_X.swing_cam0], cp[_C.lowered_cam])
+    return min_jerk(since - raise_start, cp[_C.raise_s], cp[_C.lowered_cam], cp[_C.strike_cam])
+
+
+@numba.njit(cache=True, nogil=True)
+def control(t, sensors, cs, cp, leg, heel, toe, prof):
+    """One period's command from ``sensors`` at time ``t``, updating the controller's state ``cs`` in place:
+    (cam torque, belt speed, cam torque asked, belt speed asked, target x, target z, contact x, contact z,
+    force x, force z, stance ended): the last True in the period where the stance's planned end began the swing."""
+    hx, hz, hvx, hvz = sensors[_M.heel_x], sensors[_M.heel_z], sensors[_M.heel_vx], sensors[_M.heel_vz]
+    theta, theta_rate = sensors[_M.cam], sensors[_M.cam_rate]
+    f, f1, f2 = drop(theta, prof)
+    surface_z = cp[_C.top_z] - f
+    surface_vz = -f1 * theta_rate
+    m, g = cp[_C.treadmill_mass], cp[_C.gravity]
+    ended = False
+
+    q1, q2, _ = point_inverse_kinematics(hx, hz, 1.0, heel)
+    j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
+    a11, a12, a21, a22, _, _, _ = damped_inverse(j11, j12, j21, j22, cp[_C.sigma_threshold], cp[_C.damping_max])
+    qd1 = a11 * hvx + a12 * hvz
+    qd2 = a21 * hvx + a22 * hvz
+
+    phase = int(cs[_X.phase])
+    plan = cs[_X.plan_t0:_X.plan_a4 + 1]
+    if phase == SWING:
+        if t - cs[_X.swing_t0] >= cp[_C.min_swing_s] and hz - surface_z <= cp[_C.contact_tolerance]:
+            write_plan(plan, t, hx, surface_z, cp[_C.speed], cp[_C.stance_s], cp[_C.mid_rise], cp[_C.toe_off_rise])
+            cs[_X.contact_vx] = -sensors[_M.belt_speed]  # the belt's surface, which the heel now moves with
+            phase = HEEL_STRIKE
+            cs[_X.phase_since] = t
+            cs[_X.strikes] += 1.0
+    if phase == HEEL_STRIKE and t - plan[0] >= cp[_C.heel_strike_s]:
+        phase = STANCE
+        cs[_X.phase_since] = t
+    # the toe becomes the contact point once it is the sole's lowest point (the shank tilted back far enough for
+    # the rigid foot to roll onto it), by the model's kinematics, or for the stance's last toe_share at the latest
+    toe_x_now, toe_z_now = point_position(q1, q2, toe)
+    rolled = toe_z_now < hz and t - plan[0] >= cp[_C.heel_strike_s]
+    if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or t - plan[0] >= (1.0 - cp[_C.toe_share]) * plan[3]):
+        x0, z0, _, _, _, _ = stance_target(t, plan)
+        cs[_X.toe_dx], cs[_X.toe_dz] = toe_x_now - x0, toe_z_now - z0
+        phase = TOE_OFF
+        cs[_X.phase_since] = t
+    if phase != SWING and t >= plan[0] + plan[3]:
+        phase = SWING
+        cs[_X.swing_t0] = t
+        cs[_X.swing_cam0] = theta
+        cs[_X.phase_since] = t
+        ended = True
+    cs[_X.phase] = phase
+
+    if phase == SWING:
+        ref, ref_rate, ref_acc = cam_plan(t, cs, cp)
+        inertia = cp[_C.cam_inertia] + m * f1 * f1
+        torque = (inertia * (ref_acc + cp[_C.cam_kp] * (ref - theta) + cp[_C.cam_kd] * (ref_rate - theta_rate))
+                  - m * g * f1 + m * f1 * f2 * theta_rate * theta_rate)
+        belt = cp[_C.speed]
+        target_x, target_z, contact_x, contact_z, fx, fz = math.nan, math.nan, hx, hz, 0.0, 0.0
+    else:
+        x0, z0, x0d, z0d, x0dd, z0dd = stance_target(t, plan)
+        if phase == TOE_OFF:
+            pt = toe
+            x0 += cs[_X.toe_dx]
+            z0 += cs[_X.toe_dz]
+            contact_x, contact_z = point_position(q1, q2, toe)
+            k11, k12, k21, k22 = point_jacobian(q1, q2, toe)
+            vx, vz = k11 * qd1 + k12 * qd2, k21 * qd1 + k22 * qd2
+            b, k = cp[_C.b_toe], cp[_C.k_toe]
+        else:
+            pt = heel
+            contact_x, contact_z, vx, vz = hx, hz, hvx, hvz
+            b, k = (cp[_C.b_heel], cp[_C.k_heel]) if phase == HEEL_STRIKE else (cp[_C.b_stance], cp[_C.k_stance])
+        # eq. (11): u = M_x (x0_ddot + B e_dot + K e) + C_x + G_x, e = x0 - x (eq. 12)
+        ax = x0dd + b * (x0d - vx) + k * (x0 - contact_x)
+        az = z0dd + b * (z0d - vz) + k * (z0 - contact_z)
+        mx11, mx12, mx22, cx, cz, gx, gz, _, _, _ = cartesian_dynamics(q1, q2, qd1, qd2, leg, pt,
+                                                                       cp[_C.sigma_threshold], cp[_C.damping_max])
+        mx11, mx12, mx22 = cap_mass(mx11, mx12, mx22, cp[_C.mass_cap])
+        fx, fz = mx11 * ax + mx12 * az + cx + gx, mx12 * ax + mx22 * az + cz + gz
+        c, s = math.cos(cp[_C.inclination]), math.sin(cp[_C.inclination])
+        fzt = -s * fx + c * fz  # eq. (14)'s vertical row: what the cam must make (the belt's is below)
+        # eq. (15): with the foot on the belt without slipping (the seed's assumption) the contact point's x velocity
+        # is the belt's, so the law's x acceleration is realised by integrating it into the belt's speed
+        # (while the point is off the belt nothing drags it: the belt matches its speed instead of winding up)
+        if contact_z - surface_z <= cp[_C.contact_tolerance]:
+            cs[_X.contact_vx] += (c * ax + s * az) * cp[_C.period]
+        else:
+            cs[_X.contact_vx] = c * vx + s * vz
+        belt = -cs[_X.contact_vx]
+        # the treadmill can only push: a pull the law asks for (reported as asked) becomes the preload that keeps
+        # the surface on the contact point
+        lift = max(fzt, cp[_C.preload]) + m * (g + z0dd) - cp[_C.treadmill_damping] * (surface_vz - vz)
+        torque = -lift * f1  # eq. (18)
+        if abs(f1) > 1e-3:  # the cam's own inertia, carried where the flank can move the treadmill
+            torque += cp[_C.cam_inertia] * -(z0dd + f2 * theta_rate * theta_rate) / f1
+        target_x, target_z = x0, z0
+
+    asked_torque, asked_belt = torque, belt
+    limit = cp[_C.cam_torque_limit]
+    torque = min(max(torque, -limit), limit)
+    if abs(theta_rate) >= cp[_C.cam_speed_limit] and torque * theta_rate > 0.0:
+        torque = 0.0  # the motor at its top speed cannot speed up further
+    belt = min(max(belt, -cp[_C.belt_speed_limit]), cp[_C.belt_speed_limit])
+    return (torque, belt, asked_torque, asked_belt, target_x, target_z, contact_x, contact_z, fx, fz, ended)

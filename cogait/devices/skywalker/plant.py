@@ -1,0 +1,160 @@
+"""The simulated Skywalker, one leg's side: the passive leg, the treadmill on its cam, the belt, and their contact
+(seed 002, eqs. 6, 7, 15-18), stepped per control period inside the compiled loop.
+
+- **The leg** is eq. (6) with the treadmill's forces on its right-hand side, M q_ddot + C q_dot + G = J_h^T F_h +
+  J_t^T F_t + tau_stop + tau_d: the shank-plus-foot body of :mod:`cogait.models.offset_link`, its heel and toe points
+  of :mod:`cogait.models.link_point`, a knee that stops at full extension (a stiff, damped passive stop: a passive
+  knee would otherwise hyperextend as a free double pendulum does), and the disturbance torques tau_d of a patient
+  who is not completely passive (Fig. 9b).
+- **The treadmill** is a body of mass m on the cam's follower, its surface at z_s = top_z - f(theta) (eq. 17, f the
+  drop). With the cam's angle as its coordinate, virtual work (tau dtheta = F dy, the reading behind eq. 18) gives
+  (J + m f'^2) theta_ddot = tau + (m g + N) f' - m f' f'' theta_dot^2 - c theta_dot: the cam's torque tau, gravity
+  and the leg's push N on the surface (N = the heel's and the toe's normal forces). On a dwell f' = 0: the cam
+  turns without moving the treadmill and the load goes into the cam's structure, as cam.DWELL_LOAD_PATH says.
+- **The belt** runs at the speed its velocity loop is commanded, reached with a first-order lag (its motor's own
+  loop; the seed's motor is "controlled in real-time" in velocity). Its surface moves along -x at that speed.
+- **The contact** at heel and toe is :mod:`cogait.models.belt_contact`'s: the surface only pushes, the belt drags
+  within friction. Its inputs are the treadmill's height and speed and the belt's speed.
+
+Integration: semi-implicit Euler, ``substeps`` per control period (4 at 1 kHz: a 0.25 ms step, which the contact's
+stiffness needs). The plant's events (heel strike, heel lift, toe strike, toe off: a point's penetration changing
+sign) are found inside each substep and their times refined by :mod:`cogait.devices.events`.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from cogait.devices.events import (
+    FALLING,
+    MAX_ITERATIONS,
+    RISING,
+    Events,
+    bracket,
+    crossed,
+    log_event,
+    narrow,
+    next_fraction,
+)
+from cogait.devices.skywalker.cam import drop
+from cogait.devices.skywalker.channels import PLANT, PLANT_STATE
+from cogait.models import offset_link as ol
+from cogait.models.belt_contact import contact_force
+from cogait.models.link_point import point_jacobian, point_position
+
+_S = PLANT_STATE.ix
+_Q = PLANT.ix
+
+#: the plant's events, found where a point's penetration below the belt changes sign
+PLANT_EVENTS = Events(("heel_strike", "heel_lift", "toe_strike", "toe_off"), (RISING, FALLING, RISING, FALLING))
+HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT, TOE_STRIKE_EVENT, TOE_OFF_EVENT = range(4)
+
+
+@numba.njit(cache=True, nogil=True)
+def point_contact(state, pt, surface_z, surface_vz, belt_speed, contact):
+    """(penetration [m], its rate [m/s], normal N, tangential F_t [N]) of the point ``pt`` on the belt."""
+    q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
+    x, z = point_position(q1, q2, pt)
+    j11, j12, j21, j22 = point_jacobian(q1, q2, pt)
+    vx = j11 * qd1 + j12 * qd2
+    vz = j21 * qd1 + j22 * qd2
+    depth = surface_z - z
+    rate = surface_vz - vz
+    normal, tangential = contact_force(depth, rate, -belt_speed - vx, contact)
+    return depth, rate, normal, tangential
+
+
+@numba.njit(cache=True, nogil=True)
+def forces(state, leg, heel, toe, contact, prof, plant):
+    """The contact's forces and the treadmill's surface: (heel depth, heel N, heel F_t, toe depth, toe N, toe F_t,
+    surface z [m], surface vz [m/s], f' [m/rad], f'' [m/rad^2])."""
+    f, f1, f2 = drop(state[_S.cam], prof)
+    surface_z = plant[_Q.top_z] - f
+    surface_vz = -f1 * state[_S.cam_rate]
+    hd, _, hn, ht = point_contact(state, heel, surface_z, surface_vz, state[_S.belt_speed], contact)
+    td, _, tn, tt = point_contact(state, toe, surface_z, surface_vz, state[_S.belt_speed], contact)
+    return hd, hn, ht, td, tn, tt, surface_z, surface_vz, f1, f2
+
+
+@numba.njit(cache=True, nogil=True)
+def substep(state, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant):
+    """One semi-implicit Euler step of ``h`` seconds under the held command and disturbance: the new state."""
+    hd, hn, ht, td, tn, tt, _, _, f1, f2 = forces(state, leg, heel, toe, contact, prof, plant)
+    q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
+    c, s = np.cos(plant[_Q.inclination]), np.sin(plant[_Q.inclination])
+    # the contact's forces in the treadmill's frame turned into the world's (eq. 7)
+    hx, hz = c * ht - s * hn, s * ht + c * hn
+    tx, tz = c * tt - s * tn, s * tt + c * tn
+    a1, a2 = 0.0, 0.0
+    j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
+    a1 += j11 * hx + j21 * hz
+    a2 += j12 * hx + j22 * hz
+    j11, j12, j21, j22 = point_jacobian(q1, q2, toe)
+    a1 += j11 * tx + j21 * tz
+    a2 += j12 * tx + j22 * tz
+    stop = 0.0
+    if q2 < 0.0:  # the knee's extension stop, pushing back towards flexion
+        stop = -plant[_Q.knee_stop_stiffness] * q2 - plant[_Q.knee_stop_damping] * min(qd2, 0.0)
+    qdd1, qdd2 = ol.forward_dynamics(q1, q2, qd1, qd2, a1 + tau_hip, a2 + stop + tau_knee, leg)
+    m = plant[_Q.treadmill_mass]
+    theta_rate = state[_S.cam_rate]
+    load = (m * plant[_Q.gravity] + hn + tn) * f1
+    theta_acc = ((cam_torque + load - m * f1 * f2 * theta_rate * theta_rate - plant[_Q.cam_damping] * theta_rate)
+                 / (plant[_Q.cam_inertia] + m * f1 * f1))
+    out = np.empty_like(state)
+    out[_S.hip_rate] = qd1 + h * qdd1
+    out[_S.knee_rate] = qd2 + h * qdd2
+    out[_S.hip] = q1 + h * out[_S.hip_rate]
+    out[_S.knee] = q2 + h * out[_S.knee_rate]
+    out[_S.cam_rate] = theta_rate + h * theta_acc
+    out[_S.cam] = state[_S.cam] + h * out[_S.cam_rate]
+    lag = h / (plant[_Q.belt_time_constant] + h)
+    out[_S.belt_speed] = state[_S.belt_speed] + lag * (belt_command - state[_S.belt_speed])
+    out[_S.belt_position] = state[_S.belt_position] + h * out[_S.belt_speed]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _depths(state, leg, heel, toe, contact, prof, plant):
+    hd, _, _, td, _, _, _, _, _, _ = forces(state, leg, heel, toe, contact, prof, plant)
+    return hd, td
+
+
+@numba.njit(cache=True, nogil=True)
+def _refine(state, h, which, g0, g1, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof,
+            plant):
+    """The fraction of the substep at which the heel's (which = 0) or the toe's (1) penetration crosses zero."""
+    b = bracket(g0, g1)
+    theta = 1.0
+    for _ in range(MAX_ITERATIONS):
+        theta = next_fraction(b)
+        at = substep(state, theta * h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof,
+                     plant)
+        g = _depths(at, leg, heel, toe, contact, prof, plant)[which]
+        if narrow(b, theta, g):
+            break
+    return theta
+
+
+@numba.njit(cache=True, nogil=True)
+def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant, log,
+           count, sample):
+    """One control period of ``dt`` seconds from time ``t``: ``substeps`` substeps, each point's contact events
+    found and logged (refined to the substep's fraction) to ``log`` from row ``count``. (new state, new count)."""
+    n = int(plant[_Q.substeps])
+    h = dt / n
+    hd, td = _depths(state, leg, heel, toe, contact, prof, plant)
+    for k in range(n):
+        after = substep(state, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant)
+        hd1, td1 = _depths(after, leg, heel, toe, contact, prof, plant)
+        t0 = t + k * h
+        for which, g0, g1, rising, falling in ((0, hd, hd1, HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT),
+                                               (1, td, td1, TOE_STRIKE_EVENT, TOE_OFF_EVENT)):
+            up = crossed(g0, g1, RISING)
+            if up or crossed(g0, g1, FALLING):
+                theta = _refine(state, h, which, g0, g1, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe,
+                                contact, prof, plant)
+                count = log_event(log, count, rising if up else falling, t0 + theta * h, sample)
+        state, hd, td = after, hd1, td1
+    return state, count

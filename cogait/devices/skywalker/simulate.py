@@ -1,0 +1,120 @@
+"""``simulate``: an offline Skywalker trial, stride by stride (a stride from one heel strike to the next), each
+stride one call of the compiled loop (:func:`cogait.devices.skywalker.composition.run_stride`).
+
+The trial starts at a heel strike with the leg at rest and its heel ``start_below_m`` below the heel-strike point
+(Fig. 9a: "the leg is initially positioned lower than the desired point at heel-strike"), the treadmill under it.
+Disturbances are torque pulses at hip and knee, each timed from its stride's heel strike (Fig. 9b).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogait.devices.events import EventLog
+from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, HEEL_STRIKE, PLANT_STATE
+from cogait.devices.skywalker.composition import EVENTS, run_stride
+from cogait.devices.skywalker.config import Packed, SkywalkerConfig, flank_angle, pack
+from cogait.devices.skywalker.planner import write_plan
+from cogait.errors import ConfigError
+from cogait.models.link_point import jacobian, point_inverse_kinematics
+
+#: the longest a stride may take before the trial calls it a failure to strike [s]
+STRIDE_LIMIT_S = 4.0
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A torque pulse: in stride ``stride`` (1 = the first), ``t_s`` after its heel strike, for ``duration_s``, of
+    ``hip_nm`` and ``knee_nm`` at the joints."""
+
+    stride: int
+    t_s: float
+    hip_nm: float
+    knee_nm: float
+    duration_s: float
+
+    def __post_init__(self):
+        if not isinstance(self.stride, int) or self.stride < 1:
+            raise ConfigError("disturbance stride", self.stride, "an integer >= 1")
+        if not 0.0 <= self.t_s <= 2.0:
+            raise ConfigError("disturbance t", self.t_s, "[0, 2] s after the stride's heel strike")
+        if not 0.0 < self.duration_s <= 1.0:
+            raise ConfigError("disturbance dur", self.duration_s, "(0, 1] s")
+        for name, value in (("hip", self.hip_nm), ("knee", self.knee_nm)):
+            if not np.isfinite(value) or abs(value) > 100.0:
+                raise ConfigError(f"disturbance {name}", value, "[-100, 100] N m")
+
+
+@dataclass
+class Run:
+    """What a trial produced: the channels (one row per period), the events, the strides' start times, the trial's
+    wall time and its packed arrays."""
+
+    config: SkywalkerConfig
+    rows: np.ndarray
+    events: EventLog
+    stride_starts: np.ndarray
+    completed: bool
+    wall_s: float
+    packed: Packed
+
+
+def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, np.ndarray]:
+    """(plant state, controller state) at the first heel strike (see the module docstring)."""
+    geometry, shape = config.the_geometry, config.shape
+    heel_z = geometry.strike_z_m - config.start_below_m
+    q1, q2, ok = point_inverse_kinematics(geometry.heel_strike_x_m, heel_z, 1.0, packed.heel)
+    if not ok:
+        raise ConfigError("geometry", config.geometry,
+                          f"a heel-strike point the heel can reach (({geometry.heel_strike_x_m}, {heel_z}) m from "
+                          "the hip is out of reach)")
+    cam = flank_angle(packed.profile, geometry.strike_drop_m + config.start_below_m)
+    # the heel already going back with the belt, as it does once it has landed
+    rates = np.linalg.solve(jacobian(np.array([q1, q2]), packed.heel), [-shape.speed_m_s, 0.0])
+    state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=rates[0], knee_rate=rates[1], cam=cam, cam_rate=0.0,
+                             belt_position=0.0, belt_speed=shape.speed_m_s)
+    cs = CONTROLLER_STATE.zeros()
+    cs[CONTROLLER_STATE.ix.phase] = HEEL_STRIKE
+    cs[CONTROLLER_STATE.ix.strikes] = 1.0
+    cs[CONTROLLER_STATE.ix.contact_vx] = -shape.speed_m_s
+    ix = CONTROLLER_STATE.ix
+    write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, geometry.heel_strike_x_m, geometry.strike_z_m, shape.speed_m_s,
+               shape.stance_s, shape.mid_rise_m, shape.toe_off_rise_m)
+    return state, cs
+
+
+def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] = ()) -> Run:
+    """Run ``config.strides`` strides (fewer when a stride fails to end in a heel strike within STRIDE_LIMIT_S)."""
+    started = time.perf_counter()
+    packed = pack(config)
+    state, cs = initial_state(config, packed)
+    dt = config.period_s
+    limit = int(round(STRIDE_LIMIT_S / dt))
+    rng = np.random.default_rng(config.seed)
+    scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
+                      config.marker_rate_noise_m_s])
+    log = EVENTS.log(64 * config.strides + 64)
+    count = 0
+    chunks, starts = [], [0.0]
+    t0, k0, completed = 0.0, 0, True
+    for stride in range(1, config.strides + 1):
+        pulses = np.array([[t0 + d.t_s, t0 + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
+                           for d in disturbances if d.stride == stride], dtype=float).reshape(-1, 4)
+        noise = rng.standard_normal((limit, 4)) * scale
+        rows = CHANNELS.zeros(limit)
+        n, count, struck = run_stride(state, cs, t0, dt, limit, noise, pulses, packed.leg, packed.heel, packed.toe,
+                                      packed.contact, packed.profile, packed.plant, packed.controller, packed.leg,
+                                      packed.heel, packed.toe, packed.profile, rows, log, count, 0.1)
+        chunks.append(rows[:n])
+        k0 += n
+        t0 = k0 * dt
+        if not struck:
+            completed = False
+            break
+        starts.append(t0)
+    return Run(config, np.concatenate(chunks), EventLog.of(EVENTS, log, count), np.array(starts[:-1] if completed
+               else starts), completed, time.perf_counter() - started, packed)
+
