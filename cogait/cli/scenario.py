@@ -166,6 +166,10 @@ def _convert(hint, value, field: str, current=None):
         return _convert(options[0], value, field, current)
     if dataclasses.is_dataclass(hint):
         return build(hint, value, field + ".", current if dataclasses.is_dataclass(current) else None)
+    if origin is tuple and len(args) == 2 and args[1] is Ellipsis:  # tuple[X, ...]: an array of any length
+        if not isinstance(value, list | tuple):
+            raise ConfigError(field, value, "an array")
+        return tuple(_convert(args[0], v, f"{field}[{i}]") for i, v in enumerate(value))
     if origin is tuple:
         if not isinstance(value, list | tuple) or len(value) != len(args):
             raise ConfigError(field, value, f"an array of {len(args)} values")

@@ -104,6 +104,29 @@ class Hardware:
 
 
 @dataclass(frozen=True)
+class Disturbance:
+    """A torque pulse: in stride ``stride`` (1 = the first), ``t_s`` after its heel strike, for ``duration_s``, of
+    ``hip_nm`` and ``knee_nm`` at the joints."""
+
+    stride: int
+    t_s: float
+    hip_nm: float
+    knee_nm: float
+    duration_s: float
+
+    def __post_init__(self):
+        if not isinstance(self.stride, int) or self.stride < 1:
+            raise ConfigError("disturbance stride", self.stride, "an integer >= 1")
+        if not 0.0 <= self.t_s <= 2.0:
+            raise ConfigError("disturbance t", self.t_s, "[0, 2] s after the stride's heel strike")
+        if not 0.0 < self.duration_s <= 1.0:
+            raise ConfigError("disturbance dur", self.duration_s, "(0, 1] s")
+        for name, value in (("hip", self.hip_nm), ("knee", self.knee_nm)):
+            if not np.isfinite(value) or abs(value) > 100.0:
+                raise ConfigError(f"disturbance {name}", value, "[-100, 100] N m")
+
+
+@dataclass(frozen=True)
 class SkywalkerConfig:
     """One offline trial: ``geometry`` and ``gains`` by name, the hardware, the contact, the knee's extension stop,
     the heel marker's noise, the strides, and the phase timing of the planner."""
@@ -112,6 +135,9 @@ class SkywalkerConfig:
     gains: str = "tuned"
     strides: int = 5
     seed: int = 0
+    legs: int = 1
+    tracked: bool = False
+    disturbances: tuple[Disturbance, ...] = ()
     hardware: Hardware = field(default_factory=Hardware)
     contact: BeltContact = field(default_factory=BeltContact)
     knee_stop_stiffness_nm_per_rad: float = 300.0
@@ -135,6 +161,11 @@ class SkywalkerConfig:
             raise ConfigError("gains", self.gains, f"one of {', '.join(GAIN_SETS)}")
         if not isinstance(self.strides, int) or not 1 <= self.strides <= 10000:
             raise ConfigError("strides", self.strides, "an integer in [1, 10000]")
+        if self.legs not in (1, 2):
+            raise ConfigError("legs", self.legs, "1 or 2")
+        for d in self.disturbances:
+            if d.stride > self.strides:
+                raise ConfigError("disturbance stride", d.stride, f"1 .. strides ({self.strides})")
         check_nonnegative("marker_noise_m", self.marker_noise_m, "m")
         check_nonnegative("marker_rate_noise_m_s", self.marker_rate_noise_m_s, "m/s")
         check_range("start_below_m", self.start_below_m, 0.0, 0.05, "m")

@@ -16,42 +16,19 @@ import numpy as np
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, HEEL_STRIKE, PLANT_STATE
 from cogait.devices.skywalker.composition import EVENTS, run_stride
-from cogait.devices.skywalker.config import Packed, SkywalkerConfig, flank_angle, pack
+from cogait.devices.skywalker.config import Disturbance, Packed, SkywalkerConfig, flank_angle, pack
 from cogait.devices.skywalker.planner import write_plan
-from cogait.errors import ConfigError
 from cogait.models.link_point import jacobian, point_inverse_kinematics
 
 #: the longest a stride may take before the trial calls it a failure to strike [s]
 STRIDE_LIMIT_S = 4.0
 
 
-@dataclass(frozen=True)
-class Disturbance:
-    """A torque pulse: in stride ``stride`` (1 = the first), ``t_s`` after its heel strike, for ``duration_s``, of
-    ``hip_nm`` and ``knee_nm`` at the joints."""
-
-    stride: int
-    t_s: float
-    hip_nm: float
-    knee_nm: float
-    duration_s: float
-
-    def __post_init__(self):
-        if not isinstance(self.stride, int) or self.stride < 1:
-            raise ConfigError("disturbance stride", self.stride, "an integer >= 1")
-        if not 0.0 <= self.t_s <= 2.0:
-            raise ConfigError("disturbance t", self.t_s, "[0, 2] s after the stride's heel strike")
-        if not 0.0 < self.duration_s <= 1.0:
-            raise ConfigError("disturbance dur", self.duration_s, "(0, 1] s")
-        for name, value in (("hip", self.hip_nm), ("knee", self.knee_nm)):
-            if not np.isfinite(value) or abs(value) > 100.0:
-                raise ConfigError(f"disturbance {name}", value, "[-100, 100] N m")
-
-
 @dataclass
 class Run:
-    """What a trial produced: the channels (one row per period), the events, the strides' start times, the trial's
-    wall time and its packed arrays."""
+    """What a trial produced: the channels (one row per period), the events, the strides' start times (each a heel
+    strike; the last stride's end is the last row), whether every stride ended in a heel strike, the trial's wall
+    time (compilation apart, in ``compile_s``) and its packed arrays."""
 
     config: SkywalkerConfig
     rows: np.ndarray
@@ -60,20 +37,18 @@ class Run:
     completed: bool
     wall_s: float
     packed: Packed
+    compile_s: float = 0.0
 
 
 def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, np.ndarray]:
     """(plant state, controller state) at the first heel strike (see the module docstring)."""
     geometry, shape = config.the_geometry, config.shape
     heel_z = geometry.strike_z_m - config.start_below_m
-    q1, q2, ok = point_inverse_kinematics(geometry.heel_strike_x_m, heel_z, 1.0, packed.heel)
-    if not ok:
-        raise ConfigError("geometry", config.geometry,
-                          f"a heel-strike point the heel can reach (({geometry.heel_strike_x_m}, {heel_z}) m from "
-                          "the hip is out of reach)")
+    # out of reach (the paper geometry's heel-strike point is), the leg starts at the nearest point it reaches
+    q1, q2, _ = point_inverse_kinematics(geometry.heel_strike_x_m, heel_z, 1.0, packed.heel)
     cam = flank_angle(packed.profile, geometry.strike_drop_m + config.start_below_m)
     # the heel already going back with the belt, as it does once it has landed
-    rates = np.linalg.solve(jacobian(np.array([q1, q2]), packed.heel), [-shape.speed_m_s, 0.0])
+    rates = np.linalg.lstsq(jacobian(np.array([q1, q2]), packed.heel), [-shape.speed_m_s, 0.0], rcond=None)[0]
     state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=rates[0], knee_rate=rates[1], cam=cam, cam_rate=0.0,
                              belt_position=0.0, belt_speed=shape.speed_m_s)
     cs = CONTROLLER_STATE.zeros()
@@ -86,10 +61,14 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     return state, cs
 
 
-def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] = ()) -> Run:
-    """Run ``config.strides`` strides (fewer when a stride fails to end in a heel strike within STRIDE_LIMIT_S)."""
-    started = time.perf_counter()
+def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | None = None) -> Run:
+    """Run ``config.strides`` strides (fewer when a stride fails to end in a heel strike within STRIDE_LIMIT_S) under
+    ``disturbances`` (the config's when None). The compiled loop's first call (numba's compilation, or its cache's
+    load) is timed apart, as :attr:`Run.compile_s`."""
+    disturbances = config.disturbances if disturbances is None else disturbances
     packed = pack(config)
+    compile_s = _warm_up(config, packed)
+    started = time.perf_counter()
     state, cs = initial_state(config, packed)
     dt = config.period_s
     limit = int(round(STRIDE_LIMIT_S / dt))
@@ -116,5 +95,15 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] = ()
             break
         starts.append(t0)
     return Run(config, np.concatenate(chunks), EventLog.of(EVENTS, log, count), np.array(starts[:-1] if completed
-               else starts), completed, time.perf_counter() - started, packed)
+               else starts), completed, time.perf_counter() - started, packed, compile_s)
+
+
+def _warm_up(config: SkywalkerConfig, packed: Packed) -> float:
+    """Seconds that one period of the compiled loop takes on copies of the trial's arrays (its compilation)."""
+    started = time.perf_counter()
+    state, cs = initial_state(config, packed)
+    run_stride(state, cs, 0.0, config.period_s, 1, np.zeros((1, 4)), np.zeros((0, 4)), packed.leg, packed.heel,
+               packed.toe, packed.contact, packed.profile, packed.plant, packed.controller, packed.leg, packed.heel,
+               packed.toe, packed.profile, CHANNELS.zeros(1), EVENTS.log(4), 0, 0.1)
+    return time.perf_counter() - started
 

@@ -1,0 +1,137 @@
+"""A Skywalker trial's metrics (issue 19's JSON contract): the stance's tracking of its plan, the recovery after each
+disturbance, the heel strike's peak force, the swing's clearance, the least normal force the law asked for, the
+actuators' peaks against their limits, and each stride's events.
+
+The contact point is the controller's (the heel, then the toe once it is the sole's lowest point), compared with
+the target the controller held for it at the same period (eq. 10's virtual point, eq. 12's error).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cogait.devices.skywalker.channels import CHANNELS, SWING
+from cogait.devices.skywalker.simulate import Run
+
+_R = CHANNELS.ix
+#: the distance to the plan within which a disturbed contact point counts as recovered [m] (the issue's 2 mm)
+RECOVERED_M = 0.002
+#: how long after a heel strike its impact's peak force is looked for [s]
+IMPACT_WINDOW_S = 0.05
+
+
+def _finite(x) -> float | None:
+    """A JSON number, or None for NaN / inf / no value."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def contact_error(rows: np.ndarray) -> np.ndarray:
+    """|contact point - its target| [m] per row (NaN in swing, where there is no target)."""
+    return np.hypot(rows[:, _R.contact_x] - rows[:, _R.target_x], rows[:, _R.contact_z] - rows[:, _R.target_z])
+
+
+def stance_rows(rows: np.ndarray) -> np.ndarray:
+    """The rows in a stance phase (heel strike, stance, toe-off)."""
+    return rows[:, _R.phase] != SWING
+
+
+def recovery_times(run: Run) -> list[float | None]:
+    """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
+    plan and stays there until its stance ends (None if it never does, or the stance ended first)."""
+    rows, t = run.rows, run.rows[:, _R.time]
+    error = contact_error(rows)
+    stance = stance_rows(rows)
+    out = []
+    for d in run.config.disturbances:
+        if d.stride > len(run.stride_starts):
+            out.append(None)
+            continue
+        end = run.stride_starts[d.stride - 1] + d.t_s + d.duration_s
+        k0 = int(np.searchsorted(t, end))
+        k1 = k0
+        while k1 < len(t) and stance[k1]:
+            k1 += 1
+        window = error[k0:k1]
+        if window.size == 0:
+            out.append(None)
+            continue
+        outside = np.flatnonzero(~(window <= RECOVERED_M))
+        if outside.size == 0:
+            out.append(0.0)
+        elif outside[-1] + 1 < window.size:
+            out.append(float(t[k0 + outside[-1] + 1] - end))
+        else:
+            out.append(None)
+    return out
+
+
+def trial_metrics(run: Run) -> dict:
+    """The metrics of ``run`` (see the module docstring); stance errors from the second stride when there is one,
+    else from the first (``errors_from_stride`` says which)."""
+    rows, config = run.rows, run.config
+    t = rows[:, _R.time]
+    stance = stance_rows(rows)
+    error = contact_error(rows)
+    first = 2 if len(run.stride_starts) >= 2 else 1
+    since = run.stride_starts[first - 1] if len(run.stride_starts) else 0.0
+    counted = stance & (t > since) & np.isfinite(error)
+    rms = math.sqrt(float(np.mean(error[counted] ** 2))) if counted.any() else None
+    swing = ~stance
+    clearance = (np.minimum(rows[swing, _R.heel_z], rows[swing, _R.toe_z]) - rows[swing, _R.surface_z]
+                 if swing.any() else np.array([]))
+    strikes = run.events.times("heel_strike")
+    peaks = []
+    for s in strikes:
+        window = (t >= s) & (t <= s + IMPACT_WINDOW_S)
+        if window.any():
+            peaks.append(float(np.max(rows[window, _R.heel_normal])))
+    hw = config.hardware
+    cam_rate = np.abs(rows[:, _R.cam_rate])
+    recoveries = recovery_times(run)
+    worst = None if not recoveries or any(r is None for r in recoveries) else max(recoveries)
+    return {
+        "stance_rms_error_m": _finite(rms),
+        "stance_max_error_m": _finite(np.max(error[counted])) if counted.any() else None,
+        "errors_from_stride": first,
+        "recovery_s": worst,
+        "recoveries_s": recoveries,
+        "heel_strike_peak_force_n": _finite(max(peaks)) if peaks else None,
+        "min_swing_clearance_m": _finite(np.min(clearance)) if clearance.size else None,
+        "min_commanded_normal_force_n": _finite(np.min(rows[stance, _R.force_z])) if stance.any() else None,
+        "actuators": {
+            "cam_torque_peak_nm": _finite(np.max(np.abs(rows[:, _R.cam_torque_asked]))),
+            "cam_torque_limit_nm": hw.cam_torque_limit_nm,
+            "cam_torque_saturated_share": _finite(np.mean(rows[:, _R.cam_torque] != rows[:, _R.cam_torque_asked])),
+            "cam_speed_peak_rad_s": _finite(np.max(cam_rate)),
+            "cam_speed_limit_rad_s": hw.cam_speed_limit_rad_s,
+            "belt_speed_peak_m_s": _finite(np.max(np.abs(rows[:, _R.belt_command_asked]))),
+            "belt_speed_limit_m_s": hw.belt_speed_limit_m_s,
+        },
+        "events": stride_events(run),
+        "strides": int(len(run.stride_starts) - (0 if run.completed else 1)),
+        "completed": bool(run.completed),
+        "simulated_s": _finite(t[-1]) if len(t) else 0.0,
+        "wall_s": run.wall_s,
+        "compile_s": run.compile_s,
+        "real_time_factor": _finite(t[-1] / run.wall_s) if len(t) and run.wall_s > 0 else None,
+    }
+
+
+def stride_events(run: Run) -> list[dict]:
+    """Per stride (from its heel strike to the next), its start and the times [s] of each named event in it."""
+    starts = list(run.stride_starts)
+    end = float(run.rows[-1, _R.time]) if len(run.rows) else 0.0
+    out = []
+    for i, start in enumerate(starts):
+        stop = starts[i + 1] if i + 1 < len(starts) else end + 1e-9
+        entry = {"stride": i + 1, "start_s": float(start)}
+        for name in run.events.events.names:
+            times = run.events.times(name)
+            entry[name] = [float(x) for x in times[(times >= start) & (times < stop)]]
+        out.append(entry)
+    return out

@@ -1,0 +1,152 @@
+"""The simulated Skywalker (cogait.devices.skywalker): its plant's physics, the stance under the seed's law, the
+events, the paper geometry's failure, and `cogait skywalker simulate`'s contract."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from cogait.cli.main import main
+from cogait.devices.skywalker.channels import CHANNELS, HEEL_STRIKE, PLANT, PLANT_STATE, STANCE
+from cogait.devices.skywalker.config import Disturbance, SkywalkerConfig, pack
+from cogait.devices.skywalker.metrics import contact_error, trial_metrics
+from cogait.devices.skywalker.plant import substep
+from cogait.devices.skywalker.simulate import simulate
+from cogait.models import offset_link as ol
+from cogait.models.link_point import point_position
+
+R = CHANNELS.ix
+QUIET = {"marker_noise_m": 0.0, "marker_rate_noise_m_s": 0.0}
+
+
+@pytest.fixture(scope="module")
+def on_plan():
+    """One stance that starts on its plan (the heel at the heel-strike point, moving with the belt), no noise."""
+    return simulate(SkywalkerConfig(strides=1, start_below_m=0.0, **QUIET))
+
+
+def test_a_stance_that_starts_on_its_plan_tracks_it_within_a_millimetre(on_plan):
+    """The heel's part of the stance (heel strike and stance phases) stays within 1 mm RMS of eq. (10)'s plan (the
+    issue's goal), under the tuned gains."""
+    rows = on_plan.rows
+    heel = (rows[:, R.phase] == HEEL_STRIKE) | (rows[:, R.phase] == STANCE)
+    error = contact_error(rows)[heel]
+    assert heel.sum() > 300 and np.sqrt(np.mean(error ** 2)) <= 0.001
+
+
+def test_the_free_legs_energy_is_kept_by_the_plants_step():
+    """With the treadmill far below (no contact) and the knee's stop taken away, the plant's semi-implicit Euler
+    keeps the free leg's energy (offset_link.total_energy, an independent formula) within 0.2 % of its swing over
+    2 s at the 0.25 ms substep: it is symplectic, so the error oscillates instead of drifting."""
+    config = SkywalkerConfig(strides=1, **QUIET)
+    packed = pack(config)
+    plant = packed.plant.copy()
+    plant[PLANT.ix.top_z] = -5.0  # the treadmill out of reach
+    plant[PLANT.ix.knee_stop_stiffness] = plant[PLANT.ix.knee_stop_damping] = 0.0
+    state = PLANT_STATE.pack(hip=-0.4, knee=0.6, hip_rate=0.0, knee_rate=0.0, cam=0.3, cam_rate=0.0,
+                             belt_position=0.0, belt_speed=0.0)
+    s = PLANT_STATE.ix
+    energy = []
+    for _ in range(8000):
+        state = substep(state, 2.5e-4, 0.0, 0.0, 0.0, 0.0, packed.leg, packed.heel, packed.toe, packed.contact,
+                        packed.profile, plant)
+        energy.append(ol.total_energy(state[[s.hip, s.knee]], state[[s.hip_rate, s.knee_rate]], packed.leg))
+    energy = np.array(energy)
+    swing = np.ptp(energy) / (energy.max() - ol.total_energy(np.zeros(2), np.zeros(2), packed.leg))
+    assert swing < 0.002
+
+
+def test_the_heel_strikes_impact_converges_with_the_substep():
+    """A heel landing 10 mm below its point (Fig. 9a's start): the heel's path with 4 substeps per period agrees
+    with 32 substeps' within 0.5 mm, and the peak contact force within 10 %, without blowing up."""
+    coarse = simulate(SkywalkerConfig(strides=1, start_below_m=0.01, **QUIET))
+    fine = simulate(dataclasses.replace(SkywalkerConfig(strides=1, start_below_m=0.01, **QUIET), substeps=32))
+    n = min(len(coarse.rows), len(fine.rows), 400)  # the heel's part of the stance
+    a, b = coarse.rows[:n], fine.rows[:n]
+    path = np.hypot(a[:, R.heel_x] - b[:, R.heel_x], a[:, R.heel_z] - b[:, R.heel_z])
+    assert np.all(np.isfinite(coarse.rows[:n])) and path.max() < 5e-4
+    assert coarse.rows[:n, R.heel_normal].max() == pytest.approx(fine.rows[:n, R.heel_normal].max(), rel=0.1)
+
+
+def test_contact_events_fall_where_the_penetration_changes_sign(on_plan):
+    """Each heel-strike and heel-lift event lies between the rows on either side of which the heel's penetration
+    below the treadmill changed sign that way."""
+    rows = on_plan.rows
+    depth = rows[:, R.surface_z] - rows[:, R.heel_z]
+    t = rows[:, R.time]
+    for name, sign in (("heel_strike", 1.0), ("heel_lift", -1.0)):
+        for when in on_plan.events.times(name):
+            k = int(np.searchsorted(t, when))
+            if 0 < k < len(t) - 1:
+                assert sign * depth[k] >= -1e-9 or sign * depth[k + 1] >= -1e-9
+
+
+def test_the_recovery_after_a_pulse_is_measured_from_its_end():
+    """A hip and knee pulse in stance: its recovery is the time from the pulse's end until the error stays under
+    2 mm (or None when it never does); the error during the pulse exceeds 2 mm."""
+    config = SkywalkerConfig(strides=1, start_below_m=0.0, disturbances=(Disturbance(1, 0.15, 8.0, 8.0, 0.05),),
+                             **QUIET)
+    run = simulate(config)
+    metrics = trial_metrics(run)
+    t = run.rows[:, R.time]
+    during = (t > 0.15) & (t < 0.25)
+    assert np.nanmax(contact_error(run.rows)[during]) > 0.002
+    recovery = metrics["recoveries_s"][0]
+    assert recovery is None or 0.0 <= recovery < 0.8
+
+
+def test_the_paper_geometry_asks_the_treadmill_to_pull():
+    """Table 2's numbers as printed: the least vertical force the law asks for is a pull (SEED-NOTES 002), and the
+    stance misses its plan by centimetres."""
+    run = simulate(SkywalkerConfig(strides=1, geometry="paper", gains="paper", **QUIET))
+    metrics = trial_metrics(run)
+    assert metrics["min_commanded_normal_force_n"] < 0.0 and metrics["stance_rms_error_m"] > 0.01
+
+
+def test_the_cli_writes_the_contracts_keys(tmp_path):
+    """`cogait skywalker simulate --json`: every key of the issue's contract, the events per stride with their
+    names, cogait_version, git_commit and config; --dump-config's TOML runs again to the same config."""
+    out = tmp_path / "sim.json"
+    assert main(["skywalker", "simulate", "--strides", "1", "--disturbance", "stride=1,t=0.2,hip=5,knee=5,dur=0.05",
+                 "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    for key in ("stance_rms_error_m", "stance_max_error_m", "recovery_s", "heel_strike_peak_force_n",
+                "min_swing_clearance_m", "min_commanded_normal_force_n", "events", "strides", "simulated_s",
+                "wall_s", "compile_s", "cogait_version", "git_commit", "config"):
+        assert key in data, key
+    assert {"heel_strike", "toe_off", "stance_end", "cam_raised"} <= set(data["events"][0])
+    assert data["config"]["disturbances"][0]["hip_nm"] == 5.0
+
+
+def test_dump_config_runs_again_as_the_same_config(tmp_path, capsys):
+    """--dump-config's TOML, given back with --config, resolves to the same SkywalkerConfig."""
+    from cogait.cli.skywalker_simulate import build_config, register  # noqa: F401
+    assert main(["skywalker", "simulate", "--strides", "3", "--gains", "paper", "--dump-config"]) == 0
+    toml = tmp_path / "s.toml"
+    toml.write_text(capsys.readouterr().out)
+    out = tmp_path / "again.json"
+    assert main(["skywalker", "simulate", "--config", str(toml), "--strides", "1", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["config"]["gains"] == "paper"
+
+
+@pytest.mark.parametrize("argv", [
+    ["--disturbance", "stride=1,t=0.2,hip=5"], ["--disturbance", "stride=one,t=0.2,hip=5,knee=5,dur=0.05"],
+    ["--disturbance", "stride=1,t=0.2,hip=500,knee=5,dur=0.05"], ["--gains", "stiff"], ["--legs", "3"],
+    ["--strides", "0"], ["--set", "hardware.treadmill_mass_kg=-1"], ["--tracked"]])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv):
+    """A malformed or out-of-range option: exit 2, one line on stderr naming it, no JSON written."""
+    out = tmp_path / "sim.json"
+    assert main(["skywalker", "simulate", *argv, "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and not out.exists()
+
+
+def test_the_heel_and_toe_channels_are_the_models_points(on_plan):
+    """The recorded heel and toe are the model's points at the recorded angles (link_point, independently)."""
+    rows = on_plan.rows[::50]
+    for row in rows:
+        assert point_position(row[R.hip], row[R.knee], on_plan.packed.heel) == pytest.approx(
+            (row[R.heel_x], row[R.heel_z]), abs=1e-12)
