@@ -80,16 +80,22 @@ def forces(state, leg, heel, toe, contact, prof, plant):
 @numba.njit(cache=True, nogil=True)
 def substep(state, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant):
     """One semi-implicit Euler step of ``h`` seconds under the held command and disturbance: the new state."""
-    hd, hn, ht, td, tn, tt, _, _, f1, f2 = forces(state, leg, heel, toe, contact, prof, plant)
+    return _advance(state, forces(state, leg, heel, toe, contact, prof, plant), h, cam_torque, belt_command, tau_hip,
+                    tau_knee, leg, heel, toe, plant)
+
+
+@numba.njit(cache=True, nogil=True)
+def _advance(state, at, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, plant):
+    """:func:`substep` with the state's contact forces ``at`` (:func:`forces`) already known."""
+    _, hn, ht, _, tn, tt, _, _, f1, f2 = at
     q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
     c, s = np.cos(plant[_Q.inclination]), np.sin(plant[_Q.inclination])
     # the contact's forces in the treadmill's frame turned into the world's (eq. 7)
     hx, hz = c * ht - s * hn, s * ht + c * hn
     tx, tz = c * tt - s * tn, s * tt + c * tn
-    a1, a2 = 0.0, 0.0
     j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
-    a1 += j11 * hx + j21 * hz
-    a2 += j12 * hx + j22 * hz
+    a1 = j11 * hx + j21 * hz
+    a2 = j12 * hx + j22 * hz
     j11, j12, j21, j22 = point_jacobian(q1, q2, toe)
     a1 += j11 * tx + j21 * tz
     a2 += j12 * tx + j22 * tz
@@ -144,17 +150,17 @@ def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel,
     found and logged (refined to the substep's fraction) to ``log`` from row ``count``. (new state, new count)."""
     n = int(plant[_Q.substeps])
     h = dt / n
-    hd, td = _depths(state, leg, heel, toe, contact, prof, plant)
+    now = forces(state, leg, heel, toe, contact, prof, plant)
     for k in range(n):
-        after = substep(state, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant)
-        hd1, td1 = _depths(after, leg, heel, toe, contact, prof, plant)
+        after = _advance(state, now, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, plant)
+        then = forces(after, leg, heel, toe, contact, prof, plant)
         t0 = t + k * h
-        for which, g0, g1, rising, falling in ((0, hd, hd1, HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT),
-                                               (1, td, td1, TOE_STRIKE_EVENT, TOE_OFF_EVENT)):
+        for which, g0, g1, rising, falling in ((0, now[0], then[0], HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT),
+                                               (1, now[3], then[3], TOE_STRIKE_EVENT, TOE_OFF_EVENT)):
             up = crossed(g0, g1, RISING)
             if up or crossed(g0, g1, FALLING):
                 theta = _refine(state, h, which, g0, g1, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe,
                                 contact, prof, plant)
                 count = log_event(log, count, rising if up else falling, t0 + theta * h, sample)
-        state, hd, td = after, hd1, td1
+        state, now = after, then
     return state, count
