@@ -150,3 +150,34 @@ def test_the_heel_and_toe_channels_are_the_models_points(on_plan):
     for row in rows:
         assert point_position(row[R.hip], row[R.knee], on_plan.packed.heel) == pytest.approx(
             (row[R.heel_x], row[R.heel_z]), abs=1e-12)
+
+
+def test_the_device_driven_period_by_period_is_the_compiled_loop(on_plan):
+    """SimulatedSkywalker (the Device a runtime drives) under the same controller, read -> control -> write ->
+    step, gives the compiled stride loop's heel path to the last bit over the stance; it satisfies the Device
+    protocol and names every sensor field."""
+    from cogait.devices.base import Device
+    from cogait.devices.skywalker.channels import COMMAND, SENSORS
+    from cogait.devices.skywalker.controller import control
+    from cogait.devices.skywalker.device import SimulatedSkywalker
+    from cogait.devices.skywalker.simulate import initial_state
+
+    config = on_plan.config
+    device = SimulatedSkywalker(config)
+    assert isinstance(device, Device)
+    p = device.packed
+    _, cs = initial_state(config, p)
+    device.enable()
+    heel = []
+    for k in range(400):
+        reading = device.read_sensors()
+        assert set(SENSORS.names) <= set(reading)
+        sensors = np.array([reading[name][0] for name in SENSORS.names])
+        out = control(k * config.period_s, sensors, cs, p.controller, p.leg, p.heel, p.toe, p.profile)
+        device.write_command(COMMAND.pack(cam_torque=out[0], belt_speed=out[1])[None, :])
+        device.step()
+        after = device.read_sensors()
+        heel.append((after["heel_x"][0], after["heel_z"][0]))
+    np.testing.assert_array_equal(np.array(heel), on_plan.rows[:400][:, [R.heel_x, R.heel_z]])
+    assert device.events()[0].times("heel_lift").size == on_plan.events.times("heel_lift")[
+        on_plan.events.times("heel_lift") < 0.4].size

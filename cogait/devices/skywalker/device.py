@@ -1,0 +1,102 @@
+"""The simulated Skywalker as a :class:`cogait.devices.base.Device`: what a runtime drives, one control period at a
+time, without knowing that it is simulated.
+
+Both sides of the split treadmill are declared (:data:`SIDES`: two belts, two cams, two heel cameras); each side's
+leg is independent under the fixed hip (the seed simulates one). Per side, ``read_sensors`` gives every field of
+:data:`~cogait.devices.skywalker.channels.SENSORS` (the heel marker and the encoders) and ``write_command`` takes
+:data:`~cogait.devices.skywalker.channels.COMMAND` (the cam's torque, the belt's speed). :data:`SENSOR_RATES_HZ`
+says how often each field is new: the marker here is the idealised 1 kHz one (the 30 Hz camera is the tracker's,
+cogait.estimation.heel_marker). The plant's events are kept per side (:meth:`events`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cogait.devices.events import EventLog
+from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
+from cogait.devices.skywalker.composition import EVENTS, sense
+from cogait.devices.skywalker.config import SkywalkerConfig, pack
+from cogait.devices.skywalker.plant import period
+
+#: the split treadmill's sides, in the order of every per-side array
+SIDES = ("right", "left")
+#: how often each sensor field is new [Hz]
+SENSOR_RATES_HZ = {**{name: 1000.0 for name in SENSORS.names}}
+_C = COMMAND.ix
+_S = PLANT_STATE.ix
+
+
+class SimulatedSkywalker:
+    """``legs`` sides of the simulated Skywalker of ``config`` (1: the right one), each starting at its first heel
+    strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled."""
+
+    def __init__(self, config: SkywalkerConfig, legs: int = 1):
+        from cogait.devices.skywalker.simulate import initial_state
+
+        if legs not in (1, 2):
+            raise ValueError(f"legs {legs}; allowed: 1 or 2")
+        self.config = config
+        self.sides = SIDES[:legs]
+        self.packed = pack(config)
+        self.control_period_s = config.period_s
+        self._states = [initial_state(config, self.packed)[0] for _ in self.sides]
+        self._command = COMMAND.zeros(legs)
+        self._noise = np.zeros(4)
+        self._logs = [EVENTS.log(4096) for _ in self.sides]
+        self._counts = [0] * legs
+        self._sample = 0
+        self._enabled = False
+        self._braked = False
+
+    def read_sensors(self) -> dict[str, np.ndarray]:
+        """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
+        readings = SENSORS.zeros(len(self.sides))
+        for i, state in enumerate(self._states):
+            sense(state, self.packed.heel, self._noise, readings[i])
+        return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}
+
+    def write_command(self, command: np.ndarray) -> None:
+        """Hold ``command`` (sides, COMMAND) over the next period: the cam's torque [N m at the cam] and the belt's
+        speed [m/s]; nothing while disabled."""
+        command = np.asarray(command, dtype=np.float64).reshape(len(self.sides), COMMAND.size)
+        self._command[:] = command if self._enabled else 0.0
+
+    def step(self) -> None:
+        """One control period of each side's plant (braked: the cam and belt held still, the leg free)."""
+        p = self.packed
+        t = self._sample * self.control_period_s
+        for i, state in enumerate(self._states):
+            if self._braked:
+                state[_S.cam_rate] = 0.0
+                state[_S.belt_speed] = 0.0
+            new, self._counts[i] = period(state, t, self.control_period_s, self._command[i, _C.cam_torque],
+                                          self._command[i, _C.belt_speed], 0.0, 0.0, p.leg, p.heel, p.toe, p.contact,
+                                          p.profile, p.plant, self._logs[i], self._counts[i], self._sample)
+            if self._braked:  # the cam's brake holds it where it stopped
+                new[_S.cam], new[_S.cam_rate] = state[_S.cam], 0.0
+            self._states[i] = new
+        self._sample += 1
+
+    def events(self) -> list[EventLog]:
+        """Each side's events so far."""
+        return [EventLog.of(EVENTS, log, count) for log, count in zip(self._logs, self._counts, strict=True)]
+
+    def enable(self) -> None:
+        """Switch the drives on (and release the brakes)."""
+        self._enabled = True
+        self._braked = False
+
+    def disable(self) -> None:
+        """Switch the drives off: no torque, the belt's loop commanded to a stop."""
+        self._enabled = False
+        self._command[:] = 0.0
+
+    def brake(self) -> None:
+        """Drives off, the cam braked where it is, the belt stopped."""
+        self.disable()
+        self._braked = True
+
+    @property
+    def braked(self) -> bool:
+        return self._braked
