@@ -67,13 +67,16 @@ class Progress(event.Listener):
 
 
 def compile_ahead(out=None) -> int:
-    """Compile (or load from the cache) the kernels ``cogait demo`` and the Lokomat trials run; returns how many
-    numba had to compile (0 when the caches were warm)."""
+    """Compile (or load from the cache) the kernels ``cogait demo``, the Lokomat's and the Skywalker's trials run;
+    returns how many numba had to compile (0 when the caches were warm)."""
     progress = Progress(out)
     with event.install_listener("numba:compile", progress):
         from cogait.devices.lokomat.simulate import compile_kernels
+        from cogait.devices.skywalker.config import SkywalkerConfig
+        from cogait.devices.skywalker.simulate import simulate
 
         compile_kernels()
+        simulate(SkywalkerConfig(strides=1))  # the Skywalker's stride loop and everything it calls
     progress.finish()
     return progress.count
 
