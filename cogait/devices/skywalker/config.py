@@ -100,7 +100,9 @@ class Hardware:
         check_positive("cam_speed_limit_rad_s", self.cam_speed_limit_rad_s, "rad/s")
         check_positive("belt_time_constant_s", self.belt_time_constant_s, "s")
         check_positive("belt_speed_limit_m_s", self.belt_speed_limit_m_s, "m/s")
-        check_range("inclination_rad", self.inclination_rad, -0.3, 0.3, "rad")
+        if self.inclination_rad != 0.0:  # the controller turns its force by phi (eqs. 7, 14); the plant's contact
+            # still measures penetration and slip along the world's axes, which only a level treadmill makes right
+            raise ConfigError("inclination_rad", self.inclination_rad, "0: the simulated treadmill is level", "rad")
 
 
 @dataclass(frozen=True)
