@@ -181,3 +181,12 @@ def test_the_device_driven_period_by_period_is_the_compiled_loop(on_plan):
     np.testing.assert_array_equal(np.array(heel), on_plan.rows[:400][:, [R.heel_x, R.heel_z]])
     assert device.events()[0].times("heel_lift").size == on_plan.events.times("heel_lift")[
         on_plan.events.times("heel_lift") < 0.4].size
+
+
+def test_the_cli_writes_the_trials_figures(tmp_path):
+    """`--figures DIR` writes the path (Fig. 9-like), the time series and the stick figures as PNGs."""
+    folder = tmp_path / "figs"
+    assert main(["skywalker", "simulate", "--strides", "1", "--figures", str(folder)]) == 0
+    names = sorted(p.name for p in folder.glob("*.png"))
+    assert names == ["skywalker_path.png", "skywalker_stick.png", "skywalker_time_series.png"]
+    assert all((folder / n).stat().st_size > 20_000 for n in names)

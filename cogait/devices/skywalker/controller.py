@@ -9,7 +9,8 @@ inverse of the heel's Jacobian.
 Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
 
 - **swing**: the treadmill is lowered and raised by a position loop on the cam (a minimum-jerk lowering to the
-  flank's bottom, then a raise timed to be back at the heel-strike level ``raised_by_s`` after the swing began);
+  flank's bottom, then a raise timed to be back at the heel-strike level ``raised_by_s`` after the swing began, both
+  slowed where the cam's top speed requires: :func:`cam_plan`);
   the belt runs at gamma; nothing touches the leg.
 - **heel_strike**: from the moment the heel reaches the treadmill's level, the first ``heel_strike_s`` of the
   stance plan with the heel-strike gains. P_h is placed online at the heel's projection onto the treadmill (eq. 10).
@@ -80,13 +81,18 @@ def min_jerk(t, duration, start, end):
 
 @numba.njit(cache=True, nogil=True)
 def cam_plan(t, cs, cp):
-    """The swing's cam target (angle, rate, acceleration) at ``t``: down the flank to ``lowered_cam`` in
-    ``lower_s``, then up to ``strike_cam`` in ``raise_s``, arriving ``raised_by_s`` after the swing began."""
+    """The swing's cam target (angle, rate, acceleration) at ``t``: down the flank to ``lowered_cam``, then up to
+    ``strike_cam``, each a minimum-jerk move of at least ``lower_s`` / ``raise_s`` and never faster than the cam's
+    top speed (a minimum-jerk move peaks at 1.875 times its mean speed); the raise ends ``raised_by_s`` after the
+    swing began, or as soon after the lowering as the top speed allows."""
     since = t - cs[_X.swing_t0]
-    raise_start = cp[_C.raised_by_s] - cp[_C.raise_s]
+    top = cp[_C.cam_speed_limit]
+    lower = max(cp[_C.lower_s], 1.875 * abs(cp[_C.lowered_cam] - cs[_X.swing_cam0]) / top)
+    rise = max(cp[_C.raise_s], 1.875 * abs(cp[_C.lowered_cam] - cp[_C.strike_cam]) / top)
+    raise_start = max(cp[_C.raised_by_s] - rise, lower)
     if since < raise_start:
-        return min_jerk(since, cp[_C.lower_s], cs[_X.swing_cam0], cp[_C.lowered_cam])
-    return min_jerk(since - raise_start, cp[_C.raise_s], cp[_C.lowered_cam], cp[_C.strike_cam])
+        return min_jerk(since, lower, cs[_X.swing_cam0], cp[_C.lowered_cam])
+    return min_jerk(since - raise_start, rise, cp[_C.lowered_cam], cp[_C.strike_cam])
 
 
 @numba.njit(cache=True, nogil=True)
