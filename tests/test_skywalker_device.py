@@ -72,16 +72,20 @@ def test_the_heel_strikes_impact_converges_with_the_substep():
 
 
 def test_contact_events_fall_where_the_penetration_changes_sign(on_plan):
-    """Each heel-strike and heel-lift event lies between the rows on either side of which the heel's penetration
-    below the treadmill changed sign that way."""
+    """Each heel-strike (heel-lift) event lies in a period at whose start the heel was above (on) the belt and at
+    whose end it was on (above) it: the heel's penetration below the treadmill changed sign that way."""
     rows = on_plan.rows
     depth = rows[:, R.surface_z] - rows[:, R.heel_z]
     t = rows[:, R.time]
+    checked = 0
     for name, sign in (("heel_strike", 1.0), ("heel_lift", -1.0)):
         for when in on_plan.events.times(name):
-            k = int(np.searchsorted(t, when))
-            if 0 < k < len(t) - 1:
-                assert sign * depth[k] >= -1e-9 or sign * depth[k + 1] >= -1e-9
+            k = int(np.searchsorted(t, when))  # the row at the end of the event's period
+            if 1 <= k < len(t):
+                assert sign * depth[k - 1] <= 0.0 < sign * depth[k] or sign * depth[k] >= 0.0, (name, when)
+                assert t[k - 1] <= when <= t[k]
+                checked += 1
+    assert checked >= 1
 
 
 def test_the_recovery_after_a_pulse_is_measured_from_its_end():
@@ -95,7 +99,13 @@ def test_the_recovery_after_a_pulse_is_measured_from_its_end():
     during = (t > 0.15) & (t < 0.25)
     assert np.nanmax(contact_error(run.rows)[during]) > 0.002
     recovery = metrics["recoveries_s"][0]
-    assert recovery is None or 0.0 <= recovery < 0.8
+    error = contact_error(run.rows)
+    if recovery is None:  # then the error is over 2 mm somewhere after the pulse, until the stance's end
+        after = (t > 0.2) & (run.rows[:, R.phase] != 0)
+        assert np.nanmax(error[after]) > 0.002
+    else:  # from the pulse's end plus the recovery to the stance's end the error stays under 2 mm
+        later = (t >= 0.2 + recovery) & (run.rows[:, R.phase] != 0) & (t < run.events.times("stance_end")[0])
+        assert np.nanmax(error[later]) <= 0.002
 
 
 def test_the_paper_geometry_asks_the_treadmill_to_pull():
@@ -119,6 +129,20 @@ def test_the_cli_writes_the_contracts_keys(tmp_path):
         assert key in data, key
     assert {"heel_strike", "toe_off", "stance_end", "cam_raised"} <= set(data["events"][0])
     assert data["config"]["disturbances"][0]["hip_nm"] == 5.0
+
+
+def test_each_stride_starts_at_its_own_heel_strike():
+    """A stride starts at the refined time of the heel strike that ends the one before, so each stride's events
+    open with that strike; its stance's planned end falls inside it, and a cam raise, where one completes before
+    the heel lands, after that."""
+    run = simulate(SkywalkerConfig(strides=3, **QUIET))
+    events = trial_metrics(run)["events"]
+    assert run.completed and len(events) == 3
+    for stride in events[1:]:
+        assert stride["heel_strike"][0] == stride["start_s"]
+    for stride in events:
+        assert len(stride["stance_end"]) == 1
+        assert all(raised > stride["stance_end"][0] for raised in stride["cam_raised"])
 
 
 def test_dump_config_runs_again_as_the_same_config(tmp_path, capsys):

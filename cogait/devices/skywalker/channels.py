@@ -49,14 +49,15 @@ CONTROLLER = Layout("skywalker_controller_params", [
     ("speed", "m/s"), ("stance_s", "s"), ("mid_rise", "m"), ("toe_off_rise", "m"),
     ("top_z", "m"), ("strike_cam", "rad"), ("lowered_cam", "rad"),
     ("lower_s", "s"), ("raise_s", "s"), ("raised_by_s", "s"), ("min_swing_s", "s"),
-    ("contact_tolerance", "m"), ("lift_tolerance", "m"),
+    ("contact_tolerance", "m"),
     ("treadmill_mass", "kg"), ("cam_inertia", "kg m^2"), ("treadmill_damping", "N s/m"),
     ("cam_kp", "1/s^2"), ("cam_kd", "1/s"),
-    ("belt_drag", "N s/m"), ("cam_torque_limit", "N m"), ("cam_speed_limit", "rad/s"), ("belt_speed_limit", "m/s"),
+    ("cam_torque_limit", "N m"), ("cam_speed_limit", "rad/s"), ("belt_speed_limit", "m/s"),
     ("sigma_threshold", "m/rad"), ("damping_max", "m/rad"), ("mass_cap", "kg"), ("preload", "N"),
     ("gravity", "m/s^2"), ("inclination", "rad")])
 
-#: the recorded channels, one row per control period
+#: the recorded channels, one row per control period: the plant's state at the period's end (``time``), and the
+#: command, target and force the controller held over it
 CHANNELS = Layout("skywalker_channels", [
     ("time", "s"), ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
     ("heel_x", "m"), ("heel_z", "m"), ("toe_x", "m"), ("toe_z", "m"),

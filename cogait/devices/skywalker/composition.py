@@ -11,7 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from cogait.devices.events import RISING, Events, log_event
+from cogait.devices.events import EVENT_ROW, RISING, Events, log_event
+from cogait.devices.skywalker.cam import drop
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER, CONTROLLER_STATE, PLANT_STATE, SENSORS, SWING
 from cogait.devices.skywalker.controller import control
 from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, PLANT_EVENTS, forces, period
@@ -23,10 +24,15 @@ _X = CONTROLLER_STATE.ix
 _C = CONTROLLER.ix
 _R = CHANNELS.ix
 _N_SENSORS = SENSORS.size
+_E = EVENT_ROW.ix
+#: the treadmill counts as lowered once its surface is this far below the heel-strike level, and as raised again
+#: within this much of it [m]
+RAISED_MARGIN_M = 0.005
+RAISED_TOLERANCE_M = 1e-4
 
 #: every event of the device: the plant's, then the controller's
 EVENTS = Events((*PLANT_EVENTS.names, "stance_end", "cam_raised"), (*PLANT_EVENTS.directions, RISING, RISING))
-STANCE_END_EVENT, CAM_RAISED_EVENT = 4, 5
+STANCE_END_EVENT, CAM_RAISED_EVENT = EVENTS.index("stance_end"), EVENTS.index("cam_raised")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -58,33 +64,46 @@ def disturbance(t, pulses):
 
 
 @numba.njit(cache=True, nogil=True)
-def run_stride(state_io, cs, t0, dt, limit, noise, pulses, leg, heel, toe, contact, prof, plant,
+def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, contact, prof, plant,
                cp, leg_m, heel_m, toe_m, prof_m, rows, log, count, first):
-    """Up to ``limit`` periods from ``t0``: stops after the period in which the heel strikes after a swing (the
-    stance's planned end began one; a bounce of the heel within the stance is no stride's end, nor a strike in the
-    stride's first ``first`` seconds). Returns (periods run, event count, whether it stopped at a heel strike);
-    ``state_io`` and ``cs`` hold the state reached."""
+    """Up to ``limit`` periods from the sample ``k0`` (time k0 dt): stops after the period in which the heel strikes
+    after a swing (the stance's planned end began one; a bounce of the heel within the stance is no stride's end,
+    nor a strike in the stride's first ``first`` seconds). ``pulses`` hold absolute times. Returns (periods run,
+    event count, whether it stopped at a heel strike, that strike's refined time [s]); ``state_io`` and ``cs``
+    hold the state reached.
+
+    Besides the plant's contact events and the stance's planned end it logs ``cam_raised``: where, in a swing, the
+    treadmill's surface comes back up to the heel-strike level after having been lowered (the surface's height
+    between two periods, interpolated)."""
     sensors = np.zeros(_N_SENSORS)
     state = state_io.copy()
     swung = False
+    strike_z = cp[_C.top_z] - drop(cp[_C.strike_cam], prof_m)[0]
+    lowered = False
+    surface_before = forces(state, leg, heel, toe, contact, prof, plant)[6]
+    t0 = k0 * dt
     for k in range(limit):
-        t = t0 + k * dt
+        sample = k0 + k
+        t = sample * dt
         sense(state, heel, noise[k], sensors)
-        was_swing = cs[_X.phase] == SWING
-        since_before = t - cs[_X.swing_t0]
         (torque, belt, asked_torque, asked_belt, tx, tz, cx, cz, fx, fz,
          ended) = control(t, sensors, cs, cp, leg_m, heel_m, toe_m, prof_m)
         if ended:
             swung = True
-            count = log_event(log, count, STANCE_END_EVENT, cs[_X.plan_t0] + cs[_X.plan_t_f], t0 / dt + k)
-        raised_at = cs[_X.swing_t0] + cp[_C.raised_by_s]
-        if was_swing and cs[_X.phase] == SWING and since_before < cp[_C.raised_by_s] <= since_before + dt:
-            count = log_event(log, count, CAM_RAISED_EVENT, raised_at, t0 / dt + k)
+            count = log_event(log, count, STANCE_END_EVENT, cs[_X.plan_t0] + cs[_X.plan_t_f], sample)
         hip_d, knee_d = disturbance(t, pulses)
         before = count
         state, count = period(state, t, dt, torque, belt, hip_d, knee_d, leg, heel, toe, contact, prof, plant, log,
-                              count, t0 / dt + k)
+                              count, sample)
         hd, hn, ht, td, tn, tt, surface_z, _, _, _ = forces(state, leg, heel, toe, contact, prof, plant)
+        if cs[_X.phase] == SWING:
+            if surface_z < strike_z - RAISED_MARGIN_M:
+                lowered = True
+            elif lowered and surface_z >= strike_z - RAISED_TOLERANCE_M:
+                crossing = (strike_z - RAISED_TOLERANCE_M - surface_before) / (surface_z - surface_before)
+                count = log_event(log, count, CAM_RAISED_EVENT, t + min(max(crossing, 0.0), 1.0) * dt, sample)
+                lowered = False
+        surface_before = surface_z
         row = rows[k]
         row[_R.time] = t + dt
         row[_R.hip], row[_R.knee] = state[_S.hip], state[_S.knee]
@@ -101,8 +120,8 @@ def run_stride(state_io, cs, t0, dt, limit, noise, pulses, leg, heel, toe, conta
         row[_R.force_x], row[_R.force_z] = fx, fz
         row[_R.hip_disturbance], row[_R.knee_disturbance] = hip_d, knee_d
         for i in range(before, min(count, log.shape[0])):
-            if swung and log[i, 0] == HEEL_STRIKE_EVENT and log[i, 1] >= t0 + first:
+            if swung and log[i, _E.event] == HEEL_STRIKE_EVENT and log[i, _E.time] >= t0 + first:
                 state_io[:] = state
-                return k + 1, count, True
+                return k + 1, count, True, log[i, _E.time]
     state_io[:] = state
-    return limit, count, False
+    return limit, count, False, np.nan

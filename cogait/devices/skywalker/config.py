@@ -61,11 +61,12 @@ class Geometry:
 #: Table 1 and Table 2 as printed (the hip at Table 2's origin; heel strike on the raised treadmill)
 PAPER_GEOMETRY = Geometry(top_depth_m=0.90, strike_drop_m=0.0, stroke_m=0.09, heel_strike_x_m=0.50,
                           lower_s=0.4, raise_s=0.4, raised_by_s=0.8)
-#: a geometry that walks (each choice from cogait.devices.skywalker.feasibility's force along the plan): heel strike
-#: 0.90 m below the hip as Table 2's y_h, but 0.30 m ahead of it (Table 2's 0.50 m is out of the heel's reach at
-#: that depth) and 0.03 m down the cam's lowering flank (the raised top 0.87 m below the hip), where eq. (18) has a
-#: lever; a 0.25 m stroke, so that the leg swings through straight (its heel hangs 1.00 m below the hip) over the
-#: lowered belt; the raise timed to end 0.7 s into the swing
+#: the default geometry (each choice from cogait.devices.skywalker.feasibility's force along the plan): heel strike
+#: 0.92 m below the hip and 0.30 m ahead of it (Table 2's point, 0.50 m ahead at 0.90 m, is out of the heel's
+#: reach), 0.03 m down the cam's lowering flank (the raised top 0.89 m below the hip), where eq. (18) has a lever;
+#: a 0.25 m stroke, so that the leg swings through straight (its heel hangs 1.00 m below the hip) over the lowered
+#: belt; the foot turned 0.3 rad toes-up, so that the heel is the sole's lowest point for the stance's first half;
+#: the raise timed to end 0.7 s into the swing (later where the cam's top speed needs)
 DEFAULT_GEOMETRY = Geometry(top_depth_m=0.89, strike_drop_m=0.03, stroke_m=0.25, heel_strike_x_m=0.30,
                             lower_s=0.3, raise_s=0.3, raised_by_s=0.7, foot=FootGeometry(dorsiflexion_rad=0.3))
 GEOMETRIES = {"default": DEFAULT_GEOMETRY, "paper": PAPER_GEOMETRY}
@@ -81,7 +82,7 @@ STANCES = {"paper": StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, speed_m_s
 class Hardware:
     """The treadmill's body and its drives: the treadmill's mass (the issue's 30-50 kg), the cam's and motor's
     inertia at the cam (20:1 gearbox), the cam's viscous loss, the cam motor's torque and speed at the cam, the belt's
-    speed loop and top speed, the belt's drag on a foot (the contact's c_t: eq. 15's k, read in the foot's frame)."""
+    speed loop and top speed, the treadmill's inclination (0 only, for now)."""
 
     treadmill_mass_kg: float = 40.0
     cam_inertia_kgm2: float = 0.12
@@ -246,9 +247,9 @@ def pack(config: SkywalkerConfig) -> Packed:
         top_z=-geometry.top_depth_m, strike_cam=flank_angle(prof, geometry.strike_drop_m),
         lowered_cam=float(prof[1]), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
         raised_by_s=geometry.raised_by_s, min_swing_s=0.5 * geometry.raised_by_s, contact_tolerance=0.002,
-        lift_tolerance=0.003, treadmill_mass=hw.treadmill_mass_kg, cam_inertia=hw.cam_inertia_kgm2,
+        treadmill_mass=hw.treadmill_mass_kg, cam_inertia=hw.cam_inertia_kgm2,
         treadmill_damping=config.treadmill_damping_n_s_per_m, cam_kp=omega ** 2, cam_kd=2.0 * omega,
-        belt_drag=config.contact.drag_n_s_per_m, cam_torque_limit=hw.cam_torque_limit_nm,
+        cam_torque_limit=hw.cam_torque_limit_nm,
         cam_speed_limit=hw.cam_speed_limit_rad_s, belt_speed_limit=hw.belt_speed_limit_m_s,
         sigma_threshold=0.03, damping_max=0.03, mass_cap=config.mass_cap_kg, preload=config.preload_n,
         gravity=GRAVITY_M_S2, inclination=hw.inclination_rad)

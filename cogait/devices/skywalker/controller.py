@@ -15,9 +15,10 @@ Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
 - **heel_strike**: from the moment the heel reaches the treadmill's level, the first ``heel_strike_s`` of the
   stance plan with the heel-strike gains. P_h is placed online at the heel's projection onto the treadmill (eq. 10).
 - **stance**: the plan of eqs. (1)-(5), the heel as the contact point, the stance gains.
-- **toe_off**: once the heel lifts (or the stance's last ``toe_share``), the toe is the contact point; its target is
-  the heel's plan shifted by the toe's offset from it at the switch (so the target does not jump), then P_t. At the
-  plan's end the swing begins: the cam lowers the treadmill away from the toe.
+- **toe_off**: once the toe is the sole's lowest point (the shank tilted back far enough for the rigid foot to roll
+  onto it), or for the stance's last ``toe_share``, the toe is the contact point; its target is the heel's plan
+  shifted by the toe's offset from the measured heel at the switch (the heel's error carries over), then P_t. At
+  the plan's end the swing begins: the cam lowers the treadmill away from the toe.
 
 The law (eq. 11): u = M_x (x0_ddot + B_x e_dot + K_x e) + C_x + G_x at the contact point, by the model's
 Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is turned into the treadmill's frame
@@ -55,13 +56,14 @@ from cogait.devices.skywalker.channels import (
     SWING,
     TOE_OFF,
 )
-from cogait.devices.skywalker.planner import stance_target, write_plan
+from cogait.devices.skywalker.planner import PLAN, stance_target, write_plan
 from cogait.models.cartesian import cap_mass, cartesian_dynamics, damped_inverse
 from cogait.models.link_point import point_inverse_kinematics, point_jacobian, point_position
 
 _C = CONTROLLER.ix
 _X = CONTROLLER_STATE.ix
 _M = SENSORS.ix
+_P = PLAN.ix
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -123,19 +125,21 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
             phase = HEEL_STRIKE
             cs[_X.phase_since] = t
             cs[_X.strikes] += 1.0
-    if phase == HEEL_STRIKE and t - plan[0] >= cp[_C.heel_strike_s]:
+    if phase == HEEL_STRIKE and t - plan[_P.t0] >= cp[_C.heel_strike_s]:
         phase = STANCE
         cs[_X.phase_since] = t
     # the toe becomes the contact point once it is the sole's lowest point (the shank tilted back far enough for
     # the rigid foot to roll onto it), by the model's kinematics, or for the stance's last toe_share at the latest
     toe_x_now, toe_z_now = point_position(q1, q2, toe)
-    rolled = toe_z_now < hz and t - plan[0] >= cp[_C.heel_strike_s]
-    if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or t - plan[0] >= (1.0 - cp[_C.toe_share]) * plan[3]):
-        x0, z0, _, _, _, _ = stance_target(t, plan)
-        cs[_X.toe_dx], cs[_X.toe_dz] = toe_x_now - x0, toe_z_now - z0
+    into = t - plan[_P.t0]
+    rolled = toe_z_now < hz and into >= cp[_C.heel_strike_s]
+    if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or into >= (1.0 - cp[_C.toe_share]) * plan[_P.t_f]):
+        # the toe's target is the heel's plan carried by the toe's offset from the measured heel: the heel's error
+        # at the hand-over stays the toe's (an offset from the heel's target would zero it)
+        cs[_X.toe_dx], cs[_X.toe_dz] = toe_x_now - hx, toe_z_now - hz
         phase = TOE_OFF
         cs[_X.phase_since] = t
-    if phase != SWING and t >= plan[0] + plan[3]:
+    if phase != SWING and t >= plan[_P.t0] + plan[_P.t_f]:
         phase = SWING
         cs[_X.swing_t0] = t
         cs[_X.swing_cam0] = theta

@@ -18,6 +18,7 @@ from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
 from cogait.devices.skywalker.composition import EVENTS, sense
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.plant import period
+from cogait.errors import ConfigError
 
 #: the split treadmill's sides, in the order of every per-side array
 SIDES = ("right", "left")
@@ -35,7 +36,7 @@ class SimulatedSkywalker:
         from cogait.devices.skywalker.simulate import initial_state
 
         if legs not in (1, 2):
-            raise ValueError(f"legs {legs}; allowed: 1 or 2")
+            raise ConfigError("legs", legs, "1 or 2")
         self.config = config
         self.sides = SIDES[:legs]
         self.packed = pack(config)

@@ -17,15 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cogait.devices.skywalker.planner import stance_path
+from cogait.devices.skywalker.planner import PLAN, stance_path
 from cogait.models import offset_link as ol
 from cogait.models.link_point import jacobian, point_bias_acceleration, point_inverse_kinematics, point_position
 
 
 @dataclass(frozen=True)
 class Feasibility:
-    """The needed force along a plan: its time [s], the force [N] (x, z), whether the heel could reach each point,
-    and the friction the belt's drag would use (|F_x| / F_z where F_z > 0)."""
+    """The needed force along a plan: its times [s], the force [N] (x, z), whether the heel could reach each point,
+    the knee's angle [rad] and the toe's height above the heel [m] there."""
 
     t_s: np.ndarray
     force_n: np.ndarray
@@ -51,7 +51,7 @@ def stance_forces(plan: np.ndarray, leg: np.ndarray, heel: np.ndarray, toe: np.n
     """The force the treadmill must exert on the heel of ``leg`` along the packed ``plan`` (see the module
     docstring), at ``samples`` times over the stance (its ends excluded, where the plan's speed jumps), and how far
     the ``toe`` is above the heel there (the heel is the contact point only while that is positive)."""
-    t0, t_f = float(plan[0]), float(plan[3])
+    t0, t_f = float(plan[PLAN.ix.t0]), float(plan[PLAN.ix.t_f])
     t = t0 + np.linspace(0.0, t_f, samples + 2)[1:-1]
     path = stance_path(plan, t)
     forces = np.empty((len(t), 2))

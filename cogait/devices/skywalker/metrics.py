@@ -42,7 +42,8 @@ def stance_rows(rows: np.ndarray) -> np.ndarray:
 
 def recovery_times(run: Run) -> list[float | None]:
     """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
-    plan and stays there until its stance ends (None if it never does, or the stance ended first)."""
+    plan and stays there until its stance ends (None if it never does, if the stance ended first, or if its stride
+    never came)."""
     rows, t = run.rows, run.rows[:, _R.time]
     error = contact_error(rows)
     stance = stance_rows(rows)
@@ -70,6 +71,27 @@ def recovery_times(run: Run) -> list[float | None]:
     return out
 
 
+def swing_clearance(rows: np.ndarray) -> np.ndarray:
+    """The sole's lowest point above the treadmill [m] over each swing from the moment the foot has left the belt
+    (the swing's first period with no contact force at heel or toe) to its end: negative where it scuffs."""
+    swing = rows[:, _R.phase] == SWING
+    free = (rows[:, _R.heel_normal] == 0.0) & (rows[:, _R.toe_normal] == 0.0)
+    keep = np.zeros(len(rows), dtype=bool)
+    k = 0
+    while k < len(rows):
+        if not swing[k]:
+            k += 1
+            continue
+        end = k
+        while end < len(rows) and swing[end]:
+            end += 1
+        released = np.flatnonzero(free[k:end])
+        if released.size:
+            keep[k + released[0]:end] = True
+        k = end
+    return np.minimum(rows[keep, _R.heel_z], rows[keep, _R.toe_z]) - rows[keep, _R.surface_z]
+
+
 def trial_metrics(run: Run) -> dict:
     """The metrics of ``run`` (see the module docstring); stance errors from the second stride when there is one,
     else from the first (``errors_from_stride`` says which)."""
@@ -81,9 +103,7 @@ def trial_metrics(run: Run) -> dict:
     since = run.stride_starts[first - 1] if len(run.stride_starts) else 0.0
     counted = stance & (t > since) & np.isfinite(error)
     rms = math.sqrt(float(np.mean(error[counted] ** 2))) if counted.any() else None
-    swing = ~stance
-    clearance = (np.minimum(rows[swing, _R.heel_z], rows[swing, _R.toe_z]) - rows[swing, _R.surface_z]
-                 if swing.any() else np.array([]))
+    clearance = swing_clearance(rows)
     strikes = run.events.times("heel_strike")
     peaks = []
     for s in strikes:
@@ -113,6 +133,7 @@ def trial_metrics(run: Run) -> dict:
             "belt_speed_limit_m_s": hw.belt_speed_limit_m_s,
         },
         "events": stride_events(run),
+        "events_lost": run.events.lost,
         "strides": int(len(run.stride_starts) - (0 if run.completed else 1)),
         "completed": bool(run.completed),
         "simulated_s": _finite(t[-1]) if len(t) else 0.0,

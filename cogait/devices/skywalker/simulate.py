@@ -22,6 +22,8 @@ from cogait.models.link_point import jacobian, point_inverse_kinematics
 
 #: the longest a stride may take before the trial calls it a failure to strike [s]
 STRIDE_LIMIT_S = 4.0
+#: room in the event log per stride (a heel that chatters on the belt logs many; the log keeps count of any lost)
+EVENTS_PER_STRIDE = 512
 
 
 @dataclass
@@ -75,34 +77,36 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     rng = np.random.default_rng(config.seed)
     scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
                       config.marker_rate_noise_m_s])
-    log = EVENTS.log(64 * config.strides + 64)
+    log = EVENTS.log(EVENTS_PER_STRIDE * config.strides)
     count = 0
     chunks, starts = [], [0.0]
-    t0, k0, completed = 0.0, 0, True
+    k0, completed = 0, True
+    pulses = np.zeros((0, 4))
     for stride in range(1, config.strides + 1):
-        pulses = np.array([[t0 + d.t_s, t0 + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
-                           for d in disturbances if d.stride == stride], dtype=float).reshape(-1, 4)
+        # each pulse timed from its own stride's heel strike (absolute times: a pulse may outlast its stride)
+        start = starts[-1]
+        pulses = np.vstack([pulses, np.array([[start + d.t_s, start + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
+                                              for d in disturbances if d.stride == stride]).reshape(-1, 4)])
         noise = rng.standard_normal((limit, 4)) * scale
         rows = CHANNELS.zeros(limit)
-        n, count, struck = run_stride(state, cs, t0, dt, limit, noise, pulses, packed.leg, packed.heel, packed.toe,
-                                      packed.contact, packed.profile, packed.plant, packed.controller, packed.leg,
-                                      packed.heel, packed.toe, packed.profile, rows, log, count, 0.1)
-        chunks.append(rows[:n])
+        n, count, struck, strike_s = run_stride(state, cs, k0, dt, limit, noise, pulses, packed.leg, packed.heel,
+                                                packed.toe, packed.contact, packed.profile, packed.plant,
+                                                packed.controller, packed.leg, packed.heel, packed.toe,
+                                                packed.profile, rows, log, count, 0.1)
+        chunks.append(rows[:n].copy())
         k0 += n
-        t0 = k0 * dt
         if not struck:
             completed = False
             break
-        starts.append(t0)
+        starts.append(float(strike_s))  # the next stride starts at this heel strike's refined time
     return Run(config, np.concatenate(chunks), EventLog.of(EVENTS, log, count), np.array(starts[:-1] if completed
                else starts), completed, time.perf_counter() - started, packed, compile_s)
-
 
 def _warm_up(config: SkywalkerConfig, packed: Packed) -> float:
     """Seconds that one period of the compiled loop takes on copies of the trial's arrays (its compilation)."""
     started = time.perf_counter()
     state, cs = initial_state(config, packed)
-    run_stride(state, cs, 0.0, config.period_s, 1, np.zeros((1, 4)), np.zeros((0, 4)), packed.leg, packed.heel,
+    run_stride(state, cs, 0, config.period_s, 1, np.zeros((1, 4)), np.zeros((0, 4)), packed.leg, packed.heel,
                packed.toe, packed.contact, packed.profile, packed.plant, packed.controller, packed.leg, packed.heel,
                packed.toe, packed.profile, CHANNELS.zeros(1), EVENTS.log(4), 0, 0.1)
     return time.perf_counter() - started
