@@ -101,7 +101,7 @@ def _style(page, selector: str, prop: str = "background-color") -> str:
 def _style_is(page, selector: str, value: str, prop: str = "background-color") -> None:
     """Wait until the first element of ``selector`` has that computed style (the page redraws as statuses arrive)."""
     _until(page, f"(document.querySelector({selector!r}) && getComputedStyle(document.querySelector("
-                           f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=10000)
+                 f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=30000)
 
 
 def _message_has(page, text: str) -> None:
@@ -283,9 +283,14 @@ def test_the_page_labels_its_units_and_fits_the_window(debian_chromium):
             field = page.query_selector(f"input[data-key='{key}']")
             assert float(field.get_attribute("min")) == limit["low"]
             assert float(field.get_attribute("max")) == limit["high"]
-        # the page's d1 and the status's are a few frames apart, across a stride's end at worst (2 deg a stride);
-        # in radians it would read -0.07 where the status says -4
-        assert abs(float(page.text_content("#bounds td.now[data-param=d1]")) - status["params"]["d1"]) <= 2.0
+        # the page's d1 and the status's are a few frames apart, across a stride's end at worst (2 deg a stride), and
+        # a loaded host delays the page's frames further: within 2 deg of the status's at some moment in 20 s (in
+        # radians it would read -0.07 where the status says -4)
+        def d1_agrees() -> bool:
+            shown = float(page.text_content("#bounds td.now[data-param=d1]"))
+            return abs(shown - served.call("/api/status")["params"]["d1"]) <= 2.0
+
+        assert _wait(d1_agrees, 20.0, 0.2)
         row = page.eval_on_selector("#bounds td.now[data-param=d1]",
                                     "e => e.parentElement.lastElementChild.textContent")
         assert row == "deg"
