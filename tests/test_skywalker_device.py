@@ -214,3 +214,25 @@ def test_the_cli_writes_the_trials_figures(tmp_path):
     names = sorted(p.name for p in folder.glob("*.png"))
     assert names == ["skywalker_path.png", "skywalker_stick.png", "skywalker_time_series.png"]
     assert all((folder / n).stat().st_size > 20_000 for n in names)
+
+
+def test_the_run_saves_its_named_channels_and_events(on_plan, tmp_path):
+    """Run.save writes the rows with each channel's name and unit and the events; loaded back they are equal."""
+    path = tmp_path / "run.npz"
+    on_plan.save(path)
+    data = np.load(path)
+    assert list(data["channels"]) == list(CHANNELS.names) and list(data["units"]) == list(CHANNELS.units)
+    np.testing.assert_array_equal(data["rows"], on_plan.rows)
+    np.testing.assert_array_equal(data["events"], on_plan.events.rows)
+    assert on_plan.to_json()["stance_rms_error_m"] == trial_metrics(on_plan)["stance_rms_error_m"]
+
+
+def test_two_legs_walk_the_same_trial_half_a_stride_apart(tmp_path):
+    """--legs 2: both sides in `legs`, the left's events the right's clock plus half a planned stride."""
+    out = tmp_path / "two.json"
+    assert main(["skywalker", "simulate", "--strides", "1", "--legs", "2", "--json", str(out)]) == 0
+    right, left = json.loads(out.read_text())["legs"]
+    offset = left["time_offset_s"]
+    assert (right["side"], left["side"]) == ("right", "left") and offset > 0
+    assert left["events"][0]["start_s"] == pytest.approx(offset)
+    assert left["events"][0]["stance_end"][0] == pytest.approx(right["events"][0]["stance_end"][0] + offset)

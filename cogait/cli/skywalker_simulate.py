@@ -124,8 +124,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     metrics = [trial_metrics(run) for run in legs]
     payload = dict(metrics[0])
     if config.legs == 2:
+        # the left side walks the same trial half a (planned) stride behind: its times on the right's clock
         offset = 0.5 * (config.shape.stance_s + config.the_geometry.raised_by_s)
-        payload["legs"] = [{"side": side, "time_offset_s": shift, **m}
+        payload["legs"] = [{"side": side, "time_offset_s": shift, **m, "events": _shifted(m["events"], shift)}
                            for side, shift, m in zip(("right", "left"), (0.0, offset), metrics, strict=True)]
     for line in summary(metrics[0]):
         output.show(line)
@@ -139,6 +140,12 @@ def run_simulate(args: argparse.Namespace) -> int:
             output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(config)), **payload})
     return 0
+
+
+def _shifted(events: list[dict], by_s: float) -> list[dict]:
+    """Per-stride events with every time [s] moved by ``by_s``."""
+    return [{k: (v + by_s if k == "start_s" else [x + by_s for x in v] if isinstance(v, list) else v)
+             for k, v in stride.items()} for stride in events]
 
 
 def _mm(x) -> str:

@@ -42,6 +42,7 @@ class Geometry:
     raise_s: float
     raised_by_s: float
     foot: FootGeometry = FootGeometry()
+    swing_drop_m: float | None = None
 
     def __post_init__(self):
         check_positive("top_depth_m", self.top_depth_m, "m")
@@ -51,6 +52,14 @@ class Geometry:
             check_positive(name, getattr(self, name), "s")
         if self.raise_s > self.raised_by_s:
             raise ConfigError("raise_s", self.raise_s, f"at most raised_by_s ({self.raised_by_s} s)")
+        if self.swing_drop_m is not None:
+            check_range("swing_drop_m", self.swing_drop_m, 0.0, self.stroke_m, "m")
+
+    @property
+    def swing_depth_m(self) -> float:
+        """How far the swing lowers the treadmill below its raised top [m]: the whole stroke unless told less (a
+        shorter lowering is a shorter move for a cam limited in speed)."""
+        return self.stroke_m if self.swing_drop_m is None else self.swing_drop_m
 
     @property
     def strike_z_m(self) -> float:
@@ -202,6 +211,8 @@ def flank_angle(prof: np.ndarray, drop_m: float) -> float:
     """The cam angle on the first lowering flank at which the treadmill has dropped ``drop_m`` [rad] (bisection:
     the flank is monotonic)."""
     lo, hi = 0.0, float(prof[1])
+    if drop_m >= float(prof[0]):
+        return hi
     for _ in range(80):
         mid = 0.5 * (lo + hi)
         if drop(mid, prof)[0] < drop_m:
@@ -245,7 +256,7 @@ def pack(config: SkywalkerConfig) -> Packed:
         heel_strike_s=config.heel_strike_s, toe_share=config.toe_share, period=config.period_s, speed=shape.speed_m_s,
         stance_s=shape.stance_s, mid_rise=shape.mid_rise_m, toe_off_rise=shape.toe_off_rise_m,
         top_z=-geometry.top_depth_m, strike_cam=flank_angle(prof, geometry.strike_drop_m),
-        lowered_cam=float(prof[1]), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
+        lowered_cam=flank_angle(prof, geometry.swing_depth_m), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
         raised_by_s=geometry.raised_by_s, min_swing_s=0.5 * geometry.raised_by_s, contact_tolerance=0.002,
         treadmill_mass=hw.treadmill_mass_kg, cam_inertia=hw.cam_inertia_kgm2,
         treadmill_damping=config.treadmill_damping_n_s_per_m, cam_kp=omega ** 2, cam_kd=2.0 * omega,

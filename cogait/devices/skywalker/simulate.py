@@ -41,6 +41,24 @@ class Run:
     packed: Packed
     compile_s: float = 0.0
 
+    def to_json(self) -> dict:
+        """The trial's metrics (cogait.devices.skywalker.metrics), JSON-ready."""
+        from cogait.devices.skywalker.metrics import trial_metrics
+
+        return trial_metrics(self)
+
+    def save(self, path) -> None:
+        """The channels (with their names and units) and the events as an .npz file."""
+        np.savez(path, rows=self.rows, channels=np.array(CHANNELS.names), units=np.array(CHANNELS.units),
+                 events=self.events.rows, event_names=np.array(self.events.events.names),
+                 stride_starts=self.stride_starts)
+
+    def plot(self, folder) -> list:
+        """The trial's figures (cogait.devices.skywalker.figures) into ``folder``; their paths."""
+        from cogait.devices.skywalker.figures import trial_figures
+
+        return trial_figures(self, folder)
+
 
 def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, np.ndarray]:
     """(plant state, controller state) at the first heel strike (see the module docstring)."""
