@@ -104,6 +104,13 @@ def _style_is(page, selector: str, value: str, prop: str = "background-color") -
                  f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=30000)
 
 
+def _press_estop(page) -> None:
+    """The e-stop button's click as the page's own DOM event: what the page does with a press is the claim here, and
+    a real mouse click waits for the renderer to acknowledge it, which a loaded host held past 30 s in a CI run
+    (the test of the drives above keeps real clicks and counts their requests)."""
+    page.dispatch_event("#estop", "click")
+
+
 def _message_has(page, text: str) -> None:
     """Wait until the page's message line says ``text`` (a command's answer may come after the stream's status)."""
     _until(page, f"document.getElementById('message').textContent.includes({text!r})", timeout=10000)
@@ -365,7 +372,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         # the button's e-stop goes by the listener (a process of its own) with the page's cookie: the loop files
         # it as the listener's, and /api/command (failing here) is not needed
         page.route("**/api/command", lambda route: route.fulfill(status=503, json={"error": "a test's refusal"}))
-        page.click("#estop")
+        _press_estop(page)
         _state_is(page, "estop")
         assert "e-stop listener" in [f for f in served.call("/api/status")["faults"] if f["code"] == "ESTOP"][-1][
             "detail"]
@@ -378,7 +385,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         # on both: each a red alarm at the top, loud; the next one that the loop confirms clears it
         listener = "**/estop"
         page.route(listener, lambda route: route.abort())
-        page.click("#estop")
+        _press_estop(page)
         _state_is(page, "estop")
         _message_has(page, "by the server")
         _reset_when_braked(served)
@@ -386,14 +393,14 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
                      lambda route: route.abort()):
             page.route("**/api/command", fail)
             page.route(listener, fail)
-            page.click("#estop")
+            _press_estop(page)
             page.wait_for_selector("#alarms .alarm.high[data-code=ESTOP_FAILED]", timeout=10000)
             assert _style(page, "#alarms .alarm[data-code=ESTOP_FAILED]") == RED
             assert "NOT CONFIRMED" in page.text_content("#alarms .alarm[data-code=ESTOP_FAILED]")
             assert "NOT confirmed" in page.text_content("#message")
             page.unroute("**/api/command")
             page.unroute(listener)
-        page.click("#estop")
+        _press_estop(page)
         _state_is(page, "estop")
         page.wait_for_selector("#alarms .alarm[data-code=ESTOP_FAILED]", state="detached", timeout=10000)
 
