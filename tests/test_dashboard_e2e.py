@@ -104,6 +104,14 @@ def _style_is(page, selector: str, value: str, prop: str = "background-color") -
                  f"{selector!r})).getPropertyValue({prop!r})) === {value!r}", timeout=30000)
 
 
+def _present(page, selector: str, present: bool = True, timeout: float = 30000) -> None:
+    """Wait until an element matches ``selector`` (or, ``present`` False, none does), polled as _until polls:
+    Playwright's wait_for_selector checks at animation frames, which a page behind another stops getting (a CI run
+    timed out with the element found and visible)."""
+    test = "!==" if present else "==="
+    _until(page, f"document.querySelector({selector!r}) {test} null", timeout=timeout)
+
+
 def _press_estop(page) -> None:
     """The e-stop button's click as the page's own DOM event: what the page does with a press is the claim here, and
     a real mouse click waits for the renderer to acknowledge it, which a loaded host held past 30 s in a CI run
@@ -363,7 +371,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         urllib.request.urlopen(request, timeout=10).read()
         for p in (page, observer):
             # the writer finds the failure at its next write, which a busy disk's fsync can hold for seconds
-            p.wait_for_selector("#alarms .alarm.medium[data-code=RECORDING_FAILED]", timeout=45000)
+            _present(p, "#alarms .alarm.medium[data-code=RECORDING_FAILED]", timeout=45000)
             _style_is(p, "#alarms .alarm[data-code=RECORDING_FAILED]", AMBER)
             assert "injected recording failure" in p.text_content("#alarms .alarm[data-code=RECORDING_FAILED]")
         assert "FAILED" in page.text_content("#recording")
@@ -394,7 +402,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
             page.route("**/api/command", fail)
             page.route(listener, fail)
             _press_estop(page)
-            page.wait_for_selector("#alarms .alarm.high[data-code=ESTOP_FAILED]", timeout=10000)
+            _present(page, "#alarms .alarm.high[data-code=ESTOP_FAILED]")
             assert _style(page, "#alarms .alarm[data-code=ESTOP_FAILED]") == RED
             assert "NOT CONFIRMED" in page.text_content("#alarms .alarm[data-code=ESTOP_FAILED]")
             assert "NOT confirmed" in page.text_content("#message")
@@ -402,12 +410,12 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
             page.unroute(listener)
         _press_estop(page)
         _state_is(page, "estop")
-        page.wait_for_selector("#alarms .alarm[data-code=ESTOP_FAILED]", state="detached", timeout=10000)
+        _present(page, "#alarms .alarm[data-code=ESTOP_FAILED]", present=False)
 
         # the loop's end: said at the top, every control disabled
         os.kill(_loop_pid(served.process.pid), signal.SIGKILL)
         _state_is(page, "loop_gone", timeout=10000)
-        page.wait_for_selector("#alarms .alarm.high[data-code=LOOP_GONE]")
+        _present(page, "#alarms .alarm.high[data-code=LOOP_GONE]")
         assert "loop has ended" in page.text_content("#alarms .alarm[data-code=LOOP_GONE]")
         assert _style(page, "#state") == RED
         enabled = page.eval_on_selector_all("button, input, select", "es => es.filter(e => !e.disabled).map(e => e.id)")
