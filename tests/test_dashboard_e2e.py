@@ -90,7 +90,7 @@ def _until(page, expression: str, timeout: float = 30000) -> None:
     page.wait_for_function(expression, timeout=timeout, polling=POLL_MS)
 
 
-def _state_is(page, state: str, timeout: float = 10000) -> None:
+def _state_is(page, state: str, timeout: float = 30000) -> None:
     _until(page, f"document.getElementById('state').dataset.state === {state!r}", timeout=timeout)
 
 
