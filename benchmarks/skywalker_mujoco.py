@@ -36,7 +36,7 @@ from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, PLANT,
 from cogait.devices.skywalker.composition import EVENTS, disturbance, run_stride, sense
 from cogait.devices.skywalker.config import Packed, SkywalkerConfig, pack
 from cogait.devices.skywalker.controller import control
-from cogait.devices.skywalker.simulate import STRIDE_LIMIT_S, initial_state, simulate
+from cogait.devices.skywalker.simulate import STRIDE_LIMIT_S, initial_state, simulate, tracking_state
 from cogait.models.belt_contact import contact_force
 from cogait.models.link_point import POINT
 from cogait.models.offset_link import OFFSET_LEG
@@ -227,12 +227,13 @@ def compiled_stride(config: SkywalkerConfig, periods: int, packed: Packed | None
     state, cs = initial_state(config, packed)
     rows = CHANNELS.zeros(periods)
     log = EVENTS.log(256)
-    noise = np.zeros((periods, 4))
+    noise = np.zeros((periods, 6))
+    cam, est, ring = tracking_state(config, state)
     p = packed
     start = time.perf_counter()
-    n, _, _ = run_stride(state, cs, 0.0, config.period_s, periods, noise, np.zeros((0, 4)), p.leg, p.heel, p.toe,
-                         p.contact, p.profile, p.plant, p.controller, p.leg, p.heel, p.toe, p.profile, rows, log, 0,
-                         0.1)
+    n, _, _, _ = run_stride(state, cs, 0, config.period_s, periods, noise, np.zeros((0, 4)), p.leg, p.heel, p.toe,
+                            p.contact, p.profile, p.plant, p.controller, p.leg, p.heel, p.toe, p.profile, cam,
+                            p.camera, est, ring, p.estimator, rows, log, 0, 0.1)
     return rows[:n], time.perf_counter() - start
 
 

@@ -17,7 +17,7 @@ def test_the_needed_force_gives_the_plans_acceleration_through_the_forward_dynam
     """At points along the default stance, the force found is the one whose torques J^T F, through the leg's
     forward dynamics, give the heel the plan's acceleration (to 1e-9 m/s^2)."""
     leg = ol.table2_leg(DEFAULT_GEOMETRY.foot)
-    plan = STANCES["default"].plan(0.0, DEFAULT_GEOMETRY.heel_strike_x_m, DEFAULT_GEOMETRY.strike_z_m)
+    plan = STANCES["default"].plan(0.0, 0.34, DEFAULT_GEOMETRY.strike_z_m)
     needed = stance_forces(plan, leg.params, leg.heel, leg.toe, samples=21)
     for t, (fx, fz) in zip(needed.t_s, needed.force_n, strict=True):
         x, z, vx, vz, ax, az = stance_path(plan, np.array([t]))[0]
@@ -30,16 +30,21 @@ def test_the_needed_force_gives_the_plans_acceleration_through_the_forward_dynam
         np.testing.assert_allclose(got, (ax, az), atol=1e-9)
 
 
-def test_the_default_stance_needs_only_a_push_and_the_seeds_a_pull():
-    """The default geometry's stance needs the treadmill to push all along the heel's part with the belt's drag
-    inside a 0.8 friction cone; Table 2's stance (1.25 m/s, 0.10 m rise) from a hip 0.05 m lower than its origin
-    needs a pull (SEED-NOTES 002 reports -431 N for its leg)."""
+def test_the_default_stance_needs_a_push_from_a_bent_knee_and_the_seeds_a_pull():
+    """From a heel strike 0.34 m ahead (the knee bent 25 deg) the default stance needs the treadmill to push all
+    along the heel's part, the belt's drag inside a 0.8 friction cone; from the cycle's landing 0.39 m ahead (the
+    knee bent about 15 deg) it needs a pull at its start (the heel near the end of its reach, taken back at once:
+    the least normal force the closed loop asks); Table 2's stance (1.25 m/s from x_h = 0.5 to x_t = -0.5, 0.10 m
+    rise) from a hip 0.05 m lower than its origin needs a pull (SEED-NOTES 002 reports -431 N for its leg)."""
     leg = ol.table2_leg(DEFAULT_GEOMETRY.foot)
-    plan = STANCES["default"].plan(0.0, DEFAULT_GEOMETRY.heel_strike_x_m, DEFAULT_GEOMETRY.strike_z_m)
-    needed = stance_forces(plan, leg.params, leg.heel, leg.toe)
-    heel_part = needed.toe_above_heel_m > 0.0
-    assert needed.reachable.all() and np.all(needed.force_n[heel_part, 1] > 0.0)
-    assert np.all(np.abs(needed.force_n[heel_part, 0]) <= 0.8 * needed.force_n[heel_part, 1])
+    bent = stance_forces(STANCES["default"].plan(0.0, 0.34, DEFAULT_GEOMETRY.strike_z_m), leg.params, leg.heel,
+                         leg.toe)
+    heel_part = bent.toe_above_heel_m > 0.0
+    assert bent.reachable.all() and np.all(bent.force_n[heel_part, 1] > 0.0)
+    assert np.all(np.abs(bent.force_n[heel_part, 0]) <= 0.8 * bent.force_n[heel_part, 1])
+    landing = stance_forces(STANCES["default"].plan(0.0, 0.39, DEFAULT_GEOMETRY.strike_z_m), leg.params, leg.heel,
+                            leg.toe)
+    assert landing.force_n[0, 1] < 0.0 < np.min(landing.force_n[landing.t_s > 0.05, 1][:100])
     seed = ol.table2_leg()
-    paper = StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, speed_m_s=1.25, stance_s=0.8).plan(0.0, 0.5, -0.85)
+    paper = StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, toe_off_x_m=-0.5, stance_s=0.8).plan(0.0, 0.5, -0.85)
     assert stance_forces(paper, seed.params, seed.heel, seed.toe).min_normal_n < 0.0

@@ -12,6 +12,8 @@ import dataclasses
 import math
 from pathlib import Path
 
+import numpy as np
+
 from cogait.cli import scenario
 from cogait.cli.lokomat import dump_toml
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, int_at_least, note, strict_float
@@ -113,9 +115,6 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(dump_toml(to_mapping(config), "cogait scenario, resolved: every field in force (cogait skywalker "
                                             "simulate --config FILE)"))
         return 0
-    if config.tracked:
-        raise ConfigError("--tracked", True, "not yet: the camera-tracked heel is not wired into the closed loop "
-                                             "(cogait skywalker track runs the tracker on a video)")
     check_output_paths(args.json, args.figures)
     output = JsonOutput(args.json)
     legs = [simulate(config)]
@@ -123,9 +122,14 @@ def run_simulate(args: argparse.Namespace) -> int:
         legs.append(simulate(dataclasses.replace(config, seed=config.seed + 1)))
     metrics = [trial_metrics(run) for run in legs]
     payload = dict(metrics[0])
+    if config.tracked:  # the same trial on the idealised 1 kHz marker, every metric beside the tracked one's
+        idealised = trial_metrics(simulate(dataclasses.replace(config, tracked=False)))
+        payload["idealised_marker"] = {k: v for k, v in idealised.items() if k != "events"}
+        ours, theirs = metrics[0]["stance_rms_error_m"], idealised["stance_rms_error_m"]
+        payload["tracked_over_idealised_stance_rms"] = ours / theirs if ours is not None and theirs else None
     if config.legs == 2:
-        # the left side walks the same trial half a (planned) stride behind: its times on the right's clock
-        offset = 0.5 * (config.shape.stance_s + config.the_geometry.raised_by_s)
+        # the left side walks the same trial half a stride behind: its times on the right's clock
+        offset = 0.5 * _mean_stride_s(legs[0])
         payload["legs"] = [{"side": side, "time_offset_s": shift, **m, "events": _shifted(m["events"], shift)}
                            for side, shift, m in zip(("right", "left"), (0.0, offset), metrics, strict=True)]
     for line in summary(metrics[0]):
@@ -140,6 +144,13 @@ def run_simulate(args: argparse.Namespace) -> int:
             output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(config)), **payload})
     return 0
+
+
+def _mean_stride_s(run) -> float:
+    """The trial's mean stride [s] (its planned stance and swing if it walked less than two strides)."""
+    if len(run.stride_starts) >= 2:
+        return float(np.mean(np.diff(run.stride_starts)))
+    return run.config.shape.stance_s + run.config.the_geometry.raised_by_s
 
 
 def _shifted(events: list[dict], by_s: float) -> list[dict]:
@@ -161,4 +172,6 @@ def summary(m: dict) -> list[str]:
             f"{_mm(m['stance_max_error_m'])}; recovery {recovery}",
             f"heel-strike peak force {m['heel_strike_peak_force_n'] or float('nan'):.0f} N; least normal force asked "
             f"{m['min_commanded_normal_force_n'] or float('nan'):.0f} N; swing clearance "
-            f"{_mm(m['min_swing_clearance_m'])}"]
+            f"{_mm(m['min_swing_clearance_m'])}",
+            f"the heel the controller saw: RMS {_mm(m['heel_seen_rms_error_m'])} from the true one "
+            f"({'camera and encoders' if m['tracked'] else 'idealised 1 kHz marker'})"]

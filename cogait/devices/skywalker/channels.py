@@ -24,10 +24,38 @@ PLANT = Layout("skywalker_plant", [
     ("belt_time_constant", "s"), ("knee_stop_stiffness", "N m/rad"), ("knee_stop_damping", "N m s/rad"),
     ("gravity", "m/s^2"), ("substeps", "1"), ("inclination", "rad")])
 
-#: what the device measures each period: the heel marker (an idealised 1 kHz one by default) and the encoders
+#: what the device measures each period: the heel marker (an idealised 1 kHz one), the encoders, and the heel
+#: camera's last delivered frame (its heel centre and the frame's mid-exposure stamp; NaN before the first)
 SENSORS = Layout("skywalker_sensors", [
     ("heel_x", "m"), ("heel_z", "m"), ("heel_vx", "m/s"), ("heel_vz", "m/s"),
-    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s")])
+    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s"),
+    ("camera_x", "m"), ("camera_z", "m"), ("camera_t", "s")])
+
+#: the heel camera's frames in flight (cogait.devices.skywalker.heel_camera): the next frame's mid-exposure time,
+#: up to CAMERA_SLOTS frames taken but not yet delivered (stamp, heel x, heel z, when it is delivered; stamp NaN =
+#: free), and the last frame delivered
+CAMERA_SLOTS = 4
+CAMERA_STATE = Layout("skywalker_camera", [
+    ("next_t", "s"),
+    *[(f"{f}{i}", u) for i in range(CAMERA_SLOTS) for f, u in (("t", "s"), ("x", "m"), ("z", "m"), ("due", "s"))],
+    ("delivered_t", "s"), ("delivered_x", "m"), ("delivered_z", "m")])
+#: the heel camera: its frame rate, the delay from a frame's mid-exposure to its heel reaching the controller, and
+#: the tracked centre's noise (one standard deviation per axis)
+CAMERA = Layout("skywalker_camera_params", [("fps", "Hz"), ("latency", "s"), ("noise", "m")])
+
+#: the controller's estimate of the leg from the camera and the encoders (cogait.devices.skywalker.heel_estimate),
+#: with the frame it last used
+ESTIMATE_STATE = Layout("skywalker_estimate", [
+    ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"), ("frame_t", "s")])
+#: the estimator's parameters: on (1) or off (0: the controller sees the idealised marker), the share of a frame's
+#: innovation taken into the position and into the rates, its model of the knee's extension stop, the damped
+#: inverse's threshold and damping (cogait.models.cartesian) for the contact's rates and the wider one for a frame's
+#: correction, the raised treadmill's surface, and how close to the surface a foot point counts as on it
+ESTIMATOR = Layout("skywalker_estimator", [
+    ("on", "1"), ("position_gain", "1"), ("rate_gain", "1"),
+    ("knee_stop_stiffness", "N m/rad"), ("knee_stop_damping", "N m s/rad"),
+    ("sigma_threshold", "m/rad"), ("damping_max", "m/rad"), ("correction_damping", "m/rad"), ("top_z", "m"),
+    ("contact_tolerance", "m")])
 
 #: what the controller commands each period: the cam motor's torque (at the cam) and the belt's speed
 COMMAND = Layout("skywalker_command", [("cam_torque", "N m"), ("belt_speed", "m/s")])
@@ -46,7 +74,7 @@ CONTROLLER = Layout("skywalker_controller_params", [
     ("b_heel", "1/s"), ("b_stance", "1/s"), ("b_toe", "1/s"),
     ("k_heel", "1/s^2"), ("k_stance", "1/s^2"), ("k_toe", "1/s^2"),
     ("heel_strike_s", "s"), ("toe_share", "1"), ("period", "s"),
-    ("speed", "m/s"), ("stance_s", "s"), ("mid_rise", "m"), ("toe_off_rise", "m"),
+    ("toe_off_x", "m"), ("stance_s", "s"), ("mid_rise", "m"), ("toe_off_rise", "m"),
     ("top_z", "m"), ("strike_cam", "rad"), ("lowered_cam", "rad"),
     ("lower_s", "s"), ("raise_s", "s"), ("raised_by_s", "s"), ("min_swing_s", "s"),
     ("contact_tolerance", "m"),
@@ -56,8 +84,8 @@ CONTROLLER = Layout("skywalker_controller_params", [
     ("sigma_threshold", "m/rad"), ("damping_max", "m/rad"), ("mass_cap", "kg"), ("preload", "N"),
     ("gravity", "m/s^2"), ("inclination", "rad")])
 
-#: the recorded channels, one row per control period: the plant's state at the period's end (``time``), and the
-#: command, target and force the controller held over it
+#: the recorded channels, one row per control period: the plant's state at the period's end (``time``), the
+#: command, target and force the controller held over it, and the heel the controller saw for that command
 CHANNELS = Layout("skywalker_channels", [
     ("time", "s"), ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
     ("heel_x", "m"), ("heel_z", "m"), ("toe_x", "m"), ("toe_z", "m"),
@@ -65,4 +93,5 @@ CHANNELS = Layout("skywalker_channels", [
     ("heel_normal", "N"), ("heel_tangential", "N"), ("toe_normal", "N"), ("toe_tangential", "N"),
     ("cam_torque", "N m"), ("belt_command", "m/s"), ("cam_torque_asked", "N m"), ("belt_command_asked", "m/s"),
     ("phase", "1"), ("contact_x", "m"), ("contact_z", "m"), ("target_x", "m"), ("target_z", "m"),
-    ("force_x", "N"), ("force_z", "N"), ("hip_disturbance", "N m"), ("knee_disturbance", "N m")])
+    ("force_x", "N"), ("force_z", "N"), ("hip_disturbance", "N m"), ("knee_disturbance", "N m"),
+    ("heel_x_seen", "m"), ("heel_z_seen", "m")])

@@ -13,8 +13,18 @@ import numpy as np
 
 from cogait.devices.events import EVENT_ROW, RISING, Events, log_event
 from cogait.devices.skywalker.cam import drop
-from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER, CONTROLLER_STATE, PLANT_STATE, SENSORS, SWING
+from cogait.devices.skywalker.channels import (
+    CHANNELS,
+    CONTROLLER,
+    CONTROLLER_STATE,
+    ESTIMATOR,
+    PLANT_STATE,
+    SENSORS,
+    SWING,
+)
 from cogait.devices.skywalker.controller import control
+from cogait.devices.skywalker.heel_camera import camera_step
+from cogait.devices.skywalker.heel_estimate import correct, propagate, seen
 from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, PLANT_EVENTS, forces, period
 from cogait.models.link_point import point_jacobian, point_position
 
@@ -25,10 +35,11 @@ _C = CONTROLLER.ix
 _R = CHANNELS.ix
 _N_SENSORS = SENSORS.size
 _E = EVENT_ROW.ix
+_ON = ESTIMATOR.ix.on
 #: the treadmill counts as lowered once its surface is this far below the heel-strike level, and as raised again
 #: within this much of it [m]
 RAISED_MARGIN_M = 0.005
-RAISED_TOLERANCE_M = 1e-4
+RAISED_TOLERANCE_M = 1e-3
 
 #: every event of the device: the plant's, then the controller's
 EVENTS = Events((*PLANT_EVENTS.names, "stance_end", "cam_raised"), (*PLANT_EVENTS.directions, RISING, RISING))
@@ -37,7 +48,8 @@ STANCE_END_EVENT, CAM_RAISED_EVENT = EVENTS.index("stance_end"), EVENTS.index("c
 
 @numba.njit(cache=True, nogil=True)
 def sense(state, heel, noise, sensors):
-    """What the device measures (:data:`SENSORS`): the heel marker (true position and velocity plus ``noise``, the
+    """What the device measures each period (:data:`SENSORS` but the camera's fields, which
+    cogait.devices.skywalker.heel_camera writes): the heel marker (true position and velocity plus ``noise``, the
     idealised 1 kHz marker) and the encoders (cam, belt: exact)."""
     q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
     x, z = point_position(q1, q2, heel)
@@ -65,12 +77,16 @@ def disturbance(t, pulses):
 
 @numba.njit(cache=True, nogil=True)
 def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, contact, prof, plant,
-               cp, leg_m, heel_m, toe_m, prof_m, rows, log, count, first):
+               cp, leg_m, heel_m, toe_m, prof_m, cam, camera, est, ring, ep, rows, log, count, first):
     """Up to ``limit`` periods from the sample ``k0`` (time k0 dt): stops after the period in which the heel strikes
     after a swing (the stance's planned end began one; a bounce of the heel within the stance is no stride's end,
     nor a strike in the stride's first ``first`` seconds). ``pulses`` hold absolute times. Returns (periods run,
     event count, whether it stopped at a heel strike, that strike's refined time [s]); ``state_io`` and ``cs``
     hold the state reached.
+
+    ``noise`` (limit, 6): the marker's (x, z, vx, vz) and the camera frame's (x, z) for each period. The heel camera
+    (``cam``, ``camera``) runs always; with the estimator on (``ep``), the controller sees the heel estimated from it
+    and the encoders (``est``, ``ring``: cogait.devices.skywalker.heel_estimate) instead of the marker.
 
     Besides the plant's contact events and the stance's planned end it logs ``cam_raised``: where, in a swing, the
     treadmill's surface comes back up to the heel-strike level after having been lowered (the surface's height
@@ -86,8 +102,17 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         sample = k0 + k
         t = sample * dt
         sense(state, heel, noise[k], sensors)
+        true_x, true_z = point_position(state[_S.hip], state[_S.knee], heel)
+        camera_step(t, true_x, true_z, noise[k, 4:6], cam, camera, sensors)
+        tracked = ep[_ON] > 0.5
+        if tracked:
+            correct(t, dt, sample, sensors, est, ring, leg_m, heel_m, toe_m, prof_m, ep, camera)
+            seen(est, heel_m, sensors)
+        seen_x, seen_z = sensors[_M.heel_x], sensors[_M.heel_z]
         (torque, belt, asked_torque, asked_belt, tx, tz, cx, cz, fx, fz,
          ended) = control(t, sensors, cs, cp, leg_m, heel_m, toe_m, prof_m)
+        if tracked:
+            propagate(dt, sample, sensors, est, ring, leg_m, heel_m, toe_m, prof_m, ep)
         if ended:
             swung = True
             count = log_event(log, count, STANCE_END_EVENT, cs[_X.plan_t0] + cs[_X.plan_t_f], sample)
@@ -100,7 +125,8 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
             if surface_z < strike_z - RAISED_MARGIN_M:
                 lowered = True
             elif lowered and surface_z >= strike_z - RAISED_TOLERANCE_M:
-                crossing = (strike_z - RAISED_TOLERANCE_M - surface_before) / (surface_z - surface_before)
+                rise = surface_z - surface_before
+                crossing = (strike_z - RAISED_TOLERANCE_M - surface_before) / rise if rise > 0.0 else 1.0
                 count = log_event(log, count, CAM_RAISED_EVENT, t + min(max(crossing, 0.0), 1.0) * dt, sample)
                 lowered = False
         surface_before = surface_z
@@ -119,6 +145,7 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         row[_R.contact_x], row[_R.contact_z], row[_R.target_x], row[_R.target_z] = cx, cz, tx, tz
         row[_R.force_x], row[_R.force_z] = fx, fz
         row[_R.hip_disturbance], row[_R.knee_disturbance] = hip_d, knee_d
+        row[_R.heel_x_seen], row[_R.heel_z_seen] = seen_x, seen_z
         for i in range(before, min(count, log.shape[0])):
             if swung and log[i, _E.event] == HEEL_STRIKE_EVENT and log[i, _E.time] >= t0 + first:
                 state_io[:] = state

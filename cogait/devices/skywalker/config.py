@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cogait.devices.skywalker.cam import CamDesign, drop, profile
-from cogait.devices.skywalker.channels import CONTROLLER, PLANT
+from cogait.devices.skywalker.channels import CAMERA, CONTROLLER, ESTIMATOR, PLANT
 from cogait.devices.skywalker.gains import GAIN_SETS, ImpedanceGains
 from cogait.devices.skywalker.planner import StanceShape
 from cogait.errors import ConfigError, check_nonnegative, check_positive, check_range
@@ -70,22 +70,29 @@ class Geometry:
 #: Table 1 and Table 2 as printed (the hip at Table 2's origin; heel strike on the raised treadmill)
 PAPER_GEOMETRY = Geometry(top_depth_m=0.90, strike_drop_m=0.0, stroke_m=0.09, heel_strike_x_m=0.50,
                           lower_s=0.4, raise_s=0.4, raised_by_s=0.8)
-#: the default geometry (each choice from cogait.devices.skywalker.feasibility's force along the plan): heel strike
-#: 0.92 m below the hip and 0.30 m ahead of it (Table 2's point, 0.50 m ahead at 0.90 m, is out of the heel's
-#: reach), 0.03 m down the cam's lowering flank (the raised top 0.89 m below the hip), where eq. (18) has a lever;
-#: a 0.25 m stroke, so that the leg swings through straight (its heel hangs 1.00 m below the hip) over the lowered
-#: belt; the foot turned 0.3 rad toes-up, so that the heel is the sole's lowest point for the stance's first half;
-#: the raise timed to end 0.7 s into the swing (later where the cam's top speed needs)
-DEFAULT_GEOMETRY = Geometry(top_depth_m=0.89, strike_drop_m=0.03, stroke_m=0.25, heel_strike_x_m=0.30,
-                            lower_s=0.3, raise_s=0.3, raised_by_s=0.7, foot=FootGeometry(dorsiflexion_rad=0.3))
+#: the default geometry, a limit cycle of the passive leg (its stance, then its free swing from the fixed toe-off
+#: point, land the heel where the next stance starts; tests/test_skywalker_gait.py): the raised top 0.865 m below the
+#: hip and heel strike 0.055 m down the cam's lowering flank (0.92 m below the hip, where eq. 18 has a lever and the
+#: swinging heel, highest at its forward turning point about 0.43 m ahead of the hip and 0.89 m below it, comes down
+#: onto the surface moving back, at about 0.4 m/s down and 0.4 m/s back, about 0.39 m ahead of the hip; Table 2's
+#: (0.50, 0.90) is beyond the heel's reach); a 0.25 m stroke, the lowered belt 15 cm under the swinging sole; the foot
+#: turned 0.28 rad toes-up, so that the heel stays the sole's lowest point until mid-stance; the cam lowered over at
+#: least 0.38 s and raised over at least 0.35 s, back up 0.95 s into the swing or as soon as its 2 rad/s allows (it
+#: is, 25 ms before the heel lands). The numbers were chosen by a search of the closed loop (stance error, swing
+#: clearance, the force asked of the treadmill), then rounded; the first heel strike's point 0.45 m ahead starts
+#: the trial near the cycle
+DEFAULT_GEOMETRY = Geometry(top_depth_m=0.865, strike_drop_m=0.055, stroke_m=0.25, heel_strike_x_m=0.45,
+                            lower_s=0.38, raise_s=0.35, raised_by_s=0.95, foot=FootGeometry(dorsiflexion_rad=0.28))
 GEOMETRIES = {"default": DEFAULT_GEOMETRY, "paper": PAPER_GEOMETRY}
-#: the stances: Table 2's for the paper; for the default, Table 1's walking speed (1.5 mph, 0.67 m/s, rounded up to
-#: 0.75 m/s) over Table 2's 0.8 s, a 0.6 m stance a passive leg under a fixed hip can follow with the treadmill only
-#: pushing (min 30 N, friction 0.29 of the normal force; at 1.25 m/s the 1 m stance leaves the heel's reach or needs
-#: a pull), a 3 cm dip at mid-stance (the mirrored pelvis motion of level walking) and back to 1 cm above the
-#: heel-strike level
-STANCES = {"paper": StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, speed_m_s=1.25, stance_s=0.8),
-           "default": StanceShape(mid_rise_m=-0.03, toe_off_rise_m=0.01, speed_m_s=0.75, stance_s=0.8)}
+#: the stances: Table 2's for the paper (its 1.25 m/s from x_h = 0.50 to x_t = -0.50 over 0.8 s); for the
+#: default, the toe-off point 0.42 m behind the hip (the plan's end: the toe, 0.27 m ahead of the heel once the foot
+#: has rolled onto it, leaves the plan about 0.15 m behind the hip and rides the lowering treadmill back to about
+#: 0.35 m, from where the leg swings through to land about 0.39 m ahead) over 0.85 s: about 0.95 m/s (2.1 mph)
+#: from where the heel lands, inside the cam's 1-2.8 mph; the heel-strike level held to mid-stance (+5 mm) and a
+#: toe-off 6.5 cm above it, where the toe's reach takes it
+STANCES = {"paper": StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, toe_off_x_m=-0.50, stance_s=0.8),
+           "default": StanceShape(mid_rise_m=0.005, toe_off_rise_m=0.065, toe_off_x_m=-0.42, stance_s=0.85)}
+
 
 @dataclass(frozen=True)
 class Hardware:
@@ -139,9 +146,35 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
+class HeelCamera:
+    """The heel camera and the tracker behind it, as the closed loop sees them: frames per second, the delay from
+    a frame's mid-exposure to its heel reaching the controller (SEED-NOTES 002: about 50 ms), and the tracked
+    centre's noise per axis (the tracker's goal on synthetic frames is 0.5 mm RMS; it measures 0.1-0.2 mm: README);
+    and the estimator's gains: the share of a frame's innovation taken into the angles, and into the swing's rates,
+    and the damping of the inverse that maps it to the angles (cogait.devices.skywalker.heel_estimate)."""
+
+    fps_hz: float = 30.0
+    latency_s: float = 0.05
+    noise_m: float = 0.0005
+    position_gain: float = 0.8
+    rate_gain: float = 0.5
+    correction_damping_m_per_rad: float = 0.1
+
+    def __post_init__(self):
+        check_range("fps_hz", self.fps_hz, 1.0, 1000.0, "Hz")
+        check_range("latency_s", self.latency_s, 0.0, 0.1, "s")
+        check_nonnegative("noise_m", self.noise_m, "m")
+        check_range("position_gain", self.position_gain, 0.0, 1.0, "1")
+        check_range("rate_gain", self.rate_gain, 0.0, 1.0, "1")
+        check_positive("correction_damping_m_per_rad", self.correction_damping_m_per_rad, "m/rad")
+
+
+@dataclass(frozen=True)
 class SkywalkerConfig:
     """One offline trial: ``geometry`` and ``gains`` by name, the hardware, the contact, the knee's extension stop,
-    the heel marker's noise, the strides, and the phase timing of the planner."""
+    the heel marker's noise, the heel camera (which the controller sees instead of the marker when ``tracked``),
+    the strides, where the first heel strike is (``start_x_m`` ahead of the hip, the geometry's own point unless
+    given; ``start_below_m`` under its level), and the phase timing of the planner."""
 
     geometry: str = "default"
     gains: str = "tuned"
@@ -152,13 +185,15 @@ class SkywalkerConfig:
     disturbances: tuple[Disturbance, ...] = ()
     hardware: Hardware = field(default_factory=Hardware)
     contact: BeltContact = field(default_factory=BeltContact)
+    camera: HeelCamera = field(default_factory=HeelCamera)
     knee_stop_stiffness_nm_per_rad: float = 300.0
     knee_stop_damping_nm_s_per_rad: float = 5.0
     marker_noise_m: float = 0.0002
     marker_rate_noise_m_s: float = 0.002
     start_below_m: float = 0.01
+    start_x_m: float | None = None
     heel_strike_s: float = 0.05
-    toe_share: float = 0.2
+    toe_share: float = 0.32
     treadmill_damping_n_s_per_m: float = 800.0
     cam_bandwidth_hz: float = 8.0
     mass_cap_kg: float = 15.0
@@ -181,6 +216,8 @@ class SkywalkerConfig:
         check_nonnegative("marker_noise_m", self.marker_noise_m, "m")
         check_nonnegative("marker_rate_noise_m_s", self.marker_rate_noise_m_s, "m/s")
         check_range("start_below_m", self.start_below_m, 0.0, 0.05, "m")
+        if self.start_x_m is not None:
+            check_range("start_x_m", self.start_x_m, -0.6, 0.6, "m")
         check_range("toe_share", self.toe_share, 0.0, 0.9, "1")
         check_positive("heel_strike_s", self.heel_strike_s, "s")
         check_positive("cam_bandwidth_hz", self.cam_bandwidth_hz, "Hz")
@@ -193,6 +230,11 @@ class SkywalkerConfig:
     @property
     def the_geometry(self) -> Geometry:
         return GEOMETRIES[self.geometry]
+
+    @property
+    def first_strike_x_m(self) -> float:
+        """Where the first heel strike is, ahead of the hip [m]."""
+        return self.the_geometry.heel_strike_x_m if self.start_x_m is None else self.start_x_m
 
     @property
     def shape(self) -> StanceShape:
@@ -235,6 +277,8 @@ class Packed:
     plant: np.ndarray
     controller: np.ndarray
     model: LegWithFoot
+    camera: np.ndarray
+    estimator: np.ndarray
 
 
 def pack(config: SkywalkerConfig) -> Packed:
@@ -253,7 +297,8 @@ def pack(config: SkywalkerConfig) -> Packed:
     controller = CONTROLLER.pack(
         b_heel=gains.heel_strike_b_per_s, b_stance=gains.stance_b_per_s, b_toe=gains.toe_off_b_per_s,
         k_heel=gains.heel_strike_k_per_s2, k_stance=gains.stance_k_per_s2, k_toe=gains.toe_off_k_per_s2,
-        heel_strike_s=config.heel_strike_s, toe_share=config.toe_share, period=config.period_s, speed=shape.speed_m_s,
+        heel_strike_s=config.heel_strike_s, toe_share=config.toe_share, period=config.period_s,
+        toe_off_x=shape.toe_off_x_m,
         stance_s=shape.stance_s, mid_rise=shape.mid_rise_m, toe_off_rise=shape.toe_off_rise_m,
         top_z=-geometry.top_depth_m, strike_cam=flank_angle(prof, geometry.strike_drop_m),
         lowered_cam=flank_angle(prof, geometry.swing_depth_m), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
@@ -264,4 +309,12 @@ def pack(config: SkywalkerConfig) -> Packed:
         cam_speed_limit=hw.cam_speed_limit_rad_s, belt_speed_limit=hw.belt_speed_limit_m_s,
         sigma_threshold=0.03, damping_max=0.03, mass_cap=config.mass_cap_kg, preload=config.preload_n,
         gravity=GRAVITY_M_S2, inclination=hw.inclination_rad)
-    return Packed(leg.params, leg.heel, leg.toe, config.contact.pack(), prof, plant, controller, leg)
+    cam = config.camera
+    camera = CAMERA.pack(fps=cam.fps_hz, latency=cam.latency_s, noise=cam.noise_m)
+    estimator = ESTIMATOR.pack(on=1.0 if config.tracked else 0.0, position_gain=cam.position_gain,
+                               rate_gain=cam.rate_gain, knee_stop_stiffness=config.knee_stop_stiffness_nm_per_rad,
+                               knee_stop_damping=config.knee_stop_damping_nm_s_per_rad, sigma_threshold=0.03,
+                               damping_max=0.03, correction_damping=cam.correction_damping_m_per_rad,
+                               top_z=-geometry.top_depth_m, contact_tolerance=0.001)
+    return Packed(leg.params, leg.heel, leg.toe, config.contact.pack(), prof, plant, controller, leg, camera,
+                  estimator)

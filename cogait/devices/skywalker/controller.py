@@ -11,7 +11,7 @@ Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
 - **swing**: the treadmill is lowered and raised by a position loop on the cam (a minimum-jerk lowering to the
   flank's bottom, then a raise timed to be back at the heel-strike level ``raised_by_s`` after the swing began, both
   slowed where the cam's top speed requires: :func:`cam_plan`);
-  the belt runs at gamma; nothing touches the leg.
+  the belt runs at the last stance's gamma; nothing touches the leg.
 - **heel_strike**: from the moment the heel reaches the treadmill's level, the first ``heel_strike_s`` of the
   stance plan with the heel-strike gains. P_h is placed online at the heel's projection onto the treadmill (eq. 10).
 - **stance**: the plan of eqs. (1)-(5), the heel as the contact point, the stance gains.
@@ -29,12 +29,16 @@ Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is
   the law's x acceleration (x0_ddot + B e_dot + K e, eq. 11's bracket) is integrated into the belt's speed command,
   and eq. (13) holds along x as long as the foot sticks; a belt held at gamma could not correct an x error
   (SEED-NOTES 002).
-- **F_y by the cam** (eq. 18): tau = -F_up f'(theta), where F_up = F_z + m (g + z0_ddot) - b (z_s_dot - v_z) is
-  the force the cam must put on the treadmill so that it pushes the leg with F_z while carrying its own weight and
-  planned acceleration; b damps the treadmill against the contact point's measured vertical speed v_z (the
-  treadmill-on-heel mode, which the contact's own losses damp only lightly, and a heel coming back down after a
-  disturbance lands on a surface that moves with it). On a dwell (f' = 0) no torque makes a vertical force: the
-  stance works on the lowering flank, the dwell is where the treadmill is parked.
+- **F_y by the cam** (eq. 18): tau = -F_up f'(theta), where F_up = F_z + m (g + a_s) - b (z_s_dot - v_z) is the
+  force the cam must put on the treadmill so that it pushes the leg with F_z while its own mass m moves as the
+  impedance asks: a_s = z0_ddot + B (z0_dot - z_s_dot) + K (z0 - z_s), the law of eq. (11) on the treadmill's
+  surface z_s, which the cam's encoder measures exactly. Eq. (18) maps a force to the cam's torque as if the
+  treadmill had no mass; carried only by its planned acceleration (m (g + z0_ddot)), a 40 kg treadmill that a heel
+  strike had pushed down went on moving away from the heel for tens of milliseconds, with nothing to bring it
+  back (10-15 mm of stance error in every stride); with a_s the treadmill and the contact point it carries obey
+  eq. (13) together. b damps the treadmill against the contact point's measured vertical speed v_z (the contact's
+  own losses damp that mode only lightly). On a dwell (f' = 0) no torque makes a vertical force: the stance works
+  on the lowering flank, the dwell is where the treadmill is parked.
 
 Every command is then held to its actuator's limit (cam torque, cam speed, belt speed), and both the asked and the
 given values are returned, so the limits are reported.
@@ -120,7 +124,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     plan = cs[_X.plan_t0:_X.plan_a4 + 1]
     if phase == SWING:
         if t - cs[_X.swing_t0] >= cp[_C.min_swing_s] and hz - surface_z <= cp[_C.contact_tolerance]:
-            write_plan(plan, t, hx, surface_z, cp[_C.speed], cp[_C.stance_s], cp[_C.mid_rise], cp[_C.toe_off_rise])
+            write_plan(plan, t, hx, surface_z, cp[_C.toe_off_x], cp[_C.stance_s], cp[_C.mid_rise], cp[_C.toe_off_rise])
             cs[_X.contact_vx] = -sensors[_M.belt_speed]  # the belt's surface, which the heel now moves with
             phase = HEEL_STRIKE
             cs[_X.phase_since] = t
@@ -152,7 +156,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         inertia = cp[_C.cam_inertia] + m * f1 * f1
         torque = (inertia * (ref_acc + cp[_C.cam_kp] * (ref - theta) + cp[_C.cam_kd] * (ref_rate - theta_rate))
                   - m * g * f1 + m * f1 * f2 * theta_rate * theta_rate)
-        belt = cp[_C.speed]
+        belt = cs[_X.plan_speed]  # the last stance's gamma, which the next heel strike lands on
         target_x, target_z, contact_x, contact_z, fx, fz = math.nan, math.nan, hx, hz, 0.0, 0.0
     else:
         x0, z0, x0d, z0d, x0dd, z0dd = stance_target(t, plan)
@@ -187,7 +191,8 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         belt = -cs[_X.contact_vx]
         # the treadmill can only push: a pull the law asks for (reported as asked) becomes the preload that keeps
         # the surface on the contact point
-        lift = max(fzt, cp[_C.preload]) + m * (g + z0dd) - cp[_C.treadmill_damping] * (surface_vz - vz)
+        a_s = z0dd + b * (z0d - surface_vz) + k * (z0 - surface_z)  # the same impedance on the treadmill's surface
+        lift = max(fzt, cp[_C.preload]) + m * (g + a_s) - cp[_C.treadmill_damping] * (surface_vz - vz)
         torque = -lift * f1  # eq. (18)
         if abs(f1) > 1e-3:  # the cam's own inertia, carried where the flank can move the treadmill
             torque += cp[_C.cam_inertia] * -(z0dd + f2 * theta_rate * theta_rate) / f1

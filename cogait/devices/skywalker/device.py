@@ -3,10 +3,10 @@ time, without knowing that it is simulated.
 
 Both sides of the split treadmill are declared (:data:`SIDES`: two belts, two cams, two heel cameras); each side's
 leg is independent under the fixed hip (the seed simulates one). Per side, ``read_sensors`` gives every field of
-:data:`~cogait.devices.skywalker.channels.SENSORS` (the heel marker and the encoders) and ``write_command`` takes
-:data:`~cogait.devices.skywalker.channels.COMMAND` (the cam's torque, the belt's speed). :data:`SENSOR_RATES_HZ`
-says how often each field is new: the marker here is the idealised 1 kHz one (the 30 Hz camera is the tracker's,
-cogait.estimation.heel_marker). The plant's events are kept per side (:meth:`events`).
+:data:`~cogait.devices.skywalker.channels.SENSORS` (the idealised 1 kHz heel marker, the encoders, and the heel
+camera's last delivered frame) and ``write_command`` takes :data:`~cogait.devices.skywalker.channels.COMMAND` (the
+cam's torque, the belt's speed). :data:`sensor_rates_hz` says how often each field is new. The plant's events are
+kept per side (:meth:`events`).
 """
 
 from __future__ import annotations
@@ -14,18 +14,28 @@ from __future__ import annotations
 import numpy as np
 
 from cogait.devices.events import EventLog
-from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
+from cogait.devices.skywalker.channels import CAMERA_STATE, COMMAND, PLANT_STATE, SENSORS
 from cogait.devices.skywalker.composition import EVENTS, sense
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
+from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
 from cogait.devices.skywalker.plant import period
 from cogait.errors import ConfigError
+from cogait.models.link_point import point_position
 
 #: the split treadmill's sides, in the order of every per-side array
 SIDES = ("right", "left")
-#: how often each sensor field is new [Hz]
-SENSOR_RATES_HZ = {**{name: 1000.0 for name in SENSORS.names}}
+
+
+def sensor_rates_hz(config: SkywalkerConfig) -> dict[str, float]:
+    """How often each sensor field is new [Hz]: every control period, but the camera's at its frame rate."""
+    return {name: (config.camera.fps_hz if name.startswith("camera_") else 1.0 / config.period_s)
+            for name in SENSORS.names}
+
+
 _C = COMMAND.ix
 _S = PLANT_STATE.ix
+_M = SENSORS.ix
+_Q = CAMERA_STATE.ix
 
 
 class SimulatedSkywalker:
@@ -44,6 +54,8 @@ class SimulatedSkywalker:
         self._states = [initial_state(config, self.packed)[0] for _ in self.sides]
         self._command = COMMAND.zeros(legs)
         self._noise = np.zeros(4)
+        self._cameras = [initial_camera(0.0) for _ in self.sides]
+        self._camera_sample = -1
         self._logs = [EVENTS.log(4096) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
@@ -53,8 +65,17 @@ class SimulatedSkywalker:
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
         readings = SENSORS.zeros(len(self.sides))
+        fresh = self._camera_sample != self._sample  # a camera takes its frame once per period, however often read
+        t = self._sample * self.control_period_s
         for i, state in enumerate(self._states):
             sense(state, self.packed.heel, self._noise, readings[i])
+            if fresh:
+                x, z = point_position(state[_S.hip], state[_S.knee], self.packed.heel)
+                camera_step(t, x, z, self._noise[:2], self._cameras[i], self.packed.camera, readings[i])
+            else:
+                readings[i, _M.camera_x:_M.camera_t + 1] = self._cameras[i][[_Q.delivered_x, _Q.delivered_z,
+                                                                               _Q.delivered_t]]
+        self._camera_sample = self._sample
         return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}
 
     def write_command(self, command: np.ndarray) -> None:

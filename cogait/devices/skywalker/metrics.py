@@ -20,6 +20,8 @@ _R = CHANNELS.ix
 RECOVERED_M = 0.002
 #: how long after a heel strike its impact's peak force is looked for [s]
 IMPACT_WINDOW_S = 0.05
+#: the sole's height above the treadmill at which a swing's foot counts as having left it [m]
+RELEASED_M = 0.005
 
 
 def _finite(x) -> float | None:
@@ -71,11 +73,17 @@ def recovery_times(run: Run) -> list[float | None]:
     return out
 
 
-def swing_clearance(rows: np.ndarray) -> np.ndarray:
-    """The sole's lowest point above the treadmill [m] over each swing from the moment the foot has left the belt
-    (the swing's first period with no contact force at heel or toe) to its end: negative where it scuffs."""
+def swing_clearance(rows: np.ndarray, raised_s: np.ndarray) -> np.ndarray:
+    """The sole's lowest point above the treadmill [m] over each swing, from the moment the foot has left the belt
+    (the swing's first period with the sole RELEASED_M above it: until then the toe rides the lowering treadmill,
+    dragged back by the belt, the last of its toe-off) until the treadmill is back up at the heel-strike level (its
+    ``raised_s`` event in that swing; the swing's end if it never is): negative where it scuffs or where the rising
+    treadmill meets the foot before it is up. After the raise the heel comes down to land, and its height above
+    the surface is the landing, not a clearance."""
+    t = rows[:, _R.time]
     swing = rows[:, _R.phase] == SWING
-    free = (rows[:, _R.heel_normal] == 0.0) & (rows[:, _R.toe_normal] == 0.0)
+    gap = np.minimum(rows[:, _R.heel_z], rows[:, _R.toe_z]) - rows[:, _R.surface_z]
+    free = gap > RELEASED_M
     keep = np.zeros(len(rows), dtype=bool)
     k = 0
     while k < len(rows):
@@ -85,11 +93,13 @@ def swing_clearance(rows: np.ndarray) -> np.ndarray:
         end = k
         while end < len(rows) and swing[end]:
             end += 1
-        released = np.flatnonzero(free[k:end])
+        raised = raised_s[(raised_s >= t[k]) & (raised_s <= t[end - 1])]
+        stop = end if raised.size == 0 else k + int(np.searchsorted(t[k:end], raised[0], side="right"))
+        released = np.flatnonzero(free[k:stop])
         if released.size:
-            keep[k + released[0]:end] = True
+            keep[k + released[0]:stop] = True
         k = end
-    return np.minimum(rows[keep, _R.heel_z], rows[keep, _R.toe_z]) - rows[keep, _R.surface_z]
+    return gap[keep]
 
 
 def trial_metrics(run: Run) -> dict:
@@ -103,7 +113,7 @@ def trial_metrics(run: Run) -> dict:
     since = run.stride_starts[first - 1] if len(run.stride_starts) else 0.0
     counted = stance & (t > since) & np.isfinite(error)
     rms = math.sqrt(float(np.mean(error[counted] ** 2))) if counted.any() else None
-    clearance = swing_clearance(rows)
+    clearance = swing_clearance(rows, run.events.times("cam_raised"))
     strikes = run.events.times("heel_strike")
     peaks = []
     for s in strikes:
@@ -132,6 +142,8 @@ def trial_metrics(run: Run) -> dict:
             "belt_speed_peak_m_s": _finite(np.max(np.abs(rows[:, _R.belt_command_asked]))),
             "belt_speed_limit_m_s": hw.belt_speed_limit_m_s,
         },
+        "tracked": bool(config.tracked),
+        "heel_seen_rms_error_m": _finite(heel_seen_rms(rows)),
         "events": stride_events(run),
         "events_lost": run.events.lost,
         "strides": int(len(run.stride_starts) - (0 if run.completed else 1)),
@@ -141,6 +153,16 @@ def trial_metrics(run: Run) -> dict:
         "compile_s": run.compile_s,
         "real_time_factor": _finite(t[-1] / run.wall_s) if len(t) and run.wall_s > 0 else None,
     }
+
+
+def heel_seen_rms(rows: np.ndarray) -> float:
+    """RMS [m] of the distance between the heel the controller saw for each period's command (the marker, or the
+    camera-and-encoder estimate) and the true heel at that period's start (the previous row's end)."""
+    if len(rows) < 2:
+        return math.nan
+    dx = rows[1:, _R.heel_x_seen] - rows[:-1, _R.heel_x]
+    dz = rows[1:, _R.heel_z_seen] - rows[:-1, _R.heel_z]
+    return math.sqrt(float(np.mean(dx * dx + dz * dz)))
 
 
 def stride_events(run: Run) -> list[dict]:

@@ -8,6 +8,7 @@ Disturbances are torque pulses at hip and knee, each timed from its stride's hee
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -17,8 +18,12 @@ from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, HEEL_STRIKE, PLANT_STATE
 from cogait.devices.skywalker.composition import EVENTS, run_stride
 from cogait.devices.skywalker.config import Disturbance, Packed, SkywalkerConfig, flank_angle, pack
+from cogait.devices.skywalker.heel_camera import initial_camera
+from cogait.devices.skywalker.heel_estimate import initial_estimate
 from cogait.devices.skywalker.planner import write_plan
 from cogait.models.link_point import jacobian, point_inverse_kinematics
+
+_S = PLANT_STATE.ix
 
 #: the longest a stride may take before the trial calls it a failure to strike [s]
 STRIDE_LIMIT_S = 4.0
@@ -65,18 +70,20 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     geometry, shape = config.the_geometry, config.shape
     heel_z = geometry.strike_z_m - config.start_below_m
     # out of reach (the paper geometry's heel-strike point is), the leg starts at the nearest point it reaches
-    q1, q2, _ = point_inverse_kinematics(geometry.heel_strike_x_m, heel_z, 1.0, packed.heel)
+    x_h = config.first_strike_x_m
+    q1, q2, _ = point_inverse_kinematics(x_h, heel_z, 1.0, packed.heel)
     cam = flank_angle(packed.profile, geometry.strike_drop_m + config.start_below_m)
     # the heel already going back with the belt, as it does once it has landed
-    rates = np.linalg.lstsq(jacobian(np.array([q1, q2]), packed.heel), [-shape.speed_m_s, 0.0], rcond=None)[0]
+    speed = shape.speed_m_s(x_h)
+    rates = np.linalg.lstsq(jacobian(np.array([q1, q2]), packed.heel), [-speed, 0.0], rcond=None)[0]
     state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=rates[0], knee_rate=rates[1], cam=cam, cam_rate=0.0,
-                             belt_position=0.0, belt_speed=shape.speed_m_s)
+                             belt_position=0.0, belt_speed=speed)
     cs = CONTROLLER_STATE.zeros()
     cs[CONTROLLER_STATE.ix.phase] = HEEL_STRIKE
     cs[CONTROLLER_STATE.ix.strikes] = 1.0
-    cs[CONTROLLER_STATE.ix.contact_vx] = -shape.speed_m_s
+    cs[CONTROLLER_STATE.ix.contact_vx] = -speed
     ix = CONTROLLER_STATE.ix
-    write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, geometry.heel_strike_x_m, geometry.strike_z_m, shape.speed_m_s,
+    write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, x_h, geometry.strike_z_m, shape.toe_off_x_m,
                shape.stance_s, shape.mid_rise_m, shape.toe_off_rise_m)
     return state, cs
 
@@ -94,7 +101,8 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     limit = int(round(STRIDE_LIMIT_S / dt))
     rng = np.random.default_rng(config.seed)
     scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
-                      config.marker_rate_noise_m_s])
+                      config.marker_rate_noise_m_s, config.camera.noise_m, config.camera.noise_m])
+    cam, est, ring = tracking_state(config, state)
     log = EVENTS.log(EVENTS_PER_STRIDE * config.strides)
     count = 0
     chunks, starts = [], [0.0]
@@ -105,12 +113,13 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
         start = starts[-1]
         pulses = np.vstack([pulses, np.array([[start + d.t_s, start + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
                                               for d in disturbances if d.stride == stride]).reshape(-1, 4)])
-        noise = rng.standard_normal((limit, 4)) * scale
+        noise = rng.standard_normal((limit, 6)) * scale
         rows = CHANNELS.zeros(limit)
         n, count, struck, strike_s = run_stride(state, cs, k0, dt, limit, noise, pulses, packed.leg, packed.heel,
                                                 packed.toe, packed.contact, packed.profile, packed.plant,
                                                 packed.controller, packed.leg, packed.heel, packed.toe,
-                                                packed.profile, rows, log, count, 0.1)
+                                                packed.profile, cam, packed.camera, est, ring, packed.estimator, rows,
+                                                log, count, 0.1)
         chunks.append(rows[:n].copy())
         k0 += n
         if not struck:
@@ -120,12 +129,23 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     return Run(config, np.concatenate(chunks), EventLog.of(EVENTS, log, count), np.array(starts[:-1] if completed
                else starts), completed, time.perf_counter() - started, packed, compile_s)
 
+def tracking_state(config: SkywalkerConfig, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(camera state, estimate, its ring of past angles) at the trial's start from the plant's ``state``: the first
+    frame at t = 0, the estimate at the known starting posture (cogait.devices.skywalker.heel_estimate)."""
+    camera = config.camera
+    history = int(math.ceil((camera.latency_s + 2.0 / camera.fps_hz) / config.period_s)) + 4
+    est, ring = initial_estimate(state[[_S.hip, _S.knee, _S.hip_rate, _S.knee_rate]], history)
+    return initial_camera(0.0), est, ring
+
+
 def _warm_up(config: SkywalkerConfig, packed: Packed) -> float:
     """Seconds that one period of the compiled loop takes on copies of the trial's arrays (its compilation)."""
     started = time.perf_counter()
     state, cs = initial_state(config, packed)
-    run_stride(state, cs, 0, config.period_s, 1, np.zeros((1, 4)), np.zeros((0, 4)), packed.leg, packed.heel,
+    cam, est, ring = tracking_state(config, state)
+    run_stride(state, cs, 0, config.period_s, 1, np.zeros((1, 6)), np.zeros((0, 4)), packed.leg, packed.heel,
                packed.toe, packed.contact, packed.profile, packed.plant, packed.controller, packed.leg, packed.heel,
-               packed.toe, packed.profile, CHANNELS.zeros(1), EVENTS.log(4), 0, 0.1)
+               packed.toe, packed.profile, cam, packed.camera, est, ring, packed.estimator, CHANNELS.zeros(1),
+               EVENTS.log(4), 0, 0.1)
     return time.perf_counter() - started
 
