@@ -115,11 +115,13 @@ def force_to_torques(q1, q2, fx, fz, pt):
 
 
 @numba.njit(cache=True, nogil=True)
-def force_for_acceleration(q1, q2, qd1, qd2, ax, az, p, pt, sigma_threshold, damping_max):
+def force_for_acceleration(q1, q2, qd1, qd2, ax, az, p, pt, sigma_threshold, damping_max, mass_cap=math.inf):
     """(fx, fz [N], lambda [m/rad]): the force F = M_x a + C_x + G_x at the point that gives it the acceleration
-    (ax, az) [m/s^2] (eq. 8 solved for F; eq. 11's u_f with a = x0_ddot + B e_dot + K e)."""
+    (ax, az) [m/s^2] (eq. 8 solved for F; eq. 11's u_f with a = x0_ddot + B e_dot + K e), M_x's eigenvalues held
+    to ``mass_cap`` [kg] (:func:`cap_mass`; none by default)."""
     mx11, mx12, mx22, cx, cz, gx, gz, _smin, _smax, lam = cartesian_dynamics(q1, q2, qd1, qd2, p, pt,
                                                                             sigma_threshold, damping_max)
+    mx11, mx12, mx22 = cap_mass(mx11, mx12, mx22, mass_cap)
     return mx11 * ax + mx12 * az + cx + gx, mx12 * ax + mx22 * az + cz + gz, lam
 
 

@@ -61,7 +61,7 @@ from cogait.devices.skywalker.channels import (
     TOE_OFF,
 )
 from cogait.devices.skywalker.planner import PLAN, stance_target, write_plan
-from cogait.models.cartesian import cap_mass, cartesian_dynamics, damped_inverse
+from cogait.models.cartesian import damped_inverse, force_for_acceleration
 from cogait.models.link_point import point_inverse_kinematics, point_jacobian, point_position
 
 _C = CONTROLLER.ix
@@ -175,10 +175,8 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         # eq. (11): u = M_x (x0_ddot + B e_dot + K e) + C_x + G_x, e = x0 - x (eq. 12)
         ax = x0dd + b * (x0d - vx) + k * (x0 - contact_x)
         az = z0dd + b * (z0d - vz) + k * (z0 - contact_z)
-        mx11, mx12, mx22, cx, cz, gx, gz, _, _, _ = cartesian_dynamics(q1, q2, qd1, qd2, leg, pt,
-                                                                       cp[_C.sigma_threshold], cp[_C.damping_max])
-        mx11, mx12, mx22 = cap_mass(mx11, mx12, mx22, cp[_C.mass_cap])
-        fx, fz = mx11 * ax + mx12 * az + cx + gx, mx12 * ax + mx22 * az + cz + gz
+        fx, fz, _ = force_for_acceleration(q1, q2, qd1, qd2, ax, az, leg, pt, cp[_C.sigma_threshold],
+                                           cp[_C.damping_max], cp[_C.mass_cap])
         c, s = math.cos(cp[_C.inclination]), math.sin(cp[_C.inclination])
         fzt = -s * fx + c * fz  # eq. (14)'s vertical row: what the cam must make (the belt's is below)
         # eq. (15): with the foot on the belt without slipping (the seed's assumption) the contact point's x velocity
