@@ -1,0 +1,232 @@
+"""A planar tree of rigid links joined by revolute joints, rooted at a fixed point: its dynamics by the recursive
+Newton-Euler algorithm, its points, their Jacobians, and the centre of mass (issue 20: one planar chain for every
+device; the two-link leg is its n = 2 case, tests/test_planar_chain.py).
+
+**Links and angles.** Link i hangs from its joint; its axis points along u(phi_i) = (sin phi_i, -cos phi_i) (down
+at phi = 0, the distal end swinging forward, +x, as phi grows: counter-clockwise in the sagittal x-z plane, z up)
+and its forward normal is n(phi_i) = (cos phi_i, sin phi_i). A point of a link is (along, forward) in that frame.
+Each link's absolute angle is its parent's plus its own joint angle, phi_i = phi_parent(i) + q_i (the root's
+phi_0 = q_0, from the world). A link's joint sits on its parent at (joint_along, joint_forward) in the parent's
+frame (the parent's distal end is (length, 0)); the root's joint is the chain's fixed ``root`` point in the world.
+Links are ordered parent before child, so a tree (a biped's stance leg, pelvis, trunk and swing leg) is one array.
+
+The two-link leg of cogait.models.two_link / offset_link is the chain (thigh, shank) with q = (q_hip, -q_knee):
+its knee angle grows as the shank turns back.
+
+**Dynamics.** Eq. (6)'s form, M(q) q_ddot + C(q, q_dot) q_dot + G(q) = tau, with tau_i the torque of joint i on its
+link (the generalised force of q_i). :func:`inverse_dynamics` is the recursive Newton-Euler algorithm written for
+the plane (angular quantities are scalars, the cross product a x b = a_x b_z - a_z b_x): a forward pass of angular
+velocities and of the joints' and centres' accelerations, gravity entering as an upward acceleration g of the root,
+then a backward pass of each subtree's force and of its moment about the link's joint. M(q) is its columns with
+q_dot = 0, g = 0 and q_ddot a unit vector (n calls: n <= 8 here, cheaper than a composite-rigid-body pass in numba);
+C q_dot + G is one call with q_ddot = 0.
+
+Parameters are packed per link as :data:`CHAIN_LINK`, an (n, CHAIN_LINK.size) array.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from cogait.errors import ConfigError, check_finite, check_nonnegative
+from cogait.layout import Layout
+
+#: one link of a chain: its parent's index (-1 for the root), where its joint sits on the parent (the parent's
+#: frame), its mass, its centre of mass in its own frame and its inertia about that centre (sagittal axis)
+CHAIN_LINK = Layout("chain_link", [("parent", "1"), ("joint_along", "m"), ("joint_forward", "m"), ("mass", "kg"),
+                                   ("com_along", "m"), ("com_forward", "m"), ("inertia", "kg m^2")])
+_L = CHAIN_LINK.ix
+
+
+@dataclass(frozen=True)
+class ChainLink:
+    """A link for :func:`pack_chain`: ``parent`` (-1 for the root), the joint's place on the parent (along, forward)
+    [m] (ignored for the root), mass [kg], centre of mass (along, forward) [m], inertia about it [kg m^2]."""
+
+    parent: int
+    joint_along_m: float
+    joint_forward_m: float
+    mass_kg: float
+    com_along_m: float
+    com_forward_m: float
+    inertia_com_kgm2: float
+
+    def __post_init__(self):
+        for name in ("joint_along_m", "joint_forward_m", "com_along_m", "com_forward_m"):
+            check_finite(name, getattr(self, name), "m")
+        check_nonnegative("mass_kg", self.mass_kg, "kg")
+        check_nonnegative("inertia_com_kgm2", self.inertia_com_kgm2, "kg m^2")
+
+
+def pack_chain(links: list[ChainLink] | tuple[ChainLink, ...]) -> np.ndarray:
+    """The (n, CHAIN_LINK.size) array of ``links``: exactly one root, the first, and every parent before its
+    child."""
+    if not links:
+        raise ConfigError("links", links, "at least one link")
+    out = np.empty((len(links), CHAIN_LINK.size))
+    for i, link in enumerate(links):
+        if (i == 0) != (link.parent == -1) or not -1 <= link.parent < i:
+            raise ConfigError(f"links[{i}].parent", link.parent,
+                              "-1 for the first link only, else the index of an earlier link")
+        out[i] = CHAIN_LINK.pack(parent=float(link.parent), joint_along=link.joint_along_m,
+                                 joint_forward=link.joint_forward_m, mass=link.mass_kg, com_along=link.com_along_m,
+                                 com_forward=link.com_forward_m, inertia=link.inertia_com_kgm2)
+    return out
+
+
+# ---- kernels ---------------------------------------------------------------------------------------------------
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _in_world(phi, along, forward):
+    """The link-frame offset (along, forward) at absolute angle ``phi`` in the world: along u(phi) + forward n(phi)."""
+    s, c = math.sin(phi), math.cos(phi)
+    return along * s + forward * c, -along * c + forward * s
+
+
+@numba.njit(cache=True, nogil=True)
+def link_frames(q, links, root):
+    """(phi (n), joint positions (n, 2)) of the chain at ``q`` with its root joint at ``root`` (x, z) [m]."""
+    n = links.shape[0]
+    phi = np.empty(n)
+    joints = np.empty((n, 2))
+    for i in range(n):
+        p = int(links[i, _L.parent])
+        if p < 0:
+            phi[i] = q[i]
+            joints[i, 0], joints[i, 1] = root[0], root[1]
+        else:
+            phi[i] = phi[p] + q[i]
+            dx, dz = _in_world(phi[p], links[i, _L.joint_along], links[i, _L.joint_forward])
+            joints[i, 0], joints[i, 1] = joints[p, 0] + dx, joints[p, 1] + dz
+    return phi, joints
+
+
+@numba.njit(cache=True, nogil=True)
+def inverse_dynamics(q, qd, qdd, links, root, gravity):
+    """tau = M(q) q_ddot + C(q, q_dot) q_dot + G(q) [N m] (n) by the planar recursive Newton-Euler algorithm (see
+    the module docstring); ``gravity`` [m/s^2] pulls along -z."""
+    n = links.shape[0]
+    phi, joints = link_frames(q, links, root)
+    w = np.empty(n)  # angular velocity
+    al = np.empty(n)  # angular acceleration
+    aj = np.empty((n, 2))  # each joint's linear acceleration (gravity as the root's upward acceleration)
+    fx = np.empty(n)  # the force the subtree of each link needs, then its moment about the link's joint
+    fz = np.empty(n)
+    tau = np.empty(n)
+    cx = np.empty(n)
+    cz = np.empty(n)
+    for i in range(n):
+        p = int(links[i, _L.parent])
+        if p < 0:
+            w[i], al[i] = qd[i], qdd[i]
+            aj[i, 0], aj[i, 1] = 0.0, gravity
+        else:
+            w[i], al[i] = w[p] + qd[i], al[p] + qdd[i]
+            rx, rz = joints[i, 0] - joints[p, 0], joints[i, 1] - joints[p, 1]
+            aj[i, 0] = aj[p, 0] - al[p] * rz - w[p] * w[p] * rx
+            aj[i, 1] = aj[p, 1] + al[p] * rx - w[p] * w[p] * rz
+        rx, rz = _in_world(phi[i], links[i, _L.com_along], links[i, _L.com_forward])
+        cx[i], cz[i] = rx, rz
+        m = links[i, _L.mass]
+        ax = aj[i, 0] - al[i] * rz - w[i] * w[i] * rx
+        az = aj[i, 1] + al[i] * rx - w[i] * w[i] * rz
+        fx[i], fz[i] = m * ax, m * az
+        tau[i] = links[i, _L.inertia] * al[i] + rx * fz[i] - rz * fx[i]
+    for i in range(n - 1, 0, -1):  # children after parents: accumulate each subtree into its parent
+        p = int(links[i, _L.parent])
+        rx, rz = joints[i, 0] - joints[p, 0], joints[i, 1] - joints[p, 1]
+        tau[p] += tau[i] + rx * fz[i] - rz * fx[i]
+        fx[p] += fx[i]
+        fz[p] += fz[i]
+    return tau
+
+
+@numba.njit(cache=True, nogil=True)
+def mass_matrix(q, links):
+    """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass."""
+    n = links.shape[0]
+    zero = np.zeros(n)
+    origin = np.zeros(2)
+    out = np.empty((n, n))
+    unit = np.zeros(n)
+    for j in range(n):
+        unit[j] = 1.0
+        out[:, j] = inverse_dynamics(q, zero, unit, links, origin, 0.0)
+        unit[j] = 0.0
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def bias_forces(q, qd, links, gravity):
+    """C(q, q_dot) q_dot + G(q) [N m] (n)."""
+    return inverse_dynamics(q, qd, np.zeros(links.shape[0]), links, np.zeros(2), gravity)
+
+
+@numba.njit(cache=True, nogil=True)
+def gravity_vector(q, links, gravity):
+    """G(q) [N m] (n)."""
+    n = links.shape[0]
+    return inverse_dynamics(q, np.zeros(n), np.zeros(n), links, np.zeros(2), gravity)
+
+
+@numba.njit(cache=True, nogil=True)
+def forward_dynamics(q, qd, tau, links, gravity):
+    """q_ddot [rad/s^2] (n) under the joint torques ``tau`` [N m]: M^-1 (tau - C q_dot - G)."""
+    return np.linalg.solve(mass_matrix(q, links), tau - bias_forces(q, qd, links, gravity))
+
+
+@numba.njit(cache=True, nogil=True)
+def point_position(q, links, root, link, along, forward):
+    """The world position (x, z) [m] of the point (along, forward) of ``link``."""
+    phi, joints = link_frames(q, links, root)
+    dx, dz = _in_world(phi[link], along, forward)
+    return joints[link, 0] + dx, joints[link, 1] + dz
+
+
+@numba.njit(cache=True, nogil=True)
+def point_jacobian(q, links, root, link, along, forward):
+    """d(x, z)/dq (2, n) of the point (along, forward) of ``link``: joint j on the path from the root turns it about
+    joint j's position; the others do not move it."""
+    n = links.shape[0]
+    phi, joints = link_frames(q, links, root)
+    dx, dz = _in_world(phi[link], along, forward)
+    x, z = joints[link, 0] + dx, joints[link, 1] + dz
+    jac = np.zeros((2, n))
+    j = link
+    while j >= 0:
+        jac[0, j] = -(z - joints[j, 1])
+        jac[1, j] = x - joints[j, 0]
+        j = int(links[j, _L.parent])
+    return jac
+
+
+@numba.njit(cache=True, nogil=True)
+def center_of_mass(q, links, root):
+    """(x, z) [m] of the whole chain's centre of mass and its Jacobian (2, n)."""
+    n = links.shape[0]
+    total, x, z = 0.0, 0.0, 0.0
+    jac = np.zeros((2, n))
+    for i in range(n):
+        m = links[i, _L.mass]
+        px, pz = point_position(q, links, root, i, links[i, _L.com_along], links[i, _L.com_forward])
+        x += m * px
+        z += m * pz
+        jac += m * point_jacobian(q, links, root, i, links[i, _L.com_along], links[i, _L.com_forward])
+        total += m
+    return x / total, z / total, jac / total
+
+
+@numba.njit(cache=True, nogil=True)
+def total_energy(q, qd, links, root, gravity):
+    """Kinetic plus potential energy [J] (zero potential at z = 0)."""
+    n = links.shape[0]
+    phi, joints = link_frames(q, links, root)
+    energy = 0.5 * qd @ (mass_matrix(q, links) @ qd)
+    for i in range(n):
+        _, dz = _in_world(phi[i], links[i, _L.com_along], links[i, _L.com_forward])
+        energy += links[i, _L.mass] * gravity * (joints[i, 1] + dz)
+    return energy

@@ -1,0 +1,183 @@
+"""The planar chain (cogait.models.planar_chain): the two-link leg as its n = 2 case against the closed form,
+MuJoCo on a branched seven-link tree, the invariants (M symmetric positive definite, q_dot^T (M_dot - 2C) q_dot = 0,
+the power balance), and the points', the centre of mass's Jacobians against finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cogait.errors import ConfigError
+from cogait.models import offset_link as ol
+from cogait.models import planar_chain as pc
+
+G = 9.81
+
+
+def _leg_chain(leg: ol.LegWithFoot) -> np.ndarray:
+    """The Table 2 leg (thigh; shank with the foot) as a chain, from the segments' own numbers."""
+    thigh, body = ol.TABLE2_THIGH, leg.link2
+    return pc.pack_chain([
+        pc.ChainLink(-1, 0.0, 0.0, thigh.mass_kg, thigh.com_from_proximal_m, 0.0, thigh.inertia_com_kgm2),
+        pc.ChainLink(0, thigh.length_m, 0.0, body.mass_kg, body.com_along_m, body.com_forward_m,
+                     body.inertia_com_kgm2)])
+
+
+def _tree(seed: int) -> np.ndarray:
+    """A random seven-link biped-shaped tree: foot, shank, thigh (the stance leg from its root), then trunk and the
+    swing thigh both at the hip (the stance thigh's end), the swing shank and foot."""
+    rng = np.random.default_rng(seed)
+    parents = [-1, 0, 1, 2, 2, 4, 5]
+    links = []
+    for p in parents:
+        length_of_parent = 0.0 if p < 0 else float(rng.uniform(0.1, 0.5))
+        links.append(pc.ChainLink(p, length_of_parent, float(rng.uniform(-0.05, 0.05)), float(rng.uniform(0.5, 20)),
+                                  float(rng.uniform(0.0, 0.4)), float(rng.uniform(-0.08, 0.08)),
+                                  float(rng.uniform(0.005, 0.5))))
+    return pc.pack_chain(links)
+
+
+def _states(seed: int, count: int, n: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield rng.uniform(-1.5, 1.5, n), rng.normal(0.0, 2.0, n), rng.normal(0.0, 5.0, n)
+
+
+def test_the_two_link_leg_is_the_chains_n2_case():
+    """With q = (q_hip, -q_knee) and tau likewise, the chain's M, C q_dot + G, G and forward dynamics equal
+    offset_link's closed form (two_link's algebra at the offset COM) to 1e-12."""
+    leg = ol.table2_leg(ol.FootGeometry(dorsiflexion_rad=0.28))
+    links, p, flip = _leg_chain(leg), leg.params, np.array([1.0, -1.0])
+    for q, qd, tau in _states(1, 20, 2):
+        qc, qdc = q * flip, qd * flip
+        m = pc.mass_matrix(qc, links)
+        np.testing.assert_allclose(np.outer(flip, flip) * m, ol.mass_matrix(q, p), rtol=1e-12, atol=1e-12)
+        bias = np.add(ol.coriolis_vector(q[1], qd[0], qd[1], p), ol.gravity_vector(q[0], q[1], p))
+        np.testing.assert_allclose(flip * pc.bias_forces(qc, qdc, links, G), bias, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(flip * pc.gravity_vector(qc, links, G), ol.gravity_vector(q[0], q[1], p),
+                                   rtol=1e-12, atol=1e-10)
+        qdd = ol.forward_dynamics(q[0], q[1], qd[0], qd[1], tau[0], tau[1], p)
+        np.testing.assert_allclose(flip * pc.forward_dynamics(qc, qdc, flip * tau, links, G), qdd, rtol=1e-10,
+                                   atol=1e-10)
+
+
+def test_points_of_the_leg_are_link_points_heel_and_toe():
+    """The heel and toe as chain points of link 2 are cogait.models.link_point's (the leg's own kinematics)."""
+    from cogait.models.link_point import point_position as leg_point
+
+    leg = ol.table2_leg(ol.FootGeometry(dorsiflexion_rad=0.28))
+    links, geom, l2 = _leg_chain(leg), leg.foot_geometry, ol.TABLE2_SHANK.length_m
+    for q, _, _ in _states(2, 10, 2):
+        for point, (along, forward) in ((leg.heel, geom.heel(l2)), (leg.toe, geom.toe(l2, ol.TABLE2_FOOT.length_m))):
+            got = pc.point_position(np.array([q[0], -q[1]]), links, np.zeros(2), 1, along, forward)
+            assert got == pytest.approx(leg_point(q[0], q[1], point), abs=1e-12)
+
+
+def _mjcf(links: np.ndarray, root: np.ndarray) -> str:
+    """The tree in MJCF: every joint a hinge about -y (counter-clockwise in x-z), a link's frame with -z along it
+    and +x forward, written from the packed numbers."""
+    ix = pc.CHAIN_LINK.ix
+    n = links.shape[0]
+    children = {i: [j for j in range(n) if int(links[j, ix.parent]) == i] for i in range(n)}
+
+    def body(i: int) -> str:
+        row = [float(x) for x in links[i]]
+        pos = (f"{float(root[0])!r} 0 {float(root[1])!r}" if i == 0
+               else f"{row[ix.joint_forward]!r} 0 {-row[ix.joint_along]!r}")
+        inner = "".join(body(j) for j in children[i])
+        inertia = row[ix.inertia]
+        return (f'<body name="l{i}" pos="{pos}"><joint name="j{i}" type="hinge" axis="0 -1 0"/>'
+                f'<inertial pos="{row[ix.com_forward]!r} 0 {-row[ix.com_along]!r}" mass="{row[ix.mass]!r}" '
+                f'diaginertia="{inertia!r} {inertia!r} {inertia!r}"/>{inner}</body>')
+
+    return (f'<mujoco><option gravity="0 0 {-G!r}"><flag contact="disable" energy="enable"/></option>'
+            f"<worldbody>{body(0)}</worldbody></mujoco>")
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_a_branched_seven_link_tree_matches_mujoco(seed):
+    """MuJoCo's M(q) (mj_fullM), bias C q_dot + G (qfrc_bias) and energy equal the chain's to 1e-9 for a random
+    biped-shaped tree with its root joint off the origin."""
+    mujoco = pytest.importorskip("mujoco")
+    links, root = _tree(seed), np.array([0.3, -0.2])
+    model = mujoco.MjModel.from_xml_string(_mjcf(links, root))
+    data = mujoco.MjData(model)
+    full = np.zeros((7, 7))
+    for q, qd, _ in _states(seed + 10, 15, 7):
+        data.qpos[:], data.qvel[:] = q, qd
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, full)
+        m = pc.mass_matrix(q, links)
+        np.testing.assert_allclose(full, m, rtol=1e-9, atol=1e-9 * np.abs(m).max())
+        bias = pc.bias_forces(q, qd, links, G)
+        np.testing.assert_allclose(data.qfrc_bias, bias, rtol=1e-9, atol=1e-9 * np.abs(bias).max())
+        assert data.energy.sum() == pytest.approx(pc.total_energy(q, qd, links, root, G), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", [6, 7])
+def test_the_mass_matrix_is_spd_and_m_dot_minus_2c_is_skew(seed):
+    """M is symmetric positive definite, and q_dot^T M_dot q_dot = 2 q_dot^T C q_dot (M_dot - 2C skew, with
+    C q_dot = bias - G and M_dot by a central difference along q_dot)."""
+    links = _tree(seed)
+    for q, qd, _ in _states(seed, 10, 7):
+        m = pc.mass_matrix(q, links)
+        np.testing.assert_allclose(m, m.T, atol=1e-12)
+        assert np.linalg.eigvalsh(m).min() > 0.0
+        h = 1e-6
+        m_dot = (pc.mass_matrix(q + h * qd, links) - pc.mass_matrix(q - h * qd, links)) / (2 * h)
+        c_qd = pc.bias_forces(q, qd, links, G) - pc.gravity_vector(q, links, G)
+        assert qd @ m_dot @ qd == pytest.approx(2.0 * qd @ c_qd, rel=1e-6, abs=1e-6)
+
+
+def test_power_balance_under_the_forward_dynamics():
+    """Under constant joint torques, dE/dt = q_dot . tau along the forward dynamics (RK4 at 0.1 ms over 0.2 s: the
+    energy's change equals the torques' work to 1e-6 of the energy's range)."""
+    links, root = _tree(8), np.zeros(2)
+    q, qd = np.full(7, 0.2), np.zeros(7)
+    tau = np.linspace(-3.0, 3.0, 7)
+
+    def f(state):
+        return np.concatenate([state[7:], pc.forward_dynamics(state[:7], state[7:], tau, links, G)])
+
+    state, h, work = np.concatenate([q, qd]), 1e-4, 0.0
+    start = pc.total_energy(q, qd, links, root, G)
+    energies = [start]
+    for _ in range(2000):
+        k1 = f(state)
+        k2 = f(state + h / 2 * k1)
+        k3 = f(state + h / 2 * k2)
+        k4 = f(state + h * k3)
+        step = h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        work += tau @ step[:7]
+        state = state + step
+        energies.append(pc.total_energy(state[:7], state[7:], links, root, G))
+    assert energies[-1] - start == pytest.approx(work, abs=1e-6 * np.ptp(energies))
+
+
+def test_jacobians_are_the_positions_derivatives():
+    """A point's Jacobian and the centre of mass's equal central differences of their positions."""
+    links, root = _tree(9), np.array([0.1, 0.05])
+    for q, _, _ in _states(9, 5, 7):
+        for link, along, forward in ((6, 0.1, 0.05), (3, 0.3, -0.02), (0, 0.0, 0.0)):
+            jac = pc.point_jacobian(q, links, root, link, along, forward)
+            for j in range(7):
+                e = np.zeros(7)
+                e[j] = 1e-6
+                diff = (np.array(pc.point_position(q + e, links, root, link, along, forward))
+                        - np.array(pc.point_position(q - e, links, root, link, along, forward))) / 2e-6
+                np.testing.assert_allclose(jac[:, j], diff, atol=1e-8)
+        _, _, jac = pc.center_of_mass(q, links, root)
+        for j in range(7):
+            e = np.zeros(7)
+            e[j] = 1e-6
+            diff = (np.array(pc.center_of_mass(q + e, links, root)[:2])
+                    - np.array(pc.center_of_mass(q - e, links, root)[:2])) / 2e-6
+            np.testing.assert_allclose(jac[:, j], diff, atol=1e-8)
+
+
+@pytest.mark.parametrize("links", [[], [pc.ChainLink(0, 0, 0, 1, 0, 0, 0.1)],
+                                   [pc.ChainLink(-1, 0, 0, 1, 0, 0, 0.1), pc.ChainLink(2, 0, 0, 1, 0, 0, 0.1)]])
+def test_a_chain_with_a_bad_parent_is_refused(links):
+    """No link, a root that is not the first, or a parent after its child: ConfigError naming the field."""
+    with pytest.raises(ConfigError, match="link"):
+        pc.pack_chain(links)
