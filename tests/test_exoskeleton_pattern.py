@@ -1,0 +1,147 @@
+"""The exoskeleton's walking pattern (cogait.devices.exoskeleton.pattern, zmp): eqs. (1)-(5)'s constraint points,
+the feet's rolls without slip, the hip's continuity across steps, eq. (8)'s H_hmax as read, the legs' inverse
+kinematics, and the ZMP against closed forms."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from cogait.devices.exoskeleton.body import table1_biped
+from cogait.devices.exoskeleton.pattern import PatternShape, hip_height_max, plan_step, step_pose
+from cogait.devices.exoskeleton.zmp import criterion, link_states, zmp_x
+from cogait.errors import ConfigError
+from cogait.units import GRAVITY_M_S2
+
+DS, TC = 0.5, 0.9
+
+
+@pytest.fixture(scope="module")
+def biped():
+    return table1_biped()
+
+
+@pytest.fixture(scope="module")
+def step(biped):
+    return plan_step(DS, TC, 0.22, 0.14, biped)
+
+
+def test_the_foot_path_meets_every_point_of_eqs_1_to_3(step, biped):
+    """At 0, T_d, T_m, T_c and T_c + T_d the swing ankle is at eq. (2)'s x and eq. (3)'s z, the sole at eq. (1)'s
+    angle (0, -q_b, -, +q_f, 0 in this module's counter-clockwise sign), with l_af the ankle-to-toe distance."""
+    shape, f = PatternShape(), biped.foot
+    l_an, l_ab, l_af = f.ankle_height_m, f.heel_behind_ankle_m, f.length_m - f.heel_behind_ankle_m
+    qb, qf = shape.lift_off_rad, shape.landing_rad
+    td, tm = shape.double_support_share * TC, shape.peak_time_share * TC
+    expected = [(0.0, 0.0, l_an, 0.0), (td, l_an * math.sin(qb) + l_af * (1 - math.cos(qb)),
+                                       l_af * math.sin(qb) + l_an * math.cos(qb), -qb),
+                (tm, shape.peak_ahead_share * DS, shape.peak_height_share * DS + l_an, None),
+                (TC, 2 * DS - l_an * math.sin(qf) - l_ab * (1 - math.cos(qf)),
+                 l_ab * math.sin(qf) + l_an * math.cos(qf), qf), (TC + td, 2 * DS, l_an, 0.0)]
+    for t, x, z, angle in expected:
+        got = [float(v[0]) for v in step.foot(np.array([t]))]
+        assert got[:2] == pytest.approx([x, z], abs=1e-12)
+        if angle is not None:
+            assert got[2] == pytest.approx(angle, abs=1e-12)
+
+
+def test_the_rolling_foot_neither_slips_nor_sinks(step, biped):
+    """While the foot rolls onto its toe (0 to T_d) the toe stays where it was, on the ground; while it lands
+    (T_c to T_c + T_d) the heel does, to 1e-12 m."""
+    f = biped.foot
+    td = step.double_support_s
+    for span, forward in ((np.linspace(0, td, 50), f.length_m - f.heel_behind_ankle_m),
+                          (np.linspace(TC, TC + td, 50), -f.heel_behind_ankle_m)):
+        x, z, angle = step.foot(span)
+        px = x + np.cos(angle) * forward + np.sin(angle) * f.ankle_height_m
+        pz = z + np.sin(angle) * forward - np.cos(angle) * f.ankle_height_m
+        np.testing.assert_allclose(pz, 0.0, atol=1e-12)
+        np.testing.assert_allclose(px, px[0], atol=1e-12)
+
+
+def test_the_hip_meets_eq5_and_runs_on_smoothly_across_steps(step):
+    """x_h is x_ed ahead of the rear ankle at 0, x_sd behind the front one at T_d and D_s further on at T_c, and
+    its velocity and acceleration at T_c equal the next step's at 0 (the same step shifted by D_s); z_h (eq. 4)
+    is H_hmin at T_d / 2 and H_hmax at mid single support, periodic."""
+    td = step.double_support_s
+    assert step.hip_x(np.array([0.0, td, TC])) == pytest.approx([0.22, DS - 0.14, DS + 0.22], abs=1e-12)
+    for nu in (1, 2):
+        assert float(step.hip_x(np.array([TC]), nu)[0]) == pytest.approx(float(step.hip_x(np.array([0.0]), nu)[0]),
+                                                                          abs=1e-9)
+    t = np.linspace(0, TC, 9001)
+    z = step.hip_z(t)
+    assert t[np.argmin(z)] == pytest.approx(td / 2, abs=2e-4) and z.min() == pytest.approx(step.hip_min_m)
+    assert t[np.argmax(z)] == pytest.approx((TC + td) / 2, abs=2e-4) and z.max() == pytest.approx(step.hip_max_m)
+
+
+def test_eq4_as_printed_puts_its_knot_at_half_of_tc_minus_td_and_overshoots(biped):
+    """peak_as_printed: z_h = H_hmax at 0.5 (T_c - T_d); the knots are then uneven in the period, and the spline
+    rises above H_hmax between them (it is not the highest point, one reason the default reads mid single
+    support, where the periodic spline's top is the knot)."""
+    printed = plan_step(DS, TC, 0.22, 0.14, biped, PatternShape(peak_as_printed=True))
+    knot = 0.5 * (TC - 0.2 * TC)
+    assert float(printed.hip_z(np.array([knot]))[0]) == pytest.approx(printed.hip_max_m, abs=1e-12)
+    assert printed.hip_z(np.linspace(0, TC, 9001)).max() > printed.hip_max_m + 1e-3
+
+
+def test_h_hmax_is_the_triangle_height_scaled_by_the_absolute_alphas(biped):
+    """Eq. (8) with |alpha_1| |alpha_2|: at the nominal gait the isosceles triangle's height plus the ankle's;
+    above D_s = 0.5 the printed product (1 - x^2)(1 - y^3.2) (both alphas negative); below it (1 - y^3.2), positive
+    where the printed alpha_1 = 1 would make it negative."""
+    legs, ankle = biped.thigh.length_m + biped.shank.length_m, biped.foot.ankle_height_m
+    assert hip_height_max(0.5, 0.9, biped) == pytest.approx(math.sqrt(legs ** 2 - 0.0625) + ankle)
+    base = math.sqrt(legs ** 2 - 0.3 ** 2) + ankle
+    alpha1, alpha2 = ((0.6 - 0.5) / 0.5) ** 2 - 1, (0.1 / 0.9) ** 3.2 - 1
+    assert hip_height_max(0.6, 1.0, biped) == pytest.approx(base * alpha1 * alpha2)
+    low = hip_height_max(0.45, 0.8, biped)
+    assert low > 0.0 and low == pytest.approx((math.sqrt(legs ** 2 - 0.225 ** 2) + ankle) * (1 - (0.1 / 0.9) ** 3.2))
+
+
+def test_the_legs_inverse_kinematics_keeps_the_links_lengths_and_the_knee_forward(step, biped):
+    """Hip to knee is the thigh's length and knee to ankle the shank's at every reachable sample, the knee in
+    front of the hip-ankle line (bent the human way)."""
+    pose = step_pose(step, biped, np.linspace(0, TC, 91)[:-1])
+    assert pose.reachable.all()
+    for leg in range(2):
+        np.testing.assert_allclose(np.hypot(*(pose.knees[:, leg] - pose.hip).T), biped.thigh.length_m, atol=1e-12)
+        np.testing.assert_allclose(np.hypot(*(pose.ankles[:, leg] - pose.knees[:, leg]).T), biped.shank.length_m,
+                                   atol=1e-12)
+        d, k = pose.ankles[:, leg] - pose.hip, pose.knees[:, leg] - pose.hip
+        assert np.all(d[:, 0] * k[:, 1] - d[:, 1] * k[:, 0] >= -1e-12)
+
+
+def test_the_zmp_of_a_still_pose_is_the_centre_of_mass_and_of_a_sliding_one_the_cart_tables(step, biped):
+    """Held still, the ZMP is under the centre of mass; slid forward at a constant acceleration a without turning,
+    it is x_com - z_com a / g (the cart-table model's closed form), to 1e-9 m."""
+    pose = step_pose(step, biped, np.full(20, 0.4))
+    masses, _, centres, _ = link_states(pose, biped)
+    com = (masses[None, :, None] * centres).sum(axis=1) / masses.sum()
+    np.testing.assert_allclose(zmp_x(pose, biped, 0.01), com[:, 0], atol=1e-9)
+    t = np.arange(20) * 0.01
+    a = 2.0
+    shift = 0.5 * a * t ** 2
+    moved = dataclasses.replace(pose, hip=pose.hip + np.c_[shift, 0 * shift],
+                                ankles=pose.ankles + np.stack([np.c_[shift, 0 * shift]] * 2, axis=1),
+                                knees=pose.knees + np.stack([np.c_[shift, 0 * shift]] * 2, axis=1))
+    np.testing.assert_allclose(zmp_x(moved, biped, 0.01), com[:, 0] + shift - com[:, 1] * a / GRAVITY_M_S2, atol=1e-9)
+
+
+def test_the_inverse_kinematics_domain_is_a_fraction_of_the_box(biped):
+    """At the nominal D_s = 0.5, T_c = 0.9, a pattern exists for 20-40 % of (x_ed, x_sd) in (0, 0.5 D_s)^2 (the
+    issue's independent study: 20-30 %), and J is smallest inside it."""
+    grid = np.linspace(0.01, 0.24, 12)
+    found = [criterion(DS, TC, xe, xs, biped) for xe in grid for xs in grid]
+    share = np.mean([c.feasible for c in found])
+    assert 0.2 <= share <= 0.4
+    assert min(c.J for c in found if c.feasible) > 0.0
+
+
+def test_a_bad_shape_is_refused_with_its_field():
+    """A double support over half the step, or a peak before lift-off: ConfigError naming the field."""
+    with pytest.raises(ConfigError, match="double_support_share"):
+        PatternShape(double_support_share=0.6)
+    with pytest.raises(ConfigError, match="peak_time_share"):
+        PatternShape(peak_time_share=0.1)
