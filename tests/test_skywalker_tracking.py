@@ -27,7 +27,7 @@ M, S = SENSORS.ix, PLANT_STATE.ix
 def test_frames_are_stamped_on_the_cameras_clock_and_delivered_a_latency_later():
     """At 30 Hz with 50 ms latency on a 1 ms loop: no frame before 50 ms, then each frame's stamp is the first
     period at or after k/30 s and reaches the sensors 50 ms after it, carrying the heel of its own period."""
-    camera = CAMERA.pack(fps=30.0, latency=0.05, noise=0.0)
+    camera = CAMERA.pack(fps=30.0, latency=0.05)
     cam = initial_camera(0.0)
     sensors = SENSORS.zeros()
     seen_stamps, heels = [], {}
@@ -48,7 +48,7 @@ def test_frames_are_stamped_on_the_cameras_clock_and_delivered_a_latency_later()
 
 
 def _free_swing(estimate_error: np.ndarray, fps: float = 30.0, latency: float = 0.05, noise: float = 0.0005,
-                periods: int = 800, seed: int = 0) -> np.ndarray:
+                periods: int = 800, seed: int = 0, first_frame_s: float = 0.0) -> np.ndarray:
     """The heel estimate's error [m] per period over a free swing (the treadmill out of reach), the estimate
     started ``estimate_error`` (hip, knee [rad]) off the truth and fed by the camera."""
     config = SkywalkerConfig(tracked=True, camera=HeelCamera(fps_hz=fps, latency_s=latency, noise_m=noise))
@@ -58,7 +58,7 @@ def _free_swing(estimate_error: np.ndarray, fps: float = 30.0, latency: float = 
     state = PLANT_STATE.pack(hip=-0.35, knee=0.5, hip_rate=0.0, knee_rate=0.0, cam=0.8, cam_rate=0.0,
                              belt_position=0.0, belt_speed=1.0)
     est, ring = initial_estimate(state[[S.hip, S.knee, S.hip_rate, S.knee_rate]] + np.r_[estimate_error, 0, 0], 200)
-    cam, sensors, log = initial_camera(0.0), SENSORS.zeros(), EVENTS.log(64)
+    cam, sensors, log = initial_camera(first_frame_s), SENSORS.zeros(), EVENTS.log(64)
     rng = np.random.default_rng(seed)
     errors = []
     for k in range(periods):
@@ -85,9 +85,9 @@ def test_a_free_swings_estimate_converges_from_a_wrong_start_to_the_cameras_nois
 
 
 def test_without_a_camera_update_the_estimate_is_the_model_alone():
-    """A camera that never delivers within the trial (its first frame after the swing) leaves a correct start
-    exact: the free leg's model and the plant's semi-implicit Euler agree to 1 mm over 0.8 s."""
-    errors = _free_swing(np.zeros(2), fps=1.0, latency=0.1, noise=0.0, periods=800)
+    """A camera whose first frame comes after the swing leaves a correct start to the model alone: the free leg's
+    model (1 ms steps) and the plant's semi-implicit Euler (0.25 ms) agree to 1 mm over 0.8 s."""
+    errors = _free_swing(np.zeros(2), noise=0.0, periods=800, first_frame_s=1.0)
     assert errors.max() < 0.001
 
 

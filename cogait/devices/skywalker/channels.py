@@ -39,9 +39,9 @@ CAMERA_STATE = Layout("skywalker_camera", [
     ("next_t", "s"),
     *[(f"{f}{i}", u) for i in range(CAMERA_SLOTS) for f, u in (("t", "s"), ("x", "m"), ("z", "m"), ("due", "s"))],
     ("delivered_t", "s"), ("delivered_x", "m"), ("delivered_z", "m")])
-#: the heel camera: its frame rate, the delay from a frame's mid-exposure to its heel reaching the controller, and
-#: the tracked centre's noise (one standard deviation per axis)
-CAMERA = Layout("skywalker_camera_params", [("fps", "Hz"), ("latency", "s"), ("noise", "m")])
+#: the heel camera: its frame rate and the delay from a frame's mid-exposure to its heel reaching the controller
+#: (the tracked centre's noise is drawn by the caller, as the marker's is)
+CAMERA = Layout("skywalker_camera_params", [("fps", "Hz"), ("latency", "s")])
 
 #: the controller's estimate of the leg from the camera and the encoders (cogait.devices.skywalker.heel_estimate),
 #: with the frame it last used

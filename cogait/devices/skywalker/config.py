@@ -18,11 +18,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cogait.devices.skywalker.cam import CamDesign, drop, profile
-from cogait.devices.skywalker.channels import CAMERA, CONTROLLER, ESTIMATOR, PLANT
+from cogait.devices.skywalker.channels import CAMERA, CAMERA_SLOTS, CONTROLLER, ESTIMATOR, PLANT
 from cogait.devices.skywalker.gains import GAIN_SETS, ImpedanceGains
 from cogait.devices.skywalker.planner import StanceShape
 from cogait.errors import ConfigError, check_nonnegative, check_positive, check_range
 from cogait.models.belt_contact import BeltContact
+from cogait.models.link_point import is_reachable
 from cogait.models.offset_link import FootGeometry, LegWithFoot, table2_leg
 from cogait.units import GRAVITY_M_S2
 
@@ -217,7 +218,19 @@ class SkywalkerConfig:
         check_nonnegative("marker_rate_noise_m_s", self.marker_rate_noise_m_s, "m/s")
         check_range("start_below_m", self.start_below_m, 0.0, 0.05, "m")
         if self.start_x_m is not None:
-            check_range("start_x_m", self.start_x_m, -0.6, 0.6, "m")
+            check_range("start_x_m", self.start_x_m, self.shape.toe_off_x_m, 0.6, "m")
+            heel = table2_leg(self.the_geometry.foot).heel
+            if not is_reachable(self.start_x_m, self.the_geometry.strike_z_m, heel):
+                raise ConfigError("start_x_m", self.start_x_m, f"a heel-strike point the heel reaches at "
+                                  f"{self.the_geometry.strike_z_m:.3f} m below the hip", "m")
+        in_flight = math.ceil(self.camera.latency_s * self.camera.fps_hz) + 1
+        if in_flight > CAMERA_SLOTS:
+            raise ConfigError("camera.latency_s", self.camera.latency_s,
+                              f"at most {(CAMERA_SLOTS - 1) / self.camera.fps_hz:.3f} s at {self.camera.fps_hz:g} Hz "
+                              f"({CAMERA_SLOTS} frames in flight)", "s")
+        if self.camera.fps_hz > 1.0 / self.period_s:
+            raise ConfigError("camera.fps_hz", self.camera.fps_hz, f"at most the loop's {1.0 / self.period_s:g} Hz",
+                              "Hz")
         check_range("toe_share", self.toe_share, 0.0, 0.9, "1")
         check_positive("heel_strike_s", self.heel_strike_s, "s")
         check_positive("cam_bandwidth_hz", self.cam_bandwidth_hz, "Hz")
@@ -310,7 +323,7 @@ def pack(config: SkywalkerConfig) -> Packed:
         sigma_threshold=0.03, damping_max=0.03, mass_cap=config.mass_cap_kg, preload=config.preload_n,
         gravity=GRAVITY_M_S2, inclination=hw.inclination_rad)
     cam = config.camera
-    camera = CAMERA.pack(fps=cam.fps_hz, latency=cam.latency_s, noise=cam.noise_m)
+    camera = CAMERA.pack(fps=cam.fps_hz, latency=cam.latency_s)
     estimator = ESTIMATOR.pack(on=1.0 if config.tracked else 0.0, position_gain=cam.position_gain,
                                rate_gain=cam.rate_gain, knee_stop_stiffness=config.knee_stop_stiffness_nm_per_rad,
                                knee_stop_damping=config.knee_stop_damping_nm_s_per_rad, sigma_threshold=0.03,

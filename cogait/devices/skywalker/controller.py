@@ -1,10 +1,11 @@
 """The Skywalker's controller, one period at a time: the gait-phase planner's state machine and the Cartesian
 impedance law, realised by the belt's speed and the cam's torque (seed 002, eqs. 10-19).
 
-It sees what the device measures (DESIGN.md): the heel marker (position and velocity) and the treadmill's encoders
-(cam angle and rate, belt speed); never the simulated truth. The leg's angles come from the heel by its own model's
-inverse kinematics (the knee bent the clinical way) and their rates from the heel's velocity through the damped
-inverse of the heel's Jacobian.
+It sees what the device measures (DESIGN.md): the heel's position and velocity (the idealised marker's, or with
+``--tracked`` the heel camera's fused with the encoders by cogait.devices.skywalker.heel_estimate) and the
+treadmill's encoders (cam angle and rate, belt speed); never the simulated truth. The leg's angles come from the
+heel by its own model's inverse kinematics (the knee bent the clinical way) and their rates from the heel's velocity
+through the damped inverse of the heel's Jacobian.
 
 Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from cogait.devices.events import EventLog
-from cogait.devices.skywalker.channels import CAMERA_STATE, COMMAND, PLANT_STATE, SENSORS
+from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
 from cogait.devices.skywalker.composition import EVENTS, sense
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
@@ -35,7 +35,6 @@ def sensor_rates_hz(config: SkywalkerConfig) -> dict[str, float]:
 _C = COMMAND.ix
 _S = PLANT_STATE.ix
 _M = SENSORS.ix
-_Q = CAMERA_STATE.ix
 
 
 class SimulatedSkywalker:
@@ -55,27 +54,22 @@ class SimulatedSkywalker:
         self._command = COMMAND.zeros(legs)
         self._noise = np.zeros(4)
         self._cameras = [initial_camera(0.0) for _ in self.sides]
-        self._camera_sample = -1
+        self._camera_readings = SENSORS.zeros(legs)
+        self._rng = np.random.default_rng(config.seed)
         self._logs = [EVENTS.log(4096) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
+        self._take_frames()
         self._enabled = False
         self._braked = False
 
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
         readings = SENSORS.zeros(len(self.sides))
-        fresh = self._camera_sample != self._sample  # a camera takes its frame once per period, however often read
-        t = self._sample * self.control_period_s
         for i, state in enumerate(self._states):
             sense(state, self.packed.heel, self._noise, readings[i])
-            if fresh:
-                x, z = point_position(state[_S.hip], state[_S.knee], self.packed.heel)
-                camera_step(t, x, z, self._noise[:2], self._cameras[i], self.packed.camera, readings[i])
-            else:
-                readings[i, _M.camera_x:_M.camera_t + 1] = self._cameras[i][[_Q.delivered_x, _Q.delivered_z,
-                                                                               _Q.delivered_t]]
-        self._camera_sample = self._sample
+        camera = slice(_M.camera_x, _M.camera_t + 1)
+        readings[:, camera] = self._camera_readings[:, camera]
         return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}
 
     def write_command(self, command: np.ndarray) -> None:
@@ -99,6 +93,17 @@ class SimulatedSkywalker:
                 new[_S.cam], new[_S.cam_rate] = state[_S.cam], 0.0
             self._states[i] = new
         self._sample += 1
+        self._take_frames()
+
+    def _take_frames(self) -> None:
+        """Each camera at the period now beginning: a frame of the heel where it is now if one is due (with the
+        tracker's noise), and the frames whose latency has passed delivered (the compiled loop's order)."""
+        t = self._sample * self.control_period_s
+        noise = self.config.camera.noise_m
+        for i, state in enumerate(self._states):
+            x, z = point_position(state[_S.hip], state[_S.knee], self.packed.heel)
+            camera_step(t, x, z, self._rng.standard_normal(2) * noise, self._cameras[i], self.packed.camera,
+                        self._camera_readings[i])
 
     def events(self) -> list[EventLog]:
         """Each side's events so far."""

@@ -108,6 +108,8 @@ def correct(t, dt, sample, sensors, est, ring, leg, heel, toe, prof, ep, camera)
     wide = ep[_P.correction_damping]
     a11, a12, a21, a22, _, _, _ = damped_inverse(j11, j12, j21, j22, wide, wide)
     d1, d2 = a11 * nx + a12 * nz, a21 * nx + a22 * nz
+    if not (math.isfinite(d1) and math.isfinite(d2)):  # a frame that cannot be used is not taken in
+        return
     q1 += ep[_P.position_gain] * d1
     q2 += ep[_P.position_gain] * d2
     if row[_FREE] > 0.5:  # on the treadmill the rates are the encoders'

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from cogait.devices.skywalker.channels import CHANNELS, SWING
+from cogait.devices.skywalker.channels import CHANNELS, SWING, TOE_OFF
 from cogait.devices.skywalker.simulate import Run
 
 _R = CHANNELS.ix
@@ -32,9 +32,24 @@ def _finite(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def true_contact(rows: np.ndarray) -> np.ndarray:
+    """(n, 2): the true contact point each row's command was computed for: the heel, or the toe in toe-off, at the
+    period's start (the previous row's end; the first row's own). The controller's own ``contact_x``, ``contact_z``
+    are what it saw (the marker, or the camera's estimate) and would hide its sensing error."""
+    heel = rows[:, [_R.heel_x, _R.heel_z]]
+    toe = rows[:, [_R.toe_x, _R.toe_z]]
+    point = np.where((rows[:, _R.phase] == TOE_OFF)[:, None], toe, heel)
+    out = point.copy()
+    if len(rows) > 1:
+        previous = np.where((rows[1:, _R.phase] == TOE_OFF)[:, None], toe[:-1], heel[:-1])
+        out[1:] = previous
+    return out
+
+
 def contact_error(rows: np.ndarray) -> np.ndarray:
-    """|contact point - its target| [m] per row (NaN in swing, where there is no target)."""
-    return np.hypot(rows[:, _R.contact_x] - rows[:, _R.target_x], rows[:, _R.contact_z] - rows[:, _R.target_z])
+    """|true contact point - its target| [m] per row (NaN in swing, where there is no target)."""
+    point = true_contact(rows)
+    return np.hypot(point[:, 0] - rows[:, _R.target_x], point[:, 1] - rows[:, _R.target_z])
 
 
 def stance_rows(rows: np.ndarray) -> np.ndarray:
@@ -78,8 +93,8 @@ def swing_clearance(rows: np.ndarray, raised_s: np.ndarray) -> np.ndarray:
     (the swing's first period with the sole RELEASED_M above it: until then the toe rides the lowering treadmill,
     dragged back by the belt, the last of its toe-off) until the treadmill is back up at the heel-strike level (its
     ``raised_s`` event in that swing; the swing's end if it never is): negative where it scuffs or where the rising
-    treadmill meets the foot before it is up. After the raise the heel comes down to land, and its height above
-    the surface is the landing, not a clearance."""
+    treadmill meets the foot before it is up; a foot that never leaves the surface counts its whole swing. After the
+    raise the heel comes down to land, and its height above the surface is the landing, not a clearance."""
     t = rows[:, _R.time]
     swing = rows[:, _R.phase] == SWING
     gap = np.minimum(rows[:, _R.heel_z], rows[:, _R.toe_z]) - rows[:, _R.surface_z]
@@ -96,8 +111,8 @@ def swing_clearance(rows: np.ndarray, raised_s: np.ndarray) -> np.ndarray:
         raised = raised_s[(raised_s >= t[k]) & (raised_s <= t[end - 1])]
         stop = end if raised.size == 0 else k + int(np.searchsorted(t[k:end], raised[0], side="right"))
         released = np.flatnonzero(free[k:stop])
-        if released.size:
-            keep[k + released[0]:stop] = True
+        # a foot that never clears the surface by RELEASED_M before the raise drags through the swing: all of it
+        keep[k + (released[0] if released.size else 0):stop] = True
         k = end
     return gap[keep]
 
