@@ -145,3 +145,78 @@ def test_a_bad_shape_is_refused_with_its_field():
         PatternShape(double_support_share=0.6)
     with pytest.raises(ConfigError, match="peak_time_share"):
         PatternShape(peak_time_share=0.1)
+
+
+@pytest.fixture(scope="module")
+def searches(biped):
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    return {start: search(DS, TC, biped, start, rate=10.0) for start in ((0.15, 0.2), (0.05, 0.05), (0.24, 0.1))}
+
+
+def test_the_projected_descent_reaches_one_optimum_from_any_start_downhill(searches, biped):
+    """From three starts, one outside the domain, the default descent ends within 1 mm of the same (x_ed, x_sd),
+    every iterate has a pattern, J never rises along the way, and the end is no worse than a 12 x 12 grid's best."""
+    ends = np.array([[r.x_ed, r.x_sd] for r in searches.values()])
+    assert np.ptp(ends, axis=0).max() < 0.001
+    for r in searches.values():
+        assert r.converged and r.criterion.feasible
+        js = [criterion(DS, TC, x[0], x[1], biped).J for x in r.path]
+        assert all(c.feasible for c in (criterion(DS, TC, x[0], x[1], biped) for x in r.path))
+        assert np.all(np.diff(js) <= 1e-15)
+    grid = np.linspace(0.01, 0.24, 12)
+    best = min(c.J for c in (criterion(DS, TC, a, b, biped) for a in grid for b in grid) if c.feasible)
+    assert min(r.criterion.J for r in searches.values()) <= best
+
+
+def test_the_seeds_rule_gets_lost_outside_the_domain_at_a_larger_rate(biped):
+    """Eq. (7) with the seed's perpendicular rule reaches the optimum at eta = 0.05 but, at eta = 0.2, steps out of
+    the domain and ends there (J = 0), as the issue's independent study found for eta >= 0.1."""
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    slow = search(DS, TC, biped, (0.15, 0.2), optimiser="seed", rate=0.05)
+    fast = search(DS, TC, biped, (0.15, 0.2), optimiser="seed", rate=0.2)
+    assert slow.criterion.feasible and slow.converged
+    assert not fast.criterion.feasible and fast.criterion.J == 0.0 and fast.notes
+
+
+def test_cogait_exoskeleton_pattern_writes_its_contract(tmp_path):
+    """`cogait exoskeleton pattern --Ds 0.5 --Tc 0.9 --json` writes x_ed, x_sd, J and zmp_margin_min_m after
+    cogait_version, git_commit and config; --dump-config's TOML given back with --config gives the same result."""
+    import json
+
+    from cogait.cli.main import main
+
+    out = tmp_path / "pattern.json"
+    assert main(["exoskeleton", "pattern", "--Ds", "0.5", "--Tc", "0.9", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert {"cogait_version", "git_commit", "config", "x_ed", "x_sd", "J", "zmp_margin_min_m"} <= set(data)
+    assert 0.0 < data["x_ed"] < 0.25 and 0.0 < data["x_sd"] < 0.25 and data["J"] > 0.0
+
+
+def test_dump_config_runs_again_as_the_same_request(tmp_path, capsys):
+    """--dump-config's TOML, given back with --config, resolves to the same request and the same pattern."""
+    import json
+
+    from cogait.cli.main import main
+
+    assert main(["exoskeleton", "pattern", "--Ds", "0.48", "--start", "0.15,0.2", "--dump-config"]) == 0
+    toml = tmp_path / "p.toml"
+    toml.write_text(capsys.readouterr().out)
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    assert main(["exoskeleton", "pattern", "--Ds", "0.48", "--start", "0.15,0.2", "--json", str(first)]) == 0
+    assert main(["exoskeleton", "pattern", "--config", str(toml), "--json", str(again)]) == 0
+    a, b = json.loads(first.read_text()), json.loads(again.read_text())
+    assert a["config"] == b["config"] and a["x_ed"] == b["x_ed"] and a["x_sd"] == b["x_sd"]
+
+
+@pytest.mark.parametrize("argv", [["--Ds", "2.0"], ["--Ds", "abc"], ["--Tc", "-1"], ["--start", "0.3,0.1"],
+                                  ["--start", "0.1"], ["--optimiser", "newton"], ["--set", "shape.hip_dip_m=1"]])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv):
+    """A malformed or out-of-range option: exit 2, one line on stderr naming it, no JSON written."""
+    from cogait.cli.main import main
+
+    out = tmp_path / "p.json"
+    assert main(["exoskeleton", "pattern", *argv, "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and not out.exists()

@@ -1,7 +1,8 @@
 """Entry point of the ``cogait`` command.
 
     cogait lokomat simulate [options]      one Lokomat trial (see ``cogait lokomat simulate --help``)
-    cogait skywalker cam|track [options]   the MIT-Skywalker's cam design and heel-marker tracking
+    cogait skywalker cam|simulate|track    the MIT-Skywalker's cam design, offline trial, heel-marker tracking
+    cogait exoskeleton pattern [options]   the ZMP exoskeleton's walking pattern (seed 001, section II)
     cogait reproduce jezernik2004          Table I and Figs. 5-7 of Jezernik et al. 2004
     cogait demo                            the default trial; summary, JSON and figures under out/
     cogait serve --device lokomat          the real-time loop and the therapist's dashboard
@@ -18,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from cogait import __version__
-from cogait.cli import demo, lokomat, reproduce, serve, session, skywalker
+from cogait.cli import demo, exoskeleton, lokomat, reproduce, serve, session, skywalker
 from cogait.cli.parsing import EXIT_USAGE, PROG, CliParser, print_error
 from cogait.errors import CogaitError
 
@@ -30,6 +31,7 @@ def build_parser() -> CliParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     lokomat.register(commands)
     skywalker.register(commands)
+    exoskeleton.register(commands)
     reproduce.register(commands)
     demo.register(commands)
     serve.register(commands)

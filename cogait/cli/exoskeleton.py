@@ -1,0 +1,19 @@
+"""``cogait exoskeleton <verb>``: the ZMP-based adaptive exoskeleton (Gomes, Silveira, Siqueira; seed 001), offline.
+
+    cogait exoskeleton pattern --Ds 0.5 --Tc 0.9 --json p.json    the walking pattern whose ZMP stays nearest
+                                                                  the support polygon's centre (eqs. 1-7)
+
+Each verb lives in a module of its own (``exoskeleton_<verb>``), which registers its parser here. The H-infinity
+synthesis, the adaptation, the closed-loop walk and its animation are still to come (issue 20).
+"""
+
+from __future__ import annotations
+
+from cogait.cli import exoskeleton_pattern
+
+
+def register(subparsers) -> None:
+    device = subparsers.add_parser("exoskeleton", help="ZMP exoskeleton (Gomes et al.): walking patterns",
+                                   description=__doc__.split("\n\n")[0])
+    verbs = device.add_subparsers(dest="verb", metavar="VERB", required=True)
+    exoskeleton_pattern.register(verbs)

@@ -1,0 +1,112 @@
+"""``cogait exoskeleton pattern``: the walking pattern of seed 001 (section II) for a step length and period, with
+the (x_ed, x_sd) that minimise eq. (6)'s J.
+
+    cogait exoskeleton pattern --Ds 0.5 --Tc 0.9 --json pattern.json
+    cogait exoskeleton pattern --Ds 0.45 --Tc 0.9 --optimiser seed --rate 0.05 --start 0.15,0.2
+
+prints a short summary; ``--json`` writes ``x_ed``, ``x_sd``, ``J``, ``zmp_margin_min_m``, the search's path and
+evaluations, ``wall_s`` (cogait_version, git_commit and config first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from cogait.cli import scenario
+from cogait.cli.lokomat import dump_toml
+from cogait.cli.parsing import JsonOutput, check_output_paths, choice, finite_float, note
+from cogait.errors import ConfigError
+from cogait.mapping import to_mapping
+
+
+def register(verbs) -> None:
+    """Adds the ``pattern`` verb to ``cogait exoskeleton``."""
+    from cogait.devices.exoskeleton.pattern_search import OPTIMISERS
+
+    p = verbs.add_parser("pattern", help="the walking pattern whose ZMP stays nearest the support's centre",
+                         description="Generate seed 001's walking pattern (foot and hip trajectories after Huang "
+                                     "et al. 2001, cubic splines, the legs' inverse kinematics) and choose the "
+                                     "hip's x_ed, x_sd by steepest descent on eq. (6)'s ZMP criterion.")
+    p.add_argument("--config", type=Path, default=None, metavar="TOML",
+                   help="scenario file (TOML) with any PatternRequest fields (--dump-config writes one)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one field, e.g. --set shape.hip_dip_m=0.03 (repeatable)")
+    p.add_argument("--Ds", type=finite_float("--Ds", "m"), default=None, metavar="M",
+                   help="step length in m (default 0.5)")
+    p.add_argument("--Tc", type=finite_float("--Tc", "s"), default=None, metavar="S",
+                   help="step period in s (default 0.9)")
+    p.add_argument("--optimiser", type=choice("--optimiser", OPTIMISERS), default=None,
+                   metavar="{" + ",".join(OPTIMISERS) + "}",
+                   help="projected descent with a line search (default) or the seed's eq. (7) with its "
+                        "perpendicular rule")
+    p.add_argument("--rate", type=finite_float("--rate", ""), default=None, metavar="ETA",
+                   help="eq. (7)'s eta (default 10: the line search's first try; the seed's rule needs about 0.05)")
+    p.add_argument("--start", type=_start, default=None, metavar="X_ED,X_SD",
+                   help="where the search starts, in m (default: the box's centre, 0.25 D_s each)")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH",
+                   help="write the result as JSON, with cogait's version, the git commit and the config "
+                        "('-': to standard output, the summary then on stderr)")
+    p.add_argument("--dump-config", action="store_true",
+                   help="print the resolved request as TOML (a --config file for it) and exit")
+    p.set_defaults(handler=run_pattern)
+
+
+def _start(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(str(ConfigError("--start", text, "two numbers X_ED,X_SD", "m"))) from None
+
+
+def build_request(args: argparse.Namespace):
+    """The PatternRequest the options describe: the --config file, then the explicit options, then --set."""
+    from cogait.devices.exoskeleton.pattern_search import PatternRequest
+
+    data = scenario.read_toml(args.config) if args.config is not None else {}
+    for option, key in (("Ds", "Ds"), ("Tc", "Tc"), ("optimiser", "optimiser"), ("rate", "rate")):
+        value = getattr(args, option)
+        if value is not None:
+            data[key] = value
+    if args.start is not None:
+        data["start_x_ed_m"], data["start_x_sd_m"] = args.start
+    data = scenario.apply_overrides(data, args.overrides)
+    return scenario.build(PatternRequest, data, "")
+
+
+def run_pattern(args: argparse.Namespace) -> int:
+    from cogait.devices.exoskeleton.body import table1_biped
+    from cogait.devices.exoskeleton.pattern import hip_height_max
+    from cogait.devices.exoskeleton.pattern_search import search
+    from cogait.provenance import stamp
+
+    request = build_request(args)
+    if args.dump_config:
+        print(dump_toml(to_mapping(request), "cogait exoskeleton pattern request, resolved (cogait exoskeleton "
+                                             "pattern --config FILE)"))
+        return 0
+    check_output_paths(args.json, None)
+    output = JsonOutput(args.json)
+    biped = table1_biped()
+    hip_height_max(request.Ds, request.Tc, biped)  # a step the legs cannot span: ConfigError before the search
+    started = time.perf_counter()
+    result = search(request.Ds, request.Tc, biped, request.start, request.optimiser, request.rate,
+                    shape=request.shape)
+    wall = time.perf_counter() - started
+    c = result.criterion
+    payload = {"x_ed": result.x_ed, "x_sd": result.x_sd, "J": c.J, "feasible": c.feasible,
+               "zmp_margin_min_m": c.margin_min_m if c.feasible else None, "converged": result.converged,
+               "iterations": len(result.path) - 1, "evaluations": result.evaluations,
+               "path": result.path.tolist(), "notes": result.notes, "wall_s": wall}
+    output.show(f"pattern D_s {request.Ds:g} m, T_c {request.Tc:g} s ({request.optimiser}): x_ed {result.x_ed:.4f} m, "
+                f"x_sd {result.x_sd:.4f} m, J {c.J:.3e} m^2, least ZMP margin "
+                + (f"{c.margin_min_m * 1e3:.1f} mm" if c.feasible else "n/a (no pattern)")
+                + f"; {len(result.path) - 1} steps, {result.evaluations} evaluations in {wall:.2f} s")
+    for line in result.notes:
+        note(line)
+    output.write({**stamp(to_mapping(request)), **payload})
+    return 0
