@@ -67,8 +67,8 @@ class Progress(event.Listener):
 
 
 def compile_ahead(out=None) -> int:
-    """Compile (or load from the cache) the kernels ``cogait demo``, the Lokomat's and the Skywalker's trials run;
-    returns how many numba had to compile (0 when the caches were warm)."""
+    """Compile (or load from the cache) the kernels that ``cogait demo``, the Lokomat's and the Skywalker's trials
+    and the planar chain run; returns how many numba had to compile (0 when the caches were warm)."""
     progress = Progress(out)
     with event.install_listener("numba:compile", progress):
         from cogait.devices.lokomat.simulate import compile_kernels
@@ -77,8 +77,22 @@ def compile_ahead(out=None) -> int:
 
         compile_kernels()
         simulate(SkywalkerConfig(strides=1))  # the Skywalker's stride loop and everything it calls
+        _planar_chain()
     progress.finish()
     return progress.count
+
+
+def _planar_chain() -> None:
+    """The planar chain's kernels on the exoskeleton's biped (the types its dynamics and tests use)."""
+    import numpy as np
+
+    from cogait.devices.exoskeleton.body import biped_chain, standing, table1_biped
+    from cogait.models import planar_chain as pc
+
+    links, q, zeros = biped_chain(table1_biped()), standing(), np.zeros(7)
+    pc.forward_dynamics(q, zeros, zeros, links, 9.81)
+    pc.center_of_mass(q, links, np.zeros(2))
+    pc.total_energy(q, zeros, links, np.zeros(2), 9.81)
 
 
 if __name__ == "__main__":
