@@ -220,3 +220,14 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv
     assert main(["exoskeleton", "pattern", *argv, "--json", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and not out.exists()
+
+
+def test_the_default_timing_keeps_the_zmp_inside_and_the_seeds_does_not(searches, biped):
+    """At the optimum of the default timing (each end of double support overlapped by 0.35 T_d) the ZMP is inside
+    the support polygon at every sample; with the seed's timing (no overlap, SEED-NOTES: the polygons before and
+    after each phase change share one point) its optimum leaves it."""
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    assert min(r.criterion.margin_min_m for r in searches.values()) > 0.0
+    seeds = search(DS, TC, biped, (0.2, 0.14), shape=PatternShape(overlap_share=0.0))
+    assert seeds.criterion.feasible and seeds.criterion.margin_min_m < 0.0

@@ -41,7 +41,10 @@ class PatternShape:
     """The pattern's shape apart from D_s and T_c: the double support's share of the step, the time of the swing
     ankle's highest point as a share of the step and that point's place (ahead of the step's start, as a share of
     D_s) and height (a share of D_s); the foot's angles at lift-off and landing; the hip's dip below H_hmax; the
-    trunk's angle from upright; the reading of eq. (4)'s peak. Ratios after the public re-implementation in
+    trunk's angle from upright; the reading of eq. (4)'s peak; how much of the double support each end overlaps
+    (``overlap_share`` of T_d: the rear heel stays down that long after the front heel strikes, and the front foot
+    is flat that long before the rear toe lifts; 0 is the seed's timing, where both happen at one instant and the
+    support polygons before and after share a single point). Ratios after the public re-implementation in
     shared data (T_d 0.2 T_c, T_m 0.45 T_c, L_ao 0.43 D_s, H_ao 0.27 D_s, q_b = q_f = 0.2 rad)."""
 
     double_support_share: float = 0.2
@@ -53,6 +56,7 @@ class PatternShape:
     hip_dip_m: float = 0.04
     trunk_rad: float = 0.0
     peak_as_printed: bool = False
+    overlap_share: float = 0.35
 
     def __post_init__(self):
         check_range("double_support_share", self.double_support_share, 0.01, 0.5, "1")
@@ -63,6 +67,7 @@ class PatternShape:
         check_range("landing_rad", self.landing_rad, 0.0, 1.0, "rad")
         check_range("hip_dip_m", self.hip_dip_m, 0.0, 0.2, "m")
         check_range("trunk_rad", self.trunk_rad, -0.5, 0.5, "rad")
+        check_range("overlap_share", self.overlap_share, 0.0, 0.45, "1")
 
 
 def hip_height_max(step_length_m: float, step_period_s: float, biped: Biped) -> float:
@@ -116,7 +121,7 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
     if not np.all(np.diff(x) > 0.0):
         raise ConfigError("peak_ahead_share", shape.peak_ahead_share,
                           "a peak between the lift-off and the landing points", "1")
-    foot_path = FootPath(t, x, z, qb, qf, l_an, l_ab, l_af)
+    foot_path = FootPath(t, x, z, qb, qf, l_an, l_ab, l_af, shape.overlap_share * td)
     # eq. (5): the hip x_ed ahead of the rear ankle at 0, x_sd behind the front one at T_d, D_s further on at T_c
     hip_x = DriftingSpline([0.0, td, tc], [x_ed, ds - x_sd, ds + x_ed], ds / tc)
     h_max = hip_height_max(ds, tc, biped)
@@ -129,16 +134,19 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
 
 
 class FootPath:
-    """The swing foot over [0, T_c + T_d] through eqs. (1)-(3)'s five points: while it rolls (on its toe over
-    [0, T_d], on its heel over [T_c, T_c + T_d]) its ankle turns rigidly about that point, so the foot neither slips
-    nor sinks, by the sole's angle (a clamped cubic spline through 0, -q_b, q_f, 0); in swing the ankle's x and z are
-    cubic splines through the lift-off point, the highest point and the landing point, their end slopes the
-    rolls' own (the path is continuous with its velocity)."""
+    """The swing foot over [0, T_c + T_d] through eqs. (1)-(3)'s five points: while it rolls (on its toe up to T_d,
+    on its heel from T_c) its ankle turns rigidly about that point, so the foot neither slips nor sinks, by the
+    sole's angle (a clamped cubic spline through 0, -q_b, q_f, 0, flat for ``hold`` s at both ends: the heel lifts
+    ``hold`` after the other foot's heel has struck, and the foot is flat ``hold`` before the other's toe lifts); in
+    swing the ankle's x and z are cubic splines through the lift-off point, the highest point and the landing
+    point, their end slopes the rolls' own (the path is continuous with its velocity)."""
 
-    def __init__(self, t, x, z, qb, qf, l_an, l_ab, l_af):
+    def __init__(self, t, x, z, qb, qf, l_an, l_ab, l_af, hold=0.0):
         self.t = np.asarray(t, dtype=float)
         rest = ((1, 0.0), (1, 0.0))
-        self.angle = CubicSpline(self.t[[0, 1, 3, 4]], [0.0, -qb, qf, 0.0], bc_type=rest)
+        self.hold = hold
+        self._angle = CubicSpline([self.t[0] + hold, self.t[1], self.t[3], self.t[4] - hold], [0.0, -qb, qf, 0.0],
+                                  bc_type=rest)
         self.toe = np.array([x[0] + l_af, 0.0])  # the pivot of the lift-off roll, and its ankle offset
         self.from_toe = np.array([-l_af, l_an])
         self.heel = np.array([x[4] - l_ab, 0.0])  # the pivot of the landing roll
@@ -149,6 +157,12 @@ class FootPath:
         knots = self.t[1:4]
         self.swing_x = CubicSpline(knots, x[1:4], bc_type=((1, v1[0]), (1, v3[0])))
         self.swing_z = CubicSpline(knots, z[1:4], bc_type=((1, v1[1]), (1, v3[1])))
+
+    def angle(self, t, nu: int = 0):
+        """The sole's angle [rad] (or its nu-th derivative) at ``t``: flat before the roll and after the landing."""
+        t = np.asarray(t, dtype=float)
+        rolling = (t > self.t[0] + self.hold) & (t < self.t[4] - self.hold)
+        return np.where(rolling, self._angle(t, nu), 0.0)
 
     def _roll_velocity(self, t, offset):
         a, rate = float(self.angle(t)), float(self.angle(t, 1))
