@@ -231,3 +231,12 @@ def test_the_default_timing_keeps_the_zmp_inside_and_the_seeds_does_not(searches
     assert min(r.criterion.margin_min_m for r in searches.values()) > 0.0
     seeds = search(DS, TC, biped, (0.2, 0.14), shape=PatternShape(overlap_share=0.0))
     assert seeds.criterion.feasible and seeds.criterion.margin_min_m < 0.0
+
+
+def test_figures_are_written(tmp_path):
+    """--figures DIR writes the J surface and the chosen step's ZMP as PNG files."""
+    from cogait.cli.main import main
+
+    assert main(["exoskeleton", "pattern", "--figures", str(tmp_path)]) == 0
+    for name in ("pattern_J.png", "pattern_zmp.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

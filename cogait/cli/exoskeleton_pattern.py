@@ -5,7 +5,8 @@ the (x_ed, x_sd) that minimise eq. (6)'s J.
     cogait exoskeleton pattern --Ds 0.45 --Tc 0.9 --optimiser seed --rate 0.05 --start 0.15,0.2
 
 prints a short summary; ``--json`` writes ``x_ed``, ``x_sd``, ``J``, ``zmp_margin_min_m``, the search's path and
-evaluations, ``wall_s`` (cogait_version, git_commit and config first).
+evaluations, ``wall_s`` (cogait_version, git_commit and config first); ``--figures DIR`` the J surface and the
+chosen step's ZMP.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ def register(verbs) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH",
                    help="write the result as JSON, with cogait's version, the git commit and the config "
                         "('-': to standard output, the summary then on stderr)")
+    p.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                   help="write pattern_J.png (J over the box, the search's path) and pattern_zmp.png (the chosen "
+                        "step's ZMP and support polygon, a stick figure)")
     p.add_argument("--dump-config", action="store_true",
                    help="print the resolved request as TOML (a --config file for it) and exit")
     p.set_defaults(handler=run_pattern)
@@ -89,7 +93,7 @@ def run_pattern(args: argparse.Namespace) -> int:
         print(dump_toml(to_mapping(request), "cogait exoskeleton pattern request, resolved (cogait exoskeleton "
                                              "pattern --config FILE)"))
         return 0
-    check_output_paths(args.json, None)
+    check_output_paths(args.json, args.figures)
     output = JsonOutput(args.json)
     biped = table1_biped()
     hip_height_max(request.Ds, request.Tc, biped)  # a step the legs cannot span: ConfigError before the search
@@ -108,5 +112,10 @@ def run_pattern(args: argparse.Namespace) -> int:
                 + f"; {len(result.path) - 1} steps, {result.evaluations} evaluations in {wall:.2f} s")
     for line in result.notes:
         note(line)
+    if args.figures is not None:
+        from cogait.devices.exoskeleton.pattern_figures import pattern_figures
+
+        for path in pattern_figures(request.Ds, request.Tc, result, biped, request.shape, args.figures):
+            output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(request)), **payload})
     return 0
