@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BPoly, CubicSpline
 
 from cogait.devices.exoskeleton.body import Biped
 from cogait.errors import ConfigError, check_positive, check_range
@@ -136,7 +136,8 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
 class FootPath:
     """The swing foot over [0, T_c + T_d] through eqs. (1)-(3)'s five points: while it rolls (on its toe up to T_d,
     on its heel from T_c) its ankle turns rigidly about that point, so the foot neither slips nor sinks, by the
-    sole's angle (a clamped cubic spline through 0, -q_b, q_f, 0, flat for ``hold`` s at both ends: the heel lifts
+    sole's angle (through 0, -q_b, q_f, 0, at rest to its second derivative where it starts and ends, flat for
+    ``hold`` s at both ends: the heel lifts
     ``hold`` after the other foot's heel has struck, and the foot is flat ``hold`` before the other's toe lifts); in
     swing the ankle's x and z are cubic splines through the lift-off point, the highest point and the landing
     point, their end slopes the rolls' own (the path is continuous with its velocity)."""
@@ -145,8 +146,13 @@ class FootPath:
         self.t = np.asarray(t, dtype=float)
         rest = ((1, 0.0), (1, 0.0))
         self.hold = hold
-        self._angle = CubicSpline([self.t[0] + hold, self.t[1], self.t[3], self.t[4] - hold], [0.0, -qb, qf, 0.0],
-                                  bc_type=rest)
+        # the clamped cubic through the four angles, then quintic pieces that keep its value, slope and curvature at
+        # the inner knots and end at rest to the second derivative: a roll that starts with a jump in angular
+        # acceleration jerks the ZMP for an instant as the heel lifts
+        knots = [self.t[0] + hold, self.t[1], self.t[3], self.t[4] - hold]
+        cubic = CubicSpline(knots, [0.0, -qb, qf, 0.0], bc_type=rest)
+        inner = [[float(cubic(k)), float(cubic(k, 1)), float(cubic(k, 2))] for k in knots[1:3]]
+        self._angle = BPoly.from_derivatives(knots, [[0.0, 0.0, 0.0], *inner, [0.0, 0.0, 0.0]])
         self.toe = np.array([x[0] + l_af, 0.0])  # the pivot of the lift-off roll, and its ankle offset
         self.from_toe = np.array([-l_af, l_an])
         self.heel = np.array([x[4] - l_ab, 0.0])  # the pivot of the landing roll
