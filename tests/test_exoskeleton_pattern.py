@@ -240,3 +240,17 @@ def test_figures_are_written(tmp_path):
     assert main(["exoskeleton", "pattern", "--figures", str(tmp_path)]) == 0
     for name in ("pattern_J.png", "pattern_zmp.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(("ds", "tc"), [(0.45, 0.9), (0.54, 0.86), (0.58, 0.8)])
+def test_the_seeds_other_gaits_keep_the_zmp_inside_at_their_optimum(biped, ds, tc):
+    """Section VI's other gaits (the first and second steps of Fig. 7, the patient's desired gait): the default
+    search finds a pattern whose ZMP stays inside the support polygon at 360 samples of the step."""
+    from cogait.devices.exoskeleton.pattern_search import search
+    from cogait.devices.exoskeleton.zmp import trace
+
+    found = search(ds, tc, biped)
+    step = plan_step(ds, tc, found.x_ed, found.x_sd, biped)
+    dt = tc / 360
+    assert found.criterion.feasible
+    assert trace(step_pose(step, biped, np.arange(360) * dt), biped, dt).margin.min() > 0.0
