@@ -222,7 +222,7 @@ class SkywalkerConfig:
             heel = table2_leg(self.the_geometry.foot).heel
             if not is_reachable(self.start_x_m, self.the_geometry.strike_z_m, heel):
                 raise ConfigError("start_x_m", self.start_x_m, f"a heel-strike point the heel reaches at "
-                                  f"{self.the_geometry.strike_z_m:.3f} m below the hip", "m")
+                                  f"{-self.the_geometry.strike_z_m:.3f} m below the hip", "m")
         in_flight = math.ceil(self.camera.latency_s * self.camera.fps_hz) + 1
         if in_flight > CAMERA_SLOTS:
             raise ConfigError("camera.latency_s", self.camera.latency_s,
