@@ -71,14 +71,10 @@ def build_request(args: argparse.Namespace):
     """The PatternRequest the options describe: the --config file, then the explicit options, then --set."""
     from cogait.devices.exoskeleton.pattern_search import PatternRequest
 
-    data = scenario.read_toml(args.config) if args.config is not None else {}
-    for option, key in (("Ds", "Ds"), ("Tc", "Tc"), ("optimiser", "optimiser"), ("rate", "rate")):
-        value = getattr(args, option)
-        if value is not None:
-            data[key] = value
-    if args.start is not None:
-        data["start_x_ed_m"], data["start_x_sd_m"] = args.start
-    data = scenario.apply_overrides(data, args.overrides)
+    x_ed, x_sd = args.start if args.start is not None else (None, None)
+    data = scenario.layered(args.config, {"Ds": args.Ds, "Tc": args.Tc, "optimiser": args.optimiser,
+                                          "rate": args.rate, "start_x_ed_m": x_ed, "start_x_sd_m": x_sd},
+                            args.overrides)
     return scenario.build(PatternRequest, data, "")
 
 

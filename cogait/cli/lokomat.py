@@ -114,21 +114,16 @@ def register(subparsers) -> None:
 
 def scenario_mapping(args: argparse.Namespace) -> dict:
     """The scenario as a mapping: the --config file, then the explicit options, then --set."""
-    data = scenario.read_toml(args.config) if getattr(args, "config", None) is not None else {}
-    for option, key in (("algorithm", "algorithm"), ("controller", "controller"), ("strides", "strides"),
-                        ("seed", "seed"), ("stride_period", "stride_period_s"), ("estimator", "estimator")):
-        value = getattr(args, option, None)
-        if value is not None:
-            data[key] = value
-    if getattr(args, "patient", None) is not None:
-        data.setdefault("patient", {})["desired"] = args.patient.to_degrees()
-    if getattr(args, "coupling", None) is not None:
-        data.setdefault("patient", {})["coupling"] = args.coupling
-    for option, key in (("optimiser", "optimiser"), ("extent", "extent_w")):
-        value = getattr(args, option, None)
-        if value is not None:
-            data.setdefault("adaptation", {})[key] = value
-    return scenario.apply_overrides(data, getattr(args, "overrides", []))
+    def option(name: str):
+        return getattr(args, name, None)  # demo's namespace has only some of them
+
+    patient = option("patient")
+    return scenario.layered(option("config"), {
+        "algorithm": option("algorithm"), "controller": option("controller"), "strides": option("strides"),
+        "seed": option("seed"), "stride_period_s": option("stride_period"), "estimator": option("estimator"),
+        "patient.desired": None if patient is None else patient.to_degrees(), "patient.coupling": option("coupling"),
+        "adaptation.optimiser": option("optimiser"), "adaptation.extent_w": option("extent")},
+        getattr(args, "overrides", []))
 
 
 def build_config(args: argparse.Namespace) -> LokomatConfig:

@@ -75,14 +75,30 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     out = _deep_copy(data)
     for text in overrides:
         path, value = parse_override(text)
-        node = out
-        for part in path[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError("--set", text, f"'{part}' is a value, not a table")
-            node = child
-        node[path[-1]] = value
+        _put(out, path, value, "--set", text)
     return out
+
+
+def layered(config: Path | None, options: dict, overrides: list[str]) -> dict:
+    """The scenario a command's options describe, in their order of precedence: the ``--config`` file (none when
+    ``config`` is None), then the explicit ``options`` ({dotted key: value}; None is an option not given), then
+    each ``--set``."""
+    data = read_toml(config) if config is not None else {}
+    for key, value in options.items():
+        if value is not None:
+            _put(data, key.split("."), value, key, value)
+    return apply_overrides(data, overrides)
+
+
+def _put(data: dict, path: list[str], value, field: str, shown) -> None:
+    """Write ``value`` at ``path`` in the nested tables of ``data`` (made where missing)."""
+    node = data
+    for part in path[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(field, shown, f"'{part}' is a value, not a table")
+        node = child
+    node[path[-1]] = value
 
 
 def _deep_copy(data):

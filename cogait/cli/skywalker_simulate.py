@@ -89,18 +89,10 @@ def _disturbance(text: str) -> Disturbance:
 
 def build_config(args: argparse.Namespace) -> SkywalkerConfig:
     """The SkywalkerConfig the options describe: the --config file, then the explicit options, then --set."""
-    data = scenario.read_toml(args.config) if args.config is not None else {}
-    for option, key in (("strides", "strides"), ("gains", "gains"), ("geometry", "geometry"), ("seed", "seed")):
-        value = getattr(args, option)
-        if value is not None:
-            data[key] = value
-    if args.legs is not None:
-        data["legs"] = int(args.legs)
-    if args.tracked:
-        data["tracked"] = True
-    if args.disturbances:
-        data["disturbances"] = [to_mapping(d) for d in args.disturbances]
-    data = scenario.apply_overrides(data, args.overrides)
+    data = scenario.layered(args.config, {
+        "strides": args.strides, "gains": args.gains, "geometry": args.geometry, "seed": args.seed,
+        "legs": None if args.legs is None else int(args.legs), "tracked": True if args.tracked else None,
+        "disturbances": [to_mapping(d) for d in args.disturbances] or None}, args.overrides)
     return scenario.build(SkywalkerConfig, data, "")
 
 
