@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from cogait.devices.exoskeleton.body import Biped
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.devices.exoskeleton.pattern_search import SearchResult
-from cogait.devices.exoskeleton.zmp import criterion, trace
+from cogait.devices.exoskeleton.zmp import criterion, sole_point, trace
 
 #: the J surface's grid per axis
 GRID = 25
@@ -76,10 +76,8 @@ def _zmp(ds, tc, result, biped, shape, path: Path) -> Path:
         bottom.plot([hip[0], hip[0]], [hip[1], hip[1] + biped.trunk.length_m], color="black", lw=2)
         for leg, colour in ((0, "tab:blue"), (1, "tab:orange")):
             knee, ankle, sole = pose.knees[k, leg], pose.ankles[k, leg], pose.soles[k, leg]
-            c, s = np.cos(sole), np.sin(sole)
-            heel = ankle + np.array([-c * f.heel_behind_ankle_m + s * f.ankle_height_m,
-                                     -s * f.heel_behind_ankle_m - c * f.ankle_height_m])
-            toe = heel + f.length_m * np.array([c, s])
+            heel = sole_point(ankle, sole, -f.heel_behind_ankle_m, biped)
+            toe = sole_point(ankle, sole, f.length_m - f.heel_behind_ankle_m, biped)
             xs = [hip[0], knee[0], ankle[0], heel[0], toe[0], ankle[0]]
             zs = [hip[1], knee[1], ankle[1], heel[1], toe[1], ankle[1]]
             bottom.plot(xs, zs, color=colour, lw=1.2, label=("swing leg", "stance leg")[leg] if k == 0 else None)

@@ -52,6 +52,12 @@ def _rotate(angle, x, z):
     return c * x - s * z, s * x + c * z
 
 
+def sole_point(ankle: np.ndarray, sole, forward: float, biped: Biped) -> tuple[np.ndarray, np.ndarray]:
+    """(x, z) [m] of the sole's point ``forward`` of the ankle (negative: behind it), the foot at ``sole`` [rad]."""
+    dx, dz = _rotate(sole, forward, -biped.foot.ankle_height_m)
+    return ankle[..., 0] + dx, ankle[..., 1] + dz
+
+
 def link_states(pose: Pose, biped: Biped, trunk_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(masses (7,), inertias (7,), centres (n, 7, 2) and absolute angles (n, 7)): trunk, then per leg (swing,
     stance) thigh, shank, foot."""
@@ -97,8 +103,7 @@ def foot_contacts(pose: Pose, biped: Biped) -> tuple[np.ndarray, np.ndarray]:
     for leg in range(2):
         ankle, sole = pose.ankles[:, leg], pose.soles[:, leg]
         for forward in (-f.heel_behind_ankle_m, f.length_m - f.heel_behind_ankle_m):
-            dx, dz = _rotate(sole, forward, -f.ankle_height_m)
-            x, z = ankle[:, 0] + dx, ankle[:, 1] + dz
+            x, z = sole_point(ankle, sole, forward, biped)
             on = z <= ON_GROUND_M
             lo = np.where(on, np.minimum(lo, x), lo)
             hi = np.where(on, np.maximum(hi, x), hi)
