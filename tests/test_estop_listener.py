@@ -99,3 +99,13 @@ def test_the_operator_s_cookie_stops_as_the_token_does(served):
     assert response.status == 200 and json.loads(response.read())["confirmed"]
     assert response.getheader("Access-Control-Allow-Origin") == PAGE
     assert response.getheader("Access-Control-Allow-Credentials") == "true"
+
+
+def test_the_listener_waits_for_its_confirmation_as_long_as_the_loop_may_be_silent():
+    """The listener's window for the loop's confirmation is 50 ms, or the loop's stall limit and two cycles where that
+    is longer: a loop that confirms before LOOP_STALL would fault it is not reported unconfirmed."""
+    from cogait.dashboard.estop_listener import confirm_window_s
+
+    assert confirm_window_s(30.0) == pytest.approx(0.05)
+    assert confirm_window_s(250.0) == pytest.approx(0.252)
+    assert all(confirm_window_s(ms) >= ms / 1e3 for ms in (5.0, 30.0, 48.0, 250.0, 10_000.0))

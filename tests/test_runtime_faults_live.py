@@ -91,6 +91,17 @@ def _walking(host) -> None:
     time.sleep(0.2)
 
 
+def _own_law(host) -> None:
+    """The device's own law back, taken up by the adaptation thread, and two strides of it answered, adaptation on:
+    an earlier case's slow law may still be in its call, and its late answers would stall the next case's law."""
+    host.loop.replace_law(lambda law: law)
+    assert _wait(lambda: not host.loop.law_pending, 15.0)
+    stride = int(host.loop.status()[0]["stride"])
+    assert host.loop.wait_for(lambda s: s["stride"] >= stride + 2, 10.0)
+    host.command({"cmd": "adaptation", "enabled": True})
+    time.sleep(0.2)
+
+
 @pytest.mark.parametrize("code", list(CASES))
 def test_each_fault_code_through_the_real_loop(host, code):
     """The injection reaches ``code`` in the loop process within its cycles, and the loop's row of that cycle shows
@@ -98,6 +109,7 @@ def test_each_fault_code_through_the_real_loop(host, code):
     injection, state, most_cycles = CASES[code]
     _walking(host)
     if code.startswith("ADAPTATION"):  # the law runs from the stride after baseline_strides
+        _own_law(host)
         assert host.loop.wait_for(lambda s: s["stride"] >= host.device.adapt_from + 1, 10.0)
     before, injected = len(host.loop.faults), len(host.loop.injections)
     cycle = int(host.loop.status()[0]["cycle_count"])

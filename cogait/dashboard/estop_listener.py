@@ -3,8 +3,9 @@ does (a flood of requests, a 20 MB body, 100 clients' frames, a hung thread) sta
 
 ``POST /estop?token=T`` (on ``--estop-port``, by default the dashboard's port + 1; the operator's cookie stands for the
 token, as on every route of the dashboard's, so the page's button comes here first) adds one to the listener's own
-counter in the shared block's server link, which the loop reads every cycle, then waits up to 50 ms for the loop to
-confirm it and answers ``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the
+counter in the shared block's server link, which the loop reads every cycle, then waits for the loop to confirm it
+(50 ms, or the loop's own stall limit where that is longer: a loop silent for less is not faulty) and answers
+``{"estop": true, "confirmed": true, "safe_after_ms": …, "safe_at_s": …}``: from the
 request's arrival to the start of the cycle that acted on it, and that start on the monotonic clock
 (``time.perf_counter``), which a client on the same machine compares with its own send time.
 
@@ -26,8 +27,15 @@ from http.cookies import CookieError, SimpleCookie
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from urllib.parse import parse_qs, urlsplit
 
-#: how long the listener waits for the loop's confirmation before it answers [s]
+#: how long the listener waits at least for the loop's confirmation before it answers [s]
 CONFIRM_S = 0.05
+
+
+def confirm_window_s(stall_ms: float) -> float:
+    """How long the listener waits for the loop's confirmation [s]: :data:`CONFIRM_S`, or the loop's stall limit and
+    two cycles where that is longer. A loop may be silent up to its stall limit before LOOP_STALL calls it faulty (a
+    loaded host's sessions raise the limit), and an e-stop "not confirmed" within that would be a false alarm."""
+    return max(CONFIRM_S, stall_ms / 1e3 + 0.002)
 #: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
 LISTENER_PRIORITY = 40
 
@@ -41,7 +49,9 @@ class EstopListener:
         context = mp.get_context("spawn")
         ready, child = context.Pipe(duplex=False)
         cpu = host.loop.cpu
-        self.process = context.Process(target=serve, args=(host.loop.shared.name, token, port, origins, cpu, child),
+        self.confirm_s = confirm_window_s(host.options.stall_ms)
+        self.process = context.Process(target=serve, args=(host.loop.shared.name, token, port, origins, cpu,
+                                                           self.confirm_s, child),
                                        daemon=True, name="cogait-estop")
         self.process.start()
         child.close()
@@ -92,7 +102,8 @@ def _cookies(header: str | None) -> dict[str, str]:
     return {name: morsel.value for name, morsel in jar.items()}
 
 
-def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, ready) -> None:  # its process
+def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, confirm_s: float,
+          ready) -> None:  # its process
     from cogait.runtime.shared import LOOP_LINK, SERVER_LINK, attach_links
 
     _die_with_the_server()
@@ -149,7 +160,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
                                                    f"{', '.join(origins) or 'none'} or no Origin (a script)"})
             requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
             server_link[SERVER_LINK.ix.listener_estops] = requests  # this process is its only writer
-            end = arrived + CONFIRM_S
+            end = arrived + confirm_s
             while loop_link[LOOP_LINK.ix.listener_estops_seen] < requests and time.perf_counter() < end:
                 time.sleep(0.0001)
             confirmed = bool(loop_link[LOOP_LINK.ix.listener_estops_seen] >= requests)
@@ -158,8 +169,8 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
                 "estop": True, "confirmed": confirmed,
                 "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None,
                 "safe_at_s": safe_s if confirmed else None,
-                **({} if confirmed else {"error": "estop: filed, but the loop did not confirm it within 50 ms: use "
-                                                  "the hardware emergency stop"})})
+                **({} if confirmed else {"error": f"estop: filed, but the loop did not confirm it within "
+                                                  f"{confirm_s * 1e3:.0f} ms: use the hardware emergency stop"})})
 
     try:
         server = HTTPServer(("127.0.0.1", port), Handler)

@@ -508,6 +508,12 @@ class LoopProcess:
         worker.law = law(worker.law) if callable(law) else law
         self._next_worker = worker
 
+    @property
+    def law_pending(self) -> bool:
+        """Whether a law handed over by :meth:`set_law` or :meth:`replace_law` still waits for the adaptation thread
+        (which takes it up before its next stride, after the call in progress)."""
+        return self._next_worker is not None
+
     def trip_drives(self) -> None:
         """Fault injection: the drives' watchdog cuts them by itself (a bus fault, say)."""
         self.watchdog.trip_now()
