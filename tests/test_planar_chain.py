@@ -129,6 +129,24 @@ def test_the_mass_matrix_is_spd_and_m_dot_minus_2c_is_skew(seed):
         assert qd @ m_dot @ qd == pytest.approx(2.0 * qd @ c_qd, rel=1e-6, abs=1e-6)
 
 
+@pytest.mark.parametrize("seed", [6, 7])
+def test_the_coriolis_matrix_is_christoffel_s(seed):
+    """C(q, q_dot) q_dot is the bias less gravity (1e-10), M_dot - 2C is a skew matrix (every entry, M_dot by a
+    central difference along q_dot: 1e-6), and C equals the Christoffel symbols from central differences of M."""
+    links = _tree(seed)
+    h = 1e-6
+    for q, qd, _ in _states(seed + 20, 6, 7):
+        c = pc.coriolis_matrix(q, qd, links)
+        c_qd = pc.bias_forces(q, qd, links, G) - pc.gravity_vector(q, links, G)
+        np.testing.assert_allclose(c @ qd, c_qd, rtol=1e-10, atol=1e-10 * np.abs(c_qd).max())
+        m_dot = (pc.mass_matrix(q + h * qd, links) - pc.mass_matrix(q - h * qd, links)) / (2 * h)
+        np.testing.assert_allclose(m_dot - 2 * c, -(m_dot - 2 * c).T, atol=1e-6 * np.abs(m_dot).max())
+        dm = np.stack([(pc.mass_matrix(q + h * e, links) - pc.mass_matrix(q - h * e, links)) / (2 * h)
+                       for e in np.eye(7)], axis=-1)  # dm[i, j, k] = dM_ij / dq_k
+        symbols = 0.5 * (dm + dm.transpose(0, 2, 1) - dm.transpose(2, 1, 0))
+        np.testing.assert_allclose(pc.christoffel(q, links), symbols, atol=1e-6 * np.abs(dm).max())
+
+
 def test_power_balance_under_the_forward_dynamics():
     """Under constant joint torques, dE/dt = q_dot . tau along the forward dynamics (RK4 at 0.1 ms over 0.2 s: the
     energy's change equals the torques' work to 1e-6 of the energy's range)."""

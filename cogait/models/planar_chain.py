@@ -167,6 +167,47 @@ def bias_forces(q, qd, links, gravity):
 
 
 @numba.njit(cache=True, nogil=True)
+def christoffel(q, links):
+    """The Christoffel symbols of the first kind c[i, j, k] [kg m^2] (n, n, n), symmetric in (j, k), with
+    C(q, q_dot) q_dot = sum_jk c[i, j, k] q_dot_j q_dot_k. Exact, from the bias forces' quadratic form
+    (polarisation: the bias of q_dot = e_j + e_k less those of e_j and of e_k is 2 c[:, j, k]) rather than from
+    differences of M: the symmetric c of a quadratic form is unique, so these are M's own Christoffel symbols."""
+    n = links.shape[0]
+    zero = np.zeros(n)
+    origin = np.zeros(2)
+    single = np.empty((n, n))
+    unit = np.zeros(n)
+    for j in range(n):
+        unit[j] = 1.0
+        single[:, j] = inverse_dynamics(q, unit, zero, links, origin, 0.0)
+        unit[j] = 0.0
+    out = np.empty((n, n, n))
+    for j in range(n):
+        out[:, j, j] = single[:, j]
+        for k in range(j + 1, n):
+            unit[j] = 1.0
+            unit[k] = 1.0
+            pair = inverse_dynamics(q, unit, zero, links, origin, 0.0)
+            unit[j] = 0.0
+            unit[k] = 0.0
+            out[:, j, k] = 0.5 * (pair - single[:, j] - single[:, k])
+            out[:, k, j] = out[:, j, k]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def coriolis_matrix(q, qd, links):
+    """The Coriolis matrix C(q, q_dot) [kg m^2/s] (n, n) of Christoffel form: C q_dot is the bias without gravity,
+    and M_dot - 2C is skew (the passivity that eq. (14)'s -M^-1 C relies on)."""
+    c = christoffel(q, links)
+    n = links.shape[0]
+    out = np.zeros((n, n))
+    for k in range(n):
+        out += c[:, :, k] * qd[k]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def gravity_vector(q, links, gravity):
     """G(q) [N m] (n)."""
     n = links.shape[0]

@@ -31,7 +31,7 @@ import numpy as np
 
 from cogait.body.segments import Segment
 from cogait.data import load_table
-from cogait.errors import check_positive
+from cogait.errors import ConfigError, check_positive
 from cogait.models.planar_chain import ChainLink, pack_chain
 
 WINTER_FILE = "winter2009_table4_1_segment_parameters.csv"
@@ -130,18 +130,30 @@ def table1_biped() -> Biped:
     return Biped(thigh, shank, foot, trunk)
 
 
-def biped_chain(biped: Biped) -> np.ndarray:
-    """The packed seven-link chain of ``biped`` rooted at the stance ankle (:data:`LINKS`' order; see the module
-    docstring). A foot's frame at phi = 0 is the foot flat under its ankle (along points down to the sole, forward
-    to the toe); standing upright (:func:`standing`) is the stance foot at 0, the stance shank turned by pi (up),
-    the stance thigh and the trunk straight on it (0), the swing thigh turned by pi (down), its shank and foot 0."""
+#: the stance foot's points the chain may be rooted at
+PIVOTS = ("ankle", "heel")
+
+
+def biped_chain(biped: Biped, pivot: str = "ankle") -> np.ndarray:
+    """The packed seven-link chain of ``biped`` rooted at the stance ankle, or at the stance heel with ``pivot`` =
+    "heel" (a foot rolling on its heel turns about it; once flat either root holds still) (:data:`LINKS`' order;
+    see the module docstring). A foot's frame at phi = 0 is the foot flat under its ankle (along points down to the
+    sole, forward to the toe); standing upright (:func:`standing`) is the stance foot at 0, the stance shank turned
+    by pi (up), the stance thigh and the trunk straight on it (0), the swing thigh turned by pi (down), its shank and
+    foot 0."""
+    if pivot not in PIVOTS:
+        raise ConfigError("pivot", pivot, f"one of {', '.join(PIVOTS)}")
     f, th, sh, tr = biped.foot, biped.thigh, biped.shank, biped.trunk
     foot_along = f.ankle_height_m - f.com_height_m
     foot_forward = f.com_from_heel_m - f.heel_behind_ankle_m
+    # the root joint at the pivot: the stance foot's centre and the ankle measured from it in the foot's frame
+    ankle_along, ankle_forward = (0.0, 0.0) if pivot == "ankle" else (-f.ankle_height_m, f.heel_behind_ankle_m)
     return pack_chain([
-        ChainLink(-1, 0.0, 0.0, f.mass_kg, foot_along, foot_forward, f.inertia_com_kgm2),
+        ChainLink(-1, 0.0, 0.0, f.mass_kg, foot_along + ankle_along, foot_forward + ankle_forward,
+                  f.inertia_com_kgm2),
         # the stance shank climbs from the ankle: its centre sh.length - com from the knee, its frame turned by pi
-        ChainLink(0, 0.0, 0.0, sh.mass_kg, sh.length_m - sh.com_from_proximal_m, 0.0, sh.inertia_com_kgm2),
+        ChainLink(0, ankle_along, ankle_forward, sh.mass_kg, sh.length_m - sh.com_from_proximal_m, 0.0,
+                  sh.inertia_com_kgm2),
         ChainLink(1, sh.length_m, 0.0, th.mass_kg, th.length_m - th.com_from_proximal_m, 0.0, th.inertia_com_kgm2),
         ChainLink(2, th.length_m, 0.0, tr.mass_kg, tr.com_from_proximal_m, 0.0, tr.inertia_com_kgm2),
         ChainLink(2, th.length_m, 0.0, th.mass_kg, th.com_from_proximal_m, 0.0, th.inertia_com_kgm2),

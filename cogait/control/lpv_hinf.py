@@ -1,0 +1,235 @@
+"""State-feedback H-infinity synthesis for quasi-LPV systems with bounded parameter rates (seed 001, section IV,
+after Wu, Yang, Packard and Becker 1996): eqs. (15)-(18) as a semidefinite program, gridded over the parameters.
+
+The plant (eq. 15), every parameter scaled to [-1, 1]:
+
+    x_dot = A(rho) x + B1 w + B2 u,   z = [C1 x; C2 x + u],   A(rho) = A_0 + sum_i rho_i A_i,   |rho_dot_i| <= v_i
+
+(B1, B2, C1, C2 constant: the tracking-error model of eq. (14) has them so). The unknown is X(rho) = sum_j f_j(rho)
+X_j on a basis of functions f: "affine" is {1, rho_1, ..., rho_m}, "constant" is {1} (a single quadratic Lyapunov
+function, which ignores the rates). At each of the L^m grid points and each of the 2^m sign patterns s of the
+rate term, eq. (17):
+
+    [[G_s(rho), X C1^T, B1], [C1 X, -I, 0], [B1^T, 0, -gamma^2 I]] <= -eps I,
+    G_s(rho) = -sum_i s_i v_i dX/drho_i + Ahat X + X Ahat^T - B2 B2^T,   Ahat = A - B2 C2,
+
+and X(rho) >= x_floor I: (2^m + 1) L^m inequalities (the constant basis has no rate term, so its 2^m patterns
+are one and it needs 2 L^m). The solver minimises gamma^2 (linear in the unknowns). The feedback is eq. (18),
+u = -(B2^T X(rho)^-1 + C2) x.
+
+**Why a floor on X.** Where w and u enter alike (B1 = B2, as in eq. 14), u = -w cancels any disturbance, and the
+infimum of gamma is approached with X -> 0 and gains -> infinity (the infimum is the weight on u, not attained).
+X >= x_floor I bounds the gain, |B2^T X^-1| <= |B2| / x_floor, and makes the minimum well posed.
+
+**Why the margin.** The inequalities hold at the grid's points only; between them they are quadratic in rho.
+The solution is certified by re-evaluating them on a grid ``per_interval`` times finer (:func:`certify`); the
+strict margin eps leaves them room to stay negative between the points.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogait.errors import ConfigError, check_positive, check_range
+
+#: the open solvers of semidefinite programs that cvxpy drives and cogait installs
+SOLVERS = ("CLARABEL", "SCS")
+#: the bases X(rho) may be written on
+BASES = ("affine", "constant")
+
+
+@dataclass(frozen=True)
+class LpvPlant:
+    """Eq. (15)'s data: A_0 (n, n), A_i (m, n, n) for rho in [-1, 1]^m, B1 (n, p), B2 (n, q2), C1 (q1, n), C2 (q2, n),
+    and the rate bounds v (m,) [1/s] of the scaled parameters."""
+
+    a0: np.ndarray
+    a: np.ndarray
+    b1: np.ndarray
+    b2: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    rate: np.ndarray
+
+    def __post_init__(self):
+        n = self.a0.shape[0]
+        if self.a0.shape != (n, n) or self.a.shape[1:] != (n, n) or self.a.shape[0] != self.rate.shape[0]:
+            raise ConfigError("a", self.a.shape, f"(m, {n}, {n}) with one rate bound per parameter")
+        if self.b1.shape[0] != n or self.b2.shape[0] != n or self.c1.shape[1] != n:
+            raise ConfigError("b1/b2/c1", (self.b1.shape, self.b2.shape, self.c1.shape), f"{n} states")
+        if self.c2.shape != (self.b2.shape[1], n):
+            raise ConfigError("c2", self.c2.shape, f"({self.b2.shape[1]}, {n})")
+        if np.any(self.rate < 0.0) or not np.all(np.isfinite(self.rate)):
+            raise ConfigError("rate", self.rate, "finite and >= 0", "1/s")
+
+    @property
+    def states(self) -> int:
+        return self.a0.shape[0]
+
+    @property
+    def parameters(self) -> int:
+        return self.a.shape[0]
+
+    def a_at(self, rho) -> np.ndarray:
+        """A(rho) (n, n)."""
+        return self.a0 + np.tensordot(np.asarray(rho, dtype=float), self.a, axes=1)
+
+
+@dataclass(frozen=True)
+class SynthesisOptions:
+    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver."""
+
+    grid: int = 5
+    basis: str = "affine"
+    x_floor: float = 1e-3
+    margin: float = 1e-4
+    solver: str = "CLARABEL"
+    varying_states: int | None = None
+
+    def __post_init__(self):
+        check_range("grid", self.grid, 2, 25)
+        if self.basis not in BASES:
+            raise ConfigError("basis", self.basis, f"one of {', '.join(BASES)}")
+        check_positive("x_floor", self.x_floor)
+        check_positive("margin", self.margin)
+        if self.solver not in SOLVERS:
+            raise ConfigError("solver", self.solver, f"one of {', '.join(SOLVERS)}")
+        if self.varying_states is not None:
+            check_range("varying_states", self.varying_states, 1, 10_000)
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """The solved X(rho): gamma, whether the solver found the inequalities feasible (and its status), X_j (k, n, n)
+    on the basis, the grid's points per parameter, the inequalities' count, the solve's time [s] and the margin."""
+
+    gamma: float
+    feasible: bool
+    status: str
+    x: np.ndarray
+    basis: str
+    grid: int
+    lmi_count: int
+    solve_s: float
+    margin: float
+
+    def x_at(self, rho) -> np.ndarray:
+        """X(rho) (n, n)."""
+        if self.basis == "constant":
+            return self.x[0]
+        return self.x[0] + np.tensordot(np.asarray(rho, dtype=float), self.x[1:], axes=1)
+
+    def gain_at(self, plant: LpvPlant, rho) -> np.ndarray:
+        """Eq. (18)'s F(rho) (q2, n), u = F x: -(B2^T X(rho)^-1 + C2)."""
+        return -(np.linalg.solve(self.x_at(rho), plant.b2).T + plant.c2)
+
+
+def grid_points(parameters: int, per_axis: int) -> np.ndarray:
+    """The L^m points of [-1, 1]^m, L = ``per_axis`` evenly spaced per parameter (per_axis^m, m)."""
+    axis = np.linspace(-1.0, 1.0, per_axis)
+    points = list(itertools.product(axis, repeat=parameters))
+    return np.array(points, dtype=float).reshape(len(points), parameters)
+
+
+def _signs(parameters: int) -> list[np.ndarray]:
+    return [np.array(s, dtype=float) for s in itertools.product((-1.0, 1.0), repeat=parameters)]
+
+
+def lmi_count(parameters: int, per_axis: int, basis: str) -> int:
+    """The inequalities solved: (2^m + 1) L^m for the affine basis, 2 L^m for the constant one."""
+    patterns = 2 ** parameters if basis == "affine" else 1
+    return (patterns + 1) * per_axis ** parameters
+
+
+def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) -> Synthesis:
+    """Minimise gamma subject to eq. (17) on the grid (module docstring)."""
+    import cvxpy as cp
+
+    n, m = plant.states, plant.parameters
+    q1 = plant.c1.shape[0]
+    count = 1 + (m if options.basis == "affine" else 0)
+    varying = n if options.varying_states is None else options.varying_states
+    xs = [cp.Variable((n, n), symmetric=True)]
+    for _ in range(count - 1):  # dX/drho_i on the leading ``varying`` states alone
+        y = cp.Variable((varying, varying), symmetric=True)
+        xs.append(y if varying == n else cp.bmat([[y, np.zeros((varying, n - varying))],
+                                                  [np.zeros((n - varying, varying)), np.zeros((n - varying,) * 2)]]))
+    inverse_gamma_sq = cp.Variable(nonneg=True)
+    b1b1, b2b2 = plant.b1 @ plant.b1.T, plant.b2 @ plant.b2.T
+    size = n + q1
+    constraints = []
+    for rho in grid_points(m, options.grid):
+        x = xs[0] + sum(rho[i] * xs[1 + i] for i in range(count - 1))
+        a_hat = plant.a_at(rho) - plant.b2 @ plant.c2
+        constraints.append(x >> options.x_floor * np.eye(n))
+        flow = a_hat @ x + x @ a_hat.T - b2b2 + inverse_gamma_sq * b1b1
+        for signs in (_signs(m) if count > 1 else [np.zeros(m)]):
+            g = flow - sum(signs[i] * plant.rate[i] * xs[1 + i] for i in range(count - 1))
+            lmi = cp.bmat([[g, x @ plant.c1.T], [plant.c1 @ x, -np.eye(q1)]])
+            constraints.append(0.5 * (lmi + lmi.T) << -options.margin * np.eye(size))
+    problem = cp.Problem(cp.Maximize(inverse_gamma_sq), constraints)
+    started = time.perf_counter()
+    try:
+        with warnings.catch_warnings():  # an inaccurate solution is in the status, and the certificate judges it
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=options.solver)
+    except cp.error.SolverError as error:
+        return Synthesis(float("nan"), False, f"solver error: {error}", np.full((count, n, n), np.nan),
+                         options.basis, options.grid, len(constraints), time.perf_counter() - started,
+                         options.margin)
+    solve_s = time.perf_counter() - started
+    feasible = bool(problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and inverse_gamma_sq.value is not None
+                    and inverse_gamma_sq.value > 0.0)
+    x = np.array([np.asarray(v.value) for v in xs]) if feasible else np.full((count, n, n), np.nan)
+    gamma = float(1.0 / np.sqrt(inverse_gamma_sq.value)) if feasible else float("nan")
+    return Synthesis(gamma, feasible, str(problem.status), x, options.basis, options.grid, len(constraints),
+                     solve_s, options.margin)
+
+
+def lmi_matrix(plant: LpvPlant, synthesis: Synthesis, rho, signs) -> np.ndarray:
+    """Eq. (17)'s left-hand side at ``rho`` for the rate pattern ``signs`` (m,), with the solved X and gamma."""
+    m = plant.parameters
+    p, q1 = plant.b1.shape[1], plant.c1.shape[0]
+    x = synthesis.x_at(rho)
+    a_hat = plant.a_at(rho) - plant.b2 @ plant.c2
+    g = a_hat @ x + x @ a_hat.T - plant.b2 @ plant.b2.T
+    if synthesis.basis == "affine":
+        g = g - sum(signs[i] * plant.rate[i] * synthesis.x[1 + i] for i in range(m))
+    out = np.block([[g, x @ plant.c1.T, plant.b1],
+                    [plant.c1 @ x, -np.eye(q1), np.zeros((q1, p))],
+                    [plant.b1.T, np.zeros((p, q1)), -synthesis.gamma ** 2 * np.eye(p)]])
+    return 0.5 * (out + out.T)
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Eq. (17) re-checked on a grid: its points per parameter, the largest eigenvalue of any inequality's
+    left-hand side there (< 0: they hold), and the least eigenvalue of X(rho) (> 0: X is positive definite)."""
+
+    points_per_axis: int
+    max_lmi_eigenvalue: float
+    min_x_eigenvalue: float
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.max_lmi_eigenvalue < 0.0 and self.min_x_eigenvalue > 0.0)
+
+
+def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3) -> Certificate:
+    """Eq. (17) on the synthesis's grid refined ``per_interval`` times between its points ((L - 1) k + 1 points per
+    parameter, every rate pattern)."""
+    m = plant.parameters
+    per_axis = (synthesis.grid - 1) * per_interval + 1
+    if not synthesis.feasible:
+        return Certificate(per_axis, float("nan"), float("nan"))
+    worst, least = -np.inf, np.inf
+    for rho in grid_points(m, per_axis):
+        least = min(least, float(np.linalg.eigvalsh(synthesis.x_at(rho))[0]))
+        for signs in _signs(m):
+            worst = max(worst, float(np.linalg.eigvalsh(lmi_matrix(plant, synthesis, rho, signs))[-1]))
+    return Certificate(per_axis, worst, least)
