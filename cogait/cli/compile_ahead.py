@@ -93,6 +93,8 @@ def _planar_chain() -> None:
     pc.forward_dynamics(q, zeros, zeros, links, 9.81)
     pc.center_of_mass(q, links, np.zeros(2))
     pc.total_energy(q, zeros, links, np.zeros(2), 9.81)
+    pc.coriolis_matrix(q, zeros, links)
+    pc.inverse_dynamics(q, zeros, zeros, links, np.zeros(2), 9.81)
 
 
 if __name__ == "__main__":

@@ -2,18 +2,22 @@
 
     cogait exoskeleton pattern --Ds 0.5 --Tc 0.9 --json p.json    the walking pattern whose ZMP stays nearest
                                                                   the support polygon's centre (eqs. 1-7)
+    cogait exoskeleton synthesize --json hinf.json                 the H-infinity tracking feedback from
+                                                                  quasi-LPV LMIs (eqs. 13-18)
 
-Each verb lives in a module of its own (``exoskeleton_<verb>``), which registers its parser here. The H-infinity
-synthesis, the adaptation, the closed-loop walk and its animation are still to come (issue 20).
+Each verb lives in a module of its own (``exoskeleton_<verb>``), which registers its parser here. The
+adaptation, the closed-loop walk and its animation are still to come (issue 20).
 """
 
 from __future__ import annotations
 
-from cogait.cli import exoskeleton_pattern
+from cogait.cli import exoskeleton_pattern, exoskeleton_synthesize
 
 
 def register(subparsers) -> None:
-    device = subparsers.add_parser("exoskeleton", help="ZMP exoskeleton (Gomes et al.): walking patterns",
+    device = subparsers.add_parser("exoskeleton",
+                                   help="ZMP exoskeleton (Gomes et al.): walking patterns, H-infinity synthesis",
                                    description=__doc__.split("\n\n")[0])
     verbs = device.add_subparsers(dest="verb", metavar="VERB", required=True)
     exoskeleton_pattern.register(verbs)
+    exoskeleton_synthesize.register(verbs)

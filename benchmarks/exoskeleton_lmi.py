@@ -1,0 +1,47 @@
+"""The exoskeleton's H-infinity synthesis as its grid grows (issue 20): for X(rho) affine and constant on L x L
+grids of the two scheduling parameters, the LMIs solved, the solve's time (cvxpy's compilation and Clarabel's
+interior-point iterations, this machine), gamma and the certificate's largest eigenvalue between the grid's points.
+
+    python benchmarks/exoskeleton_lmi.py [--grids 2,3,4,5]
+
+The goal: the affine X(rho) on 5 x 5 in at most 10 s. The scheduling (the gaits' M^-1 C sampled, their principal
+directions) is computed once, outside the times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+from cogait.control.lpv_hinf import certify, synthesize
+from cogait.devices.exoskeleton.body import table1_biped
+from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign, error_plant, gait_couplings, scheduling
+
+GOAL_S = 10.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--grids", default="2,3,4,5", help="grid points per parameter, comma-separated")
+    args = parser.parse_args()
+    design = TrackingDesign()
+    started = time.perf_counter()
+    sched = scheduling(gait_couplings(design, table1_biped()), design)
+    plant = error_plant(sched, design)
+    print(f"scheduling: {len(design.gaits)} gaits sampled, {sched.explained:.1%} of M^-1 C's variance on 2 "
+          f"parameters, in {time.perf_counter() - started:.1f} s (outside the times below)")
+    print(f"{'basis':>8} {'grid':>6} {'LMIs':>5} {'solve s':>8} {'gamma':>8} {'max eig between points':>23}")
+    for basis in ("constant", "affine"):
+        for grid in (int(g) for g in args.grids.split(",")):
+            result = synthesize(plant, replace(design.options, grid=grid, basis=basis))
+            worst = certify(plant, result).max_lmi_eigenvalue
+            print(f"{basis:>8} {f'{grid}x{grid}':>6} {result.lmi_count:>5} {result.solve_s:>8.2f} "
+                  f"{result.gamma:>8.4f} {worst:>23.2e}")
+            if basis == "affine" and grid == 5:
+                print(f"{'':>8} goal <= {GOAL_S:.0f} s: {result.solve_s / GOAL_S:.2f} of it "
+                      f"({'met' if result.solve_s <= GOAL_S else 'missed'})")
+
+
+if __name__ == "__main__":
+    main()
