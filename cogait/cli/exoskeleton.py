@@ -4,20 +4,24 @@
                                                                   the support polygon's centre (eqs. 1-7)
     cogait exoskeleton synthesize --json hinf.json                 the H-infinity tracking feedback from
                                                                   quasi-LPV LMIs (eqs. 13-18)
+    cogait exoskeleton adapt --patient "Ds=0.54,Tc=0.86" --json a.json  the step adaptation toward a virtual
+                                                                  patient (eqs. 19-22)
 
 Each verb lives in a module of its own (``exoskeleton_<verb>``), which registers its parser here. The
-adaptation, the closed-loop walk and its animation are still to come (issue 20).
+closed-loop walk and its animation are still to come (issue 20).
 """
 
 from __future__ import annotations
 
-from cogait.cli import exoskeleton_pattern, exoskeleton_synthesize
+from cogait.cli import exoskeleton_adapt, exoskeleton_pattern, exoskeleton_synthesize
 
 
 def register(subparsers) -> None:
     device = subparsers.add_parser("exoskeleton",
-                                   help="ZMP exoskeleton (Gomes et al.): walking patterns, H-infinity synthesis",
+                                   help="ZMP exoskeleton (Gomes et al.): walking patterns, H-infinity synthesis, "
+                                        "step adaptation",
                                    description=__doc__.split("\n\n")[0])
     verbs = device.add_subparsers(dest="verb", metavar="VERB", required=True)
     exoskeleton_pattern.register(verbs)
     exoskeleton_synthesize.register(verbs)
+    exoskeleton_adapt.register(verbs)

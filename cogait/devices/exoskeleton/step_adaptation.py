@@ -1,0 +1,261 @@
+"""The exoskeleton's step adaptation by direct dynamics (seed 001, section V, eqs. 19-21) and its virtual patient
+(section VI, eq. 22).
+
+**The patient** wants its own gait (D_s, T_c)_pat and pushes toward it through a spring, eq. (22):
+tau_pat,act = K (q^d_pat - q^d), both trajectories compared at the same phase of the step (the five points are
+aligned in phase, not in time: a patient who walks faster is further along his step at the same instant). K is
+diagonal, fixed from a stated torque, not tuned to the law: the seed's patient (0.54/0.86 against the nominal
+0.5/0.9) pushes each joint, where its gait differs most, with :data:`PATIENT_TORQUE_SHARE` of that joint's peak
+torque in the nominal step. One stiffness for all joints would not do: 15 N m is a nudge to the stance ankle
+(365 N m at its peak) and, through the foot's 0.005 kg m^2, an acceleration of thousands of rad/s^2 to the swing
+ankle (2 N m).
+
+**The law**, at the end of each step, from five equally spaced phase points: delta q_ddot = M^-1 tau_pat,act (the
+acceleration the patient adds: eq. 19's last term), q_ddot_des,pat = q_ddot^d + omega delta q_ddot (eq. 20, the
+reference in force as the nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat -
+q_ddot_adap(D_s, T_c)|^2 by Gauss-Newton on the pattern's accelerations (central differences).
+
+**Readings** (SEED-NOTES 001; :data:`READINGS`, one place, tested):
+- "printed" (default): eq. (20) as printed, delta q_ddot = -M^-1 delta tau. The gait's joint angles oscillate,
+  and for each harmonic q_ddot = -Omega^2 q: a reference whose angles move toward the patient's pull has its
+  accelerations moved against it, which is the minus sign. This reading converges: the seed's patient's D_s is
+  within 0.5 % after two steps at the seed's omega = 0.5.
+- "eq19": delta q_ddot = +M^-1 tau, eq. (19)'s last term read as the acceleration to add: the law walks away from
+  the patient (D_s -18 %, then -39 %).
+- The points are aligned in time (default): the patient at the same instant since the step began. Aligned in
+  phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c): at omega = 0.5 it
+  stalls at +2.2 %.
+While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
+the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cogait.devices.exoskeleton.body import Biped, biped_chain
+from cogait.devices.exoskeleton.joints import ACTUATED, gait_joints
+from cogait.devices.exoskeleton.pattern import PatternShape, plan_step
+from cogait.errors import ConfigError, check_positive, check_range
+from cogait.models.planar_chain import mass_matrix
+
+#: the signs of eq. (20) that may be read (module docstring)
+READINGS = ("printed", "eq19")
+#: how the patient's trajectory and the reference are compared at the points
+ALIGNMENTS = ("time", "phase")
+#: the seed's patient pushes each joint with this share of the joint's peak torque in the nominal step [1]
+PATIENT_TORQUE_SHARE = 0.1
+#: the rate at which a step's joint reference is sampled for its accelerations [Hz]
+REFERENCE_HZ = 500.0
+#: the largest ratio of successive updates that the secant extrapolates (at 0.9 it would step ten times the update)
+SECANT_RATIO_MAX = 0.9
+#: the central difference's steps in D_s [m] and T_c [s]
+DIFFERENCE_STEPS = np.array([1e-4, 1e-4])
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A step's parameters and the hip's place in it: D_s [m], T_c [s], x_ed, x_sd [m] (eq. 5)."""
+
+    Ds: float
+    Tc: float
+    x_ed: float
+    x_sd: float
+
+    def scaled_to(self, ds: float, tc: float) -> Gait:
+        """This gait's hip shares at another step length and period."""
+        return Gait(ds, tc, self.x_ed * ds / self.Ds, self.x_sd * ds / self.Ds)
+
+
+def phase_points(count: int) -> np.ndarray:
+    """``count`` equally spaced phases of a step, the middles of its equal parts."""
+    return (np.arange(count) + 0.5) / count
+
+
+class ReferenceAt:
+    """A gait's joint reference (the chain rooted at the stance heel) at phases of its step: q, q_dot, q_ddot."""
+
+    def __init__(self, gait: Gait, biped: Biped, shape: PatternShape):
+        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+        self.joints = gait_joints(step, biped, REFERENCE_HZ)
+        self.period = gait.Tc
+
+    def at(self, phases: np.ndarray):
+        """(q, q_dot, q_ddot) (k, 7) at ``phases`` (k,), linearly between samples."""
+        t = phases * self.period
+        out = []
+        for series in (self.joints.q, self.joints.qd, self.joints.qdd):
+            out.append(np.stack([np.interp(t, self.joints.t, series[:, j]) for j in range(7)], axis=1))
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class VirtualPatient:
+    """Eq. (22)'s patient: the gait it wants and the diagonal stiffness K (6,) [N m/rad] of its pull toward it."""
+
+    wants: Gait
+    stiffness_nm_per_rad: np.ndarray
+
+    def torque(self, reference: ReferenceAt, phases: np.ndarray, biped: Biped, shape: PatternShape,
+               alignment: str = "time") -> np.ndarray:
+        """tau_pat,act (k, 6) [N m] at ``phases`` of the reference's step while the reference is ``reference``: the
+        patient at the same time since the step began (``alignment`` "time") or at the same phase ("phase")."""
+        q_ref, _, _ = reference.at(phases)
+        own = phases * reference.period / self.wants.Tc if alignment == "time" else phases
+        q_pat, _, _ = ReferenceAt(self.wants, biped, shape).at(own)
+        return self.stiffness_nm_per_rad * (q_pat - q_ref)[:, ACTUATED]
+
+
+def patient_stiffness(nominal: Gait, patient: Gait, biped: Biped, shape: PatternShape, points: int = 5,
+                      share: float = PATIENT_TORQUE_SHARE) -> np.ndarray:
+    """K (6,) [N m/rad] with which ``patient`` pushes each joint with ``share`` of its peak torque in ``nominal``'s
+    step at the joint's largest difference from it over the law's phase points."""
+    from cogait.devices.exoskeleton.tracking_check import peak_torques
+
+    phases = phase_points(points)
+    reference = ReferenceAt(nominal, biped, shape)
+    q_nom, _, _ = reference.at(phases)
+    q_pat, _, _ = ReferenceAt(patient, biped, shape).at(phases)
+    gap = np.abs((q_pat - q_nom)[:, ACTUATED]).max(axis=0)
+    if not np.all(gap > 0.0):
+        raise ConfigError("patient", patient, "a gait that differs from the nominal one at every joint")
+    return share * peak_torques(reference.joints, biped_chain(biped, "heel")) / gap
+
+
+@dataclass(frozen=True)
+class AdaptationSettings:
+    """Eq. (20)'s omega [1] (the seed's 0.5 halves D_s's gap each step; 1 closes it in one, while T_c's gap
+    closes by a quarter a step either way), its sign's reading, the points' alignment, the phase points per step,
+    Gauss-Newton's iterations, and the box the step's parameters stay in (D_s [m], T_c [s])."""
+
+    omega: float = 1.0
+    reading: str = "printed"
+    alignment: str = "time"
+    secant: bool = True
+    points: int = 5
+    iterations: int = 4
+    ds_range_m: tuple[float, float] = (0.3, 0.7)
+    tc_range_s: tuple[float, float] = (0.6, 1.3)
+
+    def __post_init__(self):
+        check_positive("omega", self.omega)
+        if self.reading not in READINGS:
+            raise ConfigError("reading", self.reading, f"one of {', '.join(READINGS)}")
+        if self.alignment not in ALIGNMENTS:
+            raise ConfigError("alignment", self.alignment, f"one of {', '.join(ALIGNMENTS)}")
+        check_range("points", self.points, 1, 100)
+        check_range("iterations", self.iterations, 1, 50)
+        for name, (low, high), unit in (("ds_range_m", self.ds_range_m, "m"), ("tc_range_s", self.tc_range_s, "s")):
+            if not 0.0 < low < high:
+                raise ConfigError(name, (low, high), "0 < low < high", unit)
+
+
+def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape) -> np.ndarray:
+    """q_ddot of the driven joints at ``times`` [s] since the step began, flattened (k * 6,)."""
+    _, _, qdd = ReferenceAt(gait, biped, shape).at(times / gait.Tc)
+    return qdd[:, ACTUATED].reshape(-1)
+
+
+def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped: Biped,
+               shape: PatternShape) -> tuple[Gait, dict]:
+    """Eqs. (20)-(21) after a step walked on ``gait`` with the active torques ``tau`` (points, 6) [N m] at the
+    phase points: the fitted (D_s, T_c) with the hip's shares kept, and the fit's numbers."""
+    phases = phase_points(settings.points)
+    times = phases * gait.Tc  # the instants compared, the same for every candidate
+    links = biped_chain(biped, "heel")
+    q_ref, _, qdd_ref = ReferenceAt(gait, biped, shape).at(phases)
+    sign = -1.0 if settings.reading == "printed" else 1.0
+    delta = np.array([np.linalg.solve(mass_matrix(q, links)[ACTUATED, ACTUATED], t) for q, t in zip(q_ref, tau,
+                                                                                                      strict=True)])
+    desired = qdd_ref[:, ACTUATED].reshape(-1) + settings.omega * sign * delta.reshape(-1)  # eq. (20)
+    p = np.array([gait.Ds, gait.Tc])
+    low = np.array([settings.ds_range_m[0], settings.tc_range_s[0]])
+    high = np.array([settings.ds_range_m[1], settings.tc_range_s[1]])
+    cost = np.nan
+    for _ in range(settings.iterations):
+        r = desired - _accelerations(gait.scaled_to(*p), times, biped, shape)  # eq. (21)'s residual
+        cost = float(r @ r)
+        jac = np.empty((r.size, 2))
+        for i in range(2):
+            e = np.zeros(2)
+            e[i] = DIFFERENCE_STEPS[i]
+            jac[:, i] = (_accelerations(gait.scaled_to(*(p + e)), times, biped, shape)
+                         - _accelerations(gait.scaled_to(*(p - e)), times, biped, shape)) / (2 * e[i])
+        step = np.linalg.lstsq(jac, r, rcond=None)[0]
+        p = np.clip(p + step, low, high)
+    r = desired - _accelerations(gait.scaled_to(*p), times, biped, shape)
+    return gait.scaled_to(*p), {"J_before": cost, "J": float(r @ r), "delta_rms_rad_s2": float(np.sqrt(np.mean(
+        delta ** 2)))}
+
+
+def _secant(gait: Gait, fitted: Gait, update: np.ndarray, last: np.ndarray,
+            settings: AdaptationSettings) -> tuple[Gait, np.ndarray]:
+    """Aitken's extrapolation of a fixed-point iteration that converges linearly, per parameter: where this
+    step's update repeats the last one's sign at a ratio c in (0, SECANT_RATIO_MAX), the gap left is about
+    update c / (1 - c), and the step goes the whole way, update / (1 - c)."""
+    ratio = np.divide(update, last, out=np.zeros(2), where=np.abs(last) > 1e-12)
+    gain = np.where((ratio > 0.0) & (ratio < SECANT_RATIO_MAX), 1.0 / (1.0 - ratio), 1.0)
+    step = update * gain
+    ds = float(np.clip(gait.Ds + step[0], *settings.ds_range_m))
+    tc = float(np.clip(gait.Tc + step[1], *settings.tc_range_s))
+    return fitted.scaled_to(ds, tc), np.array([ds - gait.Ds, tc - gait.Tc])
+
+
+def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=None) -> tuple[Gait, float]:
+    """The gait (D_s, T_c) with the hip's x_ed, x_sd that minimise eq. (6)'s J, and its least ZMP margin [m]."""
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    result = search(ds, tc, biped, start, shape=shape)
+    if not result.criterion.feasible:
+        raise ConfigError("gait", (ds, tc), "a step length and period whose walking pattern has a solution", "m, s")
+    return Gait(ds, tc, result.x_ed, result.x_sd), result.criterion.margin_min_m
+
+
+def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps: int, settings: AdaptationSettings,
+               biped: Biped, shape: PatternShape) -> dict:
+    """``steps`` steps of adaptation from the nominal gait toward eq. (22)'s patient (K from the nominal and the
+    patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
+    the ZMP search, started at the fit's shares)."""
+    gait, margin = optimal_gait(*nominal, biped, shape)
+    wants, _ = optimal_gait(*patient, biped, shape)
+    stiffness = patient_stiffness(gait, wants, biped, shape, settings.points)
+    virtual = VirtualPatient(wants, stiffness)
+    phases = phase_points(settings.points)
+    history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
+                "zmp_margin_min_m": margin}]
+    last = None  # the law's previous update of (D_s, T_c)
+    for k in range(1, steps + 1):
+        tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
+        fitted, fit = adapt_step(gait, tau, settings, biped, shape)
+        update = np.array([fitted.Ds - gait.Ds, fitted.Tc - gait.Tc])
+        if settings.secant and last is not None:
+            fitted, update = _secant(gait, fitted, update, last, settings)
+        last = update
+        gait, margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
+        history.append({"step": k, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
+                        "zmp_margin_min_m": margin, "torque_max_nm": float(np.abs(tau).max()),
+                        "Ds_error": gait.Ds / wants.Ds - 1.0, "Tc_error": gait.Tc / wants.Tc - 1.0, **fit})
+    return {"final": {"Ds": gait.Ds, "Tc": gait.Tc}, "history": history,
+            "zmp_margin_min_m": min(h["zmp_margin_min_m"] for h in history),
+            "patient_stiffness_nm_per_rad": stiffness.tolist()}
+
+
+@dataclass(frozen=True)
+class AdaptRequest:
+    """What ``cogait exoskeleton adapt`` is asked: the nominal and the patient's gaits (D_s [m], T_c [s]), the steps
+    walked, the law's settings and the pattern's shape."""
+
+    nominal: tuple[float, float] = (0.5, 0.9)
+    patient: tuple[float, float] = (0.54, 0.86)
+    steps: int = 4
+    settings: AdaptationSettings = field(default_factory=AdaptationSettings)
+    shape: PatternShape = field(default_factory=PatternShape)
+
+    def __post_init__(self):
+        for name in ("nominal", "patient"):
+            ds, tc = getattr(self, name)
+            check_positive(f"{name}.Ds", ds, "m")
+            check_range(f"{name}.Tc", tc, 0.2, 5.0, "s")
+        check_range("steps", self.steps, 1, 100)
