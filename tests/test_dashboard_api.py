@@ -145,7 +145,11 @@ def test_estop_reaches_the_safe_state_within_two_cycles(served):
     after = rows[rows[:, names.index("start")] >= host.estop_sent_s]
     in_estop = np.flatnonzero(after[:, names.index("state")] == STATES.index("estop"))
     assert in_estop.size and in_estop[0] <= 1, f"the e-stop's first cycle is cycle {in_estop[:1]} after it was sent"
-    assert any(f["code"] == "ESTOP" and f["priority"] == "high" for f in _status(client)["faults"])
+    # the fault comes from the loop's process by its pipe, which a loaded host may hold for a while
+    end = time.monotonic() + 5.0
+    while not any(f["code"] == "ESTOP" and f["priority"] == "high" for f in _status(client)["faults"]):
+        assert time.monotonic() < end, _status(client)["faults"]
+        time.sleep(0.02)
     refused = _post(client, {"cmd": "reset"})  # during the compliant hold: not yet
     assert refused.status_code == 409 and "brakes first" in refused.json()["error"]
     time.sleep(0.7)
@@ -199,19 +203,27 @@ def test_the_page_and_its_chart_package_are_served(served):
 
 def test_the_loop_keeps_its_rate_under_status_polling(served):
     """Polling the status 200 times as fast as possible does not slow the loop: the cycles' median period during the
-    polling is the period, and 9 cycles in 10 start within half a period of their deadline (a rare stall of the
-    loaded host is no slowing; a status that cost the loop time would lengthen 200 of the cycles)."""
+    polling is the period, and their 90th percentile is within half a period of the deadline, or no worse than in
+    as many cycles just before without polling (the host's own load, which a full test run puts on this 2-core host,
+    is no slowing; a status that cost the loop time would lengthen 200 of the cycles)."""
     host, client = served
     first = _status(client)
+    period = 1.0 / host.options.rate_hz
+
+    def periods_since(start):
+        rows, _, _ = host.loop.shared.rows_since(start)
+        return np.diff(rows[:, host.signals.names.index("start")]) / period
+
     start = host.loop.shared.count
     for _ in range(200):
         _status(client)
-    rows, _, _ = host.loop.shared.rows_since(start)
-    period = 1.0 / host.options.rate_hz
-    periods = np.diff(rows[:, host.signals.names.index("start")]) / period
-    assert len(periods) > 100
-    assert np.median(periods) == pytest.approx(1.0, abs=0.05)
-    assert np.quantile(periods, 0.9) < 1.5
+    polled = periods_since(start)
+    start = host.loop.shared.count
+    time.sleep(len(polled) * period)
+    quiet = periods_since(start)
+    assert len(polled) > 100
+    assert np.median(polled) == pytest.approx(1.0, abs=0.05)
+    assert np.quantile(polled, 0.9) < max(1.5, np.quantile(quiet, 0.9) + 0.5), (np.quantile(quiet, 0.9))
     assert np.isfinite(first["period_jitter_us"]["p99"])
 
 

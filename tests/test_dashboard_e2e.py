@@ -120,14 +120,15 @@ def _press_estop(page) -> None:
 
 
 def _message_has(page, text: str) -> None:
-    """Wait until the page's message line says ``text`` (a command's answer may come after the stream's status)."""
+    """Wait until the page's message line says ``text`` (a command's answer may come after the stream's status; on
+    a loaded host, over 10 s after it in a CI run)."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
     try:
-        _until(page, f"document.getElementById('message').textContent.includes({text!r})", timeout=10000)
+        _until(page, f"document.getElementById('message').textContent.includes({text!r})", timeout=30000)
     except PlaywrightTimeout:
         said = page.text_content("#message")
-        raise AssertionError(f"the page's message never said {text!r} in 10 s; it says {said!r}") from None
+        raise AssertionError(f"the page's message never said {text!r} in 30 s; it says {said!r}") from None
 
 
 def _reset_when_braked(served) -> None:

@@ -48,7 +48,7 @@ def test_the_patient_pushes_each_joint_with_its_stated_share(biped):
 
 def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
     """From 0.5/0.9 toward the seed's patient 0.54/0.86 the default law (eq. 20 as printed, omega = 1, points
-    aligned in time, the secant step) is within 1 % of both after three steps, the ZMP inside the support polygon
+    aligned in time, Broyden's secant step) is within 1 % of both after three steps, the ZMP inside the support polygon
     at every step (the seed: 0.46 % and 0.33 % after two optimisation sequences)."""
     result = adapt_walk((0.5, 0.9), (0.54, 0.86), 3, AdaptationSettings(), biped, SHAPE)
     assert abs(result["final"]["Ds"] / 0.54 - 1.0) < 0.01
@@ -59,10 +59,10 @@ def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
 
 def test_the_sign_of_eq_20_as_printed_is_the_one_that_converges(biped):
     """Read as eq. (19)'s acceleration to add (+M^-1 tau), the law moves D_s away from the patient's; as printed
-    (-M^-1 delta tau) it closes most of the gap in a step (omega = 0.5, no secant: one step of each)."""
+    (-M^-1 delta tau) it closes most of the gap in a step (omega = 0.5, the law's own step: one of each)."""
     errors = {}
     for reading in ("printed", "eq19"):
-        settings = AdaptationSettings(omega=0.5, reading=reading, secant=False)
+        settings = AdaptationSettings(omega=0.5, reading=reading, step="plain")
         result = adapt_walk((0.5, 0.9), (0.54, 0.86), 1, settings, biped, SHAPE)
         errors[reading] = result["final"]["Ds"] / 0.54 - 1.0
     start = 0.5 / 0.54 - 1.0

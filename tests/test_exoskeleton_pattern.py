@@ -129,6 +129,27 @@ def test_the_zmp_of_a_still_pose_is_the_centre_of_mass_and_of_a_sliding_one_the_
     np.testing.assert_allclose(zmp_x(moved, biped, 0.01), com[:, 0] + shift - com[:, 1] * a / GRAVITY_M_S2, atol=1e-9)
 
 
+@pytest.mark.parametrize("ds, tc", [(0.5, 0.9), (0.58, 0.8)])
+def test_the_step_family_is_each_steps_own_pattern(biped, ds, tc):
+    """A StepFamily's pose at (x_ed, x_sd), the hip's x linear in them, is plan_step's own at that point (1e-12 m),
+    and its J is the one from that pose's trace, feasible or not alike, over a grid of the box."""
+    from cogait.devices.exoskeleton.zmp import StepFamily, trace
+
+    family = StepFamily(ds, tc, biped)
+    for x_ed in np.linspace(0.02, 0.5 * ds - 0.02, 5):
+        for x_sd in np.linspace(0.02, 0.5 * ds - 0.02, 5):
+            own = step_pose(plan_step(ds, tc, x_ed, x_sd, biped), biped, family.pose.t)
+            fast = family.pose_at(x_ed, x_sd)
+            np.testing.assert_allclose(fast.hip, own.hip, atol=1e-12)
+            np.testing.assert_allclose(fast.knees, own.knees, atol=1e-12)
+            assert np.array_equal(fast.reachable, own.reachable)
+            got = family.criterion(x_ed, x_sd)
+            assert got.feasible == bool(own.reachable.all())
+            if got.feasible:
+                z = trace(own, biped, family.dt)
+                assert got.J == pytest.approx(float(np.mean(z.distance ** 2)), rel=1e-12)
+
+
 def test_the_inverse_kinematics_domain_is_a_fraction_of_the_box(biped):
     """At the nominal D_s = 0.5, T_c = 0.9, a pattern exists for 20-40 % of (x_ed, x_sd) in (0, 0.5 D_s)^2 (the
     issue's independent study: 20-30 %), and J is smallest inside it."""

@@ -40,10 +40,11 @@ def register(verbs) -> None:
                    help="step period in s (default 0.9)")
     p.add_argument("--optimiser", type=choice("--optimiser", OPTIMISERS), default=None,
                    metavar="{" + ",".join(OPTIMISERS) + "}",
-                   help="projected descent with a line search (default) or the seed's eq. (7) with its "
-                        "perpendicular rule")
+                   help="projected descent with a line search along the Gauss-Newton direction (default) or "
+                        "along the gradient, or the seed's eq. (7) with its perpendicular rule")
     p.add_argument("--rate", type=finite_float("--rate", ""), default=None, metavar="ETA",
-                   help="eq. (7)'s eta (default 10: the line search's first try; the seed's rule needs about 0.05)")
+                   help="eq. (7)'s eta (default 10: the gradient line search's first try; the seed's rule needs "
+                        "about 0.05; the Gauss-Newton direction tries its whole step first)")
     p.add_argument("--start", type=_start, default=None, metavar="X_ED,X_SD",
                    help="where the search starts, in m (default: the box's centre, 0.25 D_s each)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH",

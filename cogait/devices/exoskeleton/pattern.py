@@ -101,6 +101,14 @@ class Step:
     knots_s: np.ndarray
 
 
+def hip_x_path(step_length_m: float, step_period_s: float, double_support_s: float, x_ed: float,
+               x_sd: float) -> DriftingSpline:
+    """Eq. (5): the hip's x, x_ed ahead of the rear ankle at 0, x_sd behind the front one at T_d, D_s further on at
+    T_c, drifting D_s every T_c."""
+    ds, tc, td = step_length_m, step_period_s, double_support_s
+    return DriftingSpline([0.0, td, tc], [x_ed, ds - x_sd, ds + x_ed], ds / tc)
+
+
 def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: float, biped: Biped,
               shape: PatternShape = PatternShape()) -> Step:
     """The step of length D_s [m] and period T_c [s] with the hip x_ed ahead of the rear ankle as it begins and x_sd
@@ -122,8 +130,7 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
         raise ConfigError("peak_ahead_share", shape.peak_ahead_share,
                           "a peak between the lift-off and the landing points", "1")
     foot_path = FootPath(t, x, z, qb, qf, l_an, l_ab, l_af, shape.overlap_share * td)
-    # eq. (5): the hip x_ed ahead of the rear ankle at 0, x_sd behind the front one at T_d, D_s further on at T_c
-    hip_x = DriftingSpline([0.0, td, tc], [x_ed, ds - x_sd, ds + x_ed], ds / tc)
+    hip_x = hip_x_path(ds, tc, td, x_ed, x_sd)
     h_max = hip_height_max(ds, tc, biped)
     h_min = h_max - shape.hip_dip_m
     peak = 0.5 * (tc - td) if shape.peak_as_printed else 0.5 * (tc + td)

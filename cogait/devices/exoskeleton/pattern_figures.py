@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from cogait.devices.exoskeleton.body import Biped
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.devices.exoskeleton.pattern_search import SearchResult
-from cogait.devices.exoskeleton.zmp import criterion, sole_point, trace
+from cogait.devices.exoskeleton.zmp import StepFamily, sole_point, trace
 
 #: the J surface's grid per axis
 GRID = 25
@@ -33,9 +33,10 @@ def pattern_figures(ds: float, tc: float, result: SearchResult, biped: Biped, sh
 def _surface(ds, tc, result, biped, shape, path: Path) -> Path:
     axis = np.linspace(0.005, 0.5 * ds - 0.005, GRID)
     j = np.full((GRID, GRID), np.nan)
+    family = StepFamily(ds, tc, biped, shape)
     for a, x_ed in enumerate(axis):
         for b, x_sd in enumerate(axis):
-            c = criterion(ds, tc, x_ed, x_sd, biped, shape)
+            c = family.criterion(x_ed, x_sd)
             if c.feasible:
                 j[b, a] = c.J
     fig = Figure(figsize=(7.0, 5.6))

@@ -25,6 +25,9 @@ q_ddot_adap(D_s, T_c)|^2 by Gauss-Newton on the pattern's accelerations (central
 - The points are aligned in time (default): the patient at the same instant since the step began. Aligned in
   phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c): at omega = 0.5 it
   stalls at +2.2 %.
+Across steps (:func:`adapt_walk`), a Broyden step on the law's own updates (:class:`BroydenStep`) and a step
+halved where its pattern would let the ZMP out (:func:`_stable_step`). Open (README): the points aligned in time
+run past a faster patient's step end, and the chain's swing-hip coordinate is not a physical joint.
 While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
 the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
 """
@@ -49,8 +52,12 @@ ALIGNMENTS = ("time", "phase")
 PATIENT_TORQUE_SHARE = 0.1
 #: the rate at which a step's joint reference is sampled for its accelerations [Hz]
 REFERENCE_HZ = 500.0
-#: the largest ratio of successive updates that the secant extrapolates (at 0.9 it would step ten times the update)
-SECANT_RATIO_MAX = 0.9
+#: the secant's steps: "broyden" (the law's updates corrected by their learnt response), "plain" (the law's own)
+STEPS = ("broyden", "plain")
+#: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
+BROYDEN_CONDITION_MAX = 1e3
+#: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
+HALVINGS = 4
 #: the central difference's steps in D_s [m] and T_c [s]
 DIFFERENCE_STEPS = np.array([1e-4, 1e-4])
 
@@ -133,7 +140,7 @@ class AdaptationSettings:
     omega: float = 1.0
     reading: str = "printed"
     alignment: str = "time"
-    secant: bool = True
+    step: str = "broyden"
     points: int = 5
     iterations: int = 4
     ds_range_m: tuple[float, float] = (0.3, 0.7)
@@ -143,6 +150,8 @@ class AdaptationSettings:
         check_positive("omega", self.omega)
         if self.reading not in READINGS:
             raise ConfigError("reading", self.reading, f"one of {', '.join(READINGS)}")
+        if self.step not in STEPS:
+            raise ConfigError("step", self.step, f"one of {', '.join(STEPS)}")
         if self.alignment not in ALIGNMENTS:
             raise ConfigError("alignment", self.alignment, f"one of {', '.join(ALIGNMENTS)}")
         check_range("points", self.points, 1, 100)
@@ -190,17 +199,28 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
         delta ** 2)))}
 
 
-def _secant(gait: Gait, fitted: Gait, update: np.ndarray, last: np.ndarray,
-            settings: AdaptationSettings) -> tuple[Gait, np.ndarray]:
-    """Aitken's extrapolation of a fixed-point iteration that converges linearly, per parameter: where this
-    step's update repeats the last one's sign at a ratio c in (0, SECANT_RATIO_MAX), the gap left is about
-    update c / (1 - c), and the step goes the whole way, update / (1 - c)."""
-    ratio = np.divide(update, last, out=np.zeros(2), where=np.abs(last) > 1e-12)
-    gain = np.where((ratio > 0.0) & (ratio < SECANT_RATIO_MAX), 1.0 / (1.0 - ratio), 1.0)
-    step = update * gain
-    ds = float(np.clip(gait.Ds + step[0], *settings.ds_range_m))
-    tc = float(np.clip(gait.Tc + step[1], *settings.tc_range_s))
-    return fitted.scaled_to(ds, tc), np.array([ds - gait.Ds, tc - gait.Tc])
+class BroydenStep:
+    """A secant (Broyden) step on the law's fixed-point map. Near the patient's gait p*, the law's update after a
+    step on p is F(p) ~ G (p* - p) with G unknown (it depends on the patient's K, which the law does not know): the
+    seed's rule steps by F, exact only if G = I. Broyden's rank-one update learns G from the updates seen,
+    G += ((-dF) - G dp) dp^T / (dp^T dp) (dp the last step, dF the change in F), and the step is G^-1 F, from G =
+    I: the first step is the law's own."""
+
+    def __init__(self):
+        self.response = np.eye(2)
+        self.last_p: np.ndarray | None = None
+        self.last_f: np.ndarray | None = None
+
+    def __call__(self, p: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The step from ``p`` given the law's update ``f`` there."""
+        if self.last_p is not None:
+            dp, df = p - self.last_p, f - self.last_f
+            if dp @ dp > 1e-16:
+                self.response += np.outer(-df - self.response @ dp, dp) / (dp @ dp)
+        self.last_p, self.last_f = p.copy(), f.copy()
+        if np.linalg.cond(self.response) > BROYDEN_CONDITION_MAX:
+            return f
+        return np.linalg.solve(self.response, f)
 
 
 def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=None) -> tuple[Gait, float]:
@@ -213,11 +233,28 @@ def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=
     return Gait(ds, tc, result.x_ed, result.x_sd), result.criterion.margin_min_m
 
 
+def _stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: PatternShape
+                 ) -> tuple[Gait, float, int]:
+    """The next step's gait: ``fitted`` with its hip by the ZMP search, or, where that pattern has no solution or
+    lets the ZMP leave the support polygon, the step halved toward ``gait`` (up to :data:`HALVINGS` times, then
+    ``gait`` kept); and how many times it was halved. The adaptation may change the walk only as far as the walk
+    stays stable (the seed's premise: the patient changes the gait, the ZMP criterion keeps it upright)."""
+    for halved in range(HALVINGS + 1):
+        try:
+            new, new_margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
+            if new_margin > 0.0:
+                return new, new_margin, halved
+        except ConfigError:
+            pass
+        fitted = fitted.scaled_to(0.5 * (gait.Ds + fitted.Ds), 0.5 * (gait.Tc + fitted.Tc))
+    return gait, margin, HALVINGS + 1
+
+
 def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps: int, settings: AdaptationSettings,
                biped: Biped, shape: PatternShape) -> dict:
     """``steps`` steps of adaptation from the nominal gait toward eq. (22)'s patient (K from the nominal and the
     patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
-    the ZMP search, started at the fit's shares)."""
+    the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
     gait, margin = optimal_gait(*nominal, biped, shape)
     wants, _ = optimal_gait(*patient, biped, shape)
     stiffness = patient_stiffness(gait, wants, biped, shape, settings.points)
@@ -225,17 +262,18 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
     phases = phase_points(settings.points)
     history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
                 "zmp_margin_min_m": margin}]
-    last = None  # the law's previous update of (D_s, T_c)
+    secant = BroydenStep() if settings.step == "broyden" else None
     for k in range(1, steps + 1):
         tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
         fitted, fit = adapt_step(gait, tau, settings, biped, shape)
-        update = np.array([fitted.Ds - gait.Ds, fitted.Tc - gait.Tc])
-        if settings.secant and last is not None:
-            fitted, update = _secant(gait, fitted, update, last, settings)
-        last = update
-        gait, margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
+        if secant is not None:
+            p = np.array([gait.Ds, gait.Tc])
+            moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
+            fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
+                                      float(np.clip(moved[1], *settings.tc_range_s)))
+        gait, margin, halved = _stable_step(gait, margin, fitted, biped, shape)
         history.append({"step": k, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
-                        "zmp_margin_min_m": margin, "torque_max_nm": float(np.abs(tau).max()),
+                        "zmp_margin_min_m": margin, "step_halved": halved, "torque_max_nm": float(np.abs(tau).max()),
                         "Ds_error": gait.Ds / wants.Ds - 1.0, "Tc_error": gait.Tc / wants.Tc - 1.0, **fit})
     return {"final": {"Ds": gait.Ds, "Tc": gait.Tc}, "history": history,
             "zmp_margin_min_m": min(h["zmp_margin_min_m"] for h in history),

@@ -27,11 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.devices.exoskeleton.body import Biped
-from cogait.devices.exoskeleton.pattern import PatternShape, Pose, plan_step, step_pose
+from cogait.devices.exoskeleton.pattern import PatternShape, Pose, hip_x_path, plan_step, step_pose
 from cogait.units import GRAVITY_M_S2
 
 #: how close to the ground a foot point counts as on it [m]
 ON_GROUND_M = 1e-6
+#: link_states' links that (x_ed, x_sd) move (the trunk, the thighs, the shanks) and those they do not (the feet)
+MOVED, FEET = [0, 1, 2, 4, 5], [3, 6]
 
 
 @dataclass(frozen=True)
@@ -85,14 +87,33 @@ def link_states(pose: Pose, biped: Biped, trunk_rad: float = 0.0) -> tuple[np.nd
     return masses, inertias, centres, angles
 
 
-def zmp_x(pose: Pose, biped: Biped, dt: float, trunk_rad: float = 0.0, gravity: float = GRAVITY_M_S2) -> np.ndarray:
-    """The ZMP's x [m] at each of ``pose``'s samples (``dt`` [s] apart)."""
-    masses, inertias, centres, angles = link_states(pose, biped, trunk_rad)
-    acc = np.gradient(np.gradient(centres, dt, axis=0, edge_order=2), dt, axis=0, edge_order=2)
-    ang_acc = np.gradient(np.gradient(angles, dt, axis=0, edge_order=2), dt, axis=0, edge_order=2)
+def second_difference(samples: int, dt: float) -> np.ndarray:
+    """The matrix (samples, samples) of the ZMP's accelerations: the second-order central difference applied twice
+    (one-sided at the ends), as np.gradient does it, written once for many calls."""
+    first = np.gradient(np.eye(samples), dt, axis=0, edge_order=2)
+    return first @ first
+
+
+def zmp_sums(masses, inertias, centres, angles, dt: float, gravity: float = GRAVITY_M_S2,
+             difference: np.ndarray | None = None):
+    """The ZMP's numerator and denominator (the module docstring's sums) over the links given, per sample: the
+    moment about the origin [N m] and the weight with the vertical inertial forces [N]. ``difference`` is
+    :func:`second_difference`'s matrix where the caller keeps one."""
+    if difference is None:
+        acc = np.gradient(np.gradient(centres, dt, axis=0, edge_order=2), dt, axis=0, edge_order=2)
+        ang_acc = np.gradient(np.gradient(angles, dt, axis=0, edge_order=2), dt, axis=0, edge_order=2)
+    else:
+        acc = np.tensordot(difference, centres, axes=1)
+        ang_acc = difference @ angles
     weight = masses * (acc[:, :, 1] + gravity)
     moment = weight * centres[:, :, 0] - masses * acc[:, :, 0] * centres[:, :, 1] - inertias * ang_acc
-    return moment.sum(axis=1) / weight.sum(axis=1)
+    return moment.sum(axis=1), weight.sum(axis=1)
+
+
+def zmp_x(pose: Pose, biped: Biped, dt: float, trunk_rad: float = 0.0, gravity: float = GRAVITY_M_S2) -> np.ndarray:
+    """The ZMP's x [m] at each of ``pose``'s samples (``dt`` [s] apart)."""
+    moment, weight = zmp_sums(*link_states(pose, biped, trunk_rad), dt, gravity)
+    return moment / weight
 
 
 def foot_contacts(pose: Pose, biped: Biped) -> tuple[np.ndarray, np.ndarray]:
@@ -128,15 +149,68 @@ class Criterion:
     margin_min_m: float
 
 
+class StepFamily:
+    """The steps of one D_s, T_c and shape over the hip's (x_ed, x_sd), sampled at ``samples`` points: the feet's
+    paths and the hip's height do not depend on (x_ed, x_sd), and the hip's x is eq. (5)'s spline through values
+    linear in them, so it is linear in them too, x_hip = a + x_ed b + x_sd c. Built once (one plan), each J is
+    then a few vector operations: what the search evaluates dozens of times a step."""
+
+    def __init__(self, step_length_m: float, step_period_s: float, biped: Biped, shape: PatternShape | None = None,
+                 samples: int = 90):
+        self.shape = PatternShape() if shape is None else shape
+        self.biped = biped
+        self.dt = step_period_s / samples
+        t = np.arange(samples) * self.dt
+        base = plan_step(step_length_m, step_period_s, 0.0, 0.0, biped, self.shape)
+        self.pose = step_pose(base, biped, t)
+        # what (x_ed, x_sd) do not move: the support polygon, and the feet's share of the ZMP's sums
+        self.support = np.stack(foot_contacts(self.pose, biped), axis=-1)
+        masses, inertias, centres, angles = link_states(self.pose, biped, self.shape.trunk_rad)
+        self.feet_sums = zmp_sums(masses[FEET], inertias[FEET], centres[:, FEET], angles[:, FEET], self.dt)
+        self.difference = second_difference(samples, self.dt)
+        self.hip_x = base.hip_x(t)
+        td = base.double_support_s
+        self.per_x_ed = hip_x_path(step_length_m, step_period_s, td, 1.0, 0.0)(t) - self.hip_x
+        self.per_x_sd = hip_x_path(step_length_m, step_period_s, td, 0.0, 1.0)(t) - self.hip_x
+
+    def pose_at(self, x_ed: float, x_sd: float) -> Pose:
+        """The step's pose with the hip's (x_ed, x_sd)."""
+        from cogait.devices.exoskeleton.pattern import knee_position
+
+        base = self.pose
+        hip = base.hip.copy()
+        hip[:, 0] = self.hip_x + x_ed * self.per_x_ed + x_sd * self.per_x_sd
+        knees = np.empty_like(base.knees)
+        reachable = np.ones(len(base.t), dtype=bool)
+        for leg in range(2):
+            knees[:, leg], ok = knee_position(hip, base.ankles[:, leg], self.biped.thigh.length_m,
+                                              self.biped.shank.length_m)
+            reachable &= ok
+        return Pose(base.t, hip, base.ankles, base.soles, knees, reachable)
+
+    def criterion(self, x_ed: float, x_sd: float) -> Criterion:
+        """Eq. (6)'s J at (x_ed, x_sd) (:class:`Criterion`)."""
+        return self.residuals(x_ed, x_sd)[1]
+
+    def residuals(self, x_ed: float, x_sd: float) -> tuple[np.ndarray | None, Criterion]:
+        """J's residuals r (n,) [m], J = |r|^2 (the ZMP's signed offsets from the support's centre over sqrt n: J is
+        a mean of squares, smooth where the distance is not), and the criterion; r is None where no pattern
+        exists."""
+        pose = self.pose_at(x_ed, x_sd)
+        if not pose.reachable.all():
+            return None, Criterion(0.0, False, -math.inf)
+        masses, inertias, centres, angles = link_states(pose, self.biped, self.shape.trunk_rad)
+        moment, weight = zmp_sums(masses[MOVED], inertias[MOVED], centres[:, MOVED], angles[:, MOVED], self.dt,
+                                  difference=self.difference)
+        x = (moment + self.feet_sums[0]) / (weight + self.feet_sums[1])
+        lo, hi = self.support[:, 0], self.support[:, 1]
+        offset = x - 0.5 * (lo + hi)
+        return offset / math.sqrt(len(x)), Criterion(float(np.mean(offset ** 2)), True,
+                                                     float(np.min(np.minimum(x - lo, hi - x))))
+
+
 def criterion(step_length_m: float, step_period_s: float, x_ed: float, x_sd: float, biped: Biped,
               shape: PatternShape | None = None, samples: int = 90) -> Criterion:
     """J of eq. (6) over ``samples`` points of the step with (x_ed, x_sd) (the default :class:`PatternShape`
     unless given)."""
-    shape = PatternShape() if shape is None else shape
-    step = plan_step(step_length_m, step_period_s, x_ed, x_sd, biped, shape)
-    dt = step_period_s / samples
-    pose = step_pose(step, biped, np.arange(samples) * dt)
-    if not pose.reachable.all():
-        return Criterion(0.0, False, -math.inf)
-    z = trace(pose, biped, dt, shape.trunk_rad)
-    return Criterion(float(np.mean(z.distance ** 2)), True, float(np.min(z.margin)))
+    return StepFamily(step_length_m, step_period_s, biped, shape, samples).criterion(x_ed, x_sd)
