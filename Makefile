@@ -64,6 +64,7 @@ bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/bench_lokomat.py
 	$(BIN)/python benchmarks/skywalker_mujoco.py
 	$(BIN)/python benchmarks/exoskeleton_lmi.py
+	$(BIN)/python benchmarks/exoskeleton_pattern.py
 
 # bench's fused trials against an older revision's, alternating processes (default: before the redesign)
 REV ?= 15d5364
