@@ -214,6 +214,42 @@ def test_the_safe_state_holds_the_posture_within_2_degrees(cycles):
     assert drift[100:].max() <= 2.0, drift[100:].max()
 
 
+def _overshoot_after_estop(cycles: int, against_the_motion: bool) -> np.ndarray:
+    """Each joint's largest distance [deg] from where an e-stop after ``cycles`` found it, until the brakes; with
+    ``against_the_motion`` the hold's command is replaced by the drives' full current against each joint's motion
+    until that joint's velocity turns (the shortest stop the drives allow), the hold's own after."""
+    session, _ = _walking_session("direct")
+    _mid_stride(session, cycles)
+    session.emergency_stop("test")
+    device = session.device
+    held = device.read()["angle"].copy()
+    direction = np.sign(session.supervisor.velocity)
+    turned = np.zeros(direction.shape, dtype=bool)
+    own = device.hold
+
+    def fastest(sensors, velocity, posture):
+        command = own(sensors, velocity, posture)
+        turned[:] |= np.sign(velocity) != direction
+        return np.where(turned, command, -direction * device.current_limit_a)
+
+    if against_the_motion:
+        device.hold = fastest
+    drift = []
+    while session.state is not State.BRAKED:
+        session.cycle()
+        drift.append(np.abs(device.read()["angle"] - held))
+    return np.max(drift, axis=0) / RAD_PER_DEG
+
+
+def test_the_fast_knees_overshoot_is_the_shortest_stop_the_drives_allow():
+    """The hold's 2.95 deg for a knee caught at 194 deg/s is no more than the drives' full current against the motion
+    gives (within 0.05 deg): no hold within the drives' 10 A meets 2 deg there; only a brake acting at once could."""
+    hold = _overshoot_after_estop(700, against_the_motion=False)
+    fastest = _overshoot_after_estop(700, against_the_motion=True)
+    assert hold.max() > 2.0  # the case the safety round's goal misses
+    assert hold.max() <= fastest.max() + 0.05, (hold, fastest)
+
+
 def test_a_worker_that_never_answers_stalls_the_adaptation_within_three_strides():
     """ADAPTATION_STALLED: no answer for 2 strides -> adaptation off (the reference kept), the walk goes on."""
     session, injector = _walking_session()
