@@ -77,10 +77,13 @@ def _cli(*args):
 
 def test_the_adapt_command_writes_the_contracts_keys(tmp_path):
     """`cogait exoskeleton adapt --nominal ... --patient ... --steps N --json` writes final {Ds, Tc}, history (one
-    entry per step and the start), zmp_margin_min_m, wall_s, with cogait's version, commit and config."""
+    entry per step and the start), zmp_margin_min_m, wall_s, with cogait's version, commit and config; --figures
+    the shin's figure."""
     out = tmp_path / "adapt.json"
-    done = _cli("--nominal", "Ds=0.5,Tc=0.9", "--patient", "Ds=0.54,Tc=0.86", "--steps", "1", "--json", str(out))
+    done = _cli("--nominal", "Ds=0.5,Tc=0.9", "--patient", "Ds=0.54,Tc=0.86", "--steps", "1", "--json", str(out),
+                "--figures", str(tmp_path / "figs"))
     assert done.returncode == 0, done.stderr
+    assert (tmp_path / "figs" / "adapt_shin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     data = json.loads(out.read_text())
     assert set(data["final"]) == {"Ds", "Tc"}
     assert [h["step"] for h in data["history"]] == [0, 1]

@@ -4,7 +4,8 @@ eq. 22), step by step, each step's walking pattern chosen by the ZMP criterion.
     cogait exoskeleton adapt --nominal "Ds=0.5,Tc=0.9" --patient "Ds=0.54,Tc=0.86" --steps 4 --json adapt.json
 
 prints each step's D_s and T_c; ``--json`` writes ``final`` {``Ds``, ``Tc``}, ``history`` (per step),
-``zmp_margin_min_m``, ``wall_s`` (cogait_version, git_commit and config first).
+``zmp_margin_min_m``, ``wall_s`` (cogait_version, git_commit and config first); ``--figures DIR`` the left shin's
+angle over the steps, nominal, patient-desired, adapted and actual (cf. Fig. 8).
 """
 
 from __future__ import annotations
@@ -56,6 +57,9 @@ def register(verbs) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH",
                    help="write the result as JSON, with cogait's version, the git commit and the config "
                         "('-': to standard output, the summary then on stderr)")
+    p.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                   help="write adapt_shin.png: the left shin's angle over the steps walked, nominal, patient-desired, "
+                        "adapted and actual (cf. the seed's Fig. 8)")
     p.add_argument("--dump-config", action="store_true",
                    help="print the resolved request as TOML (a --config file for it) and exit")
     p.set_defaults(handler=run_adapt)
@@ -73,7 +77,7 @@ def run_adapt(args: argparse.Namespace) -> int:
         print(dump_toml(to_mapping(request), "cogait exoskeleton adapt request, resolved (cogait exoskeleton adapt "
                                              "--config FILE)"))
         return 0
-    check_output_paths(args.json)
+    check_output_paths(args.json, args.figures)
     output = JsonOutput(args.json)
     started = time.perf_counter()
     result = adapt_walk(request.nominal, request.patient, request.steps, request.settings, table1_biped(),
@@ -86,5 +90,15 @@ def run_adapt(args: argparse.Namespace) -> int:
     output.show(f"patient D_s {request.patient[0]:g} m, T_c {request.patient[1]:g} s: after {request.steps} steps "
                 f"{100 * (final['Ds'] / request.patient[0] - 1):+.2f} % and "
                 f"{100 * (final['Tc'] / request.patient[1] - 1):+.2f} % off, in {wall:.1f} s")
+    if args.figures is not None:
+        from cogait.devices.exoskeleton.adaptation_figures import fig8
+        from cogait.devices.exoskeleton.step_adaptation import Gait, optimal_gait
+
+        first = result["history"][0]
+        patient, _ = optimal_gait(*request.patient, table1_biped(), request.shape)
+        path = fig8(result["history"], Gait(first["Ds"], first["Tc"], first["x_ed"], first["x_sd"]), patient,
+                    result["patient_stiffness_nm_per_rad"], table1_biped(), request.shape,
+                    args.figures / "adapt_shin.png", request.steps)
+        output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(request)), **result, "wall_s": wall})
     return 0

@@ -73,7 +73,7 @@ def peak_torques(ref: GaitJoints, links: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class GainCheck:
     """One simulated step: ||z||_2 / ||w||_2, both norms, the tracking error's RMS [rad] and largest [rad], the
-    largest |rho_i| met (<= 1: inside the certified box)."""
+    largest |rho_i| met (<= 1: inside the certified box), and the joint angles (loop periods, 7) [rad] walked."""
 
     gain: float
     z_norm: float
@@ -81,6 +81,7 @@ class GainCheck:
     tracking_rms_rad: float
     tracking_max_rad: float
     rho_max: float
+    q: np.ndarray
 
 
 def scaled_links(links: np.ndarray, mass_scale: float) -> np.ndarray:
@@ -101,10 +102,12 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
     steps = (len(ref.t) - 1) // 2
     w_bw = controller.design.bandwidth_rad_s
     q, qd = ref.q[0].copy(), ref.qd[0].copy()
+    walked = np.empty((steps, 7))
     z_sq = w_sq = err_sq = 0.0
     err_max = rho_max = 0.0
     for k in range(steps):
         i = 2 * k
+        walked[k] = q
         q_ref, qd_ref, qdd_ref = ref.q[i], ref.qd[i], ref.qdd[i]
         n_model = coupling(q, qd, links)
         rho = controller.sched.rho(n_model)
@@ -145,7 +148,7 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
         q, qd = _rk4(driven, q, qd, acc, i, h)
         q[0], qd[0] = ref.q[i + 2, 0], ref.qd[i + 2, 0]  # the root's roll, as prescribed
     return GainCheck(float(np.sqrt(z_sq / w_sq)) if w_sq > 0 else 0.0, float(np.sqrt(z_sq)), float(np.sqrt(w_sq)),
-                     float(np.sqrt(err_sq / steps)), err_max, rho_max)
+                     float(np.sqrt(err_sq / steps)), err_max, rho_max, walked)
 
 
 def _rk4(driven, q, qd, acc, i, h):
