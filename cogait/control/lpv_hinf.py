@@ -82,7 +82,8 @@ class LpvPlant:
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver."""
+    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver, the
+    leading states that X's parameter-dependent part is restricted to (None: all), the solver's tolerance."""
 
     grid: int = 5
     basis: str = "affine"
@@ -90,6 +91,7 @@ class SynthesisOptions:
     margin: float = 1e-4
     solver: str = "CLARABEL"
     varying_states: int | None = None
+    tolerance: float = 1e-7
 
     def __post_init__(self):
         check_range("grid", self.grid, 2, 25)
@@ -97,6 +99,7 @@ class SynthesisOptions:
             raise ConfigError("basis", self.basis, f"one of {', '.join(BASES)}")
         check_positive("x_floor", self.x_floor)
         check_positive("margin", self.margin)
+        check_range("tolerance", self.tolerance, 1e-12, 1e-3)
         if self.solver not in SOLVERS:
             raise ConfigError("solver", self.solver, f"one of {', '.join(SOLVERS)}")
         if self.varying_states is not None:
@@ -127,6 +130,16 @@ class Synthesis:
     def gain_at(self, plant: LpvPlant, rho) -> np.ndarray:
         """Eq. (18)'s F(rho) (q2, n), u = F x: -(B2^T X(rho)^-1 + C2)."""
         return -(np.linalg.solve(self.x_at(rho), plant.b2).T + plant.c2)
+
+
+def _tolerances(options: SynthesisOptions) -> dict:
+    """The solver's stopping tolerances (feasibility and gap) at ``options.tolerance``: the certificate, not the
+    solver's own accuracy, decides whether the result holds, so 1e-7 is enough where Clarabel's 1e-8 costs a few
+    more interior-point iterations."""
+    if options.solver == "CLARABEL":
+        t = options.tolerance
+        return {"tol_feas": t, "tol_gap_abs": t, "tol_gap_rel": t}
+    return {"eps_abs": options.tolerance, "eps_rel": options.tolerance}
 
 
 def grid_points(parameters: int, per_axis: int) -> np.ndarray:
@@ -177,7 +190,7 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     try:
         with warnings.catch_warnings():  # an inaccurate solution is in the status, and the certificate judges it
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=options.solver)
+            problem.solve(solver=options.solver, **_tolerances(options))
     except cp.error.SolverError as error:
         return Synthesis(float("nan"), False, f"solver error: {error}", np.full((count, n, n), np.nan),
                          options.basis, options.grid, len(constraints), time.perf_counter() - started,
