@@ -175,7 +175,7 @@ def searches(biped):
     return {start: search(DS, TC, biped, start, rate=10.0) for start in ((0.15, 0.2), (0.05, 0.05), (0.24, 0.1))}
 
 
-def test_the_projected_descent_reaches_one_optimum_from_any_start_downhill(searches, biped):
+def test_the_default_descent_reaches_one_optimum_from_any_start_downhill(searches, biped):
     """From three starts, one outside the domain, the default descent ends within 1 mm of the same (x_ed, x_sd),
     every iterate has a pattern, J never rises along the way, and the end is no worse than a 12 x 12 grid's best."""
     ends = np.array([[r.x_ed, r.x_sd] for r in searches.values()])
@@ -188,6 +188,18 @@ def test_the_projected_descent_reaches_one_optimum_from_any_start_downhill(searc
     grid = np.linspace(0.01, 0.24, 12)
     best = min(c.J for c in (criterion(DS, TC, a, b, biped) for a in grid for b in grid) if c.feasible)
     assert min(r.criterion.J for r in searches.values()) <= best
+
+
+def test_the_projected_gradient_descent_reaches_the_same_optimum(searches, biped):
+    """`--optimiser projected` (steepest descent, the line search's first try eta = 10) ends within 1 mm of the
+    default's optimum from the box's centre's neighbourhood, J no lower than the default's by more than 1e-9 of it."""
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    slow = search(DS, TC, biped, (0.15, 0.2), optimiser="projected", rate=10.0)
+    best = searches[(0.15, 0.2)]
+    assert slow.converged and slow.criterion.feasible
+    assert abs(slow.x_ed - best.x_ed) < 0.001 and abs(slow.x_sd - best.x_sd) < 0.001
+    assert slow.criterion.J >= best.criterion.J * (1.0 - 1e-9)
 
 
 def test_the_seeds_rule_gets_lost_outside_the_domain_at_a_larger_rate(biped):

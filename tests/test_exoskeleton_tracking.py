@@ -16,23 +16,27 @@ from cogait.devices.exoskeleton.joints import ACTUATED, gait_joints
 from cogait.devices.exoskeleton.pattern import plan_step, step_pose
 from cogait.models import planar_chain as pc
 
-pytest.importorskip("cvxpy")
-
-#: the nominal step's optimal pattern (tests/test_exoskeleton_pattern.py finds it)
-NOMINAL = (0.5, 0.9, 0.2237, 0.1285)
-
 
 @pytest.fixture(scope="module")
 def biped():
     return table1_biped()
 
 
-def test_the_joint_reference_puts_the_chain_on_the_pattern(biped):
+@pytest.fixture(scope="module")
+def nominal(biped):
+    """The nominal step (0.5 m, 0.9 s) at its optimal pattern."""
+    from cogait.devices.exoskeleton.pattern_search import search
+
+    best = search(0.5, 0.9, biped)
+    return 0.5, 0.9, best.x_ed, best.x_sd
+
+
+def test_the_joint_reference_puts_the_chain_on_the_pattern(biped, nominal):
     """The heel-rooted chain at the reference's angles has its hip, knees and ankles where the pattern puts them
     (1e-12 m) at every sample of the step, the front foot's roll on its heel included."""
     links = biped_chain(biped, "heel")
-    ref = gait_joints(plan_step(*NOMINAL, biped), biped, 500.0)
-    pose = step_pose(plan_step(*NOMINAL, biped), biped, ref.t)
+    ref = gait_joints(plan_step(*nominal, biped), biped, 500.0)
+    pose = step_pose(plan_step(*nominal, biped), biped, ref.t)
     for k in range(len(ref.t)):
         _, joints = pc.link_frames(ref.q[k], links, ref.root)
         np.testing.assert_allclose(joints[1], pose.ankles[k, 1], atol=1e-12)  # the stance ankle
@@ -42,23 +46,23 @@ def test_the_joint_reference_puts_the_chain_on_the_pattern(biped):
         np.testing.assert_allclose(joints[6], pose.ankles[k, 0], atol=1e-12)
 
 
-def test_the_rates_are_the_angles_derivatives(biped):
+def test_the_rates_are_the_angles_derivatives(biped, nominal):
     """q_dot and q_ddot of the reference are the central differences of q and q_dot (to 1 % of their range away
     from the double support's end, where the pattern's acceleration has a corner)."""
-    ref = gait_joints(plan_step(*NOMINAL, biped), biped, 2000.0)
+    ref = gait_joints(plan_step(*nominal, biped), biped, 2000.0)
     h = ref.t[1] - ref.t[0]
     qd = (ref.q[2:] - ref.q[:-2]) / (2 * h)
     assert np.abs(qd - ref.qd[1:-1]).max() < 0.01 * np.ptp(ref.qd)
     qdd = (ref.qd[2:] - ref.qd[:-2]) / (2 * h)
-    away = np.abs(ref.t[1:-1] - 0.2 * NOMINAL[1]) > 0.01
+    away = np.abs(ref.t[1:-1] - 0.2 * nominal[1]) > 0.01
     assert np.abs(qdd - ref.qdd[1:-1])[away].max() < 0.01 * np.ptp(ref.qdd)
 
 
-def test_the_driven_joints_dynamics_do_not_depend_on_the_root_point(biped):
+def test_the_driven_joints_dynamics_do_not_depend_on_the_root_point(biped, nominal):
     """With the stance foot held, rooting the chain at the heel or at the ankle changes nothing for the six driven
     joints: their M and Coriolis matrix blocks agree to 1e-12."""
     heel, ankle = biped_chain(biped, "heel"), biped_chain(biped, "ankle")
-    ref = gait_joints(plan_step(*NOMINAL, biped), biped, 100.0)
+    ref = gait_joints(plan_step(*nominal, biped), biped, 100.0)
     for q, qd in zip(ref.q[::7], ref.qd[::7], strict=True):
         qd = qd.copy()
         qd[0] = 0.0  # the foot flat and still
@@ -94,25 +98,26 @@ def test_the_default_synthesis_is_certified_between_its_grid_points(report):
 
 def test_the_simulated_l2_gain_is_within_gamma(report):
     """Along the nominal step, under the seed's normal-plus-sine disturbance, with the masses 10 % off either way,
-    and under the worst-case sine, ||z||_2 / ||w||_2 <= gamma with rho inside its box; the worst sine reaches
+    and under the worst-case sine, ||z||_2 / ||w||_2 <= gamma with rho inside its box and its rate bounds; the worst
+    sine reaches
     80 % of gamma (the bound is not idle), and the seed's disturbance is tracked within 10 mrad RMS."""
     _, numbers = report
     cases = numbers["l2_cases"]
     assert set(cases) == {"seed_disturbance", "mass_minus_10_percent", "mass_plus_10_percent", "worst_sine"}
     for name, case in cases.items():
         assert case["l2_gain"] <= numbers["gamma"], name
-        assert case["rho_max"] <= 1.0, name
+        assert case["rho_max"] <= 1.0 and case["rho_rate_max_share"] <= 1.0, name
     assert cases["worst_sine"]["l2_gain"] >= 0.8 * numbers["gamma"]
     assert cases["seed_disturbance"]["tracking_rms_rad"] < 0.01
 
 
-def test_without_disturbance_the_computed_torque_tracks_the_pattern(biped, report):
+def test_without_disturbance_the_computed_torque_tracks_the_pattern(biped, report, nominal):
     """With the model exact and no disturbance, the closed loop stays within 1 mrad of the reference (only the
     1 kHz command's hold moves it): the error model's feedforward is the plant's."""
     from cogait.devices.exoskeleton.tracking_check import simulate_step
 
     controller, _ = report
-    ref = gait_joints(plan_step(*NOMINAL, biped), biped, 2000.0)
+    ref = gait_joints(plan_step(*nominal, biped), biped, 2000.0)
     check = simulate_step(controller, biped_chain(biped, "heel"), ref)
     assert check.tracking_max_rad < 1e-3
 

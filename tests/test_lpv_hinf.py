@@ -17,8 +17,6 @@ from cogait.control.lpv_hinf import (
     synthesize,
 )
 
-pytest.importorskip("cvxpy")
-
 
 def _riccati_gamma(a, b1, b2, c1) -> float:
     """The least gamma for which the state-feedback H-infinity Riccati equation A'P + PA + P(B1B1'/g^2 - B2B2')P +
@@ -77,8 +75,8 @@ def test_the_count_of_inequalities_is_the_seeds(varying):
 
 
 def test_the_inequalities_hold_at_and_between_the_grid_points(varying):
-    """Eq. (17) as printed (the full three-block matrix) is negative definite at every grid point by at least the
-    margin's order, and on a grid three times finer, and X(rho) is positive definite there."""
+    """Eq. (17) as printed (the full three-block matrix) is negative definite at every grid point and at every point
+    of a grid three times finer, and X(rho) is positive definite there."""
     plant, result = varying
     assert result.feasible
     for rho in grid_points(2, 5):

@@ -23,15 +23,15 @@ from cogait.mapping import to_mapping
 
 def _gait(option: str):
     def parse(text: str) -> list[float]:
-        fields = {}
-        for part in text.split(","):
+        fields, parts = {}, text.split(",")
+        for part in parts:
             key, _, value = part.partition("=")
             try:
                 fields[key.strip()] = float(value)
             except ValueError:
                 fields = {}
                 break
-        if set(fields) != {"Ds", "Tc"}:
+        if set(fields) != {"Ds", "Tc"} or len(parts) != 2:  # each once
             raise argparse.ArgumentTypeError(str(ConfigError(option, text, '"Ds=M,Tc=S", e.g. "Ds=0.5,Tc=0.9"',
                                                              "m, s")))
         return [fields["Ds"], fields["Tc"]]
@@ -98,7 +98,7 @@ def run_adapt(args: argparse.Namespace) -> int:
         patient, _ = optimal_gait(*request.patient, table1_biped(), request.shape)
         path = fig8(result["history"], Gait(first["Ds"], first["Tc"], first["x_ed"], first["x_sd"]), patient,
                     result["patient_stiffness_nm_per_rad"], table1_biped(), request.shape,
-                    args.figures / "adapt_shin.png", request.steps)
+                    args.figures / "adapt_shin.png", request.steps, request.settings.alignment)
         output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(request)), **result, "wall_s": wall})
     return 0

@@ -10,20 +10,25 @@ X_j on a basis of functions f: "affine" is {1, rho_1, ..., rho_m}, "constant" is
 function, which ignores the rates). At each of the L^m grid points and each of the 2^m sign patterns s of the
 rate term, eq. (17):
 
-    [[G_s(rho), X C1^T, B1], [C1 X, -I, 0], [B1^T, 0, -gamma^2 I]] <= -eps I,
+    [[G_s(rho), X C1^T, B1], [C1 X, -I, 0], [B1^T, 0, -gamma^2 I]] < 0,
     G_s(rho) = -sum_i s_i v_i dX/drho_i + Ahat X + X Ahat^T - B2 B2^T,   Ahat = A - B2 C2,
 
 and X(rho) >= x_floor I: (2^m + 1) L^m inequalities (the constant basis has no rate term, so its 2^m patterns
-are one and it needs 2 L^m). The solver minimises gamma^2 (linear in the unknowns). The feedback is eq. (18),
-u = -(B2^T X(rho)^-1 + C2) x.
+are one and it needs 2 L^m). Solved in the equivalent form of the Schur complement of the -gamma^2 I block,
+
+    [[G_s(rho) + gamma^-2 B1 B1^T, X C1^T], [C1 X, -I]] <= -eps I,
+
+linear in X and in gamma^-2, which the solver maximises: LMIs of n + q1 rows instead of n + q1 + p. The feedback
+is eq. (18), u = -(B2^T X(rho)^-1 + C2) x.
 
 **Why a floor on X.** Where w and u enter alike (B1 = B2, as in eq. 14), u = -w cancels any disturbance, and the
 infimum of gamma is approached with X -> 0 and gains -> infinity (the infimum is the weight on u, not attained).
 X >= x_floor I bounds the gain, |B2^T X^-1| <= |B2| / x_floor, and makes the minimum well posed.
 
-**Why the margin.** The inequalities hold at the grid's points only; between them they are quadratic in rho.
-The solution is certified by re-evaluating them on a grid ``per_interval`` times finer (:func:`certify`); the
-strict margin eps leaves them room to stay negative between the points.
+**Why the margin.** The inequalities are imposed at the grid's points only; between them they are quadratic in
+rho. :func:`certify` re-evaluates eq. (17) as printed on a grid ``per_interval`` times finer: a denser sample, not
+a proof for every rho between its points (a Lipschitz bound per cell would be one). The strict margin eps leaves
+the inequalities room to stay negative between the points.
 """
 
 from __future__ import annotations
@@ -160,7 +165,7 @@ def lmi_count(parameters: int, per_axis: int, basis: str) -> int:
 
 
 def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) -> Synthesis:
-    """Minimise gamma subject to eq. (17) on the grid (module docstring)."""
+    """The least gamma for which eq. (17) holds on the grid, with the margin (module docstring)."""
     import cvxpy as cp
 
     n, m = plant.states, plant.parameters
@@ -234,8 +239,8 @@ class Certificate:
 
 
 def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3) -> Certificate:
-    """Eq. (17) on the synthesis's grid refined ``per_interval`` times between its points ((L - 1) k + 1 points per
-    parameter, every rate pattern)."""
+    """Eq. (17) as printed, sampled on the synthesis's grid refined ``per_interval`` times between its points
+    ((L - 1) k + 1 points per parameter, every rate pattern)."""
     m = plant.parameters
     per_axis = (synthesis.grid - 1) * per_interval + 1
     if not synthesis.feasible:

@@ -19,9 +19,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cogait.devices.exoskeleton.body import Biped, biped_chain
-from cogait.devices.exoskeleton.joints import STANCE_LEG, SWING_LEG, gait_joints
+from cogait.devices.exoskeleton.joints import STANCE_LEG, SWING_LEG, gait_joints, hanging_angle
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
-from cogait.devices.exoskeleton.step_adaptation import Gait, VirtualPatient
+from cogait.devices.exoskeleton.step_adaptation import Gait, ReferenceAt, VirtualPatient
 from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, simulate_step
 from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign, synthesize_tracking
 from cogait.units import RAD_PER_DEG
@@ -36,8 +36,7 @@ def _left_is_swing(step: int) -> bool:
 
 
 def _shin(pose, leg: int) -> np.ndarray:
-    d = pose.ankles[:, leg] - pose.knees[:, leg]
-    return np.arctan2(d[:, 0], -d[:, 1])
+    return hanging_angle(pose.knees[:, leg], pose.ankles[:, leg])
 
 
 def _pattern_shin(gait: Gait, steps: int, biped: Biped, shape: PatternShape, first: int = 1):
@@ -63,8 +62,9 @@ def _chain_shin(q: np.ndarray, left_swings: bool) -> np.ndarray:
 
 
 def fig8(history: list[dict], nominal: Gait, patient: Gait, stiffness: np.ndarray, biped: Biped,
-         shape: PatternShape, path: Path, steps: int = 3) -> Path:
-    """Write the figure of the first ``steps`` steps walked (``history`` as adapt_walk returns it) to ``path``."""
+         shape: PatternShape, path: Path, steps: int = 3, alignment: str = "time") -> Path:
+    """Write the figure of the first ``steps`` steps walked (``history`` as adapt_walk returns it) to ``path``, the
+    patient's torque compared as the walk's law compares it (``alignment``)."""
     walked = [Gait(h["Ds"], h["Tc"], h["x_ed"], h["x_sd"]) for h in history[:steps]]
     controller = synthesize_tracking(biped, TrackingDesign(grid=3, basis="constant"))
     links = biped_chain(biped, "heel")
@@ -75,11 +75,7 @@ def fig8(history: list[dict], nominal: Gait, patient: Gait, stiffness: np.ndarra
         ref = gait_joints(plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape), biped, 2.0 * LOOP_HZ)
         n = (len(ref.t) - 1) // 2
         t = ref.t[::2][:n]
-        q_pat = gait_joints(plan_step(patient.Ds, patient.Tc, patient.x_ed, patient.x_sd, biped, shape), biped,
-                            LOOP_HZ)
-        own = np.clip(t, 0.0, q_pat.t[-1])  # the patient at the same time since the step began
-        pat = np.stack([np.interp(own, q_pat.t, q_pat.q[:, j]) for j in range(7)], axis=1)
-        torque = virtual.stiffness_nm_per_rad * (pat - ref.q[::2][:n])[:, 1:]
+        torque = virtual.torque(ReferenceAt(gait, biped, shape), t / gait.Tc, biped, shape, alignment)
         torque = torque + Disturbance(seed=k).torques(t, gait.Tc, peak_torques(ref, links))
         check = simulate_step(controller, links, ref, torque=torque)
         left_swings = _left_is_swing(k)

@@ -1,5 +1,5 @@
 """The walking pattern in the seven-link chain's joint angles (:func:`cogait.devices.exoskeleton.body.biped_chain`,
-rooted at the stance ankle), with their rates and accelerations: the reference q^d, q_dot^d, q_ddot^d of eq. (13).
+rooted at the stance heel), with their rates and accelerations: the reference q^d, q_dot^d, q_ddot^d of eq. (13).
 
 Within a step of :func:`cogait.devices.exoskeleton.pattern.step_pose` leg 1 (the front foot) stands and leg 0
 swings. The chain's links, in order: the stance foot (its absolute angle is the sole's), the stance shank and thigh
@@ -29,7 +29,7 @@ PARENTS = (-1, 0, 1, 2, 2, 4, 5)
 ACTUATED = slice(1, 7)
 
 
-def _hanging(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+def hanging_angle(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     """The absolute angle of a link whose axis runs from ``top`` to ``bottom`` (n, 2)."""
     d = bottom - top
     return np.arctan2(d[:, 0], -d[:, 1])
@@ -42,11 +42,11 @@ def absolute_angles(pose, trunk_rad: float = 0.0) -> np.ndarray:
     swing_knee, swing_ankle = pose.knees[:, SWING_LEG], pose.ankles[:, SWING_LEG]
     phi = np.empty((len(pose.t), 7))
     phi[:, 0] = pose.soles[:, STANCE_LEG]
-    phi[:, 1] = _hanging(stance_knee, stance_ankle) + np.pi  # climbing from the ankle
-    phi[:, 2] = _hanging(hip, stance_knee) + np.pi
+    phi[:, 1] = hanging_angle(stance_knee, stance_ankle) + np.pi  # climbing from the ankle
+    phi[:, 2] = hanging_angle(hip, stance_knee) + np.pi
     phi[:, 3] = np.pi - trunk_rad
-    phi[:, 4] = _hanging(hip, swing_knee)
-    phi[:, 5] = _hanging(swing_knee, swing_ankle)
+    phi[:, 4] = hanging_angle(hip, swing_knee)
+    phi[:, 5] = hanging_angle(swing_knee, swing_ankle)
     phi[:, 6] = pose.soles[:, SWING_LEG]
     return phi
 

@@ -236,13 +236,18 @@ def step_pose(step: Step, biped: Biped, t: np.ndarray) -> Pose:
     # the front foot: its own landing (the path's last roll, t + T_c) while t < T_d, then flat at D_s
     x, z, angle = step.foot(t + tc)
     ankles[:, 1, 0], ankles[:, 1, 1], soles[:, 1] = x - ds, z, angle
-    knees = np.empty((len(t), 2, 2))
-    reachable = np.ones(len(t), dtype=bool)
-    l1, l2 = biped.thigh.length_m, biped.shank.length_m
-    for leg in range(2):
-        knees[:, leg], ok = knee_position(hip, ankles[:, leg], l1, l2)
-        reachable &= ok
+    knees, reachable = legs_knees(hip, ankles, biped)
     return Pose(t, hip, ankles, soles, knees, reachable)
+
+
+def legs_knees(hip: np.ndarray, ankles: np.ndarray, biped: Biped) -> tuple[np.ndarray, np.ndarray]:
+    """Both legs' knees (n, 2, 2) from the hip (n, 2) and the ankles (n, 2, 2), and whether both had a solution."""
+    knees = np.empty_like(ankles)
+    reachable = np.ones(len(hip), dtype=bool)
+    for leg in range(2):
+        knees[:, leg], ok = knee_position(hip, ankles[:, leg], biped.thigh.length_m, biped.shank.length_m)
+        reachable &= ok
+    return knees, reachable
 
 
 def knee_position(hip: np.ndarray, ankle: np.ndarray, thigh_m: float, shank_m: float) -> tuple[np.ndarray, np.ndarray]:

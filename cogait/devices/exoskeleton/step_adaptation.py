@@ -2,29 +2,27 @@
 (section VI, eq. 22).
 
 **The patient** wants its own gait (D_s, T_c)_pat and pushes toward it through a spring, eq. (22):
-tau_pat,act = K (q^d_pat - q^d), both trajectories compared at the same phase of the step (the five points are
-aligned in phase, not in time: a patient who walks faster is further along his step at the same instant). K is
+tau_pat,act = K (q^d_pat - q^d). The five points are aligned in time by default (the patient at the same instant
+since the step began: a patient who walks faster is further along his step), in phase as an option. K is
 diagonal, fixed from a stated torque, not tuned to the law: the seed's patient (0.54/0.86 against the nominal
-0.5/0.9) pushes each joint, where its gait differs most, with :data:`PATIENT_TORQUE_SHARE` of that joint's peak
-torque in the nominal step. One stiffness for all joints would not do: 15 N m is a nudge to the stance ankle
-(365 N m at its peak) and, through the foot's 0.005 kg m^2, an acceleration of thousands of rad/s^2 to the swing
-ankle (2 N m).
+0.5/0.9) pushes each joint, at the point where its gait differs most under the walk's alignment, with
+:data:`PATIENT_TORQUE_SHARE` of that joint's peak torque in the nominal step. One stiffness for all joints would not
+do: 15 N m is a nudge to the stance ankle (365 N m at its peak) and, through the foot's 0.005 kg m^2, an
+acceleration of thousands of rad/s^2 to the swing ankle (2 N m).
 
-**The law**, at the end of each step, from five equally spaced phase points: delta q_ddot = M^-1 tau_pat,act (the
-acceleration the patient adds: eq. 19's last term), q_ddot_des,pat = q_ddot^d + omega delta q_ddot (eq. 20, the
-reference in force as the nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat -
-q_ddot_adap(D_s, T_c)|^2 by Gauss-Newton on the pattern's accelerations (central differences).
+**The law**, at the end of each step, from five equally spaced points: delta q_ddot = -M^-1 tau_pat,act (eq. 20
+as printed, below), q_ddot_des,pat = q_ddot^d + omega delta q_ddot (eq. 20, the reference in force as the
+nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat - q_ddot_adap(D_s, T_c)|^2 by Gauss-Newton
+on the pattern's accelerations (central differences), each step halved until J falls.
 
 **Readings** (SEED-NOTES 001; :data:`READINGS`, one place, tested):
 - "printed" (default): eq. (20) as printed, delta q_ddot = -M^-1 delta tau. The gait's joint angles oscillate,
   and for each harmonic q_ddot = -Omega^2 q: a reference whose angles move toward the patient's pull has its
-  accelerations moved against it, which is the minus sign. This reading converges: the seed's patient's D_s is
-  within 0.5 % after two steps at the seed's omega = 0.5.
+  accelerations moved against it, which is the minus sign. This reading closes most of the seed's patient's D_s
+  gap in one step.
 - "eq19": delta q_ddot = +M^-1 tau, eq. (19)'s last term read as the acceleration to add: the law walks away from
-  the patient (D_s -18 %, then -39 %).
-- The points are aligned in time (default): the patient at the same instant since the step began. Aligned in
-  phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c): at omega = 0.5 it
-  stalls at +2.2 %.
+  the patient's D_s (a test).
+- Aligned in phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c).
 Across steps (:func:`adapt_walk`), a Broyden step on the law's own updates (:class:`BroydenStep`) and a step
 halved where its pattern would let the ZMP out (:func:`_stable_step`). Open (README): the points aligned in time
 run past a faster patient's step end, and the chain's swing-hip coordinate is not a physical joint.
@@ -56,6 +54,8 @@ REFERENCE_HZ = 500.0
 STEPS = ("broyden", "plain")
 #: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
 BROYDEN_CONDITION_MAX = 1e3
+#: how many times a Gauss-Newton step of the fit is halved before the fit stops
+FIT_HALVINGS = 8
 #: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
 HALVINGS = 4
 #: the central difference's steps in D_s [m] and T_c [s]
@@ -116,16 +116,15 @@ class VirtualPatient:
 
 
 def patient_stiffness(nominal: Gait, patient: Gait, biped: Biped, shape: PatternShape, points: int = 5,
-                      share: float = PATIENT_TORQUE_SHARE) -> np.ndarray:
+                      alignment: str = "time", share: float = PATIENT_TORQUE_SHARE) -> np.ndarray:
     """K (6,) [N m/rad] with which ``patient`` pushes each joint with ``share`` of its peak torque in ``nominal``'s
-    step at the joint's largest difference from it over the law's phase points."""
+    step at the joint's largest difference from it over the law's points, compared as the walk compares them
+    (``alignment``)."""
     from cogait.devices.exoskeleton.tracking_check import peak_torques
 
-    phases = phase_points(points)
     reference = ReferenceAt(nominal, biped, shape)
-    q_nom, _, _ = reference.at(phases)
-    q_pat, _, _ = ReferenceAt(patient, biped, shape).at(phases)
-    gap = np.abs((q_pat - q_nom)[:, ACTUATED]).max(axis=0)
+    unit = VirtualPatient(patient, np.ones(6)).torque(reference, phase_points(points), biped, shape, alignment)
+    gap = np.abs(unit).max(axis=0)
     if not np.all(gap > 0.0):
         raise ConfigError("patient", patient, "a gait that differs from the nominal one at every joint")
     return share * peak_torques(reference.joints, biped_chain(biped, "heel")) / gap
@@ -182,10 +181,12 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
     p = np.array([gait.Ds, gait.Tc])
     low = np.array([settings.ds_range_m[0], settings.tc_range_s[0]])
     high = np.array([settings.ds_range_m[1], settings.tc_range_s[1]])
-    cost = np.nan
+    def residual(at):
+        return desired - _accelerations(gait.scaled_to(*at), times, biped, shape)  # eq. (21)'s
+
+    r = residual(p)
+    first = cost = float(r @ r)
     for _ in range(settings.iterations):
-        r = desired - _accelerations(gait.scaled_to(*p), times, biped, shape)  # eq. (21)'s residual
-        cost = float(r @ r)
         jac = np.empty((r.size, 2))
         for i in range(2):
             e = np.zeros(2)
@@ -193,9 +194,16 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
             jac[:, i] = (_accelerations(gait.scaled_to(*(p + e)), times, biped, shape)
                          - _accelerations(gait.scaled_to(*(p - e)), times, biped, shape)) / (2 * e[i])
         step = np.linalg.lstsq(jac, r, rcond=None)[0]
-        p = np.clip(p + step, low, high)
-    r = desired - _accelerations(gait.scaled_to(*p), times, biped, shape)
-    return gait.scaled_to(*p), {"J_before": cost, "J": float(r @ r), "delta_rms_rad_s2": float(np.sqrt(np.mean(
+        for _ in range(FIT_HALVINGS):  # the step halved until J falls: the fit never ends worse than it began
+            trial = np.clip(p + step, low, high)
+            r_trial = residual(trial)
+            if float(r_trial @ r_trial) < cost:
+                p, r, cost = trial, r_trial, float(r_trial @ r_trial)
+                break
+            step = 0.5 * step
+        else:
+            break
+    return gait.scaled_to(*p), {"J_before": first, "J": cost, "delta_rms_rad_s2": float(np.sqrt(np.mean(
         delta ** 2)))}
 
 
@@ -257,7 +265,7 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
     the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
     gait, margin = optimal_gait(*nominal, biped, shape)
     wants, _ = optimal_gait(*patient, biped, shape)
-    stiffness = patient_stiffness(gait, wants, biped, shape, settings.points)
+    stiffness = patient_stiffness(gait, wants, biped, shape, settings.points, settings.alignment)
     virtual = VirtualPatient(wants, stiffness)
     phases = phase_points(settings.points)
     history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
@@ -292,8 +300,8 @@ class AdaptRequest:
     shape: PatternShape = field(default_factory=PatternShape)
 
     def __post_init__(self):
-        for name in ("nominal", "patient"):
+        for name in ("nominal", "patient"):  # inside the box the law's steps stay in
             ds, tc = getattr(self, name)
-            check_positive(f"{name}.Ds", ds, "m")
-            check_range(f"{name}.Tc", tc, 0.2, 5.0, "s")
+            check_range(f"{name}.Ds", ds, *self.settings.ds_range_m, "m")
+            check_range(f"{name}.Tc", tc, *self.settings.tc_range_s, "s")
         check_range("steps", self.steps, 1, 100)

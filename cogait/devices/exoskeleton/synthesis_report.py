@@ -41,7 +41,8 @@ class SynthesisRequest:
 
 def _case(check) -> dict:
     return {"l2_gain": check.gain, "tracking_rms_rad": check.tracking_rms_rad,
-            "tracking_max_rad": check.tracking_max_rad, "rho_max": check.rho_max}
+            "tracking_max_rad": check.tracking_max_rad, "rho_max": check.rho_max,
+            "rho_rate_max_share": check.rho_rate_max}
 
 
 def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingController, dict]:
@@ -82,7 +83,7 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
                                "frozen_gain": frozen}
         report["l2_gain_simulated"] = max(c["l2_gain"] for c in cases.values())
         report["l2_cases"] = cases
-        report["rho_inside"] = all(c["rho_max"] <= 1.0 for c in cases.values())
+        report["rho_inside"] = all(c["rho_max"] <= 1.0 and c["rho_rate_max_share"] <= 1.0 for c in cases.values())
         report["tracking_rms_rad"] = cases["seed_disturbance"]["tracking_rms_rad"]
     else:
         report["l2_gain_simulated"] = None

@@ -8,8 +8,10 @@ its six joints by the computed torque of section III with eq. (18) inside:
 
 M_hat, C_hat, G_hat the controller's model, the plant's own M, C, G scaled by a mass error. w is what the error
 dynamics see beyond the LPV model, w = q~_ddot + N_lpv(rho) q~_dot - u (the disturbance torques, the mass error
-and the part of N off the scheduling directions), so ||z|| <= gamma ||w|| is the claim exactly as certified,
-provided rho stayed in its box (reported). RK4 at the loop's rate, the command held over each period.
+and the part of N off the scheduling directions), so ||z|| <= gamma ||w|| is the claim as certified, provided rho
+stayed in its box and within its rate bounds (both reported: the bounds v came from the reference, not from the
+disturbed loop). The certificate is for a continuous u; here the command is held over each 1 ms period, and the
+norms are sums over the periods. RK4 at the loop's rate.
 """
 
 from __future__ import annotations
@@ -29,8 +31,7 @@ from cogait.models.planar_chain import (
     inverse_dynamics,
     mass_matrix,
 )
-
-GRAVITY_M_S2 = 9.81
+from cogait.units import GRAVITY_M_S2
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,9 @@ class Disturbance:
         check_range("normal_share", self.normal_share, 0.0, 10.0)
         check_range("sine_share", self.sine_share, 0.0, 10.0)
         check_positive("sine_hz", self.sine_hz, "Hz")
-        check_positive("hold_s", self.hold_s, "s")
+        check_range("hold_s", self.hold_s, 1e-3, 10.0, "s")
         check_range("until_share", self.until_share, 0.0, 1.0)
+        check_range("seed", self.seed, 0, 2 ** 32 - 1)
 
     def torques(self, t: np.ndarray, step_s: float, peak_nm: np.ndarray) -> np.ndarray:
         """The torques (n, 6) [N m] at times ``t`` for joints whose peak torques are ``peak_nm`` (6,)."""
@@ -73,7 +75,8 @@ def peak_torques(ref: GaitJoints, links: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class GainCheck:
     """One simulated step: ||z||_2 / ||w||_2, both norms, the tracking error's RMS [rad] and largest [rad], the
-    largest |rho_i| met (<= 1: inside the certified box), and the joint angles (loop periods, 7) [rad] walked."""
+    largest |rho_i| met (<= 1: inside the certified box), the largest |rho_dot_i| / v_i met (<= 1: within the
+    certified rates), and the joint angles (loop periods, 7) [rad] walked."""
 
     gain: float
     z_norm: float
@@ -81,6 +84,7 @@ class GainCheck:
     tracking_rms_rad: float
     tracking_max_rad: float
     rho_max: float
+    rho_rate_max: float
     q: np.ndarray
 
 
@@ -104,7 +108,8 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
     q, qd = ref.q[0].copy(), ref.qd[0].copy()
     walked = np.empty((steps, 7))
     z_sq = w_sq = err_sq = 0.0
-    err_max = rho_max = 0.0
+    err_max = rho_max = rate_max = 0.0
+    last_rho = None
     for k in range(steps):
         i = 2 * k
         walked[k] = q
@@ -112,6 +117,9 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
         n_model = coupling(q, qd, links)
         rho = controller.sched.rho(n_model)
         rho_max = max(rho_max, float(np.abs(rho).max()))
+        if last_rho is not None:
+            rate_max = max(rate_max, float(np.max(np.abs(rho - last_rho) / h / controller.sched.rate)))
+        last_rho = rho
         f = controller.synthesis.gain_at(controller.plant, np.clip(rho, -1.0, 1.0))
         x = np.concatenate([qd[ACTUATED] - qd_ref[ACTUATED], w_bw * (q[ACTUATED] - q_ref[ACTUATED])])
         u = f @ x
@@ -148,7 +156,7 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
         q, qd = _rk4(driven, q, qd, acc, i, h)
         q[0], qd[0] = ref.q[i + 2, 0], ref.qd[i + 2, 0]  # the root's roll, as prescribed
     return GainCheck(float(np.sqrt(z_sq / w_sq)) if w_sq > 0 else 0.0, float(np.sqrt(z_sq)), float(np.sqrt(w_sq)),
-                     float(np.sqrt(err_sq / steps)), err_max, rho_max, walked)
+                     float(np.sqrt(err_sq / steps)), err_max, rho_max, rate_max, walked)
 
 
 def _rk4(driven, q, qd, acc, i, h):

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.devices.exoskeleton.body import Biped
-from cogait.devices.exoskeleton.pattern import PatternShape, Pose, hip_x_path, plan_step, step_pose
+from cogait.devices.exoskeleton.pattern import PatternShape, Pose, hip_x_path, legs_knees, plan_step, step_pose
 from cogait.units import GRAVITY_M_S2
 
 #: how close to the ground a foot point counts as on it [m]
@@ -175,17 +175,10 @@ class StepFamily:
 
     def pose_at(self, x_ed: float, x_sd: float) -> Pose:
         """The step's pose with the hip's (x_ed, x_sd)."""
-        from cogait.devices.exoskeleton.pattern import knee_position
-
         base = self.pose
         hip = base.hip.copy()
         hip[:, 0] = self.hip_x + x_ed * self.per_x_ed + x_sd * self.per_x_sd
-        knees = np.empty_like(base.knees)
-        reachable = np.ones(len(base.t), dtype=bool)
-        for leg in range(2):
-            knees[:, leg], ok = knee_position(hip, base.ankles[:, leg], self.biped.thigh.length_m,
-                                              self.biped.shank.length_m)
-            reachable &= ok
+        knees, reachable = legs_knees(hip, base.ankles, self.biped)
         return Pose(base.t, hip, base.ankles, base.soles, knees, reachable)
 
     def criterion(self, x_ed: float, x_sd: float) -> Criterion:
