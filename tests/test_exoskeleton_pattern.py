@@ -150,6 +150,22 @@ def test_the_step_family_is_each_steps_own_pattern(biped, ds, tc):
                 assert got.J == pytest.approx(float(np.mean(z.distance ** 2)), rel=1e-12)
 
 
+def test_the_empirical_hip_height_keeps_the_domain_where_a_fixed_one_loses_it(biped):
+    """The seed's Figs. 4-5: with H_hmax held at the nominal gait's, a longer step (D_s 0.6 m) leaves a pattern for
+    under 40 % of the box that D_s 0.5 m has; with eqs. (8)-(10) it keeps at least 80 % of it; T_c does not
+    change the domain (0.8 against 1.0 s, either way)."""
+    from cogait.devices.exoskeleton.pattern_figures import surface
+
+    def share(ds, tc, rule):
+        _, j = surface(ds, tc, biped, PatternShape(hip_height=rule), grid=16)
+        return np.mean(np.isfinite(j))
+
+    for rule in ("nominal", "empirical"):
+        assert share(0.5, 0.8, rule) == pytest.approx(share(0.5, 1.0, rule), abs=0.02)
+    assert share(0.6, 0.9, "nominal") < 0.4 * share(0.5, 0.9, "nominal")
+    assert share(0.6, 0.9, "empirical") >= 0.8 * share(0.5, 0.9, "empirical")
+
+
 def test_the_inverse_kinematics_domain_is_a_fraction_of_the_box(biped):
     """At the nominal D_s = 0.5, T_c = 0.9, a pattern exists for 20-40 % of (x_ed, x_sd) in (0, 0.5 D_s)^2 (the
     issue's independent study: 20-30 %), and J is smallest inside it."""

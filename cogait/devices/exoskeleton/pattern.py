@@ -35,6 +35,11 @@ from scipy.interpolate import BPoly, CubicSpline
 from cogait.devices.exoskeleton.body import Biped
 from cogait.errors import ConfigError, check_positive, check_range
 
+#: how the hip's highest point is set (PatternShape.hip_height)
+HIP_HEIGHTS = ("empirical", "nominal")
+#: the seed's nominal gait (D_s [m], T_c [s]), whose H_hmax the "nominal" height keeps
+NOMINAL_GAIT = (0.5, 0.9)
+
 
 @dataclass(frozen=True)
 class PatternShape:
@@ -44,7 +49,9 @@ class PatternShape:
     trunk's angle from upright; the reading of eq. (4)'s peak; how much of the double support each end overlaps
     (``overlap_share`` of T_d: the rear heel stays down that long after the front heel strikes, and the front foot
     is flat that long before the rear toe lifts; 0 is the seed's timing, where both happen at one instant and the
-    support polygons before and after share a single point). Ratios after the public re-implementation in
+    support polygons before and after share a single point); the hip's highest point H_hmax, by eqs. (8)-(10)
+    ("empirical", the seed's Fig. 5) or the nominal gait's for every step ("nominal", its Fig. 4: the seed's
+    study without the relation). Ratios after the public re-implementation in
     shared data (T_d 0.2 T_c, T_m 0.45 T_c, L_ao 0.43 D_s, H_ao 0.27 D_s, q_b = q_f = 0.2 rad)."""
 
     double_support_share: float = 0.2
@@ -57,6 +64,7 @@ class PatternShape:
     trunk_rad: float = 0.0
     peak_as_printed: bool = False
     overlap_share: float = 0.35
+    hip_height: str = "empirical"
 
     def __post_init__(self):
         check_range("double_support_share", self.double_support_share, 0.01, 0.5, "1")
@@ -68,6 +76,8 @@ class PatternShape:
         check_range("hip_dip_m", self.hip_dip_m, 0.0, 0.2, "m")
         check_range("trunk_rad", self.trunk_rad, -0.5, 0.5, "rad")
         check_range("overlap_share", self.overlap_share, 0.0, 0.45, "1")
+        if self.hip_height not in HIP_HEIGHTS:
+            raise ConfigError("hip_height", self.hip_height, f"one of {', '.join(HIP_HEIGHTS)}")
 
 
 def hip_height_max(step_length_m: float, step_period_s: float, biped: Biped) -> float:
@@ -131,7 +141,8 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
                           "a peak between the lift-off and the landing points", "1")
     foot_path = FootPath(t, x, z, qb, qf, l_an, l_ab, l_af, shape.overlap_share * td)
     hip_x = hip_x_path(ds, tc, td, x_ed, x_sd)
-    h_max = hip_height_max(ds, tc, biped)
+    h_max = hip_height_max(ds, tc, biped) if shape.hip_height == "empirical" else hip_height_max(
+        *NOMINAL_GAIT, biped)
     h_min = h_max - shape.hip_dip_m
     peak = 0.5 * (tc - td) if shape.peak_as_printed else 0.5 * (tc + td)
     # eq. (4): lowest at mid double support, highest at mid single support (or as printed), periodic over T_c

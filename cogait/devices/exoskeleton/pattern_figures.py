@@ -1,11 +1,13 @@
 """The walking pattern's figures (seed 001, Figs. 3-5): J of eq. (6) over the (x_ed, x_sd) box with the search's
-path, where the legs' inverse kinematics has no solution left blank; and the chosen step's ZMP against its support
-polygon, with a stick figure of the pose at a few instants. Drawn on a :class:`matplotlib.figure.Figure` with an
-Agg canvas: no window, no pyplot state.
+path, where the legs' inverse kinematics has no solution left blank; J's surfaces over D_s and T_c with the hip's
+height held at the nominal gait's (Fig. 4) and by the empirical eqs. (8)-(10) (Fig. 5); and the chosen step's ZMP
+against its support polygon, with a stick figure of the pose at a few instants. Drawn on a
+:class:`matplotlib.figure.Figure` with an Agg canvas: no window, no pyplot state.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,8 @@ from cogait.devices.exoskeleton.zmp import StepFamily, sole_point, trace
 
 #: the J surface's grid per axis
 GRID = 25
+#: the surfaces' steps: D_s [m] by rows, T_c [s] by columns
+SURFACE_DS, SURFACE_TC = (0.4, 0.5, 0.6), (0.8, 1.0)
 
 
 def pattern_figures(ds: float, tc: float, result: SearchResult, biped: Biped, shape: PatternShape,
@@ -27,18 +31,47 @@ def pattern_figures(ds: float, tc: float, result: SearchResult, biped: Biped, sh
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return [_surface(ds, tc, result, biped, shape, out / "pattern_J.png"),
+            _surfaces(biped, replace(shape, hip_height="nominal"), out / "pattern_J_fixed_height.png"),
+            _surfaces(biped, replace(shape, hip_height="empirical"), out / "pattern_J_empirical_height.png"),
             _zmp(ds, tc, result, biped, shape, out / "pattern_zmp.png")]
 
 
-def _surface(ds, tc, result, biped, shape, path: Path) -> Path:
-    axis = np.linspace(0.005, 0.5 * ds - 0.005, GRID)
-    j = np.full((GRID, GRID), np.nan)
+def surface(ds: float, tc: float, biped: Biped, shape: PatternShape, grid: int = GRID):
+    """(axis [m], J [m^2] (grid, grid) indexed [x_sd, x_ed], NaN where no pattern exists) over the box."""
+    axis = np.linspace(0.005, 0.5 * ds - 0.005, grid)
+    j = np.full((grid, grid), np.nan)
     family = StepFamily(ds, tc, biped, shape)
     for a, x_ed in enumerate(axis):
         for b, x_sd in enumerate(axis):
             c = family.criterion(x_ed, x_sd)
             if c.feasible:
                 j[b, a] = c.J
+    return axis, j
+
+
+def _surfaces(biped, shape, path: Path) -> Path:
+    fig = Figure(figsize=(8.0, 10.0))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(SURFACE_DS), len(SURFACE_TC), squeeze=False)
+    for row, ds in enumerate(SURFACE_DS):
+        for col, tc in enumerate(SURFACE_TC):
+            axis, j = surface(ds, tc, biped, shape)
+            ax = axes[row][col]
+            image = ax.pcolormesh(axis, axis, np.sqrt(j) * 1e3, shading="nearest", cmap="viridis")
+            fig.colorbar(image, ax=ax, label="sqrt(J) [mm]")
+            ax.set_title(f"D_s {ds:g} m, T_c {tc:g} s: {np.mean(np.isfinite(j)):.0%} has a pattern", fontsize=9)
+            ax.set_xlabel("x_ed [m]")
+            ax.set_ylabel("x_sd [m]")
+    rule = ("H_hmax held at the nominal gait's (cf. the seed's Fig. 4)" if shape.hip_height == "nominal"
+            else "H_hmax by eqs. (8)-(10) (cf. the seed's Fig. 5)")
+    fig.suptitle(f"J of eq. (6) over (x_ed, x_sd), blank where the legs cannot reach\n{rule}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    return path
+
+
+def _surface(ds, tc, result, biped, shape, path: Path) -> Path:
+    axis, j = surface(ds, tc, biped, shape)
     fig = Figure(figsize=(7.0, 5.6))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
