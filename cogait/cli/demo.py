@@ -10,8 +10,9 @@ import argparse
 from pathlib import Path
 
 from cogait.adaptation.jezernik2004.parameterisation import TrajectoryParams
-from cogait.cli.lokomat import dump_toml, format_summary
+from cogait.cli.lokomat import format_summary
 from cogait.cli.parsing import check_output_paths, int_at_least, note, say
+from cogait.cli.scenario import dump_toml
 
 #: The desired motion of the seed's Fig. 5 example (d in degrees).
 FIG5_PATIENT_DEG = {"a1": 1.05, "c1": 1.0, "d1": -4.0, "a2": 0.95, "c2": 1.0, "d2": -4.0}

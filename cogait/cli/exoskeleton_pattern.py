@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 
 from cogait.cli import scenario
-from cogait.cli.lokomat import dump_toml
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, finite_float, note
+from cogait.cli.scenario import dump_toml
 from cogait.errors import ConfigError
 from cogait.mapping import to_mapping
 

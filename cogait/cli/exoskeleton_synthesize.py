@@ -15,8 +15,8 @@ import argparse
 from pathlib import Path
 
 from cogait.cli import scenario
-from cogait.cli.lokomat import dump_toml
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, int_at_least
+from cogait.cli.scenario import dump_toml
 from cogait.mapping import to_mapping
 
 

@@ -208,7 +208,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         if args.protocol == "open_loop":  # a CLI option, not a scenario field: say so where it would be lost
             header = ("cogait scenario, resolved; run it with --protocol open_loop (cogait lokomat simulate "
                       "--config FILE --protocol open_loop)")
-        say(dump_toml(config.to_mapping(), *([header] if header else [])))
+        say(scenario.dump_toml(config.to_mapping(), *([header] if header else [])))
         return 0
     check_output_paths(args.json, args.figures)
     for text in trial_notes(config) + unreachable_wishes(config):
@@ -230,9 +230,3 @@ def run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def dump_toml(mapping: dict, header: str = "cogait scenario, resolved: every field in force (cogait lokomat "
-                                              "simulate --config FILE)") -> str:
-    """``mapping`` as TOML text under a ``header`` comment saying what it is."""
-    import tomli_w
-
-    return f"# {header}\n" + tomli_w.dumps(mapping)

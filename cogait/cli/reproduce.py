@@ -12,8 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from cogait.cli.lokomat import dump_toml
 from cogait.cli.parsing import JsonOutput, check_output_paths, int_at_least, say
+from cogait.cli.scenario import dump_toml
 from cogait.provenance import stamp
 
 PAPERS = ("jezernik2004",)

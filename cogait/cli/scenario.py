@@ -57,6 +57,14 @@ def read_toml(path: Path) -> dict:
         raise ConfigError("--config", str(path), f"valid TOML ({e})") from None
 
 
+def dump_toml(mapping: dict, header: str = "cogait scenario, resolved: every field in force (cogait lokomat "
+                                              "simulate --config FILE)") -> str:
+    """``mapping`` as TOML text under a ``header`` comment saying what it is."""
+    import tomli_w
+
+    return f"# {header}\n" + tomli_w.dumps(mapping)
+
+
 def parse_override(text: str) -> tuple[list[str], object]:
     """``"a.b.c=value"`` -> (["a", "b", "c"], value)."""
     key, sep, raw = text.partition("=")

@@ -93,7 +93,7 @@ def run_summary(args: argparse.Namespace) -> int:
         out.show(f"  {fault['time_s']:.3f} s {fault['code']} ({fault['priority']}): {fault['detail']}")
     out.write(result)
     if toml_path is not None and scenario is not None:
-        from cogait.cli.lokomat import dump_toml
+        from cogait.cli.scenario import dump_toml
 
         _write_text_atomic(toml_path, dump_toml(scenario, f"cogait scenario of the session {args.file}, resolved "
                                                           "(cogait serve --config FILE, cogait lokomat simulate "

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from cogait.cli import scenario
-from cogait.cli.lokomat import dump_toml
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, int_at_least, note, strict_float
+from cogait.cli.scenario import dump_toml
 from cogait.devices.skywalker.config import GEOMETRIES, Disturbance, SkywalkerConfig
 from cogait.devices.skywalker.gains import GAIN_SETS
 from cogait.errors import ConfigError
