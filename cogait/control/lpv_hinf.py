@@ -87,15 +87,14 @@ class LpvPlant:
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver, the
-    leading states that X's parameter-dependent part is restricted to (None: all), the solver's tolerance."""
+    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver and
+    its tolerance."""
 
     grid: int = 5
     basis: str = "affine"
     x_floor: float = 1e-3
     margin: float = 1e-4
     solver: str = "CLARABEL"
-    varying_states: int | None = None
     tolerance: float = 1e-7
 
     def __post_init__(self):
@@ -107,8 +106,6 @@ class SynthesisOptions:
         check_range("tolerance", self.tolerance, 1e-12, 1e-3)
         if self.solver not in SOLVERS:
             raise ConfigError("solver", self.solver, f"one of {', '.join(SOLVERS)}")
-        if self.varying_states is not None:
-            check_range("varying_states", self.varying_states, 1, 10_000)
 
 
 @dataclass(frozen=True)
@@ -164,6 +161,56 @@ def lmi_count(parameters: int, per_axis: int, basis: str) -> int:
     return (patterns + 1) * per_axis ** parameters
 
 
+def _symmetric_basis(n: int) -> np.ndarray:
+    """The symmetric matrices E_ab (a <= b), flattened column-major: (n * n, n (n + 1) / 2), so that vec(X) = E x
+    for x the upper triangle of a symmetric X."""
+    pairs = [(a, b) for b in range(n) for a in range(b + 1)]
+    out = np.zeros((n * n, len(pairs)))
+    for k, (a, b) in enumerate(pairs):
+        out[a + n * b, k] = 1.0
+        out[b + n * a, k] = 1.0
+    return out
+
+
+def _unvech(x: np.ndarray, n: int) -> np.ndarray:
+    return (_symmetric_basis(n) @ x).reshape(n, n, order="F")
+
+
+def _lmi_data(plant: LpvPlant, rho: np.ndarray, signs: np.ndarray, count: int, basis: np.ndarray):
+    """The folded eq. (17) at ``rho`` and ``signs`` as an affine map of the unknowns y = (x_0, ..., x_{count-1},
+    gamma^-2), x_j the upper triangle of X_j: (A, c) with vec(LMI) = A y + c, column-major, (n + q1)^2 rows. Built
+    numerically here, so that cvxpy receives one matrix per inequality rather than an expression tree to
+    canonicalise (its compilation was a fifth of the solve)."""
+    n, q1 = plant.states, plant.c1.shape[0]
+    size = n + q1
+    a_hat = plant.a_at(rho) - plant.b2 @ plant.c2
+    e = _symmetric_basis(n)  # (n^2, k)
+    k = e.shape[1]
+    # each basis matrix E placed in the LMI: [[A E + E A^T, E C1^T], [C1 E, 0]] and, for the rate term, [[E, 0], [0, 0]]
+    flow = np.zeros((size * size, k))
+    rate = np.zeros((size * size, k))
+    rows = np.arange(size * size).reshape(size, size, order="F")
+    top = rows[:n, :n].reshape(-1, order="F")
+    right = rows[:n, n:].reshape(-1, order="F")
+    below = rows[n:, :n].reshape(-1, order="F")
+    for j in range(k):
+        mat = e[:, j].reshape(n, n, order="F")
+        flow[top, j] = (a_hat @ mat + mat @ a_hat.T).reshape(-1, order="F")
+        flow[right, j] = (mat @ plant.c1.T).reshape(-1, order="F")
+        flow[below, j] = (plant.c1 @ mat).reshape(-1, order="F")
+        rate[top, j] = e[:, j]
+    weights = [1.0] + [float(r) for r in rho[:count - 1]]
+    blocks = [flow * weights[0]]
+    for i in range(count - 1):
+        blocks.append(flow * weights[1 + i] - signs[i] * plant.rate[i] * rate)
+    gain = np.zeros(size * size)
+    gain[top] = (plant.b1 @ plant.b1.T).reshape(-1, order="F")
+    const = np.zeros((size, size))
+    const[:n, :n] = -plant.b2 @ plant.b2.T
+    const[n:, n:] = -np.eye(q1)
+    return np.hstack(blocks + [gain[:, None]]), const.reshape(-1, order="F")
+
+
 def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) -> Synthesis:
     """The least gamma for which eq. (17) holds on the grid, with the margin (module docstring)."""
     import cvxpy as cp
@@ -171,26 +218,21 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     n, m = plant.states, plant.parameters
     q1 = plant.c1.shape[0]
     count = 1 + (m if options.basis == "affine" else 0)
-    varying = n if options.varying_states is None else options.varying_states
-    xs = [cp.Variable((n, n), symmetric=True)]
-    for _ in range(count - 1):  # dX/drho_i on the leading ``varying`` states alone
-        y = cp.Variable((varying, varying), symmetric=True)
-        xs.append(y if varying == n else cp.bmat([[y, np.zeros((varying, n - varying))],
-                                                  [np.zeros((n - varying, varying)), np.zeros((n - varying,) * 2)]]))
-    inverse_gamma_sq = cp.Variable(nonneg=True)
-    b1b1, b2b2 = plant.b1 @ plant.b1.T, plant.b2 @ plant.b2.T
+    basis = _symmetric_basis(n)
+    k = basis.shape[1]
+    y = cp.Variable(count * k + 1)
+    inverse_gamma_sq = y[-1]
     size = n + q1
     constraints = []
     for rho in grid_points(m, options.grid):
-        x = xs[0] + sum(rho[i] * xs[1 + i] for i in range(count - 1))
-        a_hat = plant.a_at(rho) - plant.b2 @ plant.c2
-        constraints.append(x >> options.x_floor * np.eye(n))
-        flow = a_hat @ x + x @ a_hat.T - b2b2 + inverse_gamma_sq * b1b1
+        weights = np.concatenate([[1.0], rho[:count - 1]])
+        x = cp.reshape(np.hstack([w * basis for w in weights]) @ y[:count * k], (n, n), order="F")
+        constraints.append(0.5 * (x + x.T) >> options.x_floor * np.eye(n))
         for signs in (_signs(m) if count > 1 else [np.zeros(m)]):
-            g = flow - sum(signs[i] * plant.rate[i] * xs[1 + i] for i in range(count - 1))
-            lmi = cp.bmat([[g, x @ plant.c1.T], [plant.c1 @ x, -np.eye(q1)]])
+            a, c = _lmi_data(plant, rho, signs, count, basis)
+            lmi = cp.reshape(a @ y + c, (size, size), order="F")
             constraints.append(0.5 * (lmi + lmi.T) << -options.margin * np.eye(size))
-    problem = cp.Problem(cp.Maximize(inverse_gamma_sq), constraints)
+    problem = cp.Problem(cp.Maximize(inverse_gamma_sq), [inverse_gamma_sq >= 0.0, *constraints])
     started = time.perf_counter()
     try:
         with warnings.catch_warnings():  # an inaccurate solution is in the status, and the certificate judges it
@@ -203,7 +245,8 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     solve_s = time.perf_counter() - started
     feasible = bool(problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and inverse_gamma_sq.value is not None
                     and inverse_gamma_sq.value > 0.0)
-    x = np.array([np.asarray(v.value) for v in xs]) if feasible else np.full((count, n, n), np.nan)
+    x = (np.array([_unvech(y.value[j * k:(j + 1) * k], n) for j in range(count)]) if feasible
+         else np.full((count, n, n), np.nan))
     gamma = float(1.0 / np.sqrt(inverse_gamma_sq.value)) if feasible else float("nan")
     return Synthesis(gamma, feasible, str(problem.status), x, options.basis, options.grid, len(constraints),
                      solve_s, options.margin)
