@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+from cogait.devices.exoskeleton.body import table1_biped
 from cogait.devices.exoskeleton.pattern import PatternShape
 from cogait.devices.exoskeleton.step_adaptation import (
     PATIENT_TORQUE_SHARE,
@@ -22,8 +22,8 @@ from cogait.devices.exoskeleton.step_adaptation import (
     optimal_gait,
     patient_stiffness,
     phase_points,
+    physical_peak_torques,
 )
-from cogait.devices.exoskeleton.tracking_check import peak_torques
 
 SHAPE = PatternShape()
 
@@ -33,38 +33,72 @@ def biped():
     return table1_biped()
 
 
-def test_the_patient_pushes_each_joint_with_its_stated_share(biped):
-    """Eq. (22)'s K makes the seed's patient (0.54/0.86) push each driven joint, at its largest gap from the
-    nominal 0.5/0.9 over the five points compared at the same time since the step began (the walk's alignment),
-    with 10 % of that joint's peak torque in the nominal step: re-derived here from the two steps' joint angles at
-    1 kHz (to 2 %, the law's reference being sampled at 500 Hz)."""
-    from cogait.devices.exoskeleton.joints import gait_joints
+def _geometric_angles(gait, t, biped):
+    """The orthosis's joint angles (k, 6) from the pattern's positions alone: each thigh and shank's line from the
+    vertical, the soles' angles (the trunk upright), stance leg first."""
+    from cogait.devices.exoskeleton.pattern import plan_step, step_pose
+
+    pose = step_pose(plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, SHAPE), biped, t)
+    out = []
+    for leg in (1, 0):  # step_pose's stance leg is 1
+        thigh, shank = (pose.knees[:, leg] - pose.hip), (pose.ankles[:, leg] - pose.knees[:, leg])
+        thigh_angle, shank_angle = np.arctan2(thigh[:, 0], -thigh[:, 1]), np.arctan2(shank[:, 0], -shank[:, 1])
+        out += [thigh_angle, shank_angle - thigh_angle, pose.soles[:, leg] - shank_angle]
+    return np.stack(out, axis=1)
+
+
+def test_the_orthosis_joints_are_the_patterns_own_angles(biped):
+    """joints.physical_angles of the chain's reference equal each leg's hip, knee and ankle angles computed from the
+    pattern's positions (1e-9 rad) over the nominal step."""
+    from cogait.devices.exoskeleton.joints import gait_joints, physical_angles
     from cogait.devices.exoskeleton.pattern import plan_step
 
     nominal, _ = optimal_gait(0.5, 0.9, biped, SHAPE)
+    ref = gait_joints(plan_step(nominal.Ds, nominal.Tc, nominal.x_ed, nominal.x_sd, biped, SHAPE), biped, 200.0)
+    np.testing.assert_allclose(physical_angles(ref.q), _geometric_angles(nominal, ref.t, biped), atol=1e-9)
+
+
+def test_a_faster_patient_walks_on_into_its_next_step(biped):
+    """Past the end of its own step the patient's joint angles continue, the legs' roles swapped: each leg's hip,
+    knee and ankle are continuous across the step's end (within 0.02 rad over 2 ms)."""
+    wants, _ = optimal_gait(0.54, 0.8, biped, SHAPE)
+    angles = VirtualPatient(wants, np.ones(6)).angles(np.array([0.8 - 0.001, 0.8 + 0.001]), biped, SHAPE)
+    assert np.abs(angles[1] - angles[0]).max() < 0.02
+
+
+def test_the_patient_pushes_each_joint_with_its_stated_share(biped):
+    """Eq. (22)'s K makes the seed's patient (0.54/0.86) push each of the orthosis's joints, at its largest gap from
+    the nominal 0.5/0.9 over the five points compared at the same time since the step began (the walk's
+    alignment), with 10 % of that joint's peak torque in the nominal step: the gaps re-derived here from the
+    pattern's positions (to 2 %, the law's reference being sampled at 500 Hz)."""
+    nominal, _ = optimal_gait(0.5, 0.9, biped, SHAPE)
     wants, _ = optimal_gait(0.54, 0.86, biped, SHAPE)
     k = patient_stiffness(nominal, wants, biped, SHAPE)
-    steps = [gait_joints(plan_step(g.Ds, g.Tc, g.x_ed, g.x_sd, biped, SHAPE), biped, 1000.0) for g in (nominal, wants)]
     times = phase_points(5) * nominal.Tc
-    angles = [np.stack([np.interp(times, j.t, j.q[:, i]) for i in range(1, 7)], axis=1) for j in steps]
-    gap = np.abs(angles[1] - angles[0]).max(axis=0)
-    peaks = peak_torques(steps[0], biped_chain(biped, "heel"))
+    gap = np.abs(_geometric_angles(wants, times, biped) - _geometric_angles(nominal, times, biped)).max(axis=0)
+    peaks = physical_peak_torques(ReferenceAt(nominal, biped, SHAPE), biped)
     np.testing.assert_allclose(k * gap, PATIENT_TORQUE_SHARE * peaks, rtol=0.02)
-    reference = ReferenceAt(nominal, biped, SHAPE)
-    tau = VirtualPatient(wants, k).torque(reference, phase_points(5), biped, SHAPE)
-    assert tau.shape == (5, 6)
 
 
-def test_the_seeds_case_is_reached_within_1_percent_in_four_steps(biped):
+def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
     """From 0.5/0.9 toward the seed's patient 0.54/0.86 the default law (eq. 20 as printed, omega = 1, points
-    aligned in time, Broyden's step) is within 1 % of both after four steps (the issue's goal is three: missed, T_c
-    is +2.4 % off then), the ZMP inside the support polygon at every step (the seed: 0.46 % and 0.33 % after two
-    optimisation sequences)."""
-    result = adapt_walk((0.5, 0.9), (0.54, 0.86), 4, AdaptationSettings(), biped, SHAPE)
+    aligned in time, Broyden's step) is within 1 % of both after three steps, the ZMP inside the support polygon at
+    every step (the seed: 0.46 % and 0.33 % after two optimisation sequences)."""
+    result = adapt_walk((0.5, 0.9), (0.54, 0.86), 3, AdaptationSettings(), biped, SHAPE)
     assert abs(result["final"]["Ds"] / 0.54 - 1.0) < 0.01
     assert abs(result["final"]["Tc"] / 0.86 - 1.0) < 0.01
     assert result["zmp_margin_min_m"] > 0.0
-    assert len(result["history"]) == 5
+    assert len(result["history"]) == 4
+
+
+@pytest.mark.parametrize("patient", [(0.45, 0.9), (0.56, 0.95), (0.5, 0.91), (0.5, 0.78), (0.44, 0.99)])
+def test_other_patients_are_reached_within_1_percent_in_six_steps(biped, patient):
+    """Patients up to 13 % from the nominal gait in D_s or T_c are within 1 % of both after six steps (the issue's
+    goal is three: not met for the larger T_c gaps), the ZMP inside the support throughout."""
+    result = adapt_walk((0.5, 0.9), patient, 6, AdaptationSettings(), biped, SHAPE)
+    assert abs(result["final"]["Ds"] / patient[0] - 1.0) < 0.01
+    assert abs(result["final"]["Tc"] / patient[1] - 1.0) < 0.01
+    assert result["zmp_margin_min_m"] > 0.0
 
 
 def test_the_sign_of_eq_20_as_printed_is_the_one_that_converges(biped):

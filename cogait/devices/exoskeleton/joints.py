@@ -27,6 +27,22 @@ SWING_LEG, STANCE_LEG = 0, 1
 PARENTS = (-1, 0, 1, 2, 2, 4, 5)
 #: the joints the drives move: every one but the stance foot's angle on the ground (link 0's)
 ACTUATED = slice(1, 7)
+#: the orthosis's own joints, by role: the stance leg's hip, knee and ankle, then the swing leg's
+PHYSICAL = ("stance_hip", "stance_knee", "stance_ankle", "swing_hip", "swing_knee", "swing_ankle")
+#: physical = PHYSICAL_FROM_DRIVEN @ q[1:7] + PHYSICAL_OFFSET: each a link's angle against its neighbour's, the
+#: thighs and shanks hanging (0 down), the hip's against the trunk's downward line, the ankle the foot's against
+#: the shank's. The chain's own q_4 is the swing thigh against the stance thigh, which no drive turns.
+PHYSICAL_FROM_DRIVEN = np.array([
+    [0.0, 0.0, -1.0, 0.0, 0.0, 0.0],   # stance hip: the stance thigh against the trunk, -q_3
+    [0.0, -1.0, 0.0, 0.0, 0.0, 0.0],   # stance knee: the shank against the thigh, -q_2
+    [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0],   # stance ankle: the foot against the shank, pi - q_1
+    [0.0, 0.0, -1.0, 1.0, 0.0, 0.0],   # swing hip: the swing thigh against the trunk, q_4 - q_3 + pi
+    [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],    # swing knee, q_5
+    [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],    # swing ankle, q_6
+])
+PHYSICAL_OFFSET = np.array([0.0, 0.0, np.pi, np.pi, 0.0, 0.0])
+#: the physical joints' order after the legs' roles swap at a step's end
+ROLES_SWAPPED = [3, 4, 5, 0, 1, 2]
 
 
 def hanging_angle(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
@@ -62,6 +78,12 @@ def joint_angles(pose, trunk_rad: float = 0.0) -> np.ndarray:
     q = np.unwrap(q, axis=0)
     # the first sample in [-pi/2, 3pi/2), as body.standing() writes a link turned over (pi, not -pi)
     return q - 2.0 * np.pi * np.floor((q[:1] + 0.5 * np.pi) / (2.0 * np.pi))
+
+
+def physical_angles(q: np.ndarray) -> np.ndarray:
+    """The orthosis's joint angles (n, 6) [rad] (:data:`PHYSICAL`) from the chain's (n, 7), in (-pi, pi]. A torque
+    tau_phys at those joints is the generalised force PHYSICAL_FROM_DRIVEN^T tau_phys on the driven q."""
+    return np.angle(np.exp(1j * (q[:, ACTUATED] @ PHYSICAL_FROM_DRIVEN.T + PHYSICAL_OFFSET)))
 
 
 @dataclass(frozen=True)

@@ -2,11 +2,15 @@
 (section VI, eq. 22).
 
 **The patient** wants its own gait (D_s, T_c)_pat and pushes toward it through a spring, eq. (22):
-tau_pat,act = K (q^d_pat - q^d). The five points are aligned in time by default (the patient at the same instant
-since the step began: a patient who walks faster is further along his step), in phase as an option. K is
-diagonal, fixed from a stated torque, not tuned to the law: the seed's patient (0.54/0.86 against the nominal
-0.5/0.9) pushes each joint, at the point where its gait differs most under the walk's alignment, with
-:data:`PATIENT_TORQUE_SHARE` of that joint's peak torque in the nominal step. One stiffness for all joints would not
+tau_pat,act = K (q^d_pat - q^d), at the orthosis's own joints (each leg's hip, knee and ankle: joints.PHYSICAL),
+where its cuffs and force sensors are, then taken to the chain's generalised forces. The chain's coordinates would
+not do: its q_4 is the swing thigh against the stance thigh, and a patient's step that ends before the
+reference's continues into its next step with the legs' roles swapped, which only per-leg joint angles follow.
+The five points are aligned in time by default (the patient at the same instant since the step began: a patient
+who walks faster is further along), in phase as an option. K is diagonal, fixed from a stated torque, not tuned
+to the law: the seed's patient (0.54/0.86 against the nominal 0.5/0.9) pushes each joint, at the point where its
+gait differs most under the walk's alignment, with :data:`PATIENT_TORQUE_SHARE` of that joint's peak torque in
+the nominal step. One stiffness for all joints would not
 do: 15 N m is a nudge to the stance ankle (365 N m at its peak) and, through the foot's 0.005 kg m^2, an
 acceleration of thousands of rad/s^2 to the swing ankle (2 N m).
 
@@ -24,8 +28,7 @@ on the pattern's accelerations (central differences), each step halved until J f
   the patient's D_s (a test).
 - Aligned in phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c).
 Across steps (:func:`adapt_walk`), a Broyden step on the law's own updates (:class:`BroydenStep`) and a step
-halved where its pattern would let the ZMP out (:func:`_stable_step`). Open (README): the points aligned in time
-run past a faster patient's step end, and the chain's swing-hip coordinate is not a physical joint.
+halved where its pattern would let the ZMP out (:func:`_stable_step`).
 While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
 the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
 """
@@ -37,10 +40,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cogait.devices.exoskeleton.body import Biped, biped_chain
-from cogait.devices.exoskeleton.joints import ACTUATED, gait_joints
+from cogait.devices.exoskeleton.joints import (
+    ACTUATED,
+    PHYSICAL_FROM_DRIVEN,
+    ROLES_SWAPPED,
+    gait_joints,
+    physical_angles,
+)
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step
 from cogait.errors import ConfigError, check_positive, check_range
-from cogait.models.planar_chain import mass_matrix
+from cogait.models.planar_chain import inverse_dynamics, mass_matrix
+from cogait.units import GRAVITY_M_S2
 
 #: the signs of eq. (20) that may be read (module docstring)
 READINGS = ("printed", "eq19")
@@ -100,34 +110,58 @@ class ReferenceAt:
 
 @dataclass(frozen=True)
 class VirtualPatient:
-    """Eq. (22)'s patient: the gait it wants and the diagonal stiffness K (6,) [N m/rad] of its pull toward it."""
+    """Eq. (22)'s patient: the gait it wants and the stiffness K (6,) [N m/rad] of its pull toward it at each of the
+    orthosis's joints (joints.PHYSICAL: hip, knee and ankle of the stance leg, then of the swing leg)."""
 
     wants: Gait
     stiffness_nm_per_rad: np.ndarray
 
+    def angles(self, t: np.ndarray, biped: Biped, shape: PatternShape) -> np.ndarray:
+        """The patient's own joint angles (k, 6) at times ``t`` [s] since the step began, in the roles of that
+        step's legs: past its own step's end (a faster patient) its next step, whose legs swap roles."""
+        steps = np.floor(t / self.wants.Tc).astype(int)
+        q, _, _ = ReferenceAt(self.wants, biped, shape).at((t - steps * self.wants.Tc) / self.wants.Tc)
+        out = physical_angles(q)
+        swapped = steps % 2 == 1
+        out[swapped] = out[swapped][:, ROLES_SWAPPED]
+        return out
+
+    def physical_torque(self, reference: ReferenceAt, phases: np.ndarray, biped: Biped, shape: PatternShape,
+                        alignment: str = "time") -> np.ndarray:
+        """tau_pat,act (k, 6) [N m] at the orthosis's joints at ``phases`` of the reference's step: the patient at
+        the same time since the step began (``alignment`` "time") or at the same phase ("phase")."""
+        q_ref, _, _ = reference.at(phases)
+        t = phases * (reference.period if alignment == "time" else self.wants.Tc)
+        gap = np.angle(np.exp(1j * (self.angles(t, biped, shape) - physical_angles(q_ref))))
+        return self.stiffness_nm_per_rad * gap
+
     def torque(self, reference: ReferenceAt, phases: np.ndarray, biped: Biped, shape: PatternShape,
                alignment: str = "time") -> np.ndarray:
-        """tau_pat,act (k, 6) [N m] at ``phases`` of the reference's step while the reference is ``reference``: the
-        patient at the same time since the step began (``alignment`` "time") or at the same phase ("phase")."""
-        q_ref, _, _ = reference.at(phases)
-        own = phases * reference.period / self.wants.Tc if alignment == "time" else phases
-        q_pat, _, _ = ReferenceAt(self.wants, biped, shape).at(own)
-        return self.stiffness_nm_per_rad * (q_pat - q_ref)[:, ACTUATED]
+        """The same torque as generalised forces (k, 6) [N m] on the chain's driven joints."""
+        return self.physical_torque(reference, phases, biped, shape, alignment) @ PHYSICAL_FROM_DRIVEN
+
+
+def physical_peak_torques(reference: ReferenceAt, biped: Biped) -> np.ndarray:
+    """The orthosis's joints' largest |torque| [N m] (6,) over ``reference``'s step (its inverse dynamics)."""
+    links = biped_chain(biped, "heel")
+    j = reference.joints
+    driven = np.array([inverse_dynamics(q, qd, qdd, links, j.root, GRAVITY_M_S2)[ACTUATED]
+                       for q, qd, qdd in zip(j.q, j.qd, j.qdd, strict=True)])
+    return np.abs(np.linalg.solve(PHYSICAL_FROM_DRIVEN.T, driven.T).T).max(axis=0)
 
 
 def patient_stiffness(nominal: Gait, patient: Gait, biped: Biped, shape: PatternShape, points: int = 5,
                       alignment: str = "time", share: float = PATIENT_TORQUE_SHARE) -> np.ndarray:
-    """K (6,) [N m/rad] with which ``patient`` pushes each joint with ``share`` of its peak torque in ``nominal``'s
-    step at the joint's largest difference from it over the law's points, compared as the walk compares them
-    (``alignment``)."""
-    from cogait.devices.exoskeleton.tracking_check import peak_torques
-
+    """K (6,) [N m/rad] with which ``patient`` pushes each of the orthosis's joints with ``share`` of its peak torque
+    in ``nominal``'s step at the joint's largest difference from it over the law's points, compared as the walk
+    compares them (``alignment``)."""
     reference = ReferenceAt(nominal, biped, shape)
-    unit = VirtualPatient(patient, np.ones(6)).torque(reference, phase_points(points), biped, shape, alignment)
+    unit = VirtualPatient(patient, np.ones(6)).physical_torque(reference, phase_points(points), biped, shape,
+                                                                alignment)
     gap = np.abs(unit).max(axis=0)
     if not np.all(gap > 0.0):
         raise ConfigError("patient", patient, "a gait that differs from the nominal one at every joint")
-    return share * peak_torques(reference.joints, biped_chain(biped, "heel")) / gap
+    return share * physical_peak_torques(reference, biped) / gap
 
 
 @dataclass(frozen=True)
