@@ -86,8 +86,16 @@ def _streams(page, frames: int = 10, timeout: float = 30000) -> None:
 
 
 def _until(page, expression: str, timeout: float = 30000) -> None:
-    """Wait until ``expression`` is true in ``page``, evaluated every POLL_MS."""
-    page.wait_for_function(expression, timeout=timeout, polling=POLL_MS)
+    """Wait until ``expression`` is true in ``page``, evaluated every POLL_MS. Where Playwright's wait times out,
+    the expression is evaluated once more before the timeout counts: in a CI run the page had streamed 353 frames
+    when its wait for 10 timed out, its polling starved on the loaded host while the page itself was well."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        page.wait_for_function(expression, timeout=timeout, polling=POLL_MS)
+    except PlaywrightTimeout:
+        if not page.evaluate(f"Boolean({expression})"):
+            raise
 
 
 def _state_is(page, state: str, timeout: float = 30000) -> None:
