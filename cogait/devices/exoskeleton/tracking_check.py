@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.devices.exoskeleton.joints import ACTUATED, GaitJoints
-from cogait.devices.exoskeleton.tracking_lpv import TrackingController, coupling
+from cogait.devices.exoskeleton.tracking_lpv import TrackingController
 from cogait.errors import check_positive, check_range
 from cogait.models.planar_chain import (
     CHAIN_LINK,
@@ -104,7 +104,6 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
     plant_links = scaled_links(links, mass_scale)
     h = 2.0 * (ref.t[1] - ref.t[0])
     steps = (len(ref.t) - 1) // 2
-    w_bw = controller.design.bandwidth_rad_s
     q, qd = ref.q[0].copy(), ref.qd[0].copy()
     walked = np.empty((steps, 7))
     z_sq = w_sq = err_sq = 0.0
@@ -114,15 +113,13 @@ def simulate_step(controller: TrackingController, links: np.ndarray, ref: GaitJo
         i = 2 * k
         walked[k] = q
         q_ref, qd_ref, qdd_ref = ref.q[i], ref.qd[i], ref.qdd[i]
-        n_model = coupling(q, qd, links)
-        rho = controller.sched.rho(n_model)
+        rho = controller.rho(q, qd, links)
         rho_max = max(rho_max, float(np.abs(rho).max()))
         if last_rho is not None:
             rate_max = max(rate_max, float(np.max(np.abs(rho - last_rho) / h / controller.sched.rate)))
         last_rho = rho
-        f = controller.synthesis.gain_at(controller.plant, np.clip(rho, -1.0, 1.0))
-        x = np.concatenate([qd[ACTUATED] - qd_ref[ACTUATED], w_bw * (q[ACTUATED] - q_ref[ACTUATED])])
-        u = f @ x
+        x = controller.error_state(q, qd, q_ref, qd_ref)
+        u = controller.feedback(rho, x)
         m_hat = mass_matrix(q, links)
         c_hat = coriolis_matrix(q, qd, links)
         # the seven joints' torques, the stance foot's row unused (its angle is prescribed)

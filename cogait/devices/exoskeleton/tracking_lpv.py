@@ -163,16 +163,18 @@ class TrackingController:
     synthesis: Synthesis
     extra: dict = field(default_factory=dict)
 
-    def gain(self, q: np.ndarray, qd: np.ndarray, links: np.ndarray) -> np.ndarray:
-        """F (6, 12) at the state (q, q_dot) of the chain's seven joints, rho clipped to its box."""
-        rho = np.clip(self.sched.rho(coupling(q, qd, links)), -1.0, 1.0)
-        return self.synthesis.gain_at(self.plant, rho)
+    def rho(self, q: np.ndarray, qd: np.ndarray, links: np.ndarray) -> np.ndarray:
+        """The scheduling parameters (m,) at the state (q, q_dot) of the chain's seven joints (not clipped)."""
+        return self.sched.rho(coupling(q, qd, links))
 
-    def feedback(self, q, qd, q_ref, qd_ref, links) -> np.ndarray:
-        """u [rad/s^2] (6,) of eq. (18) for the driven joints' errors."""
+    def error_state(self, q, qd, q_ref, qd_ref) -> np.ndarray:
+        """The scaled error x = (q~_dot, omega q~) (12,) of the driven joints."""
         w = self.design.bandwidth_rad_s
-        x = np.concatenate([qd[ACTUATED] - qd_ref[ACTUATED], w * (q[ACTUATED] - q_ref[ACTUATED])])
-        return self.gain(q, qd, links) @ x
+        return np.concatenate([qd[ACTUATED] - qd_ref[ACTUATED], w * (q[ACTUATED] - q_ref[ACTUATED])])
+
+    def feedback(self, rho: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """u [rad/s^2] (6,) of eq. (18), F(rho) x, rho clipped to its box."""
+        return self.synthesis.gain_at(self.plant, np.clip(rho, -1.0, 1.0)) @ x
 
 
 def synthesize_tracking(biped: Biped, design: TrackingDesign = TrackingDesign()) -> TrackingController:
