@@ -44,24 +44,16 @@ def register(verbs) -> None:
     p = verbs.add_parser("adapt", help="adapt the step's length and period to a virtual patient",
                          description="Seed 001's direct-dynamics adaptation of D_s and T_c (eqs. 19-21) from the "
                                      "active torque of eq. (22)'s virtual patient at five points a step.")
-    p.add_argument("--config", type=Path, default=None, metavar="TOML",
-                   help="request file (TOML) with any AdaptRequest fields (--dump-config writes one)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one field, e.g. --set settings.omega=0.5 (repeatable)")
     p.add_argument("--nominal", type=_gait("--nominal"), default=None, metavar='"Ds=M,Tc=S"',
                    help='the gait the adaptation starts from (default "Ds=0.5,Tc=0.9")')
     p.add_argument("--patient", type=_gait("--patient"), default=None, metavar='"Ds=M,Tc=S"',
                    help='the gait the virtual patient wants (default "Ds=0.54,Tc=0.86", section VI)')
     p.add_argument("--steps", type=int_at_least("--steps", 1), default=None, metavar="N",
                    help="steps walked (default 4)")
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
-                   help="write the result as JSON, with cogait's version, the git commit and the config "
-                        "('-': to standard output, the summary then on stderr)")
     p.add_argument("--figures", type=Path, default=None, metavar="DIR",
                    help="write adapt_shin.png: the left shin's angle over the steps walked, nominal, patient-desired, "
                         "adapted and actual (cf. the seed's Fig. 8)")
-    p.add_argument("--dump-config", action="store_true",
-                   help="print the resolved request as TOML (a --config file for it) and exit")
+    scenario.add_request_options(p, "AdaptRequest", "settings.omega=0.5")
     p.set_defaults(handler=run_adapt)
 
 

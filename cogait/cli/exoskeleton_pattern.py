@@ -30,10 +30,6 @@ def register(verbs) -> None:
                          description="Generate seed 001's walking pattern (foot and hip trajectories after Huang "
                                      "et al. 2001, cubic splines, the legs' inverse kinematics) and choose the "
                                      "hip's x_ed, x_sd by steepest descent on eq. (6)'s ZMP criterion.")
-    p.add_argument("--config", type=Path, default=None, metavar="TOML",
-                   help="scenario file (TOML) with any PatternRequest fields (--dump-config writes one)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one field, e.g. --set shape.hip_dip_m=0.03 (repeatable)")
     p.add_argument("--Ds", type=finite_float("--Ds", "m"), default=None, metavar="M",
                    help="step length in m (default 0.5)")
     p.add_argument("--Tc", type=finite_float("--Tc", "s"), default=None, metavar="S",
@@ -47,14 +43,11 @@ def register(verbs) -> None:
                         "about 0.05; the Gauss-Newton direction tries its whole step first)")
     p.add_argument("--start", type=_start, default=None, metavar="X_ED,X_SD",
                    help="where the search starts, in m (default: the box's centre, 0.25 D_s each)")
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
-                   help="write the result as JSON, with cogait's version, the git commit and the config "
-                        "('-': to standard output, the summary then on stderr)")
     p.add_argument("--figures", type=Path, default=None, metavar="DIR",
-                   help="write pattern_J.png (J over the box, the search's path) and pattern_zmp.png (the chosen "
-                        "step's ZMP and support polygon, a stick figure)")
-    p.add_argument("--dump-config", action="store_true",
-                   help="print the resolved request as TOML (a --config file for it) and exit")
+                   help="write pattern_J.png (J over the box, the search's path), pattern_J_fixed_height.png and "
+                        "pattern_J_empirical_height.png (J's surfaces over D_s and T_c, cf. Figs. 4-5) and "
+                        "pattern_zmp.png (the chosen step's ZMP and support polygon, a stick figure)")
+    scenario.add_request_options(p, "PatternRequest", "shape.hip_dip_m=0.03")
     p.set_defaults(handler=run_pattern)
 
 

@@ -12,7 +12,6 @@ cases behind it, the constant-X design beside it, ``wall_s`` (cogait_version, gi
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from cogait.cli import scenario
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, int_at_least
@@ -28,19 +27,11 @@ def register(verbs) -> None:
                          description="Solve seed 001's eq. (17) on a grid of the scheduling parameters (cvxpy, "
                                      "Clarabel), minimising gamma; re-check the LMIs between the grid's points; "
                                      "simulate the closed loop's L2 gain along a step.")
-    p.add_argument("--config", type=Path, default=None, metavar="TOML",
-                   help="request file (TOML) with any SynthesisRequest fields (--dump-config writes one)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one field, e.g. --set design.bandwidth_rad_s=15 (repeatable)")
     p.add_argument("--grid", type=int_at_least("--grid", 2), default=None, metavar="L",
                    help="grid points per scheduling parameter (default 5: 5 x 5)")
     p.add_argument("--basis", type=choice("--basis", BASES), default=None, metavar="{" + ",".join(BASES) + "}",
                    help="X(rho) affine in rho (default) or constant")
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
-                   help="write the result as JSON, with cogait's version, the git commit and the config "
-                        "('-': to standard output, the summary then on stderr)")
-    p.add_argument("--dump-config", action="store_true",
-                   help="print the resolved request as TOML (a --config file for it) and exit")
+    scenario.add_request_options(p, "SynthesisRequest", "design.bandwidth_rad_s=15")
     p.set_defaults(handler=run_synthesize)
 
 

@@ -65,6 +65,20 @@ def dump_toml(mapping: dict, header: str = "cogait scenario, resolved: every fie
     return f"# {header}\n" + tomli_w.dumps(mapping)
 
 
+def add_request_options(parser, request: str, example: str) -> None:
+    """The options every command with a resolved request takes: ``--config`` (a TOML file of ``request``'s fields),
+    ``--set KEY=VALUE`` (``example`` shows one), ``--json PATH`` and ``--dump-config``."""
+    parser.add_argument("--config", type=Path, default=None, metavar="TOML",
+                        help=f"request file (TOML) with any {request} fields (--dump-config writes one)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help=f"override one field, e.g. --set {example} (repeatable)")
+    parser.add_argument("--json", type=Path, default=None, metavar="PATH",
+                        help="write the result as JSON, with cogait's version, the git commit and the config "
+                             "('-': to standard output, the summary then on stderr)")
+    parser.add_argument("--dump-config", action="store_true",
+                        help="print the resolved request as TOML (a --config file for it) and exit")
+
+
 def parse_override(text: str) -> tuple[list[str], object]:
     """``"a.b.c=value"`` -> (["a", "b", "c"], value)."""
     key, sep, raw = text.partition("=")
