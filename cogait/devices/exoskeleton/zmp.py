@@ -4,9 +4,13 @@ criterion J (seed 001, section II-B).
 **ZMP.** With the ground at z = 0 and each link i of mass m_i at its centre (x_i, z_i), turning at phi_i with
 inertia I_i, the point on the ground about which gravity and the links' inertial forces have no moment is
 
-    x_zmp = [sum m_i (z_i'' + g) x_i - sum m_i x_i'' z_i - sum I_i phi_i''] / sum m_i (z_i'' + g),
+    x_zmp = [sum m_i (z_i'' + g) x_i - sum m_i x_i'' z_i + sum I_i phi_i''] / sum m_i (z_i'' + g),
 
-Vukobratovic's definition for a planar multibody. The accelerations are central differences of the pose sampled
+Vukobratovic's definition for a planar multibody. The angles phi_i turn counter-clockwise in the x-z plane (a
+thigh swinging forward, a toe rising: the chain's convention), so the links' spin enters with a plus: the
+textbooks' -I theta'' is for the angle about the lateral axis y, which turns the other way. (Written with the
+minus, the ZMP was 6 mm off on the nominal step; the compiled walk's ZMP from the root's inverse dynamics holds
+this one to it, tests/test_exoskeleton_walk.py.) The accelerations are central differences of the pose sampled
 every ``dt`` (second order; one-sided at the step's ends).
 
 **Support polygon** (a segment in the sagittal plane): the foot points on the ground, the heel and the toe of a
@@ -106,7 +110,7 @@ def zmp_sums(masses, inertias, centres, angles, dt: float, gravity: float = GRAV
         acc = np.tensordot(difference, centres, axes=1)
         ang_acc = difference @ angles
     weight = masses * (acc[:, :, 1] + gravity)
-    moment = weight * centres[:, :, 0] - masses * acc[:, :, 0] * centres[:, :, 1] - inertias * ang_acc
+    moment = weight * centres[:, :, 0] - masses * acc[:, :, 0] * centres[:, :, 1] + inertias * ang_acc
     return moment.sum(axis=1), weight.sum(axis=1)
 
 
