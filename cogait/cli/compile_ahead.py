@@ -78,6 +78,7 @@ def compile_ahead(out=None) -> int:
         compile_kernels()
         simulate(SkywalkerConfig(strides=1))  # the Skywalker's stride loop and everything it calls
         _planar_chain()
+        _exoskeleton_walk()
     progress.finish()
     return progress.count
 
@@ -95,6 +96,14 @@ def _planar_chain() -> None:
     pc.total_energy(q, zeros, links, np.zeros(2), 9.81)
     pc.coriolis_matrix(q, zeros, links)
     pc.inverse_dynamics(q, zeros, zeros, links, np.zeros(2), 9.81)
+
+
+def _exoskeleton_walk() -> None:
+    """The exoskeleton's compiled step, one undisturbed step under the computed-torque law (no synthesis)."""
+    from cogait.devices.exoskeleton.body import table1_biped
+    from cogait.devices.exoskeleton.walk import WalkRequest, walk
+
+    walk(WalkRequest(steps=1, controller="computed_torque", disturbance=None), table1_biped())
 
 
 if __name__ == "__main__":

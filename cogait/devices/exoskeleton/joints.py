@@ -98,12 +98,13 @@ class GaitJoints:
     root: np.ndarray
 
 
-def gait_joints(step: Step, biped: Biped, rate_hz: float = 1000.0, trunk_rad: float = 0.0) -> GaitJoints:
+def gait_joints(step: Step, biped: Biped, rate_hz: float = 1000.0, trunk_rad: float = 0.0,
+                samples: int | None = None) -> GaitJoints:
     """``step``'s joint reference for :func:`body.biped_chain` rooted at the stance heel (``pivot="heel"``), sampled
-    at ``rate_hz`` over [0, T_c): the pattern's angles through a quintic
-    interpolating spline, whose first and second derivatives are the rates and accelerations (the pattern's own
+    at ``rate_hz`` over [0, T_c) (or ``samples`` samples from 0, which may reach T_c): the pattern's angles through a
+    quintic interpolating spline, whose first and second derivatives are the rates and accelerations (the pattern's own
     splines are twice differentiable; the knees' inverse kinematics is smooth where it has a solution)."""
-    n = max(int(round(step.step_period_s * rate_hz)), 8)
+    n = max(int(round(step.step_period_s * rate_hz)), 8) if samples is None else samples
     t = np.arange(n) / rate_hz
     pose = step_pose(step, biped, t)
     q = joint_angles(pose, trunk_rad)

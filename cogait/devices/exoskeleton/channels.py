@@ -1,0 +1,42 @@
+"""Every packed array of the exoskeleton's closed-loop walk, declared once (cogait.layout): the plant's scalars, the
+feedback law's and what one step records per control period.
+
+SI units throughout; angles in rad. Within a step the chain is rooted at the stance heel (body.biped_chain with
+``pivot="heel"``) and its joints are those of :mod:`cogait.devices.exoskeleton.joints`; the orthosis's own joints
+(:data:`~cogait.devices.exoskeleton.joints.PHYSICAL`) are named by role, stance leg then swing leg.
+"""
+
+from __future__ import annotations
+
+from cogait.layout import Layout
+
+#: the feedback laws the walk can run: eq. (18)'s H-infinity state feedback, or a computed-torque PD at the same
+#: bandwidth (both inside the computed torque of section III)
+LAWS = ("hinf", "computed_torque")
+HINF, COMPUTED_TORQUE = range(len(LAWS))
+
+#: the plant's scalars: gravity, the ground's height, the stance heel's x, how close to the ground a foot point
+#: counts as on it, how high the rear toe must rise for its lift-off to count, and the foot's points in a foot
+#: link's frame (cogait.devices.exoskeleton.body.foot_points)
+PLANT = Layout("exoskeleton_plant", [
+    ("gravity", "m/s^2"), ("root_x", "m"), ("root_z", "m"), ("contact_tolerance", "m"), ("toe_clearance", "m"),
+    ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"), ("toe_forward", "m"), ("foot_length", "m")])
+
+#: the feedback law's scalars (its arrays, the scheduling's directions and X(rho)'s basis, travel beside them)
+LAW = Layout("exoskeleton_law", [("law", "1"), ("bandwidth", "rad/s"), ("parameters", "1"), ("basis_size", "1")])
+
+#: the orthosis's joints by role, each quantity over them (stance hip, knee, ankle; swing hip, knee, ankle)
+_ROLES = ("stance_hip", "stance_knee", "stance_ankle", "swing_hip", "swing_knee", "swing_ankle")
+
+#: one control period of a step: the time since the step began, the chain's seven joint angles and rates, the
+#: drives' torques at the orthosis's joints, the patient's, the disturbance's (as generalised forces on the
+#: driven joints), the reference's physical angles, the ZMP and the support polygon's ends, and the ZMP's margin
+STEP_RECORD = Layout("exoskeleton_step_record", [
+    ("t", "s"),
+    *[(f"q{i}", "rad") for i in range(7)],
+    *[(f"qd{i}", "rad/s") for i in range(7)],
+    *[(f"drive_{r}", "N m") for r in _ROLES],
+    *[(f"patient_{r}", "N m") for r in _ROLES],
+    *[(f"disturbance_q{i}", "N m") for i in range(1, 7)],
+    *[(f"reference_{r}", "rad") for r in _ROLES],
+    ("zmp_x", "m"), ("support_back", "m"), ("support_front", "m"), ("zmp_margin", "m")])

@@ -1,0 +1,219 @@
+"""The exoskeleton's closed-loop walk over several steps (seed 001, sections III-VI): each step's pattern by the ZMP
+criterion, tracked by the H-infinity (or computed-torque) feedback on the seven-link chain under eq. (22)'s patient
+and eq. (12)'s disturbance, the heel strike's reset map between steps, and the step adaptation at each step's end.
+
+Python works per step; each step's control periods run in the compiled :func:`plant.walk_step`.
+
+**Between steps** the gait may change, and the walk is never exactly on its reference. The new step's pattern
+starts from its own pose (the feet D_s apart); the walk stands as the last step left it. The reference is blended
+from the walk's state at the heel strike into the new pattern over the step, by a quintic offset that starts at
+the state's difference (angles and rates) and dies out with its rate and acceleration: the step is re-planned
+from where the walk is. Blending from the last reference instead hands the landing leg's tracking error to the
+new stance leg, whose correction swings the trunk and the ZMP by metres; blending over the double support alone
+moves the hip by centimetres in 0.2 s, and the ZMP by decimetres.
+
+**The law's torques** at its five points are the patient's interaction torques as the walk sensed them (the
+cuffs' sensors are ideal here), taken to the chain's generalised forces as in :mod:`step_adaptation`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from cogait.devices.events import EventLog
+from cogait.devices.exoskeleton.body import Biped, biped_chain, foot_points
+from cogait.devices.exoskeleton.channels import LAWS, PLANT, STEP_RECORD
+from cogait.devices.exoskeleton.feedback_law import feedback_law
+from cogait.devices.exoskeleton.heel_strike import land
+from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, GaitJoints, gait_joints, joint_angles
+from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
+from cogait.devices.exoskeleton.plant import PLANT_EVENTS, walk_step
+from cogait.devices.exoskeleton.step_adaptation import (
+    AdaptationSettings,
+    BroydenStep,
+    Gait,
+    VirtualPatient,
+    _stable_step,
+    adapt_step,
+    optimal_gait,
+    patient_stiffness,
+    phase_points,
+)
+from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, scaled_links
+from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign
+from cogait.errors import ConfigError, check_range
+from cogait.units import GRAVITY_M_S2
+
+#: how close to the ground a foot point counts as on it, and how high the rear toe rises for its lift-off [m]
+CONTACT_TOLERANCE_M = 2e-3
+TOE_CLEARANCE_M = 2e-3
+#: the walk's event log's rows per step
+LOG_ROWS = 64
+
+
+@dataclass(frozen=True)
+class WalkRequest:
+    """What ``cogait exoskeleton simulate`` is asked: the steps, the gait walked first (D_s [m], T_c [s]), the
+    patient's own gait (None: a passive patient, no torque), the feedback law, whether the law adapts the gait,
+    the disturbance (None: none), the plant's masses over the model's, the control rate, and the law's, the
+    feedback's and the pattern's settings."""
+
+    steps: int = 6
+    nominal: tuple[float, float] = (0.5, 0.9)
+    patient: tuple[float, float] | None = None
+    controller: str = "hinf"
+    adapt: bool = True
+    disturbance: Disturbance | None = field(default_factory=Disturbance)
+    mass_scale: float = 1.0
+    rate_hz: float = 1000.0
+    settings: AdaptationSettings = field(default_factory=AdaptationSettings)
+    design: TrackingDesign = field(default_factory=TrackingDesign)
+    shape: PatternShape = field(default_factory=PatternShape)
+
+    def __post_init__(self):
+        check_range("steps", self.steps, 1, 100)
+        if self.controller not in LAWS:
+            raise ConfigError("controller", self.controller, f"one of {', '.join(LAWS)}")
+        check_range("mass_scale", self.mass_scale, 0.5, 2.0)
+        check_range("rate_hz", self.rate_hz, 200.0, 10000.0, "Hz")
+        gaits = [("nominal", self.nominal)] + ([("patient", self.patient)] if self.patient is not None else [])
+        for name, (ds, tc) in gaits:
+            check_range(f"{name}.Ds", ds, *self.settings.ds_range_m, "m")
+            check_range(f"{name}.Tc", tc, *self.settings.tc_range_s, "s")
+
+
+@dataclass(frozen=True)
+class WalkedStep:
+    """One step walked: its gait, its start [s] in the walk, its control periods (STEP_RECORD rows, x in the step's
+    own frame), its root (the stance heel) in the walk's frame [m] and the step's frame's shift to it [m], its
+    events, and its heel strike (heel_strike.Landing)."""
+
+    gait: Gait
+    start_s: float
+    record: np.ndarray
+    root: np.ndarray
+    frame_shift_m: float
+    events: EventLog
+    landing: object
+
+
+def blend(ref: GaitJoints, offset: np.ndarray, offset_rate: np.ndarray, span_s: float) -> GaitJoints:
+    """``ref`` plus an offset that starts at (``offset``, ``offset_rate``) and dies out over ``span_s`` with its
+    rate and acceleration (a quintic from (offset, rate, 0) to (0, 0, 0))."""
+    s = np.clip(ref.t / span_s, 0.0, 1.0)[:, None]
+    # the quintic Hermite bases for value and slope with both ends at rest to the second derivative
+    h0 = 1.0 - 10 * s ** 3 + 15 * s ** 4 - 6 * s ** 5
+    h1 = s - 6 * s ** 3 + 8 * s ** 4 - 3 * s ** 5
+    d_h0 = (-30 * s ** 2 + 60 * s ** 3 - 30 * s ** 4) / span_s
+    d_h1 = (1.0 - 18 * s ** 2 + 32 * s ** 3 - 15 * s ** 4) / span_s
+    dd_h0 = (-60 * s + 180 * s ** 2 - 120 * s ** 3) / span_s ** 2
+    dd_h1 = (-36 * s + 96 * s ** 2 - 60 * s ** 3) / span_s ** 2
+    inside = (ref.t < span_s)[:, None]
+    span = offset_rate * span_s
+    return GaitJoints(ref.t, ref.q + inside * (h0 * offset + h1 * span),
+                      ref.qd + inside * (d_h0 * offset + d_h1 * span),
+                      ref.qdd + inside * (dd_h0 * offset + dd_h1 * span), ref.root)
+
+
+def plant_parameters(biped: Biped, root: np.ndarray) -> np.ndarray:
+    f = foot_points(biped)
+    return PLANT.pack(gravity=GRAVITY_M_S2, root_x=float(root[0]), root_z=float(root[1]),
+                      contact_tolerance=CONTACT_TOLERANCE_M, toe_clearance=TOE_CLEARANCE_M,
+                      heel_along=f["heel"][0], heel_forward=f["heel"][1], toe_along=f["toe"][0],
+                      toe_forward=f["toe"][1], foot_length=biped.foot.length_m)
+
+
+def walk(request: WalkRequest, biped: Biped) -> dict:
+    """The walk (module docstring): per step its gait, record, events and landing, with the numbers
+    ``cogait exoskeleton simulate`` reports."""
+    started = time.perf_counter()
+    law = feedback_law(request.controller, request.design, biped)
+    synthesis_s = time.perf_counter() - started
+    model = biped_chain(biped, "heel")
+    plant_links = scaled_links(model, request.mass_scale)
+    shape, settings = request.shape, request.settings
+    gait, _ = optimal_gait(*request.nominal, biped, shape)
+    if request.patient is not None:
+        wants, _ = optimal_gait(*request.patient, biped, shape)
+        patient = VirtualPatient(wants, patient_stiffness(gait, wants, biped, shape, settings.points,
+                                                          settings.alignment))
+    else:
+        patient = None
+    dt = 1.0 / request.rate_hz
+    secant = BroydenStep() if settings.step == "broyden" else None
+    state = None  # (q, q_dot) the last step left
+    walked: list[WalkedStep] = []
+    start_s, landed_x = 0.0, None  # the walk's frame is the first step's
+    compile_s = 0.0
+    loop_s = 0.0
+    for k in range(request.steps):
+        periods = int(round(gait.Tc * request.rate_hz))
+        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+        ref = gait_joints(step, biped, 2.0 * request.rate_hz, shape.trunk_rad, samples=2 * periods + 1)
+        if state is None:
+            state = (ref.q[0].copy(), ref.qd[0].copy())
+        # the reference from where the last step left the walk into this pattern (module docstring); the stance
+        # foot's roll stays the pattern's own, so that the foot is flat when the pattern says
+        offset, offset_rate = state[0] - ref.q[0], state[1] - ref.qd[0]
+        offset[0] = offset_rate[0] = 0.0
+        ref = blend(ref, offset, offset_rate, gait.Tc)
+        target = (patient.angles(ref.t, biped, shape) if patient is not None else
+                  np.zeros((len(ref.t), 6)))
+        stiffness = patient.stiffness_nm_per_rad if patient is not None else np.zeros(6)
+        loop_t = ref.t[:-1:2]
+        disturbance = np.zeros((periods, 6))
+        if request.disturbance is not None:  # a new draw each step
+            disturbance = replace(request.disturbance, seed=request.disturbance.seed + k).torques(
+                loop_t, gait.Tc, peak_torques(ref, model))
+        record = STEP_RECORD.zeros(periods)
+        log = PLANT_EVENTS.log(LOG_ROWS)
+        params = plant_parameters(biped, ref.root)
+        shift = 0.0 if landed_x is None else landed_x - float(ref.root[0])
+        tick = time.perf_counter()
+        q_end, qd_end, count = walk_step(state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
+                                         np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(),
+                                         record, log, 0, start_s)
+        spent = time.perf_counter() - tick
+        if k == 0:
+            compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
+        else:
+            loop_s += spent
+        # the next step's gait: the law at this step's end, from the patient's torques at its five points
+        next_gait = gait
+        if patient is not None and request.adapt:
+            next_gait = _adapted(gait, record, settings, secant, biped, shape)
+        # the heel strike and the next step's chain (its reference's first pose picks the angles' branch)
+        nxt = plan_step(next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
+        near = joint_angles(step_pose(nxt, biped, np.zeros(1)), shape.trunk_rad)[0]
+        landing = land(q_end, qd_end, plant_links, ref.root, biped, near)
+        walked.append(WalkedStep(gait, start_s, record, ref.root + np.array([shift, 0.0]), shift,
+                                 EventLog.of(PLANT_EVENTS, log, count), landing))
+        landed_x = shift + float(landing.root[0])
+        start_s += periods * dt
+        state = (landing.q, landing.qd)
+        gait = next_gait
+    wall = time.perf_counter() - started
+    return {"steps": walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": compile_s,
+            "loop_s": loop_s, "simulated_s": start_s, "gamma": None if np.isnan(law.gamma) else law.gamma,
+            "patient": patient, "final": gait, "rate_hz": request.rate_hz, "links": plant_links}
+
+
+def _adapted(gait: Gait, record: np.ndarray, settings: AdaptationSettings, secant, biped: Biped,
+             shape: PatternShape) -> Gait:
+    """Eqs. (20)-(21) on the torques the walk sensed at the law's points, the secant's step, and the ZMP's check."""
+    ix = STEP_RECORD.ix
+    t = record[:, ix.t]
+    times = phase_points(settings.points) * gait.Tc
+    sensed = record[:, ix.patient_stance_hip:ix.patient_stance_hip + 6]
+    physical = np.stack([np.interp(times, t, sensed[:, j]) for j in range(6)], axis=1)
+    fitted, _ = adapt_step(gait, physical @ PHYSICAL_FROM_DRIVEN, settings, biped, shape)
+    if secant is not None:
+        p = np.array([gait.Ds, gait.Tc])
+        moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
+        fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
+                                  float(np.clip(moved[1], *settings.tc_range_s)))
+    new, _, _ = _stable_step(gait, 0.0, fitted, biped, shape)
+    return new

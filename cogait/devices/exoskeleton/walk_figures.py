@@ -1,0 +1,131 @@
+"""The closed-loop walk's figures (``cogait exoskeleton simulate --figures DIR``) and its stick-figure animation
+(``cogait exoskeleton animate``, like the seed's Fig. 7).
+
+- ``walk_knee.png``: the left knee over the steps, the reference walked (the gait the law adapted) and the actual
+  (cf. Fig. 8, which shows the shin); the right leg stands first, so the left swings in odd steps.
+- ``walk_zmp.png``: the ZMP against the walked support polygon, with the heel strikes and the rear toe's
+  lift-offs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from cogait.devices.exoskeleton.channels import STEP_RECORD
+from cogait.devices.exoskeleton.plant import physical_angles
+from cogait.models.planar_chain import link_frames
+from cogait.units import RAD_PER_DEG
+
+_R = STEP_RECORD.ix
+#: the left knee's column among the orthosis's joints when the left leg stands and when it swings
+STANCE_KNEE, SWING_KNEE = 1, 4
+
+
+def knee_figure(result: dict, path: Path) -> Path:
+    """``walk_knee.png`` (module docstring)."""
+    fig = Figure(figsize=(9, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for k, step in enumerate(result["steps"]):
+        rec = step.record
+        t = step.start_s + rec[:, _R.t]
+        col = SWING_KNEE if k % 2 == 0 else STANCE_KNEE
+        actual = np.array([physical_angles(row[_R.q0:_R.q0 + 7])[col] for row in rec])
+        ax.plot(t, rec[:, _R.reference_stance_hip + col] / RAD_PER_DEG, color="C0", ls="--",
+                label="reference (adapted gait)" if k == 0 else None)
+        ax.plot(t, actual / RAD_PER_DEG, color="C3", label="actual" if k == 0 else None)
+        ax.axvline(step.start_s, color="0.8", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("left knee [deg]")
+    ax.set_title("left knee over the walk (the right leg stands first; grey: heel strikes)")
+    ax.legend(loc="upper right")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def zmp_figure(result: dict, path: Path) -> Path:
+    """``walk_zmp.png`` (module docstring): x in the walk's frame."""
+    fig = Figure(figsize=(9, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for k, step in enumerate(result["steps"]):
+        rec = step.record
+        t = step.start_s + rec[:, _R.t]
+        shift = step.frame_shift_m
+        ax.fill_between(t, rec[:, _R.support_back] + shift, rec[:, _R.support_front] + shift, color="0.85",
+                        label="support polygon" if k == 0 else None)
+        ax.plot(t, rec[:, _R.zmp_x] + shift, color="C0", label="ZMP" if k == 0 else None)
+        for name, style in (("toe_off", ":"),):
+            for te in step.events.times(name):
+                ax.axvline(te, color="C2", ls=style, lw=0.8, label="rear toe off" if k == 0 else None)
+        ax.axvline(step.start_s, color="k", lw=0.6, label="heel strike" if k == 0 else None)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("x [m]")
+    ax.set_title("ZMP and the walked support polygon")
+    ax.legend(loc="upper left", fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def walk_figures(result: dict, directory: Path) -> list[Path]:
+    """Both figures into ``directory``."""
+    return [knee_figure(result, directory / "walk_knee.png"), zmp_figure(result, directory / "walk_zmp.png")]
+
+
+def stick_frames(result: dict, fps: float) -> list[tuple[float, np.ndarray, float]]:
+    """(time [s], the joints' positions (7, 2) in the walk's frame [m], the ZMP's x) every 1/fps s."""
+    frames = []
+    links = result["links"]
+    for step in result["steps"]:
+        rec = step.record
+        period = rec[1, _R.t] - rec[0, _R.t]
+        every = max(int(round(1.0 / (fps * period))), 1)
+        shift = step.frame_shift_m
+        for row in rec[::every]:
+            joints = link_frames(row[_R.q0:_R.q0 + 7], links, step.root)[1]
+            frames.append((step.start_s + row[_R.t], joints, row[_R.zmp_x] + shift))
+    return frames
+
+
+def animate(result: dict, path: Path, fps: float = 25.0) -> Path:
+    """The walk as a stick figure (GIF, or MP4 where ffmpeg is there), the ZMP a dot on the ground."""
+    from matplotlib import animation
+
+    frames = stick_frames(result, fps)
+    fig = Figure(figsize=(8, 3.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    xs = np.concatenate([f[1][:, 0] for f in frames])
+    ax.set_xlim(xs.min() - 0.4, xs.max() + 0.5)
+    ax.set_ylim(-0.05, 1.9)
+    ax.set_aspect("equal")
+    ax.axhline(0.0, color="0.4", lw=1)
+    ax.set_xlabel("x [m]")
+    (stance,) = ax.plot([], [], "-o", color="C0", lw=3, ms=3)
+    (swing,) = ax.plot([], [], "-o", color="C1", lw=3, ms=3)
+    (trunk,) = ax.plot([], [], "-", color="0.3", lw=5)
+    (zmp,) = ax.plot([], [], "v", color="C3", ms=8)
+    title = ax.set_title("")
+
+    def draw(i):
+        t, j, z = frames[i]
+        # the joints: 0 stance heel, 1 stance ankle, 2 knee, 3 hip (trunk), 4 hip, 5 swing knee, 6 swing ankle
+        stance.set_data(j[[0, 1, 2, 3], 0], j[[0, 1, 2, 3], 1])
+        swing.set_data(j[[4, 5, 6], 0], j[[4, 5, 6], 1])
+        up = j[3] + np.array([0.0, 0.55])
+        trunk.set_data([j[3, 0], up[0]], [j[3, 1], up[1]])
+        zmp.set_data([z], [0.0])
+        title.set_text(f"t = {t:.2f} s")
+        return stance, swing, trunk, zmp, title
+
+    anim = animation.FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 / fps, blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = animation.PillowWriter(fps=fps) if path.suffix.lower() == ".gif" else animation.FFMpegWriter(fps=fps)
+    anim.save(str(path), writer=writer)
+    return path

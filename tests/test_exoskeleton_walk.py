@@ -1,0 +1,198 @@
+"""The exoskeleton's closed-loop walk: its ZMP from the dynamics, the heel strike's reset map, the reference's blend
+between steps, the compiled step's tracking and events, and ``cogait exoskeleton simulate`` / ``animate``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+from cogait.devices.exoskeleton.heel_strike import absolute, impact, land
+from cogait.devices.exoskeleton.joints import gait_joints
+from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
+from cogait.devices.exoskeleton.plant import zmp_of_motion
+from cogait.devices.exoskeleton.step_adaptation import optimal_gait
+from cogait.devices.exoskeleton.walk import WalkRequest, blend, walk
+from cogait.devices.exoskeleton.walk_report import tracking_error, walk_summary
+from cogait.devices.exoskeleton.zmp import zmp_x
+from cogait.models.planar_chain import center_of_mass, mass_matrix, point_jacobian
+from cogait.units import GRAVITY_M_S2
+
+BIPED = table1_biped()
+LINKS = biped_chain(BIPED, "heel")
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    gait, _ = optimal_gait(0.5, 0.9, BIPED, PatternShape())
+    step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, BIPED)
+    return step, gait_joints(step, BIPED, 2000.0, samples=1801)
+
+
+def test_the_zmp_from_the_roots_inverse_dynamics_is_the_link_by_link_zmp_of_the_pattern(nominal):
+    """x_heel + tau_0 / F_z (the MuJoCo-checked chain) equals zmp.zmp_x's sum over links to 0.1 mm on 99 % of the
+    step (both differentiate samples: they part for a few ms where the swing begins and the ankle's acceleration
+    jumps)."""
+    step, ref = nominal
+    rows = range(10, 1790, 2)
+    from_dynamics = np.array([zmp_of_motion(ref.q[i], ref.qd[i], ref.qdd[i], LINKS, ref.root, GRAVITY_M_S2)
+                              for i in rows])
+    pose = step_pose(step, BIPED, ref.t[:1800:2])
+    by_links = zmp_x(pose, BIPED, 0.001)[5:895]
+    assert np.median(np.abs(from_dynamics - by_links)) < 2e-5
+    assert np.percentile(np.abs(from_dynamics - by_links), 99) < 1e-4
+
+
+def test_standing_still_the_zmp_is_under_the_centre_of_mass(nominal):
+    """With no motion the ZMP is the centre of mass's x (a closed form)."""
+    _, ref = nominal
+    q, zero = ref.q[400], np.zeros(7)
+    assert zmp_of_motion(q, zero, zero, LINKS, ref.root, GRAVITY_M_S2) == pytest.approx(
+        center_of_mass(q, LINKS, ref.root)[0], abs=1e-12)
+
+
+def test_the_steps_last_pose_rerooted_at_the_landed_heel_is_the_next_steps_first(nominal):
+    """The reset map of the periodic gait takes the reference's end to its start, angles and rates (1e-9)."""
+    _, ref = nominal
+    landing = land(ref.q[-1], ref.qd[-1], LINKS, ref.root, BIPED, ref.q[0])
+    np.testing.assert_allclose(landing.q, ref.q[0], atol=1e-9)
+    np.testing.assert_allclose(landing.qd, ref.qd[0], atol=1e-6)
+    assert landing.heel_speed_m_s < 1e-6  # the pattern lands its heel at rest
+    assert abs(landing.heel_height_m) < 1e-9
+
+
+def test_rerooting_keeps_every_links_absolute_angle_and_rate(nominal):
+    """The new chain's links are the old ones in reverse order, turned by pi where hanging and climbing swap."""
+    _, ref = nominal
+    q, qd = ref.q[900], ref.qd[900]
+    landing = land(q, qd, LINKS, ref.root, BIPED, ref.q[0])
+    phi, omega = absolute(q, impact(q, qd, LINKS, ref.root, BIPED)[0])
+    new_phi, new_omega = absolute(landing.q, landing.qd)
+    turn = np.array([0.0, np.pi, np.pi, 0.0, -np.pi, -np.pi, 0.0])
+    np.testing.assert_allclose(np.angle(np.exp(1j * (new_phi - phi[::-1] - turn))), 0.0, atol=1e-12)
+    np.testing.assert_allclose(new_omega, omega[::-1], atol=1e-12)
+
+
+def test_the_heel_strike_stops_the_heel_and_only_takes_energy(nominal):
+    """A heel arriving at speed: after the plastic impact its velocity is zero and the kinetic energy fell."""
+    _, ref = nominal
+    q = ref.q[-1]
+    qd = ref.qd[-1] + np.array([0.0, 0.3, -0.2, 0.1, 0.5, -0.4, 0.2])
+    after, impulse = impact(q, qd, LINKS, ref.root, BIPED)
+    heel = point_jacobian(q, LINKS, ref.root, 6, BIPED.foot.ankle_height_m, -BIPED.foot.heel_behind_ankle_m)
+    assert np.linalg.norm(heel @ qd) > 0.1
+    np.testing.assert_allclose(heel @ after, 0.0, atol=1e-12)
+    m = mass_matrix(q, LINKS)
+    assert after @ m @ after < qd @ m @ qd
+    assert after[0] == qd[0]  # the stance foot's roll is the ground's
+    assert np.all(np.isfinite(impulse))
+
+
+def test_the_blend_starts_at_the_offset_and_dies_out_smoothly(nominal):
+    """The blended reference starts at ref + offset with rate ref_dot + rate and equals ref from the span on."""
+    _, ref = nominal
+    offset, rate = np.linspace(-0.05, 0.05, 7), np.linspace(0.2, -0.2, 7)
+    out = blend(ref, offset, rate, 0.6)
+    np.testing.assert_allclose(out.q[0], ref.q[0] + offset, atol=1e-15)
+    np.testing.assert_allclose(out.qd[0], ref.qd[0] + rate, atol=1e-12)
+    np.testing.assert_allclose(out.qdd[0], ref.qdd[0], atol=1e-12)
+    later = ref.t >= 0.6
+    np.testing.assert_allclose(out.q[later], ref.q[later], atol=1e-15)
+    # the blend's rate and acceleration are its angle's derivatives (central differences)
+    dt = ref.t[1] - ref.t[0]
+    np.testing.assert_allclose(np.gradient(out.q - ref.q, dt, axis=0)[5:-5], (out.qd - ref.qd)[5:-5], atol=1e-5)
+    np.testing.assert_allclose(np.gradient(out.qd - ref.qd, dt, axis=0)[5:-5], (out.qdd - ref.qdd)[5:-5],
+                               atol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def quiet_walk():
+    request = WalkRequest(steps=2, controller="computed_torque", disturbance=None, patient=None)
+    return walk(request, BIPED)
+
+
+def test_undisturbed_the_computed_torque_walk_tracks_its_pattern_with_the_zmp_inside(quiet_walk):
+    """No patient, no disturbance, the model exact: tracking within 1 mrad, the ZMP inside at every period."""
+    summary = walk_summary(quiet_walk)
+    assert summary["tracking_rms_rad"] < 3e-4
+    assert max(np.abs(tracking_error(s.record)).max() for s in quiet_walk["steps"]) < 1e-3
+    assert summary["zmp_margin_min_m"] > 0.0
+    assert all(e["zmp_exit"] == [] for e in summary["events"])
+
+
+def test_each_step_logs_one_rear_toe_off_inside_its_double_support(quiet_walk):
+    """The rear toe clears the ground once a step, within the step's first quarter (double support is 20 %)."""
+    for step in quiet_walk["steps"]:
+        toe_off = step.events.times("toe_off")
+        assert len(toe_off) == 1
+        assert 0.1 * step.gait.Tc < toe_off[0] - step.start_s < 0.3 * step.gait.Tc
+
+
+def test_the_walk_puts_each_step_where_the_last_one_landed(quiet_walk):
+    """Step k + 1's stance heel in the walk's frame is step k's landed heel, D_s ahead of its own."""
+    first, second = quiet_walk["steps"]
+    assert second.root[0] - first.root[0] == pytest.approx(first.gait.Ds, abs=1e-3)
+    assert second.start_s == pytest.approx(first.gait.Tc, abs=1e-3)
+
+
+def test_under_the_seeds_disturbance_the_hinf_walk_tracks_within_5_mrad():
+    """The H-infinity walk on the nominal gait with the seed's disturbance: RMS under 5 mrad, ZMP inside after the
+    first step (the first's double support dips by a few mm for 2 ms where the disturbance is largest)."""
+    result = walk(WalkRequest(steps=2, patient=None), BIPED)
+    summary = walk_summary(result)
+    assert summary["tracking_rms_rad"] < 5e-3
+    assert summary["events"][1]["zmp_margin_min_m"] > 0.0
+    assert summary["events"][0]["zmp_outside_share"] < 0.01
+    assert summary["gamma"] > 0
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cogait.cli.main", "exoskeleton", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def test_simulate_writes_the_contracts_keys(tmp_path):
+    """`cogait exoskeleton simulate --steps 2 --patient ... --json` carries every key of the contract."""
+    out = tmp_path / "sim.json"
+    run = _cli("simulate", "--steps", "2", "--patient", "Ds=0.54,Tc=0.86", "--controller", "computed_torque",
+               "--json", str(out), "--figures", str(tmp_path / "fig"), cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    data = json.loads(out.read_text())
+    for key in ("zmp_margin_min_m", "tracking_rms_rad", "final", "events", "steps", "simulated_s", "wall_s",
+                "compile_s", "cogait_version", "git_commit", "config"):
+        assert key in data
+    assert set(data["final"]) == {"Ds", "Tc"}
+    assert len(data["events"]) == data["steps"] == 2
+    assert data["config"]["patient"] == [0.54, 0.86]
+    assert (tmp_path / "fig" / "walk_knee.png").stat().st_size > 0
+    assert (tmp_path / "fig" / "walk_zmp.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("args", [
+    ["simulate", "--steps", "0"],
+    ["simulate", "--patient", "Ds=0.54"],
+    ["simulate", "--controller", "pid"],
+    ["simulate", "--set", "mass_scale=5"],
+    ["animate", "--out", "walk.avi"],
+])
+def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, args):
+    """Each bad option: exit 2, one line on stderr, no traceback, no file."""
+    run = _cli(*args, "--json", str(tmp_path / "x.json"), cwd=tmp_path) if args[0] == "simulate" else _cli(
+        *args, cwd=tmp_path)
+    assert run.returncode == 2
+    assert "Traceback" not in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_animate_writes_a_gif(tmp_path):
+    """`cogait exoskeleton animate --out walk.gif` writes a GIF (its magic bytes)."""
+    out = tmp_path / "walk.gif"
+    run = _cli("animate", "--out", str(out), "--steps", "1", "--controller", "computed_torque", "--fps", "10",
+               cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
