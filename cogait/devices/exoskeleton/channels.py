@@ -15,12 +15,24 @@ from cogait.layout import Layout
 LAWS = ("hinf", "computed_torque")
 HINF, COMPUTED_TORQUE = range(len(LAWS))
 
-#: the plant's scalars: gravity, the ground's height, the stance heel's x, how close to the ground a foot point
-#: counts as on it, how high the rear toe must rise for its lift-off to count, and the foot's points in a foot
-#: link's frame (cogait.devices.exoskeleton.body.foot_points)
+#: the plant's scalars: gravity, the stance heel (the chain's root), how close to the ground a foot point counts
+#: as on it (for the support polygon and the rear toe's contact) and the swing heel as struck, how high the swing
+#: heel must rise before its coming down counts as a heel strike, the rear toe's
+#: contact's Baumgarte rate, and the foot's points in a foot link's frame (cogait.devices.exoskeleton.body.
+#: foot_points)
 PLANT = Layout("exoskeleton_plant", [
-    ("gravity", "m/s^2"), ("root_x", "m"), ("root_z", "m"), ("contact_tolerance", "m"), ("toe_clearance", "m"),
-    ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"), ("toe_forward", "m"), ("foot_length", "m")])
+    ("gravity", "m/s^2"), ("root_x", "m"), ("root_z", "m"), ("contact_tolerance", "m"), ("strike_tolerance", "m"),
+    ("heel_arm", "m"),
+    ("contact_stiffness", "rad/s"), ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"),
+    ("toe_forward", "m"), ("foot_length", "m")])
+
+#: the feet's contacts within a step: the rear toe pinned (1) or free (0), where it is pinned, the Baumgarte rate
+#: that holds it there against the integrator's drift, the rear foot flat on the ground (1) or turning on its toe
+#: (0) and its angle when flat; the stance foot's roll on its heel over the period (its angular acceleration, held:
+#: prescribed, plant module docstring); whether the swing heel has risen enough for a heel strike
+CONTACT = Layout("exoskeleton_contact", [("pinned", "1"), ("x", "m"), ("z", "m"), ("stiffness", "rad/s"),
+                                         ("rear_flat", "1"), ("rear_angle", "rad"), ("root_acc", "rad/s^2"),
+                                         ("heel_armed", "1")])
 
 #: the feedback law's scalars (its arrays, the scheduling's directions and X(rho)'s basis, travel beside them)
 LAW = Layout("exoskeleton_law", [("law", "1"), ("bandwidth", "rad/s"), ("parameters", "1"), ("basis_size", "1")])
@@ -30,7 +42,8 @@ _ROLES = ("stance_hip", "stance_knee", "stance_ankle", "swing_hip", "swing_knee"
 
 #: one control period of a step: the time since the step began, the chain's seven joint angles and rates, the
 #: drives' torques at the orthosis's joints, the patient's, the disturbance's (as generalised forces on the
-#: driven joints), the reference's physical angles, the ZMP and the support polygon's ends, and the ZMP's margin
+#: driven joints), the reference's physical angles, the ZMP, the support polygon's ends and the ZMP's margin, and
+#: the ground's force on the rear toe and its moment about it while the rear foot stands
 STEP_RECORD = Layout("exoskeleton_step_record", [
     ("t", "s"),
     *[(f"q{i}", "rad") for i in range(7)],
@@ -39,4 +52,5 @@ STEP_RECORD = Layout("exoskeleton_step_record", [
     *[(f"patient_{r}", "N m") for r in _ROLES],
     *[(f"disturbance_q{i}", "N m") for i in range(1, 7)],
     *[(f"reference_{r}", "rad") for r in _ROLES],
-    ("zmp_x", "m"), ("support_back", "m"), ("support_front", "m"), ("zmp_margin", "m")])
+    ("zmp_x", "m"), ("support_back", "m"), ("support_front", "m"), ("zmp_margin", "m"),
+    ("toe_force_x", "N"), ("toe_force_z", "N"), ("rear_moment", "N m")])

@@ -120,9 +120,11 @@ def hip_x_path(step_length_m: float, step_period_s: float, double_support_s: flo
 
 
 def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: float, biped: Biped,
-              shape: PatternShape = PatternShape()) -> Step:
+              shape: PatternShape = PatternShape(), rear_start_m: float = 0.0) -> Step:
     """The step of length D_s [m] and period T_c [s] with the hip x_ed ahead of the rear ankle as it begins and x_sd
-    behind the front ankle as single support begins (eq. 5), on level ground."""
+    behind the front ankle as single support begins (eq. 5), on level ground. The rear foot starts flat at
+    ``rear_start_m`` (0 in a steady walk; D_s less the last step's length where the length changes: transition.py),
+    the front foot stands at D_s and the swing foot lands at 2 D_s."""
     check_positive("Ds", step_length_m, "m")
     check_range("Tc", step_period_s, 0.2, 5.0, "s")
     ds, tc = step_length_m, step_period_s
@@ -132,7 +134,8 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
     qb, qf = shape.lift_off_rad, shape.landing_rad
     # eqs. (1)-(3): the swing foot from flat at 0 D_s to flat at 2 D_s (h_gs = h_ge = 0, q_gs = q_ge = 0)
     t = np.array([0.0, td, tm, tc, tc + td])
-    x = np.array([0.0, l_an * math.sin(qb) + l_af * (1.0 - math.cos(qb)), shape.peak_ahead_share * ds,
+    x = np.array([rear_start_m, rear_start_m + l_an * math.sin(qb) + l_af * (1.0 - math.cos(qb)),
+                  shape.peak_ahead_share * ds,
                   2.0 * ds - l_an * math.sin(qf) - l_ab * (1.0 - math.cos(qf)), 2.0 * ds])
     z = np.array([l_an, l_af * math.sin(qb) + l_an * math.cos(qb), shape.peak_height_share * ds + l_an,
                   l_ab * math.sin(qf) + l_an * math.cos(qf), l_an])

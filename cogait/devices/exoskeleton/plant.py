@@ -1,27 +1,39 @@
-"""One step of the exoskeleton's closed-loop walk, compiled: the seven-link chain on its stance heel, driven at its six
-joints by the computed torque of section III with eq. (18)'s feedback inside, pushed by eq. (22)'s patient and by
-eq. (12)'s disturbance, its ZMP from the motion of all links and its events.
+"""The exoskeleton's plant, compiled: the seven-link chain on the ground, driven at its six joints, pushed by eq.
+(22)'s patient, with its foot contacts, its events and its ZMP from the motion of all links. One control period
+at a time (:func:`period`), the drives' torques held over it; the controller is not in here (walk_kernel.py runs
+one against it offline; the Device steps it from outside).
 
-**The plant** (seed 001, section III: "the stance foot on the ground"). Within a step the chain is rooted at the
-stance heel (body.biped_chain, ``pivot="heel"``), which the ground holds; the stance foot's roll onto its sole is
-the pattern's (prescribed: its angle, rate and acceleration are the reference's), so the six driven joints are the
-state. The ground carries the whole body through that root. In double support the rear foot is driven along the
-pattern on its toe and carries nothing: the ZMP, the centre of pressure of the total ground reaction, is the
-same however the two feet share the load, and it is what the seed's criterion and this walk check; the share
-itself (and a foot that tips) is not modelled. RK4 over each control period, the drives' torque held.
+**The root** (seed 001, section III: "the stance foot on the ground"). Within a step the chain is rooted at the
+stance heel (body.biped_chain, ``pivot="heel"``), a pin the ground holds. The stance foot's roll on its heel, from
+its landing angle to flat, is prescribed (the pattern's: its angular acceleration is held over each period, in
+``contact``), and then it stands flat: the six driven joints are the state. A free roll was tried: the foot's
+0.005 kg m^2 about the heel, between the ground and an 85 kg body, makes it the fastest mode of the chain, and any
+torque the controller's model did not foresee (the seed's disturbance at 1 % of its size) slapped it flat within
+milliseconds and threw the body off its contacts. The pin's moment during the roll (``tau_0``, which a heel alone
+could not give) is what the prescription costs; it is in the ZMP below.
+
+**Double support** is the rear foot held on the ground by holonomic constraints: while it is flat, its toe's
+point and its angle (the ground's force and moment on it solved with the motion, C q_ddot = -C_dot q_dot under
+Baumgarte's drift correction); once its heel lifts, the toe's point alone (no slip). The heel lifts when the
+moment would need the heel to pull (the rear-heel-off event), the toe when its normal force falls to zero (the
+toe-off event, the foot free). With both contacts the chain is closed and over-actuated: how the weight is shared
+between the stance foot and the rear toe is up to the drives' torques (the controller's toe_share).
+
+**Heel strike** ends the step: the swing heel, once it has risen above ``heel_arm``, coming down to within
+``strike_tolerance`` of the ground (refined in the period); heel_strike.py's reset map follows. The pattern lands
+the heel tangentially (at rest) at its T_c, so a heel a little high may not touch by then: the walk ends the step
+at T_c in that case (walk.py), the heel put on the ground.
 
 **The ZMP from the dynamics.** The root joint's torque tau_0 of the inverse dynamics is the moment about the heel
-that the ground must supply, and the ground's force is the body's weight with its centre of mass's acceleration,
-F = m (c_ddot + g); on level ground the point of zero moment is x_heel + tau_0 / F_z (a test holds it to the
-link-by-link formula of :mod:`cogait.devices.exoskeleton.zmp`).
+that the ground must supply, through both contacts, and the ground's force is the body's weight with its centre of
+mass's acceleration, F = m (c_ddot + g); on level ground the point of zero moment is x_heel + tau_0 / F_z (a test
+holds it to the link-by-link formula of :mod:`cogait.devices.exoskeleton.zmp`, another to the centre of pressure
+of the contacts' forces). **The support polygon** is from the walked feet: the stance heel, the stance toe where it
+is on the ground, and each of the other foot's points within ``contact_tolerance`` of it.
 
-**The support polygon** is from the walked feet, not the pattern's: the stance heel, the stance toe where it is on
-the ground, and each of the other foot's points within ``contact_tolerance`` of it.
-
-**Events** (cogait.devices.events): the rear toe's lift-off, where its height above ``toe_clearance`` changes sign
-(refined by the Illinois method on the integrator's own partial period), and the ZMP's leaving and re-entering
-the support polygon (at the period it was seen: the ZMP depends on the commanded torque). The step's end, the
-swing heel's landing, is the pattern's: the step runs whole control periods, the nearest count to T_c.
+Crossings (the rear heel or toe coming down again, the heel strike) are found by the Illinois method on the
+integrator's own partial period (cogait.devices.events); the rear heel's and toe's letting go and the ZMP's
+leaving the support are seen at the period's start.
 """
 
 from __future__ import annotations
@@ -32,32 +44,35 @@ import numba
 import numpy as np
 
 from cogait.devices.events import FALLING, MAX_ITERATIONS, RISING, Events, bracket, log_event, narrow, next_fraction
-from cogait.devices.exoskeleton.channels import HINF, LAW, PLANT, STEP_RECORD
+from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
     bias_forces,
     center_of_mass,
-    coriolis_matrix,
     inverse_dynamics,
     mass_matrix,
+    point_jacobian,
     point_position,
 )
 
-#: the step's events (heel strike, the step's end, is the walk's own: cogait.devices.exoskeleton.walk)
-PLANT_EVENTS = Events(("toe_off", "zmp_exit", "zmp_return"), (RISING, FALLING, RISING))
-TOE_OFF, ZMP_EXIT, ZMP_RETURN = range(3)
+#: the plant's events within a step (its end, the heel strike, last)
+PLANT_EVENTS = Events(("foot_flat", "rear_heel_off", "rear_heel_down", "toe_off", "rear_toe_down", "zmp_exit",
+                       "zmp_return", "heel_strike"),
+                      (FALLING, RISING, RISING, FALLING, FALLING, FALLING, RISING, FALLING))
+FOOT_FLAT, REAR_HEEL_OFF, REAR_HEEL_DOWN, TOE_OFF, REAR_TOE_DOWN, ZMP_EXIT, ZMP_RETURN, HEEL_STRIKE = range(8)
 
 _P = PLANT.ix
-_W = LAW.ix
-_R = STEP_RECORD.ix
+_C = CONTACT.ix
 #: the orthosis's joints from the driven ones, and a torque at them from a generalised force: tau = P^-T f
 _PFD = np.ascontiguousarray(PHYSICAL_FROM_DRIVEN)
 _OFFSET = np.ascontiguousarray(PHYSICAL_OFFSET)
-_PHYSICAL_FROM_GENERALISED = np.ascontiguousarray(np.linalg.inv(PHYSICAL_FROM_DRIVEN.T))
-#: the directional step of J_c(q)'s derivative along q_dot [s]
+PHYSICAL_FROM_GENERALISED = np.ascontiguousarray(np.linalg.inv(PHYSICAL_FROM_DRIVEN.T))
+#: the directional step of a Jacobian's derivative along q_dot [s]
 _JDOT_STEP = 1e-7
 #: the swing foot's link, and the stance foot's (the root)
-_SWING_FOOT, _STANCE_FOOT = 6, 0
+SWING_FOOT, STANCE_FOOT = 6, 0
+#: the joints whose angles sum to the swing (rear) foot's absolute angle: its path from the root (the trunk off it)
+REAR_FOOT_PATH = (0, 1, 2, 4, 5, 6)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -75,14 +90,6 @@ def physical_angles(q):
 
 
 @numba.njit(cache=True, nogil=True)
-def _row_at(series, s):
-    """``series`` (n, k) linearly at the fractional row ``s``."""
-    i = min(max(int(math.floor(s)), 0), series.shape[0] - 2)
-    f = s - i
-    return (1.0 - f) * series[i] + f * series[i + 1]
-
-
-@numba.njit(cache=True, nogil=True)
 def patient_torque(q, target, stiffness):
     """Eq. (22) at the orthosis's joints, K (q_pat - q) (6,) [N m], the angles' gaps wrapped."""
     out = physical_angles(q)
@@ -92,93 +99,252 @@ def patient_torque(q, target, stiffness):
 
 
 @numba.njit(cache=True, nogil=True)
-def driven_acceleration(q, qd, s, tau, ref_q, ref_qd, ref_qdd, target, stiffness, links, gravity):
-    """q_ddot (7,) [rad/s^2] at reference row ``s``: the root's the reference's, the driven joints' from M q_ddot + C
-    q_dot + G = tau + the patient's torque (tau (7,) holds the drives' and the disturbance's generalised forces)."""
-    qs = q.copy()
-    qds = qd.copy()
-    qs[0] = _row_at(ref_q, s)[0]
-    qds[0] = _row_at(ref_qd, s)[0]
-    root_acc = _row_at(ref_qdd, s)[0]
-    m = mass_matrix(qs, links)
-    rhs = tau - bias_forces(qs, qds, links, gravity) - m[:, 0] * root_acc
-    rhs[1:] += _PFD.T @ patient_torque(qs, _row_at(target, s), stiffness)
-    out = np.empty(7)
+def rear_toe(q, links, root, plant):
+    """The rear (swing) foot's toe: its position (x, z) [m] and its Jacobian (2, 7)."""
+    along, forward = plant[_P.toe_along], plant[_P.toe_forward]
+    x, z = point_position(q, links, root, SWING_FOOT, along, forward)
+    return np.array([x, z]), point_jacobian(q, links, root, SWING_FOOT, along, forward)
+
+
+@numba.njit(cache=True, nogil=True)
+def swing_heel_height(q, links, root, plant):
+    """The swing heel's height above the ground [m]."""
+    return point_position(q, links, root, SWING_FOOT, plant[_P.heel_along], plant[_P.heel_forward])[1] - root[1]
+
+
+@numba.njit(cache=True, nogil=True)
+def rear_constraints(q, qd, links, root, plant, contact):
+    """The rear foot's contact as constraints C q_ddot = goal: the toe's x and z (where ``contact`` pins it), and
+    while the foot is flat its angle too (the sum of the joints from the root to it). (C (k, 7), goal (k,)), k = 0,
+    2 or 3; goal = -C_dot q_dot - 2 w C q_dot - w^2 (C's positions - where they are held)."""
+    rows = 0
+    if contact[_C.pinned] > 0.0:
+        rows = 3 if contact[_C.rear_flat] > 0.0 else 2
+    c = np.zeros((rows, 7))
+    goal = np.zeros(rows)
+    if rows == 0:
+        return c, goal
+    w = contact[_C.stiffness]
+    p, jac = rear_toe(q, links, root, plant)
+    _, ahead = rear_toe(q + _JDOT_STEP * qd, links, root, plant)
+    _, behind = rear_toe(q - _JDOT_STEP * qd, links, root, plant)
+    c[:2] = jac
+    goal[:2] = (-((ahead - behind) @ qd) / (2.0 * _JDOT_STEP) - 2.0 * w * (jac @ qd)
+                - w * w * (p - np.array([contact[_C.x], contact[_C.z]])))
+    if rows == 3:
+        for j in REAR_FOOT_PATH:
+            c[2, j] = 1.0
+        goal[2] = -2.0 * w * (c[2] @ qd) - w * w * (c[2] @ q - contact[_C.rear_angle])
+    return c, goal
+
+
+@numba.njit(cache=True, nogil=True)
+def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, plant, contact):
+    """(q_ddot (7,) [rad/s^2], the rear foot's ground wrench (3,): the force on its toe [N] and, while it is flat,
+    the moment about the toe [N m]): M q_ddot + C q_dot + G = tau + the patient's torque + C^T lambda, tau (7,) the
+    drives' and the disturbance's generalised forces (tau_0 = 0: no drive at the root), the root's acceleration the
+    prescribed roll's (``contact``), lambda holding the rear foot (:func:`rear_constraints`)."""
+    m = mass_matrix(q, links)
+    root_acc = contact[_C.root_acc]
+    rhs = tau - bias_forces(q, qd, links, gravity) - m[:, 0] * root_acc
+    rhs[1:] += _PFD.T @ patient_torque(q, target, stiffness)
+    a = np.ascontiguousarray(m[1:, 1:])
+    out = np.zeros(7)
     out[0] = root_acc
-    out[1:] = np.linalg.solve(m[1:, 1:], rhs[1:])
+    wrench = np.zeros(3)
+    c, goal = rear_constraints(q, qd, links, root, plant, contact)
+    if c.shape[0] > 0:
+        cf = np.ascontiguousarray(c[:, 1:])
+        a_inv_b = np.linalg.solve(a, rhs[1:])
+        a_inv_ct = np.linalg.solve(a, np.ascontiguousarray(cf.T))
+        lam = np.linalg.solve(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
+        out[1:] = a_inv_b + a_inv_ct @ lam
+        wrench[:c.shape[0]] = lam
+    else:
+        out[1:] = np.linalg.solve(a, rhs[1:])
+    return out, wrench
+
+
+@numba.njit(cache=True, nogil=True)
+def rk4(q, qd, fraction, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, k1):
+    """RK4 over ``fraction`` of a period of ``dt`` s, the patient's angles ``target0`` at its start and ``target1``
+    at the period's end (linearly between), ``k1`` the acceleration at the start: (q, q_dot) after it."""
+    h = fraction * dt
+    mid = target0 + 0.5 * fraction * (target1 - target0)
+    end = target0 + fraction * (target1 - target0)
+    q2 = q + 0.5 * h * qd
+    v2 = qd + 0.5 * h * k1
+    k2, _ = driven_acceleration(q2, v2, tau, mid, stiffness, links, gravity, root, plant, contact)
+    q3 = q + 0.5 * h * v2
+    v3 = qd + 0.5 * h * k2
+    k3, _ = driven_acceleration(q3, v3, tau, mid, stiffness, links, gravity, root, plant, contact)
+    q4 = q + h * v3
+    v4 = qd + h * k3
+    k4, _ = driven_acceleration(q4, v4, tau, end, stiffness, links, gravity, root, plant, contact)
+    return q + h / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4), qd + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@numba.njit(cache=True, nogil=True)
+def contact_impact(q, qd, links, root, plant, contact):
+    """q_dot after a plastic impact that stops the rear foot's held contacts (:func:`rear_constraints`), the root's
+    rate kept (its roll is prescribed) and the drives impulse-free: M_aa dq_dot_a = C_a^T Lambda, C q_dot+ = 0."""
+    rear, _ = rear_constraints(q, qd, links, root, plant, contact)
+    if rear.shape[0] == 0:
+        return qd.copy()
+    a = np.ascontiguousarray(mass_matrix(q, links)[1:, 1:])
+    ca = np.ascontiguousarray(rear[:, 1:])
+    a_inv_ct = np.linalg.solve(a, np.ascontiguousarray(ca.T))
+    out = qd.copy()
+    out[1:] += a_inv_ct @ np.linalg.solve(ca @ a_inv_ct, -(rear @ qd))
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4(q, qd, s, fraction, dt, tau, ref_q, ref_qd, ref_qdd, target, stiffness, links, gravity, k1):
-    """RK4 over ``fraction`` of a period of ``dt`` s from reference row ``s`` (two rows a period), ``k1`` the
-    acceleration at the start: (q, q_dot) after it, the root set on its reference."""
-    h = fraction * dt
-    ds = 2.0 * fraction
-    q2 = q + 0.5 * h * qd
-    v2 = qd + 0.5 * h * k1
-    k2 = driven_acceleration(q2, v2, s + 0.5 * ds, tau, ref_q, ref_qd, ref_qdd, target, stiffness, links, gravity)
-    q3 = q + 0.5 * h * v2
-    v3 = qd + 0.5 * h * k2
-    k3 = driven_acceleration(q3, v3, s + 0.5 * ds, tau, ref_q, ref_qd, ref_qdd, target, stiffness, links, gravity)
-    q4 = q + h * v3
-    v4 = qd + h * k3
-    k4 = driven_acceleration(q4, v4, s + ds, tau, ref_q, ref_qd, ref_qdd, target, stiffness, links, gravity)
-    q_new = q + h / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4)
-    qd_new = qd + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    q_new[0] = _row_at(ref_q, s + ds)[0]
-    qd_new[0] = _row_at(ref_qd, s + ds)[0]
-    return q_new, qd_new
+def rear_foot_angle(q):
+    """The rear foot's angle as the chain sums it (its turns of 2 pi kept)."""
+    angle = 0.0
+    for j in REAR_FOOT_PATH:
+        angle += q[j]
+    return angle
 
 
 @numba.njit(cache=True, nogil=True)
-def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, law, mean, directions, centre, half, xs, b2, c2):
-    """The drives' generalised torques (7,) (row 0, the stance foot's, unused) of section III's computed torque
-    tau = M_hat (q_ddot^d + u) + C_hat(q, q_dot) q_dot^d + G_hat on the ``model``'s chain, with u eq. (18)'s F(rho) x
-    (``law[HINF]``: x = (q~_dot, omega q~), rho from N = M^-1 C on the scheduling's directions, clipped to its box,
-    X(rho) = X_0 + sum rho_i X_i) or the PD -2 omega q~_dot - omega^2 q~ at the same bandwidth omega."""
-    w = law[_W.bandwidth]
-    m = mass_matrix(q, model)
-    c = coriolis_matrix(q, qd, model)
-    x = np.empty(12)
-    for i in range(6):
-        x[i] = qd[i + 1] - qd_ref[i + 1]
-        x[6 + i] = w * (q[i + 1] - q_ref[i + 1])
-    if int(law[_W.law]) == HINF:
-        n = np.linalg.solve(np.ascontiguousarray(m[1:, 1:]), np.ascontiguousarray(c[1:, 1:]))
-        x_rho = xs[0].copy()
-        for p in range(int(law[_W.parameters])):
-            coord = 0.0
-            for a in range(6):
-                for b in range(6):
-                    coord += directions[p, 6 * a + b] * (n[a, b] - mean[6 * a + b])
-            rho = min(max((coord - centre[p]) / half[p], -1.0), 1.0)
-            if int(law[_W.basis_size]) > 1:
-                x_rho += rho * xs[1 + p]
-        u = -(np.linalg.solve(x_rho, b2).T @ x) - c2 @ x
+def guards(q, links, root, plant, contact):
+    """The guards (3,) whose zero is an event, each NaN where its event cannot happen now: the rear toe's height
+    (falling: it comes down again before the swing), the rear foot's angle over its flat one (rising: its heel comes
+    down again), the swing heel's height over the strike tolerance (falling, once it has risen: the heel
+    strikes)."""
+    out = np.full(3, np.nan)
+    armed = contact[_C.heel_armed] > 0.0
+    if contact[_C.pinned] == 0.0 and not armed:
+        p, _ = rear_toe(q, links, root, plant)
+        out[0] = p[1] - root[1]
+    elif contact[_C.pinned] > 0.0 and contact[_C.rear_flat] == 0.0:
+        out[1] = rear_foot_angle(q) - contact[_C.rear_angle]
+    if armed:
+        out[2] = swing_heel_height(q, links, root, plant) - plant[_P.strike_tolerance]
+    return out
+
+
+#: each guard's direction (guards' order) and the event its crossing logs
+_GUARD_DIRECTIONS = (FALLING, RISING, FALLING)
+_GUARD_EVENTS = (REAR_TOE_DOWN, REAR_HEEL_DOWN, HEEL_STRIKE)
+_STRIKE = 2
+#: the most contact events one control period may hold
+_EVENTS_PER_PERIOD = 8
+
+
+@numba.njit(cache=True, nogil=True)
+def _crossing(g0, g1, direction):
+    if math.isnan(g0) or math.isnan(g1):
+        return False
+    if direction == FALLING:
+        return g0 > 0.0 >= g1
+    return g0 < 0.0 <= g1
+
+
+@numba.njit(cache=True, nogil=True)
+def _fraction_at_zero(q, qd, span, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, k1,
+                      which, g0, g1):
+    """The fraction of ``span`` (of a period) at which guard ``which`` reaches zero, from g0 at its start to g1."""
+    b = bracket(g0, g1)
+    theta = 1.0
+    for _ in range(MAX_ITERATIONS):
+        theta = next_fraction(b)
+        at, _ = rk4(q, qd, theta * span, dt, tau, target0, target0 + theta * (target1 - target0), stiffness, links,
+                    gravity, root, plant, contact, k1)
+        if narrow(b, theta, guards(at, links, root, plant, contact)[which]):
+            break
+    return theta
+
+
+@numba.njit(cache=True, nogil=True)
+def _make_contact(which, q, qd, links, root, plant, contact):
+    """The reset of guard ``which``'s event at (q, q_dot): the contact it makes, and the impact that stops it."""
+    if which == 0:
+        p, _ = rear_toe(q, links, root, plant)
+        contact[_C.pinned], contact[_C.x], contact[_C.z] = 1.0, p[0], root[1]
     else:
-        u = -2.0 * w * x[:6] - w * x[6:]
-    acc = qdd_ref.copy()
-    acc[1:] += u
-    return m @ acc + c @ qd_ref + bias_forces(q, np.zeros(7), model, gravity)
+        contact[_C.rear_flat] = 1.0
+    return q, contact_impact(q, qd, links, root, plant, contact)
 
 
 @numba.njit(cache=True, nogil=True)
-def zmp_of_motion(q, qd, qdd, links, root, gravity):
-    """The ZMP's x [m] on level ground at ``root``'s height: x_heel + tau_0 / F_z (module docstring)."""
+def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, log, count, t0,
+           sample):
+    """One control period of ``dt`` s from (q, q_dot) at time ``t0`` under the held ``tau`` (7,), the contacts
+    (``contact``, updated) made and broken as they happen and logged from row ``count``: at the period's start a
+    rear heel or toe whose ground would have to pull lets go; within it the first guard to cross (:func:`guards`)
+    is found, its contact made with its impact, and the rest of the period run from there. (q, q_dot at the
+    period's end, or at the heel strike; the acceleration and the rear foot's wrench at its start; the log's count;
+    the fraction of the period at which the heel struck, or -1)."""
+    acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
+    if contact[_C.rear_flat] > 0.0 and force[2] > 0.0:
+        contact[_C.rear_flat] = 0.0  # the heel would have to pull: it lifts, the foot turns on its toe
+        count = log_event(log, count, REAR_HEEL_OFF, t0, sample)
+        acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
+    if contact[_C.pinned] > 0.0 and force[1] <= 0.0:
+        contact[_C.pinned] = 0.0  # the ground cannot pull: the toe leaves it
+        contact[_C.rear_flat] = 0.0
+        count = log_event(log, count, TOE_OFF, t0, sample)
+        acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
+    start_acc, start_force = acc, force
+    done = 0.0  # the share of the period walked
+    k1 = acc
+    for _ in range(_EVENTS_PER_PERIOD):
+        span = 1.0 - done
+        tgt0 = target0 + done * (target1 - target0)
+        q1, qd1 = rk4(q, qd, span, dt, tau, tgt0, target1, stiffness, links, gravity, root, plant, contact, k1)
+        if contact[_C.heel_armed] == 0.0 and swing_heel_height(q1, links, root, plant) > plant[_P.heel_arm]:
+            contact[_C.heel_armed] = 1.0  # a heel that rose is in swing
+        g0 = guards(q, links, root, plant, contact)
+        g1 = guards(q1, links, root, plant, contact)
+        first, theta = -1, 2.0
+        for i in range(3):
+            if _crossing(g0[i], g1[i], _GUARD_DIRECTIONS[i]):
+                th = _fraction_at_zero(q, qd, span, dt, tau, tgt0, target1, stiffness, links, gravity, root, plant,
+                                       contact, k1, i, g0[i], g1[i])
+                if th < theta:
+                    first, theta = i, th
+        if first < 0:
+            return q1, qd1, start_acc, start_force, count, -1.0
+        qt, qdt = rk4(q, qd, theta * span, dt, tau, tgt0, tgt0 + theta * (target1 - tgt0), stiffness, links, gravity,
+                      root, plant, contact, k1)
+        done += theta * span
+        count = log_event(log, count, _GUARD_EVENTS[first], t0 + done * dt, sample)
+        if first == _STRIKE:
+            return qt, qdt, start_acc, start_force, count, done
+        q, qd = _make_contact(first, qt, qdt, links, root, plant, contact)
+        k1, _ = driven_acceleration(q, qd, tau, target0 + done * (target1 - target0), stiffness, links, gravity,
+                                    root, plant, contact)
+    return q, qd, start_acc, start_force, count, -1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def ground_reaction(q, qd, qdd, links, root, gravity):
+    """The ground's whole force on the body (2,) [N], m (c_ddot + g), and the ZMP's x [m] on level ground at
+    ``root``'s height, x_heel + tau_0 / F_z (module docstring)."""
     tau0 = inverse_dynamics(q, qd, qdd, links, root, gravity)[0]
     _, _, jac = center_of_mass(q, links, root)
     _, _, ahead = center_of_mass(q + _JDOT_STEP * qd, links, root)
     _, _, behind = center_of_mass(q - _JDOT_STEP * qd, links, root)
-    com_acc_z = jac[1] @ qdd + (ahead[1] - behind[1]) @ qd / (2.0 * _JDOT_STEP)
-    return root[0] + tau0 / (links[:, 3].sum() * (com_acc_z + gravity))
+    com_acc = jac @ qdd + (ahead - behind) @ qd / (2.0 * _JDOT_STEP)
+    mass = links[:, 3].sum()
+    force = np.array([mass * com_acc[0], mass * (com_acc[1] + gravity)])
+    return force, root[0] + tau0 / force[1]
+
+
+@numba.njit(cache=True, nogil=True)
+def zmp_of_motion(q, qd, qdd, links, root, gravity):
+    """The ZMP's x [m] (:func:`ground_reaction`)."""
+    return ground_reaction(q, qd, qdd, links, root, gravity)[1]
 
 
 @numba.njit(cache=True, nogil=True)
 def foot_heights(q, links, root, plant):
     """The heights above the ground [m] and x [m] of the swing heel, the swing toe and the stance toe."""
     out = np.empty((3, 2))
-    links_of = (_SWING_FOOT, _SWING_FOOT, _STANCE_FOOT)
+    links_of = (SWING_FOOT, SWING_FOOT, STANCE_FOOT)
     along = (plant[_P.heel_along], plant[_P.toe_along], 0.0)
     forward = (plant[_P.heel_forward], plant[_P.toe_forward], plant[_P.foot_length])
     for k in range(3):
@@ -200,65 +366,3 @@ def support_polygon(q, links, root, plant):
     return back, front
 
 
-@numba.njit(cache=True, nogil=True)
-def _toe_guard(q, links, root, plant):
-    return foot_heights(q, links, root, plant)[1, 0] - plant[_P.toe_clearance]
-
-
-@numba.njit(cache=True, nogil=True)
-def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, disturbance, plant_links, model_links,
-              plant, law, mean, directions, centre, half, xs, b2, c2, record, log, count, time0):
-    """``periods`` control periods of ``dt`` [s] of one step from (q0, q_dot0) (7,): the reference q, q_dot, q_ddot
-    (2 periods + 1, 7) and the patient's own angles ``target`` (rows alike, 6) sampled at twice the loop's rate, the
-    patient's stiffness (6,) [N m/rad], the disturbance's generalised forces on the driven joints (periods, 6) [N m]
-    held over each period, on the plant's chain, the law computing on the model's. Each period's start goes to
-    ``record`` (periods, STEP_RECORD); events to ``log`` from row ``count``, their times from ``time0`` [s].
-    (q, q_dot) at the step's end and the log's new count."""
-    gravity = plant[_P.gravity]
-    root = np.array([plant[_P.root_x], plant[_P.root_z]])
-    q = q0.copy()
-    qd = qd0.copy()
-    q[0], qd[0] = ref_q[0, 0], ref_qd[0, 0]
-    tau = np.zeros(7)
-    toe_was = _toe_guard(q, plant_links, root, plant)
-    margin_was = 1.0
-    for k in range(periods):
-        s = 2.0 * k
-        tau[:] = law_torque(q, qd, ref_q[2 * k], ref_qd[2 * k], ref_qdd[2 * k], model_links, gravity, law, mean,
-                            directions, centre, half, xs, b2, c2)
-        tau[0] = 0.0
-        tau[1:] += disturbance[k]
-        acc = driven_acceleration(q, qd, s, tau, ref_q, ref_qd, ref_qdd, target, stiffness, plant_links, gravity)
-        zmp = zmp_of_motion(q, qd, acc, plant_links, root, gravity)
-        back, front = support_polygon(q, plant_links, root, plant)
-        margin = min(zmp - back, front - zmp)
-        row = record[k]
-        row[_R.t] = k * dt
-        row[_R.q0:_R.q0 + 7] = q
-        row[_R.qd0:_R.qd0 + 7] = qd
-        row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = _PHYSICAL_FROM_GENERALISED @ (tau[1:] - disturbance[k])
-        row[_R.patient_stance_hip:_R.patient_stance_hip + 6] = patient_torque(q, target[2 * k], stiffness)
-        row[_R.disturbance_q1:_R.disturbance_q1 + 6] = disturbance[k]
-        row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q[2 * k])
-        row[_R.zmp_x], row[_R.support_back], row[_R.support_front], row[_R.zmp_margin] = zmp, back, front, margin
-        if k > 0 and margin < 0.0 <= margin_was:
-            count = log_event(log, count, ZMP_EXIT, time0 + k * dt, k)
-        elif k > 0 and margin_was < 0.0 <= margin:
-            count = log_event(log, count, ZMP_RETURN, time0 + k * dt, k)
-        margin_was = margin
-        q_new, qd_new = _rk4(q, qd, s, 1.0, dt, tau, ref_q, ref_qd, ref_qdd, target, stiffness, plant_links, gravity,
-                             acc)
-        toe = _toe_guard(q_new, plant_links, root, plant)
-        if toe_was < 0.0 <= toe:
-            b = bracket(toe_was, toe)
-            theta = 1.0
-            for _ in range(MAX_ITERATIONS):
-                theta = next_fraction(b)
-                at, _ = _rk4(q, qd, s, theta, dt, tau, ref_q, ref_qd, ref_qdd, target, stiffness, plant_links,
-                             gravity, acc)
-                if narrow(b, theta, _toe_guard(at, plant_links, root, plant)):
-                    break
-            count = log_event(log, count, TOE_OFF, time0 + (k + theta) * dt, k)
-        toe_was = toe
-        q, qd = q_new, qd_new
-    return q, qd, count

@@ -92,10 +92,16 @@ def phase_points(count: int) -> np.ndarray:
 
 
 class ReferenceAt:
-    """A gait's joint reference (the chain rooted at the stance heel) at phases of its step: q, q_dot, q_ddot."""
+    """A gait's joint reference (the chain rooted at the stance heel) at phases of its step: q, q_dot, q_ddot; the
+    step into it from ``after`` (a pattern.Step, transition.transition_step) where the walk changes gait."""
 
-    def __init__(self, gait: Gait, biped: Biped, shape: PatternShape):
-        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    def __init__(self, gait: Gait, biped: Biped, shape: PatternShape, after=None):
+        if after is None:
+            step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+        else:
+            from cogait.devices.exoskeleton.transition import transition_step
+
+            step = transition_step(after, gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
         self.joints = gait_joints(step, biped, REFERENCE_HZ)
         self.period = gait.Tc
 
@@ -194,20 +200,23 @@ class AdaptationSettings:
                 raise ConfigError(name, (low, high), "0 < low < high", unit)
 
 
-def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape) -> np.ndarray:
-    """q_ddot of the driven joints at ``times`` [s] since the step began, flattened (k * 6,)."""
-    _, _, qdd = ReferenceAt(gait, biped, shape).at(times / gait.Tc)
+def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
+    """q_ddot of the driven joints at ``times`` [s] since the step began, flattened (k * 6,) (the step into ``gait``
+    from ``after`` where given)."""
+    _, _, qdd = ReferenceAt(gait, biped, shape, after).at(times / gait.Tc)
     return qdd[:, ACTUATED].reshape(-1)
 
 
 def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped: Biped,
-               shape: PatternShape) -> tuple[Gait, dict]:
+               shape: PatternShape, after=None) -> tuple[Gait, dict]:
     """Eqs. (20)-(21) after a step walked on ``gait`` with the active torques ``tau`` (points, 6) [N m] at the
-    phase points: the fitted (D_s, T_c) with the hip's shares kept, and the fit's numbers."""
+    phase points: the fitted (D_s, T_c) with the hip's shares kept, and the fit's numbers. Where the step walked
+    was the step into ``gait`` from ``after`` (the closed-loop walk's), the reference and the candidates are such
+    steps too: the torques were measured against that reference, not the steady gait's."""
     phases = phase_points(settings.points)
     times = phases * gait.Tc  # the instants compared, the same for every candidate
     links = biped_chain(biped, "heel")
-    q_ref, _, qdd_ref = ReferenceAt(gait, biped, shape).at(phases)
+    q_ref, _, qdd_ref = ReferenceAt(gait, biped, shape, after).at(phases)
     sign = -1.0 if settings.reading == "printed" else 1.0
     delta = np.array([np.linalg.solve(mass_matrix(q, links)[ACTUATED, ACTUATED], t) for q, t in zip(q_ref, tau,
                                                                                                       strict=True)])

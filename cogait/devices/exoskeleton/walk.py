@@ -2,7 +2,7 @@
 criterion, tracked by the H-infinity (or computed-torque) feedback on the seven-link chain under eq. (22)'s patient
 and eq. (12)'s disturbance, the heel strike's reset map between steps, and the step adaptation at each step's end.
 
-Python works per step; each step's control periods run in the compiled :func:`plant.walk_step`.
+Python works per step; each step's control periods run in the compiled :func:`walk_kernel.walk_step`.
 
 **Between steps** the gait may change, and the walk is never exactly on its reference. The new step's pattern
 starts from its own pose (the feet D_s apart); the walk stands as the last step left it. The reference is blended
@@ -30,7 +30,7 @@ from cogait.devices.exoskeleton.feedback_law import feedback_law
 from cogait.devices.exoskeleton.heel_strike import land
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, GaitJoints, gait_joints, joint_angles
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
-from cogait.devices.exoskeleton.plant import PLANT_EVENTS, walk_step
+from cogait.devices.exoskeleton.plant import PLANT_EVENTS
 from cogait.devices.exoskeleton.step_adaptation import (
     AdaptationSettings,
     BroydenStep,
@@ -44,12 +44,18 @@ from cogait.devices.exoskeleton.step_adaptation import (
 )
 from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, scaled_links
 from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign
+from cogait.devices.exoskeleton.transition import rest_bases, transition_step
+from cogait.devices.exoskeleton.walk_kernel import walk_step
 from cogait.errors import ConfigError, check_range
 from cogait.units import GRAVITY_M_S2
 
-#: how close to the ground a foot point counts as on it, and how high the rear toe rises for its lift-off [m]
+#: how close to the ground a foot point counts as on it, and the swing heel as landed [m]
 CONTACT_TOLERANCE_M = 2e-3
-TOE_CLEARANCE_M = 2e-3
+STRIKE_TOLERANCE_M = -1e-3
+#: the Baumgarte rate of the rear toe's contact [rad/s]: its drift dies out critically damped within ~0.1 s
+CONTACT_STIFFNESS_RAD_S = 50.0
+#: how high the swing heel rises before its coming down is a heel strike [m]
+HEEL_ARM_M = 0.02
 #: the walk's event log's rows per step
 LOG_ROWS = 64
 
@@ -87,12 +93,13 @@ class WalkRequest:
 
 @dataclass(frozen=True)
 class WalkedStep:
-    """One step walked: its gait, its start [s] in the walk, its control periods (STEP_RECORD rows, x in the step's
-    own frame), its root (the stance heel) in the walk's frame [m] and the step's frame's shift to it [m], its
-    events, and its heel strike (heel_strike.Landing)."""
+    """One step walked: its gait, its start and its length [s] in the walk (to its heel strike), its control periods
+    (STEP_RECORD rows, x in the step's own frame), its root (the stance heel) in the walk's frame [m] and the
+    step's frame's shift to it [m], its events, and its heel strike (heel_strike.Landing)."""
 
     gait: Gait
     start_s: float
+    duration_s: float
     record: np.ndarray
     root: np.ndarray
     frame_shift_m: float
@@ -102,26 +109,42 @@ class WalkedStep:
 
 def blend(ref: GaitJoints, offset: np.ndarray, offset_rate: np.ndarray, span_s: float) -> GaitJoints:
     """``ref`` plus an offset that starts at (``offset``, ``offset_rate``) and dies out over ``span_s`` with its
-    rate and acceleration (a quintic from (offset, rate, 0) to (0, 0, 0))."""
-    s = np.clip(ref.t / span_s, 0.0, 1.0)[:, None]
-    # the quintic Hermite bases for value and slope with both ends at rest to the second derivative
-    h0 = 1.0 - 10 * s ** 3 + 15 * s ** 4 - 6 * s ** 5
-    h1 = s - 6 * s ** 3 + 8 * s ** 4 - 3 * s ** 5
-    d_h0 = (-30 * s ** 2 + 60 * s ** 3 - 30 * s ** 4) / span_s
-    d_h1 = (1.0 - 18 * s ** 2 + 32 * s ** 3 - 15 * s ** 4) / span_s
-    dd_h0 = (-60 * s + 180 * s ** 2 - 120 * s ** 3) / span_s ** 2
-    dd_h1 = (-36 * s + 96 * s ** 2 - 60 * s ** 3) / span_s ** 2
-    inside = (ref.t < span_s)[:, None]
+    rate and acceleration (transition.rest_bases)."""
+    t = ref.t
     span = offset_rate * span_s
-    return GaitJoints(ref.t, ref.q + inside * (h0 * offset + h1 * span),
-                      ref.qd + inside * (d_h0 * offset + d_h1 * span),
-                      ref.qdd + inside * (dd_h0 * offset + dd_h1 * span), ref.root)
+    out = []
+    for nu, series in enumerate((ref.q, ref.qd, ref.qdd)):
+        h0, h1 = rest_bases(t, span_s, nu)
+        out.append(series + h0[:, None] * offset + h1[:, None] * span)
+    return GaitJoints(t, *out, ref.root)
+
+
+def blend_root(ref: GaitJoints, offset: float, offset_rate: float) -> GaitJoints:
+    """``ref`` with its stance foot's roll (q_0) offset from (``offset``, ``offset_rate``) at 0 to none where the
+    pattern has the foot flat (its roll's end), never below flat; the stance ankle (q_1) takes the opposite, so
+    that the foot turns under a body that does not (in the chain's joints the root turns everything above it)."""
+    flat = np.flatnonzero(ref.q[:, 0] <= 0.0)
+    span = float(ref.t[flat[0]]) if len(flat) and flat[0] > 0 else 0.0
+    if span <= 0.0:
+        return ref
+    q, qd, qdd = ref.q.copy(), ref.qd.copy(), ref.qdd.copy()
+    for nu, series in enumerate((q, qd, qdd)):
+        h0, h1 = rest_bases(ref.t, span, nu)
+        series[:, 0] += h0 * offset + h1 * offset_rate * span
+    below = q[:, 0] < 0.0
+    q[below, 0], qd[below, 0], qdd[below, 0] = 0.0, 0.0, 0.0
+    for series, original in ((q, ref.q), (qd, ref.qd), (qdd, ref.qdd)):
+        series[:, 1] -= series[:, 0] - original[:, 0]
+    return GaitJoints(ref.t, q, qd, qdd, ref.root)
 
 
 def plant_parameters(biped: Biped, root: np.ndarray) -> np.ndarray:
+    """The step's PLANT, its root the stance heel at ``root`` (x, z) [m]."""
     f = foot_points(biped)
     return PLANT.pack(gravity=GRAVITY_M_S2, root_x=float(root[0]), root_z=float(root[1]),
-                      contact_tolerance=CONTACT_TOLERANCE_M, toe_clearance=TOE_CLEARANCE_M,
+                      contact_tolerance=CONTACT_TOLERANCE_M, strike_tolerance=STRIKE_TOLERANCE_M,
+                      heel_arm=HEEL_ARM_M,
+                      contact_stiffness=CONTACT_STIFFNESS_RAD_S,
                       heel_along=f["heel"][0], heel_forward=f["heel"][1], toe_along=f["toe"][0],
                       toe_forward=f["toe"][1], foot_length=biped.foot.length_m)
 
@@ -149,17 +172,20 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
     start_s, landed_x = 0.0, None  # the walk's frame is the first step's
     compile_s = 0.0
     loop_s = 0.0
+    step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    before = None  # the step before this one, where this one is a transition from it
     for k in range(request.steps):
-        periods = int(round(gait.Tc * request.rate_hz))
-        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+        periods = int(round(gait.Tc * request.rate_hz))  # the pattern's heel strike, unless the heel lands first
         ref = gait_joints(step, biped, 2.0 * request.rate_hz, shape.trunk_rad, samples=2 * periods + 1)
         if state is None:
             state = (ref.q[0].copy(), ref.qd[0].copy())
         # the reference from where the last step left the walk into this pattern (module docstring); the stance
-        # foot's roll stays the pattern's own, so that the foot is flat when the pattern says
+        # foot's roll over the pattern's own roll only, so that the foot is flat when the pattern says
         offset, offset_rate = state[0] - ref.q[0], state[1] - ref.qd[0]
-        offset[0] = offset_rate[0] = 0.0
-        ref = blend(ref, offset, offset_rate, gait.Tc)
+        offset[1] += offset[0]  # the ankle's share of the root's offset is blend_root's
+        offset_rate[1] += offset_rate[0]
+        ref = blend_root(blend(ref, np.r_[0.0, offset[1:]], np.r_[0.0, offset_rate[1:]], gait.Tc), offset[0],
+                         offset_rate[0])
         target = (patient.angles(ref.t, biped, shape) if patient is not None else
                   np.zeros((len(ref.t), 6)))
         stiffness = patient.stiffness_nm_per_rad if patient is not None else np.zeros(6)
@@ -173,9 +199,10 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
         params = plant_parameters(biped, ref.root)
         shift = 0.0 if landed_x is None else landed_x - float(ref.root[0])
         tick = time.perf_counter()
-        q_end, qd_end, count = walk_step(state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
-                                         np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(),
-                                         record, log, 0, start_s)
+        q_end, qd_end, walked_periods, fraction, count = walk_step(
+            state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
+            np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(), record, log, 0, start_s)
+        record = record[:walked_periods]
         spent = time.perf_counter() - tick
         if k == 0:
             compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
@@ -184,17 +211,19 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
         # the next step's gait: the law at this step's end, from the patient's torques at its five points
         next_gait = gait
         if patient is not None and request.adapt:
-            next_gait = _adapted(gait, record, settings, secant, biped, shape)
+            next_gait = _adapted(gait, record, settings, secant, biped, shape, before)
         # the heel strike and the next step's chain (its reference's first pose picks the angles' branch)
-        nxt = plan_step(next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
+        nxt = transition_step(step, next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
         near = joint_angles(step_pose(nxt, biped, np.zeros(1)), shape.trunk_rad)[0]
         landing = land(q_end, qd_end, plant_links, ref.root, biped, near)
-        walked.append(WalkedStep(gait, start_s, record, ref.root + np.array([shift, 0.0]), shift,
+        duration = (walked_periods - 1 + fraction) * dt
+        walked.append(WalkedStep(gait, start_s, duration, record, ref.root + np.array([shift, 0.0]), shift,
                                  EventLog.of(PLANT_EVENTS, log, count), landing))
         landed_x = shift + float(landing.root[0])
-        start_s += periods * dt
+        start_s += duration
         state = (landing.q, landing.qd)
-        gait = next_gait
+        before = step if nxt is not step else before
+        gait, step = next_gait, nxt
     wall = time.perf_counter() - started
     return {"steps": walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": compile_s,
             "loop_s": loop_s, "simulated_s": start_s, "gamma": None if np.isnan(law.gamma) else law.gamma,
@@ -202,14 +231,14 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
 
 
 def _adapted(gait: Gait, record: np.ndarray, settings: AdaptationSettings, secant, biped: Biped,
-             shape: PatternShape) -> Gait:
+             shape: PatternShape, before) -> Gait:
     """Eqs. (20)-(21) on the torques the walk sensed at the law's points, the secant's step, and the ZMP's check."""
     ix = STEP_RECORD.ix
     t = record[:, ix.t]
     times = phase_points(settings.points) * gait.Tc
     sensed = record[:, ix.patient_stance_hip:ix.patient_stance_hip + 6]
     physical = np.stack([np.interp(times, t, sensed[:, j]) for j in range(6)], axis=1)
-    fitted, _ = adapt_step(gait, physical @ PHYSICAL_FROM_DRIVEN, settings, biped, shape)
+    fitted, _ = adapt_step(gait, physical @ PHYSICAL_FROM_DRIVEN, settings, biped, shape, before)
     if secant is not None:
         p = np.array([gait.Ds, gait.Tc])
         moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)

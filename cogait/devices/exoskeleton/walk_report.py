@@ -19,15 +19,15 @@ def tracking_error(record: np.ndarray) -> np.ndarray:
 
 
 def step_summary(index: int, step) -> dict:
-    """One step's line of ``events``: its gait, when it began and ended (the heel strike) in the walk, its events
-    (walk times [s]), the ZMP's least margin [m] and the share of periods it was outside, the tracking's RMS and
-    largest error [rad], and the heel strike's speed [m/s], height [m] and energy taken [J]."""
+    """One step's line of ``events``: its gait, when it began and how long it took to its heel strike in the walk
+    [s], its events (walk times [s]; the last heel strike is the step's end), the ZMP's least margin [m] and the
+    share of periods it was outside, the tracking's RMS and largest error [rad], and the heel strike's speed
+    [m/s], height [m] and energy taken [J]."""
     record = step.record
     margin = record[:, _R.zmp_margin]
     err = tracking_error(record)
-    dt = record[1, _R.t] - record[0, _R.t] if len(record) > 1 else 0.0
     return {"step": index + 1, "Ds": step.gait.Ds, "Tc": step.gait.Tc, "x_ed": step.gait.x_ed,
-            "x_sd": step.gait.x_sd, "start_s": step.start_s, "heel_strike_s": step.start_s + len(record) * dt,
+            "x_sd": step.gait.x_sd, "start_s": step.start_s, "duration_s": step.duration_s,
             **{name: times for name, times in step.events.as_dict().items()},
             "zmp_margin_min_m": float(margin.min()), "zmp_outside_share": float(np.mean(margin < 0.0)),
             "tracking_rms_rad": float(np.sqrt(np.mean(err ** 2))), "tracking_max_rad": float(np.abs(err).max()),
