@@ -18,12 +18,12 @@ HINF, COMPUTED_TORQUE = range(len(LAWS))
 #: the plant's scalars: gravity, the stance heel (the chain's root), how close to the ground a foot point counts
 #: as on it (for the support polygon and the rear toe's contact) and the swing heel as struck, how high the swing
 #: heel must rise before its coming down counts as a heel strike, the rear toe's
-#: contact's Baumgarte rate, and the foot's points in a foot link's frame (cogait.devices.exoskeleton.body.
-#: foot_points)
+#: contact's Baumgarte rate, how long the stance foot rolls on its heel to flat, and the foot's points in a foot
+#: link's frame (cogait.devices.exoskeleton.body.foot_points)
 PLANT = Layout("exoskeleton_plant", [
     ("gravity", "m/s^2"), ("root_x", "m"), ("root_z", "m"), ("contact_tolerance", "m"), ("strike_tolerance", "m"),
     ("heel_arm", "m"),
-    ("contact_stiffness", "rad/s"), ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"),
+    ("contact_stiffness", "rad/s"), ("roll", "s"), ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"),
     ("toe_forward", "m"), ("foot_length", "m")])
 
 #: the feet's contacts within a step: the rear toe pinned (1) or free (0), where it is pinned, the Baumgarte rate
@@ -54,3 +54,20 @@ STEP_RECORD = Layout("exoskeleton_step_record", [
     *[(f"reference_{r}", "rad") for r in _ROLES],
     ("zmp_x", "m"), ("support_back", "m"), ("support_front", "m"), ("zmp_margin", "m"),
     ("toe_force_x", "N"), ("toe_force_z", "N"), ("rear_moment", "N m")])
+
+#: the legs, in the order of every per-leg field; the walk starts with the right leg standing
+LEGS = ("left", "right")
+_JOINTS = ("hip", "knee", "ankle")
+
+#: what the device measures each period: each leg's joint angles and rates (the orthosis's encoders), the
+#: interaction torque at each joint (the cuffs' force sensors: what the patient pushes with), each foot's contact
+#: (1 where it is on the ground), and which leg stands (0 left, 1 right)
+SENSORS = Layout("exoskeleton_sensors", [
+    *[(f"{leg}_{j}", "rad") for leg in LEGS for j in _JOINTS],
+    *[(f"{leg}_{j}_rate", "rad/s") for leg in LEGS for j in _JOINTS],
+    *[(f"{leg}_{j}_interaction", "N m") for leg in LEGS for j in _JOINTS],
+    *[(f"{leg}_contact", "1") for leg in LEGS],
+    ("stance_leg", "1")])
+
+#: what the controller commands each period: each leg's hip, knee and ankle drive torque
+COMMAND = Layout("exoskeleton_command", [(f"{leg}_{j}", "N m") for leg in LEGS for j in _JOINTS])

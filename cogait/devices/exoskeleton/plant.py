@@ -4,13 +4,13 @@ at a time (:func:`period`), the drives' torques held over it; the controller is 
 one against it offline; the Device steps it from outside).
 
 **The root** (seed 001, section III: "the stance foot on the ground"). Within a step the chain is rooted at the
-stance heel (body.biped_chain, ``pivot="heel"``), a pin the ground holds. The stance foot's roll on its heel, from
-its landing angle to flat, is prescribed (the pattern's: its angular acceleration is held over each period, in
-``contact``), and then it stands flat: the six driven joints are the state. A free roll was tried: the foot's
-0.005 kg m^2 about the heel, between the ground and an 85 kg body, makes it the fastest mode of the chain, and any
-torque the controller's model did not foresee (the seed's disturbance at 1 % of its size) slapped it flat within
-milliseconds and threw the body off its contacts. The pin's moment during the roll (``tau_0``, which a heel alone
-could not give) is what the prescription costs; it is in the ZMP below.
+stance heel (body.biped_chain, ``pivot="heel"``), a pin the ground holds. The stance foot's roll on its heel is
+prescribed by the world: from the angle and rate it landed with to flat and at rest over ``roll`` s
+(:func:`stance_roll`, its acceleration held over each period), then flat; the six driven joints are the state. A
+free roll was tried: the foot's 0.005 kg m^2 about the heel, between the ground and an 85 kg body, makes it the
+fastest mode of the chain, and any torque the controller's model did not foresee (the seed's disturbance at 1 % of
+its size) slapped it flat within milliseconds and threw the body off its contacts. The pin's moment during the
+roll (``tau_0``, which a heel alone could not give) is what the prescription costs; it is in the ZMP below.
 
 **Double support** is the rear foot held on the ground by holonomic constraints: while it is flat, its toe's
 point and its angle (the ground's force and moment on it solved with the motion, C q_ddot = -C_dot q_dot under
@@ -96,6 +96,23 @@ def patient_torque(q, target, stiffness):
     for i in range(6):
         out[i] = stiffness[i] * _wrap(target[i] - out[i])
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def stance_roll(t, angle0, rate0, span):
+    """The stance foot's roll on its heel (angle [rad], rate, acceleration) at ``t`` s after its heel strike: a
+    quintic from its landing angle and rate (no acceleration) to flat and at rest at ``span`` s, flat after."""
+    if t >= span or span <= 0.0:
+        return 0.0, 0.0, 0.0
+    s = t / span
+    h0 = 1.0 - 10.0 * s ** 3 + 15.0 * s ** 4 - 6.0 * s ** 5
+    h1 = s - 6.0 * s ** 3 + 8.0 * s ** 4 - 3.0 * s ** 5
+    d0 = (-30.0 * s ** 2 + 60.0 * s ** 3 - 30.0 * s ** 4) / span
+    d1 = (1.0 - 18.0 * s ** 2 + 32.0 * s ** 3 - 15.0 * s ** 4) / span
+    dd0 = (-60.0 * s + 180.0 * s ** 2 - 120.0 * s ** 3) / span ** 2
+    dd1 = (-36.0 * s + 96.0 * s ** 2 - 60.0 * s ** 3) / span ** 2
+    b = rate0 * span
+    return h0 * angle0 + h1 * b, d0 * angle0 + d1 * b, dd0 * angle0 + dd1 * b
 
 
 @numba.njit(cache=True, nogil=True)

@@ -49,8 +49,10 @@ from cogait.devices.exoskeleton.walk_kernel import walk_step
 from cogait.errors import ConfigError, check_range
 from cogait.units import GRAVITY_M_S2
 
-#: how close to the ground a foot point counts as on it, and the swing heel as landed [m]
+#: how close to the ground a foot point counts as on it [m]
 CONTACT_TOLERANCE_M = 2e-3
+#: how far below the ground the swing heel must reach to strike before the pattern's T_c [m]: the pattern lands it
+#: tangentially, at rest, and a heel that only grazes the ground early (its tracking error) is not a strike
 STRIKE_TOLERANCE_M = -1e-3
 #: the Baumgarte rate of the rear toe's contact [rad/s]: its drift dies out critically damped within ~0.1 s
 CONTACT_STIFFNESS_RAD_S = 50.0
@@ -138,11 +140,20 @@ def blend_root(ref: GaitJoints, offset: float, offset_rate: float) -> GaitJoints
     return GaitJoints(ref.t, q, qd, qdd, ref.root)
 
 
-def plant_parameters(biped: Biped, root: np.ndarray) -> np.ndarray:
-    """The step's PLANT, its root the stance heel at ``root`` (x, z) [m]."""
+def roll_duration(step) -> float:
+    """How long ``step``'s pattern rolls the front foot from its landing to flat [s]: the world's heel rocker in
+    the walk (plant module docstring)."""
+    path = step.foot
+    return float(path.t[4] - path.hold - path.t[3])
+
+
+def plant_parameters(biped: Biped, root: np.ndarray, roll_s: float = 0.117,
+                     strike_tolerance_m: float = STRIKE_TOLERANCE_M) -> np.ndarray:
+    """The step's PLANT, its root the stance heel at ``root`` (x, z) [m], its stance foot rolling flat in
+    ``roll_s``, its swing heel struck within ``strike_tolerance_m`` of the ground."""
     f = foot_points(biped)
-    return PLANT.pack(gravity=GRAVITY_M_S2, root_x=float(root[0]), root_z=float(root[1]),
-                      contact_tolerance=CONTACT_TOLERANCE_M, strike_tolerance=STRIKE_TOLERANCE_M,
+    return PLANT.pack(gravity=GRAVITY_M_S2, root_x=float(root[0]), root_z=float(root[1]), roll=roll_s,
+                      contact_tolerance=CONTACT_TOLERANCE_M, strike_tolerance=strike_tolerance_m,
                       heel_arm=HEEL_ARM_M,
                       contact_stiffness=CONTACT_STIFFNESS_RAD_S,
                       heel_along=f["heel"][0], heel_forward=f["heel"][1], toe_along=f["toe"][0],
@@ -196,7 +207,7 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
                 loop_t, gait.Tc, peak_torques(ref, model))
         record = STEP_RECORD.zeros(periods)
         log = PLANT_EVENTS.log(LOG_ROWS)
-        params = plant_parameters(biped, ref.root)
+        params = plant_parameters(biped, ref.root, roll_duration(step))
         shift = 0.0 if landed_x is None else landed_x - float(ref.root[0])
         tick = time.perf_counter()
         q_end, qd_end, walked_periods, fraction, count = walk_step(

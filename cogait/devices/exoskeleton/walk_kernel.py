@@ -28,6 +28,7 @@ from cogait.devices.exoskeleton.plant import (
     rear_constraints,
     rear_foot_angle,
     rear_toe,
+    stance_roll,
     support_polygon,
     zmp_of_motion,
 )
@@ -177,11 +178,10 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
     margin_was = 1.0
     for k in range(periods):
         i = 2 * k
-        # the stance foot's roll, prescribed (plant module docstring): flat from the sample the pattern has it so
-        q[0], qd[0] = ref_q[i, 0], ref_qd[i, 0]
-        contact[_C.root_acc] = (ref_qd[i + 2, 0] - ref_qd[i, 0]) / dt
-        if k > 0 and ref_q[i, 0] <= 0.0 < ref_q[i - 2, 0]:
-            count = log_event(log, count, FOOT_FLAT, time0 + k * dt, k)
+        # the stance foot's roll, the world's (plant module docstring)
+        q[0], qd[0], contact[_C.root_acc] = stance_roll(k * dt, q0[0], qd0[0], plant[_P.roll])
+        if (k - 1) * dt < plant[_P.roll] <= k * dt:
+            count = log_event(log, count, FOOT_FLAT, time0 + plant[_P.roll], k)
         tau[:] = law_torque(q, qd, ref_q[i], ref_qd[i], ref_qdd[i], model_links, gravity, root, plant, contact, law,
                             mean, directions, centre, half, xs, b2, c2)
         tau[1:] += disturbance[k]
