@@ -126,8 +126,9 @@ def run_animate(args: argparse.Namespace) -> int:
     if not 1.0 <= args.fps <= 100.0:
         raise ConfigError("--fps", args.fps, "1 to 100", "Hz")
     check_output_paths(args.out)
+    from cogait.devices.exoskeleton.body import table1_biped
     from cogait.devices.exoskeleton.walk_figures import animate
 
     result, _ = _walk(request)
-    print(f"wrote {animate(result, args.out, args.fps)}")
+    print(f"wrote {animate(result, table1_biped(), args.out, args.fps)}")
     return 0

@@ -15,9 +15,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from cogait.devices.exoskeleton.body import foot_points
 from cogait.devices.exoskeleton.channels import STEP_RECORD
 from cogait.devices.exoskeleton.plant import physical_angles
-from cogait.models.planar_chain import link_frames
+from cogait.models.planar_chain import link_frames, point_position
 from cogait.units import RAD_PER_DEG
 
 _R = STEP_RECORD.ix
@@ -78,26 +79,34 @@ def walk_figures(result: dict, directory: Path) -> list[Path]:
     return [knee_figure(result, directory / "walk_knee.png"), zmp_figure(result, directory / "walk_zmp.png")]
 
 
-def stick_frames(result: dict, fps: float) -> list[tuple[float, np.ndarray, float]]:
-    """(time [s], the joints' positions (7, 2) in the walk's frame [m], the ZMP's x) every 1/fps s."""
+def stick_frames(result: dict, fps: float, biped) -> list[tuple[float, np.ndarray, float]]:
+    """(time [s], the points (9, 2) in the walk's frame [m]: the chain's seven joints (stance heel, stance ankle,
+    stance knee, hip, hip, swing knee, swing ankle), the stance toe and the swing foot's heel and toe; the ZMP's x)
+    every 1/fps s."""
     frames = []
     links = result["links"]
+    feet = foot_points(biped)
     for step in result["steps"]:
         rec = step.record
         period = rec[1, _R.t] - rec[0, _R.t]
         every = max(int(round(1.0 / (fps * period))), 1)
         shift = step.frame_shift_m
         for row in rec[::every]:
-            joints = link_frames(row[_R.q0:_R.q0 + 7], links, step.root)[1]
-            frames.append((step.start_s + row[_R.t], joints, row[_R.zmp_x] + shift))
+            q = row[_R.q0:_R.q0 + 7]
+            points = np.empty((10, 2))
+            points[:7] = link_frames(q, links, step.root)[1]
+            points[7] = point_position(q, links, step.root, 0, 0.0, biped.foot.length_m)
+            points[8] = point_position(q, links, step.root, 6, *feet["heel"])
+            points[9] = point_position(q, links, step.root, 6, *feet["toe"])
+            frames.append((step.start_s + row[_R.t], points, row[_R.zmp_x] + shift))
     return frames
 
 
-def animate(result: dict, path: Path, fps: float = 25.0) -> Path:
-    """The walk as a stick figure (GIF, or MP4 where ffmpeg is there), the ZMP a dot on the ground."""
+def animate(result: dict, biped, path: Path, fps: float = 25.0) -> Path:
+    """The walk as a stick figure (GIF, or MP4 where ffmpeg is there), the ZMP a marker on the ground."""
     from matplotlib import animation
 
-    frames = stick_frames(result, fps)
+    frames = stick_frames(result, fps, biped)
     fig = Figure(figsize=(8, 3.6))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -115,9 +124,10 @@ def animate(result: dict, path: Path, fps: float = 25.0) -> Path:
 
     def draw(i):
         t, j, z = frames[i]
-        # the joints: 0 stance heel, 1 stance ankle, 2 knee, 3 hip (trunk), 4 hip, 5 swing knee, 6 swing ankle
-        stance.set_data(j[[0, 1, 2, 3], 0], j[[0, 1, 2, 3], 1])
-        swing.set_data(j[[4, 5, 6], 0], j[[4, 5, 6], 1])
+        # stick_frames' points: the stance leg from its toe over its heel up to the hip, the swing leg down to its
+        # ankle, heel and toe
+        stance.set_data(j[[7, 0, 1, 2, 3], 0], j[[7, 0, 1, 2, 3], 1])
+        swing.set_data(j[[4, 5, 6, 8, 9, 6], 0], j[[4, 5, 6, 8, 9, 6], 1])
         up = j[3] + np.array([0.0, 0.55])
         trunk.set_data([j[3, 0], up[0]], [j[3, 1], up[1]])
         zmp.set_data([z], [0.0])
