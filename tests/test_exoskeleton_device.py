@@ -77,14 +77,19 @@ def test_a_heel_strike_swaps_the_legs_roles_and_is_logged():
     for k in range(periods):
         if device.stance_leg == 1:
             before = device.read_sensors()
-        walked = _drive_one(device, ref, k)
+        _drive_one(device, ref, k)
         if device.stance_leg == 0:
             break
-    assert walked is not None and device.stance_leg == 0
+    assert device.stance_leg == 0
     assert len(device.events().times("heel_strike")) == 1
     after = device.read_sensors()
     assert after["stance_leg"] == 0.0 and after["left_contact"] == 1.0
     assert after["left_knee"] == pytest.approx(before["left_knee"], abs=0.02)
+    # a command by leg still reaches the same leg's drives once the roles have swapped
+    command = np.arange(1.0, 7.0)
+    device.write_command(command)
+    np.testing.assert_array_equal(device._by_leg(device._by_role(device._command)), command)
+    assert device._by_role(device._command)[:3].tolist() == [1.0, 2.0, 3.0]  # the left leg, now the stance leg
 
 
 def _drive_one(device, ref, k):
@@ -93,18 +98,22 @@ def _drive_one(device, ref, k):
                      device.root, device._plant, device._contact, *LAW.arrays())
     device.write_command(device._by_leg(PHYSICAL_FROM_GENERALISED @ tau[1:]))
     device.step()
-    return device.q
 
 
 def test_disabled_the_drives_hold_nothing_and_braked_every_joint_holds():
-    """A disabled device drops its command; a braked one keeps its joints' angles over 100 periods."""
+    """A disabled device drops its command and its body sags under gravity; a braked one keeps its joints' angles
+    over 100 periods."""
     device = SimulatedExoskeleton()
     device.write_command(np.full(6, 50.0))
     assert np.all(device._command == 0.0)
+    start = device.q.copy()
+    for _ in range(50):
+        device.step()
+    assert np.abs(device.q[1:] - start[1:]).max() > 0.01 and np.all(np.isfinite(device.q))
     device.brake()
     held = device.q.copy()
     for _ in range(100):
         device.step()
     np.testing.assert_array_equal(device.q, held)
     assert device.braked
-    assert device.read_sensors()["sequence"] == 100
+    assert device.read_sensors()["sequence"] == 150

@@ -219,29 +219,43 @@ def _double_support(nominal):
     return q, qd, tau, plant, contact, ref.root
 
 
-def test_the_contacts_centre_of_pressure_is_the_zmp_of_the_motion_they_make(nominal):
-    """In double support the ground's forces at the stance heel (with the sole's moment) and at the rear foot put
-    their centre of pressure at the ZMP of the motion (x_heel + tau_0 / F_z from the root's inverse dynamics)."""
+def test_in_double_support_both_feet_push_and_the_rear_heel_presses(nominal):
+    """At the step's start the plant's contact forces are the ones a standing rear foot gives: the rear toe and the
+    stance heel both push up, and the flat rear foot's moment about its toe presses its heel down."""
     from cogait.devices.exoskeleton.channels import CONTACT
-    from cogait.devices.exoskeleton.plant import driven_acceleration, ground_reaction, rear_constraints, rear_toe
-    from cogait.models.planar_chain import bias_forces
+    from cogait.devices.exoskeleton.plant import driven_acceleration, ground_reaction
 
     q, qd, tau, plant, contact, root = _double_support(nominal)
     assert contact[CONTACT.index("pinned")] == 1.0 and contact[CONTACT.index("rear_flat")] == 1.0
     acc, wrench = driven_acceleration(q, qd, tau, np.zeros(6), np.zeros(6), LINKS, GRAVITY_M_S2, root, plant,
                                       contact)
-    cons, _ = rear_constraints(q, qd, LINKS, root, plant, contact)
-    # the root pin's moment: what the equations of motion leave to the ground at the heel
-    pin_moment = (mass_matrix(q, LINKS) @ acc + bias_forces(q, qd, LINKS, GRAVITY_M_S2) - tau
-                  - cons.T @ wrench[:cons.shape[0]])[0]
-    toe, _ = rear_toe(q, LINKS, root, plant)
-    about_heel = pin_moment + (toe[0] - root[0]) * wrench[1] - (toe[1] - root[1]) * wrench[0] + wrench[2]
-    force, zmp = ground_reaction(q, qd, acc, LINKS, root, GRAVITY_M_S2)
-    assert root[0] + about_heel / force[1] == pytest.approx(zmp, abs=1e-9)
-    assert wrench[1] > 0.0 and force[1] - wrench[1] > 0.0  # both feet push on the ground
-    assert wrench[2] < 0.0  # the rear heel presses (its moment about the toe turns it down)
+    force, _ = ground_reaction(q, qd, acc, LINKS, root, GRAVITY_M_S2)
+    assert wrench[1] > 0.0 and force[1] - wrench[1] > 0.0
+    assert wrench[2] < 0.0
 
 
+def test_the_walked_zmp_is_the_link_by_link_zmp_of_the_walked_motion(quiet_walk):
+    """The kernel's ZMP (the root's inverse dynamics at each period's start) equals zmp.py's sum over the links of
+    the walked positions, differenced at 1 ms, to 2 mm over single support (the drives' torque is held over each
+    period, so the differenced accelerations lag by half a period)."""
+    from cogait.devices.exoskeleton.channels import STEP_RECORD
+    from cogait.devices.exoskeleton.zmp import zmp_sums
+    from cogait.models.planar_chain import CHAIN_LINK, link_frames, point_position
+
+    ix, lk = STEP_RECORD.ix, CHAIN_LINK.ix
+    step = quiet_walk["steps"][0]
+    rec = step.record
+    root = step.root - np.array([step.frame_shift_m, 0.0])
+    centres = np.empty((len(rec), 7, 2))
+    angles = np.empty((len(rec), 7))
+    for k, row in enumerate(rec):
+        q = row[ix.q0:ix.q0 + 7]
+        angles[k] = link_frames(q, LINKS, root)[0]
+        for i in range(7):
+            centres[k, i] = point_position(q, LINKS, root, i, LINKS[i, lk.com_along], LINKS[i, lk.com_forward])
+    moment, weight = zmp_sums(LINKS[:, lk.mass], LINKS[:, lk.inertia], centres, angles, 1e-3, GRAVITY_M_S2)
+    single = slice(int(0.3 * len(rec)), int(0.9 * len(rec)))
+    assert np.abs((moment / weight)[single] - rec[single, ix.zmp_x]).max() < 2e-3
 def test_a_contact_impact_stops_the_held_contacts_and_takes_energy(nominal):
     """After contact_impact the rear foot's constrained velocities are zero, the root's rate is kept, and the
     kinetic energy fell."""
@@ -249,6 +263,7 @@ def test_a_contact_impact_stops_the_held_contacts_and_takes_energy(nominal):
 
     q, qd, _, plant, contact, root = _double_support(nominal)
     moving = qd + np.array([0.0, 0.2, -0.3, 0.1, 0.4, -0.2, 0.3])
+    moving[0] = 0.0  # the stance foot at rest, as at every strike of the walk (heel_strike's docstring)
     after = contact_impact(q, moving, LINKS, root, plant, contact)
     cons, _ = rear_constraints(q, moving, LINKS, root, plant, contact)
     assert np.abs(cons @ moving).max() > 0.05
@@ -258,14 +273,16 @@ def test_a_contact_impact_stops_the_held_contacts_and_takes_energy(nominal):
     assert after @ m @ after < moving @ m @ moving
 
 
-def test_the_rear_toe_stays_where_it_was_pinned_and_only_pushes(quiet_walk):
-    """While the rear toe is on the ground it drifts under 0.1 mm from where it was pinned, and its normal force
-    is positive; it lets go within the pattern's double support, after the rear heel."""
+def test_the_rear_toe_stays_where_it_was_pinned_and_hands_its_load_on(quiet_walk):
+    """While the rear toe is on the ground it drifts under 0.1 mm from where it was pinned; it carries most of the
+    body's weight as the step begins and none when it lets go, within the pattern's double support, after the
+    rear heel."""
     from cogait.devices.exoskeleton.channels import STEP_RECORD
     from cogait.devices.exoskeleton.plant import rear_toe
     from cogait.devices.exoskeleton.walk import plant_parameters
 
     ix = STEP_RECORD.ix
+    weight = LINKS[:, 3].sum() * GRAVITY_M_S2
     for step in quiet_walk["steps"]:
         rec = step.record
         local_root = step.root - np.array([step.frame_shift_m, 0.0])
@@ -274,6 +291,7 @@ def test_the_rear_toe_stays_where_it_was_pinned_and_only_pushes(quiet_walk):
         assert pinned[0] and pinned.sum() > 50
         toes = np.array([rear_toe(row[ix.q0:ix.q0 + 7], LINKS, local_root, plant)[0] for row in rec[pinned]])
         assert np.abs(toes - toes[0]).max() < 1e-4
-        assert np.all(rec[pinned, ix.toe_force_z] > 0.0)
+        loads = rec[pinned, ix.toe_force_z]
+        assert loads[0] > 0.8 * weight and loads[-1] < 0.05 * weight
         heel_off, toe_off = step.events.times("rear_heel_off")[0], step.events.times("toe_off")[0]
         assert step.start_s < heel_off < toe_off < step.start_s + 0.25 * step.gait.Tc

@@ -199,3 +199,33 @@ def test_a_chain_with_a_bad_parent_is_refused(links):
     """No link, a root that is not the first, or a parent after its child: ConfigError naming the field."""
     with pytest.raises(ConfigError, match="link"):
         pc.pack_chain(links)
+
+
+def test_the_mass_matrix_is_the_inverse_dynamics_columns():
+    """M(q)'s energy sum equals the torques of unit accelerations with no rate or gravity (1e-12), on the biped."""
+    from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+
+    links = biped_chain(table1_biped(), "heel")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-np.pi, np.pi, 7)
+        columns = np.column_stack([pc.inverse_dynamics(q, np.zeros(7), e, links, np.zeros(2), 0.0)
+                                   for e in np.eye(7)])
+        np.testing.assert_allclose(pc.mass_matrix(q, links), columns, atol=1e-12)
+
+
+def test_the_centre_of_mass_jacobian_is_its_derivative():
+    """center_of_mass's Jacobian equals central differences of its position (1e-8)."""
+    from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+
+    links = biped_chain(table1_biped(), "heel")
+    q = np.random.default_rng(4).uniform(-np.pi, np.pi, 7)
+    root = np.array([0.3, 0.0])
+    _, _, jac = pc.center_of_mass(q, links, root)
+    h = 1e-6
+    for j in range(7):
+        e = np.zeros(7)
+        e[j] = h
+        ahead, behind = pc.center_of_mass(q + e, links, root), pc.center_of_mass(q - e, links, root)
+        np.testing.assert_allclose([(ahead[0] - behind[0]) / (2 * h), (ahead[1] - behind[1]) / (2 * h)], jac[:, j],
+                                   atol=1e-8)

@@ -17,9 +17,11 @@ its knee angle grows as the shank turns back.
 link (the generalised force of q_i). :func:`inverse_dynamics` is the recursive Newton-Euler algorithm written for
 the plane (angular quantities are scalars, the cross product a x b = a_x b_z - a_z b_x): a forward pass of angular
 velocities and of the joints' and centres' accelerations, gravity entering as an upward acceleration g of the root,
-then a backward pass of each subtree's force and of its moment about the link's joint. M(q) is its columns with
-q_dot = 0, g = 0 and q_ddot a unit vector (n calls: n <= 8 here, cheaper than a composite-rigid-body pass in numba);
-C q_dot + G is one call with q_ddot = 0.
+then a backward pass of each subtree's force and of its moment about the link's joint. C q_dot + G is one call with
+q_ddot = 0. M(q) is the links' kinetic energy in the joints' rates: joint j turns every link k below it about
+joint j's position p_j, so M_ij = sum over the links k below both i and j of m_k (c_k - p_i).(c_k - p_j) + I_k,
+c_k the link's centre (one pass over the frames; 3x faster than M's columns by inverse dynamics, which a test
+holds it to).
 
 Parameters are packed per link as :data:`CHAIN_LINK`, an (n, CHAIN_LINK.size) array.
 """
@@ -147,16 +149,28 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
 
 @numba.njit(cache=True, nogil=True)
 def mass_matrix(q, links):
-    """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass."""
+    """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass (the module docstring's sum)."""
     n = links.shape[0]
-    zero = np.zeros(n)
-    origin = np.zeros(2)
-    out = np.empty((n, n))
-    unit = np.zeros(n)
-    for j in range(n):
-        unit[j] = 1.0
-        out[:, j] = inverse_dynamics(q, zero, unit, links, origin, 0.0)
-        unit[j] = 0.0
+    phi, joints = link_frames(q, links, np.zeros(2))
+    cx = np.empty(n)
+    cz = np.empty(n)
+    for k in range(n):
+        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
+        cx[k], cz[k] = joints[k, 0] + dx, joints[k, 1] + dz
+    out = np.zeros((n, n))
+    for k in range(n):
+        mass, inertia = links[k, _L.mass], links[k, _L.inertia]
+        i = k
+        while i >= 0:  # every pair (i, j) of joints on k's path to the root, j at or above i
+            ax, az = cx[k] - joints[i, 0], cz[k] - joints[i, 1]
+            j = i
+            while j >= 0:
+                term = mass * (ax * (cx[k] - joints[j, 0]) + az * (cz[k] - joints[j, 1])) + inertia
+                out[i, j] += term
+                if j != i:
+                    out[j, i] += term
+                j = int(links[j, _L.parent])
+            i = int(links[i, _L.parent])
     return out
 
 
@@ -247,17 +261,24 @@ def point_jacobian(q, links, root, link, along, forward):
 
 @numba.njit(cache=True, nogil=True)
 def center_of_mass(q, links, root):
-    """(x, z) [m] of the whole chain's centre of mass and its Jacobian (2, n)."""
+    """(x, z) [m] of the whole chain's centre of mass and its Jacobian (2, n): joint j moves every centre below it
+    about its position."""
     n = links.shape[0]
+    phi, joints = link_frames(q, links, root)
     total, x, z = 0.0, 0.0, 0.0
     jac = np.zeros((2, n))
-    for i in range(n):
-        m = links[i, _L.mass]
-        px, pz = point_position(q, links, root, i, links[i, _L.com_along], links[i, _L.com_forward])
+    for k in range(n):
+        m = links[k, _L.mass]
+        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
+        px, pz = joints[k, 0] + dx, joints[k, 1] + dz
         x += m * px
         z += m * pz
-        jac += m * point_jacobian(q, links, root, i, links[i, _L.com_along], links[i, _L.com_forward])
         total += m
+        j = k
+        while j >= 0:
+            jac[0, j] -= m * (pz - joints[j, 1])
+            jac[1, j] += m * (px - joints[j, 0])
+            j = int(links[j, _L.parent])
     return x / total, z / total, jac / total
 
 

@@ -85,7 +85,7 @@ class SimulatedExoskeleton:
             self._patient = VirtualPatient(wants, patient_stiffness(gait, wants, self.biped, self.shape))
         self.stance_leg = 1  # the right leg stands first
         self._new_step()
-        self._command = np.zeros(6)  # by role, at the orthosis's joints
+        self._command = np.zeros(6)  # by leg (COMMAND), at the orthosis's joints
         self._log = PLANT_EVENTS.log(4096)
         self._count = 0
         self._sample = 0
@@ -145,7 +145,7 @@ class SimulatedExoskeleton:
         command = np.asarray(command, dtype=np.float64).reshape(COMMAND.size)
         if not np.all(np.isfinite(command)):
             raise ConfigError("command", command.tolist(), "finite torques", "N m")
-        self._command = self._by_role(command) if self._enabled else np.zeros(6)
+        self._command = command.copy() if self._enabled else np.zeros(6)  # by leg: the roles swap at a strike
 
     def step(self) -> None:
         """One control period of the world (module docstring)."""
@@ -159,7 +159,7 @@ class SimulatedExoskeleton:
             self.q[0], self.qd[0], self._contact[_C.root_acc] = stance_roll(self._step_t, self._step_q0,
                                                                              self._step_qd0, self._roll_s)
             tau = np.zeros(7)
-            tau[1:] = PHYSICAL_FROM_DRIVEN.T @ self._command
+            tau[1:] = PHYSICAL_FROM_DRIVEN.T @ self._by_role(self._command)
             t_now = self._sample * self.control_period_s + (1.0 - remaining) * self.control_period_s
             q, qd, _, _, self._count, struck = period(
                 self.q, self.qd, dt, tau, self._target(self._step_t), self._target(self._step_t + dt),
@@ -169,7 +169,8 @@ class SimulatedExoskeleton:
                 self.q, self.qd = q, qd
                 self._step_t += dt
                 # the roll is the world's: on its profile between periods too
-                self.q[0], self.qd[0], _ = stance_roll(self._step_t, self._step_q0, self._step_qd0, self._roll_s)
+                self.q[0], self.qd[0], self._contact[_C.root_acc] = stance_roll(
+                    self._step_t, self._step_q0, self._step_qd0, self._roll_s)
                 break
             self._strike(q, qd)
             remaining *= 1.0 - struck

@@ -8,8 +8,9 @@ begins), so the root's motion is kept and the driven joints' rates jump by the h
     M_aa (q_dot_a+ - q_dot_a-) = J_a^T Lambda,    J q_dot+ = 0,
 
 M_aa the driven joints' block of M, J the landing heel's Jacobian (2, 7), J_a its driven columns. The heel stops
-dead; kinetic energy can only be lost (a test). The pattern lands its heel at rest, so on the reference the
-impulse is nil; the walk reports the heel's speed just before.
+dead; with the stance foot flat (its rate nil, as at every strike of the walk) kinetic energy can only be lost (a
+test); a root turning at a prescribed rate could feed some in. The pattern lands its heel at rest, so on the
+reference the impulse is nil; the walk reports the heel's speed just before.
 
 **Re-rooting.** Every link keeps its absolute angle and rate; the new chain lists them from the new stance foot
 (the old swing foot) up its leg, the trunk, and down the old stance leg. A link that hung now climbs (or the

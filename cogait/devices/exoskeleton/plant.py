@@ -183,12 +183,12 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
 
 
 @numba.njit(cache=True, nogil=True)
-def rk4(q, qd, fraction, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, k1):
-    """RK4 over ``fraction`` of a period of ``dt`` s, the patient's angles ``target0`` at its start and ``target1``
-    at the period's end (linearly between), ``k1`` the acceleration at the start: (q, q_dot) after it."""
+def rk4(q, qd, fraction, dt, tau, target0, slope, stiffness, links, gravity, root, plant, contact, k1):
+    """RK4 over ``fraction`` of a period of ``dt`` s, the patient's angles ``target0`` at its start and moving by
+    ``slope`` a whole period (linearly), ``k1`` the acceleration at the start: (q, q_dot) after it."""
     h = fraction * dt
-    mid = target0 + 0.5 * fraction * (target1 - target0)
-    end = target0 + fraction * (target1 - target0)
+    mid = target0 + 0.5 * fraction * slope
+    end = target0 + fraction * slope
     q2 = q + 0.5 * h * qd
     v2 = qd + 0.5 * h * k1
     k2, _ = driven_acceleration(q2, v2, tau, mid, stiffness, links, gravity, root, plant, contact)
@@ -261,15 +261,15 @@ def _crossing(g0, g1, direction):
 
 
 @numba.njit(cache=True, nogil=True)
-def _fraction_at_zero(q, qd, span, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, k1,
+def _fraction_at_zero(q, qd, span, dt, tau, target0, slope, stiffness, links, gravity, root, plant, contact, k1,
                       which, g0, g1):
     """The fraction of ``span`` (of a period) at which guard ``which`` reaches zero, from g0 at its start to g1."""
     b = bracket(g0, g1)
     theta = 1.0
     for _ in range(MAX_ITERATIONS):
         theta = next_fraction(b)
-        at, _ = rk4(q, qd, theta * span, dt, tau, target0, target0 + theta * (target1 - target0), stiffness, links,
-                    gravity, root, plant, contact, k1)
+        at, _ = rk4(q, qd, theta * span, dt, tau, target0, slope, stiffness, links, gravity, root, plant, contact,
+                    k1)
         if narrow(b, theta, guards(at, links, root, plant, contact)[which]):
             break
     return theta
@@ -308,10 +308,11 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
     start_acc, start_force = acc, force
     done = 0.0  # the share of the period walked
     k1 = acc
+    slope = target1 - target0
     for _ in range(_EVENTS_PER_PERIOD):
         span = 1.0 - done
-        tgt0 = target0 + done * (target1 - target0)
-        q1, qd1 = rk4(q, qd, span, dt, tau, tgt0, target1, stiffness, links, gravity, root, plant, contact, k1)
+        tgt0 = target0 + done * slope
+        q1, qd1 = rk4(q, qd, span, dt, tau, tgt0, slope, stiffness, links, gravity, root, plant, contact, k1)
         if contact[_C.heel_armed] == 0.0 and swing_heel_height(q1, links, root, plant) > plant[_P.heel_arm]:
             contact[_C.heel_armed] = 1.0  # a heel that rose is in swing
         g0 = guards(q, links, root, plant, contact)
@@ -319,21 +320,21 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
         first, theta = -1, 2.0
         for i in range(3):
             if _crossing(g0[i], g1[i], _GUARD_DIRECTIONS[i]):
-                th = _fraction_at_zero(q, qd, span, dt, tau, tgt0, target1, stiffness, links, gravity, root, plant,
+                th = _fraction_at_zero(q, qd, span, dt, tau, tgt0, slope, stiffness, links, gravity, root, plant,
                                        contact, k1, i, g0[i], g1[i])
                 if th < theta:
                     first, theta = i, th
         if first < 0:
             return q1, qd1, start_acc, start_force, count, -1.0
-        qt, qdt = rk4(q, qd, theta * span, dt, tau, tgt0, tgt0 + theta * (target1 - tgt0), stiffness, links, gravity,
-                      root, plant, contact, k1)
+        qt, qdt = rk4(q, qd, theta * span, dt, tau, tgt0, slope, stiffness, links, gravity, root, plant, contact,
+                      k1)
         done += theta * span
         count = log_event(log, count, _GUARD_EVENTS[first], t0 + done * dt, sample)
         if first == _STRIKE:
             return qt, qdt, start_acc, start_force, count, done
         q, qd = _make_contact(first, qt, qdt, links, root, plant, contact)
-        k1, _ = driven_acceleration(q, qd, tau, target0 + done * (target1 - target0), stiffness, links, gravity,
-                                    root, plant, contact)
+        k1, _ = driven_acceleration(q, qd, tau, target0 + done * slope, stiffness, links, gravity, root, plant,
+                                    contact)
     return q, qd, start_acc, start_force, count, -1.0
 
 

@@ -59,10 +59,10 @@ class OffsetPath:
 
 def transition_step(last: Step, ds: float, tc: float, x_ed: float, x_sd: float, biped: Biped,
                     shape: PatternShape) -> Step:
-    """The step into the gait (D_s ``ds``, T_c ``tc``, hip x_ed, x_sd) after ``last`` (module docstring); ``last``
-    itself where the gait does not change."""
+    """The step into the gait (D_s ``ds``, T_c ``tc``, hip x_ed, x_sd) after ``last`` (module docstring); the gait's
+    steady step where it does not change (``last`` may itself have been a transition into it)."""
     if (ds, tc, x_ed, x_sd) == (last.step_length_m, last.step_period_s, last.x_ed, last.x_sd):
-        return last
+        return plan_step(ds, tc, x_ed, x_sd, biped, shape)
     da = last.step_length_m
     new = plan_step(ds, tc, x_ed, x_sd, biped, shape, rear_start_m=ds - da)
     # a point x of the last step's frame (its rear ankle at 0, its front at D_a, its landing at 2 D_a) is at

@@ -233,7 +233,7 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
         landed_x = shift + float(landing.root[0])
         start_s += duration
         state = (landing.q, landing.qd)
-        before = step if nxt is not step else before
+        before = step if next_gait != gait else None
         gait, step = next_gait, nxt
     wall = time.perf_counter() - started
     return {"steps": walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": compile_s,

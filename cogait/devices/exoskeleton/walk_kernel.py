@@ -48,10 +48,9 @@ HEEL_PRESS_SHARE = 0.1
 def feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs, b2, c2):
     """u (7,) [rad/s^2] in the chain's joints: on the driven joints eq. (18)'s F(rho) x (``law[HINF]``: x = (q~_dot,
     omega q~), rho from N = M^-1 C on the scheduling's directions, clipped to its box, X(rho) = X_0 + sum rho_i X_i)
-    or the PD -2 omega q~_dot - omega^2 q~ at the same bandwidth omega; on the stance foot's roll that PD. The
-    stance shank's error is its absolute angle's (root plus ankle), and the foot's correction is taken out of the
-    ankle's, so that a foot off its roll is turned at the ankle alone: in the chain's joints a correction of the
-    root would turn the whole body about the heel."""
+    or the PD -2 omega q~_dot - omega^2 q~ at the same bandwidth omega; none on the root, whose roll the world
+    prescribes. The stance shank's error is its absolute angle's (root plus ankle): where the foot rolls otherwise
+    than the reference, the shank still follows the pattern, not its angle to the foot."""
     w = law[_W.bandwidth]
     x = np.empty(12)
     for i in range(6):
@@ -114,6 +113,10 @@ def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, root, plant, conta
     m = mass_matrix(q, model)
     c = coriolis_matrix(q, qd, model)
     acc = qdd_ref + feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs, b2, c2)
+    # the stance foot rolls as the world rolls it; the ankle takes the difference, so that the shank and all above
+    # it move as the pattern has them (in the chain's joints the root's acceleration turns everything above it)
+    acc[1] += acc[0] - contact[_C.root_acc]
+    acc[0] = contact[_C.root_acc]
     # the contacts the drives plan on: the rear heel and toe only while the pattern keeps them down as well
     planned = contact.copy()
     if abs(rear_foot_angle(q_ref) - contact[_C.rear_angle]) >= FLAT_RAD:
@@ -154,9 +157,10 @@ def initial_contact(q, links, root, plant):
     for j in REAR_FOOT_PATH:
         angle += q[j]
     # the chain's sum along the path is the foot's angle up to turns of 2 pi (its climbing links are turned by pi)
-    flat = on_ground and abs(angle - 2.0 * math.pi * math.floor(angle / (2.0 * math.pi) + 0.5)) < FLAT_RAD
+    flat_angle = 2.0 * math.pi * math.floor(angle / (2.0 * math.pi) + 0.5)
+    flat = on_ground and abs(angle - flat_angle) < FLAT_RAD
     return np.array([1.0 if on_ground else 0.0, toe[0], root[1], plant[_P.contact_stiffness],
-                     1.0 if flat else 0.0, angle, 0.0, 0.0])
+                     1.0 if flat else 0.0, angle if flat else flat_angle, 0.0, 0.0])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -201,7 +205,7 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
         row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q[i])
         row[_R.zmp_x], row[_R.support_back], row[_R.support_front], row[_R.zmp_margin] = zmp, back, front, margin
         row[_R.toe_force_x], row[_R.toe_force_z], row[_R.rear_moment] = force[0], force[1], force[2]
-        if k > 0 and margin < 0.0 <= margin_was:
+        if margin < 0.0 <= margin_was:
             count = log_event(log, count, ZMP_EXIT, time0 + k * dt, k)
         elif k > 0 and margin_was < 0.0 <= margin:
             count = log_event(log, count, ZMP_RETURN, time0 + k * dt, k)
