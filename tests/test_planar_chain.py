@@ -229,3 +229,21 @@ def test_the_centre_of_mass_jacobian_is_its_derivative():
         ahead, behind = pc.center_of_mass(q + e, links, root), pc.center_of_mass(q - e, links, root)
         np.testing.assert_allclose([(ahead[0] - behind[0]) / (2 * h), (ahead[1] - behind[1]) / (2 * h)], jac[:, j],
                                    atol=1e-8)
+
+
+def test_the_christoffel_symbols_are_the_bias_forces_quadratic_form():
+    """christoffel's symbols equal the polarised bias forces, (b(e_j + e_k) - b(e_j) - b(e_k)) / 2 (1e-11)."""
+    from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+
+    links = biped_chain(table1_biped(), "heel")
+    q = np.random.default_rng(5).uniform(-np.pi, np.pi, 7)
+    eye, zero, origin = np.eye(7), np.zeros(7), np.zeros(2)
+
+    def bias(v):
+        return pc.inverse_dynamics(q, v, zero, links, origin, 0.0)
+
+    c = pc.christoffel(q, links)
+    for j in range(7):
+        for k in range(7):
+            expected = bias(eye[j]) if j == k else 0.5 * (bias(eye[j] + eye[k]) - bias(eye[j]) - bias(eye[k]))
+            np.testing.assert_allclose(c[:, j, k], expected, atol=1e-11)
