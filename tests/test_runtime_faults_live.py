@@ -94,8 +94,15 @@ def _walking(host) -> None:
 def _own_law(host) -> None:
     """The device's own law back, taken up by the adaptation thread, and two strides of it answered, adaptation on:
     an earlier case's slow law may still be in its call, and its late answers would stall the next case's law."""
-    host.loop.replace_law(lambda law: law)
-    assert _wait(lambda: not host.loop.law_pending, 15.0)
+    for _ in range(3):
+        host.loop.replace_law(lambda law: law)
+        if _wait(lambda: not host.loop.law_pending, 15.0):
+            break
+        # the thread takes a law up at a stride: a walk that a loaded host's late cycles faulted posts none
+        _walking(host)
+    else:
+        raise AssertionError(f"the adaptation thread never took the law up ({_state(host)}, "
+                             f"{host.loop.faults[-3:]})")
     stride = int(host.loop.status()[0]["stride"])
     assert host.loop.wait_for(lambda s: s["stride"] >= stride + 2, 10.0)
     host.command({"cmd": "adaptation", "enabled": True})
