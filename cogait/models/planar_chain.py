@@ -108,6 +108,17 @@ def link_frames(q, links, root):
 
 
 @numba.njit(cache=True, nogil=True)
+def link_centres(q, links, root):
+    """(joint positions (n, 2), centres of mass (n, 2)) [m] of the chain at ``q``, its root joint at ``root``."""
+    phi, joints = link_frames(q, links, root)
+    centres = np.empty_like(joints)
+    for k in range(links.shape[0]):
+        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
+        centres[k, 0], centres[k, 1] = joints[k, 0] + dx, joints[k, 1] + dz
+    return joints, centres
+
+
+@numba.njit(cache=True, nogil=True)
 def inverse_dynamics(q, qd, qdd, links, root, gravity):
     """tau = M(q) q_ddot + C(q, q_dot) q_dot + G(q) [N m] (n) by the planar recursive Newton-Euler algorithm (see
     the module docstring); ``gravity`` [m/s^2] pulls along -z."""
@@ -151,12 +162,8 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
 def mass_matrix(q, links):
     """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass (the module docstring's sum)."""
     n = links.shape[0]
-    phi, joints = link_frames(q, links, np.zeros(2))
-    cx = np.empty(n)
-    cz = np.empty(n)
-    for k in range(n):
-        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
-        cx[k], cz[k] = joints[k, 0] + dx, joints[k, 1] + dz
+    joints, centres = link_centres(q, links, np.zeros(2))
+    cx, cz = centres[:, 0], centres[:, 1]
     out = np.zeros((n, n))
     for k in range(n):
         mass, inertia = links[k, _L.mass], links[k, _L.inertia]
@@ -187,12 +194,8 @@ def christoffel(q, links):
     derivatives exact from mass_matrix's sum (joint l turns c_k about p_l where link k is below it, and p_i where
     joint i is; 3x faster than polarising the bias forces, n + n (n - 1) / 2 passes, which a test holds it to)."""
     n = links.shape[0]
-    phi, joints = link_frames(q, links, np.zeros(2))
-    cx = np.empty(n)
-    cz = np.empty(n)
-    for k in range(n):
-        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
-        cx[k], cz[k] = joints[k, 0] + dx, joints[k, 1] + dz
+    joints, centres = link_centres(q, links, np.zeros(2))
+    cx, cz = centres[:, 0], centres[:, 1]
     below = np.zeros((n, n))  # below[l, k]: link k is at or below joint l
     for k in range(n):
         j = k
@@ -282,13 +285,12 @@ def center_of_mass(q, links, root):
     """(x, z) [m] of the whole chain's centre of mass and its Jacobian (2, n): joint j moves every centre below it
     about its position."""
     n = links.shape[0]
-    phi, joints = link_frames(q, links, root)
+    joints, centres = link_centres(q, links, root)
     total, x, z = 0.0, 0.0, 0.0
     jac = np.zeros((2, n))
     for k in range(n):
         m = links[k, _L.mass]
-        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
-        px, pz = joints[k, 0] + dx, joints[k, 1] + dz
+        px, pz = centres[k, 0], centres[k, 1]
         x += m * px
         z += m * pz
         total += m
@@ -303,10 +305,5 @@ def center_of_mass(q, links, root):
 @numba.njit(cache=True, nogil=True)
 def total_energy(q, qd, links, root, gravity):
     """Kinetic plus potential energy [J] (zero potential at z = 0)."""
-    n = links.shape[0]
-    phi, joints = link_frames(q, links, root)
-    energy = 0.5 * qd @ (mass_matrix(q, links) @ qd)
-    for i in range(n):
-        _, dz = _in_world(phi[i], links[i, _L.com_along], links[i, _L.com_forward])
-        energy += links[i, _L.mass] * gravity * (joints[i, 1] + dz)
-    return energy
+    _, centres = link_centres(q, links, root)
+    return 0.5 * qd @ (mass_matrix(q, links) @ qd) + gravity * np.sum(links[:, _L.mass] * centres[:, 1])
