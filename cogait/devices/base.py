@@ -34,3 +34,36 @@ class Device(Protocol):
     def disable(self) -> None: ...
 
     def brake(self) -> None: ...
+
+
+class DriveSwitch:
+    """The drives' switch every simulated device shares: :meth:`enable`, :meth:`disable` and :meth:`brake` of
+    :class:`Device`. A device writes a command only while ``_enabled`` and holds its joints still while
+    ``_braked``; switching the drives off clears the command it holds over the period (:meth:`_hold_nothing`,
+    the device's own)."""
+
+    _enabled = False
+    _braked = False
+
+    def _hold_nothing(self) -> None:
+        """Clear the command the drives hold over the next period."""
+        raise NotImplementedError
+
+    def enable(self) -> None:
+        """Switch the drives on (and release the brakes)."""
+        self._enabled = True
+        self._braked = False
+
+    def disable(self) -> None:
+        """Switch the drives off: no command from the next period on."""
+        self._enabled = False
+        self._hold_nothing()
+
+    def brake(self) -> None:
+        """Switch the drives off and engage the brakes."""
+        self.disable()
+        self._braked = True
+
+    @property
+    def braked(self) -> bool:
+        return self._braked

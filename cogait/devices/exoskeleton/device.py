@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cogait.devices.base import DriveSwitch
 from cogait.devices.events import EventLog
 from cogait.devices.exoskeleton.body import Biped, biped_chain, table1_biped
 from cogait.devices.exoskeleton.channels import COMMAND, CONTACT, LEGS, PLANT, SENSORS
@@ -60,7 +61,7 @@ class ExoskeletonWorld:
         check_range("strike_tolerance_m", self.strike_tolerance_m, -0.01, 0.01, "m")
 
 
-class SimulatedExoskeleton:
+class SimulatedExoskeleton(DriveSwitch):
     """The exoskeleton of ``world`` on ``biped`` (Table I's by default); the drives start disabled."""
 
     def __init__(self, world: ExoskeletonWorld = ExoskeletonWorld(), biped: Biped | None = None,
@@ -89,8 +90,6 @@ class SimulatedExoskeleton:
         self._log = PLANT_EVENTS.log(4096)
         self._count = 0
         self._sample = 0
-        self._enabled = False
-        self._braked = False
 
     def _new_step(self) -> None:
         self._plant = plant_parameters(self.biped, self.root, self._roll_s, self.world.strike_tolerance_m)
@@ -196,22 +195,7 @@ class SimulatedExoskeleton:
         """The world's events so far."""
         return EventLog.of(PLANT_EVENTS, self._log, self._count)
 
-    def enable(self) -> None:
-        """Switch the drives on (and release the brakes)."""
-        self._enabled = True
-        self._braked = False
-
-    def disable(self) -> None:
-        """Switch the drives off: no torque."""
-        self._enabled = False
+    def _hold_nothing(self) -> None:
+        """No torque (braked, every joint also held where it is)."""
         self._command[:] = 0.0
-
-    def brake(self) -> None:
-        """Drives off and every joint held where it is."""
-        self.disable()
-        self._braked = True
-
-    @property
-    def braked(self) -> bool:
-        return self._braked
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from cogait.devices.base import DriveSwitch
 from cogait.devices.lokomat.channels import (
     ACTIVE_TORQUE,
     ANGLE,
@@ -34,7 +35,7 @@ from cogait.devices.lokomat.reference import heel_strike
 _TAU = SENSOR_STATE.ix.drive_torque
 
 
-class SimulatedLokomat:
+class SimulatedLokomat(DriveSwitch):
     """The trial's simulated orthosis, patient and treadmill (:class:`~cogait.devices.lokomat.trial.LokomatTrial`),
     from both legs on the reference ``params0`` at their heel-strike phases.
 
@@ -50,8 +51,6 @@ class SimulatedLokomat:
         self._plant, self._controller_start, self._sensor_state = trial.initial_state(params0)
         self._current = np.zeros((2, 2))
         self._active_torque = np.zeros((2, 2))
-        self._enabled = False
-        self._braked = False
         self._sample = 0  # the global sample index: the noise's counter
         self._k = 0
         self._n = 1
@@ -119,23 +118,8 @@ class SimulatedLokomat:
         self._k += 1
         self._sample += 1
 
-    def enable(self) -> None:
-        """Switch the drives on (and release the brakes)."""
-        self._enabled = True
-        self._braked = False
-
-    def brake(self) -> None:
-        """Switch the drives off and engage the brakes: the joints stop and stay where they are."""
-        self.disable()
-        self._braked = True
-
-    @property
-    def braked(self) -> bool:
-        return self._braked
-
-    def disable(self) -> None:
-        """Switch the drives off: no current from the next period on."""
-        self._enabled = False
+    def _hold_nothing(self) -> None:
+        """No current from the next period on (braked, the joints also stop and stay where they are)."""
         self._current[:] = 0.0
 
     def sample_channels(self, sensors: dict[str, np.ndarray], reference: np.ndarray, row: np.ndarray) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cogait.devices.base import DriveSwitch
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
 from cogait.devices.skywalker.composition import EVENTS, sense
@@ -37,7 +38,7 @@ _S = PLANT_STATE.ix
 _M = SENSORS.ix
 
 
-class SimulatedSkywalker:
+class SimulatedSkywalker(DriveSwitch):
     """``legs`` sides of the simulated Skywalker of ``config`` (1: the right one), each starting at its first heel
     strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled."""
 
@@ -60,8 +61,6 @@ class SimulatedSkywalker:
         self._counts = [0] * legs
         self._sample = 0
         self._take_frames()
-        self._enabled = False
-        self._braked = False
 
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
@@ -109,21 +108,7 @@ class SimulatedSkywalker:
         """Each side's events so far."""
         return [EventLog.of(EVENTS, log, count) for log, count in zip(self._logs, self._counts, strict=True)]
 
-    def enable(self) -> None:
-        """Switch the drives on (and release the brakes)."""
-        self._enabled = True
-        self._braked = False
-
-    def disable(self) -> None:
-        """Switch the drives off: no torque, the belt's loop commanded to a stop."""
-        self._enabled = False
+    def _hold_nothing(self) -> None:
+        """No cam torque, the belt's loop commanded to a stop (braked, the cam also held where it is and the belt
+        stopped)."""
         self._command[:] = 0.0
-
-    def brake(self) -> None:
-        """Drives off, the cam braked where it is, the belt stopped."""
-        self.disable()
-        self._braked = True
-
-    @property
-    def braked(self) -> bool:
-        return self._braked
