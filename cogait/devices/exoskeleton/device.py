@@ -19,7 +19,7 @@ import numpy as np
 from cogait.devices.base import DriveSwitch
 from cogait.devices.events import EventLog
 from cogait.devices.exoskeleton.body import Biped, biped_chain, table1_biped
-from cogait.devices.exoskeleton.channels import COMMAND, CONTACT, LEGS, PLANT, SENSORS
+from cogait.devices.exoskeleton.channels import COMMAND, CONTACT, SENSORS
 from cogait.devices.exoskeleton.heel_strike import land
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, gait_joints
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step
@@ -34,12 +34,10 @@ from cogait.devices.exoskeleton.step_adaptation import VirtualPatient, optimal_g
 from cogait.devices.exoskeleton.walk import STRIKE_TOLERANCE_M, plant_parameters, roll_duration
 from cogait.devices.exoskeleton.walk_kernel import initial_contact
 from cogait.errors import ConfigError, check_range
-from cogait.models.planar_chain import point_position
 from cogait.units import GRAVITY_M_S2
 
 _S = SENSORS.ix
 _C = CONTACT.ix
-_P = PLANT.ix
 #: a leg's three joints among the orthosis's by role: the stance leg's, the swing leg's
 STANCE_JOINTS, SWING_JOINTS = slice(0, 3), slice(3, 6)
 
@@ -181,15 +179,6 @@ class SimulatedExoskeleton(DriveSwitch):
         self.q, self.qd, self.root = landing.q, landing.qd, landing.root
         self.stance_leg = 1 - self.stance_leg
         self._new_step()
-
-    def heel(self, leg: str) -> tuple[float, float]:
-        """Where ``leg``'s heel is [m] in the current step's frame."""
-        if leg not in LEGS:
-            raise ConfigError("leg", leg, f"one of {', '.join(LEGS)}")
-        if LEGS.index(leg) == self.stance_leg:
-            return float(self.root[0]), float(self.root[1])
-        p = self._plant
-        return point_position(self.q, self.links, self.root, 6, p[_P.heel_along], p[_P.heel_forward])
 
     def events(self) -> EventLog:
         """The world's events so far."""

@@ -26,11 +26,22 @@ _R = STEP_RECORD.ix
 STANCE_KNEE, SWING_KNEE = 1, 4
 
 
-def knee_figure(result: dict, path: Path) -> Path:
-    """``walk_knee.png`` (module docstring)."""
+def _timeline():
+    """A figure of one axes over the walk's time."""
     fig = Figure(figsize=(9, 4))
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    return fig, fig.add_subplot()
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def knee_figure(result: dict, path: Path) -> Path:
+    """``walk_knee.png`` (module docstring)."""
+    fig, ax = _timeline()
     for k, step in enumerate(result["steps"]):
         rec = step.record
         t = step.start_s + rec[:, _R.t]
@@ -44,16 +55,12 @@ def knee_figure(result: dict, path: Path) -> Path:
     ax.set_ylabel("left knee [deg]")
     ax.set_title("left knee over the walk (the right leg stands first; grey: heel strikes)")
     ax.legend(loc="upper right")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def zmp_figure(result: dict, path: Path) -> Path:
     """``walk_zmp.png`` (module docstring): x in the walk's frame."""
-    fig = Figure(figsize=(9, 4))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    fig, ax = _timeline()
     for k, step in enumerate(result["steps"]):
         rec = step.record
         t = step.start_s + rec[:, _R.t]
@@ -69,9 +76,7 @@ def zmp_figure(result: dict, path: Path) -> Path:
     ax.set_ylabel("x [m]")
     ax.set_title("ZMP and the walked support polygon")
     ax.legend(loc="upper left", fontsize=8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)
 
 
 def walk_figures(result: dict, directory: Path) -> list[Path]:
