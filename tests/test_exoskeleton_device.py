@@ -32,18 +32,22 @@ def _reference(rate_hz=1000.0, extra=0):
     return gait_joints(step, BIPED, 2.0 * rate_hz, samples=2 * periods + 1), periods
 
 
-def _drive(device, ref, periods):
-    """The walk's computed-torque law run from outside through read/write/step (it reads the chain's state: a
-    privileged controller, to compare the physics); the chain's q at each period's start."""
-    walked = []
+def _drive_one(device, ref, k):
+    """Period ``k`` of the walk's computed-torque law, run from outside through write/step (it reads the chain's
+    state: a privileged controller, to compare the physics)."""
     device.enable()
+    tau = law_torque(device.q, device.qd, ref.q[2 * k], ref.qd[2 * k], ref.qdd[2 * k], device.links, GRAVITY_M_S2,
+                     device.root, device._plant, device._contact, *LAW.arrays())
+    device.write_command(device._by_leg(PHYSICAL_FROM_GENERALISED @ tau[1:]))
+    device.step()
+
+
+def _drive(device, ref, periods):
+    """``periods`` periods of :func:`_drive_one`; the chain's q at each period's start."""
+    walked = []
     for k in range(periods):
         walked.append(device.q.copy())
-        tau = law_torque(device.q, device.qd, ref.q[2 * k], ref.qd[2 * k], ref.qdd[2 * k], device.links, GRAVITY_M_S2,
-                         device.root, device._plant, device._contact, *LAW.arrays())
-        by_role = PHYSICAL_FROM_GENERALISED @ tau[1:]
-        device.write_command(device._by_leg(by_role))
-        device.step()
+        _drive_one(device, ref, k)
     return np.array(walked)
 
 
@@ -90,14 +94,6 @@ def test_a_heel_strike_swaps_the_legs_roles_and_is_logged():
     device.write_command(command)
     np.testing.assert_array_equal(device._by_leg(device._by_role(device._command)), command)
     assert device._by_role(device._command)[:3].tolist() == [1.0, 2.0, 3.0]  # the left leg, now the stance leg
-
-
-def _drive_one(device, ref, k):
-    device.enable()
-    tau = law_torque(device.q, device.qd, ref.q[2 * k], ref.qd[2 * k], ref.qdd[2 * k], device.links, GRAVITY_M_S2,
-                     device.root, device._plant, device._contact, *LAW.arrays())
-    device.write_command(device._by_leg(PHYSICAL_FROM_GENERALISED @ tau[1:]))
-    device.step()
 
 
 def test_disabled_the_drives_hold_nothing_and_braked_every_joint_holds():
