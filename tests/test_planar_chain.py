@@ -247,3 +247,42 @@ def test_the_christoffel_symbols_are_the_bias_forces_quadratic_form():
         for k in range(7):
             expected = bias(eye[j]) if j == k else 0.5 * (bias(eye[j] + eye[k]) - bias(eye[j]) - bias(eye[k]))
             np.testing.assert_allclose(c[:, j, k], expected, atol=1e-11)
+
+
+@pytest.mark.parametrize("seed", [6, 7])
+def test_the_one_pass_coriolis_matrix_is_the_christoffel_contraction(seed):
+    """coriolis_matrix's one pass equals sum_k christoffel[:, :, k] q_dot_k to rounding (1e-13 of its size)."""
+    links = _tree(seed)
+    for q, qd, _ in _states(seed + 40, 6, 7):
+        expected = np.einsum("ijk,k->ij", pc.christoffel(q, links), qd)
+        np.testing.assert_allclose(pc.coriolis_matrix(q, qd, links), expected, atol=1e-13 * np.abs(expected).max())
+
+
+def test_a_points_bias_acceleration_is_its_jacobians_rate():
+    """point_motion's position and Jacobian are point_position's and point_jacobian's, and its J_dot q_dot equals
+    a central difference of J q_dot along q_dot (1e-7)."""
+    links, root = _tree(10), np.array([0.1, 0.05])
+    h = 1e-6
+    for q, qd, _ in _states(10, 5, 7):
+        for link, along, forward in ((6, 0.1, 0.05), (3, 0.3, -0.02), (0, 0.2, 0.01)):
+            p, jac, bias = pc.point_motion(q, qd, links, root, link, along, forward)
+            np.testing.assert_allclose(p, pc.point_position(q, links, root, link, along, forward), atol=1e-15)
+            np.testing.assert_allclose(jac, pc.point_jacobian(q, links, root, link, along, forward), atol=1e-15)
+            rate = (pc.point_jacobian(q + h * qd, links, root, link, along, forward)
+                    - pc.point_jacobian(q - h * qd, links, root, link, along, forward)) @ qd / (2 * h)
+            np.testing.assert_allclose(bias, rate, atol=1e-7 * max(1.0, np.abs(rate).max()))
+
+
+def test_the_roots_reaction_is_the_weight_and_the_centre_of_mass_acceleration():
+    """root_reaction's force is m (c_ddot + g), c_ddot = J_c q_ddot + J_c_dot q_dot from center_of_mass by central
+    differences (1e-6 of the weight), and its torques are inverse_dynamics'."""
+    links, root = _tree(11), np.array([0.2, 0.0])
+    mass = links[:, pc.CHAIN_LINK.ix.mass].sum()
+    h = 1e-6
+    for q, qd, qdd in _states(11, 5, 7):
+        tau, force = pc.root_reaction(q, qd, qdd, links, root, G)
+        np.testing.assert_allclose(tau, pc.inverse_dynamics(q, qd, qdd, links, root, G), atol=1e-12)
+        jac = pc.center_of_mass(q, links, root)[2]
+        rate = (pc.center_of_mass(q + h * qd, links, root)[2] - pc.center_of_mass(q - h * qd, links, root)[2]) / (2 * h)
+        expected = mass * (jac @ qdd + rate @ qd + np.array([0.0, G]))
+        np.testing.assert_allclose(force, expected, atol=1e-6 * mass * G)

@@ -119,9 +119,11 @@ def link_centres(q, links, root):
 
 
 @numba.njit(cache=True, nogil=True)
-def inverse_dynamics(q, qd, qdd, links, root, gravity):
-    """tau = M(q) q_ddot + C(q, q_dot) q_dot + G(q) [N m] (n) by the planar recursive Newton-Euler algorithm (see
-    the module docstring); ``gravity`` [m/s^2] pulls along -z."""
+def root_reaction(q, qd, qdd, links, root, gravity):
+    """(tau (n,) [N m], the force (2,) [N] the root must give the chain) of the planar recursive Newton-Euler
+    algorithm (see the module docstring): tau = M(q) q_ddot + C(q, q_dot) q_dot + G(q), and the force is the
+    backward pass's last sum, sum_k m_k (c_ddot_k + g) (a root on the ground: the ground's whole force);
+    ``gravity`` [m/s^2] pulls along -z."""
     n = links.shape[0]
     phi, joints = link_frames(q, links, root)
     w = np.empty(n)  # angular velocity
@@ -155,7 +157,13 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
         tau[p] += tau[i] + rx * fz[i] - rz * fx[i]
         fx[p] += fx[i]
         fz[p] += fz[i]
-    return tau
+    return tau, np.array([fx[0], fz[0]])
+
+
+@numba.njit(cache=True, nogil=True)
+def inverse_dynamics(q, qd, qdd, links, root, gravity):
+    """tau = M(q) q_ddot + C(q, q_dot) q_dot + G(q) [N m] (n) (:func:`root_reaction`)."""
+    return root_reaction(q, qd, qdd, links, root, gravity)[0]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -233,13 +241,51 @@ def christoffel(q, links):
 @numba.njit(cache=True, nogil=True)
 def coriolis_matrix(q, qd, links):
     """The Coriolis matrix C(q, q_dot) [kg m^2/s] (n, n) of Christoffel form: C q_dot is the bias without gravity,
-    and M_dot - 2C is skew (the passivity that eq. (14)'s -M^-1 C relies on)."""
-    c = christoffel(q, links)
+    and M_dot - 2C is skew (the passivity that eq. (14)'s -M^-1 C relies on).
+
+    christoffel's symbols contracted with q_dot, in one pass like mass_matrix's: C = (M_dot + D - D^T) / 2 with
+    D_ij = d(M q_dot)_i / dq_j at fixed q_dot. (M q_dot)_i = sum over links k below joint i of
+    m_k (z x (c_k - p_i)).v_k + I_k w_k, and turning joint j (on k's path) moves v_k by z x (v_k - v_j) and
+    c_k - p_i by z x (c_k - p_i) or z x (c_k - p_j), whichever of joints i and j is lower; so D_ij is the sum over
+    the links k below both of m_k (-(c_k - p_lower).v_k + (c_k - p_i).(v_k - v_j)), v the velocities of the
+    centres and the joints (a test holds it to christoffel's contraction)."""
     n = links.shape[0]
-    out = np.zeros((n, n))
+    joints, centres = link_centres(q, links, np.zeros(2))
+    w = np.empty(n)  # the links' absolute rates
+    vj = np.empty((n, 2))  # the joints' velocities
+    vc = np.empty((n, 2))  # the centres'
+    for i in range(n):
+        p = int(links[i, _L.parent])
+        if p < 0:
+            w[i] = qd[i]
+            vj[i, 0] = vj[i, 1] = 0.0
+        else:
+            w[i] = w[p] + qd[i]
+            vj[i, 0] = vj[p, 0] - w[p] * (joints[i, 1] - joints[p, 1])
+            vj[i, 1] = vj[p, 1] + w[p] * (joints[i, 0] - joints[p, 0])
+        vc[i, 0] = vj[i, 0] - w[i] * (centres[i, 1] - joints[i, 1])
+        vc[i, 1] = vj[i, 1] + w[i] * (centres[i, 0] - joints[i, 0])
+    m_dot = np.zeros((n, n))
+    d = np.zeros((n, n))
     for k in range(n):
-        out += c[:, :, k] * qd[k]
-    return out
+        mass = links[k, _L.mass]
+        i = k
+        while i >= 0:  # every pair (i, j) of joints on k's path to the root, j at or above i (i the lower)
+            ax, az = centres[k, 0] - joints[i, 0], centres[k, 1] - joints[i, 1]
+            ux, uz = vc[k, 0] - vj[i, 0], vc[k, 1] - vj[i, 1]
+            a_vk = ax * vc[k, 0] + az * vc[k, 1]
+            j = i
+            while j >= 0:
+                bx, bz = centres[k, 0] - joints[j, 0], centres[k, 1] - joints[j, 1]
+                term = mass * (ux * bx + uz * bz + ax * (vc[k, 0] - vj[j, 0]) + az * (vc[k, 1] - vj[j, 1]))
+                m_dot[i, j] += term
+                d[i, j] -= mass * (ax * vj[j, 0] + az * vj[j, 1])
+                if j != i:
+                    m_dot[j, i] += term
+                    d[j, i] += mass * (bx * ux + bz * uz - a_vk)
+                j = int(links[j, _L.parent])
+            i = int(links[i, _L.parent])
+    return 0.5 * (m_dot + d - d.T)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -278,6 +324,36 @@ def point_jacobian(q, links, root, link, along, forward):
         jac[1, j] = x - joints[j, 0]
         j = int(links[j, _L.parent])
     return jac
+
+
+@numba.njit(cache=True, nogil=True)
+def point_motion(q, qd, links, root, link, along, forward):
+    """(position (2,) [m], Jacobian (2, n), J_dot q_dot (2,) [m/s^2]) of the point (along, forward) of ``link``, in
+    one pass: J_dot q_dot is the point's acceleration at q_ddot = 0, each link on its path turning at its absolute
+    rate w about its joint, -w^2 times the arm from its joint to the next joint (or to the point)."""
+    phi, joints = link_frames(q, links, root)
+    dx, dz = _in_world(phi[link], along, forward)
+    x, z = joints[link, 0] + dx, joints[link, 1] + dz
+    n = links.shape[0]
+    jac = np.zeros((2, n))
+    path = np.empty(n, np.int64)  # the joints from the point's link up to the root
+    depth = 0
+    j = link
+    while j >= 0:
+        jac[0, j] = -(z - joints[j, 1])
+        jac[1, j] = x - joints[j, 0]
+        path[depth] = j
+        depth += 1
+        j = int(links[j, _L.parent])
+    bias = np.zeros(2)
+    w = 0.0
+    for d in range(depth - 1, -1, -1):  # from the root down
+        j = path[d]
+        w += qd[j]
+        ex, ez = (x, z) if d == 0 else (joints[path[d - 1], 0], joints[path[d - 1], 1])
+        bias[0] -= w * w * (ex - joints[j, 0])
+        bias[1] -= w * w * (ez - joints[j, 1])
+    return np.array([x, z]), jac, bias
 
 
 @numba.njit(cache=True, nogil=True)

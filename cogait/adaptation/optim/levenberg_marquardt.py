@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from cogait.adaptation.optim.projection import clip_to_box
+from cogait.spd import factor_in_place, solve_factored_into
 
 COST_RTOL = 1e-6
 REJECTED_ATOL = 1e-6
@@ -112,29 +113,7 @@ def normal_equations(jac, r, a, g):
 def solve_spd(m, b, x):
     """Solve m x = b for a symmetric positive definite (n, n) m by Cholesky, in place of m's lower triangle;
     False (x untouched) when a pivot is not positive."""
-    n = m.shape[0]
-    for j in range(n):
-        d = m[j, j]
-        for k in range(j):
-            d -= m[j, k] * m[j, k]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        m[j, j] = d
-        for i in range(j + 1, n):
-            s = m[i, j]
-            for k in range(j):
-                s -= m[i, k] * m[j, k]
-            m[i, j] = s / d
-    y = np.empty(n)
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= m[i, k] * y[k]
-        y[i] = s / m[i, i]
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= m[k, i] * x[k]
-        x[i] = s / m[i, i]
+    if not factor_in_place(m):
+        return False
+    solve_factored_into(m, b, x)
     return True

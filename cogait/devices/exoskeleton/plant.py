@@ -48,12 +48,13 @@ from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
     bias_forces,
-    center_of_mass,
-    inverse_dynamics,
     mass_matrix,
     point_jacobian,
+    point_motion,
     point_position,
+    root_reaction,
 )
+from cogait.spd import cholesky, solve_factored, solve_factored_columns, solve_spd
 
 #: the plant's events within a step (its end, the heel strike, last)
 PLANT_EVENTS = Events(("foot_flat", "rear_heel_off", "rear_heel_down", "toe_off", "rear_toe_down", "zmp_exit",
@@ -67,8 +68,6 @@ _C = CONTACT.ix
 _PFD = np.ascontiguousarray(PHYSICAL_FROM_DRIVEN)
 _OFFSET = np.ascontiguousarray(PHYSICAL_OFFSET)
 PHYSICAL_FROM_GENERALISED = np.ascontiguousarray(np.linalg.inv(PHYSICAL_FROM_DRIVEN.T))
-#: the directional step of a Jacobian's derivative along q_dot [s]
-_JDOT_STEP = 1e-7
 #: the swing foot's link, and the stance foot's (the root)
 SWING_FOOT, STANCE_FOOT = 6, 0
 #: the joints whose angles sum to the swing (rear) foot's absolute angle: its path from the root (the trunk off it)
@@ -142,11 +141,9 @@ def rear_constraints(q, qd, links, root, plant, contact):
     if rows == 0:
         return c, goal
     w = contact[_C.stiffness]
-    p, jac = rear_toe(q, links, root, plant)
-    _, ahead = rear_toe(q + _JDOT_STEP * qd, links, root, plant)
-    _, behind = rear_toe(q - _JDOT_STEP * qd, links, root, plant)
+    p, jac, jac_dot_qd = point_motion(q, qd, links, root, SWING_FOOT, plant[_P.toe_along], plant[_P.toe_forward])
     c[:2] = jac
-    goal[:2] = (-((ahead - behind) @ qd) / (2.0 * _JDOT_STEP) - 2.0 * w * (jac @ qd)
+    goal[:2] = (-jac_dot_qd - 2.0 * w * (jac @ qd)
                 - w * w * (p - np.array([contact[_C.x], contact[_C.z]])))
     if rows == 3:
         for j in REAR_FOOT_PATH:
@@ -172,13 +169,14 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
     c, goal = rear_constraints(q, qd, links, root, plant, contact)
     if c.shape[0] > 0:
         cf = np.ascontiguousarray(c[:, 1:])
-        a_inv_b = np.linalg.solve(a, rhs[1:])
-        a_inv_ct = np.linalg.solve(a, np.ascontiguousarray(cf.T))
-        lam = np.linalg.solve(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
+        factor = cholesky(a)
+        a_inv_b = solve_factored(factor, rhs[1:])
+        a_inv_ct = solve_factored_columns(factor, np.ascontiguousarray(cf.T))
+        lam = solve_spd(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
         out[1:] = a_inv_b + a_inv_ct @ lam
         wrench[:c.shape[0]] = lam
     else:
-        out[1:] = np.linalg.solve(a, rhs[1:])
+        out[1:] = solve_spd(a, rhs[1:])
     return out, wrench
 
 
@@ -210,9 +208,9 @@ def contact_impact(q, qd, links, root, plant, contact):
         return qd.copy()
     a = np.ascontiguousarray(mass_matrix(q, links)[1:, 1:])
     ca = np.ascontiguousarray(rear[:, 1:])
-    a_inv_ct = np.linalg.solve(a, np.ascontiguousarray(ca.T))
+    a_inv_ct = solve_factored_columns(cholesky(a), np.ascontiguousarray(ca.T))
     out = qd.copy()
-    out[1:] += a_inv_ct @ np.linalg.solve(ca @ a_inv_ct, -(rear @ qd))
+    out[1:] += a_inv_ct @ solve_spd(ca @ a_inv_ct, -(rear @ qd))
     return out
 
 
@@ -342,14 +340,8 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
 def ground_reaction(q, qd, qdd, links, root, gravity):
     """The ground's whole force on the body (2,) [N], m (c_ddot + g), and the ZMP's x [m] on level ground at
     ``root``'s height, x_heel + tau_0 / F_z (module docstring)."""
-    tau0 = inverse_dynamics(q, qd, qdd, links, root, gravity)[0]
-    _, _, jac = center_of_mass(q, links, root)
-    _, _, ahead = center_of_mass(q + _JDOT_STEP * qd, links, root)
-    _, _, behind = center_of_mass(q - _JDOT_STEP * qd, links, root)
-    com_acc = jac @ qdd + (ahead - behind) @ qd / (2.0 * _JDOT_STEP)
-    mass = links[:, 3].sum()
-    force = np.array([mass * com_acc[0], mass * (com_acc[1] + gravity)])
-    return force, root[0] + tau0 / force[1]
+    tau, force = root_reaction(q, qd, qdd, links, root, gravity)
+    return force, root[0] + tau[0] / force[1]
 
 
 @numba.njit(cache=True, nogil=True)
