@@ -65,6 +65,7 @@ bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/skywalker_mujoco.py
 	$(BIN)/python benchmarks/exoskeleton_lmi.py
 	$(BIN)/python benchmarks/exoskeleton_pattern.py
+	$(BIN)/python benchmarks/exoskeleton_mujoco.py
 
 # bench's fused trials against an older revision's, alternating processes (default: before the redesign)
 REV ?= 15d5364

@@ -160,9 +160,10 @@ def plant_parameters(biped: Biped, root: np.ndarray, roll_s: float = 0.117,
                       toe_forward=f["toe"][1], foot_length=biped.foot.length_m)
 
 
-def walk(request: WalkRequest, biped: Biped) -> dict:
+def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
     """The walk (module docstring): per step its gait, record, events and landing, with the numbers
-    ``cogait exoskeleton simulate`` reports."""
+    ``cogait exoskeleton simulate`` reports. ``step_kernel`` walks each step's control periods, with
+    walk_kernel.walk_step's arguments and results (the benchmark passes one with MuJoCo as the plant)."""
     started = time.perf_counter()
     law = feedback_law(request.controller, request.design, biped)
     synthesis_s = time.perf_counter() - started
@@ -210,7 +211,7 @@ def walk(request: WalkRequest, biped: Biped) -> dict:
         params = plant_parameters(biped, ref.root, roll_duration(step))
         shift = 0.0 if landed_x is None else landed_x - float(ref.root[0])
         tick = time.perf_counter()
-        q_end, qd_end, walked_periods, fraction, count = walk_step(
+        q_end, qd_end, walked_periods, fraction, count = step_kernel(
             state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
             np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(), record, log, 0, start_s)
         record = record[:walked_periods]
