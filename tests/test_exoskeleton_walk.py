@@ -172,6 +172,7 @@ def test_simulate_writes_the_contracts_keys(tmp_path):
     assert data["config"]["patient"] == [0.54, 0.86]
     assert (tmp_path / "fig" / "walk_knee.png").stat().st_size > 0
     assert (tmp_path / "fig" / "walk_zmp.png").stat().st_size > 0
+    assert (tmp_path / "fig" / "walk_shin.png").stat().st_size > 0
 
 
 @pytest.mark.parametrize("args", [

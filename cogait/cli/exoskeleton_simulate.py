@@ -8,8 +8,8 @@
 ``tracking_rms_rad``, ``final`` {``Ds``, ``Tc``}, ``events`` (per step), ``steps``, ``simulated_s``, ``wall_s`` and
 ``compile_s`` (the first step's, which compiles or loads the kernels; the H-infinity synthesis is in
 ``synthesis_s``, solved once per design and cached), with cogait_version, git_commit and config first;
-``--figures DIR`` writes walk_knee.png and walk_zmp.png. ``animate`` walks the same way and writes the stick
-figure (GIF; MP4 where ffmpeg is installed).
+``--figures DIR`` writes walk_knee.png, walk_zmp.png and walk_shin.png (cf. Fig. 8). ``animate`` walks the same way
+and writes the stick figure (GIF; MP4 where ffmpeg is installed).
 """
 
 from __future__ import annotations
@@ -53,8 +53,9 @@ def register(verbs) -> None:
                                      "and the step adaptation at each step's end.")
     _walk_options(p, "mass_scale=1.1")
     p.add_argument("--figures", type=Path, default=None, metavar="DIR",
-                   help="write walk_knee.png (the left knee, reference and actual, cf. Fig. 8) and walk_zmp.png "
-                        "(the ZMP against the walked support polygon)")
+                   help="write walk_knee.png (the left knee, reference and actual), walk_zmp.png (the ZMP "
+                        "against the walked support polygon) and walk_shin.png (the left shin: nominal, "
+                        "patient-desired, adapted and actual, cf. Fig. 8)")
     p.set_defaults(handler=run_simulate)
     a = verbs.add_parser("animate", help="the closed-loop walk as a stick figure (cf. Fig. 7)",
                          description="Walk as `simulate` does and write the stick figure with its ZMP.")

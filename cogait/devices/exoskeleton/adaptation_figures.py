@@ -30,7 +30,7 @@ from cogait.units import RAD_PER_DEG
 LOOP_HZ = 1000.0
 
 
-def _left_is_swing(step: int) -> bool:
+def left_is_swing(step: int) -> bool:
     """The left leg swings in steps 1, 3, ... (the right leg stands first)."""
     return step % 2 == 1
 
@@ -39,20 +39,20 @@ def _shin(pose, leg: int) -> np.ndarray:
     return hanging_angle(pose.knees[:, leg], pose.ankles[:, leg])
 
 
-def _pattern_shin(gait: Gait, steps: int, biped: Biped, shape: PatternShape, first: int = 1):
+def pattern_shin(gait: Gait, steps: int, biped: Biped, shape: PatternShape, first: int = 1):
     """(t, left shin angle) over ``steps`` steps of one gait, from step number ``first``."""
     times, angles = [], []
     step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
     t = np.arange(int(round(gait.Tc * LOOP_HZ))) / LOOP_HZ
     pose = step_pose(step, biped, t)
     for k in range(steps):
-        leg = SWING_LEG if _left_is_swing(first + k) else STANCE_LEG
+        leg = SWING_LEG if left_is_swing(first + k) else STANCE_LEG
         times.append(k * gait.Tc + t)
         angles.append(_shin(pose, leg))
     return np.concatenate(times), np.concatenate(angles)
 
 
-def _chain_shin(q: np.ndarray, left_swings: bool) -> np.ndarray:
+def chain_shin(q: np.ndarray, left_swings: bool) -> np.ndarray:
     """The left shin's absolute angle from the chain's joint angles (n, 7) (joints.PARENTS' tree)."""
     if left_swings:  # the swing shank, link 5: foot, shank, thigh, swing thigh, swing shank
         angle = q[:, 0] + q[:, 1] + q[:, 2] + q[:, 4] + q[:, 5]
@@ -78,17 +78,17 @@ def fig8(history: list[dict], nominal: Gait, patient: Gait, stiffness: np.ndarra
         torque = virtual.torque(ReferenceAt(gait, biped, shape), t / gait.Tc, biped, shape, alignment)
         torque = torque + Disturbance(seed=k).torques(t, gait.Tc, peak_torques(ref, links))
         check = simulate_step(controller, links, ref, torque=torque)
-        left_swings = _left_is_swing(k)
+        left_swings = left_is_swing(k)
         adapted_t.append(start + t)
-        adapted.append(_chain_shin(ref.q[::2][:n], left_swings))
-        actual.append(_chain_shin(check.q, left_swings))
+        adapted.append(chain_shin(ref.q[::2][:n], left_swings))
+        actual.append(chain_shin(check.q, left_swings))
         start += gait.Tc
     fig = Figure(figsize=(8.0, 4.5))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     for gait, label, style in ((nominal, f"nominal (D_s {nominal.Ds:g} m, T_c {nominal.Tc:g} s)", ":"),
                                (patient, f"patient desired ({patient.Ds:g} m, {patient.Tc:g} s)", "--")):
-        t, angle = _pattern_shin(gait, int(np.ceil(start / gait.Tc)), biped, shape)
+        t, angle = pattern_shin(gait, int(np.ceil(start / gait.Tc)), biped, shape)
         keep = t <= start
         ax.plot(t[keep], angle[keep] / RAD_PER_DEG, style, lw=1.2, label=label)
     ax.plot(np.concatenate(adapted_t), np.concatenate(adapted) / RAD_PER_DEG, "-", lw=1.5, label="adapted")

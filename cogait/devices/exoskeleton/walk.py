@@ -97,7 +97,8 @@ class WalkRequest:
 class WalkedStep:
     """One step walked: its gait, its start and its length [s] in the walk (to its heel strike), its control periods
     (STEP_RECORD rows, x in the step's own frame), its root (the stance heel) in the walk's frame [m] and the
-    step's frame's shift to it [m], its events, and its heel strike (heel_strike.Landing)."""
+    step's frame's shift to it [m], its events, its heel strike (heel_strike.Landing), and the reference's joint
+    angles at its periods (record's rows, 7), the gait the law chose as walked from where the last step left."""
 
     gait: Gait
     start_s: float
@@ -107,6 +108,7 @@ class WalkedStep:
     frame_shift_m: float
     events: EventLog
     landing: object
+    reference_q: np.ndarray
 
 
 def blend(ref: GaitJoints, offset: np.ndarray, offset_rate: np.ndarray, span_s: float) -> GaitJoints:
@@ -230,7 +232,7 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
         landing = land(q_end, qd_end, plant_links, ref.root, biped, near)
         duration = (walked_periods - 1 + fraction) * dt
         walked.append(WalkedStep(gait, start_s, duration, record, ref.root + np.array([shift, 0.0]), shift,
-                                 EventLog.of(PLANT_EVENTS, log, count), landing))
+                                 EventLog.of(PLANT_EVENTS, log, count), landing, ref.q[:-1:2][:walked_periods]))
         landed_x = shift + float(landing.root[0])
         start_s += duration
         state = (landing.q, landing.qd)
@@ -239,7 +241,8 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
     wall = time.perf_counter() - started
     return {"steps": walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": compile_s,
             "loop_s": loop_s, "simulated_s": start_s, "gamma": None if np.isnan(law.gamma) else law.gamma,
-            "patient": patient, "final": gait, "rate_hz": request.rate_hz, "links": plant_links}
+            "patient": patient, "final": gait, "rate_hz": request.rate_hz, "links": plant_links, "biped": biped,
+            "shape": shape}
 
 
 def _adapted(gait: Gait, record: np.ndarray, settings: AdaptationSettings, secant, biped: Biped,

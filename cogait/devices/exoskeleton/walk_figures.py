@@ -5,6 +5,9 @@
   (cf. Fig. 8, which shows the shin); the right leg stands first, so the left swings in odd steps.
 - ``walk_zmp.png``: the ZMP against the walked support polygon, with the heel strikes and the rear toe's
   lift-offs.
+- ``walk_shin.png``: the seed's Fig. 8 from the closed-loop walk: the left shin's absolute angle, nominal,
+  patient-desired, adapted (each step's reference as walked) and actual (adaptation_figures has the same figure
+  for ``adapt``, whose actual is the contact-free tracking check).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from cogait.devices.exoskeleton.adaptation_figures import chain_shin, left_is_swing, pattern_shin
 from cogait.devices.exoskeleton.body import foot_points
 from cogait.devices.exoskeleton.channels import STEP_RECORD
 from cogait.devices.exoskeleton.plant import physical_angles
@@ -79,9 +83,40 @@ def zmp_figure(result: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
+def shin_figure(result: dict, path: Path) -> Path:
+    """``walk_shin.png`` (module docstring): the walk's first step is the seed's step 1, the left leg swinging."""
+    fig, ax = _timeline()
+    steps = result["steps"]
+    end = steps[-1].start_s + steps[-1].duration_s
+    wanted = [(steps[0].gait, "nominal", ":")]
+    if result["patient"] is not None:
+        wanted.append((result["patient"].wants, "patient desired", "--"))
+    for gait, label, style in wanted:
+        t, angle = pattern_shin(gait, int(np.ceil(end / gait.Tc)), result["biped"], result["shape"])
+        keep = t <= end
+        ax.plot(t[keep], angle[keep] / RAD_PER_DEG, style, lw=1.2,
+                label=f"{label} (D_s {gait.Ds:.3g} m, T_c {gait.Tc:.3g} s)")
+    for k, step in enumerate(steps):
+        rec = step.record
+        t = step.start_s + rec[:, _R.t]
+        left_swings = left_is_swing(k + 1)
+        ax.plot(t, chain_shin(step.reference_q, left_swings) / RAD_PER_DEG, color="C2", lw=1.5,
+                label="adapted (the reference walked)" if k == 0 else None)
+        ax.plot(t, chain_shin(rec[:, _R.q0:_R.q0 + 7], left_swings) / RAD_PER_DEG, color="k", lw=0.8,
+                label="actual" if k == 0 else None)
+        ax.axvline(step.start_s, color="0.8", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("left shin's absolute angle [deg]")
+    ax.set_title("the left shin over the walk (cf. the seed's Fig. 8; grey: heel strikes)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def walk_figures(result: dict, directory: Path) -> list[Path]:
-    """Both figures into ``directory``."""
-    return [knee_figure(result, directory / "walk_knee.png"), zmp_figure(result, directory / "walk_zmp.png")]
+    """The three figures into ``directory``."""
+    return [knee_figure(result, directory / "walk_knee.png"), zmp_figure(result, directory / "walk_zmp.png"),
+            shin_figure(result, directory / "walk_shin.png")]
 
 
 def stick_frames(result: dict, fps: float, biped) -> list[tuple[float, np.ndarray, float]]:
