@@ -17,7 +17,9 @@ from cogait.devices.exoskeleton.step_adaptation import (
     PATIENT_TORQUE_SHARE,
     AdaptationSettings,
     ReferenceAt,
+    StepLaw,
     VirtualPatient,
+    adapt_step,
     adapt_walk,
     optimal_gait,
     patient_stiffness,
@@ -147,3 +149,26 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, field):
     assert done.returncode == 2
     assert field in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert not out.exists()
+
+
+def test_the_law_is_an_adaptation_law_on_the_step(biped):
+    """StepLaw is an AdaptationLaw: from StrideData (the gait walked, the five points' times, the torques) it returns
+    adapt_step's fitted gait as (D_s, T_c, x_ed, x_sd), and refuses times that are not its points, naming them."""
+    from cogait.adaptation.base import AdaptationLaw, StrideData
+    from cogait.errors import ConfigError
+
+    settings = AdaptationSettings()
+    gait, _ = optimal_gait(0.5, 0.9, biped, SHAPE)
+    wants, _ = optimal_gait(0.54, 0.86, biped, SHAPE)
+    phases = phase_points(settings.points)
+    virtual = VirtualPatient(wants, patient_stiffness(gait, wants, biped, SHAPE))
+    tau = virtual.torque(ReferenceAt(gait, biped, SHAPE), phases, biped, SHAPE)
+    law = StepLaw(settings, biped, SHAPE)
+    assert isinstance(law, AdaptationLaw)
+    params, info = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
+    fitted, expected_info = adapt_step(gait, tau, settings, biped, SHAPE)
+    np.testing.assert_allclose(params, [fitted.Ds, fitted.Tc, fitted.x_ed, fitted.x_sd], rtol=1e-12)
+    assert info["J"] == pytest.approx(expected_info["J"]) and info["J"] < info["J_before"]
+    assert params[0] > gait.Ds  # toward the patient's longer step
+    with pytest.raises(ConfigError, match="times_s"):
+        law.adapt(StrideData(phases * 0.8, tau, gait.params(), gait.Tc))

@@ -16,8 +16,9 @@ acceleration of thousands of rad/s^2 to the swing ankle (2 N m).
 
 **The law**, at the end of each step, from five equally spaced points: delta q_ddot = -M^-1 tau_pat,act (eq. 20
 as printed, below), q_ddot_des,pat = q_ddot^d + omega delta q_ddot (eq. 20, the reference in force as the
-nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat - q_ddot_adap(D_s, T_c)|^2 by Gauss-Newton
-on the pattern's accelerations (central differences), each step halved until J falls.
+nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat - q_ddot_adap(D_s, T_c)|^2 by the generic
+Levenberg-Marquardt (cogait.adaptation.optim) on the pattern's accelerations (central differences): a step is kept
+only where J falls. :class:`StepLaw` is the law as an AdaptationLaw.
 
 **Readings** (SEED-NOTES 001; :data:`READINGS`, one place, tested):
 - "printed" (default): eq. (20) as printed, delta q_ddot = -M^-1 delta tau. The gait's joint angles oscillate,
@@ -39,6 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cogait.adaptation.base import StrideData
+from cogait.adaptation.optim import levenberg_marquardt
 from cogait.devices.exoskeleton.body import Biped, biped_chain
 from cogait.devices.exoskeleton.joints import (
     ACTUATED,
@@ -64,8 +67,10 @@ REFERENCE_HZ = 500.0
 STEPS = ("broyden", "plain")
 #: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
 BROYDEN_CONDITION_MAX = 1e3
-#: how many times a Gauss-Newton step of the fit is halved before the fit stops
-FIT_HALVINGS = 8
+#: Levenberg-Marquardt's first damping of the fit (Marquardt's scaling). At 1e-3 the first, nearly Gauss-Newton,
+#: step overshoots D_s on the seed's case (0.565 m) and the fit's four iterations end above the halved Gauss-Newton's
+#: J; at 0.1-1 it ends at the same fit (J 6,482, the same gaits to 1e-4 over four steps) with fewer patterns built
+FIT_DAMPING = 1.0
 #: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
 HALVINGS = 4
 #: the central difference's steps in D_s [m] and T_c [s]
@@ -80,6 +85,10 @@ class Gait:
     Tc: float
     x_ed: float
     x_sd: float
+
+    def params(self) -> np.ndarray:
+        """(D_s, T_c, x_ed, x_sd), the adaptation law's parameters (StepLaw)."""
+        return np.array([self.Ds, self.Tc, self.x_ed, self.x_sd])
 
     def scaled_to(self, ds: float, tc: float) -> Gait:
         """This gait's hip shares at another step length and period."""
@@ -221,33 +230,48 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
     delta = np.array([np.linalg.solve(mass_matrix(q, links)[ACTUATED, ACTUATED], t) for q, t in zip(q_ref, tau,
                                                                                                       strict=True)])
     desired = qdd_ref[:, ACTUATED].reshape(-1) + settings.omega * sign * delta.reshape(-1)  # eq. (20)
-    p = np.array([gait.Ds, gait.Tc])
+    p0 = np.array([gait.Ds, gait.Tc])
     low = np.array([settings.ds_range_m[0], settings.tc_range_s[0]])
     high = np.array([settings.ds_range_m[1], settings.tc_range_s[1]])
-    def residual(at):
-        return desired - _accelerations(gait.scaled_to(*at), times, biped, shape)  # eq. (21)'s
 
-    r = residual(p)
-    first = cost = float(r @ r)
-    for _ in range(settings.iterations):
-        jac = np.empty((r.size, 2))
+    def residual(at, _args, r, jac):  # eq. (21)'s, and its Jacobian by central differences of the patterns
+        r[:] = desired - _accelerations(gait.scaled_to(*at), times, biped, shape)
         for i in range(2):
             e = np.zeros(2)
             e[i] = DIFFERENCE_STEPS[i]
-            jac[:, i] = (_accelerations(gait.scaled_to(*(p + e)), times, biped, shape)
-                         - _accelerations(gait.scaled_to(*(p - e)), times, biped, shape)) / (2 * e[i])
-        step = np.linalg.lstsq(jac, r, rcond=None)[0]
-        for _ in range(FIT_HALVINGS):  # the step halved until J falls: the fit never ends worse than it began
-            trial = np.clip(p + step, low, high)
-            r_trial = residual(trial)
-            if float(r_trial @ r_trial) < cost:
-                p, r, cost = trial, r_trial, float(r_trial @ r_trial)
-                break
-            step = 0.5 * step
-        else:
-            break
+            jac[:, i] = -(_accelerations(gait.scaled_to(*(at + e)), times, biped, shape)
+                          - _accelerations(gait.scaled_to(*(at - e)), times, biped, shape)) / (2 * e[i])
+
+    first = float(np.sum((desired - _accelerations(gait, times, biped, shape)) ** 2))
+    # the generic optimiser, run as Python: the residual builds the candidates' patterns (scipy splines)
+    p, r = levenberg_marquardt.py_func(residual, p0, low, high, settings.iterations, FIT_DAMPING, desired.size, (),
+                                       _no_projection)
+    cost = float(r @ r)
     return gait.scaled_to(*p), {"J_before": first, "J": cost, "delta_rms_rad_s2": float(np.sqrt(np.mean(
         delta ** 2)))}
+
+
+def _no_projection(p, args):
+    """The fit's box is its only constraint."""
+
+
+class StepLaw:
+    """Eqs. (20)-(21) as a :class:`cogait.adaptation.base.AdaptationLaw`: after a step, ``StrideData.params``
+    (D_s [m], T_c [s], x_ed [m], x_sd [m]) the gait walked, ``times_s`` the law's points (the step's equal parts'
+    middles: :func:`phase_points` times T_c), ``tau_hat`` (points, 6) [N m] the active torques there as generalised
+    forces on the chain's driven joints; returns the fitted gait's parameters (the hip's shares kept) and the fit's
+    numbers. ``after``: the pattern the walked step was a transition from (transition.transition_step), if any."""
+
+    def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, after=None):
+        self.settings, self.biped, self.shape, self.after = settings, biped, shape, after
+
+    def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
+        gait = Gait(*(float(x) for x in data.params))
+        expected = phase_points(self.settings.points) * gait.Tc
+        if data.times_s.shape != expected.shape or not np.allclose(data.times_s, expected, atol=1e-9):
+            raise ConfigError("times_s", data.times_s, f"the law's points, {np.round(expected, 4).tolist()}", "s")
+        fitted, info = adapt_step(gait, data.tau_hat, self.settings, self.biped, self.shape, self.after)
+        return np.array([fitted.Ds, fitted.Tc, fitted.x_ed, fitted.x_sd]), info
 
 
 class BroydenStep:
@@ -314,9 +338,11 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
     history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
                 "zmp_margin_min_m": margin}]
     secant = BroydenStep() if settings.step == "broyden" else None
+    law = StepLaw(settings, biped, shape)
     for k in range(1, steps + 1):
         tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
-        fitted, fit = adapt_step(gait, tau, settings, biped, shape)
+        params, fit = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
+        fitted = Gait(*params)
         if secant is not None:
             p = np.array([gait.Ds, gait.Tc])
             moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)

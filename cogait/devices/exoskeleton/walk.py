@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from cogait.adaptation.base import StrideData
 from cogait.devices.events import EventLog
 from cogait.devices.exoskeleton.body import Biped, biped_chain, foot_points
 from cogait.devices.exoskeleton.channels import LAWS, PLANT, STEP_RECORD
@@ -35,9 +36,9 @@ from cogait.devices.exoskeleton.step_adaptation import (
     AdaptationSettings,
     BroydenStep,
     Gait,
+    StepLaw,
     VirtualPatient,
     _stable_step,
-    adapt_step,
     optimal_gait,
     patient_stiffness,
     phase_points,
@@ -253,7 +254,9 @@ def _adapted(gait: Gait, record: np.ndarray, settings: AdaptationSettings, secan
     times = phase_points(settings.points) * gait.Tc
     sensed = record[:, ix.patient_stance_hip:ix.patient_stance_hip + 6]
     physical = np.stack([np.interp(times, t, sensed[:, j]) for j in range(6)], axis=1)
-    fitted, _ = adapt_step(gait, physical @ PHYSICAL_FROM_DRIVEN, settings, biped, shape, before)
+    params, _ = StepLaw(settings, biped, shape, before).adapt(StrideData(times, physical @ PHYSICAL_FROM_DRIVEN,
+                                                                         gait.params(), gait.Tc))
+    fitted = Gait(*params)
     if secant is not None:
         p = np.array([gait.Ds, gait.Tc])
         moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
