@@ -31,7 +31,7 @@ import sys
 import mujoco
 import numpy as np
 
-from cogait.devices.events import bracket, log_event, narrow, next_fraction
+from cogait.devices.events import MAX_ITERATIONS, bracket, log_event, narrow, next_fraction
 from cogait.devices.exoskeleton.body import table1_biped
 from cogait.devices.exoskeleton.channels import CONTACT, PLANT, STEP_RECORD
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN
@@ -99,11 +99,13 @@ def chain_mjcf(links: np.ndarray, plant: np.ndarray) -> str:
 
 class MujocoStep:
     """A step kernel for :func:`cogait.devices.exoskeleton.walk.walk` with MuJoCo as the plant (module docstring).
-    The model is built at the first call, from that step's links and foot points; each later step moves its root
-    body to the step's stance heel."""
+    The model is built from the first step's links and foot points, and again whenever they change; each step moves
+    its root body to the step's stance heel. A step's first contacts (``walk_kernel.initial_contact``: is the rear
+    toe down, is the foot flat) are read from cogait's kinematics, as the compiled step reads them."""
 
     def __init__(self):
         self.model = None
+        self._built_from = None
 
     def _build(self, links: np.ndarray, plant: np.ndarray) -> None:
         self.model = mujoco.MjModel.from_xml_string(chain_mjcf(links, plant))
@@ -117,15 +119,18 @@ class MujocoStep:
     # ---- the plant's terms from MuJoCo ------------------------------------------------------------------------
 
     def _forward(self, q, qd):
-        """mj_forward at (q, q_dot): M, and the bias C q_dot + G."""
+        """MuJoCo's position and velocity passes at (q, q_dot) (kinematics, M, and the bias C q_dot + G, without the
+        forward dynamics that mj_forward would add): M and the bias."""
         d = self.data
         d.qpos[:], d.qvel[:] = q, qd
-        mujoco.mj_forward(self.model, d)
+        mujoco.mj_fwdPosition(self.model, d)
+        mujoco.mj_fwdVelocity(self.model, d)
         mujoco.mj_fullM(self.model, d, self.full)
         return self.full.copy(), d.qfrc_bias.copy()
 
     def _constraints(self, q, qd, plant, contact):
-        """plant.rear_constraints from MuJoCo's toe (after :meth:`_forward` at (q, q_dot))."""
+        """plant.rear_constraints from MuJoCo's toe (after :meth:`_forward` at (q, q_dot), whose velocity pass
+        mj_jacDot needs)."""
         if contact[_C.pinned] <= 0.0:
             return np.zeros((0, 7)), np.zeros(0)
         d, w = self.data, contact[_C.stiffness]
@@ -232,7 +237,7 @@ class MujocoStep:
                 if _crossing(g0[i], g1[i], _GUARD_DIRECTIONS[i]):
                     b = bracket(g0[i], g1[i])
                     th = 1.0
-                    for _ in range(60):
+                    for _ in range(MAX_ITERATIONS):
                         th = next_fraction(b)
                         at, _ = self._rk4(q, qd, th * span, dt, tau, tgt0, slope, stiffness, plant, contact, k1)
                         if narrow(b, th, self._guards(at, plant, contact)[i]):
@@ -258,8 +263,11 @@ class MujocoStep:
 
     def __call__(self, q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, disturbance, plant_links,
                  model_links, plant, law, mean, directions, centre, half, xs, b2, c2, record, log, count, time0):
-        if self.model is None:
+        built_from = plant_links.tobytes() + plant[[_P.toe_along, _P.toe_forward, _P.heel_along,
+                                                   _P.heel_forward]].tobytes()
+        if built_from != self._built_from:  # another walk's chain (a mass error) or feet
             self._build(plant_links, plant)
+            self._built_from = built_from
         self.model.body_pos[1] = (plant[_P.root_x], 0.0, plant[_P.root_z])
         gravity = plant[_P.gravity]
         root = np.array([plant[_P.root_x], plant[_P.root_z]])
@@ -325,7 +333,7 @@ def main(repeats: int = 5) -> None:
     from cogait.devices.exoskeleton.walk_kernel import walk_step
 
     compiled_loop, compiled_walk, ours = _timed(lambda: walk_step, repeats)
-    mujoco_loop, mujoco_walk, theirs = _timed(MujocoStep, max(1, repeats // 2))
+    mujoco_loop, mujoco_walk, theirs = _timed(MujocoStep, repeats)
     a, b = ours["steps"][0].record, theirs["steps"][0].record
     rows = min(len(a), len(b))
     gap = float(np.abs(a[:rows, _R.q0:_R.q0 + 7] - b[:rows, _R.q0:_R.q0 + 7]).max())

@@ -35,7 +35,8 @@ def factor_in_place(m):
 @numba.njit(cache=True, nogil=True)
 def cholesky(a):
     """The Cholesky factor of the SPD ``a`` in a new array's lower triangle; all NaN where ``a`` is not positive
-    definite, so that every solve with it is NaN rather than wrong."""
+    definite (or holds a NaN), so that every solve with it is NaN rather than wrong. Only ``a``'s lower triangle
+    is read: symmetry is the caller's to ensure, as for any Cholesky solver."""
     out = a.copy()
     if not factor_in_place(out):
         out[:, :] = np.nan
@@ -87,12 +88,12 @@ def solve_factored_columns(l, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_spd(a, b):
+def cholesky_solve(a, b):
     """x (n,) of a x = b for the SPD ``a`` (NaN where it is not positive definite)."""
     return solve_factored(cholesky(a), b)
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_spd_columns(a, b):
+def cholesky_solve_columns(a, b):
     """X (n, m) of a X = B for the SPD ``a`` (NaN where it is not positive definite)."""
     return solve_factored_columns(cholesky(a), b)

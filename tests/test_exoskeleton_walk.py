@@ -296,3 +296,23 @@ def test_the_rear_toe_stays_where_it_was_pinned_and_hands_its_load_on(quiet_walk
         assert loads[0] > 0.8 * weight and loads[-1] < 0.05 * weight
         heel_off, toe_off = step.events.times("rear_heel_off")[0], step.events.times("toe_off")[0]
         assert step.start_s < heel_off < toe_off < step.start_s + 0.25 * step.gait.Tc
+
+
+def test_a_step_that_diverges_is_an_error_naming_the_step():
+    """A step kernel that hands back a non-finite state (the kernels' solves give NaN, not an error): walk raises
+    ModelError naming the step, rather than landing and adapting on NaN."""
+    from cogait.devices.exoskeleton.walk_kernel import walk_step
+    from cogait.errors import ModelError
+
+    calls = []
+
+    def diverging(*args):
+        q, qd, periods, fraction, count = walk_step(*args)
+        calls.append(1)
+        if len(calls) == 2:
+            q = q.copy()
+            q[3] = np.nan
+        return q, qd, periods, fraction, count
+
+    with pytest.raises(ModelError, match="step 2: the walk diverged"):
+        walk(WalkRequest(steps=3, disturbance=None), table1_biped(), diverging)

@@ -54,7 +54,7 @@ from cogait.models.planar_chain import (
     point_position,
     root_reaction,
 )
-from cogait.spd import cholesky, solve_factored, solve_factored_columns, solve_spd
+from cogait.spd import cholesky, cholesky_solve, solve_factored, solve_factored_columns
 
 #: the plant's events within a step (its end, the heel strike, last)
 PLANT_EVENTS = Events(("foot_flat", "rear_heel_off", "rear_heel_down", "toe_off", "rear_toe_down", "zmp_exit",
@@ -172,11 +172,11 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
         factor = cholesky(a)
         a_inv_b = solve_factored(factor, rhs[1:])
         a_inv_ct = solve_factored_columns(factor, np.ascontiguousarray(cf.T))
-        lam = solve_spd(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
+        lam = cholesky_solve(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
         out[1:] = a_inv_b + a_inv_ct @ lam
         wrench[:c.shape[0]] = lam
     else:
-        out[1:] = solve_spd(a, rhs[1:])
+        out[1:] = cholesky_solve(a, rhs[1:])
     return out, wrench
 
 
@@ -210,7 +210,7 @@ def contact_impact(q, qd, links, root, plant, contact):
     ca = np.ascontiguousarray(rear[:, 1:])
     a_inv_ct = solve_factored_columns(cholesky(a), np.ascontiguousarray(ca.T))
     out = qd.copy()
-    out[1:] += a_inv_ct @ solve_spd(ca @ a_inv_ct, -(rear @ qd))
+    out[1:] += a_inv_ct @ cholesky_solve(ca @ a_inv_ct, -(rear @ qd))
     return out
 
 

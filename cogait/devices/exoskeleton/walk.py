@@ -47,7 +47,7 @@ from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques,
 from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign
 from cogait.devices.exoskeleton.transition import rest_bases, transition_step
 from cogait.devices.exoskeleton.walk_kernel import walk_step
-from cogait.errors import ConfigError, check_range
+from cogait.errors import ConfigError, ModelError, check_range
 from cogait.units import GRAVITY_M_S2
 
 #: how close to the ground a foot point counts as on it [m]
@@ -219,6 +219,10 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
             np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(), record, log, 0, start_s)
         record = record[:walked_periods]
         spent = time.perf_counter() - tick
+        if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(qd_end)) and np.all(np.isfinite(record))):
+            # the kernels' solves give NaN, not an error, where the state has left every sane pose
+            raise ModelError(f"step {k + 1}: the walk diverged (its joint state is no longer finite); a smaller "
+                             "mass error or disturbance, or the computed_torque controller, may walk")
         if k == 0:
             compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
         else:

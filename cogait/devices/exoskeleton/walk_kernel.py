@@ -33,7 +33,7 @@ from cogait.devices.exoskeleton.plant import (
     zmp_of_motion,
 )
 from cogait.models.planar_chain import bias_forces, coriolis_matrix, mass_matrix
-from cogait.spd import solve_spd, solve_spd_columns
+from cogait.spd import cholesky_solve, cholesky_solve_columns
 
 _P = PLANT.ix
 _W = LAW.ix
@@ -62,7 +62,7 @@ def feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs
     out = np.empty(7)
     out[0] = 0.0
     if int(law[_W.law]) == HINF:
-        n = solve_spd_columns(np.ascontiguousarray(m[1:, 1:]), np.ascontiguousarray(c[1:, 1:]))
+        n = cholesky_solve_columns(np.ascontiguousarray(m[1:, 1:]), np.ascontiguousarray(c[1:, 1:]))
         x_rho = xs[0].copy()
         for p in range(int(law[_W.parameters])):
             coord = 0.0
@@ -72,7 +72,7 @@ def feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs
             rho = min(max((coord - centre[p]) / half[p], -1.0), 1.0)
             if int(law[_W.basis_size]) > 1:
                 x_rho += rho * xs[1 + p]
-        out[1:] = -(b2.T @ solve_spd(x_rho, x)) - c2 @ x  # (X^-1 B_2)^T x = B_2^T X^-1 x, X symmetric
+        out[1:] = -(b2.T @ cholesky_solve(x_rho, x)) - c2 @ x  # (X^-1 B_2)^T x = B_2^T X^-1 x, X symmetric
     else:
         out[1:] = -2.0 * w * x[:6] - w * x[6:]
     return out
@@ -88,9 +88,9 @@ def consistent(acc, q, qd, m, model, root, plant, contact):
     cons, goal = rear_constraints(q, qd, model, root, plant, contact)
     cf = np.ascontiguousarray(cons[:, 1:])
     a = np.ascontiguousarray(m[1:, 1:])
-    a_inv_ct = solve_spd_columns(a, np.ascontiguousarray(cf.T))
+    a_inv_ct = cholesky_solve_columns(a, np.ascontiguousarray(cf.T))
     out = acc.copy()
-    out[1:] -= a_inv_ct @ solve_spd(cf @ a_inv_ct, cons @ acc - goal)
+    out[1:] -= a_inv_ct @ cholesky_solve(cf @ a_inv_ct, cons @ acc - goal)
     return out
 
 
