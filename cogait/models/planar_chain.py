@@ -118,6 +118,83 @@ def link_centres(q, links, root):
     return joints, centres
 
 
+#: the columns of one pass's scratch over the links: each link's absolute angle, its joint's position, its centre's
+#: offset from the joint and its centre's position, its absolute rate and acceleration, its joint's linear
+#: acceleration, the force its subtree needs, and its joint's and centre's velocities (for C). One (n, columns) array
+#: per call: numba allocates every array apart,
+#: and the dozen small ones a pass would otherwise take cost four times the pass's arithmetic.
+_PHI, _JX, _JZ, _RX, _RZ, _CX, _CZ, _W, _AL, _AX, _AZ, _FX, _FZ, _VJX, _VJZ, _VCX, _VCZ, _COLUMNS = range(18)
+
+
+@numba.njit(cache=True, nogil=True)
+def _frames_into(q, links, root_x, root_z, work):
+    """Each link's absolute angle, its joint's position and its centre's (offset and position) into ``work``."""
+    for i in range(links.shape[0]):
+        p = int(links[i, _L.parent])
+        if p < 0:
+            phi = q[i]
+            work[i, _JX], work[i, _JZ] = root_x, root_z
+        else:
+            phi = work[p, _PHI] + q[i]
+            dx, dz = _in_world(work[p, _PHI], links[i, _L.joint_along], links[i, _L.joint_forward])
+            work[i, _JX], work[i, _JZ] = work[p, _JX] + dx, work[p, _JZ] + dz
+        work[i, _PHI] = phi
+        rx, rz = _in_world(phi, links[i, _L.com_along], links[i, _L.com_forward])
+        work[i, _RX], work[i, _RZ] = rx, rz
+        work[i, _CX], work[i, _CZ] = work[i, _JX] + rx, work[i, _JZ] + rz
+
+
+@numba.njit(cache=True, nogil=True)
+def _newton_euler_into(qd, qdd, links, gravity, work, tau):
+    """The planar recursive Newton-Euler algorithm on :func:`_frames_into`'s frames: tau (n,) into ``tau``; returns
+    the force (x, z) the root gives the chain (module docstring)."""
+    n = links.shape[0]
+    for i in range(n):
+        p = int(links[i, _L.parent])
+        if p < 0:
+            work[i, _W], work[i, _AL] = qd[i], qdd[i]
+            work[i, _AX], work[i, _AZ] = 0.0, gravity  # gravity as the root's upward acceleration
+        else:
+            w, al = work[p, _W], work[p, _AL]
+            work[i, _W], work[i, _AL] = w + qd[i], al + qdd[i]
+            rx, rz = work[i, _JX] - work[p, _JX], work[i, _JZ] - work[p, _JZ]
+            work[i, _AX] = work[p, _AX] - al * rz - w * w * rx
+            work[i, _AZ] = work[p, _AZ] + al * rx - w * w * rz
+        rx, rz = work[i, _RX], work[i, _RZ]
+        w, al = work[i, _W], work[i, _AL]
+        m = links[i, _L.mass]
+        work[i, _FX] = m * (work[i, _AX] - al * rz - w * w * rx)
+        work[i, _FZ] = m * (work[i, _AZ] + al * rx - w * w * rz)
+        tau[i] = links[i, _L.inertia] * al + rx * work[i, _FZ] - rz * work[i, _FX]
+    for i in range(n - 1, 0, -1):  # children after parents: accumulate each subtree into its parent
+        p = int(links[i, _L.parent])
+        rx, rz = work[i, _JX] - work[p, _JX], work[i, _JZ] - work[p, _JZ]
+        tau[p] += tau[i] + rx * work[i, _FZ] - rz * work[i, _FX]
+        work[p, _FX] += work[i, _FX]
+        work[p, _FZ] += work[i, _FZ]
+    return work[0, _FX], work[0, _FZ]
+
+
+@numba.njit(cache=True, nogil=True)
+def _mass_into(links, work, out):
+    """M (the module docstring's sum) into ``out`` from :func:`_frames_into`'s frames."""
+    out[:, :] = 0.0
+    for k in range(links.shape[0]):
+        mass, inertia = links[k, _L.mass], links[k, _L.inertia]
+        cx, cz = work[k, _CX], work[k, _CZ]
+        i = k
+        while i >= 0:  # every pair (i, j) of joints on k's path to the root, j at or above i
+            ax, az = cx - work[i, _JX], cz - work[i, _JZ]
+            j = i
+            while j >= 0:
+                term = mass * (ax * (cx - work[j, _JX]) + az * (cz - work[j, _JZ])) + inertia
+                out[i, j] += term
+                if j != i:
+                    out[j, i] += term
+                j = int(links[j, _L.parent])
+            i = int(links[i, _L.parent])
+
+
 @numba.njit(cache=True, nogil=True)
 def root_reaction(q, qd, qdd, links, root, gravity):
     """(tau (n,) [N m], the force (2,) [N] the root must give the chain) of the planar recursive Newton-Euler
@@ -125,39 +202,11 @@ def root_reaction(q, qd, qdd, links, root, gravity):
     backward pass's last sum, sum_k m_k (c_ddot_k + g) (a root on the ground: the ground's whole force);
     ``gravity`` [m/s^2] pulls along -z."""
     n = links.shape[0]
-    phi, joints = link_frames(q, links, root)
-    w = np.empty(n)  # angular velocity
-    al = np.empty(n)  # angular acceleration
-    aj = np.empty((n, 2))  # each joint's linear acceleration (gravity as the root's upward acceleration)
-    fx = np.empty(n)  # the force the subtree of each link needs, then its moment about the link's joint
-    fz = np.empty(n)
+    work = np.empty((n, _COLUMNS))
+    _frames_into(q, links, root[0], root[1], work)
     tau = np.empty(n)
-    cx = np.empty(n)
-    cz = np.empty(n)
-    for i in range(n):
-        p = int(links[i, _L.parent])
-        if p < 0:
-            w[i], al[i] = qd[i], qdd[i]
-            aj[i, 0], aj[i, 1] = 0.0, gravity
-        else:
-            w[i], al[i] = w[p] + qd[i], al[p] + qdd[i]
-            rx, rz = joints[i, 0] - joints[p, 0], joints[i, 1] - joints[p, 1]
-            aj[i, 0] = aj[p, 0] - al[p] * rz - w[p] * w[p] * rx
-            aj[i, 1] = aj[p, 1] + al[p] * rx - w[p] * w[p] * rz
-        rx, rz = _in_world(phi[i], links[i, _L.com_along], links[i, _L.com_forward])
-        cx[i], cz[i] = rx, rz
-        m = links[i, _L.mass]
-        ax = aj[i, 0] - al[i] * rz - w[i] * w[i] * rx
-        az = aj[i, 1] + al[i] * rx - w[i] * w[i] * rz
-        fx[i], fz[i] = m * ax, m * az
-        tau[i] = links[i, _L.inertia] * al[i] + rx * fz[i] - rz * fx[i]
-    for i in range(n - 1, 0, -1):  # children after parents: accumulate each subtree into its parent
-        p = int(links[i, _L.parent])
-        rx, rz = joints[i, 0] - joints[p, 0], joints[i, 1] - joints[p, 1]
-        tau[p] += tau[i] + rx * fz[i] - rz * fx[i]
-        fx[p] += fx[i]
-        fz[p] += fz[i]
-    return tau, np.array([fx[0], fz[0]])
+    fx, fz = _newton_euler_into(qd, qdd, links, gravity, work, tau)
+    return tau, np.array([fx, fz])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -170,22 +219,10 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
 def mass_matrix(q, links):
     """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass (the module docstring's sum)."""
     n = links.shape[0]
-    joints, centres = link_centres(q, links, np.zeros(2))
-    cx, cz = centres[:, 0], centres[:, 1]
-    out = np.zeros((n, n))
-    for k in range(n):
-        mass, inertia = links[k, _L.mass], links[k, _L.inertia]
-        i = k
-        while i >= 0:  # every pair (i, j) of joints on k's path to the root, j at or above i
-            ax, az = cx[k] - joints[i, 0], cz[k] - joints[i, 1]
-            j = i
-            while j >= 0:
-                term = mass * (ax * (cx[k] - joints[j, 0]) + az * (cz[k] - joints[j, 1])) + inertia
-                out[i, j] += term
-                if j != i:
-                    out[j, i] += term
-                j = int(links[j, _L.parent])
-            i = int(links[i, _L.parent])
+    work = np.empty((n, _COLUMNS))
+    _frames_into(q, links, 0.0, 0.0, work)
+    out = np.empty((n, n))
+    _mass_into(links, work, out)
     return out
 
 
@@ -193,6 +230,20 @@ def mass_matrix(q, links):
 def bias_forces(q, qd, links, gravity):
     """C(q, q_dot) q_dot + G(q) [N m] (n)."""
     return inverse_dynamics(q, qd, np.zeros(links.shape[0]), links, np.zeros(2), gravity)
+
+
+@numba.njit(cache=True, nogil=True)
+def mass_and_bias(q, qd, links, gravity):
+    """(M(q) (n, n), C(q, q_dot) q_dot + G(q) (n,)) in one pass over the frames: a step of the forward dynamics
+    needs both."""
+    n = links.shape[0]
+    work = np.empty((n, _COLUMNS))
+    _frames_into(q, links, 0.0, 0.0, work)
+    m = np.empty((n, n))
+    _mass_into(links, work, m)
+    bias = np.empty(n)
+    _newton_euler_into(qd, np.zeros(n), links, gravity, work, bias)
+    return m, bias
 
 
 @numba.njit(cache=True, nogil=True)
@@ -250,42 +301,46 @@ def coriolis_matrix(q, qd, links):
     the links k below both of m_k (-(c_k - p_lower).v_k + (c_k - p_i).(v_k - v_j)), v the velocities of the
     centres and the joints (a test holds it to christoffel's contraction)."""
     n = links.shape[0]
-    joints, centres = link_centres(q, links, np.zeros(2))
-    w = np.empty(n)  # the links' absolute rates
-    vj = np.empty((n, 2))  # the joints' velocities
-    vc = np.empty((n, 2))  # the centres'
-    for i in range(n):
+    work = np.empty((n, _COLUMNS))
+    _frames_into(q, links, 0.0, 0.0, work)
+    for i in range(n):  # the links' absolute rates, the joints' and the centres' velocities
         p = int(links[i, _L.parent])
         if p < 0:
-            w[i] = qd[i]
-            vj[i, 0] = vj[i, 1] = 0.0
+            work[i, _W] = qd[i]
+            work[i, _VJX] = work[i, _VJZ] = 0.0
         else:
-            w[i] = w[p] + qd[i]
-            vj[i, 0] = vj[p, 0] - w[p] * (joints[i, 1] - joints[p, 1])
-            vj[i, 1] = vj[p, 1] + w[p] * (joints[i, 0] - joints[p, 0])
-        vc[i, 0] = vj[i, 0] - w[i] * (centres[i, 1] - joints[i, 1])
-        vc[i, 1] = vj[i, 1] + w[i] * (centres[i, 0] - joints[i, 0])
+            w = work[p, _W]
+            work[i, _W] = w + qd[i]
+            work[i, _VJX] = work[p, _VJX] - w * (work[i, _JZ] - work[p, _JZ])
+            work[i, _VJZ] = work[p, _VJZ] + w * (work[i, _JX] - work[p, _JX])
+        work[i, _VCX] = work[i, _VJX] - work[i, _W] * (work[i, _CZ] - work[i, _JZ])
+        work[i, _VCZ] = work[i, _VJZ] + work[i, _W] * (work[i, _CX] - work[i, _JX])
     m_dot = np.zeros((n, n))
     d = np.zeros((n, n))
     for k in range(n):
         mass = links[k, _L.mass]
+        cx, cz, vcx, vcz = work[k, _CX], work[k, _CZ], work[k, _VCX], work[k, _VCZ]
         i = k
         while i >= 0:  # every pair (i, j) of joints on k's path to the root, j at or above i (i the lower)
-            ax, az = centres[k, 0] - joints[i, 0], centres[k, 1] - joints[i, 1]
-            ux, uz = vc[k, 0] - vj[i, 0], vc[k, 1] - vj[i, 1]
-            a_vk = ax * vc[k, 0] + az * vc[k, 1]
+            ax, az = cx - work[i, _JX], cz - work[i, _JZ]
+            ux, uz = vcx - work[i, _VJX], vcz - work[i, _VJZ]
+            a_vk = ax * vcx + az * vcz
             j = i
             while j >= 0:
-                bx, bz = centres[k, 0] - joints[j, 0], centres[k, 1] - joints[j, 1]
-                term = mass * (ux * bx + uz * bz + ax * (vc[k, 0] - vj[j, 0]) + az * (vc[k, 1] - vj[j, 1]))
+                bx, bz = cx - work[j, _JX], cz - work[j, _JZ]
+                vjx, vjz = work[j, _VJX], work[j, _VJZ]
+                term = mass * (ux * bx + uz * bz + ax * (vcx - vjx) + az * (vcz - vjz))
                 m_dot[i, j] += term
-                d[i, j] -= mass * (ax * vj[j, 0] + az * vj[j, 1])
+                d[i, j] -= mass * (ax * vjx + az * vjz)
                 if j != i:
                     m_dot[j, i] += term
                     d[j, i] += mass * (bx * ux + bz * uz - a_vk)
                 j = int(links[j, _L.parent])
             i = int(links[i, _L.parent])
-    return 0.5 * (m_dot + d - d.T)
+    for i in range(n):  # C = (M_dot + D - D^T) / 2, into M_dot's array
+        for j in range(n):
+            m_dot[i, j] = 0.5 * (m_dot[i, j] + d[i, j] - d[j, i])
+    return m_dot
 
 
 @numba.njit(cache=True, nogil=True)
@@ -298,7 +353,8 @@ def gravity_vector(q, links, gravity):
 @numba.njit(cache=True, nogil=True)
 def forward_dynamics(q, qd, tau, links, gravity):
     """q_ddot [rad/s^2] (n) under the joint torques ``tau`` [N m]: M^-1 (tau - C q_dot - G)."""
-    return np.linalg.solve(mass_matrix(q, links), tau - bias_forces(q, qd, links, gravity))
+    m, bias = mass_and_bias(q, qd, links, gravity)
+    return np.linalg.solve(m, tau - bias)
 
 
 @numba.njit(cache=True, nogil=True)

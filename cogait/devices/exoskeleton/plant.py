@@ -47,7 +47,7 @@ from cogait.devices.events import FALLING, MAX_ITERATIONS, RISING, Events, brack
 from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
-    bias_forces,
+    mass_and_bias,
     mass_matrix,
     point_jacobian,
     point_motion,
@@ -158,9 +158,9 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
     the moment about the toe [N m]): M q_ddot + C q_dot + G = tau + the patient's torque + C^T lambda, tau (7,) the
     drives' and the disturbance's generalised forces (tau_0 = 0: no drive at the root), the root's acceleration the
     prescribed roll's (``contact``), lambda holding the rear foot (:func:`rear_constraints`)."""
-    m = mass_matrix(q, links)
+    m, bias = mass_and_bias(q, qd, links, gravity)
     root_acc = contact[_C.root_acc]
-    rhs = tau - bias_forces(q, qd, links, gravity) - m[:, 0] * root_acc
+    rhs = tau - bias - m[:, 0] * root_acc
     rhs[1:] += _PFD.T @ patient_torque(q, target, stiffness)
     a = np.ascontiguousarray(m[1:, 1:])
     out = np.zeros(7)

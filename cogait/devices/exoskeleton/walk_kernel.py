@@ -32,7 +32,7 @@ from cogait.devices.exoskeleton.plant import (
     support_polygon,
     zmp_of_motion,
 )
-from cogait.models.planar_chain import bias_forces, coriolis_matrix, mass_matrix
+from cogait.models.planar_chain import coriolis_matrix, mass_and_bias
 from cogait.spd import cholesky_solve, cholesky_solve_columns
 
 _P = PLANT.ix
@@ -111,7 +111,7 @@ def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, root, plant, conta
     The desired accelerations are first made consistent with the rear foot's contacts that the pattern keeps
     (:func:`consistent`): where it lifts the heel, the toe's alone, so that the heel's moment turns and lets go;
     where it lifts the toe, none (a patient pressing the toe down would otherwise hold it there)."""
-    m = mass_matrix(q, model)
+    m, g = mass_and_bias(q, np.zeros(7), model, gravity)
     c = coriolis_matrix(q, qd, model)
     acc = qdd_ref + feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs, b2, c2)
     # the stance foot rolls as the world rolls it; the ankle takes the difference, so that the shank and all above
@@ -127,7 +127,7 @@ def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, root, plant, conta
         planned[_C.rear_flat] = 0.0
     if planned[_C.pinned] > 0.0:
         acc = consistent(acc, q, qd, m, model, root, plant, planned)
-    tau = m @ acc + c @ qd_ref + bias_forces(q, np.zeros(7), model, gravity)
+    tau = m @ acc + c @ qd_ref + g
     if planned[_C.pinned] > 0.0:
         force, zmp = ground_reaction(q_ref, qd_ref, qdd_ref, model, root, gravity)
         toe, jac = rear_toe(q, model, root, plant)
