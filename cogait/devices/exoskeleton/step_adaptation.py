@@ -48,9 +48,10 @@ from cogait.devices.exoskeleton.joints import (
     PHYSICAL_FROM_DRIVEN,
     ROLES_SWAPPED,
     gait_joints,
+    joint_angles,
     physical_angles,
 )
-from cogait.devices.exoskeleton.pattern import PatternShape, plan_step
+from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.errors import ConfigError, check_positive, check_range
 from cogait.models.planar_chain import inverse_dynamics, mass_matrix
 from cogait.units import GRAVITY_M_S2
@@ -61,8 +62,10 @@ READINGS = ("printed", "eq19")
 ALIGNMENTS = ("time", "phase")
 #: the seed's patient pushes each joint with this share of the joint's peak torque in the nominal step [1]
 PATIENT_TORQUE_SHARE = 0.1
-#: the rate at which a step's joint reference is sampled for its accelerations [Hz]
+#: the rate at which a step's joint reference is sampled (the patient's own angles, physical_peak_torques) [Hz]
 REFERENCE_HZ = 500.0
+#: the law's accelerations: the central second difference's step [s] (the reference's sample spacing)
+ACCELERATION_STEP_S = 1.0 / REFERENCE_HZ
 #: the secant's steps: "broyden" (the law's updates corrected by their learnt response), "plain" (the law's own)
 STEPS = ("broyden", "plain")
 #: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
@@ -209,11 +212,27 @@ class AdaptationSettings:
                 raise ConfigError(name, (low, high), "0 < low < high", unit)
 
 
+def _motion_at(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None):
+    """(q, q_ddot) (k, 7) of the step into ``gait`` (from ``after`` where given) at ``times`` [s] since it began: the
+    pattern's joint angles there and a central second difference over :data:`ACCELERATION_STEP_S` either side.
+    The law needs its accelerations at five instants only, for about twenty candidate patterns a step; the whole
+    step's reference (gait_joints: every sample's inverse kinematics and a spline through them) cost a millisecond
+    a candidate, as much as the pattern itself."""
+    if after is None:
+        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    else:
+        from cogait.devices.exoskeleton.transition import transition_step
+
+        step = transition_step(after, gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    h = ACCELERATION_STEP_S
+    t = (times[:, None] + np.array([-h, 0.0, h])).reshape(-1)
+    q = joint_angles(step_pose(step, biped, t)).reshape(len(times), 3, -1)
+    return q[:, 1], (q[:, 0] - 2.0 * q[:, 1] + q[:, 2]) / (h * h)
+
+
 def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
-    """q_ddot of the driven joints at ``times`` [s] since the step began, flattened (k * 6,) (the step into ``gait``
-    from ``after`` where given)."""
-    _, _, qdd = ReferenceAt(gait, biped, shape, after).at(times / gait.Tc)
-    return qdd[:, ACTUATED].reshape(-1)
+    """q_ddot of the driven joints at ``times`` [s] since the step began, flattened (k * 6,) (:func:`_motion_at`)."""
+    return _motion_at(gait, times, biped, shape, after)[1][:, ACTUATED].reshape(-1)
 
 
 def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped: Biped,
@@ -225,7 +244,7 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
     phases = phase_points(settings.points)
     times = phases * gait.Tc  # the instants compared, the same for every candidate
     links = biped_chain(biped, "heel")
-    q_ref, _, qdd_ref = ReferenceAt(gait, biped, shape, after).at(phases)
+    q_ref, qdd_ref = _motion_at(gait, times, biped, shape, after)
     sign = -1.0 if settings.reading == "printed" else 1.0
     delta = np.array([np.linalg.solve(mass_matrix(q, links)[ACTUATED, ACTUATED], t) for q, t in zip(q_ref, tau,
                                                                                                       strict=True)])
