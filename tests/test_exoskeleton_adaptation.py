@@ -11,16 +11,15 @@ import sys
 import numpy as np
 import pytest
 
+from cogait.devices.exoskeleton.adaptation_law import StepAdaptation, StepLaw, adapt_walk
 from cogait.devices.exoskeleton.body import table1_biped
 from cogait.devices.exoskeleton.pattern import PatternShape
 from cogait.devices.exoskeleton.step_adaptation import (
     PATIENT_TORQUE_SHARE,
     AdaptationSettings,
     ReferenceAt,
-    StepLaw,
     VirtualPatient,
     adapt_step,
-    adapt_walk,
     optimal_gait,
     patient_stiffness,
     phase_points,
@@ -172,3 +171,9 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     assert params[0] > gait.Ds  # toward the patient's longer step
     with pytest.raises(ConfigError, match="times_s"):
         law.adapt(StrideData(phases * 0.8, tau, gait.params(), gait.Tc))
+    # the whole update is one too: its first secant step is the fit's own, then the ZMP search picks the hip
+    walk_law = StepAdaptation(settings, biped, SHAPE)
+    assert isinstance(walk_law, AdaptationLaw)
+    new, info = walk_law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
+    np.testing.assert_allclose(new[:2], params[:2], rtol=1e-12)
+    assert info["step_halved"] == 0 and info["zmp_margin_min_m"] > 0.0

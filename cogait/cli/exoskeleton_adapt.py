@@ -58,8 +58,8 @@ def register(verbs) -> None:
 
 
 def run_adapt(args: argparse.Namespace) -> int:
+    from cogait.devices.exoskeleton.adaptation_law import AdaptRequest, adapt_walk
     from cogait.devices.exoskeleton.body import table1_biped
-    from cogait.devices.exoskeleton.step_adaptation import AdaptRequest, adapt_walk
     from cogait.provenance import stamp
 
     data = scenario.layered(args.config, {"nominal": args.nominal, "patient": args.patient, "steps": args.steps},

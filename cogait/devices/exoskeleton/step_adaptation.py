@@ -18,7 +18,7 @@ acceleration of thousands of rad/s^2 to the swing ankle (2 N m).
 as printed, below), q_ddot_des,pat = q_ddot^d + omega delta q_ddot (eq. 20, the reference in force as the
 nominal), and (D_s, T_c) minimising eq. (21)'s J = sum |q_ddot_des,pat - q_ddot_adap(D_s, T_c)|^2 by the generic
 Levenberg-Marquardt (cogait.adaptation.optim) on the pattern's accelerations (central differences): a step is kept
-only where J falls. :class:`StepLaw` is the law as an AdaptationLaw.
+only where J falls.
 
 **Readings** (SEED-NOTES 001; :data:`READINGS`, one place, tested):
 - "printed" (default): eq. (20) as printed, delta q_ddot = -M^-1 delta tau. The gait's joint angles oscillate,
@@ -28,19 +28,18 @@ only where J falls. :class:`StepLaw` is the law as an AdaptationLaw.
 - "eq19": delta q_ddot = +M^-1 tau, eq. (19)'s last term read as the acceleration to add: the law walks away from
   the patient's D_s (a test).
 - Aligned in phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c).
-Across steps (:func:`adapt_walk`), a Broyden step on the law's own updates (:class:`BroydenStep`) and a step
-halved where its pattern would let the ZMP out (:func:`_stable_step`).
+Across steps (:mod:`adaptation_law`: the law as an AdaptationLaw, and ``cogait exoskeleton adapt``'s walk), a
+Broyden step on the law's own updates and a step halved where its pattern would let the ZMP out.
 While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
 the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from cogait.adaptation.base import StrideData
 from cogait.adaptation.optim import levenberg_marquardt
 from cogait.devices.exoskeleton.body import Biped, biped_chain
 from cogait.devices.exoskeleton.joints import (
@@ -68,14 +67,10 @@ REFERENCE_HZ = 500.0
 ACCELERATION_STEP_S = 1.0 / REFERENCE_HZ
 #: the secant's steps: "broyden" (the law's updates corrected by their learnt response), "plain" (the law's own)
 STEPS = ("broyden", "plain")
-#: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
-BROYDEN_CONDITION_MAX = 1e3
 #: Levenberg-Marquardt's first damping of the fit (Marquardt's scaling). At 1e-3 the first, nearly Gauss-Newton,
 #: step overshoots D_s on the seed's case (0.565 m) and the fit's four iterations end above the halved Gauss-Newton's
 #: J; at 0.1-1 it ends at the same fit (J 6,482, the same gaits to 1e-4 over four steps) with fewer patterns built
 FIT_DAMPING = 1.0
-#: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
-HALVINGS = 4
 #: the central difference's steps in D_s [m] and T_c [s]
 DIFFERENCE_STEPS = np.array([1e-4, 1e-4])
 
@@ -274,49 +269,6 @@ def _no_projection(p, args):
     """The fit's box is its only constraint."""
 
 
-class StepLaw:
-    """Eqs. (20)-(21) as a :class:`cogait.adaptation.base.AdaptationLaw`: after a step, ``StrideData.params``
-    (D_s [m], T_c [s], x_ed [m], x_sd [m]) the gait walked, ``times_s`` the law's points (the step's equal parts'
-    middles: :func:`phase_points` times T_c), ``tau_hat`` (points, 6) [N m] the active torques there as generalised
-    forces on the chain's driven joints; returns the fitted gait's parameters (the hip's shares kept) and the fit's
-    numbers. ``after``: the pattern the walked step was a transition from (transition.transition_step), if any."""
-
-    def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, after=None):
-        self.settings, self.biped, self.shape, self.after = settings, biped, shape, after
-
-    def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
-        gait = Gait(*(float(x) for x in data.params))
-        expected = phase_points(self.settings.points) * gait.Tc
-        if data.times_s.shape != expected.shape or not np.allclose(data.times_s, expected, atol=1e-9):
-            raise ConfigError("times_s", data.times_s, f"the law's points, {np.round(expected, 4).tolist()}", "s")
-        fitted, info = adapt_step(gait, data.tau_hat, self.settings, self.biped, self.shape, self.after)
-        return np.array([fitted.Ds, fitted.Tc, fitted.x_ed, fitted.x_sd]), info
-
-
-class BroydenStep:
-    """A secant (Broyden) step on the law's fixed-point map. Near the patient's gait p*, the law's update after a
-    step on p is F(p) ~ G (p* - p) with G unknown (it depends on the patient's K, which the law does not know): the
-    seed's rule steps by F, exact only if G = I. Broyden's rank-one update learns G from the updates seen,
-    G += ((-dF) - G dp) dp^T / (dp^T dp) (dp the last step, dF the change in F), and the step is G^-1 F, from G =
-    I: the first step is the law's own."""
-
-    def __init__(self):
-        self.response = np.eye(2)
-        self.last_p: np.ndarray | None = None
-        self.last_f: np.ndarray | None = None
-
-    def __call__(self, p: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """The step from ``p`` given the law's update ``f`` there."""
-        if self.last_p is not None:
-            dp, df = p - self.last_p, f - self.last_f
-            if dp @ dp > 1e-16:
-                self.response += np.outer(-df - self.response @ dp, dp) / (dp @ dp)
-        self.last_p, self.last_f = p.copy(), f.copy()
-        if np.linalg.cond(self.response) > BROYDEN_CONDITION_MAX:
-            return f
-        return np.linalg.solve(self.response, f)
-
-
 def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=None) -> tuple[Gait, float]:
     """The gait (D_s, T_c) with the hip's x_ed, x_sd that minimise eq. (6)'s J, and its least ZMP margin [m]."""
     from cogait.devices.exoskeleton.pattern_search import search
@@ -325,71 +277,3 @@ def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=
     if not result.criterion.feasible:
         raise ConfigError("gait", (ds, tc), "a step length and period whose walking pattern has a solution", "m, s")
     return Gait(ds, tc, result.x_ed, result.x_sd), result.criterion.margin_min_m
-
-
-def _stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: PatternShape
-                 ) -> tuple[Gait, float, int]:
-    """The next step's gait: ``fitted`` with its hip by the ZMP search, or, where that pattern has no solution or
-    lets the ZMP leave the support polygon, the step halved toward ``gait`` (up to :data:`HALVINGS` times, then
-    ``gait`` kept); and how many times it was halved. The adaptation may change the walk only as far as the walk
-    stays stable (the seed's premise: the patient changes the gait, the ZMP criterion keeps it upright)."""
-    for halved in range(HALVINGS + 1):
-        try:
-            new, new_margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
-            if new_margin > 0.0:
-                return new, new_margin, halved
-        except ConfigError:
-            pass
-        fitted = fitted.scaled_to(0.5 * (gait.Ds + fitted.Ds), 0.5 * (gait.Tc + fitted.Tc))
-    return gait, margin, HALVINGS + 1
-
-
-def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps: int, settings: AdaptationSettings,
-               biped: Biped, shape: PatternShape) -> dict:
-    """``steps`` steps of adaptation from the nominal gait toward eq. (22)'s patient (K from the nominal and the
-    patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
-    the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
-    gait, margin = optimal_gait(*nominal, biped, shape)
-    wants, _ = optimal_gait(*patient, biped, shape)
-    stiffness = patient_stiffness(gait, wants, biped, shape, settings.points, settings.alignment)
-    virtual = VirtualPatient(wants, stiffness)
-    phases = phase_points(settings.points)
-    history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
-                "zmp_margin_min_m": margin}]
-    secant = BroydenStep() if settings.step == "broyden" else None
-    law = StepLaw(settings, biped, shape)
-    for k in range(1, steps + 1):
-        tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
-        params, fit = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
-        fitted = Gait(*params)
-        if secant is not None:
-            p = np.array([gait.Ds, gait.Tc])
-            moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
-            fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
-                                      float(np.clip(moved[1], *settings.tc_range_s)))
-        gait, margin, halved = _stable_step(gait, margin, fitted, biped, shape)
-        history.append({"step": k, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
-                        "zmp_margin_min_m": margin, "step_halved": halved, "torque_max_nm": float(np.abs(tau).max()),
-                        "Ds_error": gait.Ds / wants.Ds - 1.0, "Tc_error": gait.Tc / wants.Tc - 1.0, **fit})
-    return {"final": {"Ds": gait.Ds, "Tc": gait.Tc}, "history": history,
-            "zmp_margin_min_m": min(h["zmp_margin_min_m"] for h in history),
-            "patient_stiffness_nm_per_rad": stiffness.tolist()}
-
-
-@dataclass(frozen=True)
-class AdaptRequest:
-    """What ``cogait exoskeleton adapt`` is asked: the nominal and the patient's gaits (D_s [m], T_c [s]), the steps
-    walked, the law's settings and the pattern's shape."""
-
-    nominal: tuple[float, float] = (0.5, 0.9)
-    patient: tuple[float, float] = (0.54, 0.86)
-    steps: int = 4
-    settings: AdaptationSettings = field(default_factory=AdaptationSettings)
-    shape: PatternShape = field(default_factory=PatternShape)
-
-    def __post_init__(self):
-        for name in ("nominal", "patient"):  # inside the box the law's steps stay in
-            ds, tc = getattr(self, name)
-            check_range(f"{name}.Ds", ds, *self.settings.ds_range_m, "m")
-            check_range(f"{name}.Tc", tc, *self.settings.tc_range_s, "s")
-        check_range("steps", self.steps, 1, 100)

@@ -25,6 +25,7 @@ import numpy as np
 
 from cogait.adaptation.base import StrideData
 from cogait.devices.events import EventLog
+from cogait.devices.exoskeleton.adaptation_law import StepAdaptation
 from cogait.devices.exoskeleton.body import Biped, biped_chain, foot_points
 from cogait.devices.exoskeleton.channels import LAWS, PLANT, STEP_RECORD
 from cogait.devices.exoskeleton.feedback_law import feedback_law
@@ -34,11 +35,8 @@ from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pos
 from cogait.devices.exoskeleton.plant import PLANT_EVENTS
 from cogait.devices.exoskeleton.step_adaptation import (
     AdaptationSettings,
-    BroydenStep,
     Gait,
-    StepLaw,
     VirtualPatient,
-    _stable_step,
     optimal_gait,
     patient_stiffness,
     phase_points,
@@ -181,7 +179,7 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
     else:
         patient = None
     dt = 1.0 / request.rate_hz
-    secant = BroydenStep() if settings.step == "broyden" else None
+    adaptation = StepAdaptation(settings, biped, shape)
     state = None  # (q, q_dot) the last step left
     walked: list[WalkedStep] = []
     start_s, landed_x = 0.0, None  # the walk's frame is the first step's
@@ -230,7 +228,8 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
         # the next step's gait: the law at this step's end, from the patient's torques at its five points
         next_gait = gait
         if patient is not None and request.adapt:
-            next_gait = _adapted(gait, record, settings, secant, biped, shape, before)
+            adaptation.transition_from = before
+            next_gait = _adapted(adaptation, gait, record, settings.points)
         # the heel strike and the next step's chain (its reference's first pose picks the angles' branch)
         nxt = transition_step(step, next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
         near = joint_angles(step_pose(nxt, biped, np.zeros(1)), shape.trunk_rad)[0]
@@ -250,21 +249,12 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
             "shape": shape}
 
 
-def _adapted(gait: Gait, record: np.ndarray, settings: AdaptationSettings, secant, biped: Biped,
-             shape: PatternShape, before) -> Gait:
-    """Eqs. (20)-(21) on the torques the walk sensed at the law's points, the secant's step, and the ZMP's check."""
+def _adapted(adaptation: StepAdaptation, gait: Gait, record: np.ndarray, points: int) -> Gait:
+    """The law's next gait from the patient's torques as the walk sensed them at its points."""
     ix = STEP_RECORD.ix
     t = record[:, ix.t]
-    times = phase_points(settings.points) * gait.Tc
+    times = phase_points(points) * gait.Tc
     sensed = record[:, ix.patient_stance_hip:ix.patient_stance_hip + 6]
     physical = np.stack([np.interp(times, t, sensed[:, j]) for j in range(6)], axis=1)
-    params, _ = StepLaw(settings, biped, shape, before).adapt(StrideData(times, physical @ PHYSICAL_FROM_DRIVEN,
-                                                                         gait.params(), gait.Tc))
-    fitted = Gait(*params)
-    if secant is not None:
-        p = np.array([gait.Ds, gait.Tc])
-        moved = p + secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
-        fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
-                                  float(np.clip(moved[1], *settings.tc_range_s)))
-    new, _, _ = _stable_step(gait, 0.0, fitted, biped, shape)
-    return new
+    params, _ = adaptation.adapt(StrideData(times, physical @ PHYSICAL_FROM_DRIVEN, gait.params(), gait.Tc))
+    return Gait(*params)

@@ -1,0 +1,167 @@
+"""The exoskeleton's step adaptation as the walk runs it (seed 001, section V): eqs. (20)-(21)'s fit as an
+:class:`~cogait.adaptation.base.AdaptationLaw` (:class:`StepLaw`), and the whole update after a step
+(:class:`StepAdaptation`): the fit, a Broyden (secant) step on the fit's own updates (:class:`BroydenStep`), the
+law's box, and a step halved where its pattern would let the ZMP out (:func:`stable_step`). ``cogait exoskeleton
+adapt`` (:func:`adapt_walk`, the patient's torques at the reference: no plant) and the closed-loop walk
+(walk.py, the torques the cuffs sensed) both step with :class:`StepAdaptation`.
+
+The eqs. (20)-(21) themselves, the patient of eq. (22) and the settings are :mod:`step_adaptation`'s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cogait.adaptation.base import StrideData
+from cogait.devices.exoskeleton.body import Biped
+from cogait.devices.exoskeleton.pattern import PatternShape
+from cogait.devices.exoskeleton.step_adaptation import (
+    AdaptationSettings,
+    Gait,
+    ReferenceAt,
+    VirtualPatient,
+    adapt_step,
+    optimal_gait,
+    patient_stiffness,
+    phase_points,
+)
+from cogait.errors import ConfigError, check_range
+
+#: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
+BROYDEN_CONDITION_MAX = 1e3
+#: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
+HALVINGS = 4
+
+
+class StepLaw:
+    """Eqs. (20)-(21) as a :class:`cogait.adaptation.base.AdaptationLaw`: after a step, ``StrideData.params``
+    (D_s [m], T_c [s], x_ed [m], x_sd [m]) the gait walked, ``times_s`` the law's points (the step's equal parts'
+    middles: :func:`phase_points` times T_c), ``tau_hat`` (points, 6) [N m] the active torques there as generalised
+    forces on the chain's driven joints; returns the fitted gait's parameters (the hip's shares kept) and the fit's
+    numbers. ``after``: the pattern the walked step was a transition from (transition.transition_step), if any."""
+
+    def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, after=None):
+        self.settings, self.biped, self.shape, self.after = settings, biped, shape, after
+
+    def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
+        gait = Gait(*(float(x) for x in data.params))
+        expected = phase_points(self.settings.points) * gait.Tc
+        if data.times_s.shape != expected.shape or not np.allclose(data.times_s, expected, atol=1e-9):
+            raise ConfigError("times_s", data.times_s, f"the law's points, {np.round(expected, 4).tolist()}", "s")
+        fitted, info = adapt_step(gait, data.tau_hat, self.settings, self.biped, self.shape, self.after)
+        return np.array([fitted.Ds, fitted.Tc, fitted.x_ed, fitted.x_sd]), info
+
+
+class BroydenStep:
+    """A secant (Broyden) step on the law's fixed-point map. Near the patient's gait p*, the law's update after a
+    step on p is F(p) ~ G (p* - p) with G unknown (it depends on the patient's K, which the law does not know): the
+    seed's rule steps by F, exact only if G = I. Broyden's rank-one update learns G from the updates seen,
+    G += ((-dF) - G dp) dp^T / (dp^T dp) (dp the last step, dF the change in F), and the step is G^-1 F, from G =
+    I: the first step is the law's own."""
+
+    def __init__(self):
+        self.response = np.eye(2)
+        self.last_p: np.ndarray | None = None
+        self.last_f: np.ndarray | None = None
+
+    def __call__(self, p: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The step from ``p`` given the law's update ``f`` there."""
+        if self.last_p is not None:
+            dp, df = p - self.last_p, f - self.last_f
+            if dp @ dp > 1e-16:
+                self.response += np.outer(-df - self.response @ dp, dp) / (dp @ dp)
+        self.last_p, self.last_f = p.copy(), f.copy()
+        if np.linalg.cond(self.response) > BROYDEN_CONDITION_MAX:
+            return f
+        return np.linalg.solve(self.response, f)
+
+
+def stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: PatternShape
+                 ) -> tuple[Gait, float, int]:
+    """The next step's gait: ``fitted`` with its hip by the ZMP search, or, where that pattern has no solution or
+    lets the ZMP leave the support polygon, the step halved toward ``gait`` (up to :data:`HALVINGS` times, then
+    ``gait`` kept); and how many times it was halved. The adaptation may change the walk only as far as the walk
+    stays stable (the seed's premise: the patient changes the gait, the ZMP criterion keeps it upright)."""
+    for halved in range(HALVINGS + 1):
+        try:
+            new, new_margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
+            if new_margin > 0.0:
+                return new, new_margin, halved
+        except ConfigError:
+            pass
+        fitted = fitted.scaled_to(0.5 * (gait.Ds + fitted.Ds), 0.5 * (gait.Tc + fitted.Tc))
+    return gait, margin, HALVINGS + 1
+
+
+class StepAdaptation:
+    """The adaptation after each step (module docstring) as an AdaptationLaw on (D_s [m], T_c [s], x_ed [m], x_sd
+    [m]): :class:`StepLaw`'s fit, the secant's step (``settings.step``) clipped to the law's box, and
+    :func:`stable_step`; the diagnostics are the fit's with the new step's least ZMP margin and how often it was
+    halved. Unlike the Lokomat's laws it has a memory, the secant's learnt response: one object per walk.
+    ``transition_from``: the pattern the step just walked was a transition from (the closed-loop walk's, set
+    before each call; None for a steady step). ``margin_m``: the walked gait's least ZMP margin, kept where no
+    halved step is stable."""
+
+    def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, margin_m: float = 0.0):
+        self.settings, self.biped, self.shape, self.margin_m = settings, biped, shape, margin_m
+        self.secant = BroydenStep() if settings.step == "broyden" else None
+        self.transition_from = None
+
+    def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
+        settings = self.settings
+        gait = Gait(*(float(x) for x in data.params))
+        params, fit = StepLaw(settings, self.biped, self.shape, self.transition_from).adapt(data)
+        fitted = Gait(*params)
+        if self.secant is not None:
+            p = np.array([gait.Ds, gait.Tc])
+            moved = p + self.secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
+            fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
+                                      float(np.clip(moved[1], *settings.tc_range_s)))
+        new, self.margin_m, halved = stable_step(gait, self.margin_m, fitted, self.biped, self.shape)
+        return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_halved": halved}
+
+
+def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps: int, settings: AdaptationSettings,
+               biped: Biped, shape: PatternShape) -> dict:
+    """``steps`` steps of adaptation from the nominal gait toward eq. (22)'s patient (K from the nominal and the
+    patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
+    the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
+    gait, margin = optimal_gait(*nominal, biped, shape)
+    wants, _ = optimal_gait(*patient, biped, shape)
+    stiffness = patient_stiffness(gait, wants, biped, shape, settings.points, settings.alignment)
+    virtual = VirtualPatient(wants, stiffness)
+    phases = phase_points(settings.points)
+    history = [{"step": 0, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
+                "zmp_margin_min_m": margin}]
+    law = StepAdaptation(settings, biped, shape, margin)
+    for k in range(1, steps + 1):
+        tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
+        params, fit = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
+        gait = Gait(*params)
+        history.append({"step": k, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
+                        "torque_max_nm": float(np.abs(tau).max()), "Ds_error": gait.Ds / wants.Ds - 1.0,
+                        "Tc_error": gait.Tc / wants.Tc - 1.0, **fit})
+    return {"final": {"Ds": gait.Ds, "Tc": gait.Tc}, "history": history,
+            "zmp_margin_min_m": min(h["zmp_margin_min_m"] for h in history),
+            "patient_stiffness_nm_per_rad": stiffness.tolist()}
+
+
+@dataclass(frozen=True)
+class AdaptRequest:
+    """What ``cogait exoskeleton adapt`` is asked: the nominal and the patient's gaits (D_s [m], T_c [s]), the steps
+    walked, the law's settings and the pattern's shape."""
+
+    nominal: tuple[float, float] = (0.5, 0.9)
+    patient: tuple[float, float] = (0.54, 0.86)
+    steps: int = 4
+    settings: AdaptationSettings = field(default_factory=AdaptationSettings)
+    shape: PatternShape = field(default_factory=PatternShape)
+
+    def __post_init__(self):
+        for name in ("nominal", "patient"):  # inside the box the law's steps stay in
+            ds, tc = getattr(self, name)
+            check_range(f"{name}.Ds", ds, *self.settings.ds_range_m, "m")
+            check_range(f"{name}.Tc", tc, *self.settings.tc_range_s, "s")
+        check_range("steps", self.steps, 1, 100)
