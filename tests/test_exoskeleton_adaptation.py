@@ -152,7 +152,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, field):
 
 def test_the_law_is_an_adaptation_law_on_the_step(biped):
     """StepLaw is an AdaptationLaw: from StrideData (the gait walked, the five points' times, the torques) it returns
-    adapt_step's fitted gait as (D_s, T_c, x_ed, x_sd), and refuses times that are not its points, naming them."""
+    adapt_step's fitted gait as (D_s, T_c, x_ed, x_sd), and refuses instants outside the step, naming the field."""
     from cogait.adaptation.base import AdaptationLaw, StrideData
     from cogait.errors import ConfigError
 
@@ -170,7 +170,7 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     assert info["J"] == pytest.approx(expected_info["J"]) and info["J"] < info["J_before"]
     assert params[0] > gait.Ds  # toward the patient's longer step
     with pytest.raises(ConfigError, match="times_s"):
-        law.adapt(StrideData(phases * 0.8, tau, gait.params(), gait.Tc))
+        law.adapt(StrideData(phases * 2.0, tau, gait.params(), gait.Tc))  # past the step's end
     # the whole update is one too: its first secant step is the fit's own, then the ZMP search picks the hip
     walk_law = StepAdaptation(settings, biped, SHAPE)
     assert isinstance(walk_law, AdaptationLaw)

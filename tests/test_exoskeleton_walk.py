@@ -316,3 +316,15 @@ def test_a_step_that_diverges_is_an_error_naming_the_step():
 
     with pytest.raises(ModelError, match="step 2: the walk diverged"):
         walk(WalkRequest(steps=3, disturbance=None), table1_biped(), diverging)
+
+
+def test_the_walk_runs_on_the_stride_loop_with_roles_that_swap():
+    """The walk's steps are the stride loop's strides: each reports which leg played each role (stance hip, knee,
+    ankle, then swing), the right leg standing first and the legs swapping every step, and its events."""
+    from cogait.devices.exoskeleton.walk import STANCE_FIRST
+
+    result = walk(WalkRequest(steps=3, disturbance=None, patient=(0.54, 0.86)), table1_biped())
+    right, left = STANCE_FIRST, 1 - STANCE_FIRST
+    assert result["roles"] == [(right,) * 3 + (left,) * 3, (left,) * 3 + (right,) * 3, (right,) * 3 + (left,) * 3]
+    assert all(len(step.events.times("toe_off")) >= 1 for step in result["steps"])
+    assert result["final"] != result["steps"][-1].gait  # the law adapted after the last step too

@@ -6,6 +6,10 @@ plant, a device stepped sample by sample, or, for the seed's open-loop protocol,
 stride's torque profile itself. The loop bins the samples by each limb's phase, estimates the active
 torque, lets the law adapt the reference from the next stride on, and keeps what the result needs. It
 knows no device: the channels (:class:`StrideChannels`), the backend, the estimator and the law say it all.
+
+Limbs at fixed phase offsets are the Lokomat's model (one reference for both legs). A device whose legs swap
+roles every step (the exoskeleton: stance and swing) has its backend bin by role and report each stride's roles
+and events (:class:`Stride`), which the loop keeps; its strides are steps.
 """
 
 from __future__ import annotations
@@ -53,12 +57,16 @@ class Stride:
     """What a backend hands back for one stride of ``duration_s`` [s]: its ``samples`` (n, channels) for the loop
     to bin, or the stride's ``profile`` (n_bins, joints) and ``active_rms`` (joints,) as the loop would bin them
     (:func:`summarise_samples`), with the ``samples`` to record (a backend that bins as it runs) or without
-    (a backend without samples)."""
+    (a backend without samples). A backend whose strides end at events, and whose limbs swap roles, reports
+    them: ``events`` (a cogait.devices.events.EventLog) and ``roles`` (for each of the profile's joints, the limb
+    that played it), kept in the result as they come; its profile's joints are then roles, not limbs."""
 
     duration_s: float
     samples: np.ndarray | None = None
     profile: np.ndarray | None = None
     active_rms: np.ndarray | None = None
+    events: object = None
+    roles: tuple[int, ...] | None = None
 
 
 class StrideBackend(Protocol):
@@ -77,7 +85,8 @@ class StrideLoopResult:
     estimate (strides, joints); the decimated ``record`` (rows, 1 + channels: time [s], then the channels),
     the simulated and the adaptation time [s]; per stride and joint the RMS tracking error (angle - reference)
     and the largest measured torque's magnitude, over the limbs and every ``record_every``-th sample (NaN
-    without such channels or samples)."""
+    without such channels or samples); each stride's ``events`` and ``roles`` as its backend reported them (None
+    where it reports none)."""
 
     params: np.ndarray
     diagnostics: dict
@@ -88,6 +97,8 @@ class StrideLoopResult:
     adaptation_s: float
     tracking_rms: np.ndarray
     peak_measured: np.ndarray
+    events: list = None
+    roles: list = None
 
 
 @lru_cache(maxsize=64)
@@ -260,9 +271,10 @@ def _column_rms(x, out):
 def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator: Estimator,
                     law: AdaptationLaw | None, params0: np.ndarray, *, strides: int, adapt_from: int, n_bins: int,
                     dt: float, record_every: int, max_record_rows: int, expected_torque=None,
-                    divergence_advice: str = "") -> StrideLoopResult:
+                    divergence_advice: str = "", adapt_after_last: bool = False) -> StrideLoopResult:
     """Run ``strides`` strides: after each, bin, estimate and (from stride ``adapt_from`` on, but not after the
-    last) adapt; the law's parameters apply from the next stride.
+    last unless ``adapt_after_last``: the gait the next stride would walk) adapt; the law's parameters apply from
+    the next stride.
 
     ``expected_torque(params, times)`` (n_bins, joints) [N m] is what the device's model expects the drives
     to carry along the reference at the bin times ``times`` [s], for estimators that follow the reference;
@@ -291,6 +303,7 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     k0 = 0
     simulated = 0.0
     adapt_time = 0.0
+    events, roles = [], []
     prev = params
     for stride in range(strides):
         params_hist[stride] = params
@@ -317,6 +330,8 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
             measured = out.profile
             act_rms[stride] = out.active_rms
         simulated += out.duration_s
+        events.append(out.events)
+        roles.append(out.roles)
         t_adapt = time.perf_counter()
         times = bin_times(n_bins, out.duration_s)
         if estimator.uses_reference_torque and (params is not torque_params or times is not torque_times):
@@ -325,7 +340,7 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
         tau_hat, est_state = estimator.update(measured, reference_torque, est_state)
         _column_rms(tau_hat, est_rms[stride])
         prev = params
-        if law is not None and stride >= adapt_from and stride + 1 < strides:
+        if law is not None and stride >= adapt_from and (stride + 1 < strides or adapt_after_last):
             params, diag = law.adapt(StrideData(times, tau_hat, params, out.duration_s))
             for key, value in diag.items():
                 if key not in diagnostics:
@@ -337,4 +352,5 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
     # faults and a memory pass, about a tenth of a 100-stride trial
     return StrideLoopResult(params=params_hist, diagnostics=diagnostics, active_torque_rms=act_rms,
                             estimate_rms=est_rms, record=record[:rows_total], simulated_s=simulated,
-                            adaptation_s=adapt_time, tracking_rms=tracking, peak_measured=peak)
+                            adaptation_s=adapt_time, tracking_rms=tracking, peak_measured=peak, events=events,
+                            roles=roles)

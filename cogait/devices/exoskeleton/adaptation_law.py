@@ -37,20 +37,23 @@ HALVINGS = 4
 
 class StepLaw:
     """Eqs. (20)-(21) as a :class:`cogait.adaptation.base.AdaptationLaw`: after a step, ``StrideData.params``
-    (D_s [m], T_c [s], x_ed [m], x_sd [m]) the gait walked, ``times_s`` the law's points (the step's equal parts'
-    middles: :func:`phase_points` times T_c), ``tau_hat`` (points, 6) [N m] the active torques there as generalised
-    forces on the chain's driven joints; returns the fitted gait's parameters (the hip's shares kept) and the fit's
-    numbers. ``after``: the pattern the walked step was a transition from (transition.transition_step), if any."""
+    (D_s [m], T_c [s], x_ed [m], x_sd [m]) the gait walked, ``times_s`` the law's points since the step began (the
+    middles of its equal parts, :func:`phase_points`, of the step as walked: the stride loop's bin times),
+    ``tau_hat`` (points, 6) [N m] the active torques there as generalised forces on the chain's driven joints;
+    returns the fitted gait's parameters (the hip's shares kept) and the fit's numbers. ``after``: the pattern the
+    walked step was a transition from (transition.transition_step), if any."""
 
     def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, after=None):
         self.settings, self.biped, self.shape, self.after = settings, biped, shape, after
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         gait = Gait(*(float(x) for x in data.params))
-        expected = phase_points(self.settings.points) * gait.Tc
-        if data.times_s.shape != expected.shape or not np.allclose(data.times_s, expected, atol=1e-9):
-            raise ConfigError("times_s", data.times_s, f"the law's points, {np.round(expected, 4).tolist()}", "s")
-        fitted, info = adapt_step(gait, data.tau_hat, self.settings, self.biped, self.shape, self.after)
+        times = np.asarray(data.times_s, dtype=float)
+        if (times.shape != (self.settings.points,) or not np.all(np.isfinite(times)) or times.min() <= 0.0
+                or times.max() >= gait.Tc):
+            raise ConfigError("times_s", times.tolist(), f"{self.settings.points} instants inside the step, "
+                              f"0 < t < T_c = {gait.Tc:g}", "s")
+        fitted, info = adapt_step(gait, data.tau_hat, self.settings, self.biped, self.shape, self.after, times)
         return np.array([fitted.Ds, fitted.Tc, fitted.x_ed, fitted.x_sd]), info
 
 

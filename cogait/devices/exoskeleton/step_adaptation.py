@@ -231,13 +231,13 @@ def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternSh
 
 
 def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped: Biped,
-               shape: PatternShape, after=None) -> tuple[Gait, dict]:
-    """Eqs. (20)-(21) after a step walked on ``gait`` with the active torques ``tau`` (points, 6) [N m] at the
-    phase points: the fitted (D_s, T_c) with the hip's shares kept, and the fit's numbers. Where the step walked
-    was the step into ``gait`` from ``after`` (the closed-loop walk's), the reference and the candidates are such
-    steps too: the torques were measured against that reference, not the steady gait's."""
-    phases = phase_points(settings.points)
-    times = phases * gait.Tc  # the instants compared, the same for every candidate
+               shape: PatternShape, after=None, times: np.ndarray | None = None) -> tuple[Gait, dict]:
+    """Eqs. (20)-(21) after a step walked on ``gait`` with the active torques ``tau`` (points, 6) [N m] at
+    ``times`` [s] since it began (default: the phase points of T_c): the fitted (D_s, T_c) with the hip's shares
+    kept, and the fit's numbers. Where the step walked was the step into ``gait`` from ``after`` (the closed-loop
+    walk's), the reference is such a step too: the torques were measured against it, not the steady gait's."""
+    if times is None:
+        times = phase_points(settings.points) * gait.Tc  # the instants compared, the same for every candidate
     links = biped_chain(biped, "heel")
     q_ref, qdd_ref = _motion_at(gait, times, biped, shape, after)
     sign = -1.0 if settings.reading == "printed" else 1.0

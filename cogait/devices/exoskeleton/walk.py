@@ -2,7 +2,10 @@
 criterion, tracked by the H-infinity (or computed-torque) feedback on the seven-link chain under eq. (22)'s patient
 and eq. (12)'s disturbance, the heel strike's reset map between steps, and the step adaptation at each step's end.
 
-Python works per step; each step's control periods run in the compiled :func:`walk_kernel.walk_step`.
+The steps are the generic stride loop's strides (cogait.devices.stride_loop; :class:`_StepBackend`): Python works
+per step, each step's control periods run in the compiled :func:`walk_kernel.walk_step`, and the loop hands the
+step's sensed torques at the law's points to the adaptation (adaptation_law.StepAdaptation). The torques are by
+role (stance leg, then swing leg), and each step reports which leg played each role.
 
 **Between steps** the gait may change, and the walk is never exactly on its reference. The new step's pattern
 starts from its own pose (the feet D_s apart); the walk stands as the last step left it. The reference is blended
@@ -20,10 +23,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from fractions import Fraction
 
 import numpy as np
 
-from cogait.adaptation.base import StrideData
 from cogait.devices.events import EventLog
 from cogait.devices.exoskeleton.adaptation_law import StepAdaptation
 from cogait.devices.exoskeleton.body import Biped, biped_chain, foot_points
@@ -39,13 +42,14 @@ from cogait.devices.exoskeleton.step_adaptation import (
     VirtualPatient,
     optimal_gait,
     patient_stiffness,
-    phase_points,
 )
 from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, scaled_links
 from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign
 from cogait.devices.exoskeleton.transition import rest_bases, transition_step
 from cogait.devices.exoskeleton.walk_kernel import walk_step
+from cogait.devices.stride_loop import Stride, StrideChannels, bin_times, run_stride_loop
 from cogait.errors import ConfigError, ModelError, check_range
+from cogait.estimation.base import GivenTorque
 from cogait.units import GRAVITY_M_S2
 
 #: how close to the ground a foot point counts as on it [m]
@@ -59,6 +63,9 @@ CONTACT_STIFFNESS_RAD_S = 50.0
 HEEL_ARM_M = 0.02
 #: the walk's event log's rows per step
 LOG_ROWS = 64
+#: the leg that stands in the first step (0 left, 1 right: channels.LEGS), as in the seed's Fig. 8
+STANCE_FIRST = 1
+_R = STEP_RECORD.ix
 
 
 @dataclass(frozen=True)
@@ -161,37 +168,47 @@ def plant_parameters(biped: Biped, root: np.ndarray, roll_s: float = 0.117,
                       toe_forward=f["toe"][1], foot_length=biped.foot.length_m)
 
 
-def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
-    """The walk (module docstring): per step its gait, record, events and landing, with the numbers
-    ``cogait exoskeleton simulate`` reports. ``step_kernel`` walks each step's control periods, with
-    walk_kernel.walk_step's arguments and results (the benchmark passes one with MuJoCo as the plant)."""
-    started = time.perf_counter()
-    law = feedback_law(request.controller, request.design, biped)
-    synthesis_s = time.perf_counter() - started
-    model = biped_chain(biped, "heel")
-    plant_links = scaled_links(model, request.mass_scale)
-    shape, settings = request.shape, request.settings
-    gait, _ = optimal_gait(*request.nominal, biped, shape)
-    if request.patient is not None:
-        wants, _ = optimal_gait(*request.patient, biped, shape)
-        patient = VirtualPatient(wants, patient_stiffness(gait, wants, biped, shape, settings.points,
-                                                          settings.alignment))
-    else:
-        patient = None
-    dt = 1.0 / request.rate_hz
-    adaptation = StepAdaptation(settings, biped, shape)
-    state = None  # (q, q_dot) the last step left
-    walked: list[WalkedStep] = []
-    start_s, landed_x = 0.0, None  # the walk's frame is the first step's
-    compile_s = 0.0
-    loop_s = 0.0
-    step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
-    before = None  # the step before this one, where this one is a transition from it
-    for k in range(request.steps):
-        periods = int(round(gait.Tc * request.rate_hz))  # the pattern's heel strike, unless the heel lands first
-        ref = gait_joints(step, biped, 2.0 * request.rate_hz, shape.trunk_rad, samples=2 * periods + 1)
-        if state is None:
-            state = (ref.q[0].copy(), ref.qd[0].copy())
+class _StepBackend:
+    """The walk's steps as a stride backend (cogait.devices.stride_loop): run_stride walks one step of the gait it
+    is given, from where the last step left the walk, and hands back the patient's torques at the law's points as
+    the cuffs sensed them (the profile's joints are roles, stance leg first), the step's events and which leg
+    played each role. A step's heel strike is resolved when the next gait is known (its pattern picks the landed
+    angles' branch): at the next call, or in :meth:`finish`."""
+
+    def __init__(self, request: WalkRequest, biped: Biped, step_kernel, law, adaptation):
+        self.request, self.biped, self.kernel, self.law, self.adaptation = request, biped, step_kernel, law, adaptation
+        self.model = biped_chain(biped, "heel")
+        self.plant_links = scaled_links(self.model, request.mass_scale)
+        shape, settings = request.shape, request.settings
+        self.gait, _ = optimal_gait(*request.nominal, biped, shape)
+        self.patient = None
+        if request.patient is not None:
+            wants, _ = optimal_gait(*request.patient, biped, shape)
+            self.patient = VirtualPatient(wants, patient_stiffness(self.gait, wants, biped, shape, settings.points,
+                                                                   settings.alignment))
+        self.walked: list[WalkedStep] = []
+        self.state = None  # (q, q_dot) the last step left
+        self.start_s, self.landed_x = 0.0, None  # the walk's frame is the first step's
+        self.compile_s = self.loop_s = 0.0
+        self.step = None  # the pattern walked last
+        self.pending = None  # the last step walked, its heel strike not yet resolved
+
+    def run_stride(self, k: int, previous: np.ndarray, params: np.ndarray) -> Stride:
+        request, biped, shape = self.request, self.biped, self.request.shape
+        gait = Gait(*(float(x) for x in params))
+        before = None  # the step before this one, where this one is a transition from it
+        if self.step is None:
+            step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+        else:
+            step = self._land(gait)
+            before = self.step if gait != self.gait else None
+        self.gait, self.step = gait, step
+        rate, dt = request.rate_hz, 1.0 / request.rate_hz
+        periods = int(round(gait.Tc * rate))  # the pattern's heel strike, unless the heel lands first
+        ref = gait_joints(step, biped, 2.0 * rate, shape.trunk_rad, samples=2 * periods + 1)
+        if self.state is None:
+            self.state = (ref.q[0].copy(), ref.qd[0].copy())
+        state = self.state
         # the reference from where the last step left the walk into this pattern (module docstring); the stance
         # foot's roll over the pattern's own roll only, so that the foot is flat when the pattern says
         offset, offset_rate = state[0] - ref.q[0], state[1] - ref.qd[0]
@@ -199,62 +216,87 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
         offset_rate[1] += offset_rate[0]
         ref = blend_root(blend(ref, np.r_[0.0, offset[1:]], np.r_[0.0, offset_rate[1:]], gait.Tc), offset[0],
                          offset_rate[0])
-        target = (patient.angles(ref.t, biped, shape) if patient is not None else
-                  np.zeros((len(ref.t), 6)))
+        patient = self.patient
+        target = patient.angles(ref.t, biped, shape) if patient is not None else np.zeros((len(ref.t), 6))
         stiffness = patient.stiffness_nm_per_rad if patient is not None else np.zeros(6)
-        loop_t = ref.t[:-1:2]
         disturbance = np.zeros((periods, 6))
         if request.disturbance is not None:  # a new draw each step
             disturbance = replace(request.disturbance, seed=request.disturbance.seed + k).torques(
-                loop_t, gait.Tc, peak_torques(ref, model))
+                ref.t[:-1:2], gait.Tc, peak_torques(ref, self.model))
         record = STEP_RECORD.zeros(periods)
         log = PLANT_EVENTS.log(LOG_ROWS)
-        params = plant_parameters(biped, ref.root, roll_duration(step))
-        shift = 0.0 if landed_x is None else landed_x - float(ref.root[0])
+        plant = plant_parameters(biped, ref.root, roll_duration(step))
+        shift = 0.0 if self.landed_x is None else self.landed_x - float(ref.root[0])
         tick = time.perf_counter()
-        q_end, qd_end, walked_periods, fraction, count = step_kernel(
+        q_end, qd_end, walked_periods, fraction, count = self.kernel(
             state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
-            np.ascontiguousarray(disturbance), plant_links, model, params, *law.arrays(), record, log, 0, start_s)
-        record = record[:walked_periods]
+            np.ascontiguousarray(disturbance), self.plant_links, self.model, plant, *self.law.arrays(), record, log,
+            0, self.start_s)
         spent = time.perf_counter() - tick
+        record = record[:walked_periods]
         if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(qd_end)) and np.all(np.isfinite(record))):
             # the kernels' solves give NaN, not an error, where the state has left every sane pose
             raise ModelError(f"step {k + 1}: the walk diverged (its joint state is no longer finite); a smaller "
                              "mass error or disturbance, or the computed_torque controller, may walk")
         if k == 0:
-            compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
+            self.compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
         else:
-            loop_s += spent
-        # the next step's gait: the law at this step's end, from the patient's torques at its five points
-        next_gait = gait
-        if patient is not None and request.adapt:
-            adaptation.transition_from = before
-            next_gait = _adapted(adaptation, gait, record, settings.points)
-        # the heel strike and the next step's chain (its reference's first pose picks the angles' branch)
-        nxt = transition_step(step, next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
-        near = joint_angles(step_pose(nxt, biped, np.zeros(1)), shape.trunk_rad)[0]
-        landing = land(q_end, qd_end, plant_links, ref.root, biped, near)
+            self.loop_s += spent
         duration = (walked_periods - 1 + fraction) * dt
-        walked.append(WalkedStep(gait, start_s, duration, record, ref.root + np.array([shift, 0.0]), shift,
-                                 EventLog.of(PLANT_EVENTS, log, count), landing, ref.q[:-1:2][:walked_periods]))
-        landed_x = shift + float(landing.root[0])
-        start_s += duration
-        state = (landing.q, landing.qd)
-        before = step if next_gait != gait else None
-        gait, step = next_gait, nxt
+        events = EventLog.of(PLANT_EVENTS, log, count)
+        self.pending = (q_end, qd_end, ref, record, events, shift, duration)
+        if self.adaptation is not None:
+            self.adaptation.transition_from = before
+        # the law's points: the stride loop's bin times of the step as walked
+        times = bin_times(request.settings.points, duration)
+        sensed = record[:, _R.patient_stance_hip:_R.patient_stance_hip + 6]
+        physical = np.stack([np.interp(times, record[:, _R.t], sensed[:, j]) for j in range(6)], axis=1)
+        stance = STANCE_FIRST if k % 2 == 0 else 1 - STANCE_FIRST
+        return Stride(duration, profile=physical @ PHYSICAL_FROM_DRIVEN,
+                      active_rms=np.sqrt(np.mean(sensed ** 2, axis=0)), events=events,
+                      roles=(stance,) * 3 + (1 - stance,) * 3)
+
+    def _land(self, next_gait: Gait):
+        """The last step's heel strike into ``next_gait``'s pattern (returned): its WalkedStep, the walk's state."""
+        biped, shape = self.biped, self.request.shape
+        q_end, qd_end, ref, record, events, shift, duration = self.pending
+        nxt = transition_step(self.step, next_gait.Ds, next_gait.Tc, next_gait.x_ed, next_gait.x_sd, biped, shape)
+        near = joint_angles(step_pose(nxt, biped, np.zeros(1)), shape.trunk_rad)[0]
+        landing = land(q_end, qd_end, self.plant_links, ref.root, biped, near)
+        self.walked.append(WalkedStep(self.gait, self.start_s, duration, record, ref.root + np.array([shift, 0.0]),
+                                      shift, events, landing, ref.q[:-1:2][:len(record)]))
+        self.landed_x = shift + float(landing.root[0])
+        self.start_s += duration
+        self.state = (landing.q, landing.qd)
+        return nxt
+
+    def finish(self, final: Gait) -> None:
+        """The last step's heel strike, into the gait the next step would walk."""
+        self._land(final)
+
+
+def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
+    """The walk (module docstring) on the stride loop (cogait.devices.stride_loop), a step per stride, the sensed
+    torques given to the law as they are (the cuffs are ideal here): per step its gait, record, events and landing,
+    with the numbers ``cogait exoskeleton simulate`` reports. ``step_kernel`` walks each step's control periods,
+    with walk_kernel.walk_step's arguments and results (the benchmark passes one with MuJoCo as the plant)."""
+    started = time.perf_counter()
+    law = feedback_law(request.controller, request.design, biped)
+    synthesis_s = time.perf_counter() - started
+    settings = request.settings
+    adapts = request.patient is not None and request.adapt
+    adaptation = StepAdaptation(settings, biped, request.shape) if adapts else None
+    backend = _StepBackend(request, biped, step_kernel, law, adaptation)
+    patient_columns = tuple(range(_R.patient_stance_hip, _R.patient_stance_hip + 6))
+    channels = StrideChannels(STEP_RECORD, (patient_columns,), (patient_columns,), (Fraction(0),))
+    loop = run_stride_loop(backend, channels, GivenTorque(), adaptation, backend.gait.params(),
+                           strides=request.steps, adapt_from=0, n_bins=settings.points, dt=1.0 / request.rate_hz,
+                           record_every=1, max_record_rows=0, adapt_after_last=True)
+    final = Gait(*(float(x) for x in loop.params[-1]))
+    backend.finish(final)
     wall = time.perf_counter() - started
-    return {"steps": walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": compile_s,
-            "loop_s": loop_s, "simulated_s": start_s, "gamma": None if np.isnan(law.gamma) else law.gamma,
-            "patient": patient, "final": gait, "rate_hz": request.rate_hz, "links": plant_links, "biped": biped,
-            "shape": shape}
-
-
-def _adapted(adaptation: StepAdaptation, gait: Gait, record: np.ndarray, points: int) -> Gait:
-    """The law's next gait from the patient's torques as the walk sensed them at its points."""
-    ix = STEP_RECORD.ix
-    t = record[:, ix.t]
-    times = phase_points(points) * gait.Tc
-    sensed = record[:, ix.patient_stance_hip:ix.patient_stance_hip + 6]
-    physical = np.stack([np.interp(times, t, sensed[:, j]) for j in range(6)], axis=1)
-    params, _ = adaptation.adapt(StrideData(times, physical @ PHYSICAL_FROM_DRIVEN, gait.params(), gait.Tc))
-    return Gait(*params)
+    return {"steps": backend.walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": backend.compile_s,
+            "loop_s": backend.loop_s, "simulated_s": backend.start_s,
+            "gamma": None if np.isnan(law.gamma) else law.gamma, "patient": backend.patient, "final": final,
+            "rate_hz": request.rate_hz, "links": backend.plant_links, "biped": biped, "shape": request.shape,
+            "roles": loop.roles}
