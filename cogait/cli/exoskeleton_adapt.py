@@ -21,7 +21,8 @@ from cogait.errors import ConfigError
 from cogait.mapping import to_mapping
 
 
-def _gait(option: str):
+def gait_option(option: str):
+    """An argparse type for a gait option, "Ds=M,Tc=S" (each once): [D_s, T_c]; a bad one is one clear line."""
     def parse(text: str) -> list[float]:
         fields, parts = {}, text.split(",")
         for part in parts:
@@ -44,9 +45,9 @@ def register(verbs) -> None:
     p = verbs.add_parser("adapt", help="adapt the step's length and period to a virtual patient",
                          description="Seed 001's direct-dynamics adaptation of D_s and T_c (eqs. 19-21) from the "
                                      "active torque of eq. (22)'s virtual patient at five points a step.")
-    p.add_argument("--nominal", type=_gait("--nominal"), default=None, metavar='"Ds=M,Tc=S"',
+    p.add_argument("--nominal", type=gait_option("--nominal"), default=None, metavar='"Ds=M,Tc=S"',
                    help='the gait the adaptation starts from (default "Ds=0.5,Tc=0.9")')
-    p.add_argument("--patient", type=_gait("--patient"), default=None, metavar='"Ds=M,Tc=S"',
+    p.add_argument("--patient", type=gait_option("--patient"), default=None, metavar='"Ds=M,Tc=S"',
                    help='the gait the virtual patient wants (default "Ds=0.54,Tc=0.86", section VI)')
     p.add_argument("--steps", type=int_at_least("--steps", 1), default=None, metavar="N",
                    help="steps walked (default 4)")

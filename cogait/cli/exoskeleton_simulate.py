@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from cogait.cli import scenario
-from cogait.cli.exoskeleton_adapt import _gait
+from cogait.cli.exoskeleton_adapt import gait_option
 from cogait.cli.parsing import JsonOutput, check_output_paths, choice, finite_float, int_at_least
 from cogait.cli.scenario import dump_toml
 from cogait.errors import ConfigError
@@ -34,9 +34,9 @@ def _walk_options(p, example: str) -> None:
 
     p.add_argument("--steps", type=int_at_least("--steps", 1), default=None, metavar="N",
                    help="steps walked (default 6)")
-    p.add_argument("--nominal", type=_gait("--nominal"), default=None, metavar='"Ds=M,Tc=S"',
+    p.add_argument("--nominal", type=gait_option("--nominal"), default=None, metavar='"Ds=M,Tc=S"',
                    help='the gait walked first (default "Ds=0.5,Tc=0.9")')
-    p.add_argument("--patient", type=_gait("--patient"), default=None, metavar='"Ds=M,Tc=S"',
+    p.add_argument("--patient", type=gait_option("--patient"), default=None, metavar='"Ds=M,Tc=S"',
                    help="the gait eq. (22)'s virtual patient wants (default: none, a passive patient)")
     p.add_argument("--controller", type=choice("--controller", LAWS), default=None,
                    metavar="{" + ",".join(LAWS) + "}",
