@@ -193,7 +193,7 @@ class MujocoStep:
         toe_z, heel_z, _ = self._heights(q, plant)
         armed = contact[_C.heel_armed] > 0.0
         if contact[_C.pinned] == 0.0 and not armed:
-            out[0] = toe_z
+            out[0] = toe_z - (contact[_C.z] - plant[_P.root_z])
         elif contact[_C.pinned] > 0.0 and contact[_C.rear_flat] == 0.0:
             out[1] = _FOOT_PATH @ q - contact[_C.rear_angle]
         if armed:
@@ -222,6 +222,7 @@ class MujocoStep:
             acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         if contact[_C.pinned] > 0.0 and force[1] <= 0.0:
             contact[_C.pinned] = contact[_C.rear_flat] = 0.0
+            contact[_C.z] = min(plant[_P.root_z], plant[_P.root_z] + self._heights(q, plant)[0])
             count = log_event(log, count, TOE_OFF, t0, sample)
             acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         start_acc, start_force, k1, done = acc, force, acc, 0.0

@@ -328,3 +328,27 @@ def test_the_walk_runs_on_the_stride_loop_with_roles_that_swap():
     assert result["roles"] == [(right,) * 3 + (left,) * 3, (left,) * 3 + (right,) * 3, (right,) * 3 + (left,) * 3]
     assert all(len(step.events.times("toe_off")) >= 1 for step in result["steps"])
     assert result["final"] != result["steps"][-1].gait  # the law adapted after the last step too
+
+
+def test_a_toe_let_go_below_the_ground_is_caught_again_coming_down(nominal):
+    """A rear toe that let go 0.1 mm below the ground (the contact's drift) and comes down is caught within the
+    period (rear_toe_down, pinned, its pin back on the ground): from below, the ground's own level is never
+    crossed, so the plant catches it at the level where it let go."""
+    from cogait.devices.exoskeleton.channels import CONTACT
+    from cogait.devices.exoskeleton.plant import PLANT_EVENTS, REAR_TOE_DOWN, period, rear_toe
+    q, qd, tau, plant, contact, root = _double_support(nominal)
+    ix = CONTACT.ix
+    _, jac = rear_toe(q, LINKS, root, plant)
+    q = q.copy()
+    q[6] -= 1e-4 / jac[1, 6]  # the rear ankle turned until its toe is 0.1 mm into the ground
+    toe, jac = rear_toe(q, LINKS, root, plant)
+    assert -1.1e-4 < toe[1] - root[1] < -0.9e-4
+    contact[ix.pinned] = contact[ix.rear_flat] = contact[ix.heel_armed] = 0.0
+    contact[ix.z] = toe[1] - 1e-5  # where it let go, as the plant sets it at toe-off
+    down = qd + np.linalg.pinv(jac) @ (np.array([0.0, -0.05]) - jac @ qd)  # the toe moving down at 5 cm/s
+    log = PLANT_EVENTS.log(8)
+    _, _, _, _, count, struck = period(q, down, 1e-3, tau, np.zeros(6), np.zeros(6), np.zeros(6), LINKS,
+                                       GRAVITY_M_S2, root, plant, contact, log, 0, 0.0, 0)
+    assert struck < 0.0 and count >= 1
+    assert REAR_TOE_DOWN in log[:count, 0].astype(int)
+    assert contact[ix.pinned] == 1.0 and contact[ix.z] == root[1]

@@ -26,7 +26,8 @@ PLANT = Layout("exoskeleton_plant", [
     ("contact_stiffness", "rad/s"), ("roll", "s"), ("heel_along", "m"), ("heel_forward", "m"), ("toe_along", "m"),
     ("toe_forward", "m"), ("foot_length", "m")])
 
-#: the feet's contacts within a step: the rear toe pinned (1) or free (0), where it is pinned, the Baumgarte rate
+#: the feet's contacts within a step: the rear toe pinned (1) or free (0), where it is pinned (while free, z is the
+#: level a coming-down toe is caught at: the ground, or where it let go if that was below), the Baumgarte rate
 #: that holds it there against the integrator's drift, the rear foot flat on the ground (1) or turning on its toe
 #: (0) and its angle when flat; the stance foot's roll on its heel over the period (its angular acceleration, held:
 #: prescribed, plant module docstring); whether the swing heel has risen enough for a heel strike

@@ -226,14 +226,15 @@ def rear_foot_angle(q):
 @numba.njit(cache=True, nogil=True)
 def guards(q, links, root, plant, contact):
     """The guards (3,) whose zero is an event, each NaN where its event cannot happen now: the rear toe's height
-    (falling: it comes down again before the swing), the rear foot's angle over its flat one (rising: its heel comes
+    over the level it is caught at (``contact``'s z: the ground, or where it let go if that was below; falling:
+    it comes down again before the swing), the rear foot's angle over its flat one (rising: its heel comes
     down again), the swing heel's height over the strike tolerance (falling, once it has risen: the heel
     strikes)."""
     out = np.full(3, np.nan)
     armed = contact[_C.heel_armed] > 0.0
     if contact[_C.pinned] == 0.0 and not armed:
         p, _ = rear_toe(q, links, root, plant)
-        out[0] = p[1] - root[1]
+        out[0] = p[1] - contact[_C.z]  # the level it is caught at: the ground, or lower where it let go
     elif contact[_C.pinned] > 0.0 and contact[_C.rear_flat] == 0.0:
         out[1] = rear_foot_angle(q) - contact[_C.rear_angle]
     if armed:
@@ -301,6 +302,9 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
     if contact[_C.pinned] > 0.0 and force[1] <= 0.0:
         contact[_C.pinned] = 0.0  # the ground cannot pull: the toe leaves it
         contact[_C.rear_flat] = 0.0
+        # a toe let go a little below the ground (the contact's drift) is caught again at that level, not only
+        # once it falls through the ground's, which it would never cross from below
+        contact[_C.z] = min(root[1], rear_toe(q, links, root, plant)[0][1])
         count = log_event(log, count, TOE_OFF, t0, sample)
         acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
     start_acc, start_force = acc, force
