@@ -66,11 +66,13 @@ def varying():
     return plant, synthesize(plant, SynthesisOptions(grid=5, x_floor=1e-3, margin=1e-4))
 
 
-def test_the_count_of_inequalities_is_the_seeds(varying):
-    """(2^m + 1) L^m inequalities for the affine X(rho) (section IV), 2 L^m for a constant X, on L^m grid points."""
+def test_the_count_of_inequalities_is_the_seeds_less_the_implied_floors(varying):
+    """Eq. (17) at 2^m rate patterns of the L^m grid points for the affine X(rho) (section IV), once for a constant
+    X, and X's floor at the box's 2^m corners only (once for a constant X): 104 and 26 on 5 x 5, where the seed
+    counts 125 and 50."""
     plant, result = varying
-    assert result.lmi_count == lmi_count(2, 5, "affine") == (2 ** 2 + 1) * 5 ** 2
-    assert lmi_count(2, 5, "constant") == 2 * 25
+    assert result.lmi_count == lmi_count(2, 5, "affine") == 2 ** 2 * 5 ** 2 + 2 ** 2
+    assert lmi_count(2, 5, "constant") == 25 + 1
     assert grid_points(2, 5).shape == (25, 2)
 
 

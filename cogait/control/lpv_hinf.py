@@ -13,8 +13,9 @@ rate term, eq. (17):
     [[G_s(rho), X C1^T, B1], [C1 X, -I, 0], [B1^T, 0, -gamma^2 I]] < 0,
     G_s(rho) = -sum_i s_i v_i dX/drho_i + Ahat X + X Ahat^T - B2 B2^T,   Ahat = A - B2 C2,
 
-and X(rho) >= x_floor I: (2^m + 1) L^m inequalities (the constant basis has no rate term, so its 2^m patterns
-are one and it needs 2 L^m). Solved in the equivalent form of the Schur complement of the -gamma^2 I block,
+and X(rho) >= x_floor I, which for X affine in rho the box's 2^m corners imply everywhere: 2^m L^m + 2^m
+inequalities (the seed counts (2^m + 1) L^m, the floor at every point; the constant basis has no rate term, so its
+2^m patterns are one and it needs L^m + 1). Solved in the equivalent form of the Schur complement of the -gamma^2 I block,
 
     [[G_s(rho) + gamma^-2 B1 B1^T, X C1^T], [C1 X, -I]] <= -eps I,
 
@@ -156,9 +157,21 @@ def _signs(parameters: int) -> list[np.ndarray]:
 
 
 def lmi_count(parameters: int, per_axis: int, basis: str) -> int:
-    """The inequalities solved: (2^m + 1) L^m for the affine basis, 2 L^m for the constant one."""
-    patterns = 2 ** parameters if basis == "affine" else 1
-    return (patterns + 1) * per_axis ** parameters
+    """The inequalities solved: eq. (17)'s 2^m L^m for the affine basis (L^m for the constant one), and X(rho) >=
+    x_floor I at the box's 2^m corners (once for the constant X): the seed's count, (2^m + 1) L^m, less the floors
+    that the corners' imply (:func:`_is_floor_point`)."""
+    if basis == "affine":
+        return 2 ** parameters * per_axis ** parameters + 2 ** parameters
+    return per_axis ** parameters + 1
+
+
+def _is_floor_point(rho: np.ndarray, count: int) -> bool:
+    """Whether X(rho) >= x_floor I is imposed at ``rho``: X is affine in rho, so its smallest eigenvalue is concave
+    and the floor at the box's corners holds at every point of the box (the grid's other points would repeat it,
+    a fifth of the affine 5 x 5 problem's cones); a constant X needs it once, at the first point."""
+    if count == 1:
+        return bool(np.all(rho == -1.0))
+    return bool(np.all(np.abs(rho) == 1.0))
 
 
 def _symmetric_basis(n: int) -> np.ndarray:
@@ -225,9 +238,10 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     size = n + q1
     constraints = []
     for rho in grid_points(m, options.grid):
-        weights = np.concatenate([[1.0], rho[:count - 1]])
-        x = cp.reshape(np.hstack([w * basis for w in weights]) @ y[:count * k], (n, n), order="F")
-        constraints.append(0.5 * (x + x.T) >> options.x_floor * np.eye(n))
+        if _is_floor_point(rho, count):
+            weights = np.concatenate([[1.0], rho[:count - 1]])
+            x = cp.reshape(np.hstack([w * basis for w in weights]) @ y[:count * k], (n, n), order="F")
+            constraints.append(0.5 * (x + x.T) >> options.x_floor * np.eye(n))
         for signs in (_signs(m) if count > 1 else [np.zeros(m)]):
             a, c = _lmi_data(plant, rho, signs, count, basis)
             lmi = cp.reshape(a @ y + c, (size, size), order="F")
