@@ -133,3 +133,27 @@ def test_diverging_samples_raise_model_error():
     with pytest.raises(ModelError, match="stride 2.*lower the gains"):
         run_stride_loop(Diverging(), CHANNELS, GivenTorque(), None, np.zeros(1), strides=4, adapt_from=1, n_bins=4,
                         dt=0.001, record_every=10, max_record_rows=100, divergence_advice="lower the gains")
+
+
+def test_a_stepping_backends_roles_and_events_are_kept_and_the_law_may_adapt_after_the_last():
+    """A backend whose strides are steps reports each one's roles and events; the loop keeps them in order (None
+    where a backend reports none), and with adapt_after_last the law also adapts after the last stride: the final
+    set is the one the next stride would walk."""
+
+    class Stepping(_ProfileBackend):
+        def run_stride(self, stride, previous, params):
+            out = super().run_stride(stride, previous, params)
+            out.roles = (stride % 2, 1 - stride % 2)
+            out.events = f"events of step {stride}"
+            return out
+
+    backend = Stepping(np.full((4, 1), 8.0))
+    loop = run_stride_loop(backend, CHANNELS, GivenTorque(), _HalfwayLaw(), np.array([0.0]), strides=3, adapt_from=0,
+                           n_bins=4, dt=0.001, record_every=10, max_record_rows=0, adapt_after_last=True)
+    assert loop.roles == [(0, 1), (1, 0), (0, 1)]
+    assert loop.events == ["events of step 0", "events of step 1", "events of step 2"]
+    np.testing.assert_allclose(loop.params[:, 0], [0.0, 4.0, 6.0, 7.0])  # adapted after the third stride too
+    plain = run_stride_loop(_ProfileBackend(np.full((4, 1), 8.0)), CHANNELS, GivenTorque(), _HalfwayLaw(),
+                            np.array([0.0]), strides=3, adapt_from=0, n_bins=4, dt=0.001, record_every=10,
+                            max_record_rows=0)
+    assert plain.roles == [None] * 3 and plain.params[-1, 0] == plain.params[-2, 0] == 6.0  # not after the last
