@@ -40,6 +40,7 @@ from cogait.devices.exoskeleton.plant import (
     _GUARD_DIRECTIONS,
     _GUARD_EVENTS,
     _STRIKE,
+    CATCH_BAND_M,
     FOOT_FLAT,
     PHYSICAL_FROM_GENERALISED,
     REAR_FOOT_PATH,
@@ -222,7 +223,7 @@ class MujocoStep:
             acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         if contact[_C.pinned] > 0.0 and force[1] <= 0.0:
             contact[_C.pinned] = contact[_C.rear_flat] = 0.0
-            contact[_C.z] = min(plant[_P.root_z], plant[_P.root_z] + self._heights(q, plant)[0])
+            contact[_C.z] = min(plant[_P.root_z], plant[_P.root_z] + self._heights(q, plant)[0] - CATCH_BAND_M)
             count = log_event(log, count, TOE_OFF, t0, sample)
             acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         start_acc, start_force, k1, done = acc, force, acc, 0.0

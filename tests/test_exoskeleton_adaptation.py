@@ -171,6 +171,12 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     assert params[0] > gait.Ds  # toward the patient's longer step
     with pytest.raises(ConfigError, match="times_s"):
         law.adapt(StrideData(phases * 2.0, tau, gait.params(), gait.Tc))  # past the step's end
+    # the instants are the ones given (the walk's: its bin times of the step as walked), not the default's
+    walked = phases * 0.97 * gait.Tc
+    at_walked, _ = law.adapt(StrideData(walked, tau, gait.params(), 0.97 * gait.Tc))
+    expected, _ = adapt_step(gait, tau, settings, biped, SHAPE, times=walked)
+    np.testing.assert_allclose(at_walked[:2], [expected.Ds, expected.Tc], rtol=1e-12)
+    assert abs(at_walked[1] - params[1]) > 1e-6
     # the whole update is one too: its first secant step is the fit's own, then the ZMP search picks the hip
     walk_law = StepAdaptation(settings, biped, SHAPE)
     assert isinstance(walk_law, AdaptationLaw)

@@ -87,10 +87,10 @@ def test_two_scheduling_parameters_carry_most_of_the_coupling(report):
 
 
 def test_the_default_synthesis_is_certified_between_its_grid_points(report):
-    """The affine X(rho) on 5 x 5 solves its 125 LMIs with the margin, and eq. (17) as printed holds on the grid
+    """The affine X(rho) on 5 x 5 solves its 104 LMIs with the margin, and eq. (17) as printed holds on the grid
     three times finer (13 x 13, every rate pattern): its largest eigenvalue is negative, X positive definite."""
     _, numbers = report
-    assert numbers["feasible"] and numbers["lmi_count"] == 125 and numbers["grid_points"] == 25
+    assert numbers["feasible"] and numbers["lmi_count"] == 104 and numbers["grid_points"] == 25
     assert numbers["fine_grid_per_axis"] == 13
     assert numbers["max_lmi_eigenvalue_fine_grid"] < 0.0 < numbers["min_x_eigenvalue_fine_grid"]
     assert numbers["constant_x"]["gamma"] >= numbers["gamma"]
@@ -139,7 +139,7 @@ def test_the_synthesize_command_writes_the_contracts_keys(tmp_path):
     for key in ("gamma", "feasible", "grid_points", "lmi_count", "solve_s", "max_lmi_eigenvalue_fine_grid",
                 "l2_gain_simulated", "cogait_version", "git_commit", "config", "wall_s"):
         assert key in data, key
-    assert data["lmi_count"] == 45 and data["grid_points"] == 9
+    assert data["lmi_count"] == 4 * 9 + 4 and data["grid_points"] == 9  # eq. (17)'s, and X's floor at the corners
     assert data["config"]["design"]["grid"] == 3
 
 

@@ -331,11 +331,20 @@ def test_the_walk_runs_on_the_stride_loop_with_roles_that_swap():
 
 
 def test_a_toe_let_go_below_the_ground_is_caught_again_coming_down(nominal):
-    """A rear toe that let go 0.1 mm below the ground (the contact's drift) and comes down is caught within the
-    period (rear_toe_down, pinned, its pin back on the ground): from below, the ground's own level is never
-    crossed, so the plant catches it at the level where it let go."""
+    """A pinned rear toe 0.1 mm into the ground (the contact's drift) that the drives pull up lets go (toe_off) and
+    keeps, as the level it is caught at, just below where it let go; coming down in the next period it is caught
+    (rear_toe_down, pinned, its pin back on the ground). From below, the ground's own level is never crossed."""
     from cogait.devices.exoskeleton.channels import CONTACT
-    from cogait.devices.exoskeleton.plant import PLANT_EVENTS, REAR_TOE_DOWN, period, rear_toe
+    from cogait.devices.exoskeleton.plant import (
+        CATCH_BAND_M,
+        PLANT_EVENTS,
+        REAR_TOE_DOWN,
+        TOE_OFF,
+        guards,
+        period,
+        rear_toe,
+    )
+
     q, qd, tau, plant, contact, root = _double_support(nominal)
     ix = CONTACT.ix
     _, jac = rear_toe(q, LINKS, root, plant)
@@ -343,12 +352,21 @@ def test_a_toe_let_go_below_the_ground_is_caught_again_coming_down(nominal):
     q[6] -= 1e-4 / jac[1, 6]  # the rear ankle turned until its toe is 0.1 mm into the ground
     toe, jac = rear_toe(q, LINKS, root, plant)
     assert -1.1e-4 < toe[1] - root[1] < -0.9e-4
-    contact[ix.pinned] = contact[ix.rear_flat] = contact[ix.heel_armed] = 0.0
-    contact[ix.z] = toe[1] - 1e-5  # where it let go, as the plant sets it at toe-off
-    down = qd + np.linalg.pinv(jac) @ (np.array([0.0, -0.05]) - jac @ qd)  # the toe moving down at 5 cm/s
+    contact[ix.rear_flat] = 0.0  # on its toe, pinned where it is
+    contact[ix.x], contact[ix.z] = toe[0], root[1]
+    still = qd - np.linalg.pinv(jac) @ (jac @ qd)  # the toe at rest
+    pull = tau + jac.T @ np.array([0.0, 3000.0])  # the drives lift the toe: the ground would have to pull
+    zero = np.zeros(6)
     log = PLANT_EVENTS.log(8)
-    _, _, _, _, count, struck = period(q, down, 1e-3, tau, np.zeros(6), np.zeros(6), np.zeros(6), LINKS,
-                                       GRAVITY_M_S2, root, plant, contact, log, 0, 0.0, 0)
-    assert struck < 0.0 and count >= 1
-    assert REAR_TOE_DOWN in log[:count, 0].astype(int)
+    q1, qd1, _, _, count, _ = period(q, still, 1e-4, pull, zero, zero, zero, LINKS, GRAVITY_M_S2, root, plant,
+                                     contact, log, 0, 0.0, 0)
+    assert int(log[0, 0]) == TOE_OFF and contact[ix.pinned] == 0.0
+    assert contact[ix.z] == pytest.approx(toe[1] - CATCH_BAND_M, abs=1e-12)
+    # the next period: no lift, the toe moving down at 5 cm/s from about where it let go
+    _, jac1 = rear_toe(q1, LINKS, root, plant)
+    down = qd1 + np.linalg.pinv(jac1) @ (np.array([0.0, -0.05]) - jac1 @ qd1)
+    assert guards(q1, LINKS, root, plant, contact)[0] > 0.0
+    _, _, _, _, count, struck = period(q1, down, 1e-3, tau, zero, zero, zero, LINKS, GRAVITY_M_S2, root, plant,
+                                       contact, log, count, 1e-4, 1)
+    assert struck < 0.0 and REAR_TOE_DOWN in log[:count, 0].astype(int)
     assert contact[ix.pinned] == 1.0 and contact[ix.z] == root[1]

@@ -15,7 +15,8 @@ rate term, eq. (17):
 
 and X(rho) >= x_floor I, which for X affine in rho the box's 2^m corners imply everywhere: 2^m L^m + 2^m
 inequalities (the seed counts (2^m + 1) L^m, the floor at every point; the constant basis has no rate term, so its
-2^m patterns are one and it needs L^m + 1). Solved in the equivalent form of the Schur complement of the -gamma^2 I block,
+2^m patterns are one and it needs L^m + 1). Solved in the equivalent form of the Schur complement of the
+-gamma^2 I block,
 
     [[G_s(rho) + gamma^-2 B1 B1^T, X C1^T], [C1 X, -I]] <= -eps I,
 

@@ -31,7 +31,7 @@ from cogait.devices.exoskeleton.plant import (
     stance_roll,
 )
 from cogait.devices.exoskeleton.step_adaptation import VirtualPatient, optimal_gait, patient_stiffness
-from cogait.devices.exoskeleton.walk import STRIKE_TOLERANCE_M, plant_parameters, roll_duration
+from cogait.devices.exoskeleton.walk import STANCE_FIRST, STRIKE_TOLERANCE_M, plant_parameters, roll_duration
 from cogait.devices.exoskeleton.walk_kernel import initial_contact
 from cogait.errors import ConfigError, check_range
 from cogait.units import GRAVITY_M_S2
@@ -82,7 +82,7 @@ class SimulatedExoskeleton(DriveSwitch):
         if world.patient is not None:
             wants, _ = optimal_gait(*world.patient, self.biped, self.shape)
             self._patient = VirtualPatient(wants, patient_stiffness(gait, wants, self.biped, self.shape))
-        self.stance_leg = 1  # the right leg stands first
+        self.stance_leg = STANCE_FIRST  # the right leg stands first
         self._new_step()
         self._command = np.zeros(6)  # by leg (COMMAND), at the orthosis's joints
         self._log = PLANT_EVENTS.log(4096)

@@ -22,8 +22,9 @@ from cogait.devices.exoskeleton.channels import HINF, LAW, LAWS
 from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign, synthesize_tracking
 from cogait.errors import ConfigError
 
-#: the cache file's format; bump it when the packed arrays change
-CACHE_FORMAT = 1
+#: the cache file's format; bump it when the packed arrays change or the synthesis does (2: X's floor at the
+#: corners only, which solves to the same gamma by another path)
+CACHE_FORMAT = 2
 
 
 @dataclass(frozen=True)

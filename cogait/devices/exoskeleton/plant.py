@@ -68,6 +68,9 @@ _C = CONTACT.ix
 _PFD = np.ascontiguousarray(PHYSICAL_FROM_DRIVEN)
 _OFFSET = np.ascontiguousarray(PHYSICAL_OFFSET)
 PHYSICAL_FROM_GENERALISED = np.ascontiguousarray(np.linalg.inv(PHYSICAL_FROM_DRIVEN.T))
+#: how far below the level where it let go a rear toe is caught again [m]: its guard must start above zero to fall
+#: through it, and a micrometre is below any drift the contact has
+CATCH_BAND_M = 1e-6
 #: the swing foot's link, and the stance foot's (the root)
 SWING_FOOT, STANCE_FOOT = 6, 0
 #: the joints whose angles sum to the swing (rear) foot's absolute angle: its path from the root (the trunk off it)
@@ -302,9 +305,9 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
     if contact[_C.pinned] > 0.0 and force[1] <= 0.0:
         contact[_C.pinned] = 0.0  # the ground cannot pull: the toe leaves it
         contact[_C.rear_flat] = 0.0
-        # a toe let go a little below the ground (the contact's drift) is caught again at that level, not only
-        # once it falls through the ground's, which it would never cross from below
-        contact[_C.z] = min(root[1], rear_toe(q, links, root, plant)[0][1])
+        # a toe let go a little below the ground (the contact's drift) is caught again just below that level, not
+        # only once it falls through the ground's, which it would never cross from below
+        contact[_C.z] = min(root[1], rear_toe(q, links, root, plant)[0][1] - CATCH_BAND_M)
         count = log_event(log, count, TOE_OFF, t0, sample)
         acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
     start_acc, start_force = acc, force

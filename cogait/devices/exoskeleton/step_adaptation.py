@@ -181,7 +181,7 @@ def patient_stiffness(nominal: Gait, patient: Gait, biped: Biped, shape: Pattern
 class AdaptationSettings:
     """Eq. (20)'s omega [1] (the seed's 0.5 halves D_s's gap each step; 1 closes it in one, while T_c's gap
     closes by a quarter a step either way), its sign's reading, the points' alignment, the phase points per step,
-    Gauss-Newton's iterations, and the box the step's parameters stay in (D_s [m], T_c [s])."""
+    the fit's Levenberg-Marquardt iterations, and the box the step's parameters stay in (D_s [m], T_c [s])."""
 
     omega: float = 1.0
     reading: str = "printed"
