@@ -71,7 +71,8 @@ STEPS = ("broyden", "plain")
 #: step overshoots D_s on the seed's case (0.565 m) and the fit's four iterations end above the halved Gauss-Newton's
 #: J; at 0.1-1 it ends at the same fit (J 6,482, the same gaits to 1e-4 over four steps) with fewer patterns built
 FIT_DAMPING = 1.0
-#: the central difference's steps in D_s [m] and T_c [s]
+#: the fit's Jacobian: the forward difference's steps in D_s [m] and T_c [s] (a forward difference builds two
+#: patterns a trial, a central one four; the fit's gaits agree to 1e-5)
 DIFFERENCE_STEPS = np.array([1e-4, 1e-4])
 
 
@@ -248,19 +249,21 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
     low = np.array([settings.ds_range_m[0], settings.tc_range_s[0]])
     high = np.array([settings.ds_range_m[1], settings.tc_range_s[1]])
 
-    def residual(at, _args, r, jac):  # eq. (21)'s, and its Jacobian by central differences of the patterns
-        r[:] = desired - _accelerations(gait.scaled_to(*at), times, biped, shape)
+    costs = []
+
+    def residual(at, _args, r, jac):  # eq. (21)'s, and its Jacobian by forward differences of the patterns
+        here = _accelerations(gait.scaled_to(*at), times, biped, shape)
+        r[:] = desired - here
+        costs.append(float(r @ r))
         for i in range(2):
             e = np.zeros(2)
             e[i] = DIFFERENCE_STEPS[i]
-            jac[:, i] = -(_accelerations(gait.scaled_to(*(at + e)), times, biped, shape)
-                          - _accelerations(gait.scaled_to(*(at - e)), times, biped, shape)) / (2 * e[i])
+            jac[:, i] = -(_accelerations(gait.scaled_to(*(at + e)), times, biped, shape) - here) / e[i]
 
-    first = float(np.sum((desired - _accelerations(gait, times, biped, shape)) ** 2))
     # the generic optimiser, run as Python: the residual builds the candidates' patterns (scipy splines)
     p, r = levenberg_marquardt.py_func(residual, p0, low, high, settings.iterations, FIT_DAMPING, desired.size, (),
                                        _no_projection)
-    cost = float(r @ r)
+    first, cost = costs[0], float(r @ r)
     return gait.scaled_to(*p), {"J_before": first, "J": cost, "delta_rms_rad_s2": float(np.sqrt(np.mean(
         delta ** 2)))}
 
