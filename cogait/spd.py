@@ -45,16 +45,16 @@ def cholesky(a):
 
 @numba.njit(cache=True, nogil=True)
 def solve_factored_into(l, b, x):
-    """x (n,) of L L^T x = b, L the lower triangle of ``l`` (a factor from :func:`factor_in_place`)."""
+    """x (n,) of L L^T x = b, L the lower triangle of ``l`` (a factor from :func:`factor_in_place`): forward into
+    x, then back over it."""
     n = l.shape[0]
-    y = np.empty(n)
     for i in range(n):
         s = b[i]
         for k in range(i):
-            s -= l[i, k] * y[k]
-        y[i] = s / l[i, i]
+            s -= l[i, k] * x[k]
+        x[i] = s / l[i, i]
     for i in range(n - 1, -1, -1):
-        s = y[i]
+        s = x[i]
         for k in range(i + 1, n):
             s -= l[k, i] * x[k]
         x[i] = s / l[i, i]
@@ -70,20 +70,10 @@ def solve_factored(l, b):
 
 @numba.njit(cache=True, nogil=True)
 def solve_factored_columns(l, b):
-    """X (n, m) of L L^T X = B, column by column."""
-    n = l.shape[0]
+    """X (n, m) of L L^T X = B, column by column (:func:`solve_factored_into` on the columns in place)."""
     out = np.empty(b.shape)
-    for c in range(b.shape[1]):  # forward into the column, then back over it (no copies of the columns)
-        for i in range(n):
-            s = b[i, c]
-            for k in range(i):
-                s -= l[i, k] * out[k, c]
-            out[i, c] = s / l[i, i]
-        for i in range(n - 1, -1, -1):
-            s = out[i, c]
-            for k in range(i + 1, n):
-                s -= l[k, i] * out[k, c]
-            out[i, c] = s / l[i, i]
+    for c in range(b.shape[1]):
+        solve_factored_into(l, b[:, c], out[:, c])
     return out
 
 
