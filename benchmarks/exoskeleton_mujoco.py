@@ -13,8 +13,9 @@ MJCF from the packed links, its root body at the stance heel; the rear toe and t
 The contacts are the plant's, in numpy: the rear foot's holonomic constraints (flat, then on its toe) solved with the
 motion, the stance foot's prescribed roll, the releases at a period's start, the crossings refined by the Illinois
 method on the same guards (the sites' heights from MuJoCo's kinematics) and the plastic impacts. MuJoCo's own
-contacts and constraints are off: its soft contacts are another model, not the plant's rigid ones. The record's ZMP
-and support polygon are cogait's, from the state MuJoCo walked.
+contacts and constraints are off: its soft contacts are another model, not the plant's rigid ones. The record
+(``walk_kernel.record_period``: the ZMP, the support polygon, the torques) is cogait's, from the state MuJoCo
+walked.
 
 Run as a script it prints, on this machine, for the seed's walk (six steps, the patient of eq. 22, the seed's
 disturbance, the H-infinity law, adaptation on): the compiled loop's and the MuJoCo loop's real-time factors (median
@@ -42,22 +43,16 @@ from cogait.devices.exoskeleton.plant import (
     _STRIKE,
     CATCH_BAND_M,
     FOOT_FLAT,
-    PHYSICAL_FROM_GENERALISED,
     REAR_FOOT_PATH,
     REAR_HEEL_OFF,
     SWING_FOOT,
     TOE_OFF,
-    ZMP_EXIT,
-    ZMP_RETURN,
     _crossing,
     patient_torque,
-    physical_angles,
     stance_roll,
-    support_polygon,
-    zmp_of_motion,
 )
 from cogait.devices.exoskeleton.walk import WalkRequest, walk
-from cogait.devices.exoskeleton.walk_kernel import initial_contact, law_torque
+from cogait.devices.exoskeleton.walk_kernel import initial_contact, law_torque, record_period
 from cogait.models.planar_chain import CHAIN_LINK
 
 _P = PLANT.ix
@@ -287,23 +282,9 @@ class MujocoStep:
             q_new, qd_new, acc, force, count, struck = self._period(q, qd, dt, tau, target[i], target[i + 2],
                                                                     stiffness, plant, contact, log, count,
                                                                     time0 + k * dt, k)
-            zmp = zmp_of_motion(q, qd, acc, plant_links, root, gravity)
-            back, front = support_polygon(q, plant_links, root, plant)
-            margin = min(zmp - back, front - zmp)
-            row = record[k]
-            row[_R.t] = k * dt
-            row[_R.q0:_R.q0 + 7], row[_R.qd0:_R.qd0 + 7] = q, qd
-            row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = PHYSICAL_FROM_GENERALISED @ (tau[1:] - disturbance[k])
-            row[_R.patient_stance_hip:_R.patient_stance_hip + 6] = patient_torque(q, target[i], stiffness)
-            row[_R.disturbance_q1:_R.disturbance_q1 + 6] = disturbance[k]
-            row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q[i])
-            row[_R.zmp_x], row[_R.support_back], row[_R.support_front], row[_R.zmp_margin] = zmp, back, front, margin
-            row[_R.toe_force_x], row[_R.toe_force_z], row[_R.rear_moment] = force
-            if margin < 0.0 <= margin_was:
-                count = log_event(log, count, ZMP_EXIT, time0 + k * dt, k)
-            elif k > 0 and margin_was < 0.0 <= margin:
-                count = log_event(log, count, ZMP_RETURN, time0 + k * dt, k)
-            margin_was = margin
+            count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i],
+                                              stiffness, ref_q[i], force, plant_links, root, plant, gravity, log,
+                                              count, time0, margin_was)
             q, qd = q_new, qd_new
             if struck >= 0.0:
                 return q, qd, k + 1, struck, count

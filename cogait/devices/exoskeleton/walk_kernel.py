@@ -165,6 +165,32 @@ def initial_contact(q, links, root, plant):
 
 
 @numba.njit(cache=True, nogil=True)
+def record_period(row, k, dt, q, qd, acc, tau, disturbance, target, stiffness, ref_q, force, links, root, plant,
+                  gravity, log, count, time0, margin_was):
+    """Period ``k``'s start into ``row`` (STEP_RECORD): the state, the drives', the patient's and the disturbance's
+    torques, the reference's angles, the ZMP of the motion (``acc`` the period's start acceleration) against the
+    walked support polygon, and the rear foot's ground wrench ``force``; the ZMP's leaving or re-entering the support
+    logged. (The log's count, the ZMP's margin [m])."""
+    zmp = zmp_of_motion(q, qd, acc, links, root, gravity)
+    back, front = support_polygon(q, links, root, plant)
+    margin = min(zmp - back, front - zmp)
+    row[_R.t] = k * dt
+    row[_R.q0:_R.q0 + 7] = q
+    row[_R.qd0:_R.qd0 + 7] = qd
+    row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = PHYSICAL_FROM_GENERALISED @ (tau[1:] - disturbance)
+    row[_R.patient_stance_hip:_R.patient_stance_hip + 6] = patient_torque(q, target, stiffness)
+    row[_R.disturbance_q1:_R.disturbance_q1 + 6] = disturbance
+    row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q)
+    row[_R.zmp_x], row[_R.support_back], row[_R.support_front], row[_R.zmp_margin] = zmp, back, front, margin
+    row[_R.toe_force_x], row[_R.toe_force_z], row[_R.rear_moment] = force[0], force[1], force[2]
+    if margin < 0.0 <= margin_was:
+        count = log_event(log, count, ZMP_EXIT, time0 + k * dt, k)
+    elif k > 0 and margin_was < 0.0 <= margin:
+        count = log_event(log, count, ZMP_RETURN, time0 + k * dt, k)
+    return count, margin
+
+
+@numba.njit(cache=True, nogil=True)
 def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, disturbance, plant_links, model_links,
               plant, law, mean, directions, centre, half, xs, b2, c2, record, log, count, time0):
     """Up to ``periods`` control periods of ``dt`` [s] of one step from (q0, q_dot0) (7,), until the heel strikes:
@@ -193,24 +219,9 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
         q_new, qd_new, acc, force, count, struck = period(q, qd, dt, tau, target[i], target[i + 2], stiffness,
                                                           plant_links, gravity, root, plant, contact, log, count,
                                                           time0 + k * dt, k)
-        zmp = zmp_of_motion(q, qd, acc, plant_links, root, gravity)
-        back, front = support_polygon(q, plant_links, root, plant)
-        margin = min(zmp - back, front - zmp)
-        row = record[k]
-        row[_R.t] = k * dt
-        row[_R.q0:_R.q0 + 7] = q
-        row[_R.qd0:_R.qd0 + 7] = qd
-        row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = PHYSICAL_FROM_GENERALISED @ (tau[1:] - disturbance[k])
-        row[_R.patient_stance_hip:_R.patient_stance_hip + 6] = patient_torque(q, target[i], stiffness)
-        row[_R.disturbance_q1:_R.disturbance_q1 + 6] = disturbance[k]
-        row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q[i])
-        row[_R.zmp_x], row[_R.support_back], row[_R.support_front], row[_R.zmp_margin] = zmp, back, front, margin
-        row[_R.toe_force_x], row[_R.toe_force_z], row[_R.rear_moment] = force[0], force[1], force[2]
-        if margin < 0.0 <= margin_was:
-            count = log_event(log, count, ZMP_EXIT, time0 + k * dt, k)
-        elif k > 0 and margin_was < 0.0 <= margin:
-            count = log_event(log, count, ZMP_RETURN, time0 + k * dt, k)
-        margin_was = margin
+        count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i], stiffness,
+                                          ref_q[i], force, plant_links, root, plant, gravity, log, count, time0,
+                                          margin_was)
         q, qd = q_new, qd_new
         if struck >= 0.0:
             return q, qd, k + 1, struck, count
