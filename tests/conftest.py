@@ -1,6 +1,11 @@
-"""Shared fixtures: closed-loop Lokomat trials are simulated once per session and cached by config."""
+"""Shared fixtures: closed-loop Lokomat trials are simulated once per session and cached by config; the benchmarks'
+modules (MuJoCo as the plant) imported for the tests that cross-check against them."""
 
 from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -19,3 +24,20 @@ def run_trial():
         return cache[config]
 
     return run
+
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="session")
+def benchmark_module():
+    """load(name): the module ``benchmarks/<name>.py`` (MuJoCo is a test dependency: the test is skipped only where
+    it is missing)."""
+
+    def load(name: str):
+        pytest.importorskip("mujoco")
+        if str(BENCHMARKS) not in sys.path:
+            sys.path.insert(0, str(BENCHMARKS))
+        return importlib.import_module(name)
+
+    return load

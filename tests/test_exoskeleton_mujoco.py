@@ -3,9 +3,6 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,19 +10,13 @@ from cogait.devices.exoskeleton.body import table1_biped
 from cogait.devices.exoskeleton.channels import STEP_RECORD
 from cogait.devices.exoskeleton.walk import WalkRequest, walk
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 _R = STEP_RECORD.ix
 
 
 @pytest.fixture(scope="module")
-def exo():
-    """The benchmark's module (MuJoCo is a test dependency: skipped only where it is missing)."""
-    pytest.importorskip("mujoco")
-    if str(BENCHMARKS) not in sys.path:
-        sys.path.insert(0, str(BENCHMARKS))
-    import exoskeleton_mujoco
-
-    return exoskeleton_mujoco
+def exo(benchmark_module):
+    """The benchmark's module."""
+    return benchmark_module("exoskeleton_mujoco")
 
 
 def _knee_kicked(kernel):

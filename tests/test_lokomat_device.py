@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +20,6 @@ from cogait.patient.stance_load import PrescribedStanceLoad
 from cogait.patient.virtual_patient import VirtualPatient
 from cogait.units import RAD_PER_DEG
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 ADAPTING = ("inverse", "direct", "impedance")
 COLUMNS = ("hip_error_change", "knee_error_change", "hip_torque_change", "knee_torque_change")
 NO_NOISE = SensorNoise(angle_sd_deg=0.0, force_sd_n=0.0)
@@ -46,13 +43,10 @@ def _short_config(algorithm: str, desired: TrajectoryParams, strides: int = 12, 
 
 # --- MuJoCo as the plant: a second implementation of the orthosis + leg dynamics ---------------------------------
 
-def _mujoco_backend():
-    pytest.importorskip("mujoco")
-    if str(BENCHMARKS) not in sys.path:
-        sys.path.insert(0, str(BENCHMARKS))
-    from mujoco_baseline import MujocoBackend
-
-    return MujocoBackend
+@pytest.fixture(scope="module")
+def mujoco_backend(benchmark_module):
+    """benchmarks/mujoco_baseline.py's MujocoBackend."""
+    return benchmark_module("mujoco_baseline").MujocoBackend
 
 
 @pytest.mark.parametrize(("algorithm", "feedforward", "noise", "coupling"),
@@ -60,13 +54,13 @@ def _mujoco_backend():
                           ("inverse", True, NO_NOISE, "joint"), ("impedance", True, SensorNoise(), "joint"),
                           ("inverse", True, NO_NOISE, "brace")],
                          ids=["impedance", "impedance_no_feedforward", "inverse", "impedance_noisy", "inverse_brace"])
-def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, coupling, run_trial):
+def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, coupling, run_trial, mujoco_backend):
     """With MuJoCo integrating the same legs (the drives' rotor inertia as armature) under the same controller, sensor
     and patient steps, the trial is the kernel's: angles within 1e-9 deg RMS, parameters and metrics within 1e-9."""
     config = _short_config(algorithm, FIG5, coupling=coupling, noise=noise,
                            impedance_gains=ImpedanceGains(model_feedforward=feedforward))
     kernel = run_trial(config)
-    mujoco = simulate(config, backend=_mujoco_backend())
+    mujoco = simulate(config, backend=mujoco_backend)
     assert mujoco.record.shape == kernel.record.shape
     angle_rms_deg = np.degrees(np.sqrt(np.mean((kernel.angle_rad - mujoco.angle_rad) ** 2, axis=0)))
     assert np.all(angle_rms_deg < 1e-9), angle_rms_deg
@@ -79,9 +73,9 @@ def test_kernel_matches_mujoco_as_the_plant(algorithm, feedforward, noise, coupl
         assert kernel.metrics[col] == pytest.approx(mujoco.metrics[col], rel=1e-9, abs=1e-12), col
 
 
-def test_mujoco_backend_refuses_what_it_does_not_model():
+def test_mujoco_backend_refuses_what_it_does_not_model(mujoco_backend):
     """The MuJoCo plant applies no treadmill load and steps once per sample: other trials are refused by name."""
-    backend = _mujoco_backend()
+    backend = mujoco_backend
     from cogait.errors import ConfigError
 
     with pytest.raises(ConfigError, match="treadmill.enabled"):

@@ -3,28 +3,19 @@ issue 19): MuJoCo's kinematics and rigid-body dynamics of the same leg, cogait's
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from cogait.devices.skywalker.channels import CHANNELS
 from cogait.devices.skywalker.simulate import Disturbance, simulate
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 _R = CHANNELS.ix
 
 
 @pytest.fixture(scope="module")
-def sky():
-    """The benchmark's module (MuJoCo is a test dependency: skipped only where it is missing)."""
-    pytest.importorskip("mujoco")
-    if str(BENCHMARKS) not in sys.path:
-        sys.path.insert(0, str(BENCHMARKS))
-    import skywalker_mujoco
-
-    return skywalker_mujoco
+def sky(benchmark_module):
+    """The benchmark's module."""
+    return benchmark_module("skywalker_mujoco")
 
 
 def test_heel_path_matches_mujoco_over_the_first_stance(sky):
