@@ -39,8 +39,9 @@ def _shin(pose, leg: int) -> np.ndarray:
     return hanging_angle(pose.knees[:, leg], pose.ankles[:, leg])
 
 
-def pattern_shin(gait: Gait, steps: int, biped: Biped, shape: PatternShape, first: int = 1):
-    """(t, left shin angle) over ``steps`` steps of one gait, from step number ``first``."""
+def pattern_shin(gait: Gait, end_s: float, biped: Biped, shape: PatternShape, first: int = 1):
+    """(t, left shin angle) of one gait walked from step number ``first`` up to ``end_s`` [s]."""
+    steps = int(np.ceil(end_s / gait.Tc))
     times, angles = [], []
     step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
     t = np.arange(int(round(gait.Tc * LOOP_HZ))) / LOOP_HZ
@@ -49,7 +50,9 @@ def pattern_shin(gait: Gait, steps: int, biped: Biped, shape: PatternShape, firs
         leg = SWING_LEG if left_is_swing(first + k) else STANCE_LEG
         times.append(k * gait.Tc + t)
         angles.append(_shin(pose, leg))
-    return np.concatenate(times), np.concatenate(angles)
+    t, angle = np.concatenate(times), np.concatenate(angles)
+    keep = t <= end_s
+    return t[keep], angle[keep]
 
 
 def chain_shin(q: np.ndarray, left_swings: bool) -> np.ndarray:
@@ -88,9 +91,8 @@ def fig8(history: list[dict], nominal: Gait, patient: Gait, stiffness: np.ndarra
     ax = fig.add_subplot()
     for gait, label, style in ((nominal, f"nominal (D_s {nominal.Ds:g} m, T_c {nominal.Tc:g} s)", ":"),
                                (patient, f"patient desired ({patient.Ds:g} m, {patient.Tc:g} s)", "--")):
-        t, angle = pattern_shin(gait, int(np.ceil(start / gait.Tc)), biped, shape)
-        keep = t <= start
-        ax.plot(t[keep], angle[keep] / RAD_PER_DEG, style, lw=1.2, label=label)
+        t, angle = pattern_shin(gait, start, biped, shape)
+        ax.plot(t, angle / RAD_PER_DEG, style, lw=1.2, label=label)
     ax.plot(np.concatenate(adapted_t), np.concatenate(adapted) / RAD_PER_DEG, "-", lw=1.5, label="adapted")
     ax.plot(np.concatenate(adapted_t), np.concatenate(actual) / RAD_PER_DEG, "-", lw=0.8, color="k",
             label="actual (H-infinity, patient torque and disturbance)")

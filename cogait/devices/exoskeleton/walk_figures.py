@@ -92,9 +92,8 @@ def shin_figure(result: dict, path: Path) -> Path:
     if result["patient"] is not None:
         wanted.append((result["patient"].wants, "patient desired", "--"))
     for gait, label, style in wanted:
-        t, angle = pattern_shin(gait, int(np.ceil(end / gait.Tc)), result["biped"], result["shape"])
-        keep = t <= end
-        ax.plot(t[keep], angle[keep] / RAD_PER_DEG, style, lw=1.2,
+        t, angle = pattern_shin(gait, end, result["biped"], result["shape"])
+        ax.plot(t, angle / RAD_PER_DEG, style, lw=1.2,
                 label=f"{label} (D_s {gait.Ds:.3g} m, T_c {gait.Tc:.3g} s)")
     for k, step in enumerate(steps):
         rec = step.record
