@@ -47,7 +47,7 @@ class StepLaw:
         self.settings, self.biped, self.shape, self.after = settings, biped, shape, after
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
-        gait = Gait(*(float(x) for x in data.params))
+        gait = Gait.of(data.params)
         times = np.asarray(data.times_s, dtype=float)
         if (times.shape != (self.settings.points,) or not np.all(np.isfinite(times)) or times.min() <= 0.0
                 or times.max() >= gait.Tc):
@@ -114,9 +114,9 @@ class StepAdaptation:
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         settings = self.settings
-        gait = Gait(*(float(x) for x in data.params))
+        gait = Gait.of(data.params)
         params, fit = StepLaw(settings, self.biped, self.shape, self.transition_from).adapt(data)
-        fitted = Gait(*params)
+        fitted = Gait.of(params)
         if self.secant is not None:
             p = np.array([gait.Ds, gait.Tc])
             moved = p + self.secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
@@ -142,7 +142,7 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
     for k in range(1, steps + 1):
         tau = virtual.torque(ReferenceAt(gait, biped, shape), phases, biped, shape, settings.alignment)
         params, fit = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
-        gait = Gait(*params)
+        gait = Gait.of(params)
         history.append({"step": k, "Ds": gait.Ds, "Tc": gait.Tc, "x_ed": gait.x_ed, "x_sd": gait.x_sd,
                         "torque_max_nm": float(np.abs(tau).max()), "Ds_error": gait.Ds / wants.Ds - 1.0,
                         "Tc_error": gait.Tc / wants.Tc - 1.0, **fit})

@@ -86,8 +86,13 @@ class Gait:
     x_sd: float
 
     def params(self) -> np.ndarray:
-        """(D_s, T_c, x_ed, x_sd), the adaptation law's parameters (StepLaw)."""
+        """(D_s, T_c, x_ed, x_sd), the adaptation law's parameters (adaptation_law.StepLaw)."""
         return np.array([self.Ds, self.Tc, self.x_ed, self.x_sd])
+
+    @classmethod
+    def of(cls, params) -> Gait:
+        """The gait of the parameters (D_s, T_c, x_ed, x_sd) (:meth:`params`)."""
+        return cls(*(float(x) for x in params))
 
     def scaled_to(self, ds: float, tc: float) -> Gait:
         """This gait's hip shares at another step length and period."""

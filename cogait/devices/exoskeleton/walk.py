@@ -195,7 +195,7 @@ class _StepBackend:
 
     def run_stride(self, k: int, previous: np.ndarray, params: np.ndarray) -> Stride:
         request, biped, shape = self.request, self.biped, self.request.shape
-        gait = Gait(*(float(x) for x in params))
+        gait = Gait.of(params)
         before = None  # the step before this one, where this one is a transition from it
         if self.step is None:
             step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
@@ -292,7 +292,7 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
     loop = run_stride_loop(backend, channels, GivenTorque(), adaptation, backend.gait.params(),
                            strides=request.steps, adapt_from=0, n_bins=settings.points, dt=1.0 / request.rate_hz,
                            record_every=1, max_record_rows=0, adapt_after_last=True)
-    final = Gait(*(float(x) for x in loop.params[-1]))
+    final = Gait.of(loop.params[-1])
     backend.finish(final)
     wall = time.perf_counter() - started
     return {"steps": backend.walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": backend.compile_s,
