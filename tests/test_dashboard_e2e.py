@@ -99,7 +99,17 @@ def _until(page, expression: str, timeout: float = 30000) -> None:
 
 
 def _state_is(page, state: str, timeout: float = 30000) -> None:
-    _until(page, f"document.getElementById('state').dataset.state === {state!r}", timeout=timeout)
+    """Wait until the page shows ``state``; say what the page showed and said if not."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        _until(page, f"document.getElementById('state').dataset.state === {state!r}", timeout=timeout)
+    except PlaywrightTimeout:
+        seen = page.evaluate("({state: document.getElementById('state').dataset.state, frames: window.COGAIT_FRAMES,"
+                             " message: document.getElementById('message').textContent,"
+                             " alarms: document.getElementById('alarms').textContent})")
+        raise AssertionError(f"the page never showed {state!r} in {timeout / 1000:.0f} s: {seen}; "
+                             f"its errors: {page.cogait_errors}") from None
 
 
 def _style(page, selector: str, prop: str = "background-color") -> str:

@@ -109,3 +109,22 @@ def test_the_listener_waits_for_its_confirmation_as_long_as_the_loop_may_be_sile
     assert confirm_window_s(30.0) == pytest.approx(0.05)
     assert confirm_window_s(250.0) == pytest.approx(0.252)
     assert all(confirm_window_s(ms) >= ms / 1e3 for ms in (5.0, 30.0, 48.0, 250.0, 10_000.0))
+
+
+def test_a_connection_that_sends_nothing_does_not_hold_back_an_estop(served):
+    """Sockets opened and left silent (a browser's preconnect, a stuck client, a hostile one) and one that sends half a
+    request: the next e-stop is still confirmed within 1 s, the quiet ones dropped by the listener."""
+    import socket
+
+    host, listener = served
+    _walking(host)
+    quiet = [socket.create_connection(("127.0.0.1", listener.port), timeout=5) for _ in range(3)]
+    quiet[-1].sendall(b"POST /estop?token=tok HTTP/1.1\r\nContent-Len")
+    try:
+        start = time.monotonic()
+        status, body = _post(listener, "/estop?token=tok")
+        assert status == 200 and body["confirmed"]
+        assert time.monotonic() - start < 1.0
+    finally:
+        for s in quiet:
+            s.close()

@@ -13,8 +13,10 @@ Why a process: in the server's process the listener's thread had to take the GIL
 event loop draining a 20 MB body, encoding frames for 100 clients), up to the 5 ms switch interval each time:
 measured p99 7.4 ms under that load. Its own process shares no GIL, lock, pool or queue with the server; it takes
 the real-time FIFO class just under the loop's where it may (else a raised nice level), off the loop's CPU, so the
-scheduler runs it the moment a request arrives. One request at a time (an e-stop takes microseconds to file), the
-body never read beyond 1 kB, a wrong token 401, a foreign Origin 403.
+scheduler runs it the moment a request arrives. Each connection has a thread of its own, dropped after
+:data:`IDLE_S` without a whole request: served one at a time, a socket opened and left silent (a browser's
+preconnect, a stuck or hostile client) held every e-stop behind it. The body is never read beyond 1 kB, a wrong
+token is 401, a foreign Origin 403.
 """
 
 from __future__ import annotations
@@ -22,9 +24,10 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import threading
 import time
 from http.cookies import CookieError, SimpleCookie
-from http.server import BaseHTTPRequestHandler, HTTPServer
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlsplit
 
 #: how long the listener waits at least for the loop's confirmation before it answers [s]
@@ -36,6 +39,8 @@ def confirm_window_s(stall_ms: float) -> float:
     two cycles where that is longer. A loop may be silent up to its stall limit before LOOP_STALL calls it faulty (a
     loaded host's sessions raise the limit), and an e-stop "not confirmed" within that would be a false alarm."""
     return max(CONFIRM_S, stall_ms / 1e3 + 0.002)
+#: how long a connection may stay silent before its request is whole [s]
+IDLE_S = 2.0
 #: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
 LISTENER_PRIORITY = 40
 
@@ -113,8 +118,11 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
 
     shm, loop_link, server_link = attach_links(shm_name)
     access = Access(token)  # the operator's alone: an observer may not stop the session
+    filing = threading.Lock()  # the counter's one writer is this process, one request's thread at a time
 
     class Handler(BaseHTTPRequestHandler):
+        timeout = IDLE_S
+
         def log_message(self, *args):  # the dashboard's log says what matters: the fault
             pass
 
@@ -127,8 +135,11 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
             if origin in origins:
                 self.send_header("Access-Control-Allow-Origin", origin)
                 self.send_header("Access-Control-Allow-Credentials", "true")
-            self.end_headers()
-            self.wfile.write(body)
+            try:
+                self.end_headers()
+                self.wfile.write(body)
+            except OSError:  # the client has gone: the e-stop is filed all the same
+                pass
 
         def do_OPTIONS(self):  # noqa: N802 - the browser's preflight from the dashboard's page
             origin = self.headers.get("Origin")
@@ -158,8 +169,9 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
             if origin is not None and origin not in origins:
                 return self._answer(403, {"error": f"Origin {origin!r} may not stop this session; allowed: "
                                                    f"{', '.join(origins) or 'none'} or no Origin (a script)"})
-            requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
-            server_link[SERVER_LINK.ix.listener_estops] = requests  # this process is its only writer
+            with filing:
+                requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
+                server_link[SERVER_LINK.ix.listener_estops] = requests
             end = arrived + confirm_s
             while loop_link[LOOP_LINK.ix.listener_estops_seen] < requests and time.perf_counter() < end:
                 time.sleep(0.0001)
@@ -173,7 +185,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
                                                   f"{confirm_s * 1e3:.0f} ms: use the hardware emergency stop"})})
 
     try:
-        server = HTTPServer(("127.0.0.1", port), Handler)
+        server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
     except OSError as error:
         ready.send(("error", f"port {port}: {error.strerror}"))
         return
