@@ -128,3 +128,30 @@ def test_a_connection_that_sends_nothing_does_not_hold_back_an_estop(served):
     finally:
         for s in quiet:
             s.close()
+
+
+@pytest.mark.parametrize("sent, whole", [
+    (b"", False),
+    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n", False),
+    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n\r\n", True),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 5\r\n\r\nab", False),
+    (b"POST /estop HTTP/1.1\r\ncontent-length: 5\r\n\r\nabcde", True),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 99999\r\n\r\n" + b"x" * 1024, True),  # read no further than 1 kB
+])
+def test_a_request_is_answered_without_a_thread_only_when_it_is_whole(sent, whole):
+    """The listener answers a connection on its own thread only where the request's head and the part of its body it
+    reads are already buffered (so it cannot wait on the client), and it leaves those bytes for the handler."""
+    import socket
+
+    from cogait.dashboard.estop_listener import whole_request_waiting
+
+    ours, theirs = socket.socketpair()
+    try:
+        theirs.sendall(sent)
+        time.sleep(0.01)
+        assert whole_request_waiting(ours) is whole
+        ours.setblocking(False)
+        assert (ours.recv(65536) if sent else b"") == sent
+    finally:
+        ours.close()
+        theirs.close()

@@ -13,10 +13,12 @@ Why a process: in the server's process the listener's thread had to take the GIL
 event loop draining a 20 MB body, encoding frames for 100 clients), up to the 5 ms switch interval each time:
 measured p99 7.4 ms under that load. Its own process shares no GIL, lock, pool or queue with the server; it takes
 the real-time FIFO class just under the loop's where it may (else a raised nice level), off the loop's CPU, so the
-scheduler runs it the moment a request arrives. Each connection has a thread of its own, dropped after
-:data:`IDLE_S` without a whole request: served one at a time, a socket opened and left silent (a browser's
-preconnect, a stuck or hostile client) held every e-stop behind it. The body is never read beyond 1 kB, a wrong
-token is 401, a foreign Origin 403.
+scheduler runs it the moment a request arrives. A request already whole in the socket's buffer when the
+connection is accepted (a browser's or a script's e-stop, a few hundred bytes in one segment) is answered at once,
+since reading it cannot wait; any other connection gets a thread of its own, dropped after :data:`IDLE_S` without
+a whole request. Served one at a time, a socket opened and left silent (a browser's preconnect, a stuck or hostile
+client) held every e-stop behind it; a thread for every request cost the e-stop 0.4 ms at the median. The body is
+never read beyond 1 kB, a wrong token is 401, a foreign Origin 403.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import re
+import socket
 import threading
 import time
 from http.cookies import CookieError, SimpleCookie
@@ -41,6 +45,10 @@ def confirm_window_s(stall_ms: float) -> float:
     return max(CONFIRM_S, stall_ms / 1e3 + 0.002)
 #: how long a connection may stay silent before its request is whole [s]
 IDLE_S = 2.0
+#: the most of a request's start the listener reads [bytes]
+BODY_LIMIT = 1024
+_HEAD_LIMIT = 8192
+_CONTENT_LENGTH = re.compile(rb"\r\ncontent-length:[ \t]*(\d{1,9})", re.IGNORECASE)
 #: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
 LISTENER_PRIORITY = 40
 
@@ -107,6 +115,30 @@ def _cookies(header: str | None) -> dict[str, str]:
     return {name: morsel.value for name, morsel in jar.items()}
 
 
+def whole_request_waiting(connection: socket.socket) -> bool:
+    """Whether ``connection``'s buffer already holds a whole request (its head and as much of its body as the
+    listener reads), so that answering it here cannot wait on the client. Looked at without taking it out."""
+    try:
+        start = connection.recv(_HEAD_LIMIT, socket.MSG_PEEK | socket.MSG_DONTWAIT)
+    except OSError:  # nothing yet (BlockingIOError), or the client already gone
+        return False
+    end = start.find(b"\r\n\r\n")
+    if end < 0:
+        return False
+    length = _CONTENT_LENGTH.search(start[:end + 2])
+    return len(start) >= end + 4 + min(int(length.group(1)) if length else 0, BODY_LIMIT)
+
+
+class _Server(ThreadingHTTPServer):
+    """A whole request at once, any other connection on a thread of its own (the module's docstring says why)."""
+
+    def process_request(self, request, client_address):
+        if not whole_request_waiting(request):
+            return super().process_request(request, client_address)
+        self.finish_request(request, client_address)  # an error is the caller's (BaseServer's handle_error)
+        self.shutdown_request(request)
+
+
 def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, confirm_s: float,
           ready) -> None:  # its process
     from cogait.runtime.shared import LOOP_LINK, SERVER_LINK, attach_links
@@ -156,7 +188,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
             url = urlsplit(self.path)
             query_token = parse_qs(url.query).get("token", [None])[0]
             try:
-                length = min(int(self.headers.get("Content-Length") or 0), 1024)
+                length = min(int(self.headers.get("Content-Length") or 0), BODY_LIMIT)
             except ValueError:
                 length = 0
             if length > 0:
@@ -185,7 +217,7 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
                                                   f"{confirm_s * 1e3:.0f} ms: use the hardware emergency stop"})})
 
     try:
-        server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
+        server = _Server(("127.0.0.1", port), Handler)
     except OSError as error:
         ready.send(("error", f"port {port}: {error.strerror}"))
         return
