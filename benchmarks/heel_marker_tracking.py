@@ -7,7 +7,9 @@ Renders N synthetic 640 x 480 frames (seed 002's camera: 60 deg at 1.10 m, 30 Hz
 1.25 m/s in stance and up to 2.7 m/s in swing, so 6-14 px of blur; sensor noise, drifting light, a textured
 background and red distractors off the heel's track), writes them to video files (MJPG, a webcam's usual codec,
 and raw I420, which costs almost nothing to decode), then decodes and tracks each file on one core
-(cv2.setNumThreads(1), the process pinned to one CPU) and compares every fix with the truth at mid-exposure.
+(cv2.setNumThreads(1), the process pinned to one CPU) and compares every fix with the truth at mid-exposure. The
+MJPG file is tracked as `cogait skywalker track` tracks it by default (decoded at half size by libjpeg-turbo) and
+at full size.
 A second sequence adds occluders (bars in front of the marker's path) and reports its wrong and lost frames.
 
 A fix is *wrong* when it lies more than 5 mm (2.5 px) from the truth; lost frames are counted apart. The frames/s
@@ -32,7 +34,7 @@ from cogait.estimation.heel_marker.camera import PinholeCamera
 from cogait.estimation.heel_marker.heel_path import TreadmillHeelPath
 from cogait.estimation.heel_marker.render import Occluder, RedBar, RedDisc, Scene, SyntheticVideo
 from cogait.estimation.heel_marker.tracker import HeelMarkerTracker
-from cogait.estimation.heel_marker.video import track_capture
+from cogait.estimation.heel_marker.video import JpegFrames, track_capture
 
 WRONG_M = 0.005
 GOAL_RMS_M = 0.0005
@@ -89,10 +91,14 @@ def errors(fixes, truth: np.ndarray) -> tuple[np.ndarray, int]:
     return np.hypot(*(xz - truth[idx]).T), len(fixes) - len(found)
 
 
-def decode_rate(path: Path) -> float:
+def decode_rate(path: Path, scale: int) -> float:
+    """Frames/s of decoding alone, as track_capture decodes at ``scale`` (libjpeg-turbo by packet for MJPG at
+    scale > 1, else OpenCV)."""
     capture = open_one_thread(path)
+    jpeg = JpegFrames.open(capture, scale) if scale > 1 else None
+    read = capture.read if jpeg is None else jpeg.read
     start, n = time.perf_counter(), 0
-    while capture.read()[0]:
+    while read()[0]:
         n += 1
     capture.release()
     return n / (time.perf_counter() - start)
@@ -149,33 +155,34 @@ def main(argv=None) -> int:
     folder = args.out or Path(tempfile.mkdtemp(prefix="cogait-heel-"))
     folder.mkdir(parents=True, exist_ok=True)
     print(f"through a video file, decoded and tracked on one core (videos in {folder}):")
-    results = {}
     for codec in CODECS:
         path = folder / f"heel_{codec.lower()}.avi"
         write(frames, path, codec, camera.fps_hz)
         hidden_path = folder / f"heel_{codec.lower()}_occluded.avi"
         write(hidden, hidden_path, codec, camera.fps_hz)
-        best = None
-        for _ in range(3):
-            capture = open_one_thread(path)
-            tracked = track_capture(capture, camera)
+        print(f" {codec} ({path.stat().st_size / 1e6:.0f} MB):")
+        # MJPG: the default (auto: half size for this camera) and full size beside it
+        for scale in (("auto", 1) if codec == "MJPG" else ("auto",)):
+            best = None
+            for _ in range(3):
+                capture = open_one_thread(path)
+                tracked = track_capture(capture, camera, scale=scale)
+                capture.release()
+                if best is None or tracked.fps_processed > best.fps_processed:
+                    best = tracked
+            err, lost = errors(best.fixes, truth)
+            capture = open_one_thread(hidden_path)
+            hidden_tracked = track_capture(capture, camera, scale=scale)
             capture.release()
-            if best is None or tracked.fps_processed > best.fps_processed:
-                best = tracked
-        err, lost = errors(best.fixes, truth)
-        capture = open_one_thread(hidden_path)
-        hidden_tracked = track_capture(capture, camera)
-        capture.release()
-        hidden_err, hidden_lost = errors(hidden_tracked.fixes, hidden_truth)
-        decode = max(decode_rate(path) for _ in range(2))
-        size_mb = path.stat().st_size / 1e6
-        results[codec] = best.fps_processed
-        print(f" {codec} ({size_mb:.0f} MB):")
-        print(report("noise, drift, blur, distr.", err, lost, args.frames))
-        print(report("+ occluders", hidden_err, hidden_lost, args.frames))
-        verdict = "meets" if best.fps_processed >= GOAL_FPS else "misses"
-        print(f"  decode + track {best.fps_processed:7.0f} frames/s (goal >= {GOAL_FPS:.0f}: {verdict}); "
-              f"decode alone {decode:.0f} frames/s; track alone {in_memory:.0f} frames/s")
+            hidden_err, hidden_lost = errors(hidden_tracked.fixes, hidden_truth)
+            decode = max(decode_rate(path, best.decode_scale) for _ in range(2))
+            size = "full size" if best.decode_scale == 1 else f"decoded at 1/{best.decode_scale} size"
+            print(f"  {size}{' (the default)' if scale == 'auto' else ''}:")
+            print(report("noise, drift, blur, distr.", err, lost, args.frames))
+            print(report("+ occluders", hidden_err, hidden_lost, args.frames))
+            verdict = "meets" if best.fps_processed >= GOAL_FPS else "misses"
+            print(f"  decode + track {best.fps_processed:7.0f} frames/s (goal >= {GOAL_FPS:.0f}: {verdict}); "
+                  f"decode alone {decode:.0f} frames/s; track alone (full size, in memory) {in_memory:.0f} frames/s")
     if args.out is None:
         for path in folder.iterdir():
             path.unlink()

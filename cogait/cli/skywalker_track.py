@@ -5,7 +5,9 @@
 VIDEO is a video file or a camera index ("0"). Every frame is stamped at mid-exposure, t = k / fps + exposure / 2,
 with fps the container's (``--fps`` when it has none). ``--json`` writes one object per frame, ``t_s`` always and
 ``x_m``, ``z_m`` (world metres in the marker plane; null where the marker is lost), plus ``fps_processed``
-(frames per second of processing, decoding included) and cogait's version, the git commit and the config.
+(frames per second of processing, decoding included) and cogait's version, the git commit and the config. An MJPG
+file's frames are decoded at a half or less of their size where the marker stays large enough
+(``--decode-scale``; see ``cogait.estimation.heel_marker.video``).
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ def register(verbs) -> None:
                    help="world x where the optical axis meets the marker plane (default: 0)")
     p.add_argument("--axis-z-m", type=finite_float("--axis-z-m", "m"), default=0.0, metavar="M",
                    help="world z where the optical axis meets the marker plane (default: 0)")
+    p.add_argument("--decode-scale", choices=("auto", "1", "2", "4", "8"), default="auto",
+                   help="decode an MJPG file's frames at 1/N of their size (libjpeg's DCT scaling; the fixes stay in "
+                        "the source's pixels); auto: the smallest that keeps the marker 4.5 px in radius (default)")
     p.add_argument("--max-frames", type=int_at_least("--max-frames", 1, "frames"), default=None, metavar="N",
                    help=f"stop after N frames (default: the whole file; {CAMERA_DEFAULT_FRAMES} from a camera)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH",
@@ -115,7 +120,8 @@ def run_track(args: argparse.Namespace) -> int:
         camera = source_camera(capture, camera, args.fps)
         is_camera = camera_index(args.video) is not None
         max_frames = args.max_frames if args.max_frames is not None else (CAMERA_DEFAULT_FRAMES if is_camera else None)
-        tracked = track_capture(capture, camera, settings, max_frames)
+        scale = args.decode_scale if args.decode_scale == "auto" else int(args.decode_scale)
+        tracked = track_capture(capture, camera, settings, max_frames, scale=scale)
     finally:
         capture.release()
     camera = tracked.camera
@@ -130,10 +136,11 @@ def run_track(args: argparse.Namespace) -> int:
               "axis_x_m": camera.axis_x_m, "axis_z_m": camera.axis_z_m, "marker_radius_m": settings.marker_radius_m,
               "gate_m": settings.gate_m, "gate_growth_m": settings.gate_growth_m,
               "max_speed_m_s": settings.max_speed_m_s, "max_gap_frames": settings.max_gap_frames,
-              "max_frames": max_frames}
+              "max_frames": max_frames, "decode_scale": tracked.decode_scale}
     n = len(tracked.fixes)
     output.show(f"tracked {n} frames at {camera.width_px}x{camera.height_px} px, {camera.fps_hz:g} Hz "
                 f"({camera.metres_per_px * 1e3:.2f} mm/px): {n - tracked.lost} fixes, {tracked.lost} lost; "
-                f"{tracked.fps_processed:.0f} frames/s with decoding")
+                f"{tracked.fps_processed:.0f} frames/s with decoding"
+                f"{f' (at 1/{tracked.decode_scale} size)' if tracked.decode_scale > 1 else ''}")
     output.write(track_payload(tracked, config))
     return 0

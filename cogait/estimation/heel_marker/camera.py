@@ -26,7 +26,7 @@ done here).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -118,6 +118,20 @@ class PinholeCamera:
         x = self.axis_x_m + (np.asarray(u_px, dtype=np.float64) - cu) * scale
         z = self.axis_z_m - (np.asarray(v_px, dtype=np.float64) - cv) * scale
         return x, z
+
+    def decoded_at(self, scale: int) -> PinholeCamera:
+        """This camera as its images decoded at 1/``scale`` of their size (a JPEG's DCT scaling): each decoded pixel
+        the mean of a ``scale`` x ``scale`` block, so decoded pixel (u, v) is the source's ``scale`` (u, v) +
+        (``scale`` - 1) / 2, and the image ceil(W / scale) x ceil(H / scale)."""
+        check_integer("scale", scale, 1, 8)
+        if scale == 1:
+            return self
+        width, height = -(-self.width_px // scale), -(-self.height_px // scale)
+        focal = self.focal_px / scale
+        cu, cv = self.principal_point_px
+        shift = 0.5 * (scale - 1)
+        return replace(self, width_px=width, height_px=height, fov_rad=2.0 * math.atan(0.5 * width / focal),
+                       principal_u_px=(cu - shift) / scale, principal_v_px=(cv - shift) / scale)
 
     def length_px(self, length_m: float) -> float:
         """A length in the marker plane [m] in pixels."""

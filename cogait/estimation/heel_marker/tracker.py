@@ -119,6 +119,16 @@ class HeelMarkerTracker:
             prediction = self._last + self._velocity * n
         return prediction, radius
 
+    def miss(self) -> None:
+        """A frame that could not be read (a corrupt packet): counted as one without a fix."""
+        self._frame += 1
+        self._no_fix()
+
+    def _no_fix(self) -> None:
+        self._gap += 1
+        if self._gap > self.settings.max_gap_frames:
+            self._velocity = None
+
     def update(self, frame_bgr: np.ndarray) -> Fix | None:
         """The marker's fix in the next frame, or None when it is lost there."""
         k = self._frame
@@ -141,9 +151,7 @@ class HeelMarkerTracker:
                 if chosen is None or cost < chosen[1]:
                     chosen = (c, cost)
         if chosen is None:
-            self._gap += 1
-            if self._gap > self.settings.max_gap_frames:
-                self._velocity = None
+            self._no_fix()
             return None
         candidate, cost = chosen
         position = np.array([candidate.u_px, candidate.v_px])

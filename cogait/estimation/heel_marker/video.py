@@ -3,6 +3,15 @@
 Frame k of a source is stamped at mid-exposure, t0 + k / fps + exposure / 2 (:class:`PinholeCamera`), with fps the
 container's (OpenCV's ``CAP_PROP_FPS``) or, when the container does not say, the caller's fallback. The camera's
 image size is the video's: a field of view always spans the frame's full width.
+
+An MJPG file (a webcam's usual codec) is read as its JPEG packets and decoded by libjpeg-turbo (simplejpeg), at
+1/2, 1/4 or 1/8 of the frame's size where the marker stays at least :data:`MIN_DECODED_RADIUS_PX` in radius:
+libjpeg's DCT scaling leaves out most of the inverse transform and the colour conversion, and the tracker reads a
+quarter of the pixels. Why: decoding is most of the cost. On this project's 2-core host a 640 x 480 frame takes
+0.9 ms at full size through FFmpeg (about 1,000 frames/s before any tracking), 0.7 ms at half size; at half size
+the default camera's marker is 5 px in radius and is found to 0.15 mm RMS, against 0.09-0.14 mm at full size
+(``benchmarks/heel_marker_tracking.py``). Fixes are always in the source's pixels. Other codecs, and cameras, are
+decoded by OpenCV at full size.
 """
 
 from __future__ import annotations
@@ -13,6 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from cogait.errors import ConfigError
 from cogait.estimation.heel_marker.camera import PinholeCamera
@@ -28,6 +38,11 @@ except AttributeError:  # builds without the logging utilities
     pass
 
 SOURCE_FIELD = "VIDEO"
+#: the smallest marker radius a decoded image may have for a smaller decoding to be chosen [px] (the detector's
+#: shape gates measure a disc: at 5 px the default camera's marker is found to 0.15 mm RMS)
+MIN_DECODED_RADIUS_PX = 4.5
+#: the scales libjpeg decodes at by leaving out DCT coefficients (1/scale of the size)
+DECODE_SCALES = (1, 2, 4, 8)
 _ALLOWED = "a video file OpenCV can decode, or a camera index (an integer >= 0)"
 
 
@@ -74,16 +89,68 @@ def source_camera(capture: cv2.VideoCapture, camera: PinholeCamera, fallback_fps
     return replace(camera, **changes)
 
 
+def decode_scale(camera: PinholeCamera, marker_radius_m: float) -> int:
+    """The smallest decoding of ``camera``'s JPEG frames (1/scale of their size) that keeps the marker of
+    ``marker_radius_m`` at least :data:`MIN_DECODED_RADIUS_PX` in radius, and the image 16 px wide and high."""
+    radius = camera.length_px(marker_radius_m)
+    return max(s for s in DECODE_SCALES
+               if s == 1 or (radius / s >= MIN_DECODED_RADIUS_PX and min(camera.width_px, camera.height_px) >= 16 * s))
+
+
+def _fourcc(capture: cv2.VideoCapture) -> str:
+    code = int(capture.get(cv2.CAP_PROP_FOURCC))
+    return "".join(chr((code >> (8 * i)) & 0xFF) for i in range(4))
+
+
+class JpegFrames:
+    """An MJPG capture's frames, decoded from its packets by libjpeg-turbo at 1/``scale`` (BGR; None for a packet
+    that does not decode). Each frame is written into the last one's array: the tracker keeps none."""
+
+    def __init__(self, capture: cv2.VideoCapture, scale: int):
+        import simplejpeg
+
+        self._jpeg = simplejpeg
+        self._capture = capture
+        self._buffer = None
+        self._size = None  # the decoded frames' (height, width) [px]
+        self.scale = scale
+
+    @staticmethod
+    def open(capture: cv2.VideoCapture, scale: int) -> JpegFrames | None:
+        """Frames by packet where ``capture`` is an MJPG file that gives its packets, else None (nothing read)."""
+        if _fourcc(capture).upper() not in ("MJPG", "MJPA", "AVRN", "JPEG"):
+            return None
+        return JpegFrames(capture, scale) if capture.set(cv2.CAP_PROP_FORMAT, -1) else None
+
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        ok, packet = self._capture.read()
+        if not ok:
+            return False, None
+        data = packet.reshape(-1)
+        try:
+            if self._size is None:
+                height, width, _, _ = self._jpeg.decode_jpeg_header(data)
+                self._size = (-(-height // self.scale), -(-width // self.scale))
+            frame = self._jpeg.decode_jpeg(data, colorspace="BGR", fastdct=True, min_height=self._size[0],
+                                           min_width=self._size[1], min_factor=self.scale, buffer=self._buffer)
+        except ValueError:  # not a JPEG, or a damaged one (libjpeg's warnings too: lost, never a guess)
+            return True, None
+        self._buffer = frame
+        return True, frame
+
+
 @dataclass(frozen=True)
 class TrackedVideo:
-    """Every frame's stamp and fix (None when lost), the camera they were computed with, and the processing rate
-    (frames per second of wall-clock time, decoding included)."""
+    """Every frame's stamp and fix (None when lost), the camera they were computed with, the processing rate
+    (frames per second of wall-clock time, decoding included) and the scale the frames were decoded at (1/scale of
+    their size; the fixes are in the source's pixels all the same)."""
 
     camera: PinholeCamera
     times_s: tuple[float, ...]
     fixes: tuple[Fix | None, ...]
     fps_processed: float
     wall_s: float
+    decode_scale: int = 1
 
     @property
     def lost(self) -> int:
@@ -92,26 +159,46 @@ class TrackedVideo:
 
 
 def track_capture(capture: cv2.VideoCapture, camera: PinholeCamera, settings: TrackerSettings | None = None,
-                  max_frames: int | None = None) -> TrackedVideo:
+                  max_frames: int | None = None, scale: int | str = "auto") -> TrackedVideo:
     """Decode ``capture`` to its end (or ``max_frames``) and track every frame with ``camera`` (already matched to the
-    source, see :func:`source_camera`)."""
+    source, see :func:`source_camera`). ``scale``: an MJPG file's frames are decoded at 1/scale of their size
+    ("auto": :func:`decode_scale`; other sources at full size)."""
     settings = TrackerSettings() if settings is None else settings
+    if scale != "auto" and scale not in DECODE_SCALES:
+        raise ConfigError("decode_scale", scale, f"'auto' or one of {', '.join(map(str, DECODE_SCALES))}")
+    wanted = decode_scale(camera, settings.marker_radius_m) if scale == "auto" else int(scale)
+    jpeg = JpegFrames.open(capture, wanted) if wanted > 1 else None
+    read = capture.read if jpeg is None else jpeg.read
+    used = 1 if jpeg is None else wanted
+    shift = 0.5 * (used - 1)
     times, fixes = [], []
     tracker = None
     start = time.perf_counter()
     k = 0
     while max_frames is None or k < max_frames:
-        ok, frame = capture.read()
+        ok, frame = read()
         if not ok:
             break
-        if tracker is None:
+        if tracker is None and frame is not None:
             # the decoded frame's size is the truth (a container or a camera driver can misreport it)
-            if frame.shape[0] != camera.height_px or frame.shape[1] != camera.width_px:
-                camera = replace(camera, width_px=frame.shape[1], height_px=frame.shape[0])
-            tracker = HeelMarkerTracker(camera, settings)
-        fixes.append(tracker.update(frame))
+            height, width = frame.shape[0] * used, frame.shape[1] * used
+            if abs(height - camera.height_px) >= used or abs(width - camera.width_px) >= used:
+                camera = replace(camera, width_px=width, height_px=height)
+            tracker = HeelMarkerTracker(camera.decoded_at(used), settings)
+            for _ in range(k):  # the packets before this one, which did not decode
+                tracker.miss()
+        if frame is None:
+            fix = None
+            if tracker is not None:
+                tracker.miss()
+        else:
+            fix = tracker.update(frame)
+            if fix is not None and used > 1:
+                fix = replace(fix, u_px=used * fix.u_px + shift, v_px=used * fix.v_px + shift)
+        fixes.append(fix)
         times.append(float(camera.frame_time_s(k)))
         k += 1
     wall = time.perf_counter() - start
     rate = k / wall if wall > 0.0 else 0.0
-    return TrackedVideo(camera=camera, times_s=tuple(times), fixes=tuple(fixes), fps_processed=rate, wall_s=wall)
+    return TrackedVideo(camera=camera, times_s=tuple(times), fixes=tuple(fixes), fps_processed=rate, wall_s=wall,
+                        decode_scale=used)
