@@ -36,13 +36,14 @@ def video(tmp_path_factory):
 
 def test_track_json_contract(video, tmp_path, capsys):
     """Every frame has t_s at mid-exposure (k / fps + 5 ms) and x_m, z_m within 5 mm of the truth or null; the
-    JSON carries fps_processed > 0, cogait_version, git_commit and the config."""
+    JSON carries fps_processed > 0, cogait_version, git_commit and the config, with the decoding's scale."""
     path, synthetic = video
     out = tmp_path / "track.json"
     assert main(["skywalker", "track", str(path), "--fov-deg", "60", "--distance-m", "1.10", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert {"cogait_version", "git_commit", "config", "frames", "fps_processed"} <= set(data)
     assert data["fps_processed"] > 0 and data["config"]["fps_from"] == "container"
+    assert data["config"]["decode_scale"] == 2  # the seed's camera and marker: half size
     frames = data["frames"]
     assert len(frames) == FRAMES
     np.testing.assert_allclose([f["t_s"] for f in frames], np.arange(FRAMES) / 30.0 + 0.005, atol=1e-9)
