@@ -87,12 +87,14 @@ def test_two_scheduling_parameters_carry_most_of_the_coupling(report):
 
 
 def test_the_default_synthesis_is_certified_between_its_grid_points(report):
-    """The affine X(rho) on 5 x 5 solves its 104 LMIs with the margin, and eq. (17) as printed holds on the grid
-    three times finer (13 x 13, every rate pattern): its largest eigenvalue is negative, X positive definite."""
+    """The affine X(rho) on 5 x 5 solves its 104 LMIs with the margin, eq. (17) as printed holds on the grid six
+    times finer (25 x 25, every rate pattern), X positive definite, and the bound between the sample's points
+    proves it for every rho of the box (the curvature's lift, +1.1e-1 over the whole box, is 1.9e-4 on a cell)."""
     _, numbers = report
     assert numbers["feasible"] and numbers["lmi_count"] == 104 and numbers["grid_points"] == 25
-    assert numbers["fine_grid_per_axis"] == 13
+    assert numbers["fine_grid_per_axis"] == 25 and numbers["region"] == "grid"
     assert numbers["max_lmi_eigenvalue_fine_grid"] < 0.0 < numbers["min_x_eigenvalue_fine_grid"]
+    assert numbers["max_lmi_eigenvalue_fine_grid"] < numbers["lmi_bound_box"] < 0.0 and numbers["certified_box"]
     assert numbers["constant_x"]["gamma"] >= numbers["gamma"]
 
 

@@ -144,3 +144,38 @@ def test_where_disturbance_and_control_enter_alike_the_floor_bounds_the_gain():
     assert gammas[0] > gammas[1] > gammas[2] > 1.0
     assert gammas[2] < 1.01
     assert gains[2] > 5.0 * gains[1] > 25.0 * gains[0]
+
+
+def test_the_box_bound_is_above_eq_17_everywhere_in_the_box(varying):
+    """certify's bound over the box, from a coarse sample (3 x 3) and the solved X's curvature, is at least eq.
+    (17)'s largest eigenvalue at 400 random points of the box (every rate pattern), and at least the 3 x 3 sample's
+    own largest; from a finer sample it is lower (it tightens as (h / 2)^2)."""
+    from cogait.control.lpv_hinf import curvature_lift
+
+    plant, result = varying
+    coarse, fine = certify(plant, result, per_axis=3), certify(plant, result, per_axis=9)
+    rng = np.random.default_rng(7)
+    worst = max(float(np.linalg.eigvalsh(lmi_matrix(plant, result, rho, np.array(signs, float)))[-1])
+                for rho in rng.uniform(-1.0, 1.0, (400, 2)) for signs in ((-1, -1), (-1, 1), (1, -1), (1, 1)))
+    assert worst <= coarse.box_bound and coarse.max_lmi_eigenvalue <= coarse.box_bound
+    assert fine.box_bound <= coarse.box_bound
+    lift = float(np.sum(curvature_lift(plant, result)))
+    assert coarse.box_bound == pytest.approx(coarse.max_lmi_eigenvalue + lift * 0.5 ** 2, abs=1e-12)
+
+
+def test_the_box_region_proves_eq_17_for_every_rho_with_its_corners_and_convexity(varying):
+    """region="box": eq. (17) at the box's 4 corners (4 rate patterns each), X's floor there and He(A_i X_i) >= 0 for
+    both parameters (22 inequalities); its corners alone bound it over the box below zero (proven), which a 25 x
+    25 sample agrees with; its gamma lies between the 5 x 5 grid's (which it must satisfy too) and the constant X's
+    (which is the box's with X_1 = X_2 = 0)."""
+    plant, gridded = varying
+    box = synthesize(plant, SynthesisOptions(x_floor=1e-3, margin=1e-4, region="box"))
+    constant = synthesize(plant, SynthesisOptions(x_floor=1e-3, margin=1e-4, region="box", basis="constant"))
+    assert box.feasible and box.lmi_count == lmi_count(2, 5, "affine", "box") == 22 and box.grid == 2
+    assert constant.lmi_count == 5
+    corners = certify(plant, box, per_axis=2)
+    assert corners.proven and certify(plant, box, per_axis=25).max_lmi_eigenvalue < 0.0
+    for i in range(2):
+        curvature = plant.a[i] @ box.x[1 + i] + box.x[1 + i] @ plant.a[i].T
+        assert np.linalg.eigvalsh(curvature)[0] >= -1e-7
+    assert gridded.gamma * (1.0 - 1e-6) <= box.gamma <= constant.gamma * (1.0 + 1e-6)

@@ -5,8 +5,9 @@ LMIs, certified between the grid's points and checked by simulation.
     cogait exoskeleton synthesize --grid 3 --basis constant
 
 prints a summary; ``--json`` writes ``gamma``, ``feasible``, ``grid_points``, ``lmi_count``, ``solve_s``,
-``max_lmi_eigenvalue_fine_grid`` (< 0 where the LMIs hold between grid points), ``l2_gain_simulated`` and the
-cases behind it, the constant-X design beside it, ``wall_s`` (cogait_version, git_commit and config first).
+``max_lmi_eigenvalue_fine_grid`` (< 0 where the LMIs hold between grid points), ``lmi_bound_box`` and
+``certified_box`` (a bound of eq. 17 over the whole parameter box, and whether it proves it), ``l2_gain_simulated``
+and the cases behind it, the constant-X design beside it, ``wall_s`` (cogait_version, git_commit and config first).
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ def run_synthesize(args: argparse.Namespace) -> int:
         output.show(f"H-infinity, X(rho) {d.basis} on {d.grid}^{report['scheduling']['parameters']}: gamma "
                     f"{report['gamma']:.4f} ({report['lmi_count']} LMIs in {report['solve_s']:.1f} s); between "
                     f"the grid's points the largest eigenvalue is {report['max_lmi_eigenvalue_fine_grid']:.2e} "
-                    f"({'certified' if report['certified'] else 'NOT certified'}); simulated L2 gain "
+                    f"({'certified' if report['certified'] else 'NOT certified'}; over the whole box at most "
+                    f"{report['lmi_bound_box']:.2e}: {'proven' if report['certified_box'] else 'NOT proven'}); "
+                    f"simulated L2 gain "
                     f"{report['l2_gain_simulated']:.4f}, tracking {report['tracking_rms_rad'] * 1e3:.1f} mrad RMS")
     else:
         output.show(f"H-infinity, X(rho) {d.basis} on {d.grid} points per axis: no solution ({report['status']})")

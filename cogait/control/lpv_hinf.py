@@ -28,9 +28,23 @@ infimum of gamma is approached with X -> 0 and gains -> infinity (the infimum is
 X >= x_floor I bounds the gain, |B2^T X^-1| <= |B2| / x_floor, and makes the minimum well posed.
 
 **Why the margin.** The inequalities are imposed at the grid's points only; between them they are quadratic in
-rho. :func:`certify` re-evaluates eq. (17) as printed on a grid ``per_interval`` times finer: a denser sample, not
-a proof for every rho between its points (a Lipschitz bound per cell would be one). The strict margin eps leaves
-the inequalities room to stay negative between the points.
+rho. :func:`certify` re-evaluates eq. (17) as printed on a grid ``per_interval`` times finer: a denser sample. The
+strict margin eps leaves the inequalities room to stay negative between the points, and the sample's bound below
+proves that they do.
+
+**A proof for the whole box** (``region="box"``, after Gahinet, Apkarian and Chilali 1996, "Affine
+parameter-dependent Lyapunov functions and real parametric uncertainty", IEEE TAC 41(3)). Eq. (17)'s left-hand side
+L(rho) is quadratic in rho, and its second derivative along rho_i is [[2 He(A_i X_i), 0], [0, 0]] (He(M) = M +
+M^T): where every He(A_i X_i) >= 0, v^T L(rho) v is convex along each parameter, so its largest value over the box
+is at a corner. Eq. (17) at the 2^m corners and He(A_i X_i) >= 0 for each i then hold it for every rho of the box:
+2^m (2^m + 1) + m inequalities (22 for m = 2, against 104 on the 5 x 5 grid), at the price of the m convexity
+constraints' conservatism. A constant X has no curvature (L is affine in rho): its corners alone prove it.
+
+**Certified between the points.** Whatever the region solved, :func:`certify` bounds L over the whole box from its
+sample and the solved X's curvature: on a cell of the sample h wide, with delta_i = max(0, -lambda_min(He(A_i
+X_i))), v^T L v + sum_i delta_i (rho_i - c_i)^2 is convex along each parameter, so L is at most the sample's largest
+eigenvalue plus sum_i delta_i (h / 2)^2 (``box_bound``; below zero: eq. (17) holds at every rho of the box and every
+rate within its bounds). A sample fine enough proves a grid's design; the corners alone prove a box's.
 """
 
 from __future__ import annotations
@@ -48,6 +62,8 @@ from cogait.errors import ConfigError, check_positive, check_range
 SOLVERS = ("CLARABEL", "SCS")
 #: the bases X(rho) may be written on
 BASES = ("affine", "constant")
+#: where eq. (17) is imposed: at the grid's points (the seed's), or at the box's corners with convexity between them
+REGIONS = ("grid", "box")
 
 
 @dataclass(frozen=True)
@@ -89,8 +105,8 @@ class LpvPlant:
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver and
-    its tolerance."""
+    """How to solve: L grid points per parameter, X's basis, the floor on X, the strict margin eps, the solver, its
+    tolerance, and the region eq. (17) is imposed on (:data:`REGIONS`; "box" ignores the grid)."""
 
     grid: int = 5
     basis: str = "affine"
@@ -98,6 +114,7 @@ class SynthesisOptions:
     margin: float = 1e-4
     solver: str = "CLARABEL"
     tolerance: float = 1e-7
+    region: str = "grid"
 
     def __post_init__(self):
         check_range("grid", self.grid, 2, 25)
@@ -108,12 +125,20 @@ class SynthesisOptions:
         check_range("tolerance", self.tolerance, 1e-12, 1e-3)
         if self.solver not in SOLVERS:
             raise ConfigError("solver", self.solver, f"one of {', '.join(SOLVERS)}")
+        if self.region not in REGIONS:
+            raise ConfigError("region", self.region, f"one of {', '.join(REGIONS)}")
+
+    @property
+    def points_per_axis(self) -> int:
+        """The points per parameter eq. (17) is imposed at: the grid's, or the box's two ends."""
+        return 2 if self.region == "box" else self.grid
 
 
 @dataclass(frozen=True)
 class Synthesis:
     """The solved X(rho): gamma, whether the solver found the inequalities feasible (and its status), X_j (k, n, n)
-    on the basis, the grid's points per parameter, the inequalities' count, the solve's time [s] and the margin."""
+    on the basis, the points per parameter eq. (17) was imposed at, the inequalities' count, the solve's time [s],
+    the margin and the region (:data:`REGIONS`)."""
 
     gamma: float
     feasible: bool
@@ -124,6 +149,7 @@ class Synthesis:
     lmi_count: int
     solve_s: float
     margin: float
+    region: str = "grid"
 
     def x_at(self, rho) -> np.ndarray:
         """X(rho) (n, n)."""
@@ -157,12 +183,14 @@ def _signs(parameters: int) -> list[np.ndarray]:
     return [np.array(s, dtype=float) for s in itertools.product((-1.0, 1.0), repeat=parameters)]
 
 
-def lmi_count(parameters: int, per_axis: int, basis: str) -> int:
+def lmi_count(parameters: int, per_axis: int, basis: str, region: str = "grid") -> int:
     """The inequalities solved: eq. (17)'s 2^m L^m for the affine basis (L^m for the constant one), and X(rho) >=
     x_floor I at the box's 2^m corners (once for the constant X): the seed's count, (2^m + 1) L^m, less the floors
-    that the corners' imply (:func:`_is_floor_point`)."""
+    that the corners' imply (:func:`_is_floor_point`). The box: L = 2, and the affine X's m convexity constraints."""
+    if region == "box":
+        per_axis = 2
     if basis == "affine":
-        return 2 ** parameters * per_axis ** parameters + 2 ** parameters
+        return 2 ** parameters * per_axis ** parameters + 2 ** parameters + (parameters if region == "box" else 0)
     return per_axis ** parameters + 1
 
 
@@ -225,6 +253,16 @@ def _lmi_data(plant: LpvPlant, rho: np.ndarray, signs: np.ndarray, count: int, b
     return np.hstack(blocks + [gain[:, None]]), const.reshape(-1, order="F")
 
 
+def _curvature_data(plant: LpvPlant, i: int, basis: np.ndarray) -> np.ndarray:
+    """vec(He(A_i E_j)) for the basis matrices E_j: (n^2, k), so that vec(He(A_i X_i)) = this @ x_i."""
+    n = plant.states
+    columns = []
+    for j in range(basis.shape[1]):
+        mat = basis[:, j].reshape(n, n, order="F")
+        columns.append((plant.a[i] @ mat + mat @ plant.a[i].T).reshape(-1, order="F"))
+    return np.column_stack(columns)
+
+
 def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) -> Synthesis:
     """The least gamma for which eq. (17) holds on the grid, with the margin (module docstring)."""
     import cvxpy as cp
@@ -238,7 +276,7 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     inverse_gamma_sq = y[-1]
     size = n + q1
     constraints = []
-    for rho in grid_points(m, options.grid):
+    for rho in grid_points(m, options.points_per_axis):
         if _is_floor_point(rho, count):
             weights = np.concatenate([[1.0], rho[:count - 1]])
             x = cp.reshape(np.hstack([w * basis for w in weights]) @ y[:count * k], (n, n), order="F")
@@ -247,6 +285,10 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
             a, c = _lmi_data(plant, rho, signs, count, basis)
             lmi = cp.reshape(a @ y + c, (size, size), order="F")
             constraints.append(0.5 * (lmi + lmi.T) << -options.margin * np.eye(size))
+    if options.region == "box" and count > 1:  # eq. (17) convex along each parameter: the corners hold the box
+        for i in range(m):
+            curvature = cp.reshape(_curvature_data(plant, i, basis) @ y[(1 + i) * k:(2 + i) * k], (n, n), order="F")
+            constraints.append(0.5 * (curvature + curvature.T) >> 0)
     problem = cp.Problem(cp.Maximize(inverse_gamma_sq), [inverse_gamma_sq >= 0.0, *constraints])
     started = time.perf_counter()
     try:
@@ -255,16 +297,16 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
             problem.solve(solver=options.solver, **_tolerances(options))
     except cp.error.SolverError as error:
         return Synthesis(float("nan"), False, f"solver error: {error}", np.full((count, n, n), np.nan),
-                         options.basis, options.grid, len(constraints), time.perf_counter() - started,
-                         options.margin)
+                         options.basis, options.points_per_axis, len(constraints), time.perf_counter() - started,
+                         options.margin, options.region)
     solve_s = time.perf_counter() - started
     feasible = bool(problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and inverse_gamma_sq.value is not None
                     and inverse_gamma_sq.value > 0.0)
     x = (np.array([_unvech(y.value[j * k:(j + 1) * k], n) for j in range(count)]) if feasible
          else np.full((count, n, n), np.nan))
     gamma = float(1.0 / np.sqrt(inverse_gamma_sq.value)) if feasible else float("nan")
-    return Synthesis(gamma, feasible, str(problem.status), x, options.basis, options.grid, len(constraints),
-                     solve_s, options.margin)
+    return Synthesis(gamma, feasible, str(problem.status), x, options.basis, options.points_per_axis,
+                     len(constraints), solve_s, options.margin, options.region)
 
 
 def lmi_matrix(plant: LpvPlant, synthesis: Synthesis, rho, signs) -> np.ndarray:
@@ -285,22 +327,41 @@ def lmi_matrix(plant: LpvPlant, synthesis: Synthesis, rho, signs) -> np.ndarray:
 @dataclass(frozen=True)
 class Certificate:
     """Eq. (17) re-checked on a grid: its points per parameter, the largest eigenvalue of any inequality's
-    left-hand side there (< 0: they hold), and the least eigenvalue of X(rho) (> 0: X is positive definite)."""
+    left-hand side there (< 0: they hold), and the least eigenvalue of X(rho) (> 0: X is positive definite); and
+    ``box_bound``, an upper bound of that largest eigenvalue over the whole box: the sample's largest, plus what a
+    negative curvature along each parameter can add between the sample's points (module docstring). X's least
+    eigenvalue over the box is at a corner, which the sample holds (X is affine in rho)."""
 
     points_per_axis: int
     max_lmi_eigenvalue: float
     min_x_eigenvalue: float
+    box_bound: float = float("nan")
 
     @property
     def holds(self) -> bool:
         return bool(self.max_lmi_eigenvalue < 0.0 and self.min_x_eigenvalue > 0.0)
 
+    @property
+    def proven(self) -> bool:
+        """Eq. (17) holds at every rho of the box and every rate within its bounds, and X(rho) > 0 there."""
+        return bool(self.box_bound < 0.0 and self.min_x_eigenvalue > 0.0)
 
-def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3) -> Certificate:
+
+def curvature_lift(plant: LpvPlant, synthesis: Synthesis) -> np.ndarray:
+    """delta_i = max(0, -lambda_min(He(A_i X_i))) per parameter (m,): half the most negative second derivative of
+    v^T L(rho) v along rho_i (module docstring); zero for a constant X, whose L is affine in rho."""
+    if synthesis.basis == "constant":
+        return np.zeros(plant.parameters)
+    return np.array([max(0.0, -float(np.linalg.eigvalsh(plant.a[i] @ synthesis.x[1 + i]
+                                                        + synthesis.x[1 + i] @ plant.a[i].T)[0]))
+                     for i in range(plant.parameters)])
+
+
+def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3, per_axis: int | None = None) -> Certificate:
     """Eq. (17) as printed, sampled on the synthesis's grid refined ``per_interval`` times between its points
-    ((L - 1) k + 1 points per parameter, every rate pattern)."""
+    ((L - 1) k + 1 points per parameter, or ``per_axis``; every rate pattern), and bounded over the box."""
     m = plant.parameters
-    per_axis = (synthesis.grid - 1) * per_interval + 1
+    per_axis = (synthesis.grid - 1) * per_interval + 1 if per_axis is None else per_axis
     if not synthesis.feasible:
         return Certificate(per_axis, float("nan"), float("nan"))
     worst, least = -np.inf, np.inf
@@ -308,4 +369,8 @@ def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3) -> Cer
         least = min(least, float(np.linalg.eigvalsh(synthesis.x_at(rho))[0]))
         for signs in _signs(m):
             worst = max(worst, float(np.linalg.eigvalsh(lmi_matrix(plant, synthesis, rho, signs))[-1]))
-    return Certificate(per_axis, worst, least)
+    # each cell of the sample, h = 2 / (per_axis - 1) wide: v^T L v + sum_i delta_i (rho_i - c_i)^2 is convex along
+    # every parameter, so at most its largest at the cell's corners: L <= worst + sum_i delta_i (h / 2)^2 there
+    half_cell = 1.0 / (per_axis - 1)
+    bound = worst + float(np.sum(curvature_lift(plant, synthesis))) * half_cell ** 2
+    return Certificate(per_axis, worst, least, bound)

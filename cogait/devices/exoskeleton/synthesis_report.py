@@ -1,6 +1,7 @@
 """What ``cogait exoskeleton synthesize`` reports: the H-infinity synthesis of the tracking feedback (tracking_lpv),
-its certificate between the grid's points, its L2 gain simulated along the nominal step under the seed's
-disturbance, with the masses 10 % off, and under the worst-case sine, and a constant-X design beside it."""
+its certificate between the grid's points (a sample, and a bound over the whole box that proves it), its L2 gain
+simulated along the nominal step under the seed's disturbance, with the masses 10 % off, and under the worst-case
+sine, and a constant-X design beside it."""
 
 from __future__ import annotations
 
@@ -25,8 +26,9 @@ from cogait.devices.exoskeleton.tracking_lpv import (
 MASS_ERRORS = (0.9, 1.1)
 #: the worst-case sine's amplitude [rad/s^2] along its input direction
 WORST_SINE_RAD_S2 = 5.0
-#: the certificate's refinement between grid points
-PER_INTERVAL = 3
+#: the certificate's sample: points per parameter (six times the default 5 x 5 grid's), fine enough that the bound
+#: between its points (control.lpv_hinf.certify) proves the default design for the whole box
+CERTIFY_PER_AXIS = 25
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,7 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
     plant = error_plant(sched, design)
     result = synthesize(plant, design.options)
     controller = TrackingController(design, sched, plant, result)
-    certificate = certify(plant, result, PER_INTERVAL)
+    certificate = certify(plant, result, per_axis=CERTIFY_PER_AXIS)
     report = {"gamma": result.gamma, "feasible": result.feasible, "status": result.status,
               "grid_points": design.grid ** plant.parameters, "grid_per_axis": design.grid,
               "lmi_count": result.lmi_count, "solve_s": result.solve_s, "epsilon": result.margin,
@@ -64,6 +66,8 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
               "fine_grid_per_axis": certificate.points_per_axis,
               "min_x_eigenvalue_fine_grid": certificate.min_x_eigenvalue,
               "certified": certificate.holds,
+              "region": result.region, "lmi_bound_box": certificate.box_bound,
+              "certified_box": certificate.proven,
               "scheduling": {"parameters": plant.parameters, "explained_variance": sched.explained,
                              "rate_bounds_per_s": sched.rate.tolist()}}
     if result.feasible:
@@ -91,7 +95,7 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
         constant = synthesize(plant, replace(design.options, basis="constant"))
         report["constant_x"] = {"gamma": constant.gamma, "feasible": constant.feasible,
                                 "lmi_count": constant.lmi_count, "solve_s": constant.solve_s,
-                                "max_lmi_eigenvalue_fine_grid": certify(plant, constant, PER_INTERVAL)
+                                "max_lmi_eigenvalue_fine_grid": certify(plant, constant, per_axis=CERTIFY_PER_AXIS)
                                 .max_lmi_eigenvalue}
     report["wall_s"] = time.perf_counter() - started
     return controller, report

@@ -46,7 +46,8 @@ DRIVEN = 6
 class TrackingDesign:
     """The synthesis's choices: the bandwidth omega [rad/s] of the state's scaling and of z1, the gain bound k_max
     [1/s], the scheduling parameters' count, the margins on their range and rates [1], the gaits sampled and at
-    what rate [Hz], and the LMI solve's options (grid, basis, margin eps, solver)."""
+    what rate [Hz], and the LMI solve's options (grid, basis, margin eps, solver, and the region eq. (17) is imposed
+    on: the grid's points, or the box's corners with convexity between them, ``control.lpv_hinf.REGIONS``)."""
 
     bandwidth_rad_s: float = 20.0
     gain_bound_per_s: float = 100.0
@@ -59,6 +60,7 @@ class TrackingDesign:
     basis: str = "affine"
     margin: float = 1e-3
     solver: str = "CLARABEL"
+    region: str = "grid"
 
     def __post_init__(self):
         check_positive("bandwidth_rad_s", self.bandwidth_rad_s, "rad/s")
@@ -73,7 +75,8 @@ class TrackingDesign:
 
     @property
     def options(self) -> SynthesisOptions:
-        return SynthesisOptions(self.grid, self.basis, 1.0 / self.gain_bound_per_s, self.margin, self.solver)
+        return SynthesisOptions(self.grid, self.basis, 1.0 / self.gain_bound_per_s, self.margin, self.solver,
+                                region=self.region)
 
 
 def coupling(q: np.ndarray, qd: np.ndarray, links: np.ndarray) -> np.ndarray:
