@@ -41,11 +41,12 @@ def _riccati_gamma(a, b1, b2, c1) -> float:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_constant_plant_reaches_the_riccati_optimum(seed):
-    """For a plant with no parameters (B1 != B2), the LMIs' least gamma equals the Riccati equation's to 1e-5."""
+    """For a plant with no parameters (B1 != B2), the LMIs' least gamma equals the Riccati equation's to 1e-5 (the
+    solver at 1e-8: the claim is the formulation's, not the default tolerance's)."""
     rng = np.random.default_rng(seed)
     a, b1, b2, c1 = (rng.normal(size=s) for s in ((3, 3), (3, 2), (3, 1), (2, 3)))
     plant = LpvPlant(a, np.zeros((0, 3, 3)), b1, b2, c1, np.zeros((1, 3)), np.zeros(0))
-    result = synthesize(plant, SynthesisOptions(grid=2, x_floor=1e-8, margin=1e-8))
+    result = synthesize(plant, SynthesisOptions(grid=2, x_floor=1e-8, margin=1e-8, tolerance=1e-8))
     assert result.feasible
     assert result.gamma == pytest.approx(_riccati_gamma(a, b1, b2, c1), rel=1e-5)
 

@@ -113,7 +113,7 @@ class SynthesisOptions:
     x_floor: float = 1e-3
     margin: float = 1e-4
     solver: str = "CLARABEL"
-    tolerance: float = 1e-7
+    tolerance: float = 1e-6
     region: str = "grid"
 
     def __post_init__(self):
@@ -162,13 +162,16 @@ class Synthesis:
         return -(np.linalg.solve(self.x_at(rho), plant.b2).T + plant.c2)
 
 
-def _tolerances(options: SynthesisOptions) -> dict:
-    """The solver's stopping tolerances (feasibility and gap) at ``options.tolerance``: the certificate, not the
-    solver's own accuracy, decides whether the result holds, so 1e-7 is enough where Clarabel's 1e-8 costs a few
-    more interior-point iterations."""
+def _solver_settings(options: SynthesisOptions) -> dict:
+    """The solver's stopping tolerances (feasibility and gap) at ``options.tolerance``, and Clarabel's linear algebra.
+    The certificate, not the solver's own accuracy, decides whether the result holds, so 1e-6 is enough: Clarabel's
+    1e-8 costs a few more interior-point iterations, and gamma agrees to 1e-6 (the exoskeleton's design: 1.329910 at
+    1e-6 and 1e-7). Its KKT systems (104 dense 171-row blocks on 235 unknowns for the affine 5 x 5 grid) are
+    factored by faer's supernodal LDL on one thread: 9.0 s where QDLDL's took 12.2 s, in the same runs on this
+    2-core host (faer's threads cost more than they bring there)."""
     if options.solver == "CLARABEL":
         t = options.tolerance
-        return {"tol_feas": t, "tol_gap_abs": t, "tol_gap_rel": t}
+        return {"tol_feas": t, "tol_gap_abs": t, "tol_gap_rel": t, "direct_solve_method": "faer", "max_threads": 1}
     return {"eps_abs": options.tolerance, "eps_rel": options.tolerance}
 
 
@@ -294,7 +297,7 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
     try:
         with warnings.catch_warnings():  # an inaccurate solution is in the status, and the certificate judges it
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=options.solver, **_tolerances(options))
+            problem.solve(solver=options.solver, **_solver_settings(options))
     except cp.error.SolverError as error:
         return Synthesis(float("nan"), False, f"solver error: {error}", np.full((count, n, n), np.nan),
                          options.basis, options.points_per_axis, len(constraints), time.perf_counter() - started,

@@ -23,8 +23,8 @@ from cogait.devices.exoskeleton.tracking_lpv import TrackingDesign, synthesize_t
 from cogait.errors import ConfigError
 
 #: the cache file's format; bump it when the packed arrays change or the synthesis does (2: X's floor at the
-#: corners only, which solves to the same gamma by another path)
-CACHE_FORMAT = 2
+#: corners only, which solves to the same gamma by another path; 3: Clarabel at 1e-6 with faer's LDL)
+CACHE_FORMAT = 3
 
 
 @dataclass(frozen=True)
