@@ -93,6 +93,9 @@ class _Packets:
         self.packets = list(packets)
         self.raw = False
 
+    def getBackendName(self):  # noqa: N802 - OpenCV's name
+        return "FFMPEG"
+
     def get(self, prop):
         return float(cv2.VideoWriter_fourcc(*"MJPG")) if prop == cv2.CAP_PROP_FOURCC else 0.0
 

@@ -117,8 +117,13 @@ class JpegFrames:
 
     @staticmethod
     def open(capture: cv2.VideoCapture, scale: int) -> JpegFrames | None:
-        """Frames by packet where ``capture`` is an MJPG file that gives its packets, else None (nothing read)."""
-        if _fourcc(capture).upper() not in ("MJPG", "MJPA", "AVRN", "JPEG"):
+        """Frames by packet where ``capture`` is an MJPG file that gives its packets, else None (nothing read). A
+        camera's driver (V4L2) has raw modes of its own, which this has not been tried on: FFmpeg's files only."""
+        try:
+            backend = capture.getBackendName()
+        except (AttributeError, cv2.error):
+            return None
+        if backend != "FFMPEG" or _fourcc(capture).upper() not in ("MJPG", "MJPA", "AVRN", "JPEG"):
             return None
         return JpegFrames(capture, scale) if capture.set(cv2.CAP_PROP_FORMAT, -1) else None
 
