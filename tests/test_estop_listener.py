@@ -112,46 +112,91 @@ def test_the_listener_waits_for_its_confirmation_as_long_as_the_loop_may_be_sile
 
 
 def test_a_connection_that_sends_nothing_does_not_hold_back_an_estop(served):
-    """Sockets opened and left silent (a browser's preconnect, a stuck client, a hostile one) and one that sends half a
-    request: the next e-stop is still confirmed within 1 s, the quiet ones dropped by the listener."""
+    """Sockets opened and left silent (a browser's preconnect, a stuck client, a hostile one), one that sends half a
+    request and one that states a body it never sends: the next e-stop is still confirmed within 1 s, and the
+    silent ones are closed by the listener once their 2 s are up."""
     import socket
+
+    from cogait.dashboard.estop_listener import IDLE_S
 
     host, listener = served
     _walking(host)
-    quiet = [socket.create_connection(("127.0.0.1", listener.port), timeout=5) for _ in range(3)]
-    quiet[-1].sendall(b"POST /estop?token=tok HTTP/1.1\r\nContent-Len")
+    quiet = [socket.create_connection(("127.0.0.1", listener.port), timeout=5) for _ in range(4)]
+    quiet[-2].sendall(b"POST /estop?token=tok HTTP/1.1\r\nContent-Len")
+    quiet[-1].sendall(b"POST /x HTTP/1.0\nContent-Length: 500\r\n\r\n")  # a bare LF, and no body
     try:
         start = time.monotonic()
         status, body = _post(listener, "/estop?token=tok")
         assert status == 200 and body["confirmed"]
         assert time.monotonic() - start < 1.0
+        for s in quiet:  # each closed by the listener (the whole one after its refusal): its stream ends
+            s.settimeout(IDLE_S + 3.0)
+            while s.recv(1024):
+                pass
     finally:
         for s in quiet:
             s.close()
 
 
-@pytest.mark.parametrize("sent, whole", [
-    (b"", False),
-    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n", False),
-    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n\r\n", True),
-    (b"POST /estop HTTP/1.1\r\nContent-Length: 5\r\n\r\nab", False),
-    (b"POST /estop HTTP/1.1\r\ncontent-length: 5\r\n\r\nabcde", True),
-    (b"POST /estop HTTP/1.1\r\nContent-Length: 99999\r\n\r\n" + b"x" * 1024, True),  # read no further than 1 kB
-])
-def test_a_request_is_answered_without_a_thread_only_when_it_is_whole(sent, whole):
-    """The listener answers a connection on its own thread only where the request's head and the part of its body it
-    reads are already buffered (so it cannot wait on the client), and it leaves those bytes for the handler."""
+def test_a_flood_of_connections_and_a_trickle_do_not_hold_back_an_estop(served):
+    """300 silent connections (more than the listener keeps: it drops the oldest for each new one) and a client
+    trickling a byte every 0.3 s: an e-stop is confirmed within 1 s all the same, and the trickle is dropped at its 2
+    s deadline however busy it keeps its socket."""
     import socket
 
-    from cogait.dashboard.estop_listener import whole_request_waiting
+    from cogait.dashboard.estop_listener import IDLE_S, MAX_CONNECTIONS
 
-    ours, theirs = socket.socketpair()
+    host, listener = served
+    _walking(host)
+    flood = [socket.create_connection(("127.0.0.1", listener.port), timeout=5) for _ in range(300)]
+    trickle = socket.create_connection(("127.0.0.1", listener.port), timeout=5)
     try:
-        theirs.sendall(sent)
-        time.sleep(0.01)
-        assert whole_request_waiting(ours) is whole
-        ours.setblocking(False)
-        assert (ours.recv(65536) if sent else b"") == sent
+        start = time.monotonic()
+        status, body = _post(listener, "/estop?token=tok")
+        assert status == 200 and body["confirmed"] and time.monotonic() - start < 1.0
+        dropped = 0
+        for s in flood:
+            s.setblocking(False)
+            try:
+                dropped += s.recv(16) == b""
+            except BlockingIOError:
+                pass
+        assert dropped >= 300 - MAX_CONNECTIONS
+        began = time.monotonic()
+        with pytest.raises(OSError):  # its close reaches the trickle as a reset or a broken pipe
+            while time.monotonic() - began < IDLE_S + 3.0:
+                trickle.sendall(b"X")
+                time.sleep(0.3)
+        assert time.monotonic() - began < IDLE_S + 1.5
     finally:
-        ours.close()
-        theirs.close()
+        for s in (*flood, trickle):
+            s.close()
+
+
+@pytest.mark.parametrize("sent, whole", [
+    (b"", None),
+    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n", None),
+    (b"POST /estop?token=tok HTTP/1.1\r\nHost: x\r\n\r\n", b""),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 5\r\n\r\nab", None),
+    (b"POST /estop HTTP/1.1\r\ncontent-length: 5\r\n\r\nabcde", b"abcde"),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 99999\r\n\r\n" + b"x" * 1024, b"x" * 1024),  # read no further
+    (b"POST /estop HTTP/1.1\r\nContent-Length: +5\r\n\r\nabcde", 400),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 5_0\r\n\r\n", 400),
+    (b"POST /estop HTTP/1.1\r\nContent-Length: 1\r\nContent-Length: 2\r\n\r\nab", 400),
+    (b"POST /estop HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\n", 400),
+    (b"GARBAGE\r\n\r\n", 400),
+    (b"POST /estop HTTP/1.1\r\nX: " + b"y" * 9000, 431),
+])
+def test_a_request_is_handled_only_once_it_is_whole_and_its_length_is_plain(sent, whole):
+    """small_http.parse: None while the head, or the part of the body the server reads (1 kB at most), is still to
+    come; the body once whole; 400 for a Content-Length that is not one plain decimal number, a Transfer-Encoding or
+    a malformed request line, 431 for a head over 8 kB. Nothing is ever read from a client before this says whole."""
+    from cogait.dashboard.small_http import Reply, parse
+
+    parsed = parse(bytearray(sent), 1024, 8192)
+    if whole is None:
+        assert parsed is None
+    elif isinstance(whole, int):
+        assert isinstance(parsed, Reply) and parsed.status == whole
+    else:
+        assert parsed[0] == "POST" and parsed[1].startswith("/estop") and parsed[3] == whole

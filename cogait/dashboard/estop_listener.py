@@ -13,26 +13,22 @@ Why a process: in the server's process the listener's thread had to take the GIL
 event loop draining a 20 MB body, encoding frames for 100 clients), up to the 5 ms switch interval each time:
 measured p99 7.4 ms under that load. Its own process shares no GIL, lock, pool or queue with the server; it takes
 the real-time FIFO class just under the loop's where it may (else a raised nice level), off the loop's CPU, so the
-scheduler runs it the moment a request arrives. A request already whole in the socket's buffer when the
-connection is accepted (a browser's or a script's e-stop, a few hundred bytes in one segment) is answered at once,
-since reading it cannot wait; any other connection gets a thread of its own, dropped after :data:`IDLE_S` without
-a whole request. Served one at a time, a socket opened and left silent (a browser's preconnect, a stuck or hostile
-client) held every e-stop behind it; a thread for every request cost the e-stop 0.4 ms at the median. The body is
-never read beyond 1 kB, a wrong token is 401, a foreign Origin 403.
+scheduler runs it the moment a request arrives. Its HTTP is :mod:`cogait.dashboard.small_http`'s: one thread and
+sockets that never block, a request handled only once it is whole, each connection given :data:`IDLE_S` from its
+accept, at most :data:`MAX_CONNECTIONS` open (served one at a time, a socket opened and left silent, a browser's
+preconnect or a stuck or hostile client, held every e-stop behind it). An e-stop is filed the moment its request
+is whole, and its confirmation is polled between the other connections' events. The body is never read beyond
+1 kB, a wrong token is 401, a foreign Origin 403.
 """
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import os
-import re
-import socket
-import threading
-import time
 from http.cookies import CookieError, SimpleCookie
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlsplit
+
+from cogait.dashboard.small_http import Reply, Request, SmallServer, Waiting
 
 #: how long the listener waits at least for the loop's confirmation before it answers [s]
 CONFIRM_S = 0.05
@@ -43,12 +39,12 @@ def confirm_window_s(stall_ms: float) -> float:
     two cycles where that is longer. A loop may be silent up to its stall limit before LOOP_STALL calls it faulty (a
     loaded host's sessions raise the limit), and an e-stop "not confirmed" within that would be a false alarm."""
     return max(CONFIRM_S, stall_ms / 1e3 + 0.002)
-#: how long a connection may stay silent before its request is whole [s]
+#: how long a connection may take from its accept to its whole request [s]
 IDLE_S = 2.0
-#: the most of a request's start the listener reads [bytes]
+#: the most of a request's body the listener reads [bytes]
 BODY_LIMIT = 1024
-_HEAD_LIMIT = 8192
-_CONTENT_LENGTH = re.compile(rb"\r\ncontent-length:[ \t]*(\d{1,9})", re.IGNORECASE)
+#: connections open at once; a new one drops the oldest unanswered
+MAX_CONNECTIONS = 64
 #: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
 LISTENER_PRIORITY = 40
 
@@ -115,30 +111,6 @@ def _cookies(header: str | None) -> dict[str, str]:
     return {name: morsel.value for name, morsel in jar.items()}
 
 
-def whole_request_waiting(connection: socket.socket) -> bool:
-    """Whether ``connection``'s buffer already holds a whole request (its head and as much of its body as the
-    listener reads), so that answering it here cannot wait on the client. Looked at without taking it out."""
-    try:
-        start = connection.recv(_HEAD_LIMIT, socket.MSG_PEEK | socket.MSG_DONTWAIT)
-    except OSError:  # nothing yet (BlockingIOError), or the client already gone
-        return False
-    end = start.find(b"\r\n\r\n")
-    if end < 0:
-        return False
-    length = _CONTENT_LENGTH.search(start[:end + 2])
-    return len(start) >= end + 4 + min(int(length.group(1)) if length else 0, BODY_LIMIT)
-
-
-class _Server(ThreadingHTTPServer):
-    """A whole request at once, any other connection on a thread of its own (the module's docstring says why)."""
-
-    def process_request(self, request, client_address):
-        if not whole_request_waiting(request):
-            return super().process_request(request, client_address)
-        self.finish_request(request, client_address)  # an error is the caller's (BaseServer's handle_error)
-        self.shutdown_request(request)
-
-
 def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_cpu, confirm_s: float,
           ready) -> None:  # its process
     from cogait.runtime.shared import LOOP_LINK, SERVER_LINK, attach_links
@@ -150,82 +122,59 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
 
     shm, loop_link, server_link = attach_links(shm_name)
     access = Access(token)  # the operator's alone: an observer may not stop the session
-    filing = threading.Lock()  # the counter's one writer is this process, one request's thread at a time
 
-    class Handler(BaseHTTPRequestHandler):
-        timeout = IDLE_S
+    def cors(request: Request) -> dict[str, str]:
+        origin = request.headers.get("Origin")
+        if origin not in origins:
+            return {}
+        return {"Access-Control-Allow-Origin": origin, "Access-Control-Allow-Credentials": "true"}
 
-        def log_message(self, *args):  # the dashboard's log says what matters: the fault
-            pass
+    def handle(request: Request) -> Reply | Waiting:
+        url = urlsplit(request.target)
+        origin = request.headers.get("Origin")
+        if request.method == "OPTIONS":  # the browser's preflight from the dashboard's page
+            return Reply(204 if origin in origins else 403, None,
+                         {**cors(request), **({"Access-Control-Allow-Methods": "POST"} if origin in origins else {})})
+        if request.method != "POST":
+            return Reply(405, {"error": f"method {request.method!r}; allowed: POST /estop?token=…"}, {"Allow": "POST"})
+        if url.path != "/estop":
+            return Reply(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"}, cors(request))
+        query_token = parse_qs(url.query).get("token", [None])[0]
+        if access.role(query_token, _cookies(request.headers.get("Cookie"))) != OPERATOR:
+            return Reply(401, {"error": "a valid token is required: the URL printed at start-up"}, cors(request))
+        if origin is not None and origin not in origins:
+            return Reply(403, {"error": f"Origin {origin!r} may not stop this session; allowed: "
+                                        f"{', '.join(origins) or 'none'} or no Origin (a script)"})
+        requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
+        server_link[SERVER_LINK.ix.listener_estops] = requests  # this process is its only writer, on one thread
+        arrived = request.arrived_s
 
-        def _answer(self, status: int, payload: dict) -> None:
-            body = json.dumps(payload).encode()
-            self.send_response(status)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(body)))
-            origin = self.headers.get("Origin")
-            if origin in origins:
-                self.send_header("Access-Control-Allow-Origin", origin)
-                self.send_header("Access-Control-Allow-Credentials", "true")
-            try:
-                self.end_headers()
-                self.wfile.write(body)
-            except OSError:  # the client has gone: the e-stop is filed all the same
-                pass
-
-        def do_OPTIONS(self):  # noqa: N802 - the browser's preflight from the dashboard's page
-            origin = self.headers.get("Origin")
-            self.send_response(204 if origin in origins else 403)
-            if origin in origins:
-                self.send_header("Access-Control-Allow-Origin", origin)
-                self.send_header("Access-Control-Allow-Methods", "POST")
-                self.send_header("Access-Control-Allow-Credentials", "true")
-            self.send_header("Content-Length", "0")
-            self.end_headers()
-
-        def do_POST(self):  # noqa: N802
-            arrived = time.perf_counter()
-            url = urlsplit(self.path)
-            query_token = parse_qs(url.query).get("token", [None])[0]
-            try:
-                length = min(int(self.headers.get("Content-Length") or 0), BODY_LIMIT)
-            except ValueError:
-                length = 0
-            if length > 0:
-                self.rfile.read(length)
-            if url.path != "/estop":
-                return self._answer(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"})
-            if access.role(query_token, _cookies(self.headers.get("Cookie"))) != OPERATOR:
-                return self._answer(401, {"error": "a valid token is required: the URL printed at start-up"})
-            origin = self.headers.get("Origin")
-            if origin is not None and origin not in origins:
-                return self._answer(403, {"error": f"Origin {origin!r} may not stop this session; allowed: "
-                                                   f"{', '.join(origins) or 'none'} or no Origin (a script)"})
-            with filing:
-                requests = server_link[SERVER_LINK.ix.listener_estops] + 1.0
-                server_link[SERVER_LINK.ix.listener_estops] = requests
-            end = arrived + confirm_s
-            while loop_link[LOOP_LINK.ix.listener_estops_seen] < requests and time.perf_counter() < end:
-                time.sleep(0.0001)
-            confirmed = bool(loop_link[LOOP_LINK.ix.listener_estops_seen] >= requests)
+        def answer(confirmed: bool) -> Reply:
             safe_s = float(loop_link[LOOP_LINK.ix.estop_safe_s])
-            return self._answer(200 if confirmed else 503, {
+            return Reply(200 if confirmed else 503, {
                 "estop": True, "confirmed": confirmed,
                 "safe_after_ms": round((safe_s - arrived) * 1e3, 3) if confirmed else None,
                 "safe_at_s": safe_s if confirmed else None,
                 **({} if confirmed else {"error": f"estop: filed, but the loop did not confirm it within "
-                                                  f"{confirm_s * 1e3:.0f} ms: use the hardware emergency stop"})})
+                                                  f"{confirm_s * 1e3:.0f} ms: use the hardware emergency stop"})},
+                cors(request))
+
+        def poll() -> Reply | None:
+            return answer(True) if loop_link[LOOP_LINK.ix.listener_estops_seen] >= requests else None
+
+        return poll() or Waiting(poll, arrived + confirm_s, lambda: poll() or answer(False))
 
     try:
-        server = _Server(("127.0.0.1", port), Handler)
+        server = SmallServer(("127.0.0.1", port), handle, idle_s=IDLE_S, body_limit=BODY_LIMIT,
+                             max_connections=MAX_CONNECTIONS)
     except OSError as error:
         ready.send(("error", f"port {port}: {error.strerror}"))
         return
     _claim_priority(loop_cpu)
-    ready.send(("port", server.server_address[1]))
+    ready.send(("port", server.port))
     ready.close()
     try:
         server.serve_forever()
     finally:
-        server.server_close()
+        server.close()
         shm.close()
