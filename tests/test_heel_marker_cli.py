@@ -66,13 +66,16 @@ def test_container_frame_rate_sets_the_stamps(tmp_path):
 
 @pytest.mark.parametrize(("extra", "named"), [(["--fov-deg", "0"], "--fov-deg"), (["--fov-deg", "200"], "--fov-deg"),
                                               (["--distance-m", "-1"], "--distance-m"),
-                                              (["--fps", "nan"], "--fps"), (["--exposure-ms", "50"], "--exposure-ms")])
+                                              (["--fps", "nan"], "--fps"), (["--exposure-ms", "50"], "--exposure-ms"),
+                                              (["--decode-scale", "8"], "--decode-scale")])
 def test_bad_options_exit_2_and_write_nothing(video, tmp_path, capsys, extra, named):
-    """A bad option is one stderr line naming it, with what is allowed and the unit; exit 2; no JSON."""
+    """A bad option is one stderr line naming it, with what is allowed and the unit (the decoding's scale has none:
+    the marker's radius it would leave, in px); exit 2; no JSON."""
     out = tmp_path / "t.json"
     assert main(["skywalker", "track", str(video[0]), *extra, "--json", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and named in err[0] and "allowed" in err[0] and "[" in err[0]
+    assert len(err) == 1 and named in err[0] and "allowed" in err[0]
+    assert ("[" in err[0]) if named != "--decode-scale" else ("px in radius" in err[0])
     assert not out.exists()
 
 

@@ -111,17 +111,20 @@ class _Packets:
 
 
 def test_a_packet_that_does_not_decode_is_a_lost_frame_and_the_track_goes_on(mjpg):
-    """Packets that are not a JPEG, or a JPEG cut short, give a lost frame each (never a guess or an error), the
-    frames after them keep their indices and stamps, and the track is taken up again."""
+    """Packets that are not a JPEG, a JPEG cut short, or one of another size than the first give a lost frame each
+    (never a guess or an error), the frames after them keep their indices and stamps, and the track is taken up
+    again."""
     _, video, truth = mjpg
-    packets = [simplejpeg.encode_jpeg(frame, quality=95, colorspace="BGR") for frame in video.frames(30)]
+    frames = list(video.frames(30))
+    packets = [simplejpeg.encode_jpeg(frame, quality=95, colorspace="BGR") for frame in frames]
     packets[0] = b"not a jpeg"
     packets[12] = packets[12][: len(packets[12]) // 2]
+    packets[20] = simplejpeg.encode_jpeg(np.ascontiguousarray(frames[20][::2, ::2]), quality=95, colorspace="BGR")
     tracked = track_capture(_Packets(packets), CAMERA)
     assert tracked.decode_scale == 2 and len(tracked.fixes) == 30
-    assert tracked.fixes[0] is None and tracked.fixes[12] is None
+    assert tracked.fixes[0] is None and tracked.fixes[12] is None and tracked.fixes[20] is None
     np.testing.assert_allclose(tracked.times_s, CAMERA.frame_time_s(np.arange(30)))
     found = [(k, f) for k, f in enumerate(tracked.fixes) if f is not None]
     assert [f.frame for _, f in found] == [k for k, _ in found]
-    assert len(found) >= 25 and all(tracked.fixes[k] is not None for k in range(16, 30))
+    assert len(found) >= 24 and all(tracked.fixes[k] is not None for k in (*range(16, 20), *range(24, 30)))
     assert max(math.hypot(f.x_m - truth[k, 0], f.z_m - truth[k, 1]) for k, f in found) <= 0.005

@@ -59,9 +59,11 @@ def run_synthesize(args: argparse.Namespace) -> int:
     _, report = synthesis_report(request, table1_biped())
     d = request.design
     if report["feasible"]:
-        output.show(f"H-infinity, X(rho) {d.basis} on {d.grid}^{report['scheduling']['parameters']}: gamma "
-                    f"{report['gamma']:.4f} ({report['lmi_count']} LMIs in {report['solve_s']:.1f} s); between "
-                    f"the grid's points the largest eigenvalue is {report['max_lmi_eigenvalue_fine_grid']:.2e} "
+        where = "the box's corners" if report["region"] == "box" else f"{d.grid}^{report['scheduling']['parameters']}"
+        output.show(f"H-infinity, X(rho) {d.basis} on {where}: gamma "
+                    f"{report['gamma']:.4f} ({report['lmi_count']} LMIs in {report['solve_s']:.1f} s); on "
+                    f"{report['fine_grid_per_axis']}^{report['scheduling']['parameters']} points the largest "
+                    f"eigenvalue is {report['max_lmi_eigenvalue_fine_grid']:.2e} "
                     f"({'certified' if report['certified'] else 'NOT certified'}; over the whole box at most "
                     f"{report['lmi_bound_box']:.2e}: {'proven' if report['certified_box'] else 'NOT proven'}); "
                     f"simulated L2 gain "

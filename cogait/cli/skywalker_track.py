@@ -121,7 +121,12 @@ def run_track(args: argparse.Namespace) -> int:
         is_camera = camera_index(args.video) is not None
         max_frames = args.max_frames if args.max_frames is not None else (CAMERA_DEFAULT_FRAMES if is_camera else None)
         scale = args.decode_scale if args.decode_scale == "auto" else int(args.decode_scale)
-        tracked = track_capture(capture, camera, settings, max_frames, scale=scale)
+        try:
+            tracked = track_capture(capture, camera, settings, max_frames, scale=scale)
+        except ConfigError as e:
+            if e.field != "decode_scale":
+                raise
+            raise ConfigError("--decode-scale", args.decode_scale, e.allowed) from None
     finally:
         capture.release()
     camera = tracked.camera

@@ -365,6 +365,7 @@ def certify(plant: LpvPlant, synthesis: Synthesis, per_interval: int = 3, per_ax
     ((L - 1) k + 1 points per parameter, or ``per_axis``; every rate pattern), and bounded over the box."""
     m = plant.parameters
     per_axis = (synthesis.grid - 1) * per_interval + 1 if per_axis is None else per_axis
+    check_range("per_axis", per_axis, 2, 10_000)
     if not synthesis.feasible:
         return Certificate(per_axis, float("nan"), float("nan"))
     worst, least = -np.inf, np.inf

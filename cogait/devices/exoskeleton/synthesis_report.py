@@ -26,9 +26,15 @@ from cogait.devices.exoskeleton.tracking_lpv import (
 MASS_ERRORS = (0.9, 1.1)
 #: the worst-case sine's amplitude [rad/s^2] along its input direction
 WORST_SINE_RAD_S2 = 5.0
-#: the certificate's sample: points per parameter (six times the default 5 x 5 grid's), fine enough that the bound
-#: between its points (control.lpv_hinf.certify) proves the default design for the whole box
+#: the certificate's sample: six times as fine as the grid solved, and at least 25 points per parameter, which the
+#: bound between its points (control.lpv_hinf.certify) needs to prove the default 5 x 5 design for the whole box
+CERTIFY_PER_INTERVAL = 6
 CERTIFY_PER_AXIS = 25
+
+
+def certify_sample(grid: int) -> int:
+    """The certificate's points per parameter for a design solved on ``grid`` points per parameter."""
+    return max(CERTIFY_PER_AXIS, (grid - 1) * CERTIFY_PER_INTERVAL + 1)
 
 
 @dataclass(frozen=True)
@@ -58,9 +64,9 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
     plant = error_plant(sched, design)
     result = synthesize(plant, design.options)
     controller = TrackingController(design, sched, plant, result)
-    certificate = certify(plant, result, per_axis=CERTIFY_PER_AXIS)
+    certificate = certify(plant, result, per_axis=certify_sample(result.grid))
     report = {"gamma": result.gamma, "feasible": result.feasible, "status": result.status,
-              "grid_points": design.grid ** plant.parameters, "grid_per_axis": design.grid,
+              "grid_points": result.grid ** plant.parameters, "grid_per_axis": result.grid,
               "lmi_count": result.lmi_count, "solve_s": result.solve_s, "epsilon": result.margin,
               "max_lmi_eigenvalue_fine_grid": certificate.max_lmi_eigenvalue,
               "fine_grid_per_axis": certificate.points_per_axis,
@@ -93,9 +99,9 @@ def synthesis_report(request: SynthesisRequest, biped: Biped) -> tuple[TrackingC
         report["l2_gain_simulated"] = None
     if request.compare_constant:
         constant = synthesize(plant, replace(design.options, basis="constant"))
+        sampled = certify(plant, constant, per_axis=certify_sample(constant.grid))
         report["constant_x"] = {"gamma": constant.gamma, "feasible": constant.feasible,
                                 "lmi_count": constant.lmi_count, "solve_s": constant.solve_s,
-                                "max_lmi_eigenvalue_fine_grid": certify(plant, constant, per_axis=CERTIFY_PER_AXIS)
-                                .max_lmi_eigenvalue}
+                                "max_lmi_eigenvalue_fine_grid": sampled.max_lmi_eigenvalue}
     report["wall_s"] = time.perf_counter() - started
     return controller, report

@@ -41,6 +41,8 @@ SOURCE_FIELD = "VIDEO"
 #: the smallest marker radius a decoded image may have for a smaller decoding to be chosen [px] (the detector's
 #: shape gates measure a disc: at 5 px the default camera's marker is found to 0.15 mm RMS)
 MIN_DECODED_RADIUS_PX = 4.5
+#: the least marker radius the detector takes [px] (DetectorSettings.marker_radius_px's bound)
+SMALLEST_RADIUS_PX = 2.0
 #: the scales libjpeg decodes at by leaving out DCT coefficients (1/scale of the size)
 DECODE_SCALES = (1, 2, 4, 8)
 _ALLOWED = "a video file OpenCV can decode, or a camera index (an integer >= 0)"
@@ -112,7 +114,7 @@ class JpegFrames:
         self._jpeg = simplejpeg
         self._capture = capture
         self._buffer = None
-        self._size = None  # the decoded frames' (height, width) [px]
+        self._source = None  # the frames' (height, width) [px], the first's
         self.scale = scale
 
     @staticmethod
@@ -123,7 +125,8 @@ class JpegFrames:
             backend = capture.getBackendName()
         except (AttributeError, cv2.error):
             return None
-        if backend != "FFMPEG" or _fourcc(capture).upper() not in ("MJPG", "MJPA", "AVRN", "JPEG"):
+        # progressive JPEG frames only: MJPA's and AVRN's packets may hold two interlaced fields, of half height
+        if backend != "FFMPEG" or _fourcc(capture).upper() not in ("MJPG", "JPEG"):
             return None
         return JpegFrames(capture, scale) if capture.set(cv2.CAP_PROP_FORMAT, -1) else None
 
@@ -133,11 +136,14 @@ class JpegFrames:
             return False, None
         data = packet.reshape(-1)
         try:
-            if self._size is None:
-                height, width, _, _ = self._jpeg.decode_jpeg_header(data)
-                self._size = (-(-height // self.scale), -(-width // self.scale))
-            frame = self._jpeg.decode_jpeg(data, colorspace="BGR", fastdct=True, min_height=self._size[0],
-                                           min_width=self._size[1], min_factor=self.scale, buffer=self._buffer)
+            height, width, _, _ = self._jpeg.decode_jpeg_header(data)
+            if self._source is None:
+                self._source = (height, width)
+            elif (height, width) != self._source:  # a frame of another size: lost, not rescaled
+                return True, None
+            s = self.scale
+            frame = self._jpeg.decode_jpeg(data, colorspace="BGR", fastdct=True, min_height=-(-height // s),
+                                           min_width=-(-width // s), min_factor=s, buffer=self._buffer)
         except ValueError:  # not a JPEG, or a damaged one (libjpeg's warnings too: lost, never a guess)
             return True, None
         self._buffer = frame
@@ -172,6 +178,11 @@ def track_capture(capture: cv2.VideoCapture, camera: PinholeCamera, settings: Tr
     if scale != "auto" and scale not in DECODE_SCALES:
         raise ConfigError("decode_scale", scale, f"'auto' or one of {', '.join(map(str, DECODE_SCALES))}")
     wanted = decode_scale(camera, settings.marker_radius_m) if scale == "auto" else int(scale)
+    radius = camera.length_px(settings.marker_radius_m) / wanted
+    if radius < SMALLEST_RADIUS_PX:
+        fits = [str(s) for s in DECODE_SCALES if camera.length_px(settings.marker_radius_m) / s >= SMALLEST_RADIUS_PX]
+        raise ConfigError("decode_scale", scale, f"'auto' or one of {', '.join(fits)}: at 1/{wanted} size the "
+                          f"marker would be {radius:.2f} px in radius, under the detector's {SMALLEST_RADIUS_PX:g}")
     jpeg = JpegFrames.open(capture, wanted) if wanted > 1 else None
     read = capture.read if jpeg is None else jpeg.read
     used = 1 if jpeg is None else wanted
