@@ -114,7 +114,7 @@ def test_the_listener_waits_for_its_confirmation_as_long_as_the_loop_may_be_sile
 def test_a_connection_that_sends_nothing_does_not_hold_back_an_estop(served):
     """Sockets opened and left silent (a browser's preconnect, a stuck client, a hostile one), one that sends half a
     request and one that states a body it never sends: the next e-stop is still confirmed within 1 s, and the
-    silent ones are closed by the listener once their 2 s are up."""
+    silent ones are closed by the listener once their 2 s are up (the e-stop they hold is never filed)."""
     import socket
 
     from cogait.dashboard.estop_listener import IDLE_S
@@ -123,16 +123,18 @@ def test_a_connection_that_sends_nothing_does_not_hold_back_an_estop(served):
     _walking(host)
     quiet = [socket.create_connection(("127.0.0.1", listener.port), timeout=5) for _ in range(4)]
     quiet[-2].sendall(b"POST /estop?token=tok HTTP/1.1\r\nContent-Len")
-    quiet[-1].sendall(b"POST /x HTTP/1.0\nContent-Length: 500\r\n\r\n")  # a bare LF, and no body
+    quiet[-1].sendall(b"POST /estop?token=tok HTTP/1.0\r\nContent-Length: 500\r\n\r\n")  # the body never comes
     try:
         start = time.monotonic()
         status, body = _post(listener, "/estop?token=tok")
         assert status == 200 and body["confirmed"]
         assert time.monotonic() - start < 1.0
-        for s in quiet:  # each closed by the listener (the whole one after its refusal): its stream ends
+        filed = host.loop.estop_requests()
+        for s in quiet:  # each closed by the listener, unanswered: its stream ends
             s.settimeout(IDLE_S + 3.0)
-            while s.recv(1024):
-                pass
+            assert s.recv(1024) == b""
+        assert time.monotonic() - start >= IDLE_S - 0.1
+        assert host.loop.estop_requests() == filed
     finally:
         for s in quiet:
             s.close()
@@ -200,3 +202,35 @@ def test_a_request_is_handled_only_once_it_is_whole_and_its_length_is_plain(sent
         assert isinstance(parsed, Reply) and parsed.status == whole
     else:
         assert parsed[0] == "POST" and parsed[1].startswith("/estop") and parsed[3] == whole
+
+
+def test_a_target_that_does_not_parse_is_refused_and_the_listener_goes_on(served):
+    """A target urlsplit cannot read ("//[", which raised in the listener and ended its process) and raw bytes
+    outside ASCII are 400; the next e-stop is confirmed."""
+    import socket
+
+    host, listener = served
+    _walking(host)
+    for sent in (b"GET //[ HTTP/1.0\r\n\r\n", b"POST /estop?token=t\xf6k HTTP/1.0\r\nCookie: \xff\r\n\r\n"):
+        s = socket.create_connection(("127.0.0.1", listener.port), timeout=5)
+        s.sendall(sent)
+        assert s.recv(1024).startswith(b"HTTP/1.0 400 ")
+        s.close()
+    status, body = _post(listener, "/estop?token=tok")
+    assert status == 200 and body["confirmed"]
+
+
+def test_the_page_s_preflight_is_allowed_and_a_foreign_one_refused(served):
+    """OPTIONS from the dashboard's Origin: 204 with the Origin, POST and credentials allowed (a fetch with a JSON
+    Content-Type may ask); from another Origin: 403 without them."""
+    _, listener = served
+    for origin, code in ((PAGE, 204), ("http://evil.example", 403)):
+        connection = http.client.HTTPConnection("127.0.0.1", listener.port, timeout=5)
+        connection.request("OPTIONS", "/estop", headers={"Origin": origin,
+                                                         "Access-Control-Request-Method": "POST"})
+        response = connection.getresponse()
+        assert response.status == code
+        assert (response.getheader("Access-Control-Allow-Origin") == PAGE) == (code == 204)
+        if code == 204:
+            assert response.getheader("Access-Control-Allow-Methods") == "POST"
+            assert response.getheader("Access-Control-Allow-Credentials") == "true"

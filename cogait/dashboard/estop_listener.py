@@ -126,17 +126,22 @@ def serve(shm_name: str, token: str, port: int, origins: tuple[str, ...], loop_c
     def cors(request: Request) -> dict[str, str]:
         origin = request.headers.get("Origin")
         if origin not in origins:
-            return {}
-        return {"Access-Control-Allow-Origin": origin, "Access-Control-Allow-Credentials": "true"}
+            return {"Vary": "Origin"}
+        return {"Access-Control-Allow-Origin": origin, "Access-Control-Allow-Credentials": "true", "Vary": "Origin"}
 
     def handle(request: Request) -> Reply | Waiting:
-        url = urlsplit(request.target)
+        try:
+            url = urlsplit(request.target)
+        except ValueError:
+            return Reply(400, {"error": "a target of the form /estop?token=…"}, cors(request))
         origin = request.headers.get("Origin")
-        if request.method == "OPTIONS":  # the browser's preflight from the dashboard's page
-            return Reply(204 if origin in origins else 403, None,
-                         {**cors(request), **({"Access-Control-Allow-Methods": "POST"} if origin in origins else {})})
+        if request.method == "OPTIONS":  # a browser's preflight (the page's button sends a simple request: none)
+            allowed = {"Access-Control-Allow-Methods": "POST", "Access-Control-Allow-Headers": "Content-Type"}
+            return Reply(204 if origin in origins else 403, None, {**cors(request),
+                                                                    **(allowed if origin in origins else {})})
         if request.method != "POST":
-            return Reply(405, {"error": f"method {request.method!r}; allowed: POST /estop?token=…"}, {"Allow": "POST"})
+            return Reply(405, {"error": f"method {request.method!r}; allowed: POST /estop?token=…"},
+                         {"Allow": "POST", **cors(request)})
         if url.path != "/estop":
             return Reply(404, {"error": f"no route {url.path!r}; allowed: POST /estop?token=…"}, cors(request))
         query_token = parse_qs(url.query).get("token", [None])[0]

@@ -8,17 +8,24 @@ threads, at the listener's real-time priority on one CPU, starved one another (f
 handled only once it is whole in the server's own buffer (its head, and as much of its body as ``body_limit``), so
 handling never reads from a client; every connection has one deadline from its accept (a client trickling a byte
 a second is dropped as a silent one is); at most ``max_connections`` are open (the oldest unanswered one is dropped
-for a new one); and a handler that must wait for something (the loop's confirmation of an e-stop) returns a
-:class:`Waiting`, which the loop polls between the others' events instead of sleeping on it.
+for a new one, one that has sent nothing first); and a handler that must wait for something (the loop's
+confirmation of an e-stop) returns a :class:`Waiting`, which the loop polls between the others' events instead of
+sleeping on it. A connection is read the moment it is accepted (on the loopback a client's request is there by
+then), and reads come before accepts in a round, so a flood of new connections cannot push out a request that has
+arrived. A handler that raises is answered 500 and the server goes on.
 
 Each connection carries one request and is closed after its answer (HTTP/1.0's rule; ``Connection: close``).
+What no server can help: a flood that fills the kernel's backlog of 128 makes a new client's connect wait for its
+SYN's retransmission (about 1 s); the robot's hardware e-stop is the backstop for a hostile local user.
 """
 
 from __future__ import annotations
 
+import errno
 import http.client
 import io
 import json
+import os
 import re
 import selectors
 import socket
@@ -27,8 +34,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from http import HTTPStatus
 
-#: how often a waiting request is polled [s]
-POLL_S = 0.0001
+#: how often a waiting request is polled [s] (epoll's resolution: a shorter wait is a millisecond all the same)
+POLL_S = 0.001
+#: accept() errors that mean the process is out of something, which dropping a connection frees
+_OUT_OF = {errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM}
 _DIGITS = re.compile(rb"[0-9]{1,9}")
 
 
@@ -86,7 +95,7 @@ class _Connection:
 def parse(buffer: bytes, body_limit: int,
           head_limit: int) -> tuple[str, str, http.client.HTTPMessage, bytes] | Reply | None:
     """(method, target, headers, body) of the request at ``buffer``'s start once it is whole (its head, and its body
-    up to ``body_limit``), None while it is not, or the Reply that refuses it (400, 413, 431)."""
+    up to ``body_limit``: the rest is never read), None while it is not, or the Reply that refuses it (400, 431)."""
     end = buffer.find(b"\r\n\r\n")
     if end < 0:
         return Reply(431, {"error": f"request head over {head_limit} bytes"}) if len(buffer) > head_limit else None
@@ -127,6 +136,7 @@ class SmallServer:
         self._selector = selectors.DefaultSelector()
         self._selector.register(self.listener, selectors.EVENT_READ)
         self._open: dict[socket.socket, _Connection] = {}  # in the order accepted
+        self._spare = os.open(os.devnull, os.O_RDONLY)  # a descriptor to free when out of them (see _accept)
 
     def serve_forever(self) -> None:
         while True:
@@ -140,50 +150,78 @@ class SmallServer:
             timeout = POLL_S
         else:
             timeout = min([longest_s] + [c.deadline_s - now for c in self._open.values()])
-        for key, _ in self._selector.select(max(timeout, 0.0)):
-            if key.fileobj is self.listener:
-                self._accept()
-            else:
+        ready = self._selector.select(max(timeout, 0.0))
+        for key, _ in ready:  # what has arrived first, then the new connections
+            if key.fileobj is not self.listener:
                 self._read(self._open.get(key.fileobj))
+        if any(key.fileobj is self.listener for key, _ in ready):
+            self._accept()
         now = time.perf_counter()
         for connection in list(self._open.values()):
             if connection.waiting is not None:
-                reply = connection.waiting.poll()
-                if reply is None and now >= connection.waiting.deadline_s:
-                    reply = connection.waiting.on_timeout()
+                waiting = connection.waiting
+                reply = self._guarded(waiting.poll)
+                if reply is None and now >= waiting.deadline_s:
+                    reply = self._guarded(waiting.on_timeout) or Reply(500, {"error": "no answer"})
                 if reply is not None:
                     self._answer(connection, reply)
             elif now >= connection.deadline_s:
                 self._close(connection)
+
+    @staticmethod
+    def _guarded(call):
+        """``call()``, or a 500 Reply where it raises: one request's defect must not end the server."""
+        try:
+            return call()
+        except Exception as error:  # noqa: BLE001 - any defect of a handler, answered and survived
+            return Reply(500, {"error": f"the listener failed on this request: {type(error).__name__}"})
 
     def close(self) -> None:
         for connection in list(self._open.values()):
             self._close(connection)
         self._selector.close()
         self.listener.close()
+        os.close(self._spare)
 
     def _accept(self) -> None:
-        while True:
+        for _ in range(self.max_connections):  # a round's share: the reads of the next round come first
             try:
                 sock, _ = self.listener.accept()
             except BlockingIOError:
                 return
-            except OSError:  # out of files, say: make room, and take the connection at the next round
-                if not self._drop_oldest():
-                    time.sleep(0.001)
-                return
+            except OSError as error:
+                if error.errno in _OUT_OF and not self._drop_oldest():
+                    self._refuse_one()
+                if error.errno in _OUT_OF:
+                    return
+                continue  # the new connection's own error (EPROTO, ECONNABORTED...): the next one
             if len(self._open) >= self.max_connections:
                 self._drop_oldest()
             sock.setblocking(False)
-            self._open[sock] = _Connection(sock, time.perf_counter() + self.idle_s)
+            connection = _Connection(sock, time.perf_counter() + self.idle_s)
+            self._open[sock] = connection
             self._selector.register(sock, selectors.EVENT_READ)
+            self._read(connection)  # on the loopback its request is usually there already
+
+    def _refuse_one(self) -> None:
+        """Out of descriptors with none to drop: free the spare, take the connection waiting and close it (else it
+        stays in the backlog and the listener wakes for it at once, for ever), and keep the spare again."""
+        os.close(self._spare)
+        try:
+            sock, _ = self.listener.accept()
+            sock.close()
+        except OSError:
+            pass
+        self._spare = os.open(os.devnull, os.O_RDONLY)
 
     def _drop_oldest(self) -> bool:
-        """Close the oldest connection whose request is not yet whole; False where there is none."""
-        for connection in self._open.values():
-            if connection.waiting is None:
-                self._close(connection)
-                return True
+        """Close the oldest connection that has sent nothing, else the oldest whose request is not yet whole; False
+        where there is none (every one waits on an answer)."""
+        for quiet_only in (True, False):
+            for connection in self._open.values():
+                if connection.waiting is None and (not quiet_only or not connection.buffer):
+                    self._close(connection)
+                    return True
         return False
 
     def _read(self, connection: _Connection | None) -> None:
@@ -206,7 +244,8 @@ class SmallServer:
             self._answer(connection, parsed)
             return
         method, target, headers, body = parsed
-        outcome = self.handle(Request(method, target, headers, body, time.perf_counter()))
+        request = Request(method, target, headers, body, time.perf_counter())
+        outcome = self._guarded(lambda: self.handle(request))
         if isinstance(outcome, Waiting):
             connection.waiting = outcome
             self._selector.unregister(connection.sock)  # nothing more is read from it
@@ -216,7 +255,11 @@ class SmallServer:
     def _answer(self, connection: _Connection, reply: Reply) -> None:
         try:  # a few hundred bytes: the socket's buffer takes them at once, or the client is gone
             connection.sock.send(reply.encode())
-        except OSError:
+            connection.sock.shutdown(socket.SHUT_WR)
+            for _ in range(16):  # what the client sent beyond the request: unread at close, it would reset the reply
+                if not connection.sock.recv(65536):
+                    break
+        except OSError:  # nothing more to read (BlockingIOError), or the client gone
             pass
         self._close(connection)
 
