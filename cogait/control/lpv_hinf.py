@@ -238,9 +238,9 @@ def _lmi_data(plant: LpvPlant, rho: np.ndarray, signs: np.ndarray, count: int, b
     top = rows[:n, :n].reshape(-1, order="F")
     right = rows[:n, n:].reshape(-1, order="F")
     below = rows[n:, :n].reshape(-1, order="F")
+    flow[top] = _he_columns(a_hat, e)
     for j in range(k):
         mat = e[:, j].reshape(n, n, order="F")
-        flow[top, j] = (a_hat @ mat + mat @ a_hat.T).reshape(-1, order="F")
         flow[right, j] = (mat @ plant.c1.T).reshape(-1, order="F")
         flow[below, j] = (plant.c1 @ mat).reshape(-1, order="F")
         rate[top, j] = e[:, j]
@@ -256,13 +256,14 @@ def _lmi_data(plant: LpvPlant, rho: np.ndarray, signs: np.ndarray, count: int, b
     return np.hstack(blocks + [gain[:, None]]), const.reshape(-1, order="F")
 
 
-def _curvature_data(plant: LpvPlant, i: int, basis: np.ndarray) -> np.ndarray:
-    """vec(He(A_i E_j)) for the basis matrices E_j: (n^2, k), so that vec(He(A_i X_i)) = this @ x_i."""
-    n = plant.states
+def _he_columns(a: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """vec(He(a E_j)) = vec(a E_j + E_j a^T) for the basis matrices E_j (:func:`_symmetric_basis`): (n^2, k), so that
+    vec(He(a X)) = this @ x for x the upper triangle of X."""
+    n = a.shape[0]
     columns = []
     for j in range(basis.shape[1]):
         mat = basis[:, j].reshape(n, n, order="F")
-        columns.append((plant.a[i] @ mat + mat @ plant.a[i].T).reshape(-1, order="F"))
+        columns.append((a @ mat + mat @ a.T).reshape(-1, order="F"))
     return np.column_stack(columns)
 
 
@@ -290,7 +291,7 @@ def synthesize(plant: LpvPlant, options: SynthesisOptions = SynthesisOptions()) 
             constraints.append(0.5 * (lmi + lmi.T) << -options.margin * np.eye(size))
     if options.region == "box" and count > 1:  # eq. (17) convex along each parameter: the corners hold the box
         for i in range(m):
-            curvature = cp.reshape(_curvature_data(plant, i, basis) @ y[(1 + i) * k:(2 + i) * k], (n, n), order="F")
+            curvature = cp.reshape(_he_columns(plant.a[i], basis) @ y[(1 + i) * k:(2 + i) * k], (n, n), order="F")
             constraints.append(0.5 * (curvature + curvature.T) >> 0)
     problem = cp.Problem(cp.Maximize(inverse_gamma_sq), [inverse_gamma_sq >= 0.0, *constraints])
     started = time.perf_counter()

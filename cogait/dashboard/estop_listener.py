@@ -43,7 +43,7 @@ def confirm_window_s(stall_ms: float) -> float:
 IDLE_S = 2.0
 #: the most of a request's body the listener reads [bytes]
 BODY_LIMIT = 1024
-#: connections open at once; a new one drops the oldest unanswered
+#: connections open at once; a new one drops the oldest that has sent nothing, else the oldest unanswered
 MAX_CONNECTIONS = 64
 #: the listener's real-time priority, under the loop's (cogait.runtime.process.REALTIME_PRIORITY)
 LISTENER_PRIORITY = 40

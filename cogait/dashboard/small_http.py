@@ -97,10 +97,10 @@ def parse(buffer: bytes, body_limit: int,
     """(method, target, headers, body) of the request at ``buffer``'s start once it is whole (its head, and its body
     up to ``body_limit``: the rest is never read), None while it is not, or the Reply that refuses it (400, 431)."""
     end = buffer.find(b"\r\n\r\n")
-    if end < 0:
-        return Reply(431, {"error": f"request head over {head_limit} bytes"}) if len(buffer) > head_limit else None
-    if end > head_limit:
+    if end > head_limit or (end < 0 and len(buffer) > head_limit):
         return Reply(431, {"error": f"request head over {head_limit} bytes"})
+    if end < 0:
+        return None
     line, _, rest = bytes(buffer[:end]).partition(b"\r\n")
     parts = line.split(b" ")
     if len(parts) != 3 or not parts[2].startswith(b"HTTP/1."):
@@ -190,11 +190,11 @@ class SmallServer:
             except BlockingIOError:
                 return
             except OSError as error:
-                if error.errno in _OUT_OF and not self._drop_oldest():
+                if error.errno not in _OUT_OF:
+                    continue  # the new connection's own error (EPROTO, ECONNABORTED...): the next one
+                if not self._drop_oldest():
                     self._refuse_one()
-                if error.errno in _OUT_OF:
-                    return
-                continue  # the new connection's own error (EPROTO, ECONNABORTED...): the next one
+                return
             if len(self._open) >= self.max_connections:
                 self._drop_oldest()
             sock.setblocking(False)

@@ -43,6 +43,8 @@ import numpy as np
 from cogait.errors import check_positive, check_range
 
 _GROW_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+#: the smallest marker radius the detector takes [px]: below it the shape gates have too few pixels to measure
+MIN_MARKER_RADIUS_PX = 2.0
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ class DetectorSettings:
     max_blur_radii: float = 2.2
 
     def __post_init__(self):
-        check_range("marker_radius_px", self.marker_radius_px, 2.0, 500.0, "px")
+        check_range("marker_radius_px", self.marker_radius_px, MIN_MARKER_RADIUS_PX, 500.0, "px")
         check_range("min_redness", self.min_redness, 1.0, 254.0, "DN")
         check_range("min_chroma", self.min_chroma, 0.0, 1.0)
         check_range("weight_floor", self.weight_floor, 0.0, self.min_redness, "DN")

@@ -26,6 +26,7 @@ import numpy as np
 
 from cogait.errors import ConfigError
 from cogait.estimation.heel_marker.camera import PinholeCamera
+from cogait.estimation.heel_marker.detector import MIN_MARKER_RADIUS_PX
 from cogait.estimation.heel_marker.tracker import Fix, HeelMarkerTracker, TrackerSettings
 
 # OpenCV's and FFmpeg's own warnings would break the CLI's one-line error policy; a source that cannot be opened is
@@ -41,8 +42,6 @@ SOURCE_FIELD = "VIDEO"
 #: the smallest marker radius a decoded image may have for a smaller decoding to be chosen [px] (the detector's
 #: shape gates measure a disc: at 5 px the default camera's marker is found to 0.15 mm RMS)
 MIN_DECODED_RADIUS_PX = 4.5
-#: the least marker radius the detector takes [px] (DetectorSettings.marker_radius_px's bound)
-SMALLEST_RADIUS_PX = 2.0
 #: the scales libjpeg decodes at by leaving out DCT coefficients (1/scale of the size)
 DECODE_SCALES = (1, 2, 4, 8)
 _ALLOWED = "a video file OpenCV can decode, or a camera index (an integer >= 0)"
@@ -178,11 +177,12 @@ def track_capture(capture: cv2.VideoCapture, camera: PinholeCamera, settings: Tr
     if scale != "auto" and scale not in DECODE_SCALES:
         raise ConfigError("decode_scale", scale, f"'auto' or one of {', '.join(map(str, DECODE_SCALES))}")
     wanted = decode_scale(camera, settings.marker_radius_m) if scale == "auto" else int(scale)
-    radius = camera.length_px(settings.marker_radius_m) / wanted
-    if radius < SMALLEST_RADIUS_PX:
-        fits = [str(s) for s in DECODE_SCALES if camera.length_px(settings.marker_radius_m) / s >= SMALLEST_RADIUS_PX]
+    radius = camera.length_px(settings.marker_radius_m)
+    if radius / wanted < MIN_MARKER_RADIUS_PX:
+        fits = [str(s) for s in DECODE_SCALES if radius / s >= MIN_MARKER_RADIUS_PX]
         raise ConfigError("decode_scale", scale, f"'auto' or one of {', '.join(fits)}: at 1/{wanted} size the "
-                          f"marker would be {radius:.2f} px in radius, under the detector's {SMALLEST_RADIUS_PX:g}")
+                          f"marker would be {radius / wanted:.2f} px in radius, under the detector's "
+                          f"{MIN_MARKER_RADIUS_PX:g}")
     jpeg = JpegFrames.open(capture, wanted) if wanted > 1 else None
     read = capture.read if jpeg is None else jpeg.read
     used = 1 if jpeg is None else wanted
