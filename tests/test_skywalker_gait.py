@@ -8,6 +8,7 @@ import pytest
 
 from cogait.devices.skywalker.channels import CHANNELS
 from cogait.devices.skywalker.config import SkywalkerConfig
+from cogait.devices.skywalker.metrics import contact_error
 from cogait.devices.skywalker.simulate import simulate
 
 R = CHANNELS.ix
@@ -43,6 +44,21 @@ def test_the_closed_gaits_stance_error_is_near_the_goal_and_every_swing_clears(g
     rms = np.array([m["stance_rms_error_m"] for m in metrics])
     assert np.median(rms) <= 0.008 and rms.max() <= 0.015, rms
     assert min(m["min_swing_clearance_m"] for m in metrics) > 0.0
+
+
+def test_no_target_lies_above_the_treadmills_reach_and_the_toe_holds_the_one_at_its_top(gaits):
+    """No stance target is above the raised treadmill's top (the toe-off plan climbs past it, where the cam's dwell
+    holds the surface), and where the target sits at the top the toe that rides the surface is within 2 mm RMS of it
+    (it was 7-10 mm below a target that went on climbing)."""
+    for run in gaits:
+        rows = run.rows
+        top = -run.config.the_geometry.top_depth_m
+        target = rows[:, R.target_z]
+        moving = np.isfinite(target)
+        assert np.all(target[moving] <= top + 1e-12)
+        at_top = moving & (target == top) & (rows[:, R.time] > run.stride_starts[1])
+        assert at_top.sum() > 50
+        assert np.sqrt(np.mean(contact_error(rows)[at_top] ** 2)) < 0.002
 
 
 def test_a_landings_error_shrinks_in_the_next_stride():

@@ -90,7 +90,9 @@ GEOMETRIES = {"default": DEFAULT_GEOMETRY, "paper": PAPER_GEOMETRY}
 #: has rolled onto it, leaves the plan about 0.15 m behind the hip and rides the lowering treadmill back to about
 #: 0.35 m, from where the leg swings through to land about 0.39 m ahead) over 0.85 s: about 0.95 m/s (2.1 mph)
 #: from where the heel lands, inside the cam's 1-2.8 mph; the heel-strike level held to mid-stance (+5 mm) and a
-#: toe-off 6.5 cm above it, where the toe's reach takes it
+#: toe-off 6.5 cm above it, where the toe's reach takes it: 1 cm above the raised treadmill's top, so the plan's last
+#: ~0.1 s is held at the top (cogait.devices.skywalker.controller), where the dwell parks the surface and the toe
+#: leaves it (a plan that ends at or below the top, 5.5 cm or less, lost the cycle in every draw tried)
 STANCES = {"paper": StanceShape(mid_rise_m=-0.05, toe_off_rise_m=0.10, toe_off_x_m=-0.50, stance_s=0.8),
            "default": StanceShape(mid_rise_m=0.005, toe_off_rise_m=0.065, toe_off_x_m=-0.42, stance_s=0.85)}
 

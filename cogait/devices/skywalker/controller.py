@@ -21,6 +21,9 @@ Phases (:data:`~cogait.devices.skywalker.channels.PHASES`):
   shifted by the toe's offset from the measured heel at the switch (the heel's error carries over), then P_t. At
   the plan's end the swing begins: the cam lowers the treadmill away from the toe.
 
+A target above the raised treadmill's top is held at the top: the surface cannot go higher, so neither can the
+contact point it carries.
+
 The law (eq. 11): u = M_x (x0_ddot + B_x e_dot + K_x e) + C_x + G_x at the contact point, by the model's
 Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is turned into the treadmill's frame
 (eq. 14) and realised as:
@@ -173,6 +176,10 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
             pt = heel
             contact_x, contact_z, vx, vz = hx, hz, hvx, hvz
             b, k = (cp[_C.b_heel], cp[_C.k_heel]) if phase == HEEL_STRIKE else (cp[_C.b_stance], cp[_C.k_stance])
+        if z0 > cp[_C.top_z]:
+            # no surface rises above the treadmill's top (the cam's dwell), so neither can a contact point it
+            # carries: a plan that climbs past it (the default's toe-off, 1 cm higher) is held there
+            z0, z0d, z0dd = cp[_C.top_z], 0.0, 0.0
         # eq. (11): u = M_x (x0_ddot + B e_dot + K e) + C_x + G_x, e = x0 - x (eq. 12)
         ax = x0dd + b * (x0d - vx) + k * (x0 - contact_x)
         az = z0dd + b * (z0d - vz) + k * (z0 - contact_z)
