@@ -11,12 +11,16 @@ import sys
 import numpy as np
 import pytest
 
+from cogait.adaptation.base import StrideData
 from cogait.devices.exoskeleton.adaptation_law import StepAdaptation, StepLaw, adapt_walk
 from cogait.devices.exoskeleton.body import table1_biped
+from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN
+from cogait.devices.exoskeleton.newton_step import STEP_CAP, NewtonStep
 from cogait.devices.exoskeleton.pattern import PatternShape
 from cogait.devices.exoskeleton.step_adaptation import (
     PATIENT_TORQUE_SHARE,
     AdaptationSettings,
+    Gait,
     ReferenceAt,
     VirtualPatient,
     adapt_step,
@@ -83,7 +87,7 @@ def test_the_patient_pushes_each_joint_with_its_stated_share(biped):
 
 def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
     """From 0.5/0.9 toward the seed's patient 0.54/0.86 the default law (eq. 20 as printed, omega = 1, points
-    aligned in time, Broyden's step) is within 1 % of both after three steps, the ZMP inside the support polygon at
+    aligned in time, the Newton step) is within 1 % of both after three steps, the ZMP inside the support polygon at
     every step (the seed: 0.46 % and 0.33 % after two optimisation sequences)."""
     result = adapt_walk((0.5, 0.9), (0.54, 0.86), 3, AdaptationSettings(), biped, SHAPE)
     assert abs(result["final"]["Ds"] / 0.54 - 1.0) < 0.01
@@ -92,14 +96,61 @@ def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
     assert len(result["history"]) == 4
 
 
-@pytest.mark.parametrize("patient", [(0.45, 0.9), (0.56, 0.95), (0.5, 0.91), (0.5, 0.78), (0.44, 0.99)])
-def test_other_patients_are_reached_within_1_percent_in_six_steps(biped, patient):
-    """Patients up to 13 % from the nominal gait in D_s or T_c are within 1 % of both after six steps (the issue's
-    goal is three: not met for the larger T_c gaps), the ZMP inside the support throughout."""
-    result = adapt_walk((0.5, 0.9), patient, 6, AdaptationSettings(), biped, SHAPE)
+#: patients up to 15 % from the nominal 0.5/0.9 in D_s, T_c or both: the grid's corners and edges
+FAR_PATIENTS = [(0.425, 0.765), (0.575, 0.765), (0.425, 1.035), (0.575, 1.035), (0.5, 0.765), (0.5, 1.035),
+                (0.425, 0.9), (0.575, 0.9), (0.45, 0.8), (0.56, 0.95)]
+
+
+@pytest.mark.parametrize("patient", FAR_PATIENTS)
+def test_patients_up_to_15_percent_away_are_reached_within_1_percent_in_three_steps(biped, patient):
+    """Patients up to 15 % from the nominal gait in D_s, T_c or both are within 1 % of both after three steps with
+    the default law (the issue's goal), the ZMP inside the support throughout."""
+    result = adapt_walk((0.5, 0.9), patient, 3, AdaptationSettings(), biped, SHAPE)
     assert abs(result["final"]["Ds"] / patient[0] - 1.0) < 0.01
     assert abs(result["final"]["Tc"] / patient[1] - 1.0) < 0.01
     assert result["zmp_margin_min_m"] > 0.0
+
+
+@pytest.mark.parametrize("step", ["broyden", "plain"])
+def test_without_the_newton_step_a_15_percent_period_gap_stays_open(biped, step):
+    """The other step rules leave a patient 15 % faster (T_c 0.765 s) more than 3 % away after three steps: the
+    law's own update closes a tenth of a T_c gap a step, and Broyden's secant learns only the direction the gait
+    moved in."""
+    result = adapt_walk((0.5, 0.9), (0.5, 0.765), 3, AdaptationSettings(step=step), biped, SHAPE)
+    assert abs(result["final"]["Tc"] / 0.765 - 1.0) > 0.03
+
+
+def test_the_newton_step_learns_the_patients_stiffness_from_two_steps(biped):
+    """After the probe step and one more, the stiffness the Newton step learnt from the change of the torques is
+    within 15 % of the virtual patient's at every joint (eq. 22's K, which the law is never told)."""
+    settings = AdaptationSettings()
+    law = StepAdaptation(settings, biped, SHAPE)
+    gait, _ = optimal_gait(0.5, 0.9, biped, SHAPE)
+    wants, _ = optimal_gait(0.55, 0.8, biped, SHAPE)
+    stiffness = patient_stiffness(gait, wants, biped, SHAPE)
+    virtual = VirtualPatient(wants, stiffness)
+    phases = phase_points(settings.points)
+    for _ in range(2):
+        tau = virtual.torque(ReferenceAt(gait, biped, SHAPE), phases, biped, SHAPE)
+        params, _ = law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
+        gait = Gait.of(params)
+    np.testing.assert_allclose(law.newton.stiffness, stiffness, rtol=0.15)
+
+
+def test_the_newton_step_is_zero_at_the_patients_gait_and_capped_far_from_it():
+    """No torque, no step (the law's fixed point is kept); a step the linear model asks beyond STEP_CAP of a
+    parameter is scaled back to it, its direction kept."""
+    rule = NewtonStep()
+    rule.stiffness = np.ones(6)
+    rule.residual = np.zeros(6)
+    q = np.zeros((5, 6, 2))
+    q[:, :3, 0], q[:, 3:, 1] = 1.0, 2.0
+    p = np.array([0.5, 0.9])
+    np.testing.assert_allclose(rule(p, np.zeros((5, 6)), q, np.array([0.3, 0.3])), 0.0, atol=1e-15)
+    rule._last = None
+    far = rule(p, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, q, np.zeros(2))
+    assert np.max(np.abs(far) / (STEP_CAP * p)) == pytest.approx(1.0)
+    np.testing.assert_allclose(far[1] / far[0], 0.5)  # the unclipped step is (1, 0.5)
 
 
 def test_the_sign_of_eq_20_as_printed_is_the_one_that_converges(biped):
@@ -153,7 +204,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, field):
 def test_the_law_is_an_adaptation_law_on_the_step(biped):
     """StepLaw is an AdaptationLaw: from StrideData (the gait walked, the five points' times, the torques) it returns
     adapt_step's fitted gait as (D_s, T_c, x_ed, x_sd), and refuses instants outside the step, naming the field."""
-    from cogait.adaptation.base import AdaptationLaw, StrideData
+    from cogait.adaptation.base import AdaptationLaw
     from cogait.errors import ConfigError
 
     settings = AdaptationSettings()
@@ -177,7 +228,8 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     expected, _ = adapt_step(gait, tau, settings, biped, SHAPE, times=walked)
     np.testing.assert_allclose(at_walked[:2], [expected.Ds, expected.Tc], rtol=1e-12)
     assert abs(at_walked[1] - params[1]) > 1e-6
-    # the whole update is one too: its first secant step is the fit's own, then the ZMP search picks the hip
+    # the whole update is one too: its first step is the fit's own (the Newton step's probe), then the ZMP search
+    # picks the hip
     walk_law = StepAdaptation(settings, biped, SHAPE)
     assert isinstance(walk_law, AdaptationLaw)
     new, info = walk_law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))

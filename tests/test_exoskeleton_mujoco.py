@@ -40,7 +40,8 @@ def _knee_kicked(kernel):
 def test_the_walk_on_mujoco_is_the_compiled_walk(exo, case, request_, wraps, must_see):
     """MuJoCo's walk has the compiled walk's joint angles (1e-8 rad) and rates (1e-6 rad/s: the second step's
     differences grow to 5e-8) at every period, the same events (among
-    them the case's own: a crossing refined, a contact made, an impact) within 1e-9 s, and the same adapted gait."""
+    them the case's own: a crossing refined, a contact made, an impact) within 1e-9 s, and the same adapted gait
+    (1e-7)."""
     from cogait.devices.exoskeleton.walk_kernel import walk_step
 
     wrap = wraps or (lambda kernel: kernel)
@@ -55,8 +56,10 @@ def test_the_walk_on_mujoco_is_the_compiled_walk(exo, case, request_, wraps, mus
         np.testing.assert_allclose(b.events.rows[:, 1], a.events.rows[:, 1], atol=1e-9)
         seen |= {a.events.events.names[int(i)] for i in a.events.rows[:, 0]}
     assert must_see in seen, case
-    assert theirs["final"].Ds == pytest.approx(ours["final"].Ds, abs=1e-8)
-    assert theirs["final"].Tc == pytest.approx(ours["final"].Tc, abs=1e-8)
+    # the adapted gait to 1e-7: the Newton step's learnt stiffness is a ratio of the two steps' torque differences,
+    # which magnifies the plants' 1e-9 differences (to 3e-8 m in the heavier plant's case)
+    assert theirs["final"].Ds == pytest.approx(ours["final"].Ds, abs=1e-7)
+    assert theirs["final"].Tc == pytest.approx(ours["final"].Tc, abs=1e-7)
 
 
 def test_a_heavier_link_in_mujoco_shows_in_the_walk(exo):

@@ -152,6 +152,17 @@ def test_under_the_seeds_disturbance_the_hinf_walk_tracks_within_5_mrad():
     assert summary["gamma"] > 0
 
 
+@pytest.mark.parametrize("disturbed", [False, True])
+def test_the_walk_adapts_to_the_seeds_patient_within_1_percent_in_three_steps(disturbed):
+    """Walked in closed loop toward the seed's patient (0.54/0.86 from 0.5/0.9), the gait the law chooses after the
+    third step is within 1 % of the patient's D_s and T_c, without and with the seed's disturbance: the law sees the
+    torques the cuffs sensed, not the reference's (the issue's goal, walked)."""
+    extra = {} if disturbed else {"disturbance": None}
+    result = walk(WalkRequest(steps=3, patient=(0.54, 0.86), **extra), BIPED)
+    assert abs(result["final"].Ds / 0.54 - 1.0) < 0.01
+    assert abs(result["final"].Tc / 0.86 - 1.0) < 0.01
+
+
 def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cogait.cli.main", "exoskeleton", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=600)

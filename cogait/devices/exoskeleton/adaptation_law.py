@@ -1,9 +1,10 @@
 """The exoskeleton's step adaptation as the walk runs it (seed 001, section V): eqs. (20)-(21)'s fit as an
 :class:`~cogait.adaptation.base.AdaptationLaw` (:class:`StepLaw`), and the whole update after a step
-(:class:`StepAdaptation`): the fit, a Broyden (secant) step on the fit's own updates (:class:`BroydenStep`), the
-law's box, and a step halved where its pattern would let the ZMP out (:func:`stable_step`). ``cogait exoskeleton
-adapt`` (:func:`adapt_walk`, the patient's torques at the reference: no plant) and the closed-loop walk
-(walk.py, the torques the cuffs sensed) both step with :class:`StepAdaptation`.
+(:class:`StepAdaptation`): the fit, the step rule across steps (by default newton_step.NewtonStep, a Gauss-Newton
+step on the patient's torques; or a Broyden secant on the fit's own updates, :class:`BroydenStep`; or the fit's
+update alone), the law's box, and a step halved where its pattern would let the ZMP out (:func:`stable_step`).
+``cogait exoskeleton adapt`` (:func:`adapt_walk`, the patient's torques at the reference: no plant) and the
+closed-loop walk (walk.py, the torques the cuffs sensed) both step with :class:`StepAdaptation`.
 
 The eqs. (20)-(21) themselves, the patient of eq. (22) and the settings are :mod:`step_adaptation`'s.
 """
@@ -16,6 +17,7 @@ import numpy as np
 
 from cogait.adaptation.base import StrideData
 from cogait.devices.exoskeleton.body import Biped
+from cogait.devices.exoskeleton.newton_step import NewtonStep
 from cogait.devices.exoskeleton.pattern import PatternShape
 from cogait.devices.exoskeleton.step_adaptation import (
     AdaptationSettings,
@@ -23,6 +25,7 @@ from cogait.devices.exoskeleton.step_adaptation import (
     ReferenceAt,
     VirtualPatient,
     adapt_step,
+    angle_sensitivity,
     optimal_gait,
     patient_stiffness,
     phase_points,
@@ -100,9 +103,10 @@ def stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: Pa
 
 class StepAdaptation:
     """The adaptation after each step (module docstring) as an AdaptationLaw on (D_s [m], T_c [s], x_ed [m], x_sd
-    [m]): :class:`StepLaw`'s fit, the secant's step (``settings.step``) clipped to the law's box, and
+    [m]): :class:`StepLaw`'s fit, the step rule's step (``settings.step``) clipped to the law's box, and
     :func:`stable_step`; the diagnostics are the fit's with the new step's least ZMP margin and how often it was
-    halved. Unlike the Lokomat's laws it has a memory, the secant's learnt response: one object per walk.
+    halved. Unlike the Lokomat's laws it has a memory (the Newton step's last torques and learnt stiffness, or the
+    secant's learnt response): one object per walk.
     ``transition_from``: the pattern the step just walked was a transition from (the closed-loop walk's, set
     before each call; None for a steady step). ``margin_m``: the walked gait's least ZMP margin, kept where no
     halved step is stable."""
@@ -110,6 +114,7 @@ class StepAdaptation:
     def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, margin_m: float = 0.0):
         self.settings, self.biped, self.shape, self.margin_m = settings, biped, shape, margin_m
         self.secant = BroydenStep() if settings.step == "broyden" else None
+        self.newton = NewtonStep() if settings.step == "newton" else None
         self.transition_from = None
 
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
@@ -117,11 +122,17 @@ class StepAdaptation:
         gait = Gait.of(data.params)
         params, fit = StepLaw(settings, self.biped, self.shape, self.transition_from).adapt(data)
         fitted = Gait.of(params)
-        if self.secant is not None:
-            p = np.array([gait.Ds, gait.Tc])
-            moved = p + self.secant(p, np.array([fitted.Ds, fitted.Tc]) - p)
-            fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
-                                      float(np.clip(moved[1], *settings.tc_range_s)))
+        p = np.array([gait.Ds, gait.Tc])
+        update = np.array([fitted.Ds, fitted.Tc]) - p
+        if self.newton is not None:
+            times = np.asarray(data.times_s, dtype=float)
+            q = angle_sensitivity(gait, times, self.biped, self.shape, self.transition_from)
+            update = self.newton(p, np.asarray(data.tau_hat, dtype=float), q, update)
+        elif self.secant is not None:
+            update = self.secant(p, update)
+        moved = p + update
+        fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
+                                  float(np.clip(moved[1], *settings.tc_range_s)))
         new, self.margin_m, halved = stable_step(gait, self.margin_m, fitted, self.biped, self.shape)
         return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_halved": halved}
 

@@ -28,8 +28,10 @@ only where J falls.
 - "eq19": delta q_ddot = +M^-1 tau, eq. (19)'s last term read as the acceleration to add: the law walks away from
   the patient's D_s (a test).
 - Aligned in phase, T_c is hardly seen (the patient's angles at the same phase depend little on T_c).
-Across steps (:mod:`adaptation_law`: the law as an AdaptationLaw, and ``cogait exoskeleton adapt``'s walk), a
-Broyden step on the law's own updates and a step halved where its pattern would let the ZMP out.
+Across steps (:mod:`adaptation_law`: the law as an AdaptationLaw, and ``cogait exoskeleton adapt``'s walk): the
+fit's update makes the first step, and from the second on a Gauss-Newton step on the patient's torques with its
+stiffness learnt from two steps (:mod:`newton_step`; Broyden's secant on the fit's updates, or the fit's update
+alone, as options), a step halved where its pattern would let the ZMP out.
 While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
 the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
 """
@@ -65,8 +67,10 @@ PATIENT_TORQUE_SHARE = 0.1
 REFERENCE_HZ = 500.0
 #: the law's accelerations: the central second difference's step [s] (the reference's sample spacing)
 ACCELERATION_STEP_S = 1.0 / REFERENCE_HZ
-#: the secant's steps: "broyden" (the law's updates corrected by their learnt response), "plain" (the law's own)
-STEPS = ("broyden", "plain")
+#: the step rules across steps (adaptation_law.StepAdaptation): "newton" (newton_step: a Gauss-Newton step on the
+#: patient's torques, its stiffness learnt from two steps), "broyden" (the law's updates corrected by their learnt
+#: response), "plain" (the law's own update)
+STEPS = ("newton", "broyden", "plain")
 #: Levenberg-Marquardt's first damping of the fit (Marquardt's scaling). At 1e-3 the first, nearly Gauss-Newton,
 #: step overshoots D_s on the seed's case (0.565 m) and the fit's four iterations end above the halved Gauss-Newton's
 #: J; at 0.1-1 it ends at the same fit (J 6,482, the same gaits to 1e-4 over four steps) with fewer patterns built
@@ -74,6 +78,8 @@ FIT_DAMPING = 1.0
 #: the fit's Jacobian: the forward difference's steps in D_s [m] and T_c [s] (a forward difference builds two
 #: patterns a trial, a central one four; the fit's gaits agree to 1e-5)
 DIFFERENCE_STEPS = np.array([1e-4, 1e-4])
+#: the angles' sensitivity (angle_sensitivity): the central difference's steps in D_s [m] and T_c [s]
+SENSITIVITY_STEPS = np.array([1e-3, 1e-3])
 
 
 @dataclass(frozen=True)
@@ -186,13 +192,14 @@ def patient_stiffness(nominal: Gait, patient: Gait, biped: Biped, shape: Pattern
 @dataclass(frozen=True)
 class AdaptationSettings:
     """Eq. (20)'s omega [1] (the seed's 0.5 halves D_s's gap each step; 1 closes it in one, while T_c's gap
-    closes by a quarter a step either way), its sign's reading, the points' alignment, the phase points per step,
-    the fit's Levenberg-Marquardt iterations, and the box the step's parameters stay in (D_s [m], T_c [s])."""
+    closes by a quarter a step either way), its sign's reading, the points' alignment, the step rule across steps
+    (:data:`STEPS`), the phase points per step, the fit's Levenberg-Marquardt iterations, and the box the step's
+    parameters stay in (D_s [m], T_c [s])."""
 
     omega: float = 1.0
     reading: str = "printed"
     alignment: str = "time"
-    step: str = "broyden"
+    step: str = "newton"
     points: int = 5
     iterations: int = 4
     ds_range_m: tuple[float, float] = (0.3, 0.7)
@@ -213,22 +220,40 @@ class AdaptationSettings:
                 raise ConfigError(name, (low, high), "0 < low < high", unit)
 
 
+def _step_into(gait: Gait, biped: Biped, shape: PatternShape, after=None):
+    """The pattern of a step on ``gait``, or of the step into it from ``after`` (transition.transition_step)."""
+    if after is None:
+        return plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    from cogait.devices.exoskeleton.transition import transition_step
+
+    return transition_step(after, gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+
+
 def _motion_at(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None):
     """(q, q_ddot) (k, 7) of the step into ``gait`` (from ``after`` where given) at ``times`` [s] since it began: the
     pattern's joint angles there and a central second difference over :data:`ACCELERATION_STEP_S` either side.
     The law needs its accelerations at five instants only, for about twenty candidate patterns a step; the whole
     step's reference (gait_joints: every sample's inverse kinematics and a spline through them) cost a millisecond
     a candidate, as much as the pattern itself."""
-    if after is None:
-        step = plan_step(gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
-    else:
-        from cogait.devices.exoskeleton.transition import transition_step
-
-        step = transition_step(after, gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
+    step = _step_into(gait, biped, shape, after)
     h = ACCELERATION_STEP_S
     t = (times[:, None] + np.array([-h, 0.0, h])).reshape(-1)
     q = joint_angles(step_pose(step, biped, t)).reshape(len(times), 3, -1)
     return q[:, 1], (q[:, 0] - 2.0 * q[:, 1] + q[:, 2]) / (h * h)
+
+
+def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
+    """Q (k, 6, 2) [rad/m, rad/s]: the orthosis's joint angles' derivatives by D_s and T_c at ``times`` [s] since the
+    step began (a fixed time, not phase), of the step into ``gait`` (from ``after`` where given), the hip's shares
+    kept; central differences over :data:`SENSITIVITY_STEPS` (newton_step's Q)."""
+    columns = []
+    for e in np.diag(SENSITIVITY_STEPS):
+        sides = [physical_angles(joint_angles(step_pose(_step_into(gait.scaled_to(*(np.array([gait.Ds, gait.Tc])
+                                                                                        + sign * e)), biped, shape,
+                                                                   after), biped, times)))
+                 for sign in (1.0, -1.0)]
+        columns.append(np.angle(np.exp(1j * (sides[0] - sides[1]))) / (2.0 * e.sum()))
+    return np.stack(columns, axis=-1)
 
 
 def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:

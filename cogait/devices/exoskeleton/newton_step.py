@@ -1,0 +1,92 @@
+"""The exoskeleton's default step rule across steps (adaptation_law.StepAdaptation, ``step = "newton"``): a
+Gauss-Newton step on the patient's torques, with the patient's stiffness learnt from the torques of the last two
+steps.
+
+**Why the law's own update falls short.** Eqs. (20)-(21) turn the patient's torque into an acceleration to match
+(delta q_ddot = -M^-1 tau): near the patient's gait p* the update after a step on p is F(p) ~ G (p* - p), with G
+set by how hard the patient pushes (eq. 22's K, which the law does not know). For D_s the seed's omega = 1 gives
+G ~ 1 on the seed's patient; for T_c, G is 0.04-0.2: a change of period is not a change of amplitude, which the
+-Omega^2 reading behind eq. (20)'s sign assumes. So a T_c gap closes by a tenth a step. Broyden's secant learns G
+from the updates, but one rank-one correction a step learns only the direction the gait moved in, mostly D_s's.
+
+**The model.** Eq. (22)'s patient pulls each orthosis joint j toward its own trajectory through a stiffness:
+tau_j(t) = K_j (q*_j(t) - q_j(t; p)). To first order in p - p*, q*(t) - q(t; p) = -Q(t) (p - p*), with Q = dq/dp at
+the step's instants t (the reference's own sensitivity at a fixed time since the step began; that the patient at
+time t is further along when it walks faster is q*'s own motion, which to first order is the reference's). Both
+Q and the torques are known to the law; K and p* are not. One step cannot tell them apart (tau is K times the
+angle gap: twice K and half the gap give the same torques), two steps can:
+
+1. **The first step** is the law's own update (the fit of eqs. 20-21): a probe that moves the gait.
+2. **K** from each later pair of steps: the torque's change against the change the model predicts,
+   delta tau_j = -K_j (Q delta p)_j, by least squares over the points, joint by joint. A pair whose step was large
+   is explained worse by the linear model and would mislead, so each joint keeps the estimate whose pair the model
+   explained best (the least relative residual |delta tau + K Q delta p| / |delta tau|).
+3. **The step**: p* - p = argmin sum_t,j (tau_j / K_j - (Q (p* - p))_j)^2, the patient's angle gap seen through its
+   stiffness, projected onto the pattern's two parameters; at most :data:`STEP_CAP` of each parameter a step.
+
+At the patient's gait the torque vanishes and so does the step: the fixed point is the law's. The torques are read
+at the orthosis's own joints (joints.PHYSICAL), where eq. (22) acts and K is diagonal.
+
+**Measured** (``cogait exoskeleton adapt``, 2026-12-21; 48 patients on the grid D_s 0.425-0.575 m x T_c
+0.765-1.035 s around the nominal 0.5/0.9, gaps up to 15 %): within 1 % of both D_s and T_c after three steps in
+all 48 (median 0.06 %, worst 0.71 %), against 5 of 48 with Broyden's secant (median 6.7 %, worst 35 %). Tried and
+worse, as patients of the 48 missed: the Newton step on the law's own update (F's Jacobian from the model, A K Q
+with A = dF/dtau: 12), the same with F's curvature added (31), K and p* fitted together to all the steps so far
+(27), each new pair's K taken whatever its fit (6), a 10 % cap (1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN
+
+#: the most a step moves D_s or T_c, as a share of its value: a linear model's step from a 15 % gap, capped here,
+#: lands within about 3 % of the patient, where the next step is accurate
+STEP_CAP = 0.15
+#: the chain's driven generalised forces to the orthosis's joint torques (joints.PHYSICAL_FROM_DRIVEN, inverted)
+_PHYSICAL_FROM_GENERALISED = np.linalg.inv(PHYSICAL_FROM_DRIVEN)
+
+
+class NewtonStep:
+    """The step rule of the module docstring; one object per walk (it keeps the last step's torques and its
+    stiffness estimates). ``sensitivity(gait, times)`` gives Q (k, 6, 2): d(orthosis angles)/d(D_s, T_c) at
+    ``times`` [s] since the step began (step_adaptation.angle_sensitivity, with the walk's transition where there is
+    one)."""
+
+    def __init__(self):
+        self.stiffness = np.full(6, np.nan)  # K_j [N m/rad], NaN until a pair of steps has given one
+        self.residual = np.full(6, np.inf)   # the relative residual of the pair each K_j came from
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, p: np.ndarray, tau_generalised: np.ndarray, sensitivity: np.ndarray,
+                 law_update: np.ndarray) -> np.ndarray:
+        """The step from ``p`` (D_s [m], T_c [s]), the step walked there, given its torques at the law's points
+        (k, 6) [N m] as the chain's driven generalised forces, Q there (k, 6, 2), and the law's own update (2,)."""
+        tau = tau_generalised @ _PHYSICAL_FROM_GENERALISED
+        if self._last is not None:
+            self._learn(p, tau, sensitivity)
+        self._last = (p.copy(), tau, sensitivity)
+        known = np.isfinite(self.stiffness)
+        if known.sum() < 2:
+            return law_update
+        gap = (tau[:, known] / self.stiffness[known]).reshape(-1)
+        q = sensitivity[:, known].reshape(-1, 2)
+        if np.linalg.cond(q) > 1e6:
+            return law_update
+        step = np.linalg.lstsq(q, gap, rcond=None)[0]
+        return step * min(1.0, float(np.min(STEP_CAP * np.abs(p) / np.maximum(np.abs(step), 1e-300))))
+
+    def _learn(self, p: np.ndarray, tau: np.ndarray, sensitivity: np.ndarray) -> None:
+        """K_j from the change since the last step (module docstring, 2), where its pair fits better than the
+        one that gave the estimate held."""
+        last_p, last_tau, last_sensitivity = self._last
+        predicted = 0.5 * (sensitivity + last_sensitivity) @ (p - last_p)  # (k, 6): -(delta tau) / K
+        change = tau - last_tau
+        power = (predicted ** 2).sum(axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = -(change * predicted).sum(axis=0) / power
+            residual = np.sqrt(((change + k * predicted) ** 2).sum(axis=0) / (change ** 2).sum(axis=0))
+        better = (power > 0.0) & np.isfinite(k) & (k > 0.0) & np.isfinite(residual) & (residual < self.residual)
+        self.stiffness = np.where(better, k, self.stiffness)
+        self.residual = np.where(better, residual, self.residual)
