@@ -145,10 +145,12 @@ def test_the_newton_step_is_zero_at_the_patients_gait_and_capped_far_from_it():
     rule.residual = np.zeros(6)
     q = np.zeros((5, 6, 2))
     q[:, :3, 0], q[:, 3:, 1] = 1.0, 2.0
-    p = np.array([0.5, 0.9])
-    np.testing.assert_allclose(rule(p, np.zeros((5, 6)), q, np.array([0.3, 0.3])), 0.0, atol=1e-15)
+    p, times, angles = np.array([0.5, 0.9]), phase_points(5) * 0.9, np.full((5, 6), 0.3)
+    still = rule(p, times, np.zeros((5, 6)), angles, angles, np.zeros((5, 6)), q, np.array([0.3, 0.3]))
+    np.testing.assert_allclose(still, 0.0, atol=1e-15)
     rule._last = None
-    far = rule(p, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, q, np.zeros(2))
+    far = rule(p, times, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, angles, angles, np.zeros((5, 6)), q,
+               np.zeros(2))
     assert np.max(np.abs(far) / (STEP_CAP * p)) == pytest.approx(1.0)
     np.testing.assert_allclose(far[1] / far[0], 0.5)  # the unclipped step is (1, 0.5)
 

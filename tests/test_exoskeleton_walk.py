@@ -152,15 +152,47 @@ def test_under_the_seeds_disturbance_the_hinf_walk_tracks_within_5_mrad():
     assert summary["gamma"] > 0
 
 
-@pytest.mark.parametrize("disturbed", [False, True])
-def test_the_walk_adapts_to_the_seeds_patient_within_1_percent_in_three_steps(disturbed):
-    """Walked in closed loop toward the seed's patient (0.54/0.86 from 0.5/0.9), the gait the law chooses after the
-    third step is within 1 % of the patient's D_s and T_c, without and with the seed's disturbance: the law sees the
-    torques the cuffs sensed, not the reference's (the issue's goal, walked)."""
+@pytest.mark.parametrize("patient, disturbed", [((0.54, 0.86), False), ((0.54, 0.86), True),
+                                                ((0.5, 0.86), True), ((0.45, 0.9), True)])
+def test_the_walk_adapts_to_its_patient_within_1_percent_in_three_steps(patient, disturbed):
+    """Walked in closed loop from 0.5/0.9 toward the seed's patient (0.54/0.86, without and with the seed's
+    disturbance) and two others, the gait the law chooses after the third step is within 1 % of the patient's D_s
+    and T_c (the issue's goal, walked): the law sees the torques the cuffs sensed and the angles the encoders
+    measured, not the reference's."""
     extra = {} if disturbed else {"disturbance": None}
-    result = walk(WalkRequest(steps=3, patient=(0.54, 0.86), **extra), BIPED)
-    assert abs(result["final"].Ds / 0.54 - 1.0) < 0.01
-    assert abs(result["final"].Tc / 0.86 - 1.0) < 0.01
+    result = walk(WalkRequest(steps=3, patient=patient, **extra), BIPED)
+    assert abs(result["final"].Ds / patient[0] - 1.0) < 0.01
+    assert abs(result["final"].Tc / patient[1] - 1.0) < 0.01
+
+
+def test_the_walk_hands_the_law_the_angles_walked():
+    """Each step's StrideData carries the orthosis's angles at the law's points as the walk's record has them (the
+    encoders'), which differ from the reference's by the tracking and the blend from the landed state."""
+    from cogait.devices.exoskeleton.adaptation_law import StepAdaptation
+    from cogait.devices.exoskeleton.channels import STEP_RECORD
+    from cogait.devices.exoskeleton.joints import physical_angles
+
+    seen = []
+
+    class Spy(StepAdaptation):
+        def adapt(self, data):
+            seen.append(data)
+            return super().adapt(data)
+
+    import cogait.devices.exoskeleton.walk as walk_module
+
+    original = walk_module.StepAdaptation
+    walk_module.StepAdaptation = Spy
+    try:
+        result = walk(WalkRequest(steps=2, patient=(0.54, 0.86)), BIPED)
+    finally:
+        walk_module.StepAdaptation = original
+    ix = STEP_RECORD.ix
+    for data, step in zip(seen, result["steps"], strict=True):
+        walked = physical_angles(step.record[:, ix.q0:ix.q0 + 7])
+        expected = np.stack([np.interp(data.times_s, step.record[:, ix.t], walked[:, j]) for j in range(6)], axis=1)
+        np.testing.assert_allclose(data.angles, expected, atol=1e-12)
+    assert len(seen) == 2
 
 
 def _cli(*args, cwd):

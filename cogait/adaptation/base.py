@@ -20,13 +20,15 @@ class StrideData:
 
     ``times_s`` (m,) the phase bins' times from heel strike [s], ``tau_hat`` (m, joints) the estimated active
     torque [N m] (positive toward flexion), ``params`` the reference parameters that were in force,
-    ``stride_duration_s`` the stride's duration [s].
+    ``stride_duration_s`` the stride's duration [s], ``angles`` (m, joints) the joint angles measured at the bins'
+    times [rad] where the device reports them (None: a law that needs them takes its reference's).
     """
 
     times_s: np.ndarray
     tau_hat: np.ndarray
     params: np.ndarray
     stride_duration_s: float
+    angles: np.ndarray | None = None
 
 
 @runtime_checkable

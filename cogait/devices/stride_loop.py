@@ -59,7 +59,9 @@ class Stride:
     (:func:`summarise_samples`), with the ``samples`` to record (a backend that bins as it runs) or without
     (a backend without samples). A backend whose strides end at events, and whose limbs swap roles, reports
     them: ``events`` (a cogait.devices.events.EventLog) and ``roles`` (for each of the profile's joints, the limb
-    that played it), kept in the result as they come; its profile's joints are then roles, not limbs."""
+    that played it), kept in the result as they come; its profile's joints are then roles, not limbs. ``angles``
+    (n_bins, joints) [rad]: the joint angles measured at the bins' times, for a law that compares its reference
+    with the motion walked (handed to it as StrideData.angles)."""
 
     duration_s: float
     samples: np.ndarray | None = None
@@ -67,6 +69,7 @@ class Stride:
     active_rms: np.ndarray | None = None
     events: object = None
     roles: tuple[int, ...] | None = None
+    angles: np.ndarray | None = None
 
 
 class StrideBackend(Protocol):
@@ -341,7 +344,7 @@ def run_stride_loop(backend: StrideBackend, channels: StrideChannels, estimator:
         _column_rms(tau_hat, est_rms[stride])
         prev = params
         if law is not None and stride >= adapt_from and (stride + 1 < strides or adapt_after_last):
-            params, diag = law.adapt(StrideData(times, tau_hat, params, out.duration_s))
+            params, diag = law.adapt(StrideData(times, tau_hat, params, out.duration_s, out.angles))
             for key, value in diag.items():
                 if key not in diagnostics:
                     diagnostics[key] = np.full(strides, np.nan)

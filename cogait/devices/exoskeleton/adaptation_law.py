@@ -29,6 +29,7 @@ from cogait.devices.exoskeleton.step_adaptation import (
     optimal_gait,
     patient_stiffness,
     phase_points,
+    reference_angles,
 )
 from cogait.errors import ConfigError, check_range
 
@@ -126,8 +127,11 @@ class StepAdaptation:
         update = np.array([fitted.Ds, fitted.Tc]) - p
         if self.newton is not None:
             times = np.asarray(data.times_s, dtype=float)
-            q = angle_sensitivity(gait, times, self.biped, self.shape, self.transition_from)
-            update = self.newton(p, np.asarray(data.tau_hat, dtype=float), q, update)
+            after = self.transition_from
+            reference, rates = reference_angles(gait, times, self.biped, self.shape, after)
+            walked = reference if data.angles is None else np.asarray(data.angles, dtype=float)
+            update = self.newton(p, times, np.asarray(data.tau_hat, dtype=float), walked, reference, rates,
+                                 angle_sensitivity(gait, times, self.biped, self.shape, after), update)
         elif self.secant is not None:
             update = self.secant(p, update)
         moved = p + update

@@ -10,26 +10,31 @@ G ~ 1 on the seed's patient; for T_c, G is 0.04-0.2: a change of period is not a
 from the updates, but one rank-one correction a step learns only the direction the gait moved in, mostly D_s's.
 
 **The model.** Eq. (22)'s patient pulls each orthosis joint j toward its own trajectory through a stiffness:
-tau_j(t) = K_j (q*_j(t) - q_j(t; p)). To first order in p - p*, q*(t) - q(t; p) = -Q(t) (p - p*), with Q = dq/dp at
-the step's instants t (the reference's own sensitivity at a fixed time since the step began; that the patient at
-time t is further along when it walks faster is q*'s own motion, which to first order is the reference's). Both
-Q and the torques are known to the law; K and p* are not. One step cannot tell them apart (tau is K times the
-angle gap: twice K and half the gap give the same torques), two steps can:
+tau_j(t) = K_j (q*_j(t) - q_j(t)), q the angles walked. The patient's own angles are then q* = q + tau / K, and to
+first order in the gait, q*(t) - r(t; p) = Q(t) (p* - p), with r the reference the step walked and Q = dr/dp at the
+step's instants t (at a fixed time since the step began: that a patient who walks faster is further along at
+time t is q*'s own motion, which to first order is the reference's). The law knows r, Q, the torques and (in the
+walk) the angles walked; K and p* it does not. One step cannot tell them apart (tau is K times an angle gap: twice
+K and half the gap give the same torques), two steps can:
 
 1. **The first step** is the law's own update (the fit of eqs. 20-21): a probe that moves the gait.
-2. **K** from each later pair of steps: the torque's change against the change the model predicts,
-   delta tau_j = -K_j (Q delta p)_j, by least squares over the points, joint by joint. A pair whose step was large
-   is explained worse by the linear model and would mislead, so each joint keeps the estimate whose pair the model
-   explained best (the least relative residual |delta tau + K Q delta p| / |delta tau|).
-3. **The step**: p* - p = argmin sum_t,j (tau_j / K_j - (Q (p* - p))_j)^2, the patient's angle gap seen through its
-   stiffness, projected onto the pattern's two parameters; at most :data:`STEP_CAP` of each parameter a step.
+2. **K** from each later pair of steps: between them the torque changed by delta tau = K (delta q* - delta q), with
+   delta q* the patient's own motion between the two steps' instants (the reference's rate times their shift) and
+   delta q the change of the angles walked there; by least squares over the points, joint by joint. A pair whose
+   step was large is explained worse by this linear model and would mislead, so each joint keeps the estimate
+   whose pair the model explained best (the least relative residual).
+3. **The step**: p* - p = argmin sum_t,j (tau_j / K_j + q_j - r_j - (Q (p* - p))_j)^2, the patient's own angles
+   against the reference, projected onto the pattern's two parameters; at most :data:`STEP_CAP` of each a step.
 
-At the patient's gait the torque vanishes and so does the step: the fixed point is the law's. The torques are read
-at the orthosis's own joints (joints.PHYSICAL), where eq. (22) acts and K is diagonal.
+At the patient's gait the torque and the walked motion's offset from the reference vanish, and so does the step.
+The torques and angles are read at the orthosis's own joints (joints.PHYSICAL), where eq. (22) acts and K is
+diagonal. Offline (``cogait exoskeleton adapt``) the angles walked are the reference's; in the closed-loop walk
+they are the encoders' (StrideData.angles), which differ by the tracking and by the blend from the landed state:
+with the reference's angles instead, the walk's patients took four to six steps instead of three or four.
 
 **Measured** (``cogait exoskeleton adapt``, 2026-12-21; 48 patients on the grid D_s 0.425-0.575 m x T_c
 0.765-1.035 s around the nominal 0.5/0.9, gaps up to 15 %): within 1 % of both D_s and T_c after three steps in
-all 48 (median 0.06 %, worst 0.71 %), against 5 of 48 with Broyden's secant (median 6.7 %, worst 35 %). Tried and
+all 48 (median 0.05 %, worst 0.80 %), against 5 of 48 with Broyden's secant (median 6.7 %, worst 35 %). Tried and
 worse, as patients of the 48 missed: the Newton step on the law's own update (F's Jacobian from the model, A K Q
 with A = dF/dtau: 12), the same with F's curvature added (31), K and p* fitted together to all the steps so far
 (27), each new pair's K taken whatever its fit (6), a 10 % cap (1).
@@ -48,40 +53,46 @@ STEP_CAP = 0.15
 _PHYSICAL_FROM_GENERALISED = np.linalg.inv(PHYSICAL_FROM_DRIVEN)
 
 
+def _wrapped(angle: np.ndarray) -> np.ndarray:
+    return np.angle(np.exp(1j * angle))
+
+
 class NewtonStep:
-    """The step rule of the module docstring; one object per walk (it keeps the last step's torques and its
-    stiffness estimates). ``sensitivity(gait, times)`` gives Q (k, 6, 2): d(orthosis angles)/d(D_s, T_c) at
-    ``times`` [s] since the step began (step_adaptation.angle_sensitivity, with the walk's transition where there is
-    one)."""
+    """The step rule of the module docstring; one object per walk (it keeps the last step's torques and angles and
+    its stiffness estimates)."""
 
     def __init__(self):
         self.stiffness = np.full(6, np.nan)  # K_j [N m/rad], NaN until a pair of steps has given one
         self.residual = np.full(6, np.inf)   # the relative residual of the pair each K_j came from
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def __call__(self, p: np.ndarray, tau_generalised: np.ndarray, sensitivity: np.ndarray,
+    def __call__(self, p: np.ndarray, times: np.ndarray, tau_generalised: np.ndarray, walked: np.ndarray,
+                 reference: np.ndarray, reference_rates: np.ndarray, sensitivity: np.ndarray,
                  law_update: np.ndarray) -> np.ndarray:
-        """The step from ``p`` (D_s [m], T_c [s]), the step walked there, given its torques at the law's points
-        (k, 6) [N m] as the chain's driven generalised forces, Q there (k, 6, 2), and the law's own update (2,)."""
+        """The step from ``p`` (D_s [m], T_c [s]) after the step walked there: at the law's ``times`` (k,) [s] since
+        it began, the patient's torques (k, 6) [N m] as the chain's driven generalised forces, the orthosis's
+        angles walked, the reference's and its rates (k, 6) [rad, rad/s], Q there (k, 6, 2)
+        (step_adaptation.angle_sensitivity), and the law's own update (2,)."""
         tau = tau_generalised @ _PHYSICAL_FROM_GENERALISED
         if self._last is not None:
-            self._learn(p, tau, sensitivity)
-        self._last = (p.copy(), tau, sensitivity)
+            self._learn(times, tau, walked, reference_rates)
+        self._last = (times.copy(), tau, walked.copy(), reference_rates.copy())
         known = np.isfinite(self.stiffness)
         if known.sum() < 2:
             return law_update
-        gap = (tau[:, known] / self.stiffness[known]).reshape(-1)
+        gap = (tau[:, known] / self.stiffness[known] + _wrapped(walked - reference)[:, known]).reshape(-1)
         q = sensitivity[:, known].reshape(-1, 2)
         if np.linalg.cond(q) > 1e6:
             return law_update
         step = np.linalg.lstsq(q, gap, rcond=None)[0]
         return step * min(1.0, float(np.min(STEP_CAP * np.abs(p) / np.maximum(np.abs(step), 1e-300))))
 
-    def _learn(self, p: np.ndarray, tau: np.ndarray, sensitivity: np.ndarray) -> None:
+    def _learn(self, times: np.ndarray, tau: np.ndarray, walked: np.ndarray, rates: np.ndarray) -> None:
         """K_j from the change since the last step (module docstring, 2), where its pair fits better than the
         one that gave the estimate held."""
-        last_p, last_tau, last_sensitivity = self._last
-        predicted = 0.5 * (sensitivity + last_sensitivity) @ (p - last_p)  # (k, 6): -(delta tau) / K
+        last_times, last_tau, last_walked, last_rates = self._last
+        patient_moved = 0.5 * (rates + last_rates) * (times - last_times)[:, None]
+        predicted = _wrapped(walked - last_walked) - patient_moved  # -(delta tau) / K
         change = tau - last_tau
         power = (predicted ** 2).sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -242,6 +242,17 @@ def _motion_at(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape,
     return q[:, 1], (q[:, 0] - 2.0 * q[:, 1] + q[:, 2]) / (h * h)
 
 
+def reference_angles(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(angles, rates) (k, 6) [rad, rad/s]: the orthosis's joint angles of the step into ``gait`` (from ``after``
+    where given) at ``times`` [s] since it began, and their rates (a central difference over
+    :data:`ACCELERATION_STEP_S`)."""
+    step = _step_into(gait, biped, shape, after)
+    h = ACCELERATION_STEP_S
+    at = [physical_angles(joint_angles(step_pose(step, biped, times + d))) for d in (0.0, h, -h)]
+    return at[0], np.angle(np.exp(1j * (at[1] - at[2]))) / (2.0 * h)
+
+
 def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
     """Q (k, 6, 2) [rad/m, rad/s]: the orthosis's joint angles' derivatives by D_s and T_c at ``times`` [s] since the
     step began (a fixed time, not phase), of the step into ``gait`` (from ``after`` where given), the hip's shares

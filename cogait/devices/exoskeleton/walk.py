@@ -33,7 +33,13 @@ from cogait.devices.exoskeleton.body import Biped, biped_chain, foot_points
 from cogait.devices.exoskeleton.channels import LAWS, PLANT, STEP_RECORD
 from cogait.devices.exoskeleton.feedback_law import feedback_law
 from cogait.devices.exoskeleton.heel_strike import land
-from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, GaitJoints, gait_joints, joint_angles
+from cogait.devices.exoskeleton.joints import (
+    PHYSICAL_FROM_DRIVEN,
+    GaitJoints,
+    gait_joints,
+    joint_angles,
+    physical_angles,
+)
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.devices.exoskeleton.plant import PLANT_EVENTS
 from cogait.devices.exoskeleton.step_adaptation import (
@@ -251,10 +257,14 @@ class _StepBackend:
         times = bin_times(request.settings.points, duration)
         sensed = record[:, _R.patient_stance_hip:_R.patient_stance_hip + 6]
         physical = np.stack([np.interp(times, record[:, _R.t], sensed[:, j]) for j in range(6)], axis=1)
+        # the orthosis's angles there as its encoders measured them (the law's Newton step compares the patient's
+        # pull with the motion walked, not with the reference)
+        walked = physical_angles(record[:, _R.q0:_R.q0 + 7])
+        angles = np.stack([np.interp(times, record[:, _R.t], walked[:, j]) for j in range(6)], axis=1)
         stance = STANCE_FIRST if k % 2 == 0 else 1 - STANCE_FIRST
         return Stride(duration, profile=physical @ PHYSICAL_FROM_DRIVEN,
                       active_rms=np.sqrt(np.mean(sensed ** 2, axis=0)), events=events,
-                      roles=(stance,) * 3 + (1 - stance,) * 3)
+                      roles=(stance,) * 3 + (1 - stance,) * 3, angles=angles)
 
     def _land(self, next_gait: Gait):
         """The last step's heel strike into ``next_gait``'s pattern (returned): its WalkedStep, the walk's state."""
