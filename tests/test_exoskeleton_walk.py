@@ -278,6 +278,29 @@ def test_in_double_support_both_feet_push_and_the_rear_heel_presses(nominal):
     assert wrench[2] < 0.0
 
 
+@pytest.mark.parametrize("request_", [WalkRequest(steps=2, patient=(0.54, 0.86)), WalkRequest(steps=2, mass_scale=1.1),
+                                      WalkRequest(steps=3, patient=(0.5, 0.8))],
+                         ids=["the seed's patient, disturbed", "masses 10 % heavier", "a patient 11 % faster"])
+def test_the_flat_rear_foots_centre_of_pressure_stays_on_its_sole(request_):
+    """While the rear foot stands flat (the toe pinned, the foot's angle held) its ground wrench, a force at the toe
+    and a moment, has its centre of pressure on the sole: behind the toe (the heel presses; where it would have to
+    pull, the heel lets go) and ahead of the heel (the holding moment never needs the toe to pull, which the flat
+    contact could not give)."""
+    from cogait.devices.exoskeleton.channels import STEP_RECORD
+
+    ix = STEP_RECORD.ix
+    length = BIPED.foot.length_m
+    checked = 0
+    for step in walk(request_, BIPED)["steps"]:
+        rec = step.record
+        off = step.events.times("rear_heel_off")
+        flat = (rec[:, ix.t] < (off[0] if len(off) else np.inf)) & (rec[:, ix.toe_force_z] > 0.0)
+        behind_toe = -rec[flat, ix.rear_moment] / rec[flat, ix.toe_force_z]
+        assert behind_toe.min() >= -1e-9 and behind_toe.max() <= length, (behind_toe.min(), behind_toe.max())
+        checked += flat.sum()
+    assert checked > 100
+
+
 def test_the_walked_zmp_is_the_link_by_link_zmp_of_the_walked_motion(quiet_walk):
     """The kernel's ZMP (the root's inverse dynamics at each period's start) equals zmp.py's sum over the links of
     the walked positions, differenced at 1 ms, to 2 mm over single support (the drives' torque is held over each
