@@ -96,19 +96,30 @@ def test_the_seeds_case_is_reached_within_1_percent_in_three_steps(biped):
     assert len(result["history"]) == 4
 
 
-#: patients up to 15 % from the nominal 0.5/0.9 in D_s, T_c or both: the grid's corners and edges
+#: patients up to 15 % from the nominal 0.5/0.9 in D_s, T_c or both: corners and edges of the 7 x 7 grid the README
+#: reports
 FAR_PATIENTS = [(0.425, 0.765), (0.575, 0.765), (0.425, 1.035), (0.575, 1.035), (0.5, 0.765), (0.5, 1.035),
                 (0.425, 0.9), (0.575, 0.9), (0.45, 0.8), (0.56, 0.95)]
 
 
 @pytest.mark.parametrize("patient", FAR_PATIENTS)
 def test_patients_up_to_15_percent_away_are_reached_within_1_percent_in_three_steps(biped, patient):
-    """Patients up to 15 % from the nominal gait in D_s, T_c or both are within 1 % of both after three steps with
-    the default law (the issue's goal), the ZMP inside the support throughout."""
+    """Patients of the README's grid up to 15 % from the nominal gait in D_s, T_c or both are within 1 % of both
+    after three steps with the default law (the issue's goal), the ZMP inside the support throughout."""
     result = adapt_walk((0.5, 0.9), patient, 3, AdaptationSettings(), biped, SHAPE)
     assert abs(result["final"]["Ds"] / patient[0] - 1.0) < 0.01
     assert abs(result["final"]["Tc"] / patient[1] - 1.0) < 0.01
     assert result["zmp_margin_min_m"] > 0.0
+
+
+def test_the_newton_step_refuses_points_aligned_in_phase():
+    """Its model compares the patient at the same time since the step began: with the points in phase, the setting
+    is refused, naming the field."""
+    from cogait.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="step"):
+        AdaptationSettings(alignment="phase")
+    AdaptationSettings(alignment="phase", step="broyden")
 
 
 @pytest.mark.parametrize("step", ["broyden", "plain"])
@@ -137,17 +148,22 @@ def test_the_newton_step_learns_the_patients_stiffness_from_two_steps(biped):
     np.testing.assert_allclose(law.newton.stiffness, stiffness, rtol=0.15)
 
 
-def test_the_newton_step_is_zero_at_the_patients_gait_and_capped_far_from_it():
-    """No torque, no step (the law's fixed point is kept); a step the linear model asks beyond STEP_CAP of a
-    parameter is scaled back to it, its direction kept."""
+def test_the_newton_step_is_zero_where_the_patient_wants_the_reference_and_capped_far_from_it():
+    """Where the walked angles are off the reference by just what the patient's pull would close (tau / K =
+    reference - walked: the patient wants the reference), the step is zero whatever the law's own update; a step the
+    linear model asks beyond STEP_CAP of a parameter is scaled back to it, its direction kept."""
     rule = NewtonStep()
-    rule.stiffness = np.ones(6)
+    rule.stiffness = np.array([2.0, 1.0, 4.0, 1.0, 0.5, 3.0])
     rule.residual = np.zeros(6)
     q = np.zeros((5, 6, 2))
     q[:, :3, 0], q[:, 3:, 1] = 1.0, 2.0
-    p, times, angles = np.array([0.5, 0.9]), phase_points(5) * 0.9, np.full((5, 6), 0.3)
-    still = rule(p, times, np.zeros((5, 6)), angles, angles, np.zeros((5, 6)), q, np.array([0.3, 0.3]))
+    p, times = np.array([0.5, 0.9]), phase_points(5) * 0.9
+    reference = np.full((5, 6), 0.3)
+    walked = reference + np.linspace(-0.02, 0.02, 30).reshape(5, 6)
+    tau = rule.stiffness * (reference - walked)
+    still = rule(p, times, tau @ PHYSICAL_FROM_DRIVEN, walked, reference, np.zeros((5, 6)), q, np.array([0.3, 0.3]))
     np.testing.assert_allclose(still, 0.0, atol=1e-15)
+    rule.stiffness, angles = np.ones(6), reference
     rule._last = None
     far = rule(p, times, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, angles, angles, np.zeros((5, 6)), q,
                np.zeros(2))

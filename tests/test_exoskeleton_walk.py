@@ -192,6 +192,11 @@ def test_the_walk_hands_the_law_the_angles_walked():
         walked = physical_angles(step.record[:, ix.q0:ix.q0 + 7])
         expected = np.stack([np.interp(data.times_s, step.record[:, ix.t], walked[:, j]) for j in range(6)], axis=1)
         np.testing.assert_allclose(data.angles, expected, atol=1e-12)
+        # not the reference's: off it by the tracking and the blend, by more than rounding and less than 0.1 rad
+        reference = np.stack([np.interp(data.times_s, step.record[:, ix.t], step.record[:, ix.reference_stance_hip + j])
+                              for j in range(6)], axis=1)
+        offset = np.abs(np.angle(np.exp(1j * (data.angles - reference))))
+        assert 1e-4 < offset.max() < 0.1, offset.max()
     assert len(seen) == 2
 
 

@@ -27,6 +27,7 @@ from cogait.devices.exoskeleton.step_adaptation import (
     adapt_step,
     angle_sensitivity,
     optimal_gait,
+    patient_gait,
     patient_stiffness,
     phase_points,
     reference_angles,
@@ -147,7 +148,7 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
     patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
     the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
     gait, margin = optimal_gait(*nominal, biped, shape)
-    wants, _ = optimal_gait(*patient, biped, shape)
+    wants = patient_gait(gait, *patient, biped, shape)
     stiffness = patient_stiffness(gait, wants, biped, shape, settings.points, settings.alignment)
     virtual = VirtualPatient(wants, stiffness)
     phases = phase_points(settings.points)

@@ -30,7 +30,7 @@ from cogait.devices.exoskeleton.plant import (
     physical_angles,
     stance_roll,
 )
-from cogait.devices.exoskeleton.step_adaptation import VirtualPatient, optimal_gait, patient_stiffness
+from cogait.devices.exoskeleton.step_adaptation import VirtualPatient, optimal_gait, patient_gait, patient_stiffness
 from cogait.devices.exoskeleton.walk import STANCE_FIRST, STRIKE_TOLERANCE_M, plant_parameters, roll_duration
 from cogait.devices.exoskeleton.walk_kernel import initial_contact
 from cogait.errors import ConfigError, check_range
@@ -80,7 +80,7 @@ class SimulatedExoskeleton(DriveSwitch):
         self._near = ref.q[0].copy()  # the branch of the joint angles every step re-roots to
         self._patient = None
         if world.patient is not None:
-            wants, _ = optimal_gait(*world.patient, self.biped, self.shape)
+            wants = patient_gait(gait, *world.patient, self.biped, self.shape)
             self._patient = VirtualPatient(wants, patient_stiffness(gait, wants, self.biped, self.shape))
         self.stance_leg = STANCE_FIRST  # the right leg stands first
         self._new_step()

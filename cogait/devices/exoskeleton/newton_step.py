@@ -32,12 +32,14 @@ diagonal. Offline (``cogait exoskeleton adapt``) the angles walked are the refer
 they are the encoders' (StrideData.angles), which differ by the tracking and by the blend from the landed state:
 with the reference's angles instead, the walk's patients took four to six steps instead of three or four.
 
-**Measured** (``cogait exoskeleton adapt``, 2026-12-21; 48 patients on the grid D_s 0.425-0.575 m x T_c
+**Measured** (``cogait exoskeleton adapt``, 2026-12-21; patients on even grids over D_s 0.425-0.575 m x T_c
 0.765-1.035 s around the nominal 0.5/0.9, gaps up to 15 %): within 1 % of both D_s and T_c after three steps in
-all 48 (median 0.05 %, worst 0.80 %), against 5 of 48 with Broyden's secant (median 6.7 %, worst 35 %). Tried and
-worse, as patients of the 48 missed: the Newton step on the law's own update (F's Jacobian from the model, A K Q
-with A = dF/dtau: 12), the same with F's curvature added (31), K and p* fitted together to all the steps so far
-(27), each new pair's K taken whatever its fit (6), a 10 % cap (1).
+all 48 of the 7 x 7 grid (median 0.04 %, worst 0.80 %) and all 80 of the 9 x 9 (worst 0.92 %), against 13 of the
+80 within with Broyden's secant (median 3.8 %, worst 42 %); on the 6 x 8 and 8 x 6 grids one patient each misses,
+at D_s 0.485-0.489 m and T_c 0.765 s (D_s -1.01 % and -1.10 %). Tried and worse, as patients missed of 48 on a
+7 x 7 grid (its T_c values uneven, the same box): the Newton step on the law's own update (F's Jacobian from the
+model, A K Q with A = dF/dtau: 12), the same with F's curvature added (31), K and p* fitted together to all the
+steps so far (27), each new pair's K taken whatever its fit (6), a 10 % cap (1).
 """
 
 from __future__ import annotations

@@ -121,7 +121,7 @@ class ReferenceAt:
             from cogait.devices.exoskeleton.transition import transition_step
 
             step = transition_step(after, gait.Ds, gait.Tc, gait.x_ed, gait.x_sd, biped, shape)
-        self.joints = gait_joints(step, biped, REFERENCE_HZ)
+        self.joints = gait_joints(step, biped, REFERENCE_HZ, shape.trunk_rad)
         self.period = gait.Tc
 
     def at(self, phases: np.ndarray):
@@ -213,6 +213,10 @@ class AdaptationSettings:
             raise ConfigError("step", self.step, f"one of {', '.join(STEPS)}")
         if self.alignment not in ALIGNMENTS:
             raise ConfigError("alignment", self.alignment, f"one of {', '.join(ALIGNMENTS)}")
+        if self.step == "newton" and self.alignment != "time":
+            # its model is the patient at the same time since the step began (newton_step); in phase, T_c settles
+            # 6 % off the seed's patient
+            raise ConfigError("step", self.step, "broyden or plain when the points are aligned in phase")
         check_range("points", self.points, 1, 100)
         check_range("iterations", self.iterations, 1, 50)
         for name, (low, high), unit in (("ds_range_m", self.ds_range_m, "m"), ("tc_range_s", self.tc_range_s, "s")):
@@ -249,7 +253,7 @@ def reference_angles(gait: Gait, times: np.ndarray, biped: Biped, shape: Pattern
     :data:`ACCELERATION_STEP_S`)."""
     step = _step_into(gait, biped, shape, after)
     h = ACCELERATION_STEP_S
-    at = [physical_angles(joint_angles(step_pose(step, biped, times + d))) for d in (0.0, h, -h)]
+    at = [physical_angles(joint_angles(step_pose(step, biped, times + d), shape.trunk_rad)) for d in (0.0, h, -h)]
     return at[0], np.angle(np.exp(1j * (at[1] - at[2]))) / (2.0 * h)
 
 
@@ -261,7 +265,7 @@ def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: Patter
     for e in np.diag(SENSITIVITY_STEPS):
         sides = [physical_angles(joint_angles(step_pose(_step_into(gait.scaled_to(*(np.array([gait.Ds, gait.Tc])
                                                                                         + sign * e)), biped, shape,
-                                                                   after), biped, times)))
+                                                                   after), biped, times), shape.trunk_rad))
                  for sign in (1.0, -1.0)]
         columns.append(np.angle(np.exp(1j * (sides[0] - sides[1]))) / (2.0 * e.sum()))
     return np.stack(columns, axis=-1)
@@ -311,6 +315,13 @@ def adapt_step(gait: Gait, tau: np.ndarray, settings: AdaptationSettings, biped:
 
 def _no_projection(p, args):
     """The fit's box is its only constraint."""
+
+
+def patient_gait(nominal: Gait, ds: float, tc: float, biped: Biped, shape: PatternShape) -> Gait:
+    """The gait (D_s, T_c) eq. (22)'s patient wants, its hip by the ZMP search started at ``nominal``'s shares: the
+    pattern nearest the nominal walk's (from the box's centre the search can end on another branch, e.g. at
+    0.495/0.77 with the ZMP half a metre out, whose hip the law's (D_s, T_c) cannot follow)."""
+    return optimal_gait(ds, tc, biped, shape, (nominal.x_ed * ds / nominal.Ds, nominal.x_sd * ds / nominal.Ds))[0]
 
 
 def optimal_gait(ds: float, tc: float, biped: Biped, shape: PatternShape, start=None) -> tuple[Gait, float]:

@@ -47,6 +47,7 @@ from cogait.devices.exoskeleton.step_adaptation import (
     Gait,
     VirtualPatient,
     optimal_gait,
+    patient_gait,
     patient_stiffness,
 )
 from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, scaled_links
@@ -189,7 +190,7 @@ class _StepBackend:
         self.gait, _ = optimal_gait(*request.nominal, biped, shape)
         self.patient = None
         if request.patient is not None:
-            wants, _ = optimal_gait(*request.patient, biped, shape)
+            wants = patient_gait(self.gait, *request.patient, biped, shape)
             self.patient = VirtualPatient(wants, patient_stiffness(self.gait, wants, biped, shape, settings.points,
                                                                    settings.alignment))
         self.walked: list[WalkedStep] = []
