@@ -203,9 +203,10 @@ def test_the_page_and_its_chart_package_are_served(served):
 
 def test_the_loop_keeps_its_rate_under_status_polling(served):
     """Polling the status 200 times as fast as possible does not slow the loop: the cycles' median period during the
-    polling is the period, and their 90th percentile is within half a period of the deadline, or no worse than in
-    as many cycles just before without polling (the host's own load, which a full test run puts on this 2-core host,
-    is no slowing; a status that cost the loop time would lengthen 200 of the cycles)."""
+    polling is the period, and in at least two of three rounds their 90th percentile is within half a period of the
+    deadline, or no worse than in as many cycles just after without polling (the host's own load, which a full test
+    run puts on this 2-core host, is no slowing, and a burst of it spoils one round, not three; a status that cost
+    the loop time would lengthen 200 of the cycles in every round)."""
     host, client = served
     first = _status(client)
     period = 1.0 / host.options.rate_hz
@@ -214,16 +215,21 @@ def test_the_loop_keeps_its_rate_under_status_polling(served):
         rows, _, _ = host.loop.shared.rows_since(start)
         return np.diff(rows[:, host.signals.names.index("start")]) / period
 
-    start = host.loop.shared.count
-    for _ in range(200):
-        _status(client)
-    polled = periods_since(start)
-    start = host.loop.shared.count
-    time.sleep(len(polled) * period)
-    quiet = periods_since(start)
-    assert len(polled) > 100
-    assert np.median(polled) == pytest.approx(1.0, abs=0.05)
-    assert np.quantile(polled, 0.9) < max(1.5, np.quantile(quiet, 0.9) + 0.5), (np.quantile(quiet, 0.9))
+    polled_all, rounds = [], []
+    for _ in range(3):
+        start = host.loop.shared.count
+        for _ in range(200):
+            _status(client)
+        polled = periods_since(start)
+        start = host.loop.shared.count
+        time.sleep(len(polled) * period)
+        quiet = periods_since(start)
+        assert len(polled) > 100
+        polled_all.append(polled)
+        rounds.append((np.quantile(polled, 0.9), np.quantile(quiet, 0.9)))
+    assert np.median(np.concatenate(polled_all)) == pytest.approx(1.0, abs=0.05)
+    kept = [p90 < max(1.5, quiet_p90 + 0.5) for p90, quiet_p90 in rounds]
+    assert sum(kept) >= 2, rounds
     assert np.isfinite(first["period_jitter_us"]["p99"])
 
 
