@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cogait.devices.exoskeleton.body import Biped, biped_chain
-from cogait.devices.exoskeleton.joints import STANCE_LEG, SWING_LEG, gait_joints, hanging_angle
+from cogait.devices.exoskeleton.joints import STANCE_LEG, SWING_LEG, gait_joints, hanging_angle, wrapped
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.devices.exoskeleton.step_adaptation import Gait, ReferenceAt, VirtualPatient
 from cogait.devices.exoskeleton.tracking_check import Disturbance, peak_torques, simulate_step
@@ -61,7 +61,7 @@ def chain_shin(q: np.ndarray, left_swings: bool) -> np.ndarray:
         angle = q[:, 0] + q[:, 1] + q[:, 2] + q[:, 4] + q[:, 5]
     else:
         angle = q[:, 0] + q[:, 1] - np.pi  # the stance shank, link 1, climbs from the ankle
-    return np.angle(np.exp(1j * angle))  # in (-pi, pi], as the pattern's own
+    return wrapped(angle)  # in (-pi, pi], as the pattern's own
 
 
 def fig8(history: list[dict], nominal: Gait, patient: Gait, stiffness: np.ndarray, biped: Biped,

@@ -80,10 +80,15 @@ def joint_angles(pose, trunk_rad: float = 0.0) -> np.ndarray:
     return q - 2.0 * np.pi * np.floor((q[:1] + 0.5 * np.pi) / (2.0 * np.pi))
 
 
+def wrapped(angle):
+    """``angle`` [rad] (any shape) brought into (-pi, pi]: an angle, or a difference of two, read the short way."""
+    return np.angle(np.exp(1j * angle))
+
+
 def physical_angles(q: np.ndarray) -> np.ndarray:
     """The orthosis's joint angles (n, 6) [rad] (:data:`PHYSICAL`) from the chain's (n, 7), in (-pi, pi]. A torque
     tau_phys at those joints is the generalised force PHYSICAL_FROM_DRIVEN^T tau_phys on the driven q."""
-    return np.angle(np.exp(1j * (q[:, ACTUATED] @ PHYSICAL_FROM_DRIVEN.T + PHYSICAL_OFFSET)))
+    return wrapped(q[:, ACTUATED] @ PHYSICAL_FROM_DRIVEN.T + PHYSICAL_OFFSET)
 
 
 @dataclass(frozen=True)

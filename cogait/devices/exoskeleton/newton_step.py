@@ -46,17 +46,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN
+from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, wrapped
 
 #: the most a step moves D_s or T_c, as a share of its value: a linear model's step from a 15 % gap, capped here,
 #: lands within about 3 % of the patient, where the next step is accurate
 STEP_CAP = 0.15
 #: the chain's driven generalised forces to the orthosis's joint torques (joints.PHYSICAL_FROM_DRIVEN, inverted)
 _PHYSICAL_FROM_GENERALISED = np.linalg.inv(PHYSICAL_FROM_DRIVEN)
-
-
-def _wrapped(angle: np.ndarray) -> np.ndarray:
-    return np.angle(np.exp(1j * angle))
 
 
 class NewtonStep:
@@ -82,7 +78,7 @@ class NewtonStep:
         known = np.isfinite(self.stiffness)
         if known.sum() < 2:
             return law_update
-        gap = (tau[:, known] / self.stiffness[known] + _wrapped(walked - reference)[:, known]).reshape(-1)
+        gap = (tau[:, known] / self.stiffness[known] + wrapped(walked - reference)[:, known]).reshape(-1)
         q = sensitivity[:, known].reshape(-1, 2)
         if np.linalg.cond(q) > 1e6:
             return law_update
@@ -94,7 +90,7 @@ class NewtonStep:
         one that gave the estimate held."""
         last_times, last_tau, last_walked, last_rates = self._last
         patient_moved = 0.5 * (rates + last_rates) * (times - last_times)[:, None]
-        predicted = _wrapped(walked - last_walked) - patient_moved  # -(delta tau) / K
+        predicted = wrapped(walked - last_walked) - patient_moved  # -(delta tau) / K
         change = tau - last_tau
         power = (predicted ** 2).sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):

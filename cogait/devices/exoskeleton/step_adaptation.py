@@ -51,6 +51,7 @@ from cogait.devices.exoskeleton.joints import (
     gait_joints,
     joint_angles,
     physical_angles,
+    wrapped,
 )
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.errors import ConfigError, check_positive, check_range
@@ -157,7 +158,7 @@ class VirtualPatient:
         the same time since the step began (``alignment`` "time") or at the same phase ("phase")."""
         q_ref, _, _ = reference.at(phases)
         t = phases * (reference.period if alignment == "time" else self.wants.Tc)
-        gap = np.angle(np.exp(1j * (self.angles(t, biped, shape) - physical_angles(q_ref))))
+        gap = wrapped(self.angles(t, biped, shape) - physical_angles(q_ref))
         return self.stiffness_nm_per_rad * gap
 
     def torque(self, reference: ReferenceAt, phases: np.ndarray, biped: Biped, shape: PatternShape,
@@ -253,22 +254,27 @@ def reference_angles(gait: Gait, times: np.ndarray, biped: Biped, shape: Pattern
     :data:`ACCELERATION_STEP_S`)."""
     step = _step_into(gait, biped, shape, after)
     h = ACCELERATION_STEP_S
-    at = [physical_angles(joint_angles(step_pose(step, biped, times + d), shape.trunk_rad)) for d in (0.0, h, -h)]
-    return at[0], np.angle(np.exp(1j * (at[1] - at[2]))) / (2.0 * h)
+    at = [_orthosis_angles(step, biped, shape, times + d) for d in (0.0, h, -h)]
+    return at[0], wrapped(at[1] - at[2]) / (2.0 * h)
 
 
 def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
     """Q (k, 6, 2) [rad/m, rad/s]: the orthosis's joint angles' derivatives by D_s and T_c at ``times`` [s] since the
     step began (a fixed time, not phase), of the step into ``gait`` (from ``after`` where given), the hip's shares
     kept; central differences over :data:`SENSITIVITY_STEPS` (newton_step's Q)."""
+    p = np.array([gait.Ds, gait.Tc])
     columns = []
     for e in np.diag(SENSITIVITY_STEPS):
-        sides = [physical_angles(joint_angles(step_pose(_step_into(gait.scaled_to(*(np.array([gait.Ds, gait.Tc])
-                                                                                        + sign * e)), biped, shape,
-                                                                   after), biped, times), shape.trunk_rad))
-                 for sign in (1.0, -1.0)]
-        columns.append(np.angle(np.exp(1j * (sides[0] - sides[1]))) / (2.0 * e.sum()))
+        ahead, behind = (_orthosis_angles(_step_into(gait.scaled_to(*(p + sign * e)), biped, shape, after), biped,
+                                          shape, times) for sign in (1.0, -1.0))
+        columns.append(wrapped(ahead - behind) / (2.0 * e.sum()))
     return np.stack(columns, axis=-1)
+
+
+def _orthosis_angles(step, biped: Biped, shape: PatternShape, times: np.ndarray) -> np.ndarray:
+    """The orthosis's joint angles (k, 6) [rad] of the pattern ``step`` at ``times`` [s], the trunk as ``shape``
+    leans it."""
+    return physical_angles(joint_angles(step_pose(step, biped, times), shape.trunk_rad))
 
 
 def _accelerations(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:

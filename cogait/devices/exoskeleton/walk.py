@@ -175,6 +175,11 @@ def plant_parameters(biped: Biped, root: np.ndarray, roll_s: float = 0.117,
                       toe_forward=f["toe"][1], foot_length=biped.foot.length_m)
 
 
+def _at(times: np.ndarray, t: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """``columns`` (n, j) sampled at ``t`` (n,), linearly at ``times`` (k,): (k, j)."""
+    return np.stack([np.interp(times, t, columns[:, j]) for j in range(columns.shape[1])], axis=1)
+
+
 class _StepBackend:
     """The walk's steps as a stride backend (cogait.devices.stride_loop): run_stride walks one step of the gait it
     is given, from where the last step left the walk, and hands back the patient's torques at the law's points as
@@ -257,11 +262,10 @@ class _StepBackend:
         # the law's points: the stride loop's bin times of the step as walked
         times = bin_times(request.settings.points, duration)
         sensed = record[:, _R.patient_stance_hip:_R.patient_stance_hip + 6]
-        physical = np.stack([np.interp(times, record[:, _R.t], sensed[:, j]) for j in range(6)], axis=1)
+        physical = _at(times, record[:, _R.t], sensed)
         # the orthosis's angles there as its encoders measured them (the law's Newton step compares the patient's
         # pull with the motion walked, not with the reference)
-        walked = physical_angles(record[:, _R.q0:_R.q0 + 7])
-        angles = np.stack([np.interp(times, record[:, _R.t], walked[:, j]) for j in range(6)], axis=1)
+        angles = _at(times, record[:, _R.t], physical_angles(record[:, _R.q0:_R.q0 + 7]))
         stance = STANCE_FIRST if k % 2 == 0 else 1 - STANCE_FIRST
         return Stride(duration, profile=physical @ PHYSICAL_FROM_DRIVEN,
                       active_rms=np.sqrt(np.mean(sensed ** 2, axis=0)), events=events,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from cogait.devices.exoskeleton.channels import STEP_RECORD
+from cogait.devices.exoskeleton.joints import wrapped
 from cogait.devices.exoskeleton.plant import physical_angles
 
 _R = STEP_RECORD.ix
@@ -15,7 +16,7 @@ def tracking_error(record: np.ndarray) -> np.ndarray:
     """The orthosis's joints' angles less the reference's (periods, 6) [rad], wrapped."""
     walked = np.array([physical_angles(row[_R.q0:_R.q0 + 7]) for row in record])
     reference = record[:, _R.reference_stance_hip:_R.reference_stance_hip + 6]
-    return np.angle(np.exp(1j * (walked - reference)))
+    return wrapped(walked - reference)
 
 
 def step_summary(index: int, step) -> dict:
