@@ -19,9 +19,10 @@ Readings chosen here (SEED-NOTES 001), each a field of :class:`PatternShape`:
 - Eq. (1)'s signs: the foot's angle to the ground is q_b toes down at lift-off and q_f toes up at landing; here a
   foot's angle is its sole's counter-clockwise angle, so lift-off is -q_b and landing +q_f.
 
-Splines are scipy's, clamped: the foot and the hip start and end each of their spans at rest where the seed's
-pattern has them at rest (a foot flat on the ground), and the hip's x runs periodically (it repeats every step
-shifted by D_s). Lengths [m], times [s], angles [rad]; x forward, z up, the ground at z = 0.
+Splines are scipy's piecewise polynomials (built by cogait.devices.exoskeleton.splines), clamped: the foot and the
+hip start and end each of their spans at rest where the seed's pattern has them at rest (a foot flat on the
+ground), and the hip's x runs periodically (it repeats every step shifted by D_s). Lengths [m], times [s], angles
+[rad]; x forward, z up, the ground at z = 0.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BPoly, CubicSpline
+from scipy.interpolate import PPoly
 
 from cogait.devices.exoskeleton.body import Biped
+from cogait.devices.exoskeleton.splines import clamped_cubic, periodic_cubic, quintic_pieces
 from cogait.errors import ConfigError, check_positive, check_range
 
 #: how the hip's highest point is set (PatternShape.hip_height)
@@ -107,7 +109,7 @@ class Step:
     hip_max_m: float
     foot: FootPath
     hip_x: DriftingSpline
-    hip_z: CubicSpline
+    hip_z: PPoly
     knots_s: np.ndarray
 
 
@@ -150,7 +152,7 @@ def plan_step(step_length_m: float, step_period_s: float, x_ed: float, x_sd: flo
     peak = 0.5 * (tc - td) if shape.peak_as_printed else 0.5 * (tc + td)
     # eq. (4): lowest at mid double support, highest at mid single support (or as printed), periodic over T_c
     lows = 0.5 * td
-    hip_z = CubicSpline([lows, peak, lows + tc], [h_min, h_max, h_min], bc_type="periodic")
+    hip_z = periodic_cubic([lows, peak, lows + tc], [h_min, h_max, h_min])
     return Step(ds, tc, td, x_ed, x_sd, h_min, h_max, foot_path, hip_x, hip_z, t)
 
 
@@ -165,15 +167,14 @@ class FootPath:
 
     def __init__(self, t, x, z, qb, qf, l_an, l_ab, l_af, hold=0.0):
         self.t = np.asarray(t, dtype=float)
-        rest = ((1, 0.0), (1, 0.0))
         self.hold = hold
         # the clamped cubic through the four angles, then quintic pieces that keep its value, slope and curvature at
         # the inner knots and end at rest to the second derivative: a roll that starts with a jump in angular
         # acceleration jerks the ZMP for an instant as the heel lifts
         knots = [self.t[0] + hold, self.t[1], self.t[3], self.t[4] - hold]
-        cubic = CubicSpline(knots, [0.0, -qb, qf, 0.0], bc_type=rest)
-        inner = [[float(cubic(k)), float(cubic(k, 1)), float(cubic(k, 2))] for k in knots[1:3]]
-        self._angle = BPoly.from_derivatives(knots, [[0.0, 0.0, 0.0], *inner, [0.0, 0.0, 0.0]])
+        cubic = clamped_cubic(knots, [0.0, -qb, qf, 0.0], 0.0, 0.0)
+        inner = np.stack([cubic(knots[1:3], nu) for nu in range(3)], axis=1)
+        self._angle = quintic_pieces(knots, [[0.0, 0.0, 0.0], *inner, [0.0, 0.0, 0.0]])
         self.toe = np.array([x[0] + l_af, 0.0])  # the pivot of the lift-off roll, and its ankle offset
         self.from_toe = np.array([-l_af, l_an])
         self.heel = np.array([x[4] - l_ab, 0.0])  # the pivot of the landing roll
@@ -182,8 +183,8 @@ class FootPath:
         v1 = self._roll_velocity(t1, self.from_toe)
         v3 = self._roll_velocity(t3, self.from_heel)
         knots = self.t[1:4]
-        self.swing_x = CubicSpline(knots, x[1:4], bc_type=((1, v1[0]), (1, v3[0])))
-        self.swing_z = CubicSpline(knots, z[1:4], bc_type=((1, v1[1]), (1, v3[1])))
+        self.swing_x = clamped_cubic(knots, x[1:4], v1[0], v3[0])
+        self.swing_z = clamped_cubic(knots, z[1:4], v1[1], v3[1])
 
     def angle(self, t, nu: int = 0):
         """The sole's angle [rad] (or its nu-th derivative) at ``t``: flat before the roll and after the landing."""
@@ -216,7 +217,7 @@ class DriftingSpline:
     def __init__(self, t, y, drift: float):
         t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
         self.drift = drift
-        self._periodic = CubicSpline(t, y - drift * t, bc_type="periodic")
+        self._periodic = periodic_cubic(t, y - drift * t)
 
     def __call__(self, t, nu: int = 0):
         t = np.asarray(t, dtype=float)
