@@ -286,3 +286,13 @@ def test_the_roots_reaction_is_the_weight_and_the_centre_of_mass_acceleration():
         rate = (pc.center_of_mass(q + h * qd, links, root)[2] - pc.center_of_mass(q - h * qd, links, root)[2]) / (2 * h)
         expected = mass * (jac @ qdd + rate @ qd + np.array([0.0, G]))
         np.testing.assert_allclose(force, expected, atol=1e-6 * mass * G)
+
+
+def test_a_trajectorys_torques_are_each_samples_inverse_dynamics():
+    """inverse_dynamics_along over k samples (its scratch reused) gives each sample's inverse_dynamics exactly."""
+    links, root = _tree(12), np.array([0.3, -0.1])
+    q, qd, qdd = (np.array(rows) for rows in zip(*_states(12, 9, 7), strict=True))
+    along = pc.inverse_dynamics_along(q, qd, qdd, links, root, G)
+    each = np.array([pc.inverse_dynamics(*state, links, root, G) for state in zip(q, qd, qdd, strict=True)])
+    assert along.shape == (9, 7)
+    np.testing.assert_array_equal(along, each)

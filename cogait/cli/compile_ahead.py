@@ -96,6 +96,7 @@ def _planar_chain() -> None:
     pc.total_energy(q, zeros, links, np.zeros(2), 9.81)
     pc.coriolis_matrix(q, zeros, links)
     pc.inverse_dynamics(q, zeros, zeros, links, np.zeros(2), 9.81)
+    pc.inverse_dynamics_along(q[None], zeros[None], zeros[None], links, np.zeros(2), 9.81)
 
 
 def _exoskeleton_walk() -> None:

@@ -216,6 +216,19 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
 
 
 @numba.njit(cache=True, nogil=True)
+def inverse_dynamics_along(q, qd, qdd, links, root, gravity):
+    """tau (k, n) [N m] of :func:`inverse_dynamics` at each of k samples (rows of q, q_dot, q_ddot (k, n)): a
+    trajectory's torques in one compiled loop."""
+    k, n = q.shape
+    out = np.empty((k, n))
+    work = np.empty((n, _COLUMNS))
+    for i in range(k):
+        _frames_into(q[i], links, root[0], root[1], work)
+        _newton_euler_into(qd[i], qdd[i], links, gravity, work, out[i])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def mass_matrix(q, links):
     """M(q) [kg m^2] (n, n): symmetric positive definite for links with mass (the module docstring's sum)."""
     n = links.shape[0]

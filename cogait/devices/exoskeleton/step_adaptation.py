@@ -55,7 +55,7 @@ from cogait.devices.exoskeleton.joints import (
 )
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
 from cogait.errors import ConfigError, check_positive, check_range
-from cogait.models.planar_chain import inverse_dynamics, mass_matrix
+from cogait.models.planar_chain import inverse_dynamics_along, mass_matrix
 from cogait.units import GRAVITY_M_S2
 
 #: the signs of eq. (20) that may be read (module docstring)
@@ -171,8 +171,7 @@ def physical_peak_torques(reference: ReferenceAt, biped: Biped) -> np.ndarray:
     """The orthosis's joints' largest |torque| [N m] (6,) over ``reference``'s step (its inverse dynamics)."""
     links = biped_chain(biped, "heel")
     j = reference.joints
-    driven = np.array([inverse_dynamics(q, qd, qdd, links, j.root, GRAVITY_M_S2)[ACTUATED]
-                       for q, qd, qdd in zip(j.q, j.qd, j.qdd, strict=True)])
+    driven = inverse_dynamics_along(j.q, j.qd, j.qdd, links, j.root, GRAVITY_M_S2)[:, ACTUATED]
     return np.abs(np.linalg.solve(PHYSICAL_FROM_DRIVEN.T, driven.T).T).max(axis=0)
 
 

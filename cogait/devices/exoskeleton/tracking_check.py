@@ -28,7 +28,7 @@ from cogait.models.planar_chain import (
     bias_forces,
     coriolis_matrix,
     gravity_vector,
-    inverse_dynamics,
+    inverse_dynamics_along,
     mass_matrix,
 )
 from cogait.units import GRAVITY_M_S2
@@ -67,8 +67,7 @@ class Disturbance:
 
 def peak_torques(ref: GaitJoints, links: np.ndarray) -> np.ndarray:
     """The driven joints' largest |torque| [N m] (6,) over the reference (its inverse dynamics)."""
-    tau = np.array([inverse_dynamics(q, qd, qdd, links, ref.root, GRAVITY_M_S2)
-                    for q, qd, qdd in zip(ref.q, ref.qd, ref.qdd, strict=True)])
+    tau = inverse_dynamics_along(ref.q, ref.qd, ref.qdd, links, ref.root, GRAVITY_M_S2)
     return np.abs(tau[:, ACTUATED]).max(axis=0)
 
 
