@@ -177,9 +177,12 @@ def test_the_inverse_kinematics_domain_is_a_fraction_of_the_box(biped):
 
 
 def test_a_bad_shape_is_refused_with_its_field():
-    """A double support over half the step, or a peak before lift-off: ConfigError naming the field."""
+    """A double support over half a step (0.49 with eq. 4's printed peak), or a peak before lift-off: ConfigError."""
     with pytest.raises(ConfigError, match="double_support_share"):
         PatternShape(double_support_share=0.6)
+    with pytest.raises(ConfigError, match="double_support_share"):
+        PatternShape(double_support_share=0.5, peak_time_share=0.7, peak_as_printed=True)
+    PatternShape(double_support_share=0.5, peak_time_share=0.7)
     with pytest.raises(ConfigError, match="peak_time_share"):
         PatternShape(peak_time_share=0.1)
 

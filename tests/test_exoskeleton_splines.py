@@ -18,7 +18,7 @@ def _relative_gap(a, b, t):
 
 @pytest.mark.parametrize("n", [3, 4, 5, 8])
 def test_clamped_cubic_is_scipys_clamped_spline(n):
-    """clamped_cubic equals CubicSpline with the same end slopes, inside and extrapolated, to its derivatives."""
+    """clamped_cubic equals CubicSpline with the same end slopes, and its two derivatives, inside and beyond."""
     rng = np.random.default_rng(n)
     x, y = _knots(rng, n), rng.normal(size=n)
     t = np.linspace(x[0] - 0.3, x[-1] + 0.3, 301)
@@ -29,7 +29,7 @@ def test_clamped_cubic_is_scipys_clamped_spline(n):
 
 @pytest.mark.parametrize("n", [3, 4, 5, 8])
 def test_periodic_cubic_is_scipys_periodic_spline(n):
-    """periodic_cubic equals CubicSpline(bc_type="periodic") over two periods either side, to its derivatives."""
+    """periodic_cubic equals CubicSpline(bc_type="periodic"), and its two derivatives, two periods either side."""
     rng = np.random.default_rng(10 + n)
     x, y = _knots(rng, n), rng.normal(size=n)
     y[-1] = y[0]
@@ -40,7 +40,7 @@ def test_periodic_cubic_is_scipys_periodic_spline(n):
 
 @pytest.mark.parametrize("n", [2, 3, 4, 6])
 def test_quintic_pieces_are_scipys_from_derivatives(n):
-    """quintic_pieces equals BPoly.from_derivatives with a value, slope and curvature at every knot."""
+    """quintic_pieces equals BPoly.from_derivatives (a value, slope and curvature per knot), extrapolated too."""
     rng = np.random.default_rng(20 + n)
     x, conditions = _knots(rng, n), rng.normal(size=(n, 3))
     t = np.linspace(x[0] - 0.2, x[-1] + 0.2, 301)
@@ -48,3 +48,16 @@ def test_quintic_pieces_are_scipys_from_derivatives(n):
     assert _relative_gap(BPoly.from_derivatives(x, conditions), ours, t) < 1e-12
     for nu in range(3):
         assert np.allclose(ours(x, nu), conditions[:, nu], rtol=1e-12, atol=1e-12)
+
+
+def test_knots_that_do_not_increase_are_refused():
+    """Each constructor raises ValueError, as scipy's do, for knots that repeat or go back, or a periodic spline
+    that does not end where it starts."""
+    with pytest.raises(ValueError):
+        clamped_cubic([0.0, 0.5, 0.5], [0.0, 1.0, 2.0], 0.0, 0.0)
+    with pytest.raises(ValueError):
+        periodic_cubic([0.0, 0.4, 0.3], [1.0, 2.0, 1.0])
+    with pytest.raises(ValueError):
+        periodic_cubic([0.0, 0.4, 0.9], [1.0, 2.0, 1.5])
+    with pytest.raises(ValueError):
+        quintic_pieces([0.0, 0.0], np.zeros((2, 3)))

@@ -219,7 +219,7 @@ def inverse_dynamics(q, qd, qdd, links, root, gravity):
 def inverse_dynamics_along(q, qd, qdd, links, root, gravity):
     """tau (k, n) [N m] of :func:`inverse_dynamics` at each of k samples (rows of q, q_dot, q_ddot (k, n)): a
     trajectory's torques in one compiled loop."""
-    k, n = q.shape
+    k, n = q.shape[0], links.shape[0]
     out = np.empty((k, n))
     work = np.empty((n, _COLUMNS))
     for i in range(k):

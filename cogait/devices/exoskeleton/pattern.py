@@ -1,5 +1,5 @@
 """The walking pattern of seed 001, section II (after Huang et al. 2001): the swing foot's and the hip's
-trajectories through their constraint points, interpolated by cubic splines, and the legs' inverse kinematics.
+trajectories through their constraint points, interpolated by splines, and the legs' inverse kinematics.
 
 **Step k** runs from t = k T_c, when the rear foot's heel lifts, to (k+1) T_c, when that foot's heel strikes ahead.
 Double support is its first T_d (the issue's 20 % of the cycle); the swing foot's own trajectory spans k T_c to
@@ -19,9 +19,10 @@ Readings chosen here (SEED-NOTES 001), each a field of :class:`PatternShape`:
 - Eq. (1)'s signs: the foot's angle to the ground is q_b toes down at lift-off and q_f toes up at landing; here a
   foot's angle is its sole's counter-clockwise angle, so lift-off is -q_b and landing +q_f.
 
-Splines are scipy's piecewise polynomials (built by cogait.devices.exoskeleton.splines), clamped: the foot and the
-hip start and end each of their spans at rest where the seed's pattern has them at rest (a foot flat on the
-ground), and the hip's x runs periodically (it repeats every step shifted by D_s). Lengths [m], times [s], angles
+The splines are scipy's piecewise polynomials, built by cogait.devices.exoskeleton.splines: the swing ankle's x and
+z are cubics clamped by the rolls' slopes at their ends, the sole's angle is quintic pieces that start and end at
+rest where the seed's pattern has the foot flat, and the hip's x and z are periodic cubics (its x repeats every step
+shifted by D_s). Lengths [m], times [s], angles
 [rad]; x forward, z up, the ground at z = 0.
 """
 
@@ -80,6 +81,10 @@ class PatternShape:
         check_range("overlap_share", self.overlap_share, 0.0, 0.45, "1")
         if self.hip_height not in HIP_HEIGHTS:
             raise ConfigError("hip_height", self.hip_height, f"one of {', '.join(HIP_HEIGHTS)}")
+        if self.peak_as_printed and self.double_support_share >= 0.49:
+            # eq. (4)'s printed peak 0.5 (T_c - T_d) must come after the lowest point, mid double support (T_d / 2)
+            raise ConfigError("double_support_share", self.double_support_share,
+                              "under 0.49 with peak_as_printed (the hip's peak after its lowest point)", "1")
 
 
 def hip_height_max(step_length_m: float, step_period_s: float, biped: Biped) -> float:
@@ -108,6 +113,7 @@ class Step:
     hip_min_m: float
     hip_max_m: float
     foot: FootPath
+    # the hip's paths, each called as f(t, nu) (transition.transition_step puts OffsetPaths in their place)
     hip_x: DriftingSpline
     hip_z: PPoly
     knots_s: np.ndarray

@@ -4,8 +4,9 @@ end slopes, a periodic one, and quintic pieces through a value, slope and curvat
 They are scipy's ``CubicSpline(..., bc_type=((1, d0), (1, d1)))``, ``CubicSpline(..., bc_type="periodic")`` and
 ``BPoly.from_derivatives`` (tests/test_exoskeleton_splines.py holds them to those), evaluated by scipy's ``PPoly``.
 Only the construction is written here: a pattern has three to five knots per spline, the walk's adaptation builds
-about twenty patterns a step, and scipy's constructors, which check and broadcast their input for any shape, took
-a third of a walk's time (0.1 ms a spline, against a few microseconds for the slopes' small system solved here).
+about twenty-five patterns a step, and scipy's constructors, which check and broadcast their input for any shape,
+cost about 0.1 ms a spline, five times these (a pattern 1.4-1.5 ms against 0.43-0.47 ms; the seed's six-step walk
+0.49 s against 0.26 s on 2026-12-21).
 """
 
 from __future__ import annotations
@@ -29,9 +30,16 @@ def _continuity_row(h_before: float, h_after: float, s_before: float, s_after: f
     return h_after, 2.0 * (h_before + h_after), h_before, 3.0 * (h_after * s_before + h_before * s_after)
 
 
+def _check_knots(x: np.ndarray, y: np.ndarray) -> None:
+    """ValueError, as scipy's constructors raise it, unless x strictly increases and y matches it."""
+    if x.ndim != 1 or x.shape != y.shape or len(x) < 2 or not np.all(np.diff(x) > 0.0):
+        raise ValueError(f"a spline's knots must be at least two and strictly increasing, with a value each: {x}")
+
+
 def clamped_cubic(x, y, start_slope: float, end_slope: float) -> PPoly:
     """The cubic spline through (x, y) (increasing x) with the given first derivatives at its ends."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    _check_knots(x, y)
     n = len(x)
     h = np.diff(x)
     secant = np.diff(y) / h
@@ -48,6 +56,9 @@ def clamped_cubic(x, y, start_slope: float, end_slope: float) -> PPoly:
 def periodic_cubic(x, y) -> PPoly:
     """The periodic cubic spline through (x, y) (increasing x, y[-1] == y[0]), extrapolated periodically."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    _check_knots(x, y)
+    if not np.isclose(y[-1], y[0], rtol=1e-15, atol=1e-15):  # scipy's own tolerance for "identical"
+        raise ValueError(f"a periodic spline must end where it starts: {y[0]} and {y[-1]}")
     n = len(x) - 1  # the distinct knots; the last is the first one period on
     h = np.diff(x)
     secant = np.diff(y) / h
@@ -66,9 +77,11 @@ def quintic_pieces(x, conditions) -> PPoly:
     """The piecewise quintic through each knot's (value, slope, curvature) in ``conditions`` (len(x), 3)."""
     x = np.asarray(x, dtype=float)
     p = np.asarray(conditions, dtype=float)
+    _check_knots(x, p[:, 0])
     h = np.diff(x)
     y0, v0, a0 = p[:-1, 0], p[:-1, 1], p[:-1, 2]
-    # what the start's own Taylor cubic leaves of the end's value, slope and curvature
+    # what the start's own Taylor quadratic leaves of the end's value, slope and curvature (d, e, f); the top three
+    # coefficients (c5 h^5, c4 h^4, c3 h^3) solve [[1, 1, 1], [5, 4, 3], [20, 12, 6]] (c h^k) = (d, e h, f h^2)
     d = p[1:, 0] - y0 - v0 * h - 0.5 * a0 * h ** 2
     e = p[1:, 1] - v0 - a0 * h
     f = p[1:, 2] - a0
