@@ -22,8 +22,7 @@ Readings chosen here (SEED-NOTES 001), each a field of :class:`PatternShape`:
 The splines are scipy's piecewise polynomials, built by cogait.devices.exoskeleton.splines: the swing ankle's x and
 z are cubics clamped by the rolls' slopes at their ends, the sole's angle is quintic pieces that start and end at
 rest where the seed's pattern has the foot flat, and the hip's x and z are periodic cubics (its x repeats every step
-shifted by D_s). Lengths [m], times [s], angles
-[rad]; x forward, z up, the ground at z = 0.
+shifted by D_s). Lengths [m], times [s], angles [rad]; x forward, z up, the ground at z = 0.
 """
 
 from __future__ import annotations

@@ -6,15 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from cogait.devices.exoskeleton.channels import STEP_RECORD
-from cogait.devices.exoskeleton.joints import wrapped
-from cogait.devices.exoskeleton.plant import physical_angles
+from cogait.devices.exoskeleton.joints import physical_angles, wrapped
 
 _R = STEP_RECORD.ix
 
 
 def tracking_error(record: np.ndarray) -> np.ndarray:
     """The orthosis's joints' angles less the reference's (periods, 6) [rad], wrapped."""
-    walked = np.array([physical_angles(row[_R.q0:_R.q0 + 7]) for row in record])
+    walked = physical_angles(record[:, _R.q0:_R.q0 + 7])
     reference = record[:, _R.reference_stance_hip:_R.reference_stance_hip + 6]
     return wrapped(walked - reference)
 
