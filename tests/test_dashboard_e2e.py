@@ -57,8 +57,24 @@ SERVE = ("--stall-ms", str(TOLERANT_STALL_MS), "--drive-watchdog-s", str(TOLERAN
          str(TOLERANT_SERVER_TIMEOUT_S))
 
 
+#: the pages a test opened, closed after it: a page left open reconnects to its dead server every second and
+#: keeps its timers and charts running beside the next test's pages on this 2-core host
+_PAGES: list = []
+
+
+@pytest.fixture(autouse=True)
+def _close_pages():
+    yield
+    while _PAGES:
+        try:
+            _PAGES.pop().close()
+        except Exception:  # noqa: S110 - a page already gone with its browser
+            pass
+
+
 def _open(browser, url: str, width: int = 1400, height: int = 1000):
     page = browser.new_page(viewport={"width": width, "height": height})
+    _PAGES.append(page)
     _watch(page)
     page.goto(url)
     _streams(page)
@@ -253,7 +269,13 @@ def test_the_dashboard_drives_the_loop(debian_chromium, tmp_path):
         for p in (page, beside, _open(debian_chromium, served.url, 1024, 900)):
             _until(p, "document.querySelector('#faults li[data-code=ESTOP]').className === 'cleared'")
             assert _style(p, "#faults li[data-code=ESTOP]", "color") != RED
-            assert p.query_selector_all("#faults li.active") == [] and p.query_selector_all("#alarms .alarm") == []
+            assert p.query_selector_all("#faults li.active") == []
+            # a page's own alarm (no frame for 2 s, an e-stop unanswered for 1 s) may stand while this loaded host
+            # starves the page, and ends with it: wait for it to end, and say which it was if not
+            try:
+                _present(p, "#alarms .alarm", present=False, timeout=15000)
+            except Exception:
+                raise AssertionError(f"alarms after the reset: {p.text_content('#alarms')}") from None
     finally:
         served.stop()
 
@@ -380,6 +402,7 @@ def test_alarms_are_shown_by_priority_and_the_loop_s_end_disables_the_page(debia
         # cross it, which a loaded host could not keep up with)
         low = {"code": "ADAPTATION_LATE", "priority": "low", "text": "a test's low alarm", "since_s": None}
         observer = debian_chromium.new_page(viewport={"width": 1024, "height": 900})
+        _PAGES.append(observer)
         _watch(observer)
         observer.goto(observer_url)
         observer.evaluate("low => { const shown = showStatus; "

@@ -10,10 +10,11 @@ import pytest
 from loaded_host import tolerant
 
 from cogait.cli.demo import demo_config
-from cogait.runtime.faults import CODES
+from cogait.runtime.faults import CODES, Action
 from cogait.runtime.host import CommandError, RuntimeHost
 from cogait.runtime.process import LoopOptions
 from cogait.runtime.shared import STATES
+from cogait.runtime.supervisor import SafetyLimits
 
 #: code -> (the injection(s), the state in the cycle of the fault, the most cycles from the injection to the fault)
 CASES = {
@@ -21,10 +22,8 @@ CASES = {
     "VELOCITY_LIMIT": ({"fault": "spike", "joint": 0, "angle_deg": 8.0, "cycles": 1}, "fault", 5),
     "TORQUE_LIMIT": ({"fault": "spike", "joint": 0, "torque_nm": 250.0, "cycles": 1}, "fault", 5),
     "INTERACTION_TORQUE": ({"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300}, "compliant", 150),
-    # a push, then another as the compliant spell (1 s) has just ended
-    "INTERACTION_PERSISTS": ([{"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300},
-                              {"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300, "after": 1150}],
-                             "fault", 1600),
+    # a push that outlasts the compliant spell (1 s): persisting at the spell's end
+    "INTERACTION_PERSISTS": ({"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 1500}, "fault", 1200),
     "TRACKING_ERROR": ({"fault": "drive_loss", "share": 0.0, "cycles": 3000}, "fault", 1500),
     "SENSOR_STALE": ({"fault": "drop", "cycles": 10}, "fault", 8),
     "SENSOR_FROZEN": ({"fault": "freeze", "quantity": "angle", "leg": 1, "joint": 1, "cycles": 50}, "fault", 8),
@@ -72,6 +71,9 @@ def _state(host) -> str:
 
 def _walking(host) -> None:
     """Walking on a fresh reference, whatever the last case left."""
+    if _state(host) == "compliant":  # an earlier case's spell, which ends in the walk
+        host.loop.wait_for(lambda s: STATES[int(s["state"])] != "compliant",
+                           SafetyLimits().interaction_hold_s + 3.0)
     if _state(host) not in ("running",):
         if not host.loop.wait_for(lambda s: STATES[int(s["state"])] in ("braked", "stopped", "estop", "fault")
                                   and STATES[int(s["state"])] != "safe_hold", 5.0):
@@ -109,11 +111,14 @@ def _own_law(host) -> None:
     time.sleep(0.2)
 
 
-@pytest.mark.parametrize("code", list(CASES))
-def test_each_fault_code_through_the_real_loop(host, code):
-    """The injection reaches ``code`` in the loop process within its cycles, and the loop's row of that cycle shows
-    the state the code's action says."""
-    injection, state, most_cycles = CASES[code]
+#: the cases whose walk's own physics may latch another fault first, at some phases of the stride (the spell's
+#: end after a push: tests/test_runtime_session.py has that subject): tried again at another phase
+TRIES = {"INTERACTION_PERSISTS": 3}
+
+
+def _inject_and_wait(host, code, injection, most_cycles):
+    """``injection`` on a walk; the fault ``code`` it raised (None: another latched first, or none came) and the
+    cycle the loop took the injection in."""
     _walking(host)
     if code.startswith("ADAPTATION"):  # the law runs from the stride after baseline_strides
         _own_law(host)
@@ -123,14 +128,29 @@ def test_each_fault_code_through_the_real_loop(host, code):
     injections = injection if isinstance(injection, list) else [injection]
     for one in injections:
         host.inject(one)
-    injection = injections[0]
-    if injection["fault"] not in SERVER_SIDE:  # the loop says in which cycle it took the injection
+    if injections[0]["fault"] not in SERVER_SIDE:  # the loop says in which cycle it took the injection
         assert _wait(lambda: len(host.loop.injections) > injected)
         cycle = host.loop.injections[injected][1]
     end = time.monotonic() + most_cycles / 1000 * 3 + 5
     while time.monotonic() < end and not any(f["code"] == code for f in host.loop.faults[before:]):
+        if code in TRIES and any(CODES[f["code"]].action is Action.SAFE_STATE for f in host.loop.faults[before:]):
+            break  # latched by another: the code cannot come in this walk
         time.sleep(0.005)
-    fault = next(f for f in host.loop.faults[before:] if f["code"] == code)
+    return next((f for f in host.loop.faults[before:] if f["code"] == code), None), cycle
+
+
+@pytest.mark.parametrize("code", list(CASES))
+def test_each_fault_code_through_the_real_loop(host, code):
+    """The injection reaches ``code`` in the loop process within its cycles, and the loop's row of that cycle shows
+    the state the code's action says."""
+    injection, state, most_cycles = CASES[code]
+    for attempt in range(TRIES.get(code, 1)):
+        fault, cycle = _inject_and_wait(host, code, injection, most_cycles)
+        if fault is not None or attempt == TRIES.get(code, 1) - 1:
+            break
+        time.sleep(0.37 * (attempt + 1))  # another phase of the stride after the walk's restart
+    assert fault is not None, (code, host.loop.faults[-4:])
+    injection = injection[0] if isinstance(injection, list) else injection
     assert fault["cycle"] - cycle <= most_cycles + (5 if injection["fault"] in SERVER_SIDE else 0), fault
     time.sleep(0.05)  # the fault's cycle published
     rows, _, _ = host.loop.shared.rows_since(max(0, host.loop.shared.count - 30_000))

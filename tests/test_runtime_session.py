@@ -149,6 +149,36 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
     assert not session.supervisor.latched
 
 
+def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end():
+    """INTERACTION_PERSISTS in the first cycle after the spell, before any other check: the interaction is measured
+    through the spell (its excess ignored while compliant), so it does not rise from zero again as the legs, given
+    the whole command once more, are pulled back to the reference (a tracking error 20 cycles later came first)."""
+    session, injector = _walking_session()
+    injector.inject("spike", cycles=3000, joint=0, torque_nm=80.0)
+    _cycles_until(session, State.COMPLIANT)
+    _cycles_until(session, State.RUNNING)
+    assert _cycles_until(session, State.SAFE_HOLD) <= 2
+    assert _codes(session) == ["INTERACTION_TORQUE", "INTERACTION_PERSISTS"]
+
+
+def test_a_stride_with_a_spell_is_not_the_usual_one():
+    """The stride in which the drives gave way neither becomes the torque the next stride's interaction is measured
+    against nor goes to the law: at its end the usual torque and the reference stay as they were."""
+    session, injector = _walking_session()
+    for _ in range(round(0.8 * session._last_n)):  # the stride's heel strike falls in the spell
+        session.cycle()
+    usual = session._last_profile
+    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
+    _cycles_until(session, State.COMPLIANT)
+    params, stride = session.params.copy(), session.stride
+    for _ in range(5000):
+        if session.stride > stride:
+            break
+        session.cycle()
+    assert session.stride == stride + 1 and session.state is State.COMPLIANT
+    assert session._last_profile is usual and np.array_equal(session.params, params)
+
+
 def test_a_lasting_spasm_goes_from_compliant_to_the_safe_state():
     """INTERACTION_PERSISTS: still above the limit when the compliant spell ends -> the safe state within 0.1 s (the
     tracking limit widened: the impedance yields 11 deg to this push, which is otherwise a TRACKING_ERROR first)."""

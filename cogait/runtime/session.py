@@ -201,6 +201,7 @@ class Session:
         self._unanswered: list[int] = []  # strides submitted to the worker and not answered yet
         self._sequence0 = self._cycle0 = 0
         self._last_profile: np.ndarray | None = None
+        self._yielded = False  # the stride so far had a compliant spell: its torques are no walk's usual ones
         self._last_sound: dict | None = None
         self._last_n = 1
         self._limb_phase = np.array([float(p) for p in self._channels.limb_phase])
@@ -236,6 +237,7 @@ class Session:
         self._previous = self.params
         self.device.start_stride(self.stride, self._previous, self.params)
         self._k = 0
+        self._yielded = False
         self.state = State.RUNNING
 
     def stop(self) -> None:
@@ -359,8 +361,10 @@ class Session:
     def _expected_torque(self) -> np.ndarray | None:
         """The drive torque (legs, joints) [N m] the interaction is measured against: walking, the last stride's
         at this phase (the controller's model's for the walk's first stride); homing, the model's holding the
-        legs on the move's posture; else none."""
-        if self.state is State.RUNNING:
+        legs on the move's posture; else none. A compliant spell keeps measuring it (its excess acts only once
+        the spell is over), so that a push that outlasts the spell is a persisting one at the spell's first
+        cycle after, not ~20 cycles later as the low-passed estimate rises from zero again."""
+        if self.state in (State.RUNNING, State.COMPLIANT):
             return self._usual_torque()
         if self.state is State.HOMING:
             target, _ = self._homing.at(self._spell(self._homing_from) * self.dt)
@@ -413,6 +417,7 @@ class Session:
             self._write(self.device.command(sensors))
         elif self.state is State.COMPLIANT:
             self._write(self.device.command(sensors, share=self.device.compliant_share))
+            self._yielded = True
             if self._spell(self._compliant_from) >= self._cycles(self.limits.interaction_hold_s):
                 self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
                 self.supervisor.recovered(t)
@@ -467,7 +472,9 @@ class Session:
         finite = summarise_samples(self._samples, n, self._measured, self._truth, bins, counts, profile, active_rms,
                                    0, self.dt, 1, no_record, 0, unwatched, unwatched, np.empty(joints),
                                    np.empty(joints)) >= 0
-        if finite:
+        # a stride with a compliant spell is no walk's usual one: neither the next stride's interaction is measured
+        # against it, nor does the law adapt to the drives' giving way (the estimator takes the whole command)
+        if finite and not self._yielded:
             self._last_profile, self._last_n = profile, n
             if self.adaptation_enabled:
                 self.worker.submit(self.stride, n * self.dt, profile, self.params)
@@ -484,6 +491,7 @@ class Session:
             self.raise_fault("ADAPTATION_STALLED", f"no answer for stride {self._unanswered[0]} after "
                              f"{self.stride - self._unanswered[0]} more strides: adaptation off, the reference kept")
             self._unanswered.clear()
+        self._yielded = self.state is State.COMPLIANT  # a spell across the heel strike marks the next stride too
         self.stride += 1
         self._k = 0
         self.device.start_stride(self.stride, self._previous, self.params)
