@@ -22,8 +22,12 @@ CASES = {
     "VELOCITY_LIMIT": ({"fault": "spike", "joint": 0, "angle_deg": 8.0, "cycles": 1}, "fault", 5),
     "TORQUE_LIMIT": ({"fault": "spike", "joint": 0, "torque_nm": 250.0, "cycles": 1}, "fault", 5),
     "INTERACTION_TORQUE": ({"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 300}, "compliant", 150),
-    # a push that outlasts the compliant spell (1 s): persisting at the spell's end
-    "INTERACTION_PERSISTS": ({"fault": "spike", "joint": 0, "torque_nm": 80.0, "cycles": 1500}, "fault", 1200),
+    # a reading's excess, then another from just before the compliant spell (1 s) ends: persisting at the spell's
+    # end. Just over the limit: at the spell's lower stiffness the force loop yields the hip to a reading's 80 N m
+    # out of its range within 0.2 s (the demo's patient is passive here, so a rehearsed spasm would pull nothing)
+    "INTERACTION_PERSISTS": ([{"fault": "spike", "joint": 0, "torque_nm": 50.0, "cycles": 300},
+                              {"fault": "spike", "joint": 0, "torque_nm": 50.0, "cycles": 300, "after": 950}],
+                             "fault", 1300),
     "TRACKING_ERROR": ({"fault": "drive_loss", "share": 0.0, "cycles": 3000}, "fault", 1500),
     "SENSOR_STALE": ({"fault": "drop", "cycles": 10}, "fault", 8),
     "SENSOR_FROZEN": ({"fault": "freeze", "quantity": "angle", "leg": 1, "joint": 1, "cycles": 50}, "fault", 8),

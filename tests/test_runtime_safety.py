@@ -332,6 +332,38 @@ def test_tracking_is_not_checked_while_compliant():
         assert not runs.any()
 
 
+def test_tracking_waits_rejoin_s_after_a_spell_then_counts_again():
+    """After a compliant spell the tracking check waits ``rejoin_s`` (the legs on their way back to the reference),
+    then counts again."""
+    session, injector = _walking_session()
+    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
+    _cycles_until(session, State.COMPLIANT)
+    _cycles_until(session, State.RUNNING)
+    supervisor = session.supervisor
+    assert supervisor._rejoining(session.time_s)
+    assert not supervisor._rejoining(supervisor._recovered_at + session.limits.rejoin_s)
+    runs = supervisor._tracking_runs
+    for _ in range(round(session.limits.rejoin_s / session.dt) - 2):
+        session.cycle()
+        assert not runs.any()
+    for _ in range(5):
+        session.cycle()
+    assert not supervisor._rejoining(session.time_s)
+
+
+def test_a_compliant_command_gives_the_gains_back_exactly():
+    """Compliant mode lowers the feedback gains for its own command only: the controller's gains after it are the
+    same numbers as before (no drift over a spell's thousand cycles)."""
+    session, _ = _walking_session()
+    device = session.device._device
+    gains = device.trial.controller.gains
+    before = gains.copy()
+    sensors = device.read()
+    for _ in range(1000):
+        device.command(sensors, share=0.3)
+    assert np.array_equal(gains, before)
+
+
 def test_a_homing_brings_back_a_joint_the_brakes_held_outside_the_range():
     """A knee braked 2 deg beyond the patient's range homes back into it without a fault; once walking, the range
     is the patient's again."""

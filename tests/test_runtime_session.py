@@ -149,15 +149,32 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
     assert not session.supervisor.latched
 
 
-def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end():
-    """INTERACTION_PERSISTS in the first cycle after the spell, before any other check: the interaction is measured
-    through the spell (its excess ignored while compliant), so it does not rise from zero again as the legs, given
-    the whole command once more, are pulled back to the reference (a tracking error 20 cycles later came first)."""
+@pytest.mark.parametrize("phase", [0.0, 0.25, 0.5, 0.75])
+def test_after_a_spasm_the_walk_goes_on_at_any_phase(phase):
+    """A real push (the patient's hips pulling 0.5 rad off their gait for 0.3 s, about 75 N m) at any phase of the
+    stride: compliant, then the walk runs on for three more seconds with no other fault. Compliant mode lowers the
+    feedback gains and keeps the model's feedforward, and the tracking check waits rejoin_s after the spell (a
+    share of the whole command, at once back to all of it, latched PERSISTS or a tracking error at 8 of 8 phases)."""
     session, injector = _walking_session()
-    injector.inject("spike", cycles=3000, joint=0, torque_nm=80.0)
+    for _ in range(round(phase * session._last_n)):  # the last stride's samples
+        session.cycle()
+    injector.inject("spasm", cycles=300, hip_deg=28.6)
     _cycles_until(session, State.COMPLIANT)
     _cycles_until(session, State.RUNNING)
-    assert _cycles_until(session, State.SAFE_HOLD) <= 2
+    for _ in range(3000):
+        session.cycle()
+    assert session.state is State.RUNNING and _codes(session) == ["INTERACTION_TORQUE"], _codes(session)
+
+
+def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end():
+    """INTERACTION_PERSISTS within a few cycles of the spell's end: the interaction is measured through the spell
+    (its excess ignored while compliant), so it does not rise from zero again after it (it took ~20 cycles, and a
+    tracking error came first)."""
+    session, injector = _walking_session()
+    injector.inject("spasm", cycles=3000, hip_deg=28.6)
+    _cycles_until(session, State.COMPLIANT)
+    _cycles_until(session, State.RUNNING)
+    assert _cycles_until(session, State.SAFE_HOLD) <= 5
     assert _codes(session) == ["INTERACTION_TORQUE", "INTERACTION_PERSISTS"]
 
 

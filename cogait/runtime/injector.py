@@ -10,6 +10,9 @@ Each injected fault starts at a cycle (the adapter's own count of reads) and las
 - ``nan``: one channel reads NaN;
 - ``spike``: ``angle_deg`` [deg] and/or ``torque_nm`` [N m] added to one joint's reading;
 - ``drift``: one joint's angle reading slips at ``rate_deg_s`` [deg/s] (a potentiometer loose on its shaft);
+- ``spasm``: a real push, not a reading's: the simulated patient's legs pull toward a posture ``hip_deg``,
+  ``knee_deg`` [deg] away from the gait they want, through the patient's own spring-dampers (both legs; the
+  patient acts only from its onset stride on, so a passive patient's spasm pulls nothing);
 - ``device_error``: reading the sensors raises;
 - ``drive_loss``: the drives give ``share`` of the command (0: an amplifier that stopped, the leg left to gravity);
 - ``command_nan``: the controller's command reads NaN at ``leg``, ``joint``;
@@ -33,7 +36,7 @@ import numpy as np
 
 from cogait.units import RAD_PER_DEG
 
-KINDS = ("drop", "delay", "freeze", "nan", "spike", "drift", "device_error", "drive_loss", "command_nan",
+KINDS = ("drop", "delay", "freeze", "nan", "spike", "drift", "spasm", "device_error", "drive_loss", "command_nan",
          "command_scale", "law_error", "law_hang")
 
 
@@ -55,6 +58,8 @@ class Injection:
     share: float = 0.0
     scale: float = 3.0
     rate_deg_s: float = 100.0
+    hip_deg: float = 0.0
+    knee_deg: float = 0.0
 
     def active(self, k: int) -> bool:
         return self.start <= k < self.start + self.cycles
@@ -146,6 +151,16 @@ class FaultInjector:
             command[nan.leg, nan.joint] = np.nan
         scale = self._active_since_read("command_scale")
         return command * scale.scale if scale is not None else command
+
+    def step(self, sensors: dict, row: np.ndarray) -> None:
+        spasm = self._active_since_read("spasm")
+        if spasm is not None:
+            self._device.offset_patient(spasm.hip_deg * RAD_PER_DEG, spasm.knee_deg * RAD_PER_DEG)
+        try:
+            self._device.step(sensors, row)
+        finally:
+            if spasm is not None:
+                self._device.offset_patient(0.0, 0.0)
 
     def write(self, command: np.ndarray) -> None:
         loss = self._active_since_read("drive_loss")

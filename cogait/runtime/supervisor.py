@@ -41,17 +41,19 @@ def _check_range(name: str, value: tuple[float, float], outer: tuple[float, floa
 class SafetyLimits:
     """What the supervisor holds the session to, per joint (hip, knee) where two values are given.
 
-    The device's range of motion bounds the patient's, which the therapist sets. The interaction torque (the
-    drive torque's departure from the last stride's at the same phase, low-passed at ``interaction_filter_hz``)
-    above its limit makes the session compliant for ``interaction_hold_s``; above it again within as long after,
-    the session goes to its safe state (compliant, the drives' torque profile is not the last stride's, so the
-    check waits for the walk to resume). The defaults are cogait's: the torque caps just under the simulated
-    drives' least capacity (178 and 116 N m), and limits about three times what a simulated FIG5 patient
-    reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,
+    The device's range of motion bounds the patient's, which the therapist sets. The interaction torque (the drive
+    torque's departure from the last stride's at the same phase, low-passed at ``interaction_filter_hz``) above its
+    limit makes the session compliant for ``interaction_hold_s``; above it again within as long after, the session
+    goes to its safe state (compliant, the drives' torque profile is not the last stride's, so the check waits for
+    the walk to resume). After a spell the tracking check waits ``rejoin_s`` more: the legs yielded to the patient
+    and come back to the reference under the whole gains (a push of the Fig. 5 patient's hips: 5-8 deg behind at the
+    spell's end, back under the limit within 0.4 s, measured). The defaults are cogait's: the torque caps just under
+    the simulated drives' least capacity (178 and 116 N m), and limits about three times what a simulated FIG5
+    patient reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,
     measured). A joint further than ``tracking_limit_deg`` from the reference the drives follow for
     :data:`TRACKING_CYCLES` cycles is a tracking error (the same patient: at most 1.5 / 2.2 deg under impedance
-    control, 0.6 / 0.9 deg under PD, measured; with dead drives the legs fall 5 deg behind in about 0.2 s). A
-    loop silent for longer than ``stall_ms`` (one long stall, a SIGSTOP, a swapped-out page) has left the drives
+    control, 0.6 / 0.9 deg under PD, measured; with dead drives the legs fall 5 deg behind in about 0.2 s). A loop
+    silent for longer than ``stall_ms`` (one long stall, a SIGSTOP, a swapped-out page) has left the drives
     unattended: this host's harmless stalls reach 13-23 ms.
     """
 
@@ -63,6 +65,7 @@ class SafetyLimits:
     torque_cap_nm: tuple[float, float] = (170.0, 110.0)
     interaction_limit_nm: tuple[float, float] = (40.0, 30.0)
     interaction_hold_s: float = 1.0
+    rejoin_s: float = 0.5
     velocity_filter_hz: float = 20.0
     interaction_filter_hz: float = 5.0
     sensor_angle_range_deg: tuple[float, float] = (-90.0, 180.0)
@@ -82,7 +85,8 @@ class SafetyLimits:
                            ("interaction_limit_nm", "N m"), ("tracking_limit_deg", "deg")):
             for value in getattr(self, name):
                 check_positive(name, value, unit)
-        for name in ("interaction_hold_s", "velocity_filter_hz", "interaction_filter_hz", "compliant_hold_s"):
+        for name in ("interaction_hold_s", "rejoin_s", "velocity_filter_hz", "interaction_filter_hz",
+                     "compliant_hold_s"):
             check_positive(name, getattr(self, name), "s" if name.endswith("_s") else "Hz")
         check_positive("stall_ms", self.stall_ms, "ms")
 
@@ -149,6 +153,10 @@ class Supervisor:
         """A fault found outside the cycle's readings (the server's loss, the drives' watchdog, the recorder):
         raised, and latched by its action, as any other."""
         return self._fault(code, t, cycle, detail)
+
+    def _rejoining(self, t: float) -> bool:
+        """Whether the legs are still on their way back to the reference after the last compliant spell."""
+        return self._recovered_at is not None and t - self._recovered_at < self.limits.rejoin_s
 
     def recovered(self, t: float) -> None:
         """The session left compliant mode at ``t`` [s]: an excess within ``interaction_hold_s`` persists."""
@@ -234,7 +242,8 @@ class Supervisor:
                         self.interaction, self._beta, self.dt,
                         self._low, self._high, self._velocity_cap, self._torque_cap, self._interaction_limit,
                         self._angle_range, self._torque_range, reference, self._previous_reference,
-                        self._frozen_runs, self._tracking_limit, self._tracking_runs, not compliant)
+                        self._frozen_runs, self._tracking_limit, self._tracking_runs,
+                        not compliant and not self._rejoining(t))
         self.sound = not flags & (_NAN | _RANGE)
         new: list[Fault] = []
         new += self._sensor_check("SENSOR_NAN", bool(flags & _NAN), t, cycle, "angle or torque not finite")

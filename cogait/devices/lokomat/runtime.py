@@ -32,13 +32,18 @@ from cogait.devices.stride_loop import bin_times
 from cogait.estimation.active_torque import make_estimator
 from cogait.models.drive import DRIVE
 from cogait.models.two_link import inverse_dynamics
+from cogait.patient.virtual_patient import PATIENT
 from cogait.units import RAD_PER_DEG
 
 #: the safe state's hold: the position PD at its full gains on the posture the fault found, with the controller's
 #: model carrying gravity (a fifth of the gains, the earlier hold, let the legs sag 1-9 deg before the brakes)
 HOLD_GAIN_SHARE = 1.0
-#: compliant mode: the share of the controller's command the drives still give
+#: compliant mode: the share of the controller's feedback gains the drives still give
 COMPLIANT_SHARE = 0.3
+#: the simulated patient's wanted offsets d of eq. (5), hip and knee, which a rehearsed spasm moves
+_WANTED_OFFSETS = [PATIENT.ix.desired_hip_d, PATIENT.ix.desired_knee_d]
+#: the CONTROLLER fields compliant mode scales: the PD's gains (eq. 2), the impedance's stiffness and damping
+_FEEDBACK = [CONTROLLER.names.index(name) for name in ("kp", "kd", "stiffness", "damping")]
 #: the drive command's change per period is rate-limited to SLEW_A_PER_CYCLE [A] (the PD on the noisy
 #: potentiometers changes it by up to 9.6 A a period walking, measured, so the limit is loose: it removes jumps
 #: across the whole range, such as a gain's step)
@@ -105,6 +110,7 @@ class LokomatRuntime:
         self._current = np.zeros((2, 2))
         self._hold_feedforward = np.zeros((2, 2))
         self._watchdog = None
+        self._wanted_offsets = self.trial.world.patient[_WANTED_OFFSETS].copy()
         drives = self.trial.world.drives
         #: the drives' motor current limits (joints,) [A]
         self.current_limit_a = drives[:, DRIVE.ix.current_limit].copy()
@@ -130,12 +136,24 @@ class LokomatRuntime:
         return self.device.read_sensors()
 
     def command(self, sensors: dict, share: float = 1.0) -> np.ndarray:
-        """The controller's command for ``sensors`` (legs, joints) [A], the drives to give ``share`` of it
-        (compliant mode < 1); the session checks it and :meth:`write` s it."""
-        current = self.controller.command(sensors)
+        """The controller's command for ``sensors`` (legs, joints) [A]; the session checks it and :meth:`write` s
+        it. Compliant mode (``share`` < 1) gives the feedback gains at that share, the PD's or the impedance's
+        stiffness and damping, and keeps the model's feedforward whole: the drives still carry the legs along the
+        reference and yield to the patient by the lower stiffness (the Lokomat's guidance force turned down).
+        A share of the whole command dropped the legs' weight with it: they fell 6-10 deg behind the reference
+        in a 1 s spell, and the whole command at its end latched a fault at most gait phases."""
+        gains = self.trial.controller.gains
+        if share != 1.0:
+            kept = gains[:, _FEEDBACK].copy()
+            gains[:, _FEEDBACK] *= share
+        try:
+            current = self.controller.command(sensors)
+        finally:
+            if share != 1.0:
+                gains[:, _FEEDBACK] = kept
         self._target[:] = self.controller.reference
         self._hold = None
-        return current if share == 1.0 else share * current
+        return current
 
     def hold(self, sensors: dict, velocity: np.ndarray, posture: np.ndarray) -> np.ndarray:
         """The safe state's first part: the command [A] that holds ``posture`` (legs, joints) [rad], the one the
@@ -237,6 +255,13 @@ class LokomatRuntime:
     @property
     def braked(self) -> bool:
         return self.device.braked
+
+    def offset_patient(self, hip_rad: float, knee_rad: float) -> None:
+        """A spasm rehearsed on the simulated patient (:mod:`cogait.runtime.injector`'s ``spasm``): both legs
+        pull toward a posture this far [rad] from the gait they want (eq. 5's offsets d moved), through the
+        patient's own spring-dampers; (0, 0) ends it."""
+        patient = self.trial.world.patient
+        patient[_WANTED_OFFSETS] = self._wanted_offsets + np.array([hip_rad, knee_rad])
 
     def step(self, sensors: dict, row: np.ndarray) -> None:
         """One period of the world; the period's SAMPLES row into ``row``. Drives whose watchdog tripped are off
