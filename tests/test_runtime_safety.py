@@ -322,7 +322,7 @@ def test_a_failed_recording_stops_the_walk_without_a_latch():
 
 
 def test_tracking_is_not_checked_while_compliant():
-    """The tracking check waits while the drives give only a share of the command (compliant mode)."""
+    """The tracking check waits while the drives yield at a share of their gains (compliant mode)."""
     session, injector = _walking_session()
     injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
     _cycles_until(session, State.COMPLIANT)
@@ -334,21 +334,21 @@ def test_tracking_is_not_checked_while_compliant():
 
 def test_tracking_waits_rejoin_s_after_a_spell_then_counts_again():
     """After a compliant spell the tracking check waits ``rejoin_s`` (the legs on their way back to the reference),
-    then counts again."""
+    then counts again: dead drives from the spell's end leave the legs behind, and the tracking error comes only
+    once rejoin_s is over."""
     session, injector = _walking_session()
-    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
+    injector.inject("spasm", cycles=300, hip_deg=28.6)
     _cycles_until(session, State.COMPLIANT)
     _cycles_until(session, State.RUNNING)
-    supervisor = session.supervisor
-    assert supervisor._rejoining(session.time_s)
-    assert not supervisor._rejoining(supervisor._recovered_at + session.limits.rejoin_s)
-    runs = supervisor._tracking_runs
-    for _ in range(round(session.limits.rejoin_s / session.dt) - 2):
+    rejoin = round(session.limits.rejoin_s / session.dt)
+    for k in range(rejoin - 2):
+        if k == rejoin - 200:  # the legs left behind in the window's last 0.2 s (5 deg in about 0.2 s)
+            injector.inject("drive_loss", cycles=3000, share=0.0)
         session.cycle()
-        assert not runs.any()
-    for _ in range(5):
-        session.cycle()
-    assert not supervisor._rejoining(session.time_s)
+        assert not session.supervisor._tracking_runs.any()
+    assert session.state is State.RUNNING, _codes(session)
+    _cycles_until(session, State.SAFE_HOLD, limit=300)
+    assert _codes(session)[1:] == ["TRACKING_ERROR"], _codes(session)
 
 
 def test_a_compliant_command_gives_the_gains_back_exactly():

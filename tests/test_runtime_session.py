@@ -138,11 +138,11 @@ def test_a_limit_breached_reaches_the_safe_state_at_once(code, options):
 
 
 def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
-    """INTERACTION_TORQUE: an 80 N m push for 0.3 s -> compliant within 0.1 s, running again after the spell (the
-    impedance force loop yields to part of the push)."""
+    """INTERACTION_TORQUE: a push of about 75 N m for 0.3 s -> compliant within 0.2 s (the patient's pull rises
+    as the legs give way), running again after the spell."""
     session, injector = _walking_session()
-    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
-    assert _cycles_until(session, State.COMPLIANT) <= 100
+    injector.inject("spasm", cycles=300, hip_deg=28.6)
+    assert _cycles_until(session, State.COMPLIANT) <= 200
     assert "INTERACTION_TORQUE" in _codes(session)
     assert CODES["INTERACTION_TORQUE"].priority.name == "MEDIUM"
     assert _cycles_until(session, State.RUNNING) <= round(2 * session.limits.interaction_hold_s / session.dt)
@@ -150,7 +150,7 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
 
 
 @pytest.mark.parametrize("phase", [0.0, 0.25, 0.5, 0.75])
-def test_after_a_spasm_the_walk_goes_on_at_any_phase(phase):
+def test_after_a_spasm_the_walk_goes_on_at_each_phase(phase):
     """A real push (the patient's hips pulling 0.5 rad off their gait for 0.3 s, about 75 N m) at any phase of the
     stride: compliant, then the walk runs on for three more seconds with no other fault. Compliant mode lowers the
     feedback gains and keeps the model's feedforward, and the tracking check waits rejoin_s after the spell (a
@@ -179,21 +179,32 @@ def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end():
 
 
 def test_a_stride_with_a_spell_is_not_the_usual_one():
-    """The stride in which the drives gave way neither becomes the torque the next stride's interaction is measured
-    against nor goes to the law: at its end the usual torque and the reference stay as they were."""
+    """A stride in which the drives gave way, or which began while they did, neither becomes the torque the next
+    stride's interaction is measured against nor goes to the law (the usual torque and the reference stay as they
+    were); the first stride walked whole after the spell does both again."""
     session, injector = _walking_session()
     for _ in range(round(0.8 * session._last_n)):  # the stride's heel strike falls in the spell
         session.cycle()
     usual = session._last_profile
-    injector.inject("spike", cycles=300, joint=0, torque_nm=80.0)
+    injector.inject("spasm", cycles=300, hip_deg=28.6)
     _cycles_until(session, State.COMPLIANT)
     params, stride = session.params.copy(), session.stride
-    for _ in range(5000):
-        if session.stride > stride:
-            break
-        session.cycle()
-    assert session.stride == stride + 1 and session.state is State.COMPLIANT
+
+    def walk_to(end_of: int) -> None:
+        for _ in range(6000):
+            if session.stride > end_of:
+                return
+            session.cycle()
+        raise AssertionError(f"stride {end_of} did not end: {session.state}, {_codes(session)}")
+
+    walk_to(stride)
+    assert session.state is State.COMPLIANT  # the next stride begins in the spell
     assert session._last_profile is usual and np.array_equal(session.params, params)
+    walk_to(stride + 1)
+    assert session._last_profile is usual and np.array_equal(session.params, params)
+    walk_to(stride + 2)
+    assert session._last_profile is not usual and not np.array_equal(session.params, params)
+    assert _codes(session) == ["INTERACTION_TORQUE"]
 
 
 def test_a_lasting_spasm_goes_from_compliant_to_the_safe_state():

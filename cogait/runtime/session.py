@@ -7,7 +7,7 @@ Each cycle (:meth:`Session.cycle`):
     sensors = device.read()                        (an error here is a DEVICE_ERROR)
     faults = supervisor.check_cycle(...)           (each acts, by its action)
     homing:    device.home(...) along a minimum-jerk move to the walk's first posture, then the walk from still
-    running:   device.command(sensors)             compliant: the same at a share of the command
+    running:   device.command(sensors)             compliant: the same at a share of the feedback gains
     safe state: device.hold(...) for compliant_hold_s, then device.brake()
     device.step(sensors, row)                      (the period's samples row; the signals' publisher gets it)
     at the right heel strike: the stride's samples binned -> worker.submit; the newest result, bounded, is the
@@ -415,6 +415,7 @@ class Session:
             self._write(self.device.home(sensors, target, target_velocity, self.supervisor.velocity))
         elif self.state is State.RUNNING:
             self._write(self.device.command(sensors))
+            self._yielded = self._yielded or self.supervisor.rejoining(t)  # the legs on their way back
         elif self.state is State.COMPLIANT:
             self._write(self.device.command(sensors, share=self.device.compliant_share))
             self._yielded = True

@@ -154,7 +154,7 @@ class Supervisor:
         raised, and latched by its action, as any other."""
         return self._fault(code, t, cycle, detail)
 
-    def _rejoining(self, t: float) -> bool:
+    def rejoining(self, t: float) -> bool:
         """Whether the legs are still on their way back to the reference after the last compliant spell."""
         return self._recovered_at is not None and t - self._recovered_at < self.limits.rejoin_s
 
@@ -229,7 +229,7 @@ class Supervisor:
         number against the ``newest`` the device should have given by now (a reading behind it, lost or late,
         is stale), the torque the controller's model expects now (legs, joints) [N m] (None: no interaction
         check) and the ``reference`` angles the drives follow (legs, joints) [rad]. ``compliant`` says the
-        session is already compliant (the drives give only a share of the command: no tracking check). A
+        session is already compliant (the drives yield at a share of their gains: no tracking check). A
         channel that repeats exactly while its joint's reference moves is frozen, one channel alone. Returns the
         new faults."""
         stale = sequence < newest
@@ -243,7 +243,7 @@ class Supervisor:
                         self._low, self._high, self._velocity_cap, self._torque_cap, self._interaction_limit,
                         self._angle_range, self._torque_range, reference, self._previous_reference,
                         self._frozen_runs, self._tracking_limit, self._tracking_runs,
-                        not compliant and not self._rejoining(t))
+                        not compliant and not self.rejoining(t))
         self.sound = not flags & (_NAN | _RANGE)
         new: list[Fault] = []
         new += self._sensor_check("SENSOR_NAN", bool(flags & _NAN), t, cycle, "angle or torque not finite")

@@ -43,6 +43,7 @@ COMPLIANT_SHARE = 0.3
 #: the simulated patient's wanted offsets d of eq. (5), hip and knee, which a rehearsed spasm moves
 _WANTED_OFFSETS = [PATIENT.ix.desired_hip_d, PATIENT.ix.desired_knee_d]
 #: the CONTROLLER fields compliant mode scales: the PD's gains (eq. 2), the impedance's stiffness and damping
+#: (eq. 17; its model feedforward and force loop kept)
 _FEEDBACK = [CONTROLLER.names.index(name) for name in ("kp", "kd", "stiffness", "damping")]
 #: the drive command's change per period is rate-limited to SLEW_A_PER_CYCLE [A] (the PD on the noisy
 #: potentiometers changes it by up to 9.6 A a period walking, measured, so the limit is loose: it removes jumps
@@ -137,11 +138,12 @@ class LokomatRuntime:
 
     def command(self, sensors: dict, share: float = 1.0) -> np.ndarray:
         """The controller's command for ``sensors`` (legs, joints) [A]; the session checks it and :meth:`write` s
-        it. Compliant mode (``share`` < 1) gives the feedback gains at that share, the PD's or the impedance's
-        stiffness and damping, and keeps the model's feedforward whole: the drives still carry the legs along the
-        reference and yield to the patient by the lower stiffness (the Lokomat's guidance force turned down).
-        A share of the whole command dropped the legs' weight with it: they fell 6-10 deg behind the reference
-        in a 1 s spell, and the whole command at its end latched a fault at most gait phases."""
+        it. Compliant mode (``share`` < 1) gives the feedback gains at that share (the impedance's stiffness and
+        damping, the PD's gains) and keeps the impedance's model feedforward whole: the drives still carry the
+        legs along the reference and yield to the patient by the lower stiffness (the Lokomat's guidance force
+        turned down). Under PD, which has no feedforward, that is the same share of the whole command as before.
+        A share of the impedance's whole command dropped the legs' weight with it: they fell 6-10 deg behind the
+        reference in a 1 s spell, and the whole command at its end latched a fault at most gait phases."""
         gains = self.trial.controller.gains
         if share != 1.0:
             kept = gains[:, _FEEDBACK].copy()
