@@ -150,7 +150,7 @@ def test_each_fault_code_through_the_real_loop(host, code):
     injection, state, most_cycles = CASES[code]
     for attempt in range(TRIES.get(code, 1)):
         fault, cycle = _inject_and_wait(host, code, injection, most_cycles)
-        if fault is not None or attempt == TRIES.get(code, 1) - 1:
+        if fault is not None:
             break
         time.sleep(0.37 * (attempt + 1))  # another phase of the stride after the walk's restart
     assert fault is not None, (code, host.loop.faults[-4:])

@@ -201,7 +201,8 @@ class Session:
         self._unanswered: list[int] = []  # strides submitted to the worker and not answered yet
         self._sequence0 = self._cycle0 = 0
         self._last_profile: np.ndarray | None = None
-        self._yielded = False  # the stride so far had a compliant spell: its torques are no walk's usual ones
+        # the stride so far had a compliant spell or its rejoin: its torques are no walk's usual ones
+        self._yielded = False
         self._last_sound: dict | None = None
         self._last_n = 1
         self._limb_phase = np.array([float(p) for p in self._channels.limb_phase])

@@ -144,14 +144,15 @@ class LokomatRuntime:
         turned down). Under PD, which has no feedforward, that is the same share of the whole command as before.
         A share of the impedance's whole command dropped the legs' weight with it: they fell 6-10 deg behind the
         reference in a 1 s spell, and the whole command at its end latched a fault at most gait phases."""
-        gains = self.trial.controller.gains
-        if share != 1.0:
+        if share == 1.0:
+            current = self.controller.command(sensors)
+        else:
+            gains = self.trial.controller.gains
             kept = gains[:, _FEEDBACK].copy()
             gains[:, _FEEDBACK] *= share
-        try:
-            current = self.controller.command(sensors)
-        finally:
-            if share != 1.0:
+            try:
+                current = self.controller.command(sensors)
+            finally:
                 gains[:, _FEEDBACK] = kept
         self._target[:] = self.controller.reference
         self._hold = None
