@@ -179,6 +179,18 @@ def test_without_the_flag_there_is_nothing_to_inject():
         host.close()
 
 
+def test_a_spasm_on_a_passive_patient_is_refused_saying_why():
+    """A spasm before the simulated patient's onset stride would pull nothing: 409, naming the onset, not 'injected'."""
+    config = dataclasses.replace(demo_config(0), patient=dataclasses.replace(demo_config(0).patient, onset_stride=30))
+    host = RuntimeHost("lokomat", config, tolerant(inject_faults=True))
+    try:
+        with pytest.raises(CommandError, match="passive until stride 30") as refused:
+            host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300})
+        assert refused.value.status == 409 and host.loop.injections == []
+    finally:
+        host.close()
+
+
 def test_an_injection_names_its_fields(host):
     """An unknown kind or field is refused naming what is allowed."""
     with pytest.raises(CommandError, match="allowed: drop, delay"):

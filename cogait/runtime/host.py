@@ -57,7 +57,7 @@ def json_options(options: dict) -> str:
 
 
 class CommandError(ValueError):
-    """An operator's command that is not allowed: ``message`` says what is, HTTP ``status`` 400 or 429."""
+    """An operator's command that is not allowed: ``message`` says what is, HTTP ``status`` 400, 404, 409 or 429."""
 
     def __init__(self, message: str, status: int = 400):
         super().__init__(message)
@@ -461,6 +461,12 @@ class RuntimeHost:
         for key in ("cycles", "leg", "joint", "lag", "after"):
             if key in options:
                 options[key] = int(options[key])
+        if kind == "spasm":
+            stride, acts_from = int(self.loop.status()[0]["stride"]), self.device.patient_acts_from
+            if stride < acts_from:  # said, not rehearsed: a spasm pulls through the patient's own muscles
+                raise CommandError(f"inject spasm: the simulated patient is passive until stride {acts_from} (the "
+                                   f"walk is at stride {stride}), so a spasm would pull nothing; set "
+                                   f"patient.onset_stride lower in --config to rehearse one sooner", status=409)
         if kind == "law_hang":
             self.loop.hang_law()
         elif kind in ("law_error", "law_slow", "law_jump"):

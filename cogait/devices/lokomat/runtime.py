@@ -103,6 +103,8 @@ class LokomatRuntime:
         #: reference, and the stride from which the law adapts
         self.expected_torque = self.trial.expected_torque
         self.adapt_from = config.baseline_strides
+        #: the stride from which the simulated patient acts (its onset): before it, its legs pull on nothing
+        self.patient_acts_from = config.patient.onset_stride
         self._k = 0
         self._hold: np.ndarray | None = None
         #: what the drives follow now, recorded as the reference channels: the controller's reference while it
