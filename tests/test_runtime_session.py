@@ -149,13 +149,15 @@ def test_a_short_spasm_makes_the_session_compliant_then_it_walks_on():
     assert not session.supervisor.latched
 
 
-@pytest.mark.parametrize("phase", [0.0, 0.25, 0.5, 0.75])
-def test_after_a_spasm_the_walk_goes_on_at_each_phase(phase):
+@pytest.mark.parametrize(("algorithm", "phase"), [("impedance", 0.0), ("impedance", 0.25), ("impedance", 0.5),
+                                                   ("impedance", 0.75), ("direct", 0.25), ("direct", 0.75)])
+def test_after_a_spasm_the_walk_goes_on_at_each_phase(algorithm, phase):
     """A real push (the patient's hips pulling 0.5 rad off their gait for 0.3 s, about 75 N m) at any phase of the
-    stride: compliant, then the walk runs on for three more seconds with no other fault. Compliant mode lowers the
-    feedback gains and keeps the model's feedforward, and the tracking check waits rejoin_s after the spell (a
-    share of the whole command, at once back to all of it, latched PERSISTS or a tracking error at 8 of 8 phases)."""
-    session, injector = _walking_session()
+    stride, under the impedance or PD: compliant, then the walk runs on for three more seconds with no other fault.
+    Compliant mode lowers the feedback gains and keeps the model's feedforward, the gains ramp back over rejoin_s,
+    and the tracking check waits as long (a share of the whole command, at once back to all of it, latched PERSISTS
+    or a tracking error at 8 of 8 phases; the PD's gains back at once, PERSISTS at these two and two more)."""
+    session, injector = _walking_session(algorithm)
     for _ in range(round(phase * session._last_n)):  # the last stride's samples
         session.cycle()
     injector.inject("spasm", cycles=300, hip_deg=28.6)
@@ -166,15 +168,42 @@ def test_after_a_spasm_the_walk_goes_on_at_each_phase(phase):
     assert session.state is State.RUNNING and _codes(session) == ["INTERACTION_TORQUE"], _codes(session)
 
 
-def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end():
-    """INTERACTION_PERSISTS within a few cycles of the spell's end: the interaction is measured through the spell
-    (its excess ignored while compliant), so it does not rise from zero again after it (it took ~20 cycles, and a
-    tracking error came first)."""
-    session, injector = _walking_session()
+def test_under_pd_the_feedback_comes_back_along_a_ramp_over_rejoin_s():
+    """After a spell under PD the drives' feedback share rises from the spell's to whole, smoothly and without a
+    step, over rejoin_s; then the whole command again. Under the impedance the gains are whole at once."""
+    assert not _walking_session()[0].device.rejoins_gradually
+    session, injector = _walking_session("direct")
+    shares = []
+    own = session.device.command
+
+    def command(sensors, share=1.0):
+        shares.append(share)
+        return own(sensors, share=share)
+
+    session.device.command = command
+    injector.inject("spasm", cycles=300, hip_deg=28.6)
+    _cycles_until(session, State.COMPLIANT)
+    _cycles_until(session, State.RUNNING)
+    shares.clear()
+    rejoin = round(session.limits.rejoin_s / session.dt)
+    for _ in range(rejoin + 5):
+        session.cycle()
+    ramp = np.array(shares[:rejoin - 1])
+    assert session.device.compliant_share < ramp[0] < 0.31 and np.all(np.diff(ramp) > 0.0)
+    assert np.max(np.diff(ramp)) < 2.0 * (1.0 - session.device.compliant_share) / rejoin  # 15/8 at mid-ramp
+    assert ramp[-1] > 0.99 and shares[-5:] == [1.0] * 5
+
+
+@pytest.mark.parametrize(("algorithm", "most_cycles"), [("impedance", 5), ("direct", 200)])
+def test_a_push_that_outlasts_the_spell_persists_at_the_spell_s_end(algorithm, most_cycles):
+    """INTERACTION_PERSISTS within a few cycles of the spell's end (under PD, whose gains ramp back, within 0.2 s,
+    as the drives stiffen against the push): the interaction is measured through the spell (its excess ignored while
+    compliant), so it does not rise from zero again after it (it took ~20 cycles, and a tracking error came first)."""
+    session, injector = _walking_session(algorithm)
     injector.inject("spasm", cycles=3000, hip_deg=28.6)
     _cycles_until(session, State.COMPLIANT)
     _cycles_until(session, State.RUNNING)
-    assert _cycles_until(session, State.SAFE_HOLD) <= 5
+    assert _cycles_until(session, State.SAFE_HOLD) <= most_cycles
     assert _codes(session) == ["INTERACTION_TORQUE", "INTERACTION_PERSISTS"]
 
 

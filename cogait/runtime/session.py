@@ -7,7 +7,8 @@ Each cycle (:meth:`Session.cycle`):
     sensors = device.read()                        (an error here is a DEVICE_ERROR)
     faults = supervisor.check_cycle(...)           (each acts, by its action)
     homing:    device.home(...) along a minimum-jerk move to the walk's first posture, then the walk from still
-    running:   device.command(sensors)             compliant: the same at a share of the feedback gains
+    running:   device.command(sensors)             compliant: the same at a share of the feedback gains, and
+                                                   back to whole along a ramp after (device.rejoins_gradually)
     safe state: device.hold(...) for compliant_hold_s, then device.brake()
     device.step(sensors, row)                      (the period's samples row; the signals' publisher gets it)
     at the right heel strike: the stride's samples binned -> worker.submit; the newest result, bounded, is the
@@ -189,8 +190,9 @@ class Session:
         self._samples = device.samples.empty(device.max_samples)
         self._k = 0
         # each spell's first cycle: spells are timed in whole cycles (t_k = k dt), not by subtracting times
-        self._safe_from = self._compliant_from = self._homing_from = 0
+        self._safe_from = self._compliant_from = self._homing_from = self._rejoin_from = 0
         self._homing: MinimumJerkMove | None = None
+        self._rejoin: MinimumJerkMove | None = None  # the feedback's share back to whole after a compliant spell
         self._pending_gains: list[tuple[str, float]] = []
         self._ramps: dict[str, tuple[float, float, int]] = {}  # key: (from, to, first cycle)
         self._last_command: np.ndarray | None = None
@@ -415,14 +417,21 @@ class Session:
             target, target_velocity = self._homing.at(self._spell(self._homing_from) * self.dt)
             self._write(self.device.home(sensors, target, target_velocity, self.supervisor.velocity))
         elif self.state is State.RUNNING:
-            self._write(self.device.command(sensors))
-            self._yielded = self._yielded or self.supervisor.rejoining(t)  # the legs on their way back
+            rejoining = self.supervisor.rejoining(t)  # the legs on their way back
+            if rejoining and self.device.rejoins_gradually:
+                self._write(self.device.command(sensors, share=self._rejoin_share()))
+            else:
+                self._write(self.device.command(sensors))
+            self._yielded = self._yielded or rejoining
         elif self.state is State.COMPLIANT:
             self._write(self.device.command(sensors, share=self.device.compliant_share))
             self._yielded = True
             if self._spell(self._compliant_from) >= self._cycles(self.limits.interaction_hold_s):
                 self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
                 self.supervisor.recovered(t)
+                self._rejoin = MinimumJerkMove(np.array(self.device.compliant_share), np.array(1.0),
+                                               self.limits.rejoin_s)
+                self._rejoin_from = self.cycle_count
         elif self.state is State.SAFE_HOLD:
             if self._spell(self._safe_from) < self._cycles(self.limits.compliant_hold_s):
                 if self._hold_posture is None:
@@ -433,6 +442,12 @@ class Session:
                 self._write(self.device.hold(sensors, self.supervisor.velocity, self._hold_posture))
             else:
                 self._brake()
+
+    def _rejoin_share(self) -> float:
+        """The drives' feedback share while the legs rejoin the reference after a compliant spell, where the device
+        ``rejoins_gradually``: from the spell's share back to whole along a minimum-jerk ramp over ``rejoin_s``."""
+        share, _ = self._rejoin.at(self._spell(self._rejoin_from) * self.dt)
+        return float(share)
 
     def _brake(self) -> None:
         self.device.brake()

@@ -46,7 +46,7 @@ class SafetyLimits:
     limit makes the session compliant for ``interaction_hold_s``; above it again within as long after, the session
     goes to its safe state (compliant, the drives' torque profile is not the last stride's, so the check waits for
     the walk to resume). After a spell the tracking check waits ``rejoin_s`` more: the legs yielded to the patient
-    and come back to the reference under the whole gains (a push of the Fig. 5 patient's hips: 5-8 deg behind at the
+    and come back to the reference as the gains do (a push of the Fig. 5 patient's hips: 5-8 deg behind at the
     spell's end, back under the limit within 0.4 s, measured). The defaults are cogait's: the torque caps just under
     the simulated drives' least capacity (178 and 116 N m), and limits about three times what a simulated FIG5
     patient reaches walking under either controller (interaction 14 / 12 N m, velocity 146 / 250 deg/s, hip / knee,

@@ -105,6 +105,13 @@ class LokomatRuntime:
         self.adapt_from = config.baseline_strides
         #: the stride from which the simulated patient acts (its onset): before it, its legs pull on nothing
         self.patient_acts_from = config.patient.onset_stride
+        #: after a compliant spell, the feedback gains come back along a ramp over the session's rejoin_s rather than
+        #: at once: under PD, whose compliant mode is a share of the whole command, the legs sag 5-8 deg in a spell,
+        #: and the whole gains at once pulled them back in a jerk (INTERACTION_PERSISTS at 4 of 8 gait phases after
+        #: a spasm; with the ramp none). Not under the impedance: its feedforward keeps the legs on the reference
+        #: through the spell (8 of 8 walk on either way), and its force loop, kept whole, would go on yielding the
+        #: legs to a torque reading that lies while the stiffness came back (ROM_EXCEEDED, not PERSISTS)
+        self.rejoins_gradually = config.controller_kind == "position"
         self._k = 0
         self._hold: np.ndarray | None = None
         #: what the drives follow now, recorded as the reference channels: the controller's reference while it
@@ -143,7 +150,8 @@ class LokomatRuntime:
         it. Compliant mode (``share`` < 1) gives the feedback gains at that share (the impedance's stiffness and
         damping, the PD's gains) and keeps the impedance's model feedforward whole: the drives still carry the
         legs along the reference and yield to the patient by the lower stiffness (the Lokomat's guidance force
-        turned down). Under PD, which has no feedforward, that is the same share of the whole command as before.
+        turned down). Under PD, which has no feedforward, that is the same share of the whole command as before,
+        and the session brings it back along a ramp after the spell (:attr:`rejoins_gradually`).
         A share of the impedance's whole command dropped the legs' weight with it: they fell 6-10 deg behind the
         reference in a 1 s spell, and the whole command at its end latched a fault at most gait phases."""
         if share == 1.0:
