@@ -83,9 +83,14 @@ def pack_chain(links: list[ChainLink] | tuple[ChainLink, ...]) -> np.ndarray:
 # ---- kernels ---------------------------------------------------------------------------------------------------
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _in_world(phi, along, forward):
+def in_world(phi, along, forward):
     """The link-frame offset (along, forward) at absolute angle ``phi`` in the world: along u(phi) + forward n(phi)."""
-    s, c = math.sin(phi), math.cos(phi)
+    return _offset(math.sin(phi), math.cos(phi), along, forward)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _offset(s, c, along, forward):
+    """:func:`in_world` from the angle's sine ``s`` and cosine ``c``."""
     return along * s + forward * c, -along * c + forward * s
 
 
@@ -102,7 +107,7 @@ def link_frames(q, links, root):
             joints[i, 0], joints[i, 1] = root[0], root[1]
         else:
             phi[i] = phi[p] + q[i]
-            dx, dz = _in_world(phi[p], links[i, _L.joint_along], links[i, _L.joint_forward])
+            dx, dz = in_world(phi[p], links[i, _L.joint_along], links[i, _L.joint_forward])
             joints[i, 0], joints[i, 1] = joints[p, 0] + dx, joints[p, 1] + dz
     return phi, joints
 
@@ -113,17 +118,18 @@ def link_centres(q, links, root):
     phi, joints = link_frames(q, links, root)
     centres = np.empty_like(joints)
     for k in range(links.shape[0]):
-        dx, dz = _in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
+        dx, dz = in_world(phi[k], links[k, _L.com_along], links[k, _L.com_forward])
         centres[k, 0], centres[k, 1] = joints[k, 0] + dx, joints[k, 1] + dz
     return joints, centres
 
 
 #: the columns of one pass's scratch over the links: each link's absolute angle, its joint's position, its centre's
 #: offset from the joint and its centre's position, its absolute rate and acceleration, its joint's linear
-#: acceleration, the force its subtree needs, and its joint's and centre's velocities (for C). One (n, columns) array
-#: per call: numba allocates every array apart,
-#: and the dozen small ones a pass would otherwise take cost four times the pass's arithmetic.
-_PHI, _JX, _JZ, _RX, _RZ, _CX, _CZ, _W, _AL, _AX, _AZ, _FX, _FZ, _VJX, _VJZ, _VCX, _VCZ, _COLUMNS = range(18)
+#: acceleration, the force its subtree needs, its joint's and centre's velocities (for C), and the sine and cosine of
+#: its angle. One (n, columns) array per call: numba allocates every array apart, and the dozen small ones a pass
+#: would otherwise take cost four times the pass's arithmetic.
+(_PHI, _JX, _JZ, _RX, _RZ, _CX, _CZ, _W, _AL, _AX, _AZ, _FX, _FZ, _VJX, _VJZ, _VCX, _VCZ, _SIN, _COS,
+ _COLUMNS) = range(20)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -136,10 +142,13 @@ def _frames_into(q, links, root_x, root_z, work):
             work[i, _JX], work[i, _JZ] = root_x, root_z
         else:
             phi = work[p, _PHI] + q[i]
-            dx, dz = _in_world(work[p, _PHI], links[i, _L.joint_along], links[i, _L.joint_forward])
+            dx, dz = _offset(work[p, _SIN], work[p, _COS], links[i, _L.joint_along], links[i, _L.joint_forward])
             work[i, _JX], work[i, _JZ] = work[p, _JX] + dx, work[p, _JZ] + dz
         work[i, _PHI] = phi
-        rx, rz = _in_world(phi, links[i, _L.com_along], links[i, _L.com_forward])
+        # each link's sine and cosine once, for its centre and its children's joints: the trigonometry was most of a
+        # pass's cost
+        work[i, _SIN], work[i, _COS] = math.sin(phi), math.cos(phi)
+        rx, rz = _offset(work[i, _SIN], work[i, _COS], links[i, _L.com_along], links[i, _L.com_forward])
         work[i, _RX], work[i, _RZ] = rx, rz
         work[i, _CX], work[i, _CZ] = work[i, _JX] + rx, work[i, _JZ] + rz
 
@@ -374,7 +383,7 @@ def forward_dynamics(q, qd, tau, links, gravity):
 def point_position(q, links, root, link, along, forward):
     """The world position (x, z) [m] of the point (along, forward) of ``link``."""
     phi, joints = link_frames(q, links, root)
-    dx, dz = _in_world(phi[link], along, forward)
+    dx, dz = in_world(phi[link], along, forward)
     return joints[link, 0] + dx, joints[link, 1] + dz
 
 
@@ -384,7 +393,7 @@ def point_jacobian(q, links, root, link, along, forward):
     joint j's position; the others do not move it."""
     n = links.shape[0]
     phi, joints = link_frames(q, links, root)
-    dx, dz = _in_world(phi[link], along, forward)
+    dx, dz = in_world(phi[link], along, forward)
     x, z = joints[link, 0] + dx, joints[link, 1] + dz
     jac = np.zeros((2, n))
     j = link
@@ -401,7 +410,7 @@ def point_motion(q, qd, links, root, link, along, forward):
     one pass: J_dot q_dot is the point's acceleration at q_ddot = 0, each link on its path turning at its absolute
     rate w about its joint, -w^2 times the arm from its joint to the next joint (or to the point)."""
     phi, joints = link_frames(q, links, root)
-    dx, dz = _in_world(phi[link], along, forward)
+    dx, dz = in_world(phi[link], along, forward)
     x, z = joints[link, 0] + dx, joints[link, 1] + dz
     n = links.shape[0]
     jac = np.zeros((2, n))

@@ -47,6 +47,8 @@ from cogait.devices.events import FALLING, MAX_ITERATIONS, RISING, Events, brack
 from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
+    in_world,
+    link_frames,
     mass_and_bias,
     mass_matrix,
     point_jacobian,
@@ -54,6 +56,7 @@ from cogait.models.planar_chain import (
     point_position,
     root_reaction,
 )
+from cogait.small_products import dot, matmul, matvec, matvec_t
 from cogait.spd import cholesky, cholesky_solve, solve_factored, solve_factored_columns
 
 #: the plant's events within a step (its end, the heel strike, last)
@@ -85,7 +88,7 @@ def _wrap(a):
 @numba.njit(cache=True, nogil=True)
 def physical_angles(q):
     """The orthosis's joint angles (6,) [rad] (joints.PHYSICAL) of the chain's q (7,), in [-pi, pi)."""
-    out = _PFD @ q[1:] + _OFFSET
+    out = matvec(_PFD, q[1:]) + _OFFSET
     for i in range(6):
         out[i] = _wrap(out[i])
     return out
@@ -146,12 +149,12 @@ def rear_constraints(q, qd, links, root, plant, contact):
     w = contact[_C.stiffness]
     p, jac, jac_dot_qd = point_motion(q, qd, links, root, SWING_FOOT, plant[_P.toe_along], plant[_P.toe_forward])
     c[:2] = jac
-    goal[:2] = (-jac_dot_qd - 2.0 * w * (jac @ qd)
+    goal[:2] = (-jac_dot_qd - 2.0 * w * matvec(jac, qd)
                 - w * w * (p - np.array([contact[_C.x], contact[_C.z]])))
     if rows == 3:
         for j in REAR_FOOT_PATH:
             c[2, j] = 1.0
-        goal[2] = -2.0 * w * (c[2] @ qd) - w * w * (c[2] @ q - contact[_C.rear_angle])
+        goal[2] = -2.0 * w * dot(c[2], qd) - w * w * (dot(c[2], q) - contact[_C.rear_angle])
     return c, goal
 
 
@@ -164,7 +167,7 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
     m, bias = mass_and_bias(q, qd, links, gravity)
     root_acc = contact[_C.root_acc]
     rhs = tau - bias - m[:, 0] * root_acc
-    rhs[1:] += _PFD.T @ patient_torque(q, target, stiffness)
+    rhs[1:] += matvec_t(_PFD, patient_torque(q, target, stiffness))
     a = np.ascontiguousarray(m[1:, 1:])
     out = np.zeros(7)
     out[0] = root_acc
@@ -175,8 +178,8 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
         factor = cholesky(a)
         a_inv_b = solve_factored(factor, rhs[1:])
         a_inv_ct = solve_factored_columns(factor, np.ascontiguousarray(cf.T))
-        lam = cholesky_solve(cf @ a_inv_ct, goal - c[:, 0] * root_acc - cf @ a_inv_b)
-        out[1:] = a_inv_b + a_inv_ct @ lam
+        lam = cholesky_solve(matmul(cf, a_inv_ct), goal - c[:, 0] * root_acc - matvec(cf, a_inv_b))
+        out[1:] = a_inv_b + matvec(a_inv_ct, lam)
         wrench[:c.shape[0]] = lam
     else:
         out[1:] = cholesky_solve(a, rhs[1:])
@@ -213,7 +216,7 @@ def contact_impact(q, qd, links, root, plant, contact):
     ca = np.ascontiguousarray(rear[:, 1:])
     a_inv_ct = solve_factored_columns(cholesky(a), np.ascontiguousarray(ca.T))
     out = qd.copy()
-    out[1:] += a_inv_ct @ cholesky_solve(ca @ a_inv_ct, -(rear @ qd))
+    out[1:] += matvec(a_inv_ct, cholesky_solve(matmul(ca, a_inv_ct), -matvec(rear, qd)))
     return out
 
 
@@ -364,9 +367,10 @@ def foot_heights(q, links, root, plant):
     links_of = (SWING_FOOT, SWING_FOOT, STANCE_FOOT)
     along = (plant[_P.heel_along], plant[_P.toe_along], 0.0)
     forward = (plant[_P.heel_forward], plant[_P.toe_forward], plant[_P.foot_length])
+    phi, joints = link_frames(q, links, root)  # once for the three points
     for k in range(3):
-        x, z = point_position(q, links, root, links_of[k], along[k], forward[k])
-        out[k, 0], out[k, 1] = z - root[1], x
+        dx, dz = in_world(phi[links_of[k]], along[k], forward[k])
+        out[k, 0], out[k, 1] = joints[links_of[k], 1] + dz - root[1], joints[links_of[k], 0] + dx
     return out
 
 

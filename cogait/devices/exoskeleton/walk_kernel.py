@@ -33,6 +33,7 @@ from cogait.devices.exoskeleton.plant import (
     zmp_of_motion,
 )
 from cogait.models.planar_chain import coriolis_matrix, mass_and_bias
+from cogait.small_products import matmul, matvec, matvec_t
 from cogait.spd import cholesky_solve, cholesky_solve_columns
 
 _P = PLANT.ix
@@ -72,7 +73,8 @@ def feedback(q, qd, q_ref, qd_ref, m, c, law, mean, directions, centre, half, xs
             rho = min(max((coord - centre[p]) / half[p], -1.0), 1.0)
             if int(law[_W.basis_size]) > 1:
                 x_rho += rho * xs[1 + p]
-        out[1:] = -(b2.T @ cholesky_solve(x_rho, x)) - c2 @ x  # (X^-1 B_2)^T x = B_2^T X^-1 x, X symmetric
+        # (X^-1 B_2)^T x = B_2^T X^-1 x, X symmetric
+        out[1:] = -matvec_t(b2, cholesky_solve(x_rho, x)) - matvec(c2, x)
     else:
         out[1:] = -2.0 * w * x[:6] - w * x[6:]
     return out
@@ -90,7 +92,7 @@ def consistent(acc, q, qd, m, model, root, plant, contact):
     a = np.ascontiguousarray(m[1:, 1:])
     a_inv_ct = cholesky_solve_columns(a, np.ascontiguousarray(cf.T))
     out = acc.copy()
-    out[1:] -= a_inv_ct @ cholesky_solve(cf @ a_inv_ct, cons @ acc - goal)
+    out[1:] -= matvec(a_inv_ct, cholesky_solve(matmul(cf, a_inv_ct), matvec(cons, acc) - goal))
     return out
 
 
@@ -127,7 +129,7 @@ def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, root, plant, conta
         planned[_C.rear_flat] = 0.0
     if planned[_C.pinned] > 0.0:
         acc = consistent(acc, q, qd, m, model, root, plant, planned)
-    tau = m @ acc + c @ qd_ref + g
+    tau = matvec(m, acc) + matvec(c, qd_ref) + g
     if planned[_C.pinned] > 0.0:
         force, zmp = ground_reaction(q_ref, qd_ref, qdd_ref, model, root, gravity)
         toe, jac = rear_toe(q, model, root, plant)
@@ -140,7 +142,7 @@ def law_torque(q, qd, q_ref, qd_ref, qdd_ref, model, gravity, root, plant, conta
             # the foot behind the toe, or under the ZMP where that is further back), so it does not chatter
             press = -HEEL_PRESS_SHARE * plant[_P.foot_length] * f[1]
             moment = min((zmp - toe[0]) * force[1], press) if share >= 1.0 else press
-        tau -= jac.T @ f
+        tau -= matvec_t(jac, f)
         if moment != 0.0:
             for j in REAR_FOOT_PATH:
                 tau[j] -= moment
@@ -177,7 +179,7 @@ def record_period(row, k, dt, q, qd, acc, tau, disturbance, target, stiffness, r
     row[_R.t] = k * dt
     row[_R.q0:_R.q0 + 7] = q
     row[_R.qd0:_R.qd0 + 7] = qd
-    row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = PHYSICAL_FROM_GENERALISED @ (tau[1:] - disturbance)
+    row[_R.drive_stance_hip:_R.drive_stance_hip + 6] = matvec(PHYSICAL_FROM_GENERALISED, tau[1:] - disturbance)
     row[_R.patient_stance_hip:_R.patient_stance_hip + 6] = patient_torque(q, target, stiffness)
     row[_R.disturbance_q1:_R.disturbance_q1 + 6] = disturbance
     row[_R.reference_stance_hip:_R.reference_stance_hip + 6] = physical_angles(ref_q)
