@@ -283,8 +283,8 @@ class MujocoStep:
                                                                     stiffness, plant, contact, log, count,
                                                                     time0 + k * dt, k)
             count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i],
-                                              stiffness, ref_q[i], force, plant_links, root, plant, gravity, log,
-                                              count, time0, margin_was)
+                                              stiffness, ref_q[i], force, plant_links, root, plant, contact, gravity,
+                                              log, count, time0, margin_was)
             q, qd = q_new, qd_new
             if struck >= 0.0:
                 return q, qd, k + 1, struck, count

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 from cogait.devices.exoskeleton.body import biped_chain, table1_biped
+from cogait.devices.exoskeleton.channels import STEP_RECORD
 from cogait.devices.exoskeleton.heel_strike import absolute, impact, land
 from cogait.devices.exoskeleton.joints import gait_joints
 from cogait.devices.exoskeleton.pattern import PatternShape, plan_step, step_pose
-from cogait.devices.exoskeleton.plant import zmp_of_motion
+from cogait.devices.exoskeleton.plant import foot_heights, zmp_of_motion
 from cogait.devices.exoskeleton.step_adaptation import optimal_gait
-from cogait.devices.exoskeleton.walk import WalkRequest, blend, walk
+from cogait.devices.exoskeleton.walk import WalkRequest, blend, plant_parameters, walk
 from cogait.devices.exoskeleton.walk_report import tracking_error, walk_summary
 from cogait.devices.exoskeleton.zmp import zmp_x
 from cogait.models.planar_chain import center_of_mass, mass_matrix, point_jacobian
@@ -24,6 +25,7 @@ from cogait.units import GRAVITY_M_S2
 
 BIPED = table1_biped()
 LINKS = biped_chain(BIPED, "heel")
+_R = STEP_RECORD.ix
 
 
 @pytest.fixture(scope="module")
@@ -117,12 +119,37 @@ def quiet_walk():
 
 def test_undisturbed_the_computed_torque_walk_tracks_its_pattern_with_the_zmp_inside(quiet_walk):
     """No patient, no disturbance, the model exact: tracking within 3 mrad RMS (15 at most, where the rear heel
-    lets go a little after the pattern lifts it), the ZMP inside at every period."""
+    lets go a little after the pattern lifts it), the ZMP inside at every period but the few after the rear heel
+    lifts, where it passes behind the rear toe by under 15 mm (11.7 measured) for under 10 ms: the stance foot's
+    roll is prescribed, and its heel's pin gives a moment that no heel could (the plant module docstring)."""
     summary = walk_summary(quiet_walk)
     assert summary["tracking_rms_rad"] < 3e-3
     assert max(np.abs(tracking_error(s.record)).max() for s in quiet_walk["steps"]) < 15e-3
-    assert summary["zmp_margin_min_m"] > 0.0
-    assert all(e["zmp_exit"] == [] for e in summary["events"])
+    assert summary["zmp_margin_min_m"] > -0.015
+    for step, events in zip(quiet_walk["steps"], summary["events"], strict=True):
+        heel_off = step.events.times("rear_heel_off")[0]
+        assert len(events["zmp_exit"]) == len(events["zmp_return"]) == 1
+        assert heel_off <= events["zmp_exit"][0] < events["zmp_return"][0] < heel_off + 0.01
+
+
+def test_the_support_polygon_is_the_contacts_the_plant_holds(quiet_walk):
+    """The rear heel bounds the support only while the contact holds the rear foot flat: in the periods after it
+    lifts, while it is still within the 2 mm a height tolerance would take for the ground, the polygon's back is the
+    rear toe; the stance toe bounds it from the period the foot's roll ends in, not before."""
+    step = quiet_walk["steps"][0]
+    root = np.array([step.root[0] - step.frame_shift_m, step.root[1]])  # the stance heel in the record's frame
+    record, plant = step.record, plant_parameters(BIPED, root)
+    heel_off = round((step.events.times("rear_heel_off")[0] - step.start_s) / 1e-3)
+    low_heels = 0
+    for row in record[heel_off + 1:heel_off + 8]:
+        heel, toe, _ = foot_heights(row[_R.q0:_R.q0 + 7], LINKS, root, plant)
+        low_heels += heel[0] < 0.002
+        assert row[_R.support_back] == pytest.approx(toe[1], abs=1e-12)
+    assert low_heels > 0  # the case a height tolerance got wrong
+    flat = step.events.times("foot_flat")[0] - step.start_s
+    for row in record:
+        toe_counts = row[_R.support_front] > root[0] + 1e-9  # the front is the stance heel or the stance toe
+        assert toe_counts == ((round(row[_R.t] / 1e-3) + 1) * 1e-3 >= flat), row[_R.t]  # the period it ends in
 
 
 def test_each_step_logs_one_rear_toe_off_inside_its_double_support(quiet_walk):
@@ -142,13 +169,14 @@ def test_the_walk_puts_each_step_where_the_last_one_landed(quiet_walk):
 
 def test_under_the_seeds_disturbance_the_hinf_walk_tracks_within_5_mrad():
     """The H-infinity walk on the nominal gait with the seed's disturbance: RMS under 5 mrad; the ZMP leaves the
-    support in under 1 % of the periods, by under 40 mm (29 mm measured, in the first double support, where the
-    disturbance is largest)."""
+    support in under 2 % of the periods (1.2-1.6 % measured), by under 100 mm (95 mm measured: in double support,
+    after the rear heel lifts, the disturbance's held steps kick it behind the rear toe; the prescribed roll's pin
+    gives the moment)."""
     result = walk(WalkRequest(steps=3, patient=None), BIPED)
     summary = walk_summary(result)
     assert summary["tracking_rms_rad"] < 5e-3
-    assert all(e["zmp_outside_share"] < 0.01 for e in summary["events"])
-    assert summary["zmp_margin_min_m"] > -0.04
+    assert all(e["zmp_outside_share"] < 0.02 for e in summary["events"])
+    assert summary["zmp_margin_min_m"] > -0.1
     assert summary["gamma"] > 0
 
 

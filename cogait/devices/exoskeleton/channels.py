@@ -16,7 +16,8 @@ LAWS = ("hinf", "computed_torque")
 HINF, COMPUTED_TORQUE = range(len(LAWS))
 
 #: the plant's scalars: gravity, the stance heel (the chain's root), how close to the ground a foot point counts
-#: as on it (for the support polygon and the rear toe's contact) and the swing heel as struck, how high the swing
+#: as on it (the rear toe's, at a step's start and in the controller's plan; the support polygon is the
+#: contacts') and the swing heel as struck, how high the swing
 #: heel must rise before its coming down counts as a heel strike, the rear toe's
 #: contact's Baumgarte rate, how long the stance foot rolls on its heel to flat, and the foot's points in a foot
 #: link's frame (cogait.devices.exoskeleton.body.foot_points)

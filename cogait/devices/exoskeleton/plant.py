@@ -28,8 +28,8 @@ at T_c in that case (walk.py), the heel put on the ground.
 that the ground must supply, through both contacts, and the ground's force is the body's weight with its centre of
 mass's acceleration, F = m (c_ddot + g); on level ground the point of zero moment is x_heel + tau_0 / F_z (a test
 holds it to the link-by-link formula of :mod:`cogait.devices.exoskeleton.zmp`, another to the centre of pressure
-of the contacts' forces). **The support polygon** is from the walked feet: the stance heel, the stance toe where it
-is on the ground, and each of the other foot's points within ``contact_tolerance`` of it.
+of the contacts' forces). **The support polygon** is from the walked contacts: the stance heel, the stance toe once
+the foot is flat, and the rear foot's toe and heel while the contact holds them (:func:`support_polygon`).
 
 Crossings (the rear heel or toe coming down again, the heel strike) are found by the Illinois method on the
 integrator's own partial period (cogait.devices.events); the rear heel's and toe's letting go and the ZMP's
@@ -375,13 +375,18 @@ def foot_heights(q, links, root, plant):
 
 
 @numba.njit(cache=True, nogil=True)
-def support_polygon(q, links, root, plant):
-    """The support polygon's (back, front) x [m]: the stance heel, and every other foot point on the ground."""
+def support_polygon(q, links, root, plant, contact, flat):
+    """The support polygon's (back, front) x [m]: the stance heel; the stance toe once the stance foot is ``flat``
+    (its roll done); the rear foot's toe where ``contact`` pins it, and its heel while it holds the foot flat. From
+    the contacts' state, not the points' heights: within a height tolerance (2 mm) a rear heel that had lifted, and
+    a stance toe still coming down, counted as support, and a ZMP 31 mm behind a rear toe on its own read as inside
+    for 17 ms of the seed's disturbed walk."""
     back = front = root[0]
-    feet = foot_heights(q, links, root, plant)
-    tol = plant[_P.contact_tolerance]
+    feet = foot_heights(q, links, root, plant)  # the swing (rear) heel, its toe, the stance toe
+    pinned = contact[_C.pinned] > 0.0
+    touching = (pinned and contact[_C.rear_flat] > 0.0, pinned, flat)
     for k in range(3):
-        if feet[k, 0] <= tol:
+        if touching[k]:
             back = min(back, feet[k, 1])
             front = max(front, feet[k, 1])
     return back, front

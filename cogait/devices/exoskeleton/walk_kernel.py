@@ -168,13 +168,15 @@ def initial_contact(q, links, root, plant):
 
 @numba.njit(cache=True, nogil=True)
 def record_period(row, k, dt, q, qd, acc, tau, disturbance, target, stiffness, ref_q, force, links, root, plant,
-                  gravity, log, count, time0, margin_was):
+                  contact, gravity, log, count, time0, margin_was):
     """Period ``k``'s start into ``row`` (STEP_RECORD): the state, the drives', the patient's and the disturbance's
     torques, the reference's angles, the ZMP of the motion (``acc`` the period's start acceleration) against the
-    walked support polygon, and the rear foot's ground wrench ``force``; the ZMP's leaving or re-entering the support
-    logged. (The log's count, the ZMP's margin [m])."""
+    walked support polygon (a contact let go at the period's start is gone, one made within it counted from its
+    start: the rear foot's ``contact`` as the period left it, the stance toe down from the period its roll ends in),
+    and the rear foot's ground wrench ``force``; the ZMP's leaving or re-entering the support logged. (The log's
+    count, the ZMP's margin [m])."""
     zmp = zmp_of_motion(q, qd, acc, links, root, gravity)
-    back, front = support_polygon(q, links, root, plant)
+    back, front = support_polygon(q, links, root, plant, contact, (k + 1) * dt >= plant[_P.roll])
     margin = min(zmp - back, front - zmp)
     row[_R.t] = k * dt
     row[_R.q0:_R.q0 + 7] = q
@@ -222,8 +224,8 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
                                                           plant_links, gravity, root, plant, contact, log, count,
                                                           time0 + k * dt, k)
         count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i], stiffness,
-                                          ref_q[i], force, plant_links, root, plant, gravity, log, count, time0,
-                                          margin_was)
+                                          ref_q[i], force, plant_links, root, plant, contact, gravity, log, count,
+                                          time0, margin_was)
         q, qd = q_new, qd_new
         if struck >= 0.0:
             return q, qd, k + 1, struck, count
