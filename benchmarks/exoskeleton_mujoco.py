@@ -208,9 +208,9 @@ class MujocoStep:
         out[1:] += a_inv_ct @ np.linalg.solve(ca @ a_inv_ct, -(rear @ qd))
         return out
 
-    def _period(self, q, qd, dt, tau, target0, target1, stiffness, plant, contact, log, count, t0, sample):
+    def _period(self, q, qd, dt, tau, target0, target1, stiffness, plant, contact, log, count, t0, sample, start):
         """plant.period with MuJoCo's terms: (q, q_dot at its end or at the heel strike, the acceleration and wrench
-        at its start, the log's count, the heel strike's fraction or -1)."""
+        at its start, the log's count, the heel strike's fraction or -1); ``start`` gets the contacts it began with."""
         acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         if contact[_C.rear_flat] > 0.0 and force[2] > 0.0:
             contact[_C.rear_flat] = 0.0
@@ -222,6 +222,7 @@ class MujocoStep:
             count = log_event(log, count, TOE_OFF, t0, sample)
             acc, force = self._acceleration(q, qd, tau, target0, stiffness, plant, contact)
         start_acc, start_force, k1, done = acc, force, acc, 0.0
+        start[:] = contact
         slope = target1 - target0
         for _ in range(_EVENTS_PER_PERIOD):
             span, tgt0 = 1.0 - done, target0 + done * slope
@@ -270,6 +271,7 @@ class MujocoStep:
         root = np.array([plant[_P.root_x], plant[_P.root_z]])
         q, qd = q0.copy(), qd0.copy()
         contact = initial_contact(q, plant_links, root, plant)
+        start = contact.copy()
         margin_was = 1.0
         for k in range(periods):
             i = 2 * k
@@ -281,9 +283,9 @@ class MujocoStep:
             tau[1:] += disturbance[k]
             q_new, qd_new, acc, force, count, struck = self._period(q, qd, dt, tau, target[i], target[i + 2],
                                                                     stiffness, plant, contact, log, count,
-                                                                    time0 + k * dt, k)
+                                                                    time0 + k * dt, k, start)
             count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i],
-                                              stiffness, ref_q[i], force, plant_links, root, plant, contact, gravity,
+                                              stiffness, ref_q[i], force, plant_links, root, plant, start, gravity,
                                               log, count, time0, margin_was)
             q, qd = q_new, qd_new
             if struck >= 0.0:

@@ -117,7 +117,8 @@ def quiet_walk():
     return walk(request, BIPED)
 
 
-def test_undisturbed_the_computed_torque_walk_tracks_its_pattern_with_the_zmp_inside(quiet_walk):
+def test_undisturbed_the_computed_torque_walk_tracks_its_pattern_with_the_zmp_inside_but_as_the_heel_lifts(
+        quiet_walk):
     """No patient, no disturbance, the model exact: tracking within 3 mrad RMS (15 at most, where the rear heel
     lets go a little after the pattern lifts it), the ZMP inside at every period but the few after the rear heel
     lifts, where it passes behind the rear toe by under 15 mm (11.7 measured) for under 10 ms: the stance foot's
@@ -135,13 +136,14 @@ def test_undisturbed_the_computed_torque_walk_tracks_its_pattern_with_the_zmp_in
 def test_the_support_polygon_is_the_contacts_the_plant_holds(quiet_walk):
     """The rear heel bounds the support only while the contact holds the rear foot flat: in the periods after it
     lifts, while it is still within the 2 mm a height tolerance would take for the ground, the polygon's back is the
-    rear toe; the stance toe bounds it from the period the foot's roll ends in, not before."""
-    step = quiet_walk["steps"][0]
+    rear toe; the stance toe bounds it once the foot's roll has ended, not before."""
+    step = quiet_walk["steps"][1]
     root = np.array([step.root[0] - step.frame_shift_m, step.root[1]])  # the stance heel in the record's frame
     record, plant = step.record, plant_parameters(BIPED, root)
-    heel_off = round((step.events.times("rear_heel_off")[0] - step.start_s) / 1e-3)
+    dt = record[1, _R.t] - record[0, _R.t]
+    heel_off = round((step.events.times("rear_heel_off")[0] - step.start_s) / dt)  # its period: let go at its start
     low_heels = 0
-    for row in record[heel_off + 1:heel_off + 8]:
+    for row in record[heel_off:heel_off + 8]:
         heel, toe, _ = foot_heights(row[_R.q0:_R.q0 + 7], LINKS, root, plant)
         low_heels += heel[0] < 0.002
         assert row[_R.support_back] == pytest.approx(toe[1], abs=1e-12)
@@ -149,7 +151,7 @@ def test_the_support_polygon_is_the_contacts_the_plant_holds(quiet_walk):
     flat = step.events.times("foot_flat")[0] - step.start_s
     for row in record:
         toe_counts = row[_R.support_front] > root[0] + 1e-9  # the front is the stance heel or the stance toe
-        assert toe_counts == ((round(row[_R.t] / 1e-3) + 1) * 1e-3 >= flat), row[_R.t]  # the period it ends in
+        assert toe_counts == (row[_R.t] >= flat - 1e-9), row[_R.t]
 
 
 def test_each_step_logs_one_rear_toe_off_inside_its_double_support(quiet_walk):
@@ -457,15 +459,18 @@ def test_a_toe_let_go_below_the_ground_is_caught_again_coming_down(nominal):
     pull = tau + jac.T @ np.array([0.0, 3000.0])  # the drives lift the toe: the ground would have to pull
     zero = np.zeros(6)
     log = PLANT_EVENTS.log(8)
+    start = np.empty_like(contact)
     q1, qd1, _, _, count, _ = period(q, still, 1e-4, pull, zero, zero, zero, LINKS, GRAVITY_M_S2, root, plant,
-                                     contact, log, 0, 0.0, 0)
+                                     contact, log, 0, 0.0, 0, start)
     assert int(log[0, 0]) == TOE_OFF and contact[ix.pinned] == 0.0
+    assert start[ix.pinned] == 0.0  # let go at the period's start: the period began without it
     assert contact[ix.z] == pytest.approx(toe[1] - CATCH_BAND_M, abs=1e-12)
     # the next period: no lift, the toe moving down at 5 cm/s from about where it let go
     _, jac1 = rear_toe(q1, LINKS, root, plant)
     down = qd1 + np.linalg.pinv(jac1) @ (np.array([0.0, -0.05]) - jac1 @ qd1)
     assert guards(q1, LINKS, root, plant, contact)[0] > 0.0
     _, _, _, _, count, struck = period(q1, down, 1e-3, tau, zero, zero, zero, LINKS, GRAVITY_M_S2, root, plant,
-                                       contact, log, count, 1e-4, 1)
+                                       contact, log, count, 1e-4, 1, start)
     assert struck < 0.0 and REAR_TOE_DOWN in log[:count, 0].astype(int)
     assert contact[ix.pinned] == 1.0 and contact[ix.z] == root[1]
+    assert start[ix.pinned] == 0.0  # made within the period: not the contact it began with

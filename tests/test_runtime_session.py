@@ -172,6 +172,7 @@ def test_under_pd_the_feedback_comes_back_along_a_ramp_over_rejoin_s():
     """After a spell under PD the drives' feedback share rises from the spell's to whole, smoothly and without a
     step, over rejoin_s; then the whole command again. Under the impedance the gains are whole at once."""
     assert not _walking_session()[0].device.rejoins_gradually
+    assert _walking_session("direct")[0].device.rejoins_gradually
     session, injector = _walking_session("direct")
     shares = []
     own = session.device.command

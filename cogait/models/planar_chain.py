@@ -383,6 +383,12 @@ def forward_dynamics(q, qd, tau, links, gravity):
 def point_position(q, links, root, link, along, forward):
     """The world position (x, z) [m] of the point (along, forward) of ``link``."""
     phi, joints = link_frames(q, links, root)
+    return point_in_frames(phi, joints, link, along, forward)
+
+
+@numba.njit(cache=True, nogil=True)
+def point_in_frames(phi, joints, link, along, forward):
+    """:func:`point_position` from :func:`link_frames`' frames: several points, one pass."""
     dx, dz = in_world(phi[link], along, forward)
     return joints[link, 0] + dx, joints[link, 1] + dz
 

@@ -366,7 +366,8 @@ class Session:
         at this phase (the controller's model's for the walk's first stride); homing, the model's holding the
         legs on the move's posture; else none. A compliant spell keeps measuring it (its excess acts only once
         the spell is over), so that a push that outlasts the spell is a persisting one at the spell's first
-        cycle after, not ~20 cycles later as the low-passed estimate rises from zero again."""
+        cycle after (where the gains ramp back, as soon as they stiffen against it), not ~20 cycles later as the
+        low-passed estimate rises from zero again."""
         if self.state in (State.RUNNING, State.COMPLIANT):
             return self._usual_torque()
         if self.state is State.HOMING:

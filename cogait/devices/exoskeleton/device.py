@@ -161,7 +161,7 @@ class SimulatedExoskeleton(DriveSwitch):
             q, qd, _, _, self._count, struck = period(
                 self.q, self.qd, dt, tau, self._target(self._step_t), self._target(self._step_t + dt),
                 self._stiffness(), self.links, GRAVITY_M_S2, self.root, self._plant, self._contact, self._log,
-                self._count, t_now, self._sample)
+                self._count, t_now, self._sample, np.empty_like(self._contact))
             if struck < 0.0:
                 self.q, self.qd = q, qd
                 self._step_t += dt

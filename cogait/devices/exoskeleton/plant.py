@@ -28,8 +28,9 @@ at T_c in that case (walk.py), the heel put on the ground.
 that the ground must supply, through both contacts, and the ground's force is the body's weight with its centre of
 mass's acceleration, F = m (c_ddot + g); on level ground the point of zero moment is x_heel + tau_0 / F_z (a test
 holds it to the link-by-link formula of :mod:`cogait.devices.exoskeleton.zmp`, another to the centre of pressure
-of the contacts' forces). **The support polygon** is from the walked contacts: the stance heel, the stance toe once
-the foot is flat, and the rear foot's toe and heel while the contact holds them (:func:`support_polygon`).
+of the contacts' forces). **The support polygon** is from the walked contacts at a period's start: the stance heel,
+the stance toe once the foot is flat, and the rear foot's toe and heel while the contact holds them
+(:func:`support_polygon`).
 
 Crossings (the rear heel or toe coming down again, the heel strike) are found by the Illinois method on the
 integrator's own partial period (cogait.devices.events); the rear heel's and toe's letting go and the ZMP's
@@ -47,10 +48,10 @@ from cogait.devices.events import FALLING, MAX_ITERATIONS, RISING, Events, brack
 from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
-    in_world,
     link_frames,
     mass_and_bias,
     mass_matrix,
+    point_in_frames,
     point_jacobian,
     point_motion,
     point_position,
@@ -293,13 +294,14 @@ def _make_contact(which, q, qd, links, root, plant, contact):
 
 @numba.njit(cache=True, nogil=True)
 def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, plant, contact, log, count, t0,
-           sample):
+           sample, start):
     """One control period of ``dt`` s from (q, q_dot) at time ``t0`` under the held ``tau`` (7,), the contacts
     (``contact``, updated) made and broken as they happen and logged from row ``count``: at the period's start a
     rear heel or toe whose ground would have to pull lets go; within it the first guard to cross (:func:`guards`)
-    is found, its contact made with its impact, and the rest of the period run from there. (q, q_dot at the
-    period's end, or at the heel strike; the acceleration and the rear foot's wrench at its start; the log's count;
-    the fraction of the period at which the heel struck, or -1)."""
+    is found, its contact made with its impact, and the rest of the period run from there. ``start`` (CONTACT)
+    gets the contacts the period started with, once those let go. (q, q_dot at the period's end, or at the heel
+    strike; the acceleration and the rear foot's wrench at its start; the log's count; the fraction of the period
+    at which the heel struck, or -1)."""
     acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
     if contact[_C.rear_flat] > 0.0 and force[2] > 0.0:
         contact[_C.rear_flat] = 0.0  # the heel would have to pull: it lifts, the foot turns on its toe
@@ -314,6 +316,7 @@ def period(q, qd, dt, tau, target0, target1, stiffness, links, gravity, root, pl
         count = log_event(log, count, TOE_OFF, t0, sample)
         acc, force = driven_acceleration(q, qd, tau, target0, stiffness, links, gravity, root, plant, contact)
     start_acc, start_force = acc, force
+    start[:] = contact
     done = 0.0  # the share of the period walked
     k1 = acc
     slope = target1 - target0
@@ -369,8 +372,8 @@ def foot_heights(q, links, root, plant):
     forward = (plant[_P.heel_forward], plant[_P.toe_forward], plant[_P.foot_length])
     phi, joints = link_frames(q, links, root)  # once for the three points
     for k in range(3):
-        dx, dz = in_world(phi[links_of[k]], along[k], forward[k])
-        out[k, 0], out[k, 1] = joints[links_of[k], 1] + dz - root[1], joints[links_of[k], 0] + dx
+        x, z = point_in_frames(phi, joints, links_of[k], along[k], forward[k])
+        out[k, 0], out[k, 1] = z - root[1], x
     return out
 
 

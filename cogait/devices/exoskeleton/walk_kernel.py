@@ -171,12 +171,12 @@ def record_period(row, k, dt, q, qd, acc, tau, disturbance, target, stiffness, r
                   contact, gravity, log, count, time0, margin_was):
     """Period ``k``'s start into ``row`` (STEP_RECORD): the state, the drives', the patient's and the disturbance's
     torques, the reference's angles, the ZMP of the motion (``acc`` the period's start acceleration) against the
-    walked support polygon (a contact let go at the period's start is gone, one made within it counted from its
-    start: the rear foot's ``contact`` as the period left it, the stance toe down from the period its roll ends in),
-    and the rear foot's ground wrench ``force``; the ZMP's leaving or re-entering the support logged. (The log's
-    count, the ZMP's margin [m])."""
+    walked support polygon (the rear foot's contacts the period started with, ``contact``; the stance toe from
+    the end of its roll, to a nanosecond: the roll's length is a difference of the pattern's times), and the rear
+    foot's ground wrench ``force``; the ZMP's leaving or re-entering the support logged. (The log's count, the ZMP's
+    margin [m])."""
     zmp = zmp_of_motion(q, qd, acc, links, root, gravity)
-    back, front = support_polygon(q, links, root, plant, contact, (k + 1) * dt >= plant[_P.roll])
+    back, front = support_polygon(q, links, root, plant, contact, k * dt >= plant[_P.roll] - 1e-9)
     margin = min(zmp - back, front - zmp)
     row[_R.t] = k * dt
     row[_R.q0:_R.q0 + 7] = q
@@ -209,6 +209,7 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
     q = q0.copy()
     qd = qd0.copy()
     contact = initial_contact(q, plant_links, root, plant)
+    start = contact.copy()  # each period's contacts as it began
     tau = np.zeros(7)
     margin_was = 1.0
     for k in range(periods):
@@ -222,9 +223,9 @@ def walk_step(q0, qd0, periods, dt, ref_q, ref_qd, ref_qdd, target, stiffness, d
         tau[1:] += disturbance[k]
         q_new, qd_new, acc, force, count, struck = period(q, qd, dt, tau, target[i], target[i + 2], stiffness,
                                                           plant_links, gravity, root, plant, contact, log, count,
-                                                          time0 + k * dt, k)
+                                                          time0 + k * dt, k, start)
         count, margin_was = record_period(record[k], k, dt, q, qd, acc, tau, disturbance[k], target[i], stiffness,
-                                          ref_q[i], force, plant_links, root, plant, contact, gravity, log, count,
+                                          ref_q[i], force, plant_links, root, plant, start, gravity, log, count,
                                           time0, margin_was)
         q, qd = q_new, qd_new
         if struck >= 0.0:
