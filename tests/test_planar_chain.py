@@ -273,6 +273,24 @@ def test_a_points_bias_acceleration_is_its_jacobians_rate():
             np.testing.assert_allclose(bias, rate, atol=1e-7 * max(1.0, np.abs(rate).max()))
 
 
+def test_the_in_place_dynamics_and_point_motion_are_the_allocating_ones():
+    """mass_and_bias_into's M and bias are mass_and_bias's, and point_motion_in on its scratch gives point_motion's
+    position, Jacobian and J_dot q_dot (to rounding: the same sums in another order)."""
+    links, root = _tree(11), np.array([0.1, 0.05])
+    work, m, bias, jac = np.empty((7, pc.SCRATCH_COLUMNS)), np.empty((7, 7)), np.empty(7), np.empty((2, 7))
+    for q, qd, _ in _states(11, 5, 7):
+        pc.mass_and_bias_into(q, qd, links, G, work, m, bias)
+        m_ref, bias_ref = pc.mass_and_bias(q, qd, links, G)
+        np.testing.assert_array_equal(m, m_ref)
+        np.testing.assert_array_equal(bias, bias_ref)
+        for link, along, forward in ((6, 0.1, 0.05), (3, 0.3, -0.02), (0, 0.2, 0.01)):
+            x, z, bx, bz = pc.point_motion_in(work, links, root, link, along, forward, jac)
+            p, jac_ref, bias_ref = pc.point_motion(q, qd, links, root, link, along, forward)
+            np.testing.assert_allclose([x, z], p, atol=1e-15)
+            np.testing.assert_allclose(jac, jac_ref, atol=1e-15)
+            np.testing.assert_allclose([bx, bz], bias_ref, rtol=1e-13, atol=1e-13)
+
+
 def test_the_roots_reaction_is_the_weight_and_the_centre_of_mass_acceleration():
     """root_reaction's force is m (c_ddot + g), c_ddot = J_c q_ddot + J_c_dot q_dot from center_of_mass by central
     differences (1e-6 of the weight), and its torques are inverse_dynamics'."""

@@ -125,11 +125,12 @@ def link_centres(q, links, root):
 
 #: the columns of one pass's scratch over the links: each link's absolute angle, its joint's position, its centre's
 #: offset from the joint and its centre's position, its absolute rate and acceleration, its joint's linear
-#: acceleration, the force its subtree needs, its joint's and centre's velocities (for C), and the sine and cosine of
-#: its angle. One (n, columns) array per call: numba allocates every array apart, and the dozen small ones a pass
-#: would otherwise take cost four times the pass's arithmetic.
-(_PHI, _JX, _JZ, _RX, _RZ, _CX, _CZ, _W, _AL, _AX, _AZ, _FX, _FZ, _VJX, _VJZ, _VCX, _VCZ, _SIN, _COS,
- _COLUMNS) = range(20)
+#: acceleration, the force its subtree needs, its joint's and centre's velocities (for C), the sine and cosine of
+#: its angle, and zeros (no joint acceleration, for the bias alone). One (n, columns) array per call: numba
+#: allocates every array apart, and the dozen small ones a pass would otherwise take cost four times the pass's
+#: arithmetic.
+(_PHI, _JX, _JZ, _RX, _RZ, _CX, _CZ, _W, _AL, _AX, _AZ, _FX, _FZ, _VJX, _VJZ, _VCX, _VCZ, _SIN, _COS, _ZERO,
+ _COLUMNS) = range(21)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -266,6 +267,44 @@ def mass_and_bias(q, qd, links, gravity):
     bias = np.empty(n)
     _newton_euler_into(qd, np.zeros(n), links, gravity, work, bias)
     return m, bias
+
+
+#: the columns of the scratch :func:`mass_and_bias_into` takes: (n, SCRATCH_COLUMNS)
+SCRATCH_COLUMNS = _COLUMNS
+
+
+@numba.njit(cache=True, nogil=True)
+def mass_and_bias_into(q, qd, links, gravity, work, m, bias):
+    """:func:`mass_and_bias` into ``m`` (n, n) and ``bias`` (n,), for a kernel that calls it several times a period
+    (numba allocates each small array apart, which cost as much as the pass). ``work`` (n, :data:`SCRATCH_COLUMNS`)
+    is left holding the frames (the root joint at the origin) and the links' absolute rates, which
+    :func:`point_motion_in` reads."""
+    _frames_into(q, links, 0.0, 0.0, work)
+    _mass_into(links, work, m)
+    work[:, _ZERO] = 0.0
+    _newton_euler_into(qd, work[:, _ZERO], links, gravity, work, bias)
+
+
+@numba.njit(cache=True, nogil=True)
+def point_motion_in(work, links, root, link, along, forward, jac):
+    """:func:`point_motion` from :func:`mass_and_bias_into`'s ``work`` at the same (q, q_dot): the Jacobian into
+    ``jac`` (2, n); (x, z, J_dot q_dot's x and z)."""
+    dx, dz = _offset(work[link, _SIN], work[link, _COS], along, forward)
+    x, z = work[link, _JX] + dx, work[link, _JZ] + dz
+    jac[:, :] = 0.0
+    bx = bz = 0.0
+    ex, ez = x, z  # the arm's far end: the point, then each joint below the one turning
+    j = link
+    while j >= 0:
+        jx, jz = work[j, _JX], work[j, _JZ]
+        jac[0, j] = -(z - jz)
+        jac[1, j] = x - jx
+        w = work[j, _W]
+        bx -= w * w * (ex - jx)
+        bz -= w * w * (ez - jz)
+        ex, ez = jx, jz
+        j = int(links[j, _L.parent])
+    return root[0] + x, root[1] + z, bx, bz
 
 
 @numba.njit(cache=True, nogil=True)

@@ -48,17 +48,19 @@ from cogait.devices.events import FALLING, MAX_ITERATIONS, RISING, Events, brack
 from cogait.devices.exoskeleton.channels import CONTACT, PLANT
 from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN, PHYSICAL_OFFSET
 from cogait.models.planar_chain import (
+    SCRATCH_COLUMNS,
     link_frames,
-    mass_and_bias,
+    mass_and_bias_into,
     mass_matrix,
     point_in_frames,
     point_jacobian,
     point_motion,
+    point_motion_in,
     point_position,
     root_reaction,
 )
-from cogait.small_products import dot, matmul, matvec, matvec_t
-from cogait.spd import cholesky, cholesky_solve, solve_factored, solve_factored_columns
+from cogait.small_products import dot, matmul, matvec
+from cogait.spd import cholesky, cholesky_solve, solve_factored_columns, solve_factored_into
 
 #: the plant's events within a step (its end, the heel strike, last)
 PLANT_EVENTS = Events(("foot_flat", "rear_heel_off", "rear_heel_down", "toe_off", "rear_toe_down", "zmp_exit",
@@ -164,26 +166,68 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
     """(q_ddot (7,) [rad/s^2], the rear foot's ground wrench (3,): the force on its toe [N] and, while it is flat,
     the moment about the toe [N m]): M q_ddot + C q_dot + G = tau + the patient's torque + C^T lambda, tau (7,) the
     drives' and the disturbance's generalised forces (tau_0 = 0: no drive at the root), the root's acceleration the
-    prescribed roll's (``contact``), lambda holding the rear foot (:func:`rear_constraints`)."""
-    m, bias = mass_and_bias(q, qd, links, gravity)
+    prescribed roll's (``contact``), lambda holding the rear foot (:func:`rear_constraints`' constraints, here from
+    the dynamics' own frames pass). Written with few arrays: it runs four or five times a control period, and
+    numba's small arrays, each allocated apart, were a third of the period's cost."""
+    n = links.shape[0]
+    work = np.empty((n, SCRATCH_COLUMNS))
+    m = np.empty((n, n))
+    bias = np.empty(n)
+    mass_and_bias_into(q, qd, links, gravity, work, m, bias)
     root_acc = contact[_C.root_acc]
-    rhs = tau - bias - m[:, 0] * root_acc
-    rhs[1:] += matvec_t(_PFD, patient_torque(q, target, stiffness))
-    a = np.ascontiguousarray(m[1:, 1:])
-    out = np.zeros(7)
+    pull = patient_torque(q, target, stiffness)
+    rhs = np.empty(n - 1)  # the driven joints' generalised forces less the bias and the root's acceleration's share
+    for i in range(1, n):
+        f = tau[i] - bias[i] - m[i, 0] * root_acc
+        for j in range(6):
+            f += _PFD[j, i - 1] * pull[j]
+        rhs[i - 1] = f
+    factor = cholesky(m[1:, 1:])
+    out = np.empty(n)
     out[0] = root_acc
     wrench = np.zeros(3)
-    c, goal = rear_constraints(q, qd, links, root, plant, contact)
-    if c.shape[0] > 0:
-        cf = np.ascontiguousarray(c[:, 1:])
-        factor = cholesky(a)
-        a_inv_b = solve_factored(factor, rhs[1:])
-        a_inv_ct = solve_factored_columns(factor, np.ascontiguousarray(cf.T))
-        lam = cholesky_solve(matmul(cf, a_inv_ct), goal - c[:, 0] * root_acc - matvec(cf, a_inv_b))
-        out[1:] = a_inv_b + matvec(a_inv_ct, lam)
-        wrench[:c.shape[0]] = lam
-    else:
-        out[1:] = cholesky_solve(a, rhs[1:])
+    rows = 0
+    if contact[_C.pinned] > 0.0:
+        rows = 3 if contact[_C.rear_flat] > 0.0 else 2
+    if rows == 0:
+        solve_factored_into(factor, rhs, out[1:])
+        return out, wrench
+    # the constraints C q_ddot = goal (rear_constraints), the root's column apart: its acceleration is given
+    w = contact[_C.stiffness]
+    jac = np.empty((2, n))
+    x, z, bx, bz = point_motion_in(work, links, root, SWING_FOOT, plant[_P.toe_along], plant[_P.toe_forward], jac)
+    cf = np.zeros((rows, n - 1))
+    goal = np.empty(rows)
+    held = (x - contact[_C.x], z - contact[_C.z])
+    jdq = (bx, bz)
+    for r in range(2):
+        v = 0.0
+        for j in range(n):
+            v += jac[r, j] * qd[j]
+        goal[r] = -jdq[r] - 2.0 * w * v - w * w * held[r] - jac[r, 0] * root_acc
+        for j in range(1, n):
+            cf[r, j - 1] = jac[r, j]
+    if rows == 3:  # the foot's angle: the sum of the joints on its path, the root's among them
+        angle = rate = 0.0
+        for j in REAR_FOOT_PATH:
+            angle += q[j]
+            rate += qd[j]
+            if j > 0:
+                cf[2, j - 1] = 1.0
+        goal[2] = -2.0 * w * rate - w * w * (angle - contact[_C.rear_angle]) - root_acc
+    a_inv_b = np.empty(n - 1)
+    solve_factored_into(factor, rhs, a_inv_b)
+    a_inv_ct = np.empty((n - 1, rows))
+    for r in range(rows):
+        solve_factored_into(factor, cf[r], a_inv_ct[:, r])
+    delassus = matmul(cf, a_inv_ct)
+    lam = cholesky_solve(delassus, goal - matvec(cf, a_inv_b))
+    for i in range(n - 1):
+        v = a_inv_b[i]
+        for r in range(rows):
+            v += a_inv_ct[i, r] * lam[r]
+        out[i + 1] = v
+    wrench[:rows] = lam
     return out, wrench
 
 
@@ -192,18 +236,26 @@ def rk4(q, qd, fraction, dt, tau, target0, slope, stiffness, links, gravity, roo
     """RK4 over ``fraction`` of a period of ``dt`` s, the patient's angles ``target0`` at its start and moving by
     ``slope`` a whole period (linearly), ``k1`` the acceleration at the start: (q, q_dot) after it."""
     h = fraction * dt
+    n = q.shape[0]
     mid = target0 + 0.5 * fraction * slope
     end = target0 + fraction * slope
-    q2 = q + 0.5 * h * qd
-    v2 = qd + 0.5 * h * k1
+    q2, v2 = np.empty(n), np.empty(n)
+    for i in range(n):
+        q2[i], v2[i] = q[i] + 0.5 * h * qd[i], qd[i] + 0.5 * h * k1[i]
     k2, _ = driven_acceleration(q2, v2, tau, mid, stiffness, links, gravity, root, plant, contact)
-    q3 = q + 0.5 * h * v2
-    v3 = qd + 0.5 * h * k2
+    q3, v3 = np.empty(n), np.empty(n)
+    for i in range(n):
+        q3[i], v3[i] = q[i] + 0.5 * h * v2[i], qd[i] + 0.5 * h * k2[i]
     k3, _ = driven_acceleration(q3, v3, tau, mid, stiffness, links, gravity, root, plant, contact)
-    q4 = q + h * v3
-    v4 = qd + h * k3
+    q4, v4 = np.empty(n), np.empty(n)
+    for i in range(n):
+        q4[i], v4[i] = q[i] + h * v3[i], qd[i] + h * k3[i]
     k4, _ = driven_acceleration(q4, v4, tau, end, stiffness, links, gravity, root, plant, contact)
-    return q + h / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4), qd + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    q_end, qd_end = np.empty(n), np.empty(n)
+    for i in range(n):
+        q_end[i] = q[i] + h / 6.0 * (qd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+        qd_end[i] = qd[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return q_end, qd_end
 
 
 @numba.njit(cache=True, nogil=True)
