@@ -298,6 +298,38 @@ def _double_support(nominal):
     return q, qd, tau, plant, contact, ref.root
 
 
+@pytest.mark.parametrize("held", ["flat", "toe", "free"])
+def test_the_constrained_dynamics_hold_their_equations(nominal, held):
+    """driven_acceleration's q_ddot and wrench satisfy the driven joints' equations of motion, M q_ddot + C q_dot + G
+    = tau + the patient's torque + C^T lambda, and the rear foot's constraints C q_ddot = goal
+    (plant.rear_constraints), with the root's acceleration the prescribed roll's, for the foot flat, on its toe and
+    free (1e-9 of the terms)."""
+    from cogait.devices.exoskeleton.channels import CONTACT
+    from cogait.devices.exoskeleton.joints import PHYSICAL_FROM_DRIVEN
+    from cogait.devices.exoskeleton.plant import driven_acceleration, patient_torque, rear_constraints
+    from cogait.models.planar_chain import mass_and_bias
+
+    q, qd, tau, plant, contact, root = _double_support(nominal)
+    ix = CONTACT.ix
+    if held != "flat":
+        contact[ix.rear_flat] = 0.0
+    if held == "free":
+        contact[ix.pinned] = 0.0
+    rng = np.random.default_rng(3)
+    target, stiffness = q[1:] + rng.normal(0.0, 0.1, 6), rng.uniform(10.0, 200.0, 6)
+    acc, wrench = driven_acceleration(q, qd, tau, target, stiffness, LINKS, GRAVITY_M_S2, root, plant, contact)
+    c, goal = rear_constraints(q, qd, LINKS, root, plant, contact)
+    assert c.shape[0] == {"flat": 3, "toe": 2, "free": 0}[held]
+    assert acc[0] == contact[ix.root_acc]
+    m, bias = mass_and_bias(q, qd, LINKS, GRAVITY_M_S2)
+    lam = wrench[:c.shape[0]]
+    lhs = (m @ acc + bias)[1:]
+    rhs = tau[1:] + PHYSICAL_FROM_DRIVEN.T @ patient_torque(q, target, stiffness) + (c.T @ lam)[1:]
+    np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
+    np.testing.assert_allclose(c @ acc, goal, rtol=0, atol=1e-9 * max([1.0, *np.abs(goal)]))
+    assert np.all(wrench[c.shape[0]:] == 0.0)
+
+
 def test_in_double_support_both_feet_push_and_the_rear_heel_presses(nominal):
     """At the step's start the plant's contact forces are the ones a standing rear foot gives: the rear toe and the
     stance heel both push up, and the flat rear foot's moment about its toe presses its heel down."""

@@ -286,8 +286,8 @@ def test_the_in_place_dynamics_and_point_motion_are_the_allocating_ones():
         for link, along, forward in ((6, 0.1, 0.05), (3, 0.3, -0.02), (0, 0.2, 0.01)):
             x, z, bx, bz = pc.point_motion_in(work, links, root, link, along, forward, jac)
             p, jac_ref, bias_ref = pc.point_motion(q, qd, links, root, link, along, forward)
-            np.testing.assert_allclose([x, z], p, atol=1e-15)
-            np.testing.assert_allclose(jac, jac_ref, atol=1e-15)
+            np.testing.assert_allclose([x, z], p, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(jac, jac_ref, rtol=0, atol=1e-15)
             np.testing.assert_allclose([bx, bz], bias_ref, rtol=1e-13, atol=1e-13)
 
 
