@@ -192,7 +192,8 @@ class Session:
         # each spell's first cycle: spells are timed in whole cycles (t_k = k dt), not by subtracting times
         self._safe_from = self._compliant_from = self._homing_from = self._rejoin_from = 0
         self._homing: MinimumJerkMove | None = None
-        self._rejoin: MinimumJerkMove | None = None  # the feedback's share back to whole after a compliant spell
+        # the feedback's share back to whole after a compliant spell, from the spell's last cycle
+        self._rejoin = MinimumJerkMove(np.array(device.compliant_share), np.array(1.0), self.limits.rejoin_s)
         self._pending_gains: list[tuple[str, float]] = []
         self._ramps: dict[str, tuple[float, float, int]] = {}  # key: (from, to, first cycle)
         self._last_command: np.ndarray | None = None
@@ -430,8 +431,6 @@ class Session:
             if self._spell(self._compliant_from) >= self._cycles(self.limits.interaction_hold_s):
                 self.state = State.RUNNING  # the walk resumes; an excess soon again is a persisting one
                 self.supervisor.recovered(t)
-                self._rejoin = MinimumJerkMove(np.array(self.device.compliant_share), np.array(1.0),
-                                               self.limits.rejoin_s)
                 self._rejoin_from = self.cycle_count
         elif self.state is State.SAFE_HOLD:
             if self._spell(self._safe_from) < self._cycles(self.limits.compliant_hold_s):

@@ -142,18 +142,31 @@ def rear_constraints(q, qd, links, root, plant, contact):
     """The rear foot's contact as constraints C q_ddot = goal: the toe's x and z (where ``contact`` pins it), and
     while the foot is flat its angle too (the sum of the joints from the root to it). (C (k, 7), goal (k,)), k = 0,
     2 or 3; goal = -C_dot q_dot - 2 w C q_dot - w^2 (C's positions - where they are held)."""
-    rows = 0
-    if contact[_C.pinned] > 0.0:
-        rows = 3 if contact[_C.rear_flat] > 0.0 else 2
-    c = np.zeros((rows, 7))
-    goal = np.zeros(rows)
+    rows = _held_rows(contact)
     if rows == 0:
-        return c, goal
-    w = contact[_C.stiffness]
+        return np.zeros((0, 7)), np.zeros(0)
     p, jac, jac_dot_qd = point_motion(q, qd, links, root, SWING_FOOT, plant[_P.toe_along], plant[_P.toe_forward])
+    return _holding(q, qd, p[0], p[1], jac, jac_dot_qd[0], jac_dot_qd[1], contact, rows)
+
+
+@numba.njit(cache=True, nogil=True)
+def _held_rows(contact):
+    """How many constraints hold the rear foot: 0 (free), 2 (its toe), 3 (its toe and its angle, flat)."""
+    if contact[_C.pinned] <= 0.0:
+        return 0
+    return 3 if contact[_C.rear_flat] > 0.0 else 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _holding(q, qd, x, z, jac, bx, bz, contact, rows):
+    """:func:`rear_constraints`' (C, goal) from the toe's motion: its position (x, z) [m], Jacobian ``jac`` (2, 7)
+    and J_dot q_dot (bx, bz)."""
+    w = contact[_C.stiffness]
+    c = np.zeros((rows, q.shape[0]))
+    goal = np.empty(rows)
     c[:2] = jac
-    goal[:2] = (-jac_dot_qd - 2.0 * w * matvec(jac, qd)
-                - w * w * (p - np.array([contact[_C.x], contact[_C.z]])))
+    goal[0] = -bx - 2.0 * w * dot(jac[0], qd) - w * w * (x - contact[_C.x])
+    goal[1] = -bz - 2.0 * w * dot(jac[1], qd) - w * w * (z - contact[_C.z])
     if rows == 3:
         for j in REAR_FOOT_PATH:
             c[2, j] = 1.0
@@ -186,35 +199,17 @@ def driven_acceleration(q, qd, tau, target, stiffness, links, gravity, root, pla
     out = np.empty(n)
     out[0] = root_acc
     wrench = np.zeros(3)
-    rows = 0
-    if contact[_C.pinned] > 0.0:
-        rows = 3 if contact[_C.rear_flat] > 0.0 else 2
+    rows = _held_rows(contact)
     if rows == 0:
         solve_factored_into(factor, rhs, out[1:])
         return out, wrench
-    # the constraints C q_ddot = goal (rear_constraints), the root's column apart: its acceleration is given
-    w = contact[_C.stiffness]
+    # rear_constraints' C q_ddot = goal from this pass's frames, the root's column apart: its acceleration is given
     jac = np.empty((2, n))
     x, z, bx, bz = point_motion_in(work, links, root, SWING_FOOT, plant[_P.toe_along], plant[_P.toe_forward], jac)
-    cf = np.zeros((rows, n - 1))
-    goal = np.empty(rows)
-    held = (x - contact[_C.x], z - contact[_C.z])
-    jdq = (bx, bz)
-    for r in range(2):
-        v = 0.0
-        for j in range(n):
-            v += jac[r, j] * qd[j]
-        goal[r] = -jdq[r] - 2.0 * w * v - w * w * held[r] - jac[r, 0] * root_acc
-        for j in range(1, n):
-            cf[r, j - 1] = jac[r, j]
-    if rows == 3:  # the foot's angle: the sum of the joints on its path, the root's among them
-        angle = rate = 0.0
-        for j in REAR_FOOT_PATH:
-            angle += q[j]
-            rate += qd[j]
-            if j > 0:
-                cf[2, j - 1] = 1.0
-        goal[2] = -2.0 * w * rate - w * w * (angle - contact[_C.rear_angle]) - root_acc
+    c, goal = _holding(q, qd, x, z, jac, bx, bz, contact, rows)
+    cf = c[:, 1:]
+    for r in range(rows):
+        goal[r] -= c[r, 0] * root_acc
     a_inv_b = np.empty(n - 1)
     solve_factored_into(factor, rhs, a_inv_b)
     a_inv_ct = np.empty((n - 1, rows))
