@@ -180,13 +180,23 @@ def test_without_the_flag_there_is_nothing_to_inject():
 
 
 def test_a_spasm_on_a_passive_patient_is_refused_saying_why():
-    """A spasm before the simulated patient's onset stride would pull nothing: 409, naming the onset, not 'injected'."""
-    config = dataclasses.replace(demo_config(0), patient=dataclasses.replace(demo_config(0).patient, onset_stride=30))
+    """A spasm that ends before the simulated patient's onset stride would pull nothing: 409, naming the onset; one
+    whose ``after`` carries it past the onset, even with the shortest strides, is injected."""
+    config = dataclasses.replace(demo_config(0), baseline_strides=1,
+                                 patient=dataclasses.replace(demo_config(0).patient, onset_stride=3))
     host = RuntimeHost("lokomat", config, tolerant(inject_faults=True))
     try:
-        with pytest.raises(CommandError, match="passive until stride 30") as refused:
+        shortest = host.device.shortest_stride_cycles
+        assert 0.5 * host.device.trial.gait.stride_period_s / host.device.dt <= shortest < host.device.max_samples
+        with pytest.raises(CommandError, match="passive until stride 3") as refused:
             host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300})
         assert refused.value.status == 409
+        # its last cycle could fall in stride 2 at the latest (the walk is at stride 0): still before the onset
+        with pytest.raises(CommandError, match="passive until stride 3"):
+            host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300, "after": 2 * shortest - 300})
+        # one cycle later it could reach stride 3
+        late = host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300, "after": 2 * shortest - 299})
+        assert late["injected"] == "spasm"
     finally:
         host.close()
 

@@ -463,10 +463,15 @@ class RuntimeHost:
                 options[key] = int(options[key])
         if kind == "spasm":
             stride, acts_from = int(self.loop.status()[0]["stride"]), self.device.patient_acts_from
-            if stride < acts_from:  # said, not rehearsed: a spasm pulls through the patient's own muscles
+            # the furthest stride the spasm's last cycle can fall in, were every stride from now as short as the
+            # adaptation allows: one that ends before the onset pulls on a passive patient's legs, i.e. on nothing
+            last = options.get("after", 0) + options.get("cycles", 1) - 1
+            reach = stride + last // self.device.shortest_stride_cycles + 1
+            if reach < acts_from:  # said, not rehearsed: a spasm pulls through the patient's own muscles
                 raise CommandError(f"inject spasm: the simulated patient is passive until stride {acts_from} (the "
-                                   f"walk is at stride {stride}), so a spasm would pull nothing; set "
-                                   f"patient.onset_stride lower in --config to rehearse one sooner", status=409)
+                                   f"walk is at stride {stride}, and the spasm would end by stride {reach} at the "
+                                   f"latest), so it would pull nothing; set patient.onset_stride lower in --config "
+                                   f"to rehearse one sooner, or start it later with 'after' [cycles]", status=409)
         if kind == "law_hang":
             self.loop.hang_law()
         elif kind in ("law_error", "law_slow", "law_jump"):

@@ -12,7 +12,7 @@ Each injected fault starts at a cycle (the adapter's own count of reads) and las
 - ``drift``: one joint's angle reading slips at ``rate_deg_s`` [deg/s] (a potentiometer loose on its shaft);
 - ``spasm``: a real push, not a reading's: the simulated patient's legs pull toward a posture ``hip_deg``,
   ``knee_deg`` [deg] away from the gait they want, through the patient's own spring-dampers (both legs; the
-  patient acts only from its onset stride on, so a passive patient's spasm pulls nothing: the server refuses it);
+  patient acts only from its onset stride on, so a spasm that ends before it pulls nothing: the server refuses it);
 - ``device_error``: reading the sensors raises;
 - ``drive_loss``: the drives give ``share`` of the command (0: an amplifier that stopped, the leg left to gravity);
 - ``command_nan``: the controller's command reads NaN at ``leg``, ``joint``;

@@ -105,6 +105,10 @@ class LokomatRuntime:
         self.adapt_from = config.baseline_strides
         #: the stride from which the simulated patient acts (its onset): before it, its legs pull on nothing
         self.patient_acts_from = config.patient.onset_stride
+        #: the fewest cycles a stride can take (the adaptation's shortest period, c_low T): how many strides a number
+        #: of cycles can span at most
+        c_low = min(1.0, config.adaptation_settings().bounds.shared_period_range()[0])
+        self.shortest_stride_cycles = max(1, int(c_low * self.trial.gait.stride_period_s / self.dt))
         #: after a compliant spell, the feedback gains come back along a ramp over the session's rejoin_s rather than
         #: at once: under PD, whose compliant mode is a share of the whole command, the legs sag 5-8 deg in a spell,
         #: and the whole gains at once pulled them back in a jerk (INTERACTION_PERSISTS at 4 of 8 gait phases after
