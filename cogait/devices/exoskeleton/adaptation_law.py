@@ -127,12 +127,15 @@ class StepAdaptation:
         p = np.array([gait.Ds, gait.Tc])
         update = np.array([fitted.Ds, fitted.Tc]) - p
         if self.newton is not None:
+            # against the gait's steady pattern, not the transition the step walked: the patient's own angles are
+            # its steady gait's (eq. 22), so the model q* - r(p) = Q (p* - p) holds for r the steady pattern at p;
+            # against the transition's r its offset from the last step (the hip's, dying out over the whole step)
+            # was read as a gait gap, and the walk's patients 11-15 % away in T_c took four steps, not three
             times = np.asarray(data.times_s, dtype=float)
-            after = self.transition_from
-            reference, rates = reference_angles(gait, times, self.biped, self.shape, after)
+            reference, rates = reference_angles(gait, times, self.biped, self.shape)
             walked = reference if data.angles is None else np.asarray(data.angles, dtype=float)
             update = self.newton(p, times, np.asarray(data.tau_hat, dtype=float), walked, reference, rates,
-                                 angle_sensitivity(gait, times, self.biped, self.shape, after), update)
+                                 angle_sensitivity(gait, times, self.biped, self.shape), update)
         elif self.secant is not None:
             update = self.secant(p, update)
         moved = p + update

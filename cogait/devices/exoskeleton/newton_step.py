@@ -11,11 +11,13 @@ from the updates, but one rank-one correction a step learns only the direction t
 
 **The model.** Eq. (22)'s patient pulls each orthosis joint j toward its own trajectory through a stiffness:
 tau_j(t) = K_j (q*_j(t) - q_j(t)), q the angles walked. The patient's own angles are then q* = q + tau / K, and to
-first order in the gait, q*(t) - r(t; p) = Q(t) (p* - p), with r the reference the step walked and Q = dr/dp at the
+first order in the gait, q*(t) - r(t; p) = Q(t) (p* - p), with r the gait's steady pattern and Q = dr/dp at the
 step's instants t (at a fixed time since the step began: that a patient who walks faster is further along at
-time t is q*'s own motion, which to first order is the reference's). The law knows r, Q, the torques and (in the
-walk) the angles walked; K and p* it does not. One step cannot tell them apart (tau is K times an angle gap: twice
-K and half the gap give the same torques), two steps can:
+time t is q*'s own motion, which to first order is the reference's). r is the steady pattern even where the step
+walked a transition into the gait (transition.py): the patient's q* is a steady gait's, and the transition's offset
+from the last step, read as a gap, cost the walk's patients 11-15 % away in T_c a fourth step. The law knows r,
+Q, the torques and (in the walk) the angles walked; K and p* it does not. One step cannot tell them apart (tau is
+K times an angle gap: twice K and half the gap give the same torques), two steps can:
 
 1. **The first step** is the law's own update (the fit of eqs. 20-21): a probe that moves the gait.
 2. **K** from each later pair of steps: between them the torque changed by delta tau = K (delta q* - delta q), with

@@ -246,25 +246,24 @@ def _motion_at(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape,
     return q[:, 1], (q[:, 0] - 2.0 * q[:, 1] + q[:, 2]) / (h * h)
 
 
-def reference_angles(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None
+def reference_angles(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """(angles, rates) (k, 6) [rad, rad/s]: the orthosis's joint angles of the step into ``gait`` (from ``after``
-    where given) at ``times`` [s] since it began, and their rates (a central difference over
-    :data:`ACCELERATION_STEP_S`)."""
-    step = _step_into(gait, biped, shape, after)
+    """(angles, rates) (k, 6) [rad, rad/s]: the orthosis's joint angles of ``gait``'s steady step at ``times`` [s]
+    since it began, and their rates (a central difference over :data:`ACCELERATION_STEP_S`)."""
+    step = _step_into(gait, biped, shape, None)
     h = ACCELERATION_STEP_S
     at = [_orthosis_angles(step, biped, shape, times + d) for d in (0.0, h, -h)]
     return at[0], wrapped(at[1] - at[2]) / (2.0 * h)
 
 
-def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape, after=None) -> np.ndarray:
+def angle_sensitivity(gait: Gait, times: np.ndarray, biped: Biped, shape: PatternShape) -> np.ndarray:
     """Q (k, 6, 2) [rad/m, rad/s]: the orthosis's joint angles' derivatives by D_s and T_c at ``times`` [s] since the
-    step began (a fixed time, not phase), of the step into ``gait`` (from ``after`` where given), the hip's shares
-    kept; central differences over :data:`SENSITIVITY_STEPS` (newton_step's Q)."""
+    step began (a fixed time, not phase), of ``gait``'s steady step, the hip's shares kept; central differences
+    over :data:`SENSITIVITY_STEPS` (newton_step's Q)."""
     p = np.array([gait.Ds, gait.Tc])
     columns = []
     for e in np.diag(SENSITIVITY_STEPS):
-        ahead, behind = (_orthosis_angles(_step_into(gait.scaled_to(*(p + sign * e)), biped, shape, after), biped,
+        ahead, behind = (_orthosis_angles(_step_into(gait.scaled_to(*(p + sign * e)), biped, shape, None), biped,
                                           shape, times) for sign in (1.0, -1.0))
         columns.append(wrapped(ahead - behind) / (2.0 * e.sum()))
     return np.stack(columns, axis=-1)
