@@ -207,6 +207,8 @@ def test_the_adapt_command_writes_the_contracts_keys(tmp_path):
 
 
 @pytest.mark.parametrize("args, field", [(("--patient", "Ds=abc,Tc=0.9"), "--patient"),
+                                         (("--patient", "Ds=0.5_4,Tc=0.9"), "--patient"),  # not read as 0.54
+                                         (("--patient", "Ds=nan,Tc=0.9"), "--patient"),
                                          (("--nominal", "Ds=0.5"), "--nominal"),
                                          (("--steps", "0"), "--steps"),
                                          (("--set", "settings.reading=minus"), "settings.reading")])

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from cogait.cli import scenario
-from cogait.cli.parsing import JsonOutput, check_output_paths, int_at_least
+from cogait.cli.parsing import JsonOutput, check_output_paths, int_at_least, strict_float
 from cogait.cli.scenario import dump_toml
 from cogait.errors import ConfigError
 from cogait.mapping import to_mapping
@@ -28,7 +28,7 @@ def gait_option(option: str):
         for part in parts:
             key, _, value = part.partition("=")
             try:
-                fields[key.strip()] = float(value)
+                fields[key.strip()] = strict_float(value)  # no digit groups, NaN or infinity
             except ValueError:
                 fields = {}
                 break

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from cogait.cli import scenario
-from cogait.cli.parsing import JsonOutput, check_output_paths, choice, finite_float, note
+from cogait.cli.parsing import JsonOutput, check_output_paths, choice, finite_float, note, strict_float
 from cogait.cli.scenario import dump_toml
 from cogait.errors import ConfigError
 from cogait.mapping import to_mapping
@@ -56,7 +56,7 @@ def _start(text: str) -> tuple[float, float]:
     try:
         if len(parts) != 2:
             raise ValueError
-        return float(parts[0]), float(parts[1])
+        return strict_float(parts[0]), strict_float(parts[1])
     except ValueError:
         raise argparse.ArgumentTypeError(str(ConfigError("--start", text, "two numbers X_ED,X_SD", "m"))) from None
 
