@@ -301,16 +301,15 @@ def seed_walk() -> WalkRequest:
 
 def _timed(step_kernel_factory, repeats: int):
     """(the median loop's and whole walk's real-time factors, the last walk) over ``repeats`` walks after a warm-up
-    walk (which compiles, or loads the cache, and synthesises the law or loads it); the whole walk's time is the
-    walk's less the law's synthesis."""
+    walk (which compiles, or loads the cache, and synthesises the law or loads it); the whole walk's time is its
+    wall_s (the walk's less the law's synthesis and the kernels' warm-up)."""
     biped, request = table1_biped(), seed_walk()
     walk(request, biped, step_kernel_factory())
     loops, walls, result = [], [], None
     for _ in range(repeats):
         result = walk(request, biped, step_kernel_factory())
-        # warm, the first step's call ("compile_s") is a step like the others
-        loops.append(result["simulated_s"] / (result["compile_s"] + result["loop_s"]))
-        walls.append(result["simulated_s"] / (result["wall_s"] - result["synthesis_s"]))
+        loops.append(result["simulated_s"] / result["loop_s"])
+        walls.append(result["simulated_s"] / result["wall_s"])  # the walk's, less compiling and synthesis
     return statistics.median(loops), statistics.median(walls), result
 
 

@@ -263,7 +263,8 @@ def test_dump_config_runs_again_as_the_same_request(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv", [["--Ds", "2.0"], ["--Ds", "abc"], ["--Tc", "-1"], ["--start", "0.3,0.1"],
-                                  ["--start", "0.1"], ["--start", "0.1_5,0.1"], ["--start", "nan,0.1"], ["--optimiser", "newton"], ["--set", "shape.hip_dip_m=1"]])
+                                  ["--start", "0.1"], ["--start", "0.1_5,0.1"], ["--start", "nan,0.1"],
+                                  ["--optimiser", "newton"], ["--set", "shape.hip_dip_m=1"]])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv):
     """A malformed or out-of-range option: exit 2, one line on stderr naming it, no JSON written."""
     from cogait.cli.main import main

@@ -239,7 +239,8 @@ def _cli(*args, cwd):
 
 
 def test_simulate_writes_the_contracts_keys(tmp_path):
-    """`cogait exoskeleton simulate --steps 2 --patient ... --json` carries every key of the contract."""
+    """`cogait exoskeleton simulate --steps 2 --patient ... --json` carries every key of the contract, and each
+    step's roles."""
     out = tmp_path / "sim.json"
     run = _cli("simulate", "--steps", "2", "--patient", "Ds=0.54,Tc=0.86", "--controller", "computed_torque",
                "--json", str(out), "--figures", str(tmp_path / "fig"), cwd=tmp_path)
@@ -250,6 +251,8 @@ def test_simulate_writes_the_contracts_keys(tmp_path):
         assert key in data
     assert set(data["final"]) == {"Ds", "Tc"}
     assert len(data["events"]) == data["steps"] == 2
+    # which leg stood and which swung, the right first and swapping each step
+    assert [(e["stance_leg"], e["swing_leg"]) for e in data["events"]] == [("right", "left"), ("left", "right")]
     assert data["config"]["patient"] == [0.54, 0.86]
     assert (tmp_path / "fig" / "walk_knee.png").stat().st_size > 0
     assert (tmp_path / "fig" / "walk_zmp.png").stat().st_size > 0
@@ -444,7 +447,8 @@ def test_a_step_that_diverges_is_an_error_naming_the_step():
 
     def diverging(*args):
         q, qd, periods, fraction, count = walk_step(*args)
-        calls.append(1)
+        if args[2] > 2:  # a step's call, not the kernels' two-period warm-up
+            calls.append(1)
         if len(calls) == 2:
             q = q.copy()
             q[3] = np.nan
@@ -452,6 +456,19 @@ def test_a_step_that_diverges_is_an_error_naming_the_step():
 
     with pytest.raises(ModelError, match="step 2: the walk diverged"):
         walk(WalkRequest(steps=3, disturbance=None), table1_biped(), diverging)
+
+
+def test_the_walks_times_are_the_lokomats_the_walk_apart_from_compiling_and_synthesis():
+    """wall_s is the walk alone, as the Lokomat's: with compile_s (the kernels' two-period warm-up) and synthesis_s
+    it adds up to the call's time, and the compiled loop's time is part of it."""
+    import time
+
+    started = time.perf_counter()
+    result = walk(WalkRequest(steps=2, disturbance=None, patient=(0.54, 0.86)), BIPED)
+    spent = time.perf_counter() - started
+    parts = result["wall_s"] + result["compile_s"] + result["synthesis_s"]
+    assert spent - 0.05 < parts <= spent
+    assert 0.0 < result["loop_s"] < result["wall_s"]
 
 
 def test_the_walk_runs_on_the_stride_loop_with_roles_that_swap():

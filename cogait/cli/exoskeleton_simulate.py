@@ -5,8 +5,8 @@
     cogait exoskeleton animate --out walk.gif
 
 ``simulate`` prints each step's gait, ZMP margin and tracking; ``--json`` writes ``zmp_margin_min_m``,
-``tracking_rms_rad``, ``final`` {``Ds``, ``Tc``}, ``events`` (per step), ``steps``, ``simulated_s``, ``wall_s`` and
-``compile_s`` (the first step's, which compiles or loads the kernels; the H-infinity synthesis is in
+``tracking_rms_rad``, ``final`` {``Ds``, ``Tc``}, ``events`` (per step), ``steps``, ``simulated_s``, ``wall_s`` (the
+walk, as the Lokomat's) and ``compile_s`` (the kernels' compiling or loading, apart; the H-infinity synthesis is in
 ``synthesis_s``, solved once per design and cached), with cogait_version, git_commit and config first;
 ``--figures DIR`` writes walk_knee.png, walk_zmp.png and walk_shin.png (cf. Fig. 8). ``animate`` walks the same way
 and writes the stick figure (GIF; MP4 where ffmpeg is installed).
@@ -104,7 +104,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     factor = summary["real_time_factor"]
     spent = time.perf_counter() - started
     output.show(f"{summary['steps']} steps, {summary['simulated_s']:.2f} s walked in {spent:.1f} s"
-                + (f" (the loop {factor:.0f}x real time after the first step)" if factor else ""))
+                + (f" (the loop {factor:.0f}x real time)" if factor else ""))
     if args.figures is not None:
         from cogait.devices.exoskeleton.walk_figures import walk_figures
 

@@ -239,21 +239,19 @@ class _StepBackend:
         log = PLANT_EVENTS.log(LOG_ROWS)
         plant = plant_parameters(biped, ref.root, roll_duration(step))
         shift = 0.0 if self.landed_x is None else self.landed_x - float(ref.root[0])
+        arguments = (state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
+                     np.ascontiguousarray(disturbance), self.plant_links, self.model, plant, *self.law.arrays(),
+                     record, log, 0, self.start_s)
+        if k == 0:
+            self.compile_s = _warm_up(self.kernel, arguments)
         tick = time.perf_counter()
-        q_end, qd_end, walked_periods, fraction, count = self.kernel(
-            state[0], state[1], periods, dt, ref.q, ref.qd, ref.qdd, target, stiffness,
-            np.ascontiguousarray(disturbance), self.plant_links, self.model, plant, *self.law.arrays(), record, log,
-            0, self.start_s)
-        spent = time.perf_counter() - tick
+        q_end, qd_end, walked_periods, fraction, count = self.kernel(*arguments)
+        self.loop_s += time.perf_counter() - tick
         record = record[:walked_periods]
         if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(qd_end)) and np.all(np.isfinite(record))):
             # the kernels' solves give NaN, not an error, where the state has left every sane pose
             raise ModelError(f"step {k + 1}: the walk diverged (its joint state is no longer finite); a smaller "
                              "mass error or disturbance, or the computed_torque controller, may walk")
-        if k == 0:
-            self.compile_s = spent  # the first call compiles (or loads the cache); its time is kept apart
-        else:
-            self.loop_s += spent
         duration = (walked_periods - 1 + fraction) * dt
         events = EventLog.of(PLANT_EVENTS, log, count)
         self.pending = (q_end, qd_end, ref, record, events, shift, duration)
@@ -290,6 +288,16 @@ class _StepBackend:
         self._land(final)
 
 
+def _warm_up(kernel, arguments: tuple) -> float:
+    """The time [s] ``kernel`` takes to compile (or load its cache) and walk two periods on copies of ``arguments``
+    (walk_step's), which the walk's own call then finds ready: the Lokomat's compile_s, kept out of the walk's."""
+    copies = [a.copy() if isinstance(a, np.ndarray) else a for a in arguments]
+    copies[2] = min(2, copies[2])
+    tick = time.perf_counter()
+    kernel(*copies)
+    return time.perf_counter() - tick
+
+
 def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
     """The walk (module docstring) on the stride loop (cogait.devices.stride_loop), a step per stride, the sensed
     torques given to the law as they are (the cuffs are ideal here): per step its gait, record, events and landing,
@@ -309,7 +317,8 @@ def walk(request: WalkRequest, biped: Biped, step_kernel=walk_step) -> dict:
                            record_every=1, max_record_rows=0, adapt_after_last=True)
     final = Gait.of(loop.params[-1])
     backend.finish(final)
-    wall = time.perf_counter() - started
+    # as the Lokomat's: the walk alone, its kernels' compiling in compile_s and the synthesis in synthesis_s
+    wall = time.perf_counter() - started - synthesis_s - backend.compile_s
     return {"steps": backend.walked, "wall_s": wall, "synthesis_s": synthesis_s, "compile_s": backend.compile_s,
             "loop_s": backend.loop_s, "simulated_s": backend.start_s,
             "gamma": None if np.isnan(law.gamma) else law.gamma, "patient": backend.patient, "final": final,
