@@ -178,35 +178,43 @@ def test_the_heel_and_toe_channels_are_the_models_points(on_plan):
             (row[R.heel_x], row[R.heel_z]), abs=1e-12)
 
 
-def test_the_device_driven_period_by_period_is_the_compiled_loop(on_plan):
+def test_the_device_driven_period_by_period_is_the_compiled_loop():
     """SimulatedSkywalker (the Device a runtime drives) under the same controller, read -> control -> write ->
-    step, gives the compiled stride loop's heel path to the last bit over the stance; it satisfies the Device
-    protocol and names every sensor field."""
+    step, is the compiled loop to the last bit over three strides with the marker's noise on and a torque pulse in
+    the second: the marker it reads (noise included), the treadmill's encoders, the disturbance and the strides'
+    starts. It satisfies the Device protocol and names every sensor field."""
     from cogait.devices.base import Device
     from cogait.devices.skywalker.channels import COMMAND, SENSORS
     from cogait.devices.skywalker.controller import control
     from cogait.devices.skywalker.device import SimulatedSkywalker
     from cogait.devices.skywalker.simulate import initial_state
 
-    config = on_plan.config
+    config = SkywalkerConfig(strides=3, disturbances=(Disturbance(stride=2, t_s=0.2, hip_nm=8.0, knee_nm=4.0,
+                                                                  duration_s=0.05),))
+    run = simulate(config)
     device = SimulatedSkywalker(config)
     assert isinstance(device, Device)
     p = device.packed
     _, cs = initial_state(config, p)
     device.enable()
-    heel = []
-    for k in range(400):
+    seen, encoders = [], []
+    for k in range(len(run.rows)):
         reading = device.read_sensors()
         assert set(SENSORS.names) <= set(reading)
         sensors = np.array([reading[name][0] for name in SENSORS.names])
+        seen.append(sensors[[SENSORS.ix.heel_x, SENSORS.ix.heel_z]])
         out = control(k * config.period_s, sensors, cs, p.controller, p.leg, p.heel, p.toe, p.profile)
         device.write_command(COMMAND.pack(cam_torque=out[0], belt_speed=out[1])[None, :])
         device.step()
         after = device.read_sensors()
-        heel.append((after["heel_x"][0], after["heel_z"][0]))
-    np.testing.assert_array_equal(np.array(heel), on_plan.rows[:400][:, [R.heel_x, R.heel_z]])
-    assert device.events()[0].times("heel_lift").size == on_plan.events.times("heel_lift")[
-        on_plan.events.times("heel_lift") < 0.4].size
+        encoders.append((after["cam"][0], after["belt_speed"][0]))
+    np.testing.assert_array_equal(np.array(seen), run.rows[:, [R.heel_x_seen, R.heel_z_seen]])
+    np.testing.assert_array_equal(np.array(encoders), run.rows[:, [R.cam, R.belt_speed]])
+    np.testing.assert_array_equal(device.stride_starts[0][:3], run.stride_starts)
+    assert np.any(run.rows[:, R.hip_disturbance] != 0.0)  # the pulse pushed, in both
+    noise = np.array(seen)[1:] - run.rows[:-1, [R.heel_x, R.heel_z]]  # read at a period's start: the last's end
+    assert 0.5 * config.marker_noise_m < noise.std() < 2.0 * config.marker_noise_m  # the stated noise, not none
+    assert device.events()[0].times("heel_lift").size == run.events.times("heel_lift").size
 
 
 def test_the_cli_writes_the_trials_figures(tmp_path):

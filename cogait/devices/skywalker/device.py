@@ -7,6 +7,13 @@ leg is independent under the fixed hip (the seed simulates one). Per side, ``rea
 camera's last delivered frame) and ``write_command`` takes :data:`~cogait.devices.skywalker.channels.COMMAND` (the
 cam's torque, the belt's speed). :data:`sensor_rates_hz` says how often each field is new. The plant's events are
 kept per side (:meth:`events`).
+
+It is the compiled loop's trial (cogait.devices.skywalker.simulate) taken apart: each side's marker and camera
+noise is drawn as the loop draws it (a block of STRIDE_LIMIT_S of periods at each stride's start, from the seed, the
+left side's from the seed + 1 as ``--legs 2`` runs it), and the config's torque pulses (the patient's, or a
+disturbance) push the leg from their stride's heel strike. A stride starts at the first heel strike after the toe
+has left the treadmill (the swing), at least STRIDE_MIN_S after the last: driven by the same controller, the
+Device is the loop to the last bit.
 """
 
 from __future__ import annotations
@@ -16,10 +23,10 @@ import numpy as np
 from cogait.devices.base import DriveSwitch
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
-from cogait.devices.skywalker.composition import EVENTS, sense
+from cogait.devices.skywalker.composition import EVENTS, disturbance, sense
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
-from cogait.devices.skywalker.plant import period
+from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, TOE_OFF_EVENT, period
 from cogait.errors import ConfigError
 from cogait.models.link_point import point_position
 
@@ -36,6 +43,8 @@ def sensor_rates_hz(config: SkywalkerConfig) -> dict[str, float]:
 _C = COMMAND.ix
 _S = PLANT_STATE.ix
 _M = SENSORS.ix
+#: no stride is shorter than this [s]: a heel strike sooner after the last is a bounce (the loop's ``first``)
+STRIDE_MIN_S = 0.1
 
 
 class SimulatedSkywalker(DriveSwitch):
@@ -43,7 +52,7 @@ class SimulatedSkywalker(DriveSwitch):
     strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled."""
 
     def __init__(self, config: SkywalkerConfig, legs: int = 1):
-        from cogait.devices.skywalker.simulate import initial_state
+        from cogait.devices.skywalker.simulate import STRIDE_LIMIT_S, initial_state
 
         if legs not in (1, 2):
             raise ConfigError("legs", legs, "1 or 2")
@@ -53,20 +62,38 @@ class SimulatedSkywalker(DriveSwitch):
         self.control_period_s = config.period_s
         self._states = [initial_state(config, self.packed)[0] for _ in self.sides]
         self._command = COMMAND.zeros(legs)
-        self._noise = np.zeros(4)
         self._cameras = [initial_camera(0.0) for _ in self.sides]
         self._camera_readings = SENSORS.zeros(legs)
-        self._rng = np.random.default_rng(config.seed)
+        # the marker's (x, z, vx, vz) and the camera frame's (x, z) noise, each side's drawn a stride at a time
+        self._noise_scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
+                                      config.marker_rate_noise_m_s, config.camera.noise_m, config.camera.noise_m])
+        self._block_periods = int(round(STRIDE_LIMIT_S / config.period_s))
+        self._rngs = [np.random.default_rng(config.seed + i) for i in range(legs)]
+        self._noise = [self._draw(i) for i in range(legs)]
+        self._row = [0] * legs
+        #: each side's strides' starts (their heel strikes) [s], the first at 0, and whether its toe left since
+        self.stride_starts = [[0.0] for _ in self.sides]
+        self._swung = [False] * legs
+        self._pulses = [self._pulses_of(1, 0.0) for _ in self.sides]
         self._logs = [EVENTS.log(4096) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
         self._take_frames()
 
+    def _draw(self, side: int) -> np.ndarray:
+        return self._rngs[side].standard_normal((self._block_periods, 6)) * self._noise_scale
+
+    def _pulses_of(self, stride: int, start_s: float) -> np.ndarray:
+        """The config's torque pulses of stride ``stride`` (1 = the first) starting at ``start_s``: rows (start [s],
+        end [s], hip [N m], knee [N m]), absolute times, as the loop holds them."""
+        return np.array([[start_s + d.t_s, start_s + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
+                         for d in self.config.disturbances if d.stride == stride]).reshape(-1, 4)
+
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
         readings = SENSORS.zeros(len(self.sides))
         for i, state in enumerate(self._states):
-            sense(state, self.packed.heel, self._noise, readings[i])
+            sense(state, self.packed.heel, self._noise[i][self._row[i], :4], readings[i])
         camera = slice(_M.camera_x, _M.camera_t + 1)
         readings[:, camera] = self._camera_readings[:, camera]
         return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}
@@ -85,23 +112,42 @@ class SimulatedSkywalker(DriveSwitch):
             if self._braked:
                 state[_S.cam_rate] = 0.0
                 state[_S.belt_speed] = 0.0
+            hip, knee = disturbance(t, self._pulses[i])
+            before = self._counts[i]
             new, self._counts[i] = period(state, t, self.control_period_s, self._command[i, _C.cam_torque],
-                                          self._command[i, _C.belt_speed], 0.0, 0.0, p.leg, p.heel, p.toe, p.contact,
-                                          p.profile, p.plant, self._logs[i], self._counts[i], self._sample)
+                                          self._command[i, _C.belt_speed], hip, knee, p.leg, p.heel, p.toe,
+                                          p.contact, p.profile, p.plant, self._logs[i], self._counts[i], self._sample)
             if self._braked:  # the cam's brake holds it where it stopped
                 new[_S.cam], new[_S.cam_rate] = state[_S.cam], 0.0
             self._states[i] = new
+            self._next_row(i, before)
         self._sample += 1
         self._take_frames()
+
+    def _next_row(self, side: int, before: int) -> None:
+        """After a period: a stride begins where the heel struck after a swing (its noise drawn, its pulses
+        added); otherwise the stride's next period's noise (a new block past its end, where the loop stops)."""
+        log, starts = self._logs[side], self.stride_starts[side]
+        for event, when in log[before:min(self._counts[side], log.shape[0]), :2]:
+            if event == TOE_OFF_EVENT:
+                self._swung[side] = True
+            elif event == HEEL_STRIKE_EVENT and self._swung[side] and when >= starts[-1] + STRIDE_MIN_S:
+                starts.append(float(when))
+                self._swung[side] = False
+                self._pulses[side] = np.vstack([self._pulses[side], self._pulses_of(len(starts), float(when))])
+                self._noise[side], self._row[side] = self._draw(side), 0
+                return
+        self._row[side] += 1
+        if self._row[side] == self._block_periods:
+            self._noise[side], self._row[side] = self._draw(side), 0
 
     def _take_frames(self) -> None:
         """Each camera at the period now beginning: a frame of the heel where it is now if one is due (with the
         tracker's noise), and the frames whose latency has passed delivered (the compiled loop's order)."""
         t = self._sample * self.control_period_s
-        noise = self.config.camera.noise_m
         for i, state in enumerate(self._states):
             x, z = point_position(state[_S.hip], state[_S.knee], self.packed.heel)
-            camera_step(t, x, z, self._rng.standard_normal(2) * noise, self._cameras[i], self.packed.camera,
+            camera_step(t, x, z, self._noise[i][self._row[i], 4:6], self._cameras[i], self.packed.camera,
                         self._camera_readings[i])
 
     def events(self) -> list[EventLog]:
