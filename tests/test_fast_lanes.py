@@ -23,9 +23,9 @@ from cogait.devices.lokomat._fast.lanes import (
     swap_halves,
     zip_joints,
 )
-from cogait.devices.lokomat._fast.two_link import forward_dynamics_constants
 from cogait.models.drive import smooth_sign, transmission_gain_and_slope
 from cogait.models.rotation import rotate_small
+from cogait.models.two_link import forward_dynamics_constants
 
 
 @numba.njit

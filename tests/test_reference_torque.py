@@ -205,23 +205,3 @@ def test_contact_torque_is_virtual_work_of_the_ankle_force(model, p):
         np.testing.assert_allclose(got[:, j], want, atol=1e-6 * np.abs(force).max() + TABLE_RTOL * 1e3)
 
 
-@models
-def test_the_fits_sine_cosine_forms_equal_the_plain_two_link_forms(model):
-    """The fits' dynamics from precomputed sines and cosines (jezernik2004._trig_dynamics) equal the plain
-    two_link inverse dynamics, partials and inertia."""
-    from cogait.adaptation.jezernik2004 import _trig_dynamics as trig
-    from cogait.models import two_link as tl
-
-    rng = np.random.default_rng(11)
-    for _ in range(25):
-        q1, q2 = rng.uniform(-0.5, 1.5, 2)
-        qd1, qd2, qdd1, qdd2 = rng.normal(0.0, 3.0, 4)
-        s1, c1, s2, c2 = np.sin(q1), np.cos(q1), np.sin(q2), np.cos(q2)
-        plain = tl.inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, model)
-        got = trig.inverse_dynamics_trig(s1, c2, s2, s1 * c2 - c1 * s2, qd1, qd2, qdd1, qdd2, model)
-        np.testing.assert_allclose(got, plain, rtol=1e-12, atol=1e-10)
-        partials = tl.inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, model)
-        got = trig.inverse_dynamics_partials_trig(c1, c2, s2, c1 * c2 + s1 * s2, qd1, qd2, qdd1, qdd2, model)
-        np.testing.assert_allclose(np.array(got), np.array(partials), rtol=1e-12, atol=1e-10)
-        np.testing.assert_allclose(trig.mass_matrix_entries_trig(c2, model), tl.mass_matrix_entries(q2, model),
-                                   rtol=1e-14)

@@ -209,9 +209,10 @@ def test_inverse_dynamics_equals_matrix_form(p):
 
 @params
 def test_fused_kernels_mass_and_bias_are_m_and_c_qd_plus_g(p):
-    """The fused kernel's mass_and_bias_constants gives M's entries and C(q, qd) qd + G of the array helpers, and
-    its inverse_dynamics_constants and ankle_jacobian_trig the plain inverse dynamics and ankle Jacobian."""
-    from cogait.devices.lokomat._fast import two_link as fast
+    """The forms from the angles' sines and cosines that the Lokomat's fused kernel and the fits call
+    (mass_and_bias_constants, inverse_dynamics_constants, ankle_jacobian_trig) give M's entries and C(q, qd) qd + G
+    of the Christoffel matrix form, the inverse dynamics and the ankle Jacobian."""
+    fast = tl
 
     lc = fast.leg_constants(p)
     for q, qd, qdd in _states(18, 20):

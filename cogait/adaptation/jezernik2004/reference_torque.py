@@ -14,11 +14,6 @@ import math
 import numba
 import numpy as np
 
-from cogait.adaptation.jezernik2004._trig_dynamics import (
-    inverse_dynamics_partials_trig,
-    inverse_dynamics_trig,
-    mass_matrix_entries_trig,
-)
 from cogait.adaptation.jezernik2004.parameterisation import (
     A_INDEX,
     C_INDEX,
@@ -26,7 +21,13 @@ from cogait.adaptation.jezernik2004.parameterisation import (
     TRAJECTORY,
     reference_with_jacobian_table,
 )
-from cogait.models.two_link import ankle_jacobian
+from cogait.models.two_link import (
+    ankle_jacobian,
+    inverse_dynamics_constants,
+    inverse_dynamics_partials_constants,
+    leg_constants,
+    mass_matrix_entries_constants,
+)
 
 A1, C1, D1, A2, C2, D2 = TRAJECTORY.ix
 
@@ -156,8 +157,9 @@ def model_torque(times, p, table, period, model, dynamic):
         r1 = reference_with_jacobian_table(times[k], p[A1], p[C1], p[D1], table, 0, period)
         r2 = reference_with_jacobian_table(times[k], p[A2], p[C2], p[D2], table, 1, period)
         s1, c1, s2, c2 = math.sin(r1[0]), math.cos(r1[0]), math.sin(r2[0]), math.cos(r2[0])
-        tau[k, 0], tau[k, 1] = inverse_dynamics_trig(s1, c2, s2, s1 * c2 - c1 * s2, dynamic * r1[1], dynamic * r2[1],
-                                                     dynamic * r1[2], dynamic * r2[2], model)
+        tau[k, 0], tau[k, 1] = inverse_dynamics_constants(s1, c2, s2, s1 * c2 - c1 * s2, dynamic * r1[1],
+                                                          dynamic * r2[1], dynamic * r1[2], dynamic * r2[2],
+                                                          leg_constants(model))
     return tau
 
 
@@ -177,9 +179,10 @@ def _sample_torque_trig(r1, r2, s1, c1, s2, c2, model, dynamic):
     # two sine-cosine pairs serve the dynamics, its partials and the inertia (angle addition for q1 - q2)
     s12 = s1 * c2 - c1 * s2
     c12 = c1 * c2 + s1 * s2
-    t1, t2 = inverse_dynamics_trig(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, model)
-    dq, dqd = inverse_dynamics_partials_trig(c1, c2, s2, c12, qd1, qd2, qdd1, qdd2, model)
-    m11, m12, m22 = mass_matrix_entries_trig(c2, model)
+    lc = leg_constants(model)
+    t1, t2 = inverse_dynamics_constants(s1, c2, s2, s12, qd1, qd2, qdd1, qdd2, lc)
+    dq, dqd = inverse_dynamics_partials_constants(c1, c2, s2, c12, qd1, qd2, qdd1, qdd2, lc)
+    m11, m12, m22 = mass_matrix_entries_constants(c2, lc)
     # joint j's reference depends on its own (a, c, d) only: chain rule per joint column block
     row1 = _joint_columns(dq[0], dqd[0], m11, r1, dynamic) + _joint_columns(dq[1], dqd[1], m12, r2, dynamic)
     row2 = _joint_columns(dq[2], dqd[2], m12, r1, dynamic) + _joint_columns(dq[3], dqd[3], m22, r2, dynamic)

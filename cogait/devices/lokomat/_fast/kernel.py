@@ -52,12 +52,6 @@ from cogait.devices.lokomat._fast.lanes import (
 )
 from cogait.devices.lokomat._fast.patient import patient_torques, springs_lanes
 from cogait.devices.lokomat._fast.profile import D2F, DES, DESD, DF, FORCE_X, FORCE_Z, N_COLUMNS, N_LANES, F
-from cogait.devices.lokomat._fast.two_link import (
-    ankle_jacobian_trig,
-    inverse_dynamics_constants,
-    leg_constants,
-    mass_and_bias_constants,
-)
 from cogait.devices.lokomat.channels import (
     CONTROLLER,
     CONTROLLER_STATE,
@@ -81,7 +75,13 @@ from cogait.models.drive import (
 )
 from cogait.models.noise import normal_quad
 from cogait.models.rotation import rotate_small, rotate_small_both
-from cogait.models.two_link import N_PARAMS
+from cogait.models.two_link import (
+    N_PARAMS,
+    ankle_jacobian_trig,
+    inverse_dynamics_constants,
+    leg_constants,
+    mass_and_bias_constants,
+)
 
 _C = CONTROLLER.ix
 _SD = SENSOR_NOISE.ix
