@@ -150,7 +150,7 @@ def test_the_newton_step_learns_the_patients_stiffness_from_two_steps(biped):
 
 def test_the_newton_step_is_zero_where_the_patient_wants_the_reference_and_capped_far_from_it():
     """Where the walked angles are off the reference by just what the patient's pull would close (tau / K =
-    reference - walked: the patient wants the reference), the step is zero whatever the law's own update; a step the
+    reference - walked: the patient wants the reference), the step is zero; a step the
     linear model asks beyond STEP_CAP of a parameter is scaled back to it, its direction kept."""
     rule = NewtonStep()
     rule.stiffness = np.array([2.0, 1.0, 4.0, 1.0, 0.5, 3.0])
@@ -161,14 +161,33 @@ def test_the_newton_step_is_zero_where_the_patient_wants_the_reference_and_cappe
     reference = np.full((5, 6), 0.3)
     walked = reference + np.linspace(-0.02, 0.02, 30).reshape(5, 6)
     tau = rule.stiffness * (reference - walked)
-    still = rule(p, times, tau @ PHYSICAL_FROM_DRIVEN, walked, reference, np.zeros((5, 6)), q, np.array([0.3, 0.3]))
+    still = rule(p, times, tau @ PHYSICAL_FROM_DRIVEN, walked, reference, np.zeros((5, 6)), q)
     np.testing.assert_allclose(still, 0.0, atol=1e-15)
     rule.stiffness, angles = np.ones(6), reference
     rule._last = None
-    far = rule(p, times, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, angles, angles, np.zeros((5, 6)), q,
-               np.zeros(2))
+    far = rule(p, times, np.full((5, 6), 1.0) @ PHYSICAL_FROM_DRIVEN, angles, angles, np.zeros((5, 6)), q)
     assert np.max(np.abs(far) / (STEP_CAP * p)) == pytest.approx(1.0)
     np.testing.assert_allclose(far[1] / far[0], 0.5)  # the unclipped step is (1, 0.5)
+
+
+def test_the_newton_law_fits_eqs_20_21_only_where_it_uses_their_update(biped, monkeypatch):
+    """With the default Newton step, eqs. (20)-(21)'s fit runs at the first step (the probe: its update is the
+    step) and not after, once the step has its stiffness (its numbers NaN there, newton_step 1); the gaits are
+    those the law reaches with the fit run every step (its update unused)."""
+    calls = []
+    original = StepLaw.adapt
+
+    def counted(self, data):
+        calls.append(1)
+        return original(self, data)
+
+    monkeypatch.setattr(StepLaw, "adapt", counted)
+    result = adapt_walk((0.5, 0.9), (0.54, 0.86), 3, AdaptationSettings(), biped, SHAPE)
+    steps = result["history"][1:]
+    assert len(calls) == 1
+    assert steps[0]["newton_step"] == 0.0 and np.isfinite(steps[0]["J"])
+    assert all(h["newton_step"] == 1.0 and np.isnan(h["J"]) for h in steps[1:])
+    assert abs(result["final"]["Ds"] / 0.54 - 1.0) < 0.01 and abs(result["final"]["Tc"] / 0.86 - 1.0) < 0.01
 
 
 def test_the_sign_of_eq_20_as_printed_is_the_one_that_converges(biped):

@@ -105,10 +105,12 @@ def stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: Pa
 
 class StepAdaptation:
     """The adaptation after each step (module docstring) as an AdaptationLaw on (D_s [m], T_c [s], x_ed [m], x_sd
-    [m]): :class:`StepLaw`'s fit, the step rule's step (``settings.step``) clipped to the law's box, and
-    :func:`stable_step`; the diagnostics are the fit's with the new step's least ZMP margin and how often it was
-    halved. Unlike the Lokomat's laws it has a memory (the Newton step's last torques and learnt stiffness, or the
-    secant's learnt response): one object per walk.
+    [m]): the step rule's step (``settings.step``; :class:`StepLaw`'s fit where the rule uses it: always for
+    ``plain`` and ``broyden``, for ``newton`` until it can step itself) clipped to the law's box, and
+    :func:`stable_step`; the diagnostics are the fit's (NaN where it did not run), whether the Newton step stepped
+    (``newton_step`` 1, else 0), the new step's least ZMP margin and how often it was halved. Unlike the
+    Lokomat's laws it has a memory (the Newton step's last torques and learnt stiffness, or the secant's learnt
+    response): one object per walk.
     ``transition_from``: the pattern the step just walked was a transition from (the closed-loop walk's, set
     before each call; None for a steady step). ``margin_m``: the walked gait's least ZMP margin, kept where no
     halved step is stable."""
@@ -122,10 +124,8 @@ class StepAdaptation:
     def adapt(self, data: StrideData) -> tuple[np.ndarray, dict]:
         settings = self.settings
         gait = Gait.of(data.params)
-        params, fit = StepLaw(settings, self.biped, self.shape, self.transition_from).adapt(data)
-        fitted = Gait.of(params)
         p = np.array([gait.Ds, gait.Tc])
-        update = np.array([fitted.Ds, fitted.Tc]) - p
+        update = None
         if self.newton is not None:
             # against the gait's steady pattern, not the transition the step walked: the patient's own angles are
             # its steady gait's (eq. 22), so the model q* - r(p) = Q (p* - p) holds for r the steady pattern at p;
@@ -135,14 +135,21 @@ class StepAdaptation:
             reference, rates = reference_angles(gait, times, self.biped, self.shape)
             walked = reference if data.angles is None else np.asarray(data.angles, dtype=float)
             update = self.newton(p, times, np.asarray(data.tau_hat, dtype=float), walked, reference, rates,
-                                 angle_sensitivity(gait, times, self.biped, self.shape), update)
-        elif self.secant is not None:
-            update = self.secant(p, update)
+                                 angle_sensitivity(gait, times, self.biped, self.shape))
+        # eqs. (20)-(21)'s fit where its update is used (every step but the Newton step's own, whose step does not
+        # need it: fitting it anyway was some 45 % of a walk's time); its numbers are NaN where it did not run
+        fit, newton = {"J_before": np.nan, "J": np.nan, "delta_rms_rad_s2": np.nan}, update is not None
+        if update is None:
+            params, fit = StepLaw(settings, self.biped, self.shape, self.transition_from).adapt(data)
+            update = params[:2] - p
+            if self.secant is not None:
+                update = self.secant(p, update)
         moved = p + update
-        fitted = fitted.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
-                                  float(np.clip(moved[1], *settings.tc_range_s)))
+        fitted = gait.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
+                                float(np.clip(moved[1], *settings.tc_range_s)))
         new, self.margin_m, halved = stable_step(gait, self.margin_m, fitted, self.biped, self.shape)
-        return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_halved": halved}
+        return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_halved": halved,
+                              "newton_step": float(newton)}
 
 
 def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps: int, settings: AdaptationSettings,

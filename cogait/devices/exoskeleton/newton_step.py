@@ -67,23 +67,23 @@ class NewtonStep:
         self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __call__(self, p: np.ndarray, times: np.ndarray, tau_generalised: np.ndarray, walked: np.ndarray,
-                 reference: np.ndarray, reference_rates: np.ndarray, sensitivity: np.ndarray,
-                 law_update: np.ndarray) -> np.ndarray:
+                 reference: np.ndarray, reference_rates: np.ndarray, sensitivity: np.ndarray) -> np.ndarray | None:
         """The step from ``p`` (D_s [m], T_c [s]) after the step walked there: at the law's ``times`` (k,) [s] since
         it began, the patient's torques (k, 6) [N m] as the chain's driven generalised forces, the orthosis's
         angles walked, the reference's and its rates (k, 6) [rad, rad/s], Q there (k, 6, 2)
-        (step_adaptation.angle_sensitivity), and the law's own update (2,)."""
+        (step_adaptation.angle_sensitivity). None where it cannot step yet (fewer than two joints' K known, or Q
+        ill-conditioned): the law's own update instead."""
         tau = tau_generalised @ _PHYSICAL_FROM_GENERALISED
         if self._last is not None:
             self._learn(times, tau, walked, reference_rates)
         self._last = (times.copy(), tau, walked.copy(), reference_rates.copy())
         known = np.isfinite(self.stiffness)
         if known.sum() < 2:
-            return law_update
+            return None
         gap = (tau[:, known] / self.stiffness[known] + wrapped(walked - reference)[:, known]).reshape(-1)
         q = sensitivity[:, known].reshape(-1, 2)
         if np.linalg.cond(q) > 1e6:
-            return law_update
+            return None
         step = np.linalg.lstsq(q, gap, rcond=None)[0]
         return step * min(1.0, float(np.min(STEP_CAP * np.abs(p) / np.maximum(np.abs(step), 1e-300))))
 
