@@ -459,16 +459,24 @@ def test_a_step_that_diverges_is_an_error_naming_the_step():
 
 
 def test_the_walks_times_are_the_lokomats_the_walk_apart_from_compiling_and_synthesis():
-    """wall_s is the walk alone, as the Lokomat's: with compile_s (the kernels' two-period warm-up) and synthesis_s
-    it adds up to the call's time, and the compiled loop's time is part of it."""
+    """wall_s is the walk alone, as the Lokomat's: a kernel whose first, compiling call (the two-period warm-up)
+    takes 1 s longer puts that second in compile_s, not in wall_s nor in the loop's time (a margin of 0.5 s for a
+    walk of about 0.1 s: a timing, but not a speed, is asserted)."""
     import time
 
-    started = time.perf_counter()
-    result = walk(WalkRequest(steps=2, disturbance=None, patient=(0.54, 0.86)), BIPED)
-    spent = time.perf_counter() - started
-    parts = result["wall_s"] + result["compile_s"] + result["synthesis_s"]
-    assert spent - 0.05 < parts <= spent
-    assert 0.0 < result["loop_s"] < result["wall_s"]
+    from cogait.devices.exoskeleton.walk_kernel import walk_step
+
+    def slow_to_compile(*args):
+        if args[2] <= 2:
+            time.sleep(1.0)
+        return walk_step(*args)
+
+    request = WalkRequest(steps=2, disturbance=None, patient=(0.54, 0.86))
+    quick = walk(request, BIPED)
+    slow = walk(request, BIPED, slow_to_compile)
+    assert slow["compile_s"] >= 1.0
+    assert slow["wall_s"] < quick["wall_s"] + 0.5 and slow["loop_s"] < quick["loop_s"] + 0.5
+    assert 0.0 < slow["loop_s"] < slow["wall_s"]
 
 
 def test_the_walk_runs_on_the_stride_loop_with_roles_that_swap():

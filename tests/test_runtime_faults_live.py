@@ -181,21 +181,26 @@ def test_without_the_flag_there_is_nothing_to_inject():
 
 def test_a_spasm_on_a_passive_patient_is_refused_saying_why():
     """A spasm that ends before the simulated patient's onset stride would pull nothing: 409, naming the onset; one
-    whose ``after`` carries it past the onset, even with the shortest strides, is injected."""
+    whose ``after`` could carry it past the onset, were the strides as short as the page's bounds allow (c_low T),
+    is injected, and a wider bound set from the page moves that edge."""
     config = dataclasses.replace(demo_config(0), baseline_strides=1,
                                  patient=dataclasses.replace(demo_config(0).patient, onset_stride=3))
     host = RuntimeHost("lokomat", config, tolerant(inject_faults=True))
     try:
-        shortest = host.device.shortest_stride_cycles
-        assert 0.5 * host.device.trial.gait.stride_period_s / host.device.dt <= shortest < host.device.max_samples
+        period_cycles = host.device.trial.gait.stride_period_s / host.device.dt
+        c_low = host.loop.bounds.lower[1]  # the hip's c (a1, c1, d1, a2, c2, d2)
+        shortest = host.device.shortest_stride_cycles(host.loop.bounds)
+        assert shortest == int(c_low * period_cycles) and c_low < 1.0
         with pytest.raises(CommandError, match="passive until stride 3") as refused:
             host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300})
         assert refused.value.status == 409
         # its last cycle could fall in stride 2 at the latest (the walk is at stride 0): still before the onset
         with pytest.raises(CommandError, match="passive until stride 3"):
             host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300, "after": 2 * shortest - 300})
-        # one cycle later it could reach stride 3
-        late = host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300, "after": 2 * shortest - 299})
+        # the page lets the hip's period go lower: strides may be shorter, and the same spasm could reach stride 3
+        host.command({"cmd": "set", "key": "bounds.c1.low", "value": 0.6})
+        assert host.device.shortest_stride_cycles(host.loop.bounds) == int(0.6 * period_cycles) < shortest
+        late = host.inject({"fault": "spasm", "hip_deg": 28.6, "cycles": 300, "after": 2 * shortest - 300})
         assert late["injected"] == "spasm"
     finally:
         host.close()

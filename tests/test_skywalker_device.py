@@ -178,19 +178,22 @@ def test_the_heel_and_toe_channels_are_the_models_points(on_plan):
             (row[R.heel_x], row[R.heel_z]), abs=1e-12)
 
 
-def test_the_device_driven_period_by_period_is_the_compiled_loop():
+@pytest.mark.parametrize("seed, strides", [(0, 3), (7, 5)])
+def test_the_device_driven_period_by_period_is_the_compiled_loop(seed, strides):
     """SimulatedSkywalker (the Device a runtime drives) under the same controller, read -> control -> write ->
-    step, is the compiled loop to the last bit over three strides with the marker's noise on and a torque pulse in
-    the second: the marker it reads (noise included), the treadmill's encoders, the disturbance and the strides'
-    starts. It satisfies the Device protocol and names every sensor field."""
+    step, is the compiled loop to the last bit with the marker's noise on and a torque pulse in the second stride:
+    the marker it reads (noise included), the treadmill's encoders and the strides' starts, also in the draw that
+    stumbles (seed 7: a toe bounce and a heel re-strike late in a stance, where a rule that armed on the controller's
+    stance end in the loop and on the toe's leaving in the Device cut a stride apart). It satisfies the Device
+    protocol and names every sensor field."""
     from cogait.devices.base import Device
     from cogait.devices.skywalker.channels import COMMAND, SENSORS
     from cogait.devices.skywalker.controller import control
     from cogait.devices.skywalker.device import SimulatedSkywalker
     from cogait.devices.skywalker.simulate import initial_state
 
-    config = SkywalkerConfig(strides=3, disturbances=(Disturbance(stride=2, t_s=0.2, hip_nm=8.0, knee_nm=4.0,
-                                                                  duration_s=0.05),))
+    config = SkywalkerConfig(strides=strides, seed=seed, disturbances=(
+        Disturbance(stride=2, t_s=0.2, hip_nm=8.0, knee_nm=4.0, duration_s=0.05),))
     run = simulate(config)
     device = SimulatedSkywalker(config)
     assert isinstance(device, Device)
@@ -210,8 +213,8 @@ def test_the_device_driven_period_by_period_is_the_compiled_loop():
         encoders.append((after["cam"][0], after["belt_speed"][0]))
     np.testing.assert_array_equal(np.array(seen), run.rows[:, [R.heel_x_seen, R.heel_z_seen]])
     np.testing.assert_array_equal(np.array(encoders), run.rows[:, [R.cam, R.belt_speed]])
-    np.testing.assert_array_equal(device.stride_starts[0][:3], run.stride_starts)
-    assert np.any(run.rows[:, R.hip_disturbance] != 0.0)  # the pulse pushed, in both
+    np.testing.assert_array_equal(device.stride_starts[0][:strides], run.stride_starts)
+    assert np.any(run.rows[:, R.hip_disturbance] != 0.0)  # the pulse pushed (its rows', so the Device's too)
     noise = np.array(seen)[1:] - run.rows[:-1, [R.heel_x, R.heel_z]]  # read at a period's start: the last's end
     assert 0.5 * config.marker_noise_m < noise.std() < 2.0 * config.marker_noise_m  # the stated noise, not none
     assert device.events()[0].times("heel_lift").size == run.events.times("heel_lift").size

@@ -212,18 +212,17 @@ def test_fused_kernels_mass_and_bias_are_m_and_c_qd_plus_g(p):
     """The forms from the angles' sines and cosines that the Lokomat's fused kernel and the fits call
     (mass_and_bias_constants, inverse_dynamics_constants, ankle_jacobian_trig) give M's entries and C(q, qd) qd + G
     of the Christoffel matrix form, the inverse dynamics and the ankle Jacobian."""
-    fast = tl
 
-    lc = fast.leg_constants(p)
+    lc = tl.leg_constants(p)
     for q, qd, qdd in _states(18, 20):
         s1, c1, s2, c2, s12, c12 = (np.sin(q[0]), np.cos(q[0]), np.sin(q[1]), np.cos(q[1]), np.sin(q[0] - q[1]),
                                     np.cos(q[0] - q[1]))
-        np.testing.assert_allclose(fast.inverse_dynamics_constants(s1, c2, s2, s12, qd[0], qd[1], qdd[0], qdd[1], lc),
+        np.testing.assert_allclose(tl.inverse_dynamics_constants(s1, c2, s2, s12, qd[0], qd[1], qdd[0], qdd[1], lc),
                                    tl.inverse_dynamics(q[0], q[1], qd[0], qd[1], qdd[0], qdd[1], p), rtol=1e-12,
                                    atol=1e-9)
-        np.testing.assert_allclose(fast.ankle_jacobian_trig(c1, s1, c12, s12, p), tl.ankle_jacobian(q[0], q[1], p),
+        np.testing.assert_allclose(tl.ankle_jacobian_trig(c1, s1, c12, s12, p), tl.ankle_jacobian(q[0], q[1], p),
                                    rtol=1e-13, atol=1e-15)
-        m11, m12, m22, bias1, bias2 = fast.mass_and_bias_constants(np.sin(q[0]), np.cos(q[1]), np.sin(q[1]),
+        m11, m12, m22, bias1, bias2 = tl.mass_and_bias_constants(np.sin(q[0]), np.cos(q[1]), np.sin(q[1]),
                                                                  np.sin(q[0] - q[1]), qd[0], qd[1], lc)
         np.testing.assert_allclose([[m11, m12], [m12, m22]], tl.mass_matrix(q, p), rtol=1e-13)
         bias = tl.coriolis_matrix(q, qd, p) @ qd + np.array(tl.gravity_vector(q[0], q[1], p))

@@ -464,9 +464,10 @@ class RuntimeHost:
         if kind == "spasm":
             stride, acts_from = int(self.loop.status()[0]["stride"]), self.device.patient_acts_from
             # the furthest stride the spasm's last cycle can fall in, were every stride from now as short as the
-            # adaptation allows: one that ends before the onset pulls on a passive patient's legs, i.e. on nothing
+            # adaptation's bounds (the page's) allow: one that ends before the onset pulls on a passive patient's
+            # legs, i.e. on nothing
             last = options.get("after", 0) + options.get("cycles", 1) - 1
-            reach = stride + last // self.device.shortest_stride_cycles + 1
+            reach = stride + last // self.device.shortest_stride_cycles(self.loop.bounds) + 1
             if reach < acts_from:  # said, not rehearsed: a spasm pulls through the patient's own muscles
                 raise CommandError(f"inject spasm: the simulated patient is passive until stride {acts_from} (the "
                                    f"walk is at stride {stride}, and the spasm would end by stride {reach} at the "

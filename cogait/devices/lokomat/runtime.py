@@ -17,6 +17,7 @@ from cogait.adaptation.jezernik2004.bounds import ParameterBounds
 from cogait.adaptation.jezernik2004.coupling import angle_extremes, couple
 from cogait.adaptation.jezernik2004.parameterisation import (
     A_LIMITS,
+    C_INDEX,
     C_LIMITS,
     D_LIMITS_DEG,
     PARAM_NAMES,
@@ -105,10 +106,6 @@ class LokomatRuntime:
         self.adapt_from = config.baseline_strides
         #: the stride from which the simulated patient acts (its onset): before it, its legs pull on nothing
         self.patient_acts_from = config.patient.onset_stride
-        #: the fewest cycles a stride can take (the adaptation's shortest period, c_low T): how many strides a number
-        #: of cycles can span at most
-        c_low = min(1.0, config.adaptation_settings().bounds.shared_period_range()[0])
-        self.shortest_stride_cycles = max(1, int(c_low * self.trial.gait.stride_period_s / self.dt))
         #: after a compliant spell, the feedback gains come back along a ramp over the session's rejoin_s rather than
         #: at once: under PD, whose compliant mode is a share of the whole command, the legs sag 5-8 deg in a spell,
         #: and the whole gains at once pulled them back in a jerk (INTERACTION_PERSISTS at 4 of 8 gait phases after
@@ -297,6 +294,11 @@ class LokomatRuntime:
     def gain(self, key: str) -> float:
         joint, field, _, _, _ = GAIN_KEYS[key]
         return float(self.trial.controller.gains[joint, CONTROLLER.names.index(field)])
+
+    def shortest_stride_cycles(self, bounds) -> int:
+        """The fewest cycles a stride can take within ``bounds`` (the session's AdaptationBounds, as the page has
+        set them): its period c T at the lowest c the hip may take (the stride's period is the hip's)."""
+        return max(1, int(bounds.lower[C_INDEX[0]] * self.trial.gait.stride_period_s / self.dt))
 
     def default_bounds(self):
         """The therapist's range (the adaptation settings' a/c/d boxes) and a largest change per stride of 0.05

@@ -1,7 +1,8 @@
 """One stride of the Skywalker as one compiled loop: sense -> control -> plant, per control period (DESIGN.md: the
 composition of the per-sample steps), until the next heel strike or a sample limit.
 
-A stride is the samples between two heel strikes (the plant's event, refined between samples). The loop logs the
+A stride is the samples between two heel strikes after a swing (the plant's events, refined between samples:
+:func:`stride_boundary`). The loop logs the
 device's events (:data:`EVENTS`: the plant's four contact events, the stance's planned end, the cam's raise back
 to the heel-strike level) and records :data:`~cogait.devices.skywalker.channels.CHANNELS` each period.
 """
@@ -25,7 +26,7 @@ from cogait.devices.skywalker.channels import (
 from cogait.devices.skywalker.controller import control
 from cogait.devices.skywalker.heel_camera import camera_step
 from cogait.devices.skywalker.heel_estimate import correct, propagate, seen
-from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, PLANT_EVENTS, forces, period
+from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, PLANT_EVENTS, TOE_OFF_EVENT, forces, period
 from cogait.models.link_point import point_jacobian, point_position
 
 _S = PLANT_STATE.ix
@@ -75,12 +76,29 @@ def disturbance(t, pulses):
     return hip, knee
 
 
+#: no stride is shorter than this [s]: a heel strike sooner after the stride's own is a bounce
+STRIDE_MIN_S = 0.1
+
+
+@numba.njit(cache=True, nogil=True)
+def stride_boundary(event, time, swung, earliest):
+    """Where a stride ends, from the plant's events alone (so that the compiled loop and the Device, which sees no
+    controller, cut the same strides): (whether plant event ``event`` at ``time`` [s] ends it, whether the foot has
+    swung since it began). The toe leaving the treadmill arms it; the next heel strike at ``earliest`` [s] or later
+    ends it (a bounce of the heel within the stance, the toe still down, does not)."""
+    if event == TOE_OFF_EVENT:
+        return False, True
+    if event == HEEL_STRIKE_EVENT and swung and time >= earliest:
+        return True, False
+    return False, swung
+
+
 @numba.njit(cache=True, nogil=True)
 def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, contact, prof, plant,
-               cp, leg_m, heel_m, toe_m, prof_m, cam, camera, est, ring, ep, rows, log, count, first):
-    """Up to ``limit`` periods from the sample ``k0`` (time k0 dt): stops after the period in which the heel strikes
-    after a swing (the stance's planned end began one; a bounce of the heel within the stance is no stride's end,
-    nor a strike in the stride's first ``first`` seconds). ``pulses`` hold absolute times. Returns (periods run,
+               cp, leg_m, heel_m, toe_m, prof_m, cam, camera, est, ring, ep, rows, log, count, earliest):
+    """Up to ``limit`` periods from the sample ``k0`` (time k0 dt): stops after the period in which the stride ends
+    (:func:`stride_boundary`: the heel strikes after the toe has left the treadmill, at ``earliest`` [s] or later).
+    ``pulses`` hold absolute times. Returns (periods run,
     event count, whether it stopped at a heel strike, that strike's refined time [s]); ``state_io`` and ``cs``
     hold the state reached.
 
@@ -97,7 +115,6 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
     strike_z = cp[_C.top_z] - drop(cp[_C.strike_cam], prof_m)[0]
     lowered = False
     surface_before = forces(state, leg, heel, toe, contact, prof, plant)[6]
-    t0 = k0 * dt
     for k in range(limit):
         sample = k0 + k
         t = sample * dt
@@ -114,7 +131,6 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         if tracked:
             propagate(dt, sample, sensors, est, ring, leg_m, heel_m, toe_m, prof_m, ep)
         if ended:
-            swung = True
             count = log_event(log, count, STANCE_END_EVENT, cs[_X.plan_t0] + cs[_X.plan_t_f], sample)
         hip_d, knee_d = disturbance(t, pulses)
         before = count
@@ -147,7 +163,8 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         row[_R.hip_disturbance], row[_R.knee_disturbance] = hip_d, knee_d
         row[_R.heel_x_seen], row[_R.heel_z_seen] = seen_x, seen_z
         for i in range(before, min(count, log.shape[0])):
-            if swung and log[i, _E.event] == HEEL_STRIKE_EVENT and log[i, _E.time] >= t0 + first:
+            ends, swung = stride_boundary(log[i, _E.event], log[i, _E.time], swung, earliest)
+            if ends:
                 state_io[:] = state
                 return k + 1, count, True, log[i, _E.time]
     state_io[:] = state

@@ -12,8 +12,8 @@ It is the compiled loop's trial (cogait.devices.skywalker.simulate) taken apart:
 noise is drawn as the loop draws it (a block of STRIDE_LIMIT_S of periods at each stride's start, from the seed, the
 left side's from the seed + 1 as ``--legs 2`` runs it), and the config's torque pulses (the patient's, or a
 disturbance) push the leg from their stride's heel strike. A stride starts at the first heel strike after the toe
-has left the treadmill (the swing), at least STRIDE_MIN_S after the last: driven by the same controller, the
-Device is the loop to the last bit.
+has left the treadmill (the swing), at least STRIDE_MIN_S after the last (composition.stride_boundary, the
+loop's own rule): driven by the same controller, the Device is the loop to the last bit.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ import numpy as np
 from cogait.devices.base import DriveSwitch
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import COMMAND, PLANT_STATE, SENSORS
-from cogait.devices.skywalker.composition import EVENTS, disturbance, sense
+from cogait.devices.skywalker.composition import EVENTS, STRIDE_MIN_S, disturbance, sense, stride_boundary
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
-from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, TOE_OFF_EVENT, period
-from cogait.errors import ConfigError
+from cogait.devices.skywalker.plant import period
+from cogait.errors import ConfigError, ModelError
 from cogait.models.link_point import point_position
 
 #: the split treadmill's sides, in the order of every per-side array
@@ -43,8 +43,8 @@ def sensor_rates_hz(config: SkywalkerConfig) -> dict[str, float]:
 _C = COMMAND.ix
 _S = PLANT_STATE.ix
 _M = SENSORS.ix
-#: no stride is shorter than this [s]: a heel strike sooner after the last is a bounce (the loop's ``first``)
-STRIDE_MIN_S = 0.1
+#: each side's event log's rows (about a thousand strides)
+LOG_ROWS = 16384
 
 
 class SimulatedSkywalker(DriveSwitch):
@@ -75,7 +75,7 @@ class SimulatedSkywalker(DriveSwitch):
         self.stride_starts = [[0.0] for _ in self.sides]
         self._swung = [False] * legs
         self._pulses = [self._pulses_of(1, 0.0) for _ in self.sides]
-        self._logs = [EVENTS.log(4096) for _ in self.sides]
+        self._logs = [EVENTS.log(LOG_ROWS) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
         self._take_frames()
@@ -128,12 +128,14 @@ class SimulatedSkywalker(DriveSwitch):
         """After a period: a stride begins where the heel struck after a swing (its noise drawn, its pulses
         added); otherwise the stride's next period's noise (a new block past its end, where the loop stops)."""
         log, starts = self._logs[side], self.stride_starts[side]
-        for event, when in log[before:min(self._counts[side], log.shape[0]), :2]:
-            if event == TOE_OFF_EVENT:
-                self._swung[side] = True
-            elif event == HEEL_STRIKE_EVENT and self._swung[side] and when >= starts[-1] + STRIDE_MIN_S:
+        if self._counts[side] > log.shape[0]:
+            raise ModelError(f"the Skywalker's {self.sides[side]} side logged more than {log.shape[0]} events: its "
+                             "strides can no longer be told apart; start a new device for a longer session")
+        for event, when in log[before:self._counts[side], :2]:
+            ends, self._swung[side] = stride_boundary(int(event), float(when), self._swung[side],
+                                                      starts[-1] + STRIDE_MIN_S)
+            if ends:
                 starts.append(float(when))
-                self._swung[side] = False
                 self._pulses[side] = np.vstack([self._pulses[side], self._pulses_of(len(starts), float(when))])
                 self._noise[side], self._row[side] = self._draw(side), 0
                 return

@@ -16,7 +16,7 @@ import numpy as np
 
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, HEEL_STRIKE, PLANT_STATE
-from cogait.devices.skywalker.composition import EVENTS, run_stride
+from cogait.devices.skywalker.composition import EVENTS, STRIDE_MIN_S, run_stride
 from cogait.devices.skywalker.config import Disturbance, Packed, SkywalkerConfig, flank_angle, pack
 from cogait.devices.skywalker.heel_camera import initial_camera
 from cogait.devices.skywalker.heel_estimate import initial_estimate
@@ -119,7 +119,7 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
                                                 packed.toe, packed.contact, packed.profile, packed.plant,
                                                 packed.controller, packed.leg, packed.heel, packed.toe,
                                                 packed.profile, cam, packed.camera, est, ring, packed.estimator, rows,
-                                                log, count, 0.1)
+                                                log, count, start + STRIDE_MIN_S)
         chunks.append(rows[:n].copy())
         k0 += n
         if not struck:
@@ -146,6 +146,6 @@ def _warm_up(config: SkywalkerConfig, packed: Packed) -> float:
     run_stride(state, cs, 0, config.period_s, 1, np.zeros((1, 6)), np.zeros((0, 4)), packed.leg, packed.heel,
                packed.toe, packed.contact, packed.profile, packed.plant, packed.controller, packed.leg, packed.heel,
                packed.toe, packed.profile, cam, packed.camera, est, ring, packed.estimator, CHANNELS.zeros(1),
-               EVENTS.log(4), 0, 0.1)
+               EVENTS.log(4), 0, STRIDE_MIN_S)
     return time.perf_counter() - started
 
