@@ -33,7 +33,7 @@ import numpy as np
 
 from cogait.devices.skywalker.cam import drop
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, PLANT, PLANT_STATE, SENSORS
-from cogait.devices.skywalker.composition import EVENTS, disturbance, run_stride, sense
+from cogait.devices.skywalker.composition import EVENTS, STRIDE_MIN_S, disturbance, run_stride, sense
 from cogait.devices.skywalker.config import Packed, SkywalkerConfig, pack
 from cogait.devices.skywalker.controller import control
 from cogait.devices.skywalker.simulate import STRIDE_LIMIT_S, initial_state, simulate, tracking_state
@@ -233,7 +233,7 @@ def compiled_stride(config: SkywalkerConfig, periods: int, packed: Packed | None
     start = time.perf_counter()
     n, _, _, _ = run_stride(state, cs, 0, config.period_s, periods, noise, np.zeros((0, 4)), p.leg, p.heel, p.toe,
                             p.contact, p.profile, p.plant, p.controller, p.leg, p.heel, p.toe, p.profile, cam,
-                            p.camera, est, ring, p.estimator, rows, log, 0, 0.1)
+                            p.camera, est, ring, p.estimator, rows, log, 0, STRIDE_MIN_S)
     return rows[:n], time.perf_counter() - start
 
 
