@@ -221,12 +221,33 @@ def test_the_device_driven_period_by_period_is_the_compiled_loop(seed, strides):
 
 
 def test_the_cli_writes_the_trials_figures(tmp_path):
-    """`--figures DIR` writes the path (Fig. 9-like), the time series and the stick figures as PNGs."""
+    """`--figures DIR` writes the path (Fig. 9-like), the time series, the stick figures and the seed's Fig. 9 pair
+    (no disturbance / three pulses) as PNGs."""
     folder = tmp_path / "figs"
     assert main(["skywalker", "simulate", "--strides", "1", "--figures", str(folder)]) == 0
     names = sorted(p.name for p in folder.glob("*.png"))
-    assert names == ["skywalker_path.png", "skywalker_stick.png", "skywalker_time_series.png"]
+    assert names == ["skywalker_fig9.png", "skywalker_path.png", "skywalker_stick.png", "skywalker_time_series.png"]
     assert all((folder / n).stat().st_size > 20_000 for n in names)
+
+
+def test_fig9s_pair_is_the_first_stance_quiet_and_the_second_pushed_three_times():
+    """Fig. 9's trials: (a) the config's first stride with none of its disturbances, (b) its second stride (from
+    that heel strike on) with the three pulses inside the stance (each ending at least 0.15 s before the planned
+    toe-off), which push only (b)."""
+    from cogait.devices.skywalker.config import STANCES
+    from cogait.devices.skywalker.fig9 import PULSE_S, PULSE_TIMES_S, fig9_runs
+
+    config = SkywalkerConfig(disturbances=(Disturbance(stride=1, t_s=0.1, hip_nm=20.0, knee_nm=0.0,
+                                                       duration_s=0.1),))
+    quiet, pushed = fig9_runs(config)
+    assert quiet.config.strides == 1 and quiet.config.disturbances == ()
+    assert [(d.stride, d.t_s) for d in pushed.config.disturbances] == [(2, t) for t in PULSE_TIMES_S]
+    start = pushed.stride_starts[0]
+    assert start > 1.0 and pushed.rows[0, R.time] > start and np.all(pushed.events.rows[:, 1] >= start)
+    assert max(PULSE_TIMES_S) + PULSE_S + 0.15 <= STANCES["default"].stance_s
+    assert not quiet.rows[:, R.hip_disturbance].any()
+    assert (pushed.rows[:, R.hip_disturbance] != 0.0).sum() == pytest.approx(
+        len(PULSE_TIMES_S) * PULSE_S / config.period_s, abs=3)
 
 
 def test_the_run_saves_its_named_channels_and_events(on_plan, tmp_path):

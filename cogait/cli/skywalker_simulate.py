@@ -72,7 +72,8 @@ def register(verbs) -> None:
                      help="run the controller on the 30 Hz camera track fused with the encoders")
     sim.add_argument("--seed", type=int_at_least("--seed", 0), default=None, metavar="N",
                      help="random seed of the heel marker's noise (default: 0)")
-    sim.add_argument("--figures", type=Path, default=None, metavar="DIR", help="write the trial figures (PNG)")
+    sim.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                     help="write the trial figures and the seed's Fig. 9 pair (PNG)")
     sim.add_argument("--json", type=Path, default=None, metavar="PATH",
                      help="write the metrics as JSON with cogait's version, the git commit and the config")
     sim.add_argument("--dump-config", action="store_true",
@@ -130,9 +131,10 @@ def run_simulate(args: argparse.Namespace) -> int:
         note(f"stride {metrics[0]['strides'] + 1} did not end in a heel strike within the stride limit: the trial "
              "stopped there")
     if args.figures is not None:
+        from cogait.devices.skywalker.fig9 import write_fig9
         from cogait.devices.skywalker.figures import trial_figures
 
-        for path in trial_figures(legs[0], args.figures):
+        for path in [*trial_figures(legs[0], args.figures), write_fig9(config, args.figures)]:
             output.show(f"wrote {path}")
     output.write({**stamp(to_mapping(config)), **payload})
     return 0
