@@ -18,7 +18,7 @@ from pathlib import Path
 from cogait.devices.events import EventLog
 from cogait.devices.skywalker.channels import CHANNELS
 from cogait.devices.skywalker.config import Disturbance, SkywalkerConfig
-from cogait.devices.skywalker.figures import DPI, TITLE_FONTSIZE, _draw_path, _new_figure, _no_data, _stance_segments
+from cogait.devices.skywalker.figures import DPI, TITLE_FONTSIZE, draw_path, new_figure, no_data, stance_segments
 from cogait.devices.skywalker.metrics import contact_error, recovery_times, stance_rows
 from cogait.devices.skywalker.simulate import Run, simulate
 
@@ -61,7 +61,7 @@ def _recoveries(run: Run) -> str:
 
 def fig9_figure(quiet: Run, pushed: Run):
     """The two panels (module docstring)."""
-    fig = _new_figure((10.0, 8.5))
+    fig = new_figure((10.0, 8.5))
     axes = fig.subplots(2, 1)
     titles = (f"(a) the first stance, no disturbance, the heel landing {quiet.config.start_below_m * 1e3:.0f} mm "
               f"below its point: stance RMS {_stance_rms_mm(quiet):.1f} mm",
@@ -70,15 +70,15 @@ def fig9_figure(quiet: Run, pushed: Run):
               f"back within 2 mm after {_recoveries(pushed)}")
     handles = []
     for ax, run, title in zip(axes, (quiet, pushed), titles, strict=True):
-        segments = _stance_segments(run)
+        segments = stance_segments(run)
         if segments:
-            handles = _draw_path(ax, run, segments)  # (b)'s, with its pulses, make the legend
+            handles = draw_path(ax, run, segments)  # (b)'s, with its pulses, make the legend
             ax.margins(x=0.03, y=0.18)
             ax.set_xlabel("x, forward of the hip [m]")
             ax.set_ylabel("z, above the hip [m]")
             ax.grid(True, linewidth=0.4, alpha=0.5)
         else:
-            _no_data(ax, "no stance with a plan in this run")
+            no_data(ax, "no stance with a plan in this run")
         ax.set_title(title, loc="left", fontsize=9)
     if handles:
         axes[1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)

@@ -91,7 +91,7 @@ def _phase_runs(run) -> list[tuple[int, int, int]]:
     return [(int(phase[a]), int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
 
 
-def _stance_segments(run) -> list[tuple[int, int, int]]:
+def stance_segments(run) -> list[tuple[int, int, int]]:
     """(phase, start, stop) of the runs outside the swing that have a plan (the contact point hops from the heel to
     the toe at toe-off, so each phase is its own segment)."""
     target = np.isfinite(_column(run, "target_x")) & np.isfinite(_column(run, "target_z"))
@@ -141,13 +141,13 @@ def _heading(title: str, run) -> str:
     return "\n".join(textwrap.fill(line, 110) for line in (title, trial))
 
 
-def _new_figure(figsize: tuple[float, float]) -> Figure:
+def new_figure(figsize: tuple[float, float]) -> Figure:
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _no_data(ax, text: str) -> None:
+def no_data(ax, text: str) -> None:
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
 
@@ -177,7 +177,7 @@ def _event_points(run) -> dict[str, list[tuple[float, float]]]:
     return points
 
 
-def _draw_path(ax, run, segments) -> list:
+def draw_path(ax, run, segments) -> list:
     """Draw the stance segments, their plans, the surface, the pulses and the events; returns the legend's handles
     in the order they are to be read."""
     x, z = _column(run, "contact_x"), _column(run, "contact_z")
@@ -228,17 +228,17 @@ def _motion_arrow(ax, run, segments) -> None:
 
 
 def _path_figure(run) -> Figure:
-    segments = _stance_segments(run)
-    fig = _new_figure((10.0, 8.5))
+    segments = stance_segments(run)
+    fig = new_figure((10.0, 8.5))
     axes = fig.subplots(2, 1, gridspec_kw={"height_ratios": (1.0, 1.3)})
     titles = ("(a) true scale (equal aspect)", "(b) the same, z scaled")
     if not segments:
         for ax, title in zip(axes, titles, strict=True):
-            _no_data(ax, "no stance with a plan in this run")
+            no_data(ax, "no stance with a plan in this run")
             ax.set_title(title, loc="left", fontsize=10)
     else:
         for k, (ax, title) in enumerate(zip(axes, titles, strict=True)):
-            handles = _draw_path(ax, run, segments)
+            handles = draw_path(ax, run, segments)
             ax.set_xlabel("x, forward of the hip [m]")
             ax.set_ylabel("z, above the hip [m]")
             ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -301,7 +301,7 @@ def _limit_lines(ax, limit: float, name: str) -> str:
 def _time_series_figure(run) -> Figure:
     t = _column(run, "time")
     hardware = getattr(run.config, "hardware", None)
-    fig = _new_figure((11.0, 12.5))
+    fig = new_figure((11.0, 12.5))
     axes = fig.subplots(5, 1, sharex=True)
     error = np.hypot(_column(run, "contact_x") - _column(run, "target_x"),
                      _column(run, "contact_z") - _column(run, "target_z")) * 1e3
@@ -309,7 +309,7 @@ def _time_series_figure(run) -> Figure:
     ax = axes[0]
     ax.plot(t, error, color="black", linewidth=1.0, label="|contact - target|")
     if not np.isfinite(error).any():
-        _no_data(ax, "no plan in this run")
+        no_data(ax, "no plan in this run")
     ax.set_ylim(bottom=0.0)
     ax.set_ylabel("error [mm]")
     ax.set_title("(a) contact point's distance from the plan (none in the swing)", loc="left", fontsize=10)
@@ -393,10 +393,10 @@ def _stick_figure(run) -> Figure:
     n = max(1, len(moments))
     cols = min(3, n)
     rows = -(-n // cols)
-    fig = _new_figure((max(9.0, 4.0 * cols + 0.6), 3.4 * rows + 1.0))
+    fig = new_figure((max(9.0, 4.0 * cols + 0.6), 3.4 * rows + 1.0))
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False)).ravel()
     if not moments or t.size == 0:
-        _no_data(axes[0], "no events in this run")
+        no_data(axes[0], "no events in this run")
     for ax, (when, name) in zip(axes, moments, strict=False):
         colour = EVENT_STYLE[name][0]
         q1 = float(np.interp(when, t, _column(run, "hip")))
