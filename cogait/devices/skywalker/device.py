@@ -27,6 +27,7 @@ from cogait.devices.skywalker.composition import EVENTS, STRIDE_MIN_S, disturban
 from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
 from cogait.devices.skywalker.plant import period
+from cogait.devices.skywalker.simulate import initial_state, stride_noise, stride_pulses
 from cogait.errors import ConfigError, ModelError
 from cogait.models.link_point import point_position
 
@@ -52,8 +53,6 @@ class SimulatedSkywalker(DriveSwitch):
     strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled."""
 
     def __init__(self, config: SkywalkerConfig, legs: int = 1):
-        from cogait.devices.skywalker.simulate import STRIDE_LIMIT_S, initial_state
-
         if legs not in (1, 2):
             raise ConfigError("legs", legs, "1 or 2")
         self.config = config
@@ -64,30 +63,18 @@ class SimulatedSkywalker(DriveSwitch):
         self._command = COMMAND.zeros(legs)
         self._cameras = [initial_camera(0.0) for _ in self.sides]
         self._camera_readings = SENSORS.zeros(legs)
-        # the marker's (x, z, vx, vz) and the camera frame's (x, z) noise, each side's drawn a stride at a time
-        self._noise_scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
-                                      config.marker_rate_noise_m_s, config.camera.noise_m, config.camera.noise_m])
-        self._block_periods = int(round(STRIDE_LIMIT_S / config.period_s))
+        # each side's sensor noise, a stride at a time (simulate.stride_noise), and its row for this period
         self._rngs = [np.random.default_rng(config.seed + i) for i in range(legs)]
-        self._noise = [self._draw(i) for i in range(legs)]
+        self._noise = [stride_noise(rng, config) for rng in self._rngs]
         self._row = [0] * legs
         #: each side's strides' starts (their heel strikes) [s], the first at 0, and whether its toe left since
         self.stride_starts = [[0.0] for _ in self.sides]
         self._swung = [False] * legs
-        self._pulses = [self._pulses_of(1, 0.0) for _ in self.sides]
+        self._pulses = [stride_pulses(config.disturbances, 1, 0.0) for _ in self.sides]
         self._logs = [EVENTS.log(LOG_ROWS) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
         self._take_frames()
-
-    def _draw(self, side: int) -> np.ndarray:
-        return self._rngs[side].standard_normal((self._block_periods, 6)) * self._noise_scale
-
-    def _pulses_of(self, stride: int, start_s: float) -> np.ndarray:
-        """The config's torque pulses of stride ``stride`` (1 = the first) starting at ``start_s``: rows (start [s],
-        end [s], hip [N m], knee [N m]), absolute times, as the loop holds them."""
-        return np.array([[start_s + d.t_s, start_s + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
-                         for d in self.config.disturbances if d.stride == stride]).reshape(-1, 4)
 
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
@@ -136,12 +123,13 @@ class SimulatedSkywalker(DriveSwitch):
                                                       starts[-1] + STRIDE_MIN_S)
             if ends:
                 starts.append(float(when))
-                self._pulses[side] = np.vstack([self._pulses[side], self._pulses_of(len(starts), float(when))])
-                self._noise[side], self._row[side] = self._draw(side), 0
+                self._pulses[side] = np.vstack([self._pulses[side],
+                                                stride_pulses(self.config.disturbances, len(starts), float(when))])
+                self._noise[side], self._row[side] = stride_noise(self._rngs[side], self.config), 0
                 return
         self._row[side] += 1
-        if self._row[side] == self._block_periods:
-            self._noise[side], self._row[side] = self._draw(side), 0
+        if self._row[side] == self._noise[side].shape[0]:
+            self._noise[side], self._row[side] = stride_noise(self._rngs[side], self.config), 0
 
     def _take_frames(self) -> None:
         """Each camera at the period now beginning: a frame of the heel where it is now if one is due (with the

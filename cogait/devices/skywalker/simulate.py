@@ -88,6 +88,21 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     return state, cs
 
 
+def stride_noise(rng: np.random.Generator, config: SkywalkerConfig) -> np.ndarray:
+    """One stride's sensor noise, drawn at its start: (STRIDE_LIMIT_S of periods, 6), each period's marker (x, z
+    [m], vx, vz [m/s]) and camera frame (x, z [m]) at the config's sizes (run_stride's ``noise``)."""
+    scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
+                      config.marker_rate_noise_m_s, config.camera.noise_m, config.camera.noise_m])
+    return rng.standard_normal((int(round(STRIDE_LIMIT_S / config.period_s)), 6)) * scale
+
+
+def stride_pulses(disturbances: tuple[Disturbance, ...], stride: int, start_s: float) -> np.ndarray:
+    """The pulses of stride ``stride`` (1 = the first), whose heel strike was at ``start_s``: rows (start [s], end
+    [s], hip [N m], knee [N m]) in absolute times (run_stride's ``pulses``: a pulse may outlast its stride)."""
+    return np.array([[start_s + d.t_s, start_s + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
+                     for d in disturbances if d.stride == stride]).reshape(-1, 4)
+
+
 def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | None = None) -> Run:
     """Run ``config.strides`` strides (fewer when a stride fails to end in a heel strike within STRIDE_LIMIT_S) under
     ``disturbances`` (the config's when None). The compiled loop's first call (numba's compilation, or its cache's
@@ -100,8 +115,6 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     dt = config.period_s
     limit = int(round(STRIDE_LIMIT_S / dt))
     rng = np.random.default_rng(config.seed)
-    scale = np.array([config.marker_noise_m, config.marker_noise_m, config.marker_rate_noise_m_s,
-                      config.marker_rate_noise_m_s, config.camera.noise_m, config.camera.noise_m])
     cam, est, ring = tracking_state(config, state)
     log = EVENTS.log(EVENTS_PER_STRIDE * config.strides)
     count = 0
@@ -111,9 +124,8 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     for stride in range(1, config.strides + 1):
         # each pulse timed from its own stride's heel strike (absolute times: a pulse may outlast its stride)
         start = starts[-1]
-        pulses = np.vstack([pulses, np.array([[start + d.t_s, start + d.t_s + d.duration_s, d.hip_nm, d.knee_nm]
-                                              for d in disturbances if d.stride == stride]).reshape(-1, 4)])
-        noise = rng.standard_normal((limit, 6)) * scale
+        pulses = np.vstack([pulses, stride_pulses(disturbances, stride, start)])
+        noise = stride_noise(rng, config)
         rows = CHANNELS.zeros(limit)
         n, count, struck, strike_s = run_stride(state, cs, k0, dt, limit, noise, pulses, packed.leg, packed.heel,
                                                 packed.toe, packed.contact, packed.profile, packed.plant,
