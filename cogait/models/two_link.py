@@ -75,15 +75,10 @@ def gravity_constants(sin_q1, sin_q12, lc):
 @numba.njit(cache=True, nogil=True, inline="always")
 def inverse_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, qdd1, qdd2, lc):
     """:func:`inverse_dynamics` from sin q1, cos q2, sin q2 and sin(q1 - q2), for ``lc``."""
-    a, b, k, g_thigh, g_shank = lc
-    h = k * cos_q2
-    s = k * sin_q2
-    m11 = a + b + 2.0 * h
-    m12 = -(b + h)
-    shank = g_shank * sin_q12
-    g1 = g_thigh * sin_q1 + shank
-    return (m11 * qdd1 + m12 * qdd2 + s * (qd2 * qd2 - 2.0 * qd1 * qd2) + g1,
-            m12 * qdd1 + b * qdd2 + s * qd1 * qd1 - shank)
+    m11, m12, m22 = mass_matrix_entries_constants(cos_q2, lc)
+    c1, c2 = coriolis_constants(sin_q2, qd1, qd2, lc)
+    g1, g2 = gravity_constants(sin_q1, sin_q12, lc)
+    return m11 * qdd1 + m12 * qdd2 + c1 + g1, m12 * qdd1 + m22 * qdd2 + c2 + g2
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
