@@ -453,30 +453,17 @@ def point_jacobian(q, links, root, link, along, forward):
 def point_motion(q, qd, links, root, link, along, forward):
     """(position (2,) [m], Jacobian (2, n), J_dot q_dot (2,) [m/s^2]) of the point (along, forward) of ``link``, in
     one pass: J_dot q_dot is the point's acceleration at q_ddot = 0, each link on its path turning at its absolute
-    rate w about its joint, -w^2 times the arm from its joint to the next joint (or to the point)."""
-    phi, joints = link_frames(q, links, root)
-    dx, dz = in_world(phi[link], along, forward)
-    x, z = joints[link, 0] + dx, joints[link, 1] + dz
+    rate w about its joint, -w^2 times the arm from its joint to the next joint (or to the point)
+    (:func:`point_motion_in` on this pass's frames and rates)."""
     n = links.shape[0]
-    jac = np.zeros((2, n))
-    path = np.empty(n, np.int64)  # the joints from the point's link up to the root
-    depth = 0
-    j = link
-    while j >= 0:
-        jac[0, j] = -(z - joints[j, 1])
-        jac[1, j] = x - joints[j, 0]
-        path[depth] = j
-        depth += 1
-        j = int(links[j, _L.parent])
-    bias = np.zeros(2)
-    w = 0.0
-    for d in range(depth - 1, -1, -1):  # from the root down
-        j = path[d]
-        w += qd[j]
-        ex, ez = (x, z) if d == 0 else (joints[path[d - 1], 0], joints[path[d - 1], 1])
-        bias[0] -= w * w * (ex - joints[j, 0])
-        bias[1] -= w * w * (ez - joints[j, 1])
-    return np.array([x, z]), jac, bias
+    work = np.empty((n, _COLUMNS))
+    _frames_into(q, links, 0.0, 0.0, work)
+    for i in range(n):  # the links' absolute rates
+        p = int(links[i, _L.parent])
+        work[i, _W] = qd[i] if p < 0 else work[p, _W] + qd[i]
+    jac = np.empty((2, n))
+    x, z, bx, bz = point_motion_in(work, links, root, link, along, forward, jac)
+    return np.array([x, z]), jac, np.array([bx, bz])
 
 
 @numba.njit(cache=True, nogil=True)
