@@ -30,13 +30,12 @@ def on_plan():
 
 
 def test_a_stance_that_starts_on_its_plan_tracks_it_within_a_millimetre(on_plan):
-    """The heel's part of the stance (heel strike and stance phases) stays within 1.05 mm RMS of eq. (10)'s plan
-    (the issue's goal is 1 mm; the heel pad's compression under the leg, 1-1.5 mm, is most of what is left: the law
-    holds the treadmill's surface on the plan), under the tuned gains."""
+    """The heel's part of the stance (heel strike and stance phases) stays within 1 mm RMS of eq. (10)'s plan (the
+    issue's goal), under the tuned gains."""
     rows = on_plan.rows
     heel = (rows[:, R.phase] == HEEL_STRIKE) | (rows[:, R.phase] == STANCE)
     error = contact_error(rows)[heel]
-    assert heel.sum() > 300 and np.sqrt(np.mean(error ** 2)) <= 0.00105
+    assert heel.sum() > 300 and np.sqrt(np.mean(error ** 2)) <= 0.001
 
 
 def test_the_free_legs_energy_is_kept_by_the_plants_step():

@@ -35,14 +35,12 @@ def test_the_gait_is_a_limit_cycle_landing_where_the_last_stride_did(gaits):
         assert np.max(np.abs(np.diff(_landings(run)[2:]))) < 0.025, _landings(run)
 
 
-def test_the_closed_gaits_stance_error_is_near_the_goal_and_every_swing_clears(gaits):
-    """The stance RMS from the second stride has a median of at most 8 mm over the draws and is at most 15 mm in
-    each (the issue's goal is 5 mm, an independent study's 10 mm; the worst draw has a stride that landed on a
-    straight knee, which the treadmill's push locks: README); the sole clears the lowered treadmill in every swing
-    until it is raised again."""
+def test_the_closed_gaits_stance_error_meets_the_goal_and_every_swing_clears(gaits):
+    """The stance RMS from the second stride is at most 5 mm in every draw (the issue's goal; an independent study
+    reached 10 mm); the sole clears the lowered treadmill in every swing until it is raised again."""
     metrics = [run.to_json() for run in gaits]
     rms = np.array([m["stance_rms_error_m"] for m in metrics])
-    assert np.median(rms) <= 0.008 and rms.max() <= 0.015, rms
+    assert rms.max() <= 0.005, rms
     assert min(m["min_swing_clearance_m"] for m in metrics) > 0.0
 
 

@@ -61,13 +61,15 @@ ESTIMATOR = Layout("skywalker_estimator", [
 COMMAND = Layout("skywalker_command", [("cam_torque", "N m"), ("belt_speed", "m/s")])
 
 #: the controller's own state: its phase, the stance plan (cogait.devices.skywalker.planner.PLAN's fields), the toe's
-#: offset from the heel's plan once the toe is the contact point, the swing's cam plan
+#: offset from the heel's plan once the toe is the contact point, the swing's cam plan, and the load observer's
+#: estimate of the leg's push on the treadmill with the cam torque and rate it was made from (the last period's)
 CONTROLLER_STATE = Layout("skywalker_controller", [
     ("phase", "1"), ("phase_since", "s"),
     ("plan_t0", "s"), ("plan_x_h", "m"), ("plan_speed", "m/s"), ("plan_t_f", "s"),
     ("plan_a0", "m"), ("plan_a1", "m/s"), ("plan_a2", "m/s^2"), ("plan_a3", "m/s^3"), ("plan_a4", "m/s^4"),
     ("toe_dx", "m"), ("toe_dz", "m"),
-    ("swing_t0", "s"), ("swing_cam0", "rad"), ("strikes", "1"), ("contact_vx", "m/s")])
+    ("swing_t0", "s"), ("swing_cam0", "rad"), ("strikes", "1"), ("contact_vx", "m/s"),
+    ("load", "N"), ("last_torque", "N m"), ("last_cam_rate", "rad/s")])
 
 #: the controller's parameters (its model of the leg, heel, toe and cam are arrays of their own)
 CONTROLLER = Layout("skywalker_controller_params", [
@@ -78,14 +80,16 @@ CONTROLLER = Layout("skywalker_controller_params", [
     ("top_z", "m"), ("strike_cam", "rad"), ("lowered_cam", "rad"),
     ("lower_s", "s"), ("raise_s", "s"), ("raised_by_s", "s"), ("min_swing_s", "s"),
     ("contact_tolerance", "m"),
-    ("treadmill_mass", "kg"), ("cam_inertia", "kg m^2"), ("treadmill_damping", "N s/m"),
+    ("treadmill_mass", "kg"), ("cam_inertia", "kg m^2"), ("cam_damping", "N m s/rad"), ("treadmill_damping", "N s/m"),
+    ("force_gain", "1"),
     ("cam_kp", "1/s^2"), ("cam_kd", "1/s"),
     ("cam_torque_limit", "N m"), ("cam_speed_limit", "rad/s"), ("belt_speed_limit", "m/s"),
     ("sigma_threshold", "m/rad"), ("damping_max", "m/rad"), ("mass_cap", "kg"), ("preload", "N"),
     ("gravity", "m/s^2"), ("inclination", "rad")])
 
 #: the recorded channels, one row per control period: the plant's state at the period's end (``time``), the
-#: command, target and force the controller held over it, and the heel the controller saw for that command
+#: command, target and force the controller held over it, the heel the controller saw for that command, and the
+#: leg's push on the treadmill as the controller's load observer read it then (over the period before)
 CHANNELS = Layout("skywalker_channels", [
     ("time", "s"), ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
     ("heel_x", "m"), ("heel_z", "m"), ("toe_x", "m"), ("toe_z", "m"),
@@ -94,4 +98,4 @@ CHANNELS = Layout("skywalker_channels", [
     ("cam_torque", "N m"), ("belt_command", "m/s"), ("cam_torque_asked", "N m"), ("belt_command_asked", "m/s"),
     ("phase", "1"), ("contact_x", "m"), ("contact_z", "m"), ("target_x", "m"), ("target_z", "m"),
     ("force_x", "N"), ("force_z", "N"), ("hip_disturbance", "N m"), ("knee_disturbance", "N m"),
-    ("heel_x_seen", "m"), ("heel_z_seen", "m")])
+    ("heel_x_seen", "m"), ("heel_z_seen", "m"), ("load_seen", "N")])

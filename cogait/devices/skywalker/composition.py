@@ -162,6 +162,7 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         row[_R.force_x], row[_R.force_z] = fx, fz
         row[_R.hip_disturbance], row[_R.knee_disturbance] = hip_d, knee_d
         row[_R.heel_x_seen], row[_R.heel_z_seen] = seen_x, seen_z
+        row[_R.load_seen] = cs[_X.load]
         for i in range(before, min(count, log.shape[0])):
             ends, swung = stride_boundary(log[i, _E.event], log[i, _E.time], swung, earliest)
             if ends:

@@ -197,10 +197,18 @@ class SkywalkerConfig:
     start_x_m: float | None = None
     heel_strike_s: float = 0.05
     toe_share: float = 0.32
-    treadmill_damping_n_s_per_m: float = 800.0
+    # the treadmill's realisation of the law (cogait.devices.skywalker.controller): its damping against the contact
+    # point, the load loop's gain k_F (the treadmill appears as m / (1 + k_F) to the leg), the Cartesian mass the
+    # law may multiply by, and the push that stands in for a pull. Chosen together by a search of the closed gait
+    # (20 draws of ten strides: stance error, the force asked, the tracked gait), then rounded; inside a plateau:
+    # k_F 2-6, caps of 40-50 kg and dampings of 200-800 N s/m give medians of 4.1-4.6 mm. With the load loop the law can
+    # use more of the leg's apparent mass than the 15 kg it was held to before (a heel that landed 10 mm below its
+    # point was then thrown off the belt)
+    treadmill_damping_n_s_per_m: float = 200.0
+    force_gain: float = 3.0
     cam_bandwidth_hz: float = 8.0
-    mass_cap_kg: float = 15.0
-    preload_n: float = 20.0
+    mass_cap_kg: float = 40.0
+    preload_n: float = 40.0
     substeps: int = 4
     period_s: float = 0.001
 
@@ -237,6 +245,7 @@ class SkywalkerConfig:
         check_positive("heel_strike_s", self.heel_strike_s, "s")
         check_positive("cam_bandwidth_hz", self.cam_bandwidth_hz, "Hz")
         check_positive("mass_cap_kg", self.mass_cap_kg, "kg")
+        check_range("force_gain", self.force_gain, 0.0, 20.0, "1")
         check_nonnegative("preload_n", self.preload_n, "N")
         if not isinstance(self.substeps, int) or not 1 <= self.substeps <= 64:
             raise ConfigError("substeps", self.substeps, "an integer in [1, 64]")
@@ -319,7 +328,8 @@ def pack(config: SkywalkerConfig) -> Packed:
         lowered_cam=flank_angle(prof, geometry.swing_depth_m), lower_s=geometry.lower_s, raise_s=geometry.raise_s,
         raised_by_s=geometry.raised_by_s, min_swing_s=0.5 * geometry.raised_by_s, contact_tolerance=0.002,
         treadmill_mass=hw.treadmill_mass_kg, cam_inertia=hw.cam_inertia_kgm2,
-        treadmill_damping=config.treadmill_damping_n_s_per_m, cam_kp=omega ** 2, cam_kd=2.0 * omega,
+        cam_damping=hw.cam_damping_nm_s_per_rad, treadmill_damping=config.treadmill_damping_n_s_per_m,
+        force_gain=config.force_gain, cam_kp=omega ** 2, cam_kd=2.0 * omega,
         cam_torque_limit=hw.cam_torque_limit_nm,
         cam_speed_limit=hw.cam_speed_limit_rad_s, belt_speed_limit=hw.belt_speed_limit_m_s,
         sigma_threshold=0.03, damping_max=0.03, mass_cap=config.mass_cap_kg, preload=config.preload_n,

@@ -43,6 +43,16 @@ Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is
   eq. (13) together. b damps the treadmill against the contact point's measured vertical speed v_z (the contact's
   own losses damp that mode only lightly). On a dwell (f' = 0) no torque makes a vertical force: the stance works
   on the lowering flank, the dwell is where the treadmill is parked.
+- **The load loop.** F_up assumes the leg pushes on the surface with the law's F_z. At a heel strike or a toe's
+  landing it pushes with kilonewtons, and the difference accelerates the 40 kg treadmill away and back: the surface
+  sank under each landing, then lifted the heel faster than the leg could fall and threw it off for a tenth of a
+  second, where no law acts (and the law asked for pulls). So the cam also closes a loop on the load N that an
+  observer reads from its own encoder and torque (:func:`observe_load`, the treadmill's equation of motion over the
+  last period): F_up += k_F (F_z - N). The treadmill then obeys m z_s_ddot = m a_s + (1 + k_F)(F_z - N): to the
+  leg it is a treadmill of m / (1 + k_F) (10 kg at the default k_F = 3) that gives way where the leg pushes
+  harder than the law asks and follows where it pushes less, so the contact force is the law's and the foot stays
+  on the surface. k_F from 2 to 6 gives the same stance error within half a millimetre (config.py says how the
+  default was chosen).
 
 Every command is then held to its actuator's limit (cam torque, cam speed, belt speed), and both the asked and the
 given values are returned, so the limits are reported.
@@ -106,6 +116,23 @@ def cam_plan(t, cs, cp):
 
 
 @numba.njit(cache=True, nogil=True)
+def observe_load(cs, theta, theta_rate, f1, f2, cp):
+    """The leg's push N [N] on the treadmill, from the cam's encoder and the torque it was given: the treadmill's
+    equation of motion on its cam (cogait.devices.skywalker.plant), (J + m f'^2) theta_ddot = tau + (m g + N) f'
+    - m f' f'' theta_dot^2 - c theta_dot, solved for N over the last period (theta_ddot by the encoder's rate
+    difference, tau the last period's). A drive's current and its encoder are all a real one needs for it. Kept in
+    ``cs[load]``, held where the flank has no lever (f' ~ 0: the dwell, where no vertical force reaches the cam);
+    never below 0 (the surface only pushes)."""
+    if abs(f1) > 1e-3:
+        m = cp[_C.treadmill_mass]
+        acc = (theta_rate - cs[_X.last_cam_rate]) / cp[_C.period]
+        load = (((cp[_C.cam_inertia] + m * f1 * f1) * acc - cs[_X.last_torque] + m * f1 * f2 * theta_rate * theta_rate
+                 + cp[_C.cam_damping] * theta_rate) / f1 - m * cp[_C.gravity])
+        cs[_X.load] = max(load, 0.0)
+    return cs[_X.load]
+
+
+@numba.njit(cache=True, nogil=True)
 def control(t, sensors, cs, cp, leg, heel, toe, prof):
     """One period's command from ``sensors`` at time ``t``, updating the controller's state ``cs`` in place:
     (cam torque, belt speed, cam torque asked, belt speed asked, target x, target z, contact x, contact z,
@@ -117,6 +144,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     surface_vz = -f1 * theta_rate
     m, g = cp[_C.treadmill_mass], cp[_C.gravity]
     ended = False
+    load = observe_load(cs, theta, theta_rate, f1, f2, cp)
 
     q1, q2, _ = point_inverse_kinematics(hx, hz, 1.0, heel)
     j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
@@ -198,7 +226,9 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         # the treadmill can only push: a pull the law asks for (reported as asked) becomes the preload that keeps
         # the surface on the contact point
         a_s = z0dd + b * (z0d - surface_vz) + k * (z0 - surface_z)  # the same impedance on the treadmill's surface
-        lift = max(fzt, cp[_C.preload]) + m * (g + a_s) - cp[_C.treadmill_damping] * (surface_vz - vz)
+        want = max(fzt, cp[_C.preload])
+        lift = (want + m * (g + a_s) - cp[_C.treadmill_damping] * (surface_vz - vz)
+                + cp[_C.force_gain] * (want - load))
         torque = -lift * f1  # eq. (18)
         if abs(f1) > 1e-3:  # the cam's own inertia, carried where the flank can move the treadmill
             torque += cp[_C.cam_inertia] * -(z0dd + f2 * theta_rate * theta_rate) / f1
@@ -210,4 +240,5 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     if abs(theta_rate) >= cp[_C.cam_speed_limit] and torque * theta_rate > 0.0:
         torque = 0.0  # the motor at its top speed cannot speed up further
     belt = min(max(belt, -cp[_C.belt_speed_limit]), cp[_C.belt_speed_limit])
+    cs[_X.last_torque], cs[_X.last_cam_rate] = torque, theta_rate
     return (torque, belt, asked_torque, asked_belt, target_x, target_z, contact_x, contact_z, fx, fz, ended)

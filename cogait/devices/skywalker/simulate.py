@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogait.devices.events import EventLog
+from cogait.devices.skywalker.cam import drop
 from cogait.devices.skywalker.channels import CHANNELS, CONTROLLER_STATE, HEEL_STRIKE, PLANT_STATE
 from cogait.devices.skywalker.composition import EVENTS, STRIDE_MIN_S, run_stride
 from cogait.devices.skywalker.config import Disturbance, Packed, SkywalkerConfig, flank_angle, pack
@@ -22,6 +23,7 @@ from cogait.devices.skywalker.heel_camera import initial_camera
 from cogait.devices.skywalker.heel_estimate import initial_estimate
 from cogait.devices.skywalker.planner import write_plan
 from cogait.models.link_point import jacobian, point_inverse_kinematics
+from cogait.units import GRAVITY_M_S2
 
 _S = PLANT_STATE.ix
 
@@ -83,6 +85,8 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     cs[CONTROLLER_STATE.ix.strikes] = 1.0
     cs[CONTROLLER_STATE.ix.contact_vx] = -speed
     ix = CONTROLLER_STATE.ix
+    # the load observer starts from the treadmill held still with nothing on it (its estimate 0)
+    cs[ix.last_torque] = -config.hardware.treadmill_mass_kg * GRAVITY_M_S2 * drop(cam, packed.profile)[1]
     write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, x_h, geometry.strike_z_m, shape.toe_off_x_m,
                shape.stance_s, shape.mid_rise_m, shape.toe_off_rise_m)
     return state, cs
