@@ -12,7 +12,7 @@ import pytest
 from cogait.cli.main import main
 from cogait.devices.skywalker.channels import CHANNELS, HEEL_STRIKE, PLANT, PLANT_STATE, STANCE
 from cogait.devices.skywalker.config import Disturbance, SkywalkerConfig, pack
-from cogait.devices.skywalker.metrics import contact_error, trial_metrics
+from cogait.devices.skywalker.metrics import contact_error, recoveries_from_undisturbed, trial_metrics
 from cogait.devices.skywalker.plant import substep
 from cogait.devices.skywalker.simulate import simulate
 from cogait.models import offset_link as ol
@@ -109,6 +109,24 @@ def test_the_recovery_after_a_pulse_is_measured_from_its_end():
         assert np.nanmax(error[later]) <= 0.002
 
 
+def test_the_recovery_from_the_undisturbed_trial_is_the_pulses_own():
+    """Against the same trial without its pulses: a pulse of 0 N m has recovered at its end, and an 8 N m hip and
+    4 N m knee pulse ending 0.45 s into the closed gait's second stance, which moves the foot more than 2 mm from
+    the undisturbed one, is back within 2 mm of it in under 0.1 s and stays there, while its recovery against the
+    plan waits more than 0.3 s, for the end of the stance's own transients (the toe's landing's, 6-9 mm, and the
+    toe's at the treadmill's top, 2-3 mm), which the undisturbed trial has too."""
+    def twins(hip, knee):
+        config = SkywalkerConfig(strides=3, disturbances=(Disturbance(2, 0.4, hip, knee, 0.05),))
+        run = simulate(config)
+        return run, recoveries_from_undisturbed(run, simulate(dataclasses.replace(config, disturbances=())))
+
+    _, nothing = twins(0.0, 0.0)
+    assert nothing == [0.0]
+    run, own = twins(8.0, 4.0)
+    assert own[0] is not None and 0.0 < own[0] < 0.1, own
+    assert trial_metrics(run)["recoveries_s"][0] > 0.3
+
+
 def test_the_paper_geometry_asks_the_treadmill_to_pull():
     """Table 2's numbers as printed: the least vertical force the law asks for is a pull (SEED-NOTES 002), and the
     stance misses its plan by centimetres."""
@@ -118,15 +136,16 @@ def test_the_paper_geometry_asks_the_treadmill_to_pull():
 
 
 def test_the_cli_writes_the_contracts_keys(tmp_path):
-    """`cogait skywalker simulate --json`: every key of the issue's contract, the events per stride with their
-    names, cogait_version, git_commit and config; --dump-config's TOML runs again to the same config."""
+    """`cogait skywalker simulate --json`: every key of the issue's contract and, with a disturbance, the recovery
+    from the undisturbed trial; the events per stride with their names, cogait_version, git_commit and config."""
     out = tmp_path / "sim.json"
     assert main(["skywalker", "simulate", "--strides", "1", "--disturbance", "stride=1,t=0.2,hip=5,knee=5,dur=0.05",
                  "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     for key in ("stance_rms_error_m", "stance_max_error_m", "recovery_s", "heel_strike_peak_force_n",
                 "min_swing_clearance_m", "min_commanded_normal_force_n", "events", "strides", "simulated_s",
-                "wall_s", "compile_s", "cogait_version", "git_commit", "config"):
+                "wall_s", "compile_s", "cogait_version", "git_commit", "config", "recoveries_from_undisturbed_s",
+                "recovery_from_undisturbed_s"):
         assert key in data, key
     assert {"heel_strike", "toe_off", "stance_end", "cam_raised"} <= set(data["events"][0])
     assert data["config"]["disturbances"][0]["hip_nm"] == 5.0

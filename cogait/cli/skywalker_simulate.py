@@ -99,7 +99,7 @@ def build_config(args: argparse.Namespace) -> SkywalkerConfig:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Run the trial the options describe: a summary on stdout, --figures and --json if asked."""
-    from cogait.devices.skywalker.metrics import trial_metrics
+    from cogait.devices.skywalker.metrics import recoveries_from_undisturbed, trial_metrics
     from cogait.devices.skywalker.simulate import simulate
     from cogait.provenance import stamp
 
@@ -115,6 +115,11 @@ def run_simulate(args: argparse.Namespace) -> int:
         legs.append(simulate(dataclasses.replace(config, seed=config.seed + 1)))
     metrics = [trial_metrics(run) for run in legs]
     payload = dict(metrics[0])
+    if config.disturbances:  # the same trial without its pulses: each pulse's own effect, the gait's transients apart
+        twin = simulate(dataclasses.replace(config, disturbances=(), legs=1))
+        recoveries = recoveries_from_undisturbed(legs[0], twin)
+        payload["recoveries_from_undisturbed_s"] = recoveries
+        payload["recovery_from_undisturbed_s"] = None if None in recoveries else max(recoveries)
     if config.tracked:  # the same trial on the idealised 1 kHz marker, every metric beside the tracked one's
         idealised = trial_metrics(simulate(dataclasses.replace(config, tracked=False)))
         payload["idealised_marker"] = {k: v for k, v in idealised.items() if k != "events"}
@@ -125,7 +130,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         offset = 0.5 * _mean_stride_s(legs[0])
         payload["legs"] = [{"side": side, "time_offset_s": shift, **m, "events": _shifted(m["events"], shift)}
                            for side, shift, m in zip(("right", "left"), (0.0, offset), metrics, strict=True)]
-    for line in summary(metrics[0]):
+    for line in summary(payload):
         output.show(line)
     if not legs[0].completed:
         note(f"stride {metrics[0]['strides'] + 1} did not end in a heel strike within the stride limit: the trial "
@@ -160,6 +165,9 @@ def _mm(x) -> str:
 def summary(m: dict) -> list[str]:
     """A few lines for people: the tracking, the recovery, the forces, the timing."""
     recovery = "none" if m["recovery_s"] is None else f"{m['recovery_s']:.3f} s"
+    if "recovery_from_undisturbed_s" in m:
+        own = m["recovery_from_undisturbed_s"]
+        recovery += f" (from the undisturbed trial: {'none' if own is None else f'{own:.3f} s'})"
     return [f"Skywalker: {m['strides']} stride(s) completed, {m['simulated_s']:.2f} s simulated in "
             f"{m['wall_s']:.3f} s (compile {m['compile_s']:.2f} s)",
             f"stance error from stride {m['errors_from_stride']}: RMS {_mm(m['stance_rms_error_m'])}, max "

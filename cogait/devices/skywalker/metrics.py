@@ -61,9 +61,27 @@ def recovery_times(run: Run) -> list[float | None]:
     """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
     plan and stays there until its stance ends (None if it never does, if the stance ended first, or if its stride
     never came)."""
-    rows, t = run.rows, run.rows[:, _R.time]
-    error = contact_error(rows)
-    stance = stance_rows(rows)
+    return _recoveries(run, contact_error(run.rows), stance_rows(run.rows))
+
+
+def recoveries_from_undisturbed(run: Run, twin: Run) -> list[float | None]:
+    """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
+    same point of the foot in ``twin``, the same trial without its pulses (the same noise), and stays there until
+    the twin's stance ends (None as in :func:`recovery_times`). The point is the one the twin's controller holds
+    (the heel, then the toe), so both trials compare one point of the foot. This is the pulse's own effect: the
+    gait's own transients, which :func:`recovery_times` counts against every pulse (a landing's, the toe's), are
+    the twin's too and cancel."""
+    n = min(len(run.rows), len(twin.rows))
+    on_toe = (twin.rows[:n, _R.phase] == TOE_OFF)[:, None]
+    here = np.where(on_toe, run.rows[:n][:, [_R.toe_x, _R.toe_z]], run.rows[:n][:, [_R.heel_x, _R.heel_z]])
+    there = np.where(on_toe, twin.rows[:n][:, [_R.toe_x, _R.toe_z]], twin.rows[:n][:, [_R.heel_x, _R.heel_z]])
+    return _recoveries(run, np.hypot(*(here - there).T), stance_rows(twin.rows[:n]))
+
+
+def _recoveries(run: Run, distance: np.ndarray, stance: np.ndarray) -> list[float | None]:
+    """Per disturbance of ``run``: from its pulse's end, the time until ``distance`` (per row) is within RECOVERED_M
+    for the rest of the ``stance`` rows it falls in."""
+    t = run.rows[:len(distance), _R.time]
     out = []
     for d in run.config.disturbances:
         if d.stride > len(run.stride_starts):
@@ -74,7 +92,7 @@ def recovery_times(run: Run) -> list[float | None]:
         k1 = k0
         while k1 < len(t) and stance[k1]:
             k1 += 1
-        window = error[k0:k1]
+        window = distance[k0:k1]
         if window.size == 0:
             out.append(None)
             continue
