@@ -273,4 +273,4 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     assert isinstance(walk_law, AdaptationLaw)
     new, info = walk_law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
     np.testing.assert_allclose(new[:2], params[:2], rtol=1e-12)
-    assert info["step_halved"] == 0 and info["zmp_margin_min_m"] > 0.0
+    assert info["step_share"] == 1.0 and info["zmp_margin_min_m"] > 0.0

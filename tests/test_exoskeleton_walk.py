@@ -185,13 +185,15 @@ def test_under_the_seeds_disturbance_the_hinf_walk_tracks_within_5_mrad():
 @pytest.mark.parametrize("patient, disturbed", [((0.54, 0.86), False), ((0.54, 0.86), True),
                                                 ((0.5, 0.86), True), ((0.45, 0.9), True), ((0.5, 0.8), True),
                                                 ((0.57, 0.8), True), ((0.43, 1.0), True), ((0.5, 1.035), True),
-                                                ((0.44, 0.78), True)])
+                                                ((0.44, 0.78), True), ((0.425, 0.765), True)])
 def test_the_walk_adapts_to_its_patient_within_1_percent_in_three_steps(patient, disturbed):
     """Walked in closed loop from 0.5/0.9 toward the seed's patient (0.54/0.86, without and with the seed's
     disturbance) and others up to 15 % away in T_c, the gait the law chooses after the third step is within 1 % of
     the patient's D_s and T_c (the issue's goal, walked): the law sees the torques the cuffs sensed and the angles
     the encoders measured, and holds them against the gait's steady pattern, not the transition walked into it
-    (against the transition the T_c-gap patients were 1.0-1.8 % off)."""
+    (against the transition the T_c-gap patients were 1.0-1.8 % off). The last patient, 15 % shorter and quicker,
+    is at the edge of the stable gaits: a step the ZMP refuses is shortened to its stable part, not halved (halved,
+    it was 3.5 % off)."""
     extra = {} if disturbed else {"disturbance": None}
     result = walk(WalkRequest(steps=3, patient=patient, **extra), BIPED)
     assert abs(result["final"].Ds / patient[0] - 1.0) < 0.01

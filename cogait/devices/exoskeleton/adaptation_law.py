@@ -2,7 +2,8 @@
 :class:`~cogait.adaptation.base.AdaptationLaw` (:class:`StepLaw`), and the whole update after a step
 (:class:`StepAdaptation`): the fit, the step rule across steps (by default newton_step.NewtonStep, a Gauss-Newton
 step on the patient's torques; or a Broyden secant on the fit's own updates, :class:`BroydenStep`; or the fit's
-update alone), the law's box, and a step halved where its pattern would let the ZMP out (:func:`stable_step`).
+update alone), the law's box, and a step shortened to its stable part where its pattern would let the ZMP out
+(:func:`stable_step`).
 ``cogait exoskeleton adapt`` (:func:`adapt_walk`, the patient's torques at the reference: no plant) and the
 closed-loop walk (walk.py, the torques the cuffs sensed) both step with :class:`StepAdaptation`.
 
@@ -36,8 +37,8 @@ from cogait.errors import ConfigError, check_range
 
 #: a learnt response more ill-conditioned than this is not trusted: the law's own update instead
 BROYDEN_CONDITION_MAX = 1e3
-#: how many times a step whose pattern would let the ZMP out is halved before the gait is kept
-HALVINGS = 4
+#: how many bisections find the stable part of a step whose pattern would let the ZMP out (to 1/16 of the step)
+BISECTIONS = 4
 
 
 class StepLaw:
@@ -87,20 +88,35 @@ class BroydenStep:
 
 
 def stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: PatternShape
-                 ) -> tuple[Gait, float, int]:
+                ) -> tuple[Gait, float, float]:
     """The next step's gait: ``fitted`` with its hip by the ZMP search, or, where that pattern has no solution or
-    lets the ZMP leave the support polygon, the step halved toward ``gait`` (up to :data:`HALVINGS` times, then
-    ``gait`` kept); and how many times it was halved. The adaptation may change the walk only as far as the walk
-    stays stable (the seed's premise: the patient changes the gait, the ZMP criterion keeps it upright)."""
-    for halved in range(HALVINGS + 1):
+    lets the ZMP leave the support polygon, the longest part of the step toward it whose pattern is stable, found
+    by :data:`BISECTIONS` bisections of the step's share (``gait`` kept where none is); and the share taken (1 the
+    whole step, 0 none). The adaptation may change the walk only as far as the walk stays stable (the seed's
+    premise: the patient changes the gait, the ZMP criterion keeps it upright). Halving the step, as this did
+    before, takes a half where three quarters are stable: a patient at the edge of the stable gaits (0.425 m /
+    0.765 s, 15 % shorter and quicker than the nominal step) was still 3.5 % off after three steps."""
+    def stable(share: float) -> tuple[Gait, float] | None:
+        trial = fitted if share == 1.0 else fitted.scaled_to(gait.Ds + share * (fitted.Ds - gait.Ds),
+                                                              gait.Tc + share * (fitted.Tc - gait.Tc))
         try:
-            new, new_margin = optimal_gait(fitted.Ds, fitted.Tc, biped, shape, (fitted.x_ed, fitted.x_sd))
-            if new_margin > 0.0:
-                return new, new_margin, halved
+            new, new_margin = optimal_gait(trial.Ds, trial.Tc, biped, shape, (trial.x_ed, trial.x_sd))
         except ConfigError:
-            pass
-        fitted = fitted.scaled_to(0.5 * (gait.Ds + fitted.Ds), 0.5 * (gait.Tc + fitted.Tc))
-    return gait, margin, HALVINGS + 1
+            return None
+        return (new, new_margin) if new_margin > 0.0 else None
+
+    found = stable(1.0)
+    if found is not None:
+        return found[0], found[1], 1.0
+    best, low, high = (gait, margin), 0.0, 1.0  # the current gait is stable (it was walked), the step's end is not
+    for _ in range(BISECTIONS):
+        share = 0.5 * (low + high)
+        found = stable(share)
+        if found is None:
+            high = share
+        else:
+            best, low = found, share
+    return best[0], best[1], low
 
 
 class StepAdaptation:
@@ -108,12 +124,12 @@ class StepAdaptation:
     [m]): the step rule's step (``settings.step``; :class:`StepLaw`'s fit where the rule uses it: always for
     ``plain`` and ``broyden``, for ``newton`` until it can step itself) clipped to the law's box, and
     :func:`stable_step`; the diagnostics are the fit's (NaN where it did not run), whether the Newton step stepped
-    (``newton_step`` 1, else 0), the new step's least ZMP margin and how often it was halved. Unlike the
-    Lokomat's laws it has a memory (the Newton step's last torques and learnt stiffness, or the secant's learnt
-    response): one object per walk.
+    (``newton_step`` 1, else 0), the new step's least ZMP margin and the share of the step taken (``step_share``).
+    Unlike the Lokomat's laws it has a memory (the Newton step's last torques and learnt stiffness, or the secant's
+    learnt response): one object per walk.
     ``transition_from``: the pattern the step just walked was a transition from (the closed-loop walk's, set
     before each call; None for a steady step). ``margin_m``: the walked gait's least ZMP margin, kept where no
-    halved step is stable."""
+    part of the step is stable."""
 
     def __init__(self, settings: AdaptationSettings, biped: Biped, shape: PatternShape, margin_m: float = 0.0):
         self.settings, self.biped, self.shape, self.margin_m = settings, biped, shape, margin_m
@@ -147,8 +163,8 @@ class StepAdaptation:
         moved = p + update
         fitted = gait.scaled_to(float(np.clip(moved[0], *settings.ds_range_m)),
                                 float(np.clip(moved[1], *settings.tc_range_s)))
-        new, self.margin_m, halved = stable_step(gait, self.margin_m, fitted, self.biped, self.shape)
-        return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_halved": halved,
+        new, self.margin_m, share = stable_step(gait, self.margin_m, fitted, self.biped, self.shape)
+        return new.params(), {**fit, "zmp_margin_min_m": self.margin_m, "step_share": share,
                               "newton_step": float(newton)}
 
 
@@ -156,7 +172,7 @@ def adapt_walk(nominal: tuple[float, float], patient: tuple[float, float], steps
                biped: Biped, shape: PatternShape) -> dict:
     """``steps`` steps of adaptation from the nominal gait toward eq. (22)'s patient (K from the nominal and the
     patient's gaits, module docstring): each step's parameters, torques, fit and ZMP margin (the new step's hip by
-    the ZMP search, started at the fit's shares; a step that would let the ZMP out halved)."""
+    the ZMP search, started at the fit's shares; a step that would let the ZMP out shortened to its stable part)."""
     gait, margin = optimal_gait(*nominal, biped, shape)
     wants = patient_gait(gait, *patient, biped, shape)
     stiffness = patient_stiffness(gait, wants, biped, shape, settings.points, settings.alignment)

@@ -31,7 +31,7 @@ only where J falls.
 Across steps (:mod:`adaptation_law`: the law as an AdaptationLaw, and ``cogait exoskeleton adapt``'s walk): the
 fit's update makes the first step, and from the second on a Gauss-Newton step on the patient's torques with its
 stiffness learnt from two steps (:mod:`newton_step`; Broyden's secant on the fit's updates, or the fit's update
-alone, as options), a step halved where its pattern would let the ZMP out.
+alone, as options), a step shortened where its pattern would let the ZMP out.
 While the law fits (D_s, T_c) it keeps the hip's x_ed and x_sd in proportion to D_s as the last pattern had them;
 the new step's own x_ed, x_sd come from the ZMP search afterwards, started there.
 """
