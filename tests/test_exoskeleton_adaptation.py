@@ -274,3 +274,28 @@ def test_the_law_is_an_adaptation_law_on_the_step(biped):
     new, info = walk_law.adapt(StrideData(phases * gait.Tc, tau, gait.params(), gait.Tc))
     np.testing.assert_allclose(new[:2], params[:2], rtol=1e-12)
     assert info["step_share"] == 1.0 and info["zmp_margin_min_m"] > 0.0
+
+
+@pytest.mark.parametrize("edge, share", [(0.7, 0.6875), (1.0, 1.0), (0.05, 0.0)])
+def test_a_step_the_zmp_refuses_is_cut_to_its_longest_stable_share(monkeypatch, edge, share):
+    """Where the patterns are stable up to a share ``edge`` of the step from 0.5/0.9 toward 0.4/0.8, stable_step
+    takes the longest stable share it can tell in four bisections (11/16 for an edge at 0.7: halving would take
+    1/2), the whole step where all of it is stable, and none where not even 1/16 is, keeping the walked gait and
+    its margin."""
+    from cogait.devices.exoskeleton import adaptation_law as law
+    from cogait.devices.exoskeleton.step_adaptation import Gait
+
+    gait, fitted = Gait(0.5, 0.9, 0.1, 0.2), Gait(0.4, 0.8, 0.08, 0.16)
+
+    def pattern(ds, tc, biped, shape, start):
+        taken = (gait.Ds - ds) / (gait.Ds - fitted.Ds)
+        return Gait(ds, tc, *start), (0.001 if taken <= edge + 1e-12 else -0.001)
+
+    monkeypatch.setattr(law, "optimal_gait", pattern)
+    new, margin, taken = law.stable_step(gait, 0.002, fitted, None, None)
+    assert taken == share
+    if share == 0.0:
+        assert new is gait and margin == 0.002
+    else:
+        assert new.Ds == pytest.approx(gait.Ds - share * 0.1) and new.Tc == pytest.approx(gait.Tc - share * 0.1)
+        assert margin == 0.001

@@ -12,7 +12,7 @@ import pytest
 from cogait.cli.main import main
 from cogait.devices.skywalker.channels import CHANNELS, HEEL_STRIKE, PLANT, PLANT_STATE, STANCE
 from cogait.devices.skywalker.config import Disturbance, SkywalkerConfig, pack
-from cogait.devices.skywalker.metrics import contact_error, recoveries_from_undisturbed, trial_metrics
+from cogait.devices.skywalker.metrics import contact_error, pulse_order, recovery_from_undisturbed, trial_metrics
 from cogait.devices.skywalker.plant import substep
 from cogait.devices.skywalker.simulate import simulate
 from cogait.models import offset_link as ol
@@ -118,13 +118,28 @@ def test_the_recovery_from_the_undisturbed_trial_is_the_pulses_own():
     def twins(hip, knee):
         config = SkywalkerConfig(strides=3, disturbances=(Disturbance(2, 0.4, hip, knee, 0.05),))
         run = simulate(config)
-        return run, recoveries_from_undisturbed(run, simulate(dataclasses.replace(config, disturbances=())))
+        return run, recovery_from_undisturbed(run, simulate(dataclasses.replace(config, disturbances=())), 0)
 
     _, nothing = twins(0.0, 0.0)
-    assert nothing == [0.0]
+    assert nothing == 0.0
     run, own = twins(8.0, 4.0)
-    assert own[0] is not None and 0.0 < own[0] < 0.1, own
+    assert own is not None and 0.0 < own < 0.1, own
     assert trial_metrics(run)["recoveries_s"][0] > 0.3
+
+
+def test_a_later_pulse_is_measured_against_the_trial_with_the_earlier_ones():
+    """Two such pulses in consecutive strides (given latest first): each is back within 0.1 s against the trial
+    with only the pulses before it, which the CLI writes; against the trial with none, the second stride's pulse has
+    moved the third stride's heel strike, and the third's pulse seems to take twice as long."""
+    pulses = (Disturbance(3, 0.4, 8.0, 4.0, 0.05), Disturbance(2, 0.4, 8.0, 4.0, 0.05))
+    config = SkywalkerConfig(strides=4, disturbances=pulses)
+    run = simulate(config)
+    assert pulse_order(run) == [1, 0]
+    first_only = simulate(dataclasses.replace(config, disturbances=(pulses[1],)))
+    none = simulate(dataclasses.replace(config, disturbances=()))
+    assert recovery_from_undisturbed(run, none, 1) < 0.1
+    assert recovery_from_undisturbed(run, first_only, 0) < 0.1
+    assert recovery_from_undisturbed(run, none, 0) > 2.0 * recovery_from_undisturbed(run, first_only, 0)
 
 
 def test_the_paper_geometry_asks_the_treadmill_to_pull():

@@ -99,7 +99,7 @@ def build_config(args: argparse.Namespace) -> SkywalkerConfig:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Run the trial the options describe: a summary on stdout, --figures and --json if asked."""
-    from cogait.devices.skywalker.metrics import recoveries_from_undisturbed, trial_metrics
+    from cogait.devices.skywalker.metrics import pulse_order, recovery_from_undisturbed, trial_metrics
     from cogait.devices.skywalker.simulate import simulate
     from cogait.provenance import stamp
 
@@ -115,9 +115,13 @@ def run_simulate(args: argparse.Namespace) -> int:
         legs.append(simulate(dataclasses.replace(config, seed=config.seed + 1)))
     metrics = [trial_metrics(run) for run in legs]
     payload = dict(metrics[0])
-    if config.disturbances:  # the same trial without its pulses: each pulse's own effect, the gait's transients apart
-        twin = simulate(dataclasses.replace(config, disturbances=(), legs=1))
-        recoveries = recoveries_from_undisturbed(legs[0], twin)
+    if config.disturbances:  # each pulse's own effect, the gait's transients apart: against the trial without it
+        recoveries: list = [None] * len(config.disturbances)
+        order = pulse_order(legs[0])
+        for rank, index in enumerate(order):
+            earlier = tuple(config.disturbances[i] for i in order[:rank])
+            twin = simulate(dataclasses.replace(config, disturbances=earlier, legs=1))
+            recoveries[index] = recovery_from_undisturbed(legs[0], twin, index)
         payload["recoveries_from_undisturbed_s"] = recoveries
         payload["recovery_from_undisturbed_s"] = None if None in recoveries else max(recoveries)
     if config.tracked:  # the same trial on the idealised 1 kHz marker, every metric beside the tracked one's

@@ -94,7 +94,7 @@ def stable_step(gait: Gait, margin: float, fitted: Gait, biped: Biped, shape: Pa
     by :data:`BISECTIONS` bisections of the step's share (``gait`` kept where none is); and the share taken (1 the
     whole step, 0 none). The adaptation may change the walk only as far as the walk stays stable (the seed's
     premise: the patient changes the gait, the ZMP criterion keeps it upright). Halving the step, as this did
-    before, takes a half where three quarters are stable: a patient at the edge of the stable gaits (0.425 m /
+    before, takes a half where seven eighths are stable: a patient at the edge of the stable gaits (0.425 m /
     0.765 s, 15 % shorter and quicker than the nominal step) was still 3.5 % off after three steps."""
     def stable(share: float) -> tuple[Gait, float] | None:
         trial = fitted if share == 1.0 else fitted.scaled_to(gait.Ds + share * (fitted.Ds - gait.Ds),

@@ -48,11 +48,14 @@ Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is
   sank under each landing, then lifted the heel faster than the leg could fall and threw it off for a tenth of a
   second, where no law acts (and the law asked for pulls). So the cam also closes a loop on the load N that an
   observer reads from its own encoder and torque (:func:`observe_load`, the treadmill's equation of motion over the
-  last period): F_up += k_F (F_z - N). The treadmill then obeys m z_s_ddot = m a_s + (1 + k_F)(F_z - N): to the
-  leg it is a treadmill of m / (1 + k_F) (10 kg at the default k_F = 3) that gives way where the leg pushes
-  harder than the law asks and follows where it pushes less, so the contact force is the law's and the foot stays
-  on the surface. k_F from 2 to 6 gives the same stance error within half a millimetre (config.py says how the
-  default was chosen).
+  last period): F_up += k_F (W - N), W = max(F_z, the preload) the push the law wants. With N read exactly the
+  treadmill obeys m z_s_ddot = m a_s + (1 + k_F)(W - N) - b (z_s_dot - v_z): to the leg it is a treadmill of
+  m / (1 + k_F) (10 kg at the default k_F = 3) that gives way where the leg pushes harder than the law asks and
+  follows where it pushes less, so the contact force is the law's and the foot stays on the surface. k_F from 2
+  to 6 gives the same stance error within half a millimetre (config.py says how the default was chosen). The
+  observer takes the torque this controller commanded (after the limits) as the torque the drive gave: a runtime
+  that disables or brakes the cam drive must start the observer again (``cs``'s load, last_torque and
+  last_cam_rate) when it hands the drive back.
 
 Every command is then held to its actuator's limit (cam torque, cam speed, belt speed), and both the asked and the
 given values are returned, so the limits are reported.

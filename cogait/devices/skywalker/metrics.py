@@ -61,49 +61,59 @@ def recovery_times(run: Run) -> list[float | None]:
     """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
     plan and stays there until its stance ends (None if it never does, if the stance ended first, or if its stride
     never came)."""
-    return _recoveries(run, contact_error(run.rows), stance_rows(run.rows))
+    error, stance = contact_error(run.rows), stance_rows(run.rows)
+    return [_recovery(run, error, stance, d) for d in run.config.disturbances]
 
 
-def recoveries_from_undisturbed(run: Run, twin: Run) -> list[float | None]:
-    """For each disturbance, the time [s] from its pulse's end until the contact point is within RECOVERED_M of the
-    same point of the foot in ``twin``, the same trial without its pulses (the same noise), and stays there until
-    the twin's stance ends (None as in :func:`recovery_times`). The point is the one the twin's controller holds
-    (the heel, then the toe), so both trials compare one point of the foot. This is the pulse's own effect: the
-    gait's own transients, which :func:`recovery_times` counts against every pulse (a landing's, the toe's), are
-    the twin's too and cancel."""
+def pulse_order(run: Run) -> list[int]:
+    """The indices of ``run``'s disturbances in the order their pulses begin."""
+    pulses = run.config.disturbances
+    return sorted(range(len(pulses)), key=lambda i: (pulses[i].stride, pulses[i].t_s))
+
+
+def recovery_from_undisturbed(run: Run, twin: Run, index: int) -> float | None:
+    """For disturbance ``index`` of ``run``, the time [s] from its pulse's end until the contact point is within
+    RECOVERED_M of the same point of the foot in ``twin``, the trial with only the pulses that began before it
+    (the same noise, which is drawn per stride: the earlier pulses are in both, so their strides line up), and
+    stays there until the twin's stance ends or the next pulse begins (None as in :func:`recovery_times`, or if it
+    is not back before the next pulse). The point is the one the twin's controller holds (the heel, then the toe),
+    so both trials compare one point of the foot. This is the pulse's own effect: the gait's own transients, which
+    :func:`recovery_times` counts against every pulse (a landing's, the toe's), are the twin's too and cancel."""
     n = min(len(run.rows), len(twin.rows))
     on_toe = (twin.rows[:n, _R.phase] == TOE_OFF)[:, None]
     here = np.where(on_toe, run.rows[:n][:, [_R.toe_x, _R.toe_z]], run.rows[:n][:, [_R.heel_x, _R.heel_z]])
     there = np.where(on_toe, twin.rows[:n][:, [_R.toe_x, _R.toe_z]], twin.rows[:n][:, [_R.heel_x, _R.heel_z]])
-    return _recoveries(run, np.hypot(*(here - there).T), stance_rows(twin.rows[:n]))
+    order = pulse_order(run)
+    rank = order.index(index)
+    until = math.inf
+    if rank + 1 < len(order):
+        following = run.config.disturbances[order[rank + 1]]
+        if following.stride <= len(run.stride_starts):
+            until = run.stride_starts[following.stride - 1] + following.t_s
+    return _recovery(run, np.hypot(*(here - there).T), stance_rows(twin.rows[:n]), run.config.disturbances[index],
+                     until)
 
 
-def _recoveries(run: Run, distance: np.ndarray, stance: np.ndarray) -> list[float | None]:
-    """Per disturbance of ``run``: from its pulse's end, the time until ``distance`` (per row) is within RECOVERED_M
-    for the rest of the ``stance`` rows it falls in."""
+def _recovery(run: Run, distance: np.ndarray, stance: np.ndarray, pulse, until: float = math.inf) -> float | None:
+    """From ``pulse``'s end, the time [s] until ``distance`` (per row) is within RECOVERED_M for the rest of the
+    ``stance`` rows it falls in, up to the time ``until`` [s]."""
+    if pulse.stride > len(run.stride_starts):
+        return None
     t = run.rows[:len(distance), _R.time]
-    out = []
-    for d in run.config.disturbances:
-        if d.stride > len(run.stride_starts):
-            out.append(None)
-            continue
-        end = run.stride_starts[d.stride - 1] + d.t_s + d.duration_s
-        k0 = int(np.searchsorted(t, end))
-        k1 = k0
-        while k1 < len(t) and stance[k1]:
-            k1 += 1
-        window = distance[k0:k1]
-        if window.size == 0:
-            out.append(None)
-            continue
-        outside = np.flatnonzero(~(window <= RECOVERED_M))
-        if outside.size == 0:
-            out.append(0.0)
-        elif outside[-1] + 1 < window.size:
-            out.append(float(t[k0 + outside[-1] + 1] - end))
-        else:
-            out.append(None)
-    return out
+    end = run.stride_starts[pulse.stride - 1] + pulse.t_s + pulse.duration_s
+    k0 = int(np.searchsorted(t, end))
+    k1 = k0
+    while k1 < len(t) and stance[k1] and t[k1] < until:
+        k1 += 1
+    window = distance[k0:k1]
+    if window.size == 0:
+        return None
+    outside = np.flatnonzero(~(window <= RECOVERED_M))
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] + 1 < window.size:
+        return float(t[k0 + outside[-1] + 1] - end)
+    return None
 
 
 def swing_clearance(rows: np.ndarray, raised_s: np.ndarray) -> np.ndarray:
