@@ -132,6 +132,12 @@ def forward_dynamics_constants(sin_q1, cos_q2, sin_q2, sin_q12, qd1, qd2, tau1, 
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def ankle_position_trig(cos_q1, sin_q1, cos_q12, sin_q12, p):
+    """:func:`ankle_position` from cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
+    return p[L1] * sin_q1 + p[L2] * sin_q12, -p[L1] * cos_q1 - p[L2] * cos_q12
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def ankle_jacobian_trig(cos_q1, sin_q1, cos_q12, sin_q12, p):
     """:func:`ankle_jacobian` from cos q1, sin q1, cos(q1 - q2) and sin(q1 - q2)."""
     c12 = p[L2] * cos_q12
@@ -193,9 +199,7 @@ def inverse_dynamics_partials(q1, q2, qd1, qd2, qdd1, qdd2, p):
 @numba.njit(cache=True, nogil=True, inline="always")
 def ankle_position(q1, q2, p):
     """Ankle position in the hip-fixed world frame (x forward, z up) [m]."""
-    x = p[L1] * math.sin(q1) + p[L2] * math.sin(q1 - q2)
-    z = -p[L1] * math.cos(q1) - p[L2] * math.cos(q1 - q2)
-    return x, z
+    return ankle_position_trig(math.cos(q1), math.sin(q1), math.cos(q1 - q2), math.sin(q1 - q2), p)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

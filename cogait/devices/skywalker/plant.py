@@ -18,10 +18,15 @@
 
 Integration: semi-implicit Euler, ``substeps`` per control period (4 at 1 kHz: a 0.25 ms step, which the contact's
 stiffness needs). The plant's events (heel strike, heel lift, toe strike, toe off: a point's penetration changing
-sign) are found inside each substep and their times refined by :mod:`cogait.devices.events`.
+sign) are found inside each substep and their times refined by :mod:`cogait.devices.events`. A substep takes the
+sines and cosines of q1 and q2 once (:func:`kinematics`) and builds the heel's and the toe's positions and
+Jacobians and offset_link's M, C, G from them by angle addition, with two_link's forms from sines and cosines (the
+heel and the toe are points of link 2).
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -39,24 +44,57 @@ from cogait.devices.events import (
 )
 from cogait.devices.skywalker.cam import drop
 from cogait.devices.skywalker.channels import PLANT, PLANT_STATE
-from cogait.models import offset_link as ol
+from cogait.models import two_link as tl
 from cogait.models.belt_contact import contact_force
-from cogait.models.link_point import point_jacobian, point_position
+from cogait.models.link_point import POINT, point_jacobian, point_position
+from cogait.models.offset_link import DELTA as _DELTA
 
 _S = PLANT_STATE.ix
 _Q = PLANT.ix
+_PT = POINT.ix
 
 #: the plant's events, found where a point's penetration below the belt changes sign
 PLANT_EVENTS = Events(("heel_strike", "heel_lift", "toe_strike", "toe_off"), (RISING, FALLING, RISING, FALLING))
 HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT, TOE_STRIKE_EVENT, TOE_OFF_EVENT = range(4)
 
 
-@numba.njit(cache=True, nogil=True)
-def point_contact(state, pt, surface_z, surface_vz, belt_speed, contact):
-    """(penetration [m], its rate [m/s], normal N, tangential F_t [N]) of the point ``pt`` on the belt."""
-    q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
-    x, z = point_position(q1, q2, pt)
-    j11, j12, j21, j22 = point_jacobian(q1, q2, pt)
+@numba.njit(cache=True, nogil=True, inline="always")
+def fixed_angles(leg, heel, toe):
+    """cos and sin of the angles fixed on link 2: the heel's and the toe's polar angle beta (link_point) and the
+    shank-plus-foot body's centre of mass's delta (offset_link). A period computes them once, and each substep's
+    kinematics and dynamics then need the sines and cosines of q1 and q2 alone (angle addition), not the eighteen
+    a substep took when each point and M, C, G took their own."""
+    beta_h, beta_t, delta = heel[_PT.angle], toe[_PT.angle], leg[_DELTA]
+    return (math.cos(beta_h), math.sin(beta_h), math.cos(beta_t), math.sin(beta_t), math.cos(delta),
+            math.sin(delta))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _on_link2(pt, s1, c1, st, ct, cb, sb):
+    """(x, z, j11, j12, j21, j22) of the link-2 point ``pt`` (link_point's polar form) from sin and cos of q1 and
+    of link 2's axis angle q1 - q2, and of the point's beta: two_link's ankle at angle q1 - q2 - beta."""
+    sp = st * cb - ct * sb
+    cp = ct * cb + st * sb
+    x, z = tl.ankle_position_trig(c1, s1, cp, sp, pt)
+    j11, j12, j21, j22 = tl.ankle_jacobian_trig(c1, s1, cp, sp, pt)
+    return x, z, j11, j12, j21, j22
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def kinematics(q1, q2, heel, toe, fixed):
+    """What the forces and the dynamics at the angles (q1, q2) share: (sin q1, cos q1, sin q2, cos q2, the heel's
+    (x, z, J) and the toe's, six each), from ``fixed`` (:func:`fixed_angles`)."""
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    st, ct = s1 * c2 - c1 * s2, c1 * c2 + s1 * s2  # link 2's axis, q1 - q2
+    return (s1, c1, s2, c2, _on_link2(heel, s1, c1, st, ct, fixed[0], fixed[1]),
+            _on_link2(toe, s1, c1, st, ct, fixed[2], fixed[3]))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _point_contact(state, point, surface_z, surface_vz, belt_speed, contact):
+    """(penetration [m], its rate [m/s], normal N, tangential F_t [N]) of a point (x, z, J) on the belt."""
+    x, z, j11, j12, j21, j22 = point
+    qd1, qd2 = state[_S.hip_rate], state[_S.knee_rate]
     vx = j11 * qd1 + j12 * qd2
     vz = j21 * qd1 + j22 * qd2
     depth = surface_z - z
@@ -66,49 +104,70 @@ def point_contact(state, pt, surface_z, surface_vz, belt_speed, contact):
 
 
 @numba.njit(cache=True, nogil=True)
-def forces(state, leg, heel, toe, contact, prof, plant):
-    """The contact's forces and the treadmill's surface: (heel depth, heel N, heel F_t, toe depth, toe N, toe F_t,
-    surface z [m], surface vz [m/s], f' [m/rad], f'' [m/rad^2])."""
+def point_contact(state, pt, surface_z, surface_vz, belt_speed, contact):
+    """(penetration [m], its rate [m/s], normal N, tangential F_t [N]) of the point ``pt`` on the belt."""
+    q1, q2 = state[_S.hip], state[_S.knee]
+    x, z = point_position(q1, q2, pt)
+    return _point_contact(state, (x, z, *point_jacobian(q1, q2, pt)), surface_z, surface_vz, belt_speed, contact)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _forces(state, kin, contact, prof, plant):
+    """:func:`forces` from the state's :func:`kinematics`."""
     f, f1, f2 = drop(state[_S.cam], prof)
     surface_z = plant[_Q.top_z] - f
     surface_vz = -f1 * state[_S.cam_rate]
-    hd, _, hn, ht = point_contact(state, heel, surface_z, surface_vz, state[_S.belt_speed], contact)
-    td, _, tn, tt = point_contact(state, toe, surface_z, surface_vz, state[_S.belt_speed], contact)
+    hd, _, hn, ht = _point_contact(state, kin[4], surface_z, surface_vz, state[_S.belt_speed], contact)
+    td, _, tn, tt = _point_contact(state, kin[5], surface_z, surface_vz, state[_S.belt_speed], contact)
     return hd, hn, ht, td, tn, tt, surface_z, surface_vz, f1, f2
+
+
+@numba.njit(cache=True, nogil=True)
+def forces(state, leg, heel, toe, contact, prof, plant):
+    """The contact's forces and the treadmill's surface: (heel depth, heel N, heel F_t, toe depth, toe N, toe F_t,
+    surface z [m], surface vz [m/s], f' [m/rad], f'' [m/rad^2])."""
+    kin = kinematics(state[_S.hip], state[_S.knee], heel, toe, fixed_angles(leg, heel, toe))
+    return _forces(state, kin, contact, prof, plant)
 
 
 @numba.njit(cache=True, nogil=True)
 def substep(state, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant):
     """One semi-implicit Euler step of ``h`` seconds under the held command and disturbance: the new state."""
-    return _advance(state, forces(state, leg, heel, toe, contact, prof, plant), h, cam_torque, belt_command, tau_hip,
-                    tau_knee, leg, heel, toe, plant)
+    fixed = fixed_angles(leg, heel, toe)
+    kin = kinematics(state[_S.hip], state[_S.knee], heel, toe, fixed)
+    out = np.empty_like(state)
+    _advance(state, kin, _forces(state, kin, contact, prof, plant), fixed, h, cam_torque, belt_command, tau_hip,
+             tau_knee, leg, plant, out)
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(state, at, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, plant):
-    """:func:`substep` with the state's contact forces ``at`` (:func:`forces`) already known."""
+def _advance(state, kin, at, fixed, h, cam_torque, belt_command, tau_hip, tau_knee, leg, plant, out):
+    """:func:`substep` into ``out``, with the state's :func:`kinematics` ``kin`` and contact forces ``at``
+    (:func:`forces`) already known."""
     _, hn, ht, _, tn, tt, _, _, f1, f2 = at
+    s1, c1, s2, c2, heel, toe = kin
     q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
     c, s = np.cos(plant[_Q.inclination]), np.sin(plant[_Q.inclination])
     # the contact's forces in the treadmill's frame turned into the world's (eq. 7)
     hx, hz = c * ht - s * hn, s * ht + c * hn
     tx, tz = c * tt - s * tn, s * tt + c * tn
-    j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
-    a1 = j11 * hx + j21 * hz
-    a2 = j12 * hx + j22 * hz
-    j11, j12, j21, j22 = point_jacobian(q1, q2, toe)
-    a1 += j11 * tx + j21 * tz
-    a2 += j12 * tx + j22 * tz
+    a1 = heel[2] * hx + heel[4] * hz + toe[2] * tx + toe[4] * tz
+    a2 = heel[3] * hx + heel[5] * hz + toe[3] * tx + toe[5] * tz
     stop = 0.0
     if q2 < 0.0:  # the knee's extension stop, pushing back towards flexion
         stop = -plant[_Q.knee_stop_stiffness] * q2 - plant[_Q.knee_stop_damping] * min(qd2, 0.0)
-    qdd1, qdd2 = ol.forward_dynamics(q1, q2, qd1, qd2, a1 + tau_hip, a2 + stop + tau_knee, leg)
+    # offset_link's dynamics: two_link's at the knee angle q2 + delta (cos delta, sin delta in fixed)
+    cd, sd = fixed[4], fixed[5]
+    c2d, s2d = c2 * cd - s2 * sd, s2 * cd + c2 * sd
+    s12d = s1 * c2d - c1 * s2d
+    qdd1, qdd2 = tl.forward_dynamics_constants(s1, c2d, s2d, s12d, qd1, qd2, a1 + tau_hip, a2 + stop + tau_knee,
+                                               tl.leg_constants(leg), 0.0, 0.0)
     m = plant[_Q.treadmill_mass]
     theta_rate = state[_S.cam_rate]
     load = (m * plant[_Q.gravity] + hn + tn) * f1
     theta_acc = ((cam_torque + load - m * f1 * f2 * theta_rate * theta_rate - plant[_Q.cam_damping] * theta_rate)
                  / (plant[_Q.cam_inertia] + m * f1 * f1))
-    out = np.empty_like(state)
     out[_S.hip_rate] = qd1 + h * qdd1
     out[_S.knee_rate] = qd2 + h * qdd2
     out[_S.hip] = q1 + h * out[_S.hip_rate]
@@ -118,7 +177,6 @@ def _advance(state, at, h, cam_torque, belt_command, tau_hip, tau_knee, leg, hee
     lag = h / (plant[_Q.belt_time_constant] + h)
     out[_S.belt_speed] = state[_S.belt_speed] + lag * (belt_command - state[_S.belt_speed])
     out[_S.belt_position] = state[_S.belt_position] + h * out[_S.belt_speed]
-    return out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -150,10 +208,14 @@ def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel,
     found and logged (refined to the substep's fraction) to ``log`` from row ``count``. (new state, new count)."""
     n = int(plant[_Q.substeps])
     h = dt / n
-    now = forces(state, leg, heel, toe, contact, prof, plant)
+    fixed = fixed_angles(leg, heel, toe)
+    kin = kinematics(state[_S.hip], state[_S.knee], heel, toe, fixed)
+    now = _forces(state, kin, contact, prof, plant)
     for k in range(n):
-        after = _advance(state, now, h, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, plant)
-        then = forces(after, leg, heel, toe, contact, prof, plant)
+        after = np.empty_like(state)
+        _advance(state, kin, now, fixed, h, cam_torque, belt_command, tau_hip, tau_knee, leg, plant, after)
+        kin_after = kinematics(after[_S.hip], after[_S.knee], heel, toe, fixed)
+        then = _forces(after, kin_after, contact, prof, plant)
         t0 = t + k * h
         for which, g0, g1, rising, falling in ((0, now[0], then[0], HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT),
                                                (1, now[3], then[3], TOE_STRIKE_EVENT, TOE_OFF_EVENT)):
@@ -162,5 +224,5 @@ def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel,
                 theta = _refine(state, h, which, g0, g1, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe,
                                 contact, prof, plant)
                 count = log_event(log, count, rising if up else falling, t0 + theta * h, sample)
-        state, now = after, then
+        state, now, kin = after, then, kin_after
     return state, count
