@@ -38,6 +38,38 @@ def test_a_stance_that_starts_on_its_plan_tracks_it_within_a_millimetre(on_plan)
     assert heel.sum() > 300 and np.sqrt(np.mean(error ** 2)) <= 0.001
 
 
+def test_the_substeps_shared_trig_is_the_models_points_and_dynamics():
+    """The plant's substep builds the heel's and the toe's positions and Jacobians and the leg's accelerations from
+    the sines and cosines of q1 and q2 alone (angle addition): they equal link_point's and offset_link's, computed
+    from the angles, to 1e-12 at random states."""
+    from cogait.devices.skywalker.plant import _advance, _forces, fixed_angles, kinematics
+    from cogait.models.link_point import point_jacobian
+
+    packed = pack(SkywalkerConfig())
+    leg, heel, toe = packed.leg, packed.heel, packed.toe
+    fixed = fixed_angles(leg, heel, toe)
+    rng = np.random.default_rng(11)
+    plant = packed.plant.copy()
+    plant[PLANT.ix.knee_stop_stiffness] = 0.0  # the stop's torque apart: the dynamics alone
+    for _ in range(50):
+        q1, q2 = rng.uniform(-1.0, 1.0), rng.uniform(0.0, 1.5)
+        qd1, qd2 = rng.normal(0.0, 3.0, 2)
+        kin = kinematics(q1, q2, heel, toe, fixed)
+        for point, pt in ((kin[4], heel), (kin[5], toe)):
+            np.testing.assert_allclose(point[:2], point_position(q1, q2, pt), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(point[2:], point_jacobian(q1, q2, pt), rtol=0, atol=1e-12)
+        state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=qd1, knee_rate=qd2, cam=0.3, cam_rate=0.0,
+                                 belt_position=0.0, belt_speed=1.0)
+        at = _forces(state, kin, packed.contact, packed.profile, plant)
+        at = (at[0], 0.0, 0.0, at[3], 0.0, 0.0, *at[6:])  # no contact force: the free leg
+        out = np.empty_like(state)
+        h, tau = 1e-3, (2.0, -1.0)
+        _advance(state, kin, at, fixed, h, 0.0, 1.0, tau[0], tau[1], leg, plant, out)
+        qdd = ol.forward_dynamics(q1, q2, qd1, qd2, tau[0], tau[1], leg)
+        rates = out[[PLANT_STATE.ix.hip_rate, PLANT_STATE.ix.knee_rate]]
+        np.testing.assert_allclose((rates - [qd1, qd2]) / h, qdd, rtol=1e-9, atol=1e-9)
+
+
 def test_the_free_legs_energy_is_kept_by_the_plants_step():
     """With the treadmill far below (no contact) and the knee's stop taken away, the plant's semi-implicit Euler
     keeps the free leg's energy (offset_link.total_energy, an independent formula) within 0.2 % of its swing over
