@@ -39,10 +39,13 @@ def test_a_stance_that_starts_on_its_plan_tracks_it_within_a_millimetre(on_plan)
 
 
 def test_the_substeps_shared_trig_is_the_models_points_and_dynamics():
-    """The plant's substep builds the heel's and the toe's positions and Jacobians and the leg's accelerations from
-    the sines and cosines of q1 and q2 alone (angle addition): they equal link_point's and offset_link's, computed
-    from the angles, to 1e-12 at random states."""
-    from cogait.devices.skywalker.plant import _advance, _forces, fixed_angles, kinematics
+    """The plant's substep and the controller build the heel's and the toe's positions and Jacobians, the leg's
+    accelerations and eq. (9)'s Cartesian terms from the sines and cosines of q1 and q2 alone (angle addition,
+    cogait.devices.skywalker.leg_trig): they equal link_point's, offset_link's and cartesian's, computed from the
+    angles, at random states."""
+    from cogait.devices.skywalker.leg_trig import cartesian_at, fixed_angles, kinematics
+    from cogait.devices.skywalker.plant import _advance, _forces
+    from cogait.models.cartesian import cartesian_dynamics
     from cogait.models.link_point import point_jacobian
 
     packed = pack(SkywalkerConfig())
@@ -58,6 +61,10 @@ def test_the_substeps_shared_trig_is_the_models_points_and_dynamics():
         for point, pt in ((kin[4], heel), (kin[5], toe)):
             np.testing.assert_allclose(point[:2], point_position(q1, q2, pt), rtol=0, atol=1e-12)
             np.testing.assert_allclose(point[2:], point_jacobian(q1, q2, pt), rtol=0, atol=1e-12)
+            # the controller's eq. (9) terms there (damped where the point nears its singularity, as from the angles)
+            expected = np.array(cartesian_dynamics(q1, q2, qd1, qd2, leg, pt, 0.03, 0.03))
+            got = np.array(cartesian_at(kin, point, pt, qd1, qd2, leg, fixed, 0.03, 0.03))
+            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * (np.abs(expected).max() + 1.0))
         state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=qd1, knee_rate=qd2, cam=0.3, cam_rate=0.0,
                                  belt_position=0.0, belt_speed=1.0)
         at = _forces(state, kin, packed.contact, packed.profile, plant)

@@ -153,7 +153,7 @@ def test_mujoco_points_jacobians_and_bias_acceleration(raw):
 def test_delta_zero_is_two_link_bit_for_bit():
     """With delta = 0 every offset_link kernel returns exactly (==) what two_link's returns for the same leg."""
     leg = leg_segments(Person()).pack()  # a Lokomat-style leg, COM on the shank's axis
-    p = np.append(leg, 0.0)
+    p = np.append(leg, [0.0, 1.0, 0.0])  # delta, its cosine and sine
     ol.OFFSET_LEG.check(p)
     for q, qd, qdd in _states(40, 50):
         q1, q2, qd1, qd2, a1, a2 = (float(v) for v in (*q, *qd, *qdd))

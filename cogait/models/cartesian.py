@@ -87,8 +87,19 @@ def cartesian_dynamics(q1, q2, qd1, qd2, p, pt, sigma_threshold, damping_max):
     :data:`CARTESIAN` tuple (M_x11, M_x12, M_x22 [kg], C_x [N], G_x [N], sigma_min, sigma_max, lambda [m/rad]);
     lambda > 0 flags the damped inverse (see the module docstring), sigma_max / sigma_min is J's condition number."""
     j11, j12, j21, j22 = point_jacobian(q1, q2, pt)
-    a11, a12, a21, a22, smin, smax, lam = damped_inverse(j11, j12, j21, j22, sigma_threshold, damping_max)
+    b1, b2 = point_bias_acceleration(q1, q2, qd1, qd2, pt)
     m11, m12, m22 = ol.mass_matrix_entries(q2, p)
+    c1, c2 = ol.coriolis_vector(q2, qd1, qd2, p)
+    g1, g2 = ol.gravity_vector(q1, q2, p)
+    return cartesian_terms_from(j11, j12, j21, j22, b1, b2, m11, m12, m22, c1, c2, g1, g2, sigma_threshold,
+                                damping_max)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def cartesian_terms_from(j11, j12, j21, j22, b1, b2, m11, m12, m22, c1, c2, g1, g2, sigma_threshold, damping_max):
+    """:func:`cartesian_dynamics` from the point's J and J_dot q_dot (b1, b2) and the joints' M, C q_dot and G, for a
+    kernel that has them already (the Skywalker's controller builds them from the joints' sines and cosines)."""
+    a11, a12, a21, a22, smin, smax, lam = damped_inverse(j11, j12, j21, j22, sigma_threshold, damping_max)
     # M_x = A^T M A with A = J^-1 (or J^#)
     ma11 = m11 * a11 + m12 * a21
     ma12 = m11 * a12 + m12 * a22
@@ -98,11 +109,8 @@ def cartesian_dynamics(q1, q2, qd1, qd2, p, pt, sigma_threshold, damping_max):
     mx12 = a11 * ma12 + a21 * ma22
     mx22 = a12 * ma12 + a22 * ma22
     # C_x = A^T (C q_dot - M A J_dot q_dot)
-    b1, b2 = point_bias_acceleration(q1, q2, qd1, qd2, pt)
-    c1, c2 = ol.coriolis_vector(q2, qd1, qd2, p)
     r1 = c1 - (ma11 * b1 + ma12 * b2)
     r2 = c2 - (ma21 * b1 + ma22 * b2)
-    g1, g2 = ol.gravity_vector(q1, q2, p)
     return (mx11, mx12, mx22, a11 * r1 + a21 * r2, a12 * r1 + a22 * r2, a11 * g1 + a21 * g2, a12 * g1 + a22 * g2,
             smin, smax, lam)
 
@@ -119,8 +127,14 @@ def force_for_acceleration(q1, q2, qd1, qd2, ax, az, p, pt, sigma_threshold, dam
     """(fx, fz [N], lambda [m/rad]): the force F = M_x a + C_x + G_x at the point that gives it the acceleration
     (ax, az) [m/s^2] (eq. 8 solved for F; eq. 11's u_f with a = x0_ddot + B e_dot + K e), M_x's eigenvalues held
     to ``mass_cap`` [kg] (:func:`cap_mass`; none by default)."""
-    mx11, mx12, mx22, cx, cz, gx, gz, _smin, _smax, lam = cartesian_dynamics(q1, q2, qd1, qd2, p, pt,
-                                                                            sigma_threshold, damping_max)
+    return force_of_terms(cartesian_dynamics(q1, q2, qd1, qd2, p, pt, sigma_threshold, damping_max), ax, az,
+                          mass_cap)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def force_of_terms(terms, ax, az, mass_cap=math.inf):
+    """:func:`force_for_acceleration` from the point's :data:`CARTESIAN` ``terms``."""
+    mx11, mx12, mx22, cx, cz, gx, gz, _smin, _smax, lam = terms
     mx11, mx12, mx22 = cap_mass(mx11, mx12, mx22, mass_cap)
     return mx11 * ax + mx12 * az + cx + gx, mx12 * ax + mx22 * az + cz + gz, lam
 

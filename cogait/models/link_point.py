@@ -39,7 +39,8 @@ from cogait.models import two_link as tl
 
 def _point_layout() -> Layout:
     """The :data:`POINT` fields, arranged so that two_link's L1 and L2 slots hold the proximal length and rho."""
-    others = iter([("angle", "rad"), ("on_shank", ""), ("along", "m"), ("forward", "m")])
+    others = iter([("angle", "rad"), ("on_shank", ""), ("along", "m"), ("forward", "m"), ("cos_angle", "1"),
+                   ("sin_angle", "1")])
     fields = []
     for i in range(tl.N_PARAMS):
         if i == tl.L1:
@@ -53,7 +54,8 @@ def _point_layout() -> Layout:
 
 #: a point fixed on a link: proximal_length = the thigh's length l1 for a link-2 point, 0 for a thigh point [m];
 #: radius rho from the link's proximal joint [m]; angle beta from the link's axis in the knee-flexion sense [rad];
-#: on_shank 1.0 for link 2, 0.0 for the thigh; along, forward: the point in its link's frame [m] (for reference)
+#: on_shank 1.0 for link 2, 0.0 for the thigh; along, forward: the point in its link's frame [m] (for reference);
+#: cos beta and sin beta, for kernels that build the point from the joints' sines and cosines (angle addition)
 POINT = _point_layout()
 _P = POINT.ix
 
@@ -78,6 +80,7 @@ def pack_point(along_m: float, forward_m: float, link: int, thigh_length_m: floa
     p[_P.proximal_length] = thigh_length_m if link == 2 else 0.0
     p[_P.radius] = rho
     p[_P.angle] = beta
+    p[_P.cos_angle], p[_P.sin_angle] = math.cos(beta), math.sin(beta)
     p[_P.on_shank] = 1.0 if link == 2 else 0.0
     p[_P.along] = along_m
     p[_P.forward] = forward_m

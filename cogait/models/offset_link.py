@@ -37,8 +37,10 @@ from cogait.models.link_point import pack_point
 from cogait.models.rigid_body import PlanarBody, combine
 from cogait.units import GRAVITY_M_S2
 
-#: a two-link leg with link 2's COM at polar (shank_com, shank_com_angle) from the knee; the first fields are LEG's
-OFFSET_LEG = Layout("offset_leg", [*zip(tl.LEG.names, tl.LEG.units, strict=True), ("shank_com_angle", "rad")])
+#: a two-link leg with link 2's COM at polar (shank_com, shank_com_angle) from the knee; the first fields are LEG's;
+#: the angle's cosine and sine last, for kernels that work from the joints' sines and cosines (angle addition)
+OFFSET_LEG = Layout("offset_leg", [*zip(tl.LEG.names, tl.LEG.units, strict=True), ("shank_com_angle", "rad"),
+                                   ("cos_shank_com_angle", "1"), ("sin_shank_com_angle", "1")])
 DELTA = OFFSET_LEG.ix.shank_com_angle
 
 
@@ -52,7 +54,8 @@ def pack_offset_leg(thigh: Segment, link2: PlanarBody, shank_length_m: float,
     return OFFSET_LEG.pack(thigh_mass=thigh.mass_kg, thigh_length=thigh.length_m, thigh_com=thigh.com_from_proximal_m,
                            thigh_inertia=thigh.inertia_com_kgm2, shank_mass=link2.mass_kg, shank_length=shank_length_m,
                            shank_com=rho, shank_inertia=link2.inertia_com_kgm2, gravity=gravity_m_s2,
-                           shank_com_angle=delta)
+                           shank_com_angle=delta, cos_shank_com_angle=math.cos(delta),
+                           sin_shank_com_angle=math.sin(delta))
 
 
 # ---- kernels: two_link's at the mapped knee angle q2 + delta ------------------------------------------------

@@ -77,9 +77,10 @@ from cogait.devices.skywalker.channels import (
     SWING,
     TOE_OFF,
 )
+from cogait.devices.skywalker.leg_trig import cartesian_at, fixed_angles, kinematics
 from cogait.devices.skywalker.planner import PLAN, stance_target, write_plan
-from cogait.models.cartesian import damped_inverse, force_for_acceleration
-from cogait.models.link_point import point_inverse_kinematics, point_jacobian, point_position
+from cogait.models.cartesian import damped_inverse, force_of_terms
+from cogait.models.link_point import point_inverse_kinematics
 
 _C = CONTROLLER.ix
 _X = CONTROLLER_STATE.ix
@@ -150,7 +151,9 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     load = observe_load(cs, theta, theta_rate, f1, f2, cp)
 
     q1, q2, _ = point_inverse_kinematics(hx, hz, 1.0, heel)
-    j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
+    fixed = fixed_angles(leg, heel, toe)
+    kin = kinematics(q1, q2, heel, toe, fixed)
+    _, _, j11, j12, j21, j22 = kin[4]
     a11, a12, a21, a22, _, _, _ = damped_inverse(j11, j12, j21, j22, cp[_C.sigma_threshold], cp[_C.damping_max])
     qd1 = a11 * hvx + a12 * hvz
     qd2 = a21 * hvx + a22 * hvz
@@ -169,7 +172,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         cs[_X.phase_since] = t
     # the toe becomes the contact point once it is the sole's lowest point (the shank tilted back far enough for
     # the rigid foot to roll onto it), by the model's kinematics, or for the stance's last toe_share at the latest
-    toe_x_now, toe_z_now = point_position(q1, q2, toe)
+    toe_x_now, toe_z_now = kin[5][0], kin[5][1]
     into = t - plan[_P.t0]
     rolled = toe_z_now < hz and into >= cp[_C.heel_strike_s]
     if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or into >= (1.0 - cp[_C.toe_share]) * plan[_P.t_f]):
@@ -196,15 +199,14 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     else:
         x0, z0, x0d, z0d, x0dd, z0dd = stance_target(t, plan)
         if phase == TOE_OFF:
-            pt = toe
+            pt, point = toe, kin[5]
             x0 += cs[_X.toe_dx]
             z0 += cs[_X.toe_dz]
-            contact_x, contact_z = point_position(q1, q2, toe)
-            k11, k12, k21, k22 = point_jacobian(q1, q2, toe)
+            contact_x, contact_z, k11, k12, k21, k22 = point
             vx, vz = k11 * qd1 + k12 * qd2, k21 * qd1 + k22 * qd2
             b, k = cp[_C.b_toe], cp[_C.k_toe]
         else:
-            pt = heel
+            pt, point = heel, kin[4]
             contact_x, contact_z, vx, vz = hx, hz, hvx, hvz
             b, k = (cp[_C.b_heel], cp[_C.k_heel]) if phase == HEEL_STRIKE else (cp[_C.b_stance], cp[_C.k_stance])
         if z0 > cp[_C.top_z]:
@@ -214,8 +216,8 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         # eq. (11): u = M_x (x0_ddot + B e_dot + K e) + C_x + G_x, e = x0 - x (eq. 12)
         ax = x0dd + b * (x0d - vx) + k * (x0 - contact_x)
         az = z0dd + b * (z0d - vz) + k * (z0 - contact_z)
-        fx, fz, _ = force_for_acceleration(q1, q2, qd1, qd2, ax, az, leg, pt, cp[_C.sigma_threshold],
-                                           cp[_C.damping_max], cp[_C.mass_cap])
+        terms = cartesian_at(kin, point, pt, qd1, qd2, leg, fixed, cp[_C.sigma_threshold], cp[_C.damping_max])
+        fx, fz, _ = force_of_terms(terms, ax, az, cp[_C.mass_cap])
         c, s = math.cos(cp[_C.inclination]), math.sin(cp[_C.inclination])
         fzt = -s * fx + c * fz  # eq. (14)'s vertical row: what the cam must make (the belt's is below)
         # eq. (15): with the foot on the belt without slipping (the seed's assumption) the contact point's x velocity

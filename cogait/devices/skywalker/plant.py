@@ -26,8 +26,6 @@ heel and the toe are points of link 2).
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -44,50 +42,17 @@ from cogait.devices.events import (
 )
 from cogait.devices.skywalker.cam import drop
 from cogait.devices.skywalker.channels import PLANT, PLANT_STATE
+from cogait.devices.skywalker.leg_trig import fixed_angles, kinematics, mapped_knee
 from cogait.models import two_link as tl
 from cogait.models.belt_contact import contact_force
-from cogait.models.link_point import POINT, point_jacobian, point_position
-from cogait.models.offset_link import DELTA as _DELTA
+from cogait.models.link_point import point_jacobian, point_position
 
 _S = PLANT_STATE.ix
 _Q = PLANT.ix
-_PT = POINT.ix
 
 #: the plant's events, found where a point's penetration below the belt changes sign
 PLANT_EVENTS = Events(("heel_strike", "heel_lift", "toe_strike", "toe_off"), (RISING, FALLING, RISING, FALLING))
 HEEL_STRIKE_EVENT, HEEL_LIFT_EVENT, TOE_STRIKE_EVENT, TOE_OFF_EVENT = range(4)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def fixed_angles(leg, heel, toe):
-    """cos and sin of the angles fixed on link 2: the heel's and the toe's polar angle beta (link_point) and the
-    shank-plus-foot body's centre of mass's delta (offset_link). A period computes them once, and each substep's
-    kinematics and dynamics then need the sines and cosines of q1 and q2 alone (angle addition), not the eighteen
-    a substep took when each point and M, C, G took their own."""
-    beta_h, beta_t, delta = heel[_PT.angle], toe[_PT.angle], leg[_DELTA]
-    return (math.cos(beta_h), math.sin(beta_h), math.cos(beta_t), math.sin(beta_t), math.cos(delta),
-            math.sin(delta))
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _on_link2(pt, s1, c1, st, ct, cb, sb):
-    """(x, z, j11, j12, j21, j22) of the link-2 point ``pt`` (link_point's polar form) from sin and cos of q1 and
-    of link 2's axis angle q1 - q2, and of the point's beta: two_link's ankle at angle q1 - q2 - beta."""
-    sp = st * cb - ct * sb
-    cp = ct * cb + st * sb
-    x, z = tl.ankle_position_trig(c1, s1, cp, sp, pt)
-    j11, j12, j21, j22 = tl.ankle_jacobian_trig(c1, s1, cp, sp, pt)
-    return x, z, j11, j12, j21, j22
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def kinematics(q1, q2, heel, toe, fixed):
-    """What the forces and the dynamics at the angles (q1, q2) share: (sin q1, cos q1, sin q2, cos q2, the heel's
-    (x, z, J) and the toe's, six each), from ``fixed`` (:func:`fixed_angles`)."""
-    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
-    st, ct = s1 * c2 - c1 * s2, c1 * c2 + s1 * s2  # link 2's axis, q1 - q2
-    return (s1, c1, s2, c2, _on_link2(heel, s1, c1, st, ct, fixed[0], fixed[1]),
-            _on_link2(toe, s1, c1, st, ct, fixed[2], fixed[3]))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -157,10 +122,7 @@ def _advance(state, kin, at, fixed, h, cam_torque, belt_command, tau_hip, tau_kn
     stop = 0.0
     if q2 < 0.0:  # the knee's extension stop, pushing back towards flexion
         stop = -plant[_Q.knee_stop_stiffness] * q2 - plant[_Q.knee_stop_damping] * min(qd2, 0.0)
-    # offset_link's dynamics: two_link's at the knee angle q2 + delta (cos delta, sin delta in fixed)
-    cd, sd = fixed[4], fixed[5]
-    c2d, s2d = c2 * cd - s2 * sd, s2 * cd + c2 * sd
-    s12d = s1 * c2d - c1 * s2d
+    c2d, s2d, s12d = mapped_knee(s1, c1, s2, c2, fixed)
     qdd1, qdd2 = tl.forward_dynamics_constants(s1, c2d, s2d, s12d, qd1, qd2, a1 + tau_hip, a2 + stop + tau_knee,
                                                tl.leg_constants(leg), 0.0, 0.0)
     m = plant[_Q.treadmill_mass]
