@@ -68,11 +68,14 @@ def test_the_substeps_shared_trig_is_the_models_points_and_dynamics():
         state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=qd1, knee_rate=qd2, cam=0.3, cam_rate=0.0,
                                  belt_position=0.0, belt_speed=1.0)
         at = _forces(state, kin, packed.contact, packed.profile, plant)
-        at = (at[0], 0.0, 0.0, at[3], 0.0, 0.0, *at[6:])  # no contact force: the free leg
+        hn, ht, tn, tt = rng.uniform(-200.0, 400.0, 4)  # made-up contact forces, mapped through J^T
+        at = (at[0], hn, ht, at[3], tn, tt, *at[6:])
         out = np.empty_like(state)
-        h, tau = 1e-3, (2.0, -1.0)
+        h, tau = 1e-3, np.array([2.0, -1.0])
         _advance(state, kin, at, fixed, h, 0.0, 1.0, tau[0], tau[1], leg, plant, out)
-        qdd = ol.forward_dynamics(q1, q2, qd1, qd2, tau[0], tau[1], leg)
+        jh, jt = np.reshape(point_jacobian(q1, q2, heel), (2, 2)), np.reshape(point_jacobian(q1, q2, toe), (2, 2))
+        pushed = tau + jh.T @ [ht, hn] + jt.T @ [tt, tn]  # the level treadmill's forces: x tangential, z normal
+        qdd = ol.forward_dynamics(q1, q2, qd1, qd2, pushed[0], pushed[1], leg)
         rates = out[[PLANT_STATE.ix.hip_rate, PLANT_STATE.ix.knee_rate]]
         np.testing.assert_allclose((rates - [qd1, qd2]) / h, qdd, rtol=1e-9, atol=1e-9)
 

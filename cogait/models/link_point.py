@@ -16,7 +16,8 @@ leg with a zero-length thigh whose "shank" is rho long at the constant angle bet
 The kernels take a point packed as :data:`POINT`. That layout puts the proximal link's length and rho in the slots
 where :data:`cogait.models.two_link.LEG` keeps ``thigh_length`` and ``shank_length``, so a packed point *is* the
 parameter array that two_link's ankle kernels read (they read nothing else); the other slots carry the point's
-angle, its link and its Cartesian offsets.
+angle, its link, its Cartesian offsets and the angle's cosine and sine (written together with it:
+kernels that build a point from the joints' sines and cosines read them).
 
 **Singularity.** For a point on link 2, det J = l1 rho sin(q2 + beta): J is singular where hip, knee and point are
 collinear (q2 = -beta or pi - beta), not at the straight knee unless the point is on the shank's axis. A thigh

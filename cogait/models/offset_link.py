@@ -16,7 +16,8 @@ else; with delta = 0 they return two_link's bit for bit (the Lokomat's algebra i
 
 Parameters are packed as :data:`OFFSET_LEG`: two_link's :data:`~cogait.models.two_link.LEG` (so any two_link kernel
 reads it), with ``shank_mass``, ``shank_com`` (= rho) and ``shank_inertia`` describing the whole link 2 (shank plus
-foot; inertia about its own centre of mass), ``shank_length`` the knee-to-ankle length, then ``shank_com_angle`` delta.
+foot; inertia about its own centre of mass), ``shank_length`` the knee-to-ankle length, then ``shank_com_angle`` delta
+and its cosine and sine (written together with it: kernels that work from the joints' sines and cosines read them).
 
 :func:`table2_leg` builds the seed's Table 2 leg with its heel and toe as :data:`cogait.models.link_point.POINT`s.
 """

@@ -174,8 +174,7 @@ def inverse_dynamics(q1, q2, qd1, qd2, qdd1, qdd2, p):
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def forward_dynamics(q1, q2, qd1, qd2, tau1, tau2, p):
-    """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11); tau less C q_dot, then less G
-    (the Skywalker's plant steps with this order)."""
+    """q_ddot = M(q)^-1 (tau - C q_dot - G) [rad/s^2]  (Jezernik 2004, eq. 11); tau less C q_dot, then less G."""
     m11, m12, m22 = mass_matrix_entries(q2, p)
     c1, c2 = coriolis_vector(q2, qd1, qd2, p)
     g1, g2 = gravity_vector(q1, q2, p)

@@ -23,7 +23,7 @@ from cogait.devices.skywalker.gains import GAIN_SETS, ImpedanceGains
 from cogait.devices.skywalker.planner import StanceShape
 from cogait.errors import ConfigError, check_nonnegative, check_positive, check_range
 from cogait.models.belt_contact import BeltContact
-from cogait.models.link_point import is_reachable
+from cogait.models.link_point import POINT, is_reachable
 from cogait.models.offset_link import FootGeometry, LegWithFoot, table2_leg
 from cogait.units import GRAVITY_M_S2
 
@@ -309,6 +309,9 @@ def pack(config: SkywalkerConfig) -> Packed:
     """The packed arrays of ``config`` (the controller's model is the same leg: Table 2's)."""
     geometry, hw = config.the_geometry, config.hardware
     leg = table2_leg(geometry.foot)
+    for name, point in (("heel", leg.heel), ("toe", leg.toe)):
+        if point[POINT.ix.on_shank] != 1.0:  # the plant's and the controller's kernels (leg_trig) assume link 2
+            raise ConfigError(name, "a thigh point", "a point of link 2 (the shank and foot)")
     prof = profile(config.cam())
     plant = PLANT.pack(top_z=-geometry.top_depth_m, treadmill_mass=hw.treadmill_mass_kg,
                        cam_inertia=hw.cam_inertia_kgm2, cam_damping=hw.cam_damping_nm_s_per_rad,

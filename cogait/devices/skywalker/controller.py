@@ -153,7 +153,8 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     q1, q2, _ = point_inverse_kinematics(hx, hz, 1.0, heel)
     fixed = fixed_angles(leg, heel, toe)
     kin = kinematics(q1, q2, heel, toe, fixed)
-    _, _, j11, j12, j21, j22 = kin[4]
+    _, _, _, _, heel_point, toe_point = kin
+    _, _, j11, j12, j21, j22 = heel_point
     a11, a12, a21, a22, _, _, _ = damped_inverse(j11, j12, j21, j22, cp[_C.sigma_threshold], cp[_C.damping_max])
     qd1 = a11 * hvx + a12 * hvz
     qd2 = a21 * hvx + a22 * hvz
@@ -172,7 +173,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         cs[_X.phase_since] = t
     # the toe becomes the contact point once it is the sole's lowest point (the shank tilted back far enough for
     # the rigid foot to roll onto it), by the model's kinematics, or for the stance's last toe_share at the latest
-    toe_x_now, toe_z_now = kin[5][0], kin[5][1]
+    toe_x_now, toe_z_now = toe_point[0], toe_point[1]
     into = t - plan[_P.t0]
     rolled = toe_z_now < hz and into >= cp[_C.heel_strike_s]
     if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or into >= (1.0 - cp[_C.toe_share]) * plan[_P.t_f]):
@@ -199,14 +200,14 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     else:
         x0, z0, x0d, z0d, x0dd, z0dd = stance_target(t, plan)
         if phase == TOE_OFF:
-            pt, point = toe, kin[5]
+            pt, point = toe, toe_point
             x0 += cs[_X.toe_dx]
             z0 += cs[_X.toe_dz]
             contact_x, contact_z, k11, k12, k21, k22 = point
             vx, vz = k11 * qd1 + k12 * qd2, k21 * qd1 + k22 * qd2
             b, k = cp[_C.b_toe], cp[_C.k_toe]
         else:
-            pt, point = heel, kin[4]
+            pt, point = heel, heel_point
             contact_x, contact_z, vx, vz = hx, hz, hvx, hvz
             b, k = (cp[_C.b_heel], cp[_C.k_heel]) if phase == HEEL_STRIKE else (cp[_C.b_stance], cp[_C.k_stance])
         if z0 > cp[_C.top_z]:

@@ -49,7 +49,8 @@ def _on_link2(pt, s1, c1, st, ct, cb, sb):
 @numba.njit(cache=True, nogil=True, inline="always")
 def kinematics(q1, q2, heel, toe, fixed):
     """(sin q1, cos q1, sin q2, cos q2, the heel's (x, z, J), the toe's (x, z, J)) at the angles (q1, q2) [rad], J
-    row-major as link_point's, from ``fixed`` (:func:`fixed_angles`)."""
+    row-major as link_point's, from ``fixed`` (:func:`fixed_angles`). The heel and the toe must be link-2 points
+    (config.pack checks it)."""
     s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
     st, ct = s1 * c2 - c1 * s2, c1 * c2 + s1 * s2  # link 2's axis, q1 - q2
     return (s1, c1, s2, c2, _on_link2(heel, s1, c1, st, ct, fixed[0], fixed[1]),

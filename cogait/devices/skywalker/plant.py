@@ -45,7 +45,6 @@ from cogait.devices.skywalker.channels import PLANT, PLANT_STATE
 from cogait.devices.skywalker.leg_trig import fixed_angles, kinematics, mapped_knee
 from cogait.models import two_link as tl
 from cogait.models.belt_contact import contact_force
-from cogait.models.link_point import point_jacobian, point_position
 
 _S = PLANT_STATE.ix
 _Q = PLANT.ix
@@ -68,22 +67,15 @@ def _point_contact(state, point, surface_z, surface_vz, belt_speed, contact):
     return depth, rate, normal, tangential
 
 
-@numba.njit(cache=True, nogil=True)
-def point_contact(state, pt, surface_z, surface_vz, belt_speed, contact):
-    """(penetration [m], its rate [m/s], normal N, tangential F_t [N]) of the point ``pt`` on the belt."""
-    q1, q2 = state[_S.hip], state[_S.knee]
-    x, z = point_position(q1, q2, pt)
-    return _point_contact(state, (x, z, *point_jacobian(q1, q2, pt)), surface_z, surface_vz, belt_speed, contact)
-
-
 @numba.njit(cache=True, nogil=True, inline="always")
 def _forces(state, kin, contact, prof, plant):
     """:func:`forces` from the state's :func:`kinematics`."""
     f, f1, f2 = drop(state[_S.cam], prof)
     surface_z = plant[_Q.top_z] - f
     surface_vz = -f1 * state[_S.cam_rate]
-    hd, _, hn, ht = _point_contact(state, kin[4], surface_z, surface_vz, state[_S.belt_speed], contact)
-    td, _, tn, tt = _point_contact(state, kin[5], surface_z, surface_vz, state[_S.belt_speed], contact)
+    _, _, _, _, heel, toe = kin
+    hd, _, hn, ht = _point_contact(state, heel, surface_z, surface_vz, state[_S.belt_speed], contact)
+    td, _, tn, tt = _point_contact(state, toe, surface_z, surface_vz, state[_S.belt_speed], contact)
     return hd, hn, ht, td, tn, tt, surface_z, surface_vz, f1, f2
 
 
@@ -112,13 +104,15 @@ def _advance(state, kin, at, fixed, h, cam_torque, belt_command, tau_hip, tau_kn
     (:func:`forces`) already known."""
     _, hn, ht, _, tn, tt, _, _, f1, f2 = at
     s1, c1, s2, c2, heel, toe = kin
+    _, _, h11, h12, h21, h22 = heel
+    _, _, t11, t12, t21, t22 = toe
     q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
     c, s = np.cos(plant[_Q.inclination]), np.sin(plant[_Q.inclination])
     # the contact's forces in the treadmill's frame turned into the world's (eq. 7)
     hx, hz = c * ht - s * hn, s * ht + c * hn
     tx, tz = c * tt - s * tn, s * tt + c * tn
-    a1 = heel[2] * hx + heel[4] * hz + toe[2] * tx + toe[4] * tz
-    a2 = heel[3] * hx + heel[5] * hz + toe[3] * tx + toe[5] * tz
+    a1 = h11 * hx + h21 * hz + t11 * tx + t21 * tz
+    a2 = h12 * hx + h22 * hz + t12 * tx + t22 * tz
     stop = 0.0
     if q2 < 0.0:  # the knee's extension stop, pushing back towards flexion
         stop = -plant[_Q.knee_stop_stiffness] * q2 - plant[_Q.knee_stop_damping] * min(qd2, 0.0)
