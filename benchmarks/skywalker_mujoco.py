@@ -161,7 +161,8 @@ class MujocoSkywalker:
         theta, theta_rate = state[_S.cam], state[_S.cam_rate]
         belt_x, belt_v = state[_S.belt_position], state[_S.belt_speed]
         t0 = self.t
-        torque = belt = asked_torque = asked_belt = hip_d = knee_d = 0.0
+        torque = state[_S.cam_torque]  # what the cam's drive gave last (the trial's start: holding the treadmill)
+        belt = asked_torque = asked_belt = hip_d = knee_d = 0.0
 
         def record(row, t, contact):
             hn, ht, tn, tt, _, _, surface_z = contact
@@ -189,6 +190,7 @@ class MujocoSkywalker:
                         qvel[0], qvel[1]
                     state[_S.cam], state[_S.cam_rate], state[_S.belt_position], state[_S.belt_speed] = \
                         theta, theta_rate, belt_x, belt_v
+                    state[_S.cam_torque] = torque
                     sense(state, heel, noise[k], sensors)
                     torque, belt, asked_torque, asked_belt = control(t, sensors, cs, cp, leg, heel, toe, prof)[:4]
                     hip_d, knee_d = disturbance(t, pulses)
@@ -217,6 +219,7 @@ class MujocoSkywalker:
         state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate] = qpos[0], qpos[1], qvel[0], qvel[1]
         state[_S.cam], state[_S.cam_rate], state[_S.belt_position], state[_S.belt_speed] = \
             theta, theta_rate, belt_x, belt_v
+        state[_S.cam_torque] = torque
         return rows
 
 

@@ -66,7 +66,7 @@ def test_the_substeps_shared_trig_is_the_models_points_and_dynamics():
             got = np.array(cartesian_at(kin, point, pt, qd1, qd2, leg, fixed, 0.03, 0.03))
             np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * (np.abs(expected).max() + 1.0))
         state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=qd1, knee_rate=qd2, cam=0.3, cam_rate=0.0,
-                                 belt_position=0.0, belt_speed=1.0)
+                                 belt_position=0.0, belt_speed=1.0, cam_torque=0.0)
         at = _forces(state, kin, packed.contact, packed.profile, plant)
         hn, ht, tn, tt = rng.uniform(-200.0, 400.0, 4)  # made-up contact forces, mapped through J^T
         at = (at[0], hn, ht, at[3], tn, tt, *at[6:])
@@ -90,7 +90,7 @@ def test_the_free_legs_energy_is_kept_by_the_plants_step():
     plant[PLANT.ix.top_z] = -5.0  # the treadmill out of reach
     plant[PLANT.ix.knee_stop_stiffness] = plant[PLANT.ix.knee_stop_damping] = 0.0
     state = PLANT_STATE.pack(hip=-0.4, knee=0.6, hip_rate=0.0, knee_rate=0.0, cam=0.3, cam_rate=0.0,
-                             belt_position=0.0, belt_speed=0.0)
+                             belt_position=0.0, belt_speed=0.0, cam_torque=0.0)
     s = PLANT_STATE.ix
     energy = []
     for _ in range(8000):
@@ -251,6 +251,43 @@ def test_the_heel_and_toe_channels_are_the_models_points(on_plan):
     for row in rows:
         assert point_position(row[R.hip], row[R.knee], on_plan.packed.heel) == pytest.approx(
             (row[R.heel_x], row[R.heel_z]), abs=1e-12)
+
+
+def test_the_device_reports_the_torque_its_cam_drive_gave():
+    """The Device's cam_torque sensor is what its drive gave over the last period: the trial's holding torque at
+    the start, 0 while disabled (whatever was commanded) and while braked, the command once enabled. The load
+    observer reading it sees no push on a disabled drive's treadmill, where taking the command for the drive's
+    torque would read a push of hundreds of newtons that is not there."""
+    from cogait.devices.skywalker.cam import drop
+    from cogait.devices.skywalker.channels import COMMAND, CONTROLLER_STATE
+    from cogait.devices.skywalker.controller import observe_load
+    from cogait.devices.skywalker.device import SimulatedSkywalker
+
+    device = SimulatedSkywalker(SkywalkerConfig(**QUIET))
+    packed = device.packed
+    assert device.read_sensors()["cam_torque"][0] < 0.0  # holding the 40 kg treadmill on its flank
+    before = device.read_sensors()
+    command = COMMAND.zeros(1)
+    command[0, COMMAND.ix.cam_torque] = -400.0
+    device.write_command(command)
+    device.step()
+    readings = device.read_sensors()
+    assert readings["cam_torque"][0] == 0.0
+    _, f1, f2 = drop(readings["cam"][0], packed.profile)
+
+    def seen(torque):
+        cs = CONTROLLER_STATE.zeros()
+        cs[CONTROLLER_STATE.ix.last_cam_rate] = before["cam_rate"][0]
+        return observe_load(cs, readings["cam"][0], readings["cam_rate"][0], f1, f2, packed.controller, torque)
+
+    assert seen(readings["cam_torque"][0]) < 5.0 and seen(-400.0) > 300.0
+    device.enable()
+    device.write_command(command)
+    device.step()
+    assert device.read_sensors()["cam_torque"][0] == -400.0
+    device.brake()
+    device.step()
+    assert device.read_sensors()["cam_torque"][0] == 0.0
 
 
 @pytest.mark.parametrize("seed, strides", [(0, 3), (7, 5)])

@@ -56,7 +56,7 @@ def _free_swing(estimate_error: np.ndarray, fps: float = 30.0, latency: float = 
     plant, estimator = p.plant.copy(), p.estimator.copy()
     plant[PLANT.ix.top_z] = estimator[ESTIMATOR.ix.top_z] = -5.0  # the treadmill out of the foot's reach
     state = PLANT_STATE.pack(hip=-0.35, knee=0.5, hip_rate=0.0, knee_rate=0.0, cam=0.8, cam_rate=0.0,
-                             belt_position=0.0, belt_speed=1.0)
+                             belt_position=0.0, belt_speed=1.0, cam_torque=0.0)
     est, ring = initial_estimate(state[[S.hip, S.knee, S.hip_rate, S.knee_rate]] + np.r_[estimate_error, 0, 0], 200)
     cam, sensors, log = initial_camera(first_frame_s), SENSORS.zeros(), EVENTS.log(64)
     rng = np.random.default_rng(seed)

@@ -12,10 +12,11 @@ from cogait.layout import Layout
 PHASES = ("swing", "heel_strike", "stance", "toe_off")
 SWING, HEEL_STRIKE, STANCE, TOE_OFF = range(len(PHASES))
 
-#: the simulated world's state: the leg, the cam (which carries the treadmill: its drop is f(cam)), the belt
+#: the simulated world's state: the leg, the cam (which carries the treadmill: its drop is f(cam)), the belt, and
+#: the torque the cam's drive gave over the last period (what its current says)
 PLANT_STATE = Layout("skywalker_state", [
     ("hip", "rad"), ("knee", "rad"), ("hip_rate", "rad/s"), ("knee_rate", "rad/s"),
-    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s")])
+    ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s"), ("cam_torque", "N m")])
 
 #: the plant's scalars (the leg, its heel and toe, the contact and the cam's profile are arrays of their own)
 PLANT = Layout("skywalker_plant", [
@@ -24,12 +25,13 @@ PLANT = Layout("skywalker_plant", [
     ("belt_time_constant", "s"), ("knee_stop_stiffness", "N m/rad"), ("knee_stop_damping", "N m s/rad"),
     ("gravity", "m/s^2"), ("substeps", "1"), ("inclination", "rad")])
 
-#: what the device measures each period: the heel marker (an idealised 1 kHz one), the encoders, and the heel
-#: camera's last delivered frame (its heel centre and the frame's mid-exposure stamp; NaN before the first)
+#: what the device measures each period: the heel marker (an idealised 1 kHz one), the encoders, the heel camera's
+#: last delivered frame (its heel centre and the frame's mid-exposure stamp; NaN before the first), and the torque
+#: the cam's drive gave over the last period (from its current: 0 while disabled or braked)
 SENSORS = Layout("skywalker_sensors", [
     ("heel_x", "m"), ("heel_z", "m"), ("heel_vx", "m/s"), ("heel_vz", "m/s"),
     ("cam", "rad"), ("cam_rate", "rad/s"), ("belt_position", "m"), ("belt_speed", "m/s"),
-    ("camera_x", "m"), ("camera_z", "m"), ("camera_t", "s")])
+    ("camera_x", "m"), ("camera_z", "m"), ("camera_t", "s"), ("cam_torque", "N m")])
 
 #: the heel camera's frames in flight (cogait.devices.skywalker.heel_camera): the next frame's mid-exposure time,
 #: up to CAMERA_SLOTS frames taken but not yet delivered (stamp, heel x, heel z, when it is delivered; stamp NaN =
@@ -62,14 +64,14 @@ COMMAND = Layout("skywalker_command", [("cam_torque", "N m"), ("belt_speed", "m/
 
 #: the controller's own state: its phase, the stance plan (cogait.devices.skywalker.planner.PLAN's fields), the toe's
 #: offset from the heel's plan once the toe is the contact point, the swing's cam plan, and the load observer's
-#: estimate of the leg's push on the treadmill with the cam torque and rate it was made from (the last period's)
+#: estimate of the leg's push on the treadmill and the cam's rate it was last made from
 CONTROLLER_STATE = Layout("skywalker_controller", [
     ("phase", "1"), ("phase_since", "s"),
     ("plan_t0", "s"), ("plan_x_h", "m"), ("plan_speed", "m/s"), ("plan_t_f", "s"),
     ("plan_a0", "m"), ("plan_a1", "m/s"), ("plan_a2", "m/s^2"), ("plan_a3", "m/s^3"), ("plan_a4", "m/s^4"),
     ("toe_dx", "m"), ("toe_dz", "m"),
     ("swing_t0", "s"), ("swing_cam0", "rad"), ("strikes", "1"), ("contact_vx", "m/s"),
-    ("load", "N"), ("last_torque", "N m"), ("last_cam_rate", "rad/s")])
+    ("load", "N"), ("last_cam_rate", "rad/s")])
 
 #: the controller's parameters (its model of the leg, heel, toe and cam are arrays of their own)
 CONTROLLER = Layout("skywalker_controller_params", [

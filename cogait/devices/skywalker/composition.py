@@ -51,7 +51,7 @@ STANCE_END_EVENT, CAM_RAISED_EVENT = EVENTS.index("stance_end"), EVENTS.index("c
 def sense(state, heel, noise, sensors):
     """What the device measures each period (:data:`SENSORS` but the camera's fields, which
     cogait.devices.skywalker.heel_camera writes): the heel marker (true position and velocity plus ``noise``, the
-    idealised 1 kHz marker) and the encoders (cam, belt: exact)."""
+    idealised 1 kHz marker), the encoders (cam, belt: exact) and the cam drive's torque over the last period."""
     q1, q2, qd1, qd2 = state[_S.hip], state[_S.knee], state[_S.hip_rate], state[_S.knee_rate]
     x, z = point_position(q1, q2, heel)
     j11, j12, j21, j22 = point_jacobian(q1, q2, heel)
@@ -63,6 +63,7 @@ def sense(state, heel, noise, sensors):
     sensors[_M.cam_rate] = state[_S.cam_rate]
     sensors[_M.belt_position] = state[_S.belt_position]
     sensors[_M.belt_speed] = state[_S.belt_speed]
+    sensors[_M.cam_torque] = state[_S.cam_torque]
 
 
 @numba.njit(cache=True, nogil=True)

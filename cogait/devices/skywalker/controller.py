@@ -53,9 +53,8 @@ Cartesian dynamics (cogait.models.cartesian, damped near the singularity). It is
   m / (1 + k_F) (10 kg at the default k_F = 3) that gives way where the leg pushes harder than the law asks and
   follows where it pushes less, so the contact force is the law's and the foot stays on the surface. k_F from 2
   to 6 gives the same stance error within half a millimetre (config.py says how the default was chosen). The
-  observer takes the torque this controller commanded (after the limits) as the torque the drive gave: a runtime
-  that disables or brakes the cam drive must start the observer again (``cs``'s load, last_torque and
-  last_cam_rate) when it hands the drive back.
+  observer reads the torque the drive measured (SENSORS' cam_torque), not the one this controller commanded, so a
+  drive that a runtime disables or brakes is read as it is.
 
 Every command is then held to its actuator's limit (cam torque, cam speed, belt speed), and both the asked and the
 given values are returned, so the limits are reported.
@@ -120,17 +119,17 @@ def cam_plan(t, cs, cp):
 
 
 @numba.njit(cache=True, nogil=True)
-def observe_load(cs, theta, theta_rate, f1, f2, cp):
-    """The leg's push N [N] on the treadmill, from the cam's encoder and the torque it was given: the treadmill's
+def observe_load(cs, theta, theta_rate, f1, f2, cp, torque):
+    """The leg's push N [N] on the treadmill, from the cam's encoder and ``torque``, the torque its drive measured
+    over the last period (SENSORS' cam_torque: from its current, 0 while disabled or braked): the treadmill's
     equation of motion on its cam (cogait.devices.skywalker.plant), (J + m f'^2) theta_ddot = tau + (m g + N) f'
     - m f' f'' theta_dot^2 - c theta_dot, solved for N over the last period (theta_ddot by the encoder's rate
-    difference, tau the last period's). A drive's current and its encoder are all a real one needs for it. Kept in
-    ``cs[load]``, held where the flank has no lever (f' ~ 0: the dwell, where no vertical force reaches the cam);
-    never below 0 (the surface only pushes)."""
+    difference). Kept in ``cs[load]``, held where the flank has no lever (f' ~ 0: the dwell, where no vertical force
+    reaches the cam); never below 0 (the surface only pushes)."""
     if abs(f1) > 1e-3:
         m = cp[_C.treadmill_mass]
         acc = (theta_rate - cs[_X.last_cam_rate]) / cp[_C.period]
-        load = (((cp[_C.cam_inertia] + m * f1 * f1) * acc - cs[_X.last_torque] + m * f1 * f2 * theta_rate * theta_rate
+        load = (((cp[_C.cam_inertia] + m * f1 * f1) * acc - torque + m * f1 * f2 * theta_rate * theta_rate
                  + cp[_C.cam_damping] * theta_rate) / f1 - m * cp[_C.gravity])
         cs[_X.load] = max(load, 0.0)
     return cs[_X.load]
@@ -148,7 +147,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     surface_vz = -f1 * theta_rate
     m, g = cp[_C.treadmill_mass], cp[_C.gravity]
     ended = False
-    load = observe_load(cs, theta, theta_rate, f1, f2, cp)
+    load = observe_load(cs, theta, theta_rate, f1, f2, cp, sensors[_M.cam_torque])
 
     q1, q2, _ = point_inverse_kinematics(hx, hz, 1.0, heel)
     fixed = fixed_angles(leg, heel, toe)
@@ -246,5 +245,5 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     if abs(theta_rate) >= cp[_C.cam_speed_limit] and torque * theta_rate > 0.0:
         torque = 0.0  # the motor at its top speed cannot speed up further
     belt = min(max(belt, -cp[_C.belt_speed_limit]), cp[_C.belt_speed_limit])
-    cs[_X.last_torque], cs[_X.last_cam_rate] = torque, theta_rate
+    cs[_X.last_cam_rate] = theta_rate
     return (torque, belt, asked_torque, asked_belt, target_x, target_z, contact_x, contact_z, fx, fz, ended)

@@ -3,10 +3,11 @@ time, without knowing that it is simulated.
 
 Both sides of the split treadmill are declared (:data:`SIDES`: two belts, two cams, two heel cameras); each side's
 leg is independent under the fixed hip (the seed simulates one). Per side, ``read_sensors`` gives every field of
-:data:`~cogait.devices.skywalker.channels.SENSORS` (the idealised 1 kHz heel marker, the encoders, and the heel
-camera's last delivered frame) and ``write_command`` takes :data:`~cogait.devices.skywalker.channels.COMMAND` (the
-cam's torque, the belt's speed). :data:`sensor_rates_hz` says how often each field is new. The plant's events are
-kept per side (:meth:`events`).
+:data:`~cogait.devices.skywalker.channels.SENSORS` (the idealised 1 kHz heel marker, the encoders, the heel
+camera's last delivered frame, and the torque the cam's drive gave over the last period: 0 while disabled or
+braked, which the controller's load observer reads) and ``write_command`` takes
+:data:`~cogait.devices.skywalker.channels.COMMAND` (the cam's torque, the belt's speed). :data:`sensor_rates_hz`
+says how often each field is new. The plant's events are kept per side (:meth:`events`).
 
 It is the compiled loop's trial (cogait.devices.skywalker.simulate) taken apart: each side's marker and camera
 noise is drawn as the loop draws it (a block of STRIDE_LIMIT_S of periods at each stride's start, from the seed, the

@@ -133,6 +133,7 @@ def _advance(state, kin, at, fixed, h, cam_torque, belt_command, tau_hip, tau_kn
     lag = h / (plant[_Q.belt_time_constant] + h)
     out[_S.belt_speed] = state[_S.belt_speed] + lag * (belt_command - state[_S.belt_speed])
     out[_S.belt_position] = state[_S.belt_position] + h * out[_S.belt_speed]
+    out[_S.cam_torque] = cam_torque
 
 
 @numba.njit(cache=True, nogil=True)

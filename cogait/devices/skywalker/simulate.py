@@ -78,15 +78,15 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     # the heel already going back with the belt, as it does once it has landed
     speed = shape.speed_m_s(x_h)
     rates = np.linalg.lstsq(jacobian(np.array([q1, q2]), packed.heel), [-speed, 0.0], rcond=None)[0]
+    # the cam's drive holding the treadmill still with nothing on it: the load observer's first reading is 0
+    hold = -config.hardware.treadmill_mass_kg * GRAVITY_M_S2 * drop(cam, packed.profile)[1]
     state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=rates[0], knee_rate=rates[1], cam=cam, cam_rate=0.0,
-                             belt_position=0.0, belt_speed=speed)
+                             belt_position=0.0, belt_speed=speed, cam_torque=hold)
     cs = CONTROLLER_STATE.zeros()
     cs[CONTROLLER_STATE.ix.phase] = HEEL_STRIKE
     cs[CONTROLLER_STATE.ix.strikes] = 1.0
     cs[CONTROLLER_STATE.ix.contact_vx] = -speed
     ix = CONTROLLER_STATE.ix
-    # the load observer starts from the treadmill held still with nothing on it (its estimate 0)
-    cs[ix.last_torque] = -config.hardware.treadmill_mass_kg * GRAVITY_M_S2 * drop(cam, packed.profile)[1]
     write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, x_h, geometry.strike_z_m, shape.toe_off_x_m,
                shape.stance_s, shape.mid_rise_m, shape.toe_off_rise_m)
     return state, cs
