@@ -70,8 +70,8 @@ def _free_swing(estimate_error: np.ndarray, fps: float = 30.0, latency: float = 
         seen(est, p.heel, sensors)
         errors.append(math.hypot(sensors[M.heel_x] - x, sensors[M.heel_z] - z))
         propagate(1e-3, k, sensors, est, ring, p.leg, p.heel, p.toe, p.profile, estimator)
-        state, _ = period(state, t, 1e-3, 0.0, 1.0, 0.0, 0.0, p.leg, p.heel, p.toe, p.contact, p.profile, plant, log,
-                          0, k)
+        state = period(state, t, 1e-3, 0.0, 1.0, 0.0, 0.0, p.leg, p.heel, p.toe, p.contact, p.profile, plant, log,
+                       0, k)[0]
     return np.array(errors)
 
 

@@ -135,9 +135,10 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
             count = log_event(log, count, STANCE_END_EVENT, cs[_X.plan_t0] + cs[_X.plan_t_f], sample)
         hip_d, knee_d = disturbance(t, pulses)
         before = count
-        state, count = period(state, t, dt, torque, belt, hip_d, knee_d, leg, heel, toe, contact, prof, plant, log,
-                              count, sample)
-        hd, hn, ht, td, tn, tt, surface_z, _, _, _ = forces(state, leg, heel, toe, contact, prof, plant)
+        state, count, kin, at = period(state, t, dt, torque, belt, hip_d, knee_d, leg, heel, toe, contact, prof, plant,
+                                       log, count, sample)
+        _, hn, ht, _, tn, tt, surface_z, _, _, _ = at
+        _, _, _, _, heel_at, toe_at = kin
         if cs[_X.phase] == SWING:
             if surface_z < strike_z - RAISED_MARGIN_M:
                 lowered = True
@@ -151,8 +152,8 @@ def run_stride(state_io, cs, k0, dt, limit, noise, pulses, leg, heel, toe, conta
         row[_R.time] = t + dt
         row[_R.hip], row[_R.knee] = state[_S.hip], state[_S.knee]
         row[_R.hip_rate], row[_R.knee_rate] = state[_S.hip_rate], state[_S.knee_rate]
-        row[_R.heel_x], row[_R.heel_z] = point_position(state[_S.hip], state[_S.knee], heel)
-        row[_R.toe_x], row[_R.toe_z] = point_position(state[_S.hip], state[_S.knee], toe)
+        row[_R.heel_x], row[_R.heel_z] = heel_at[0], heel_at[1]
+        row[_R.toe_x], row[_R.toe_z] = toe_at[0], toe_at[1]
         row[_R.surface_z], row[_R.cam], row[_R.cam_rate] = surface_z, state[_S.cam], state[_S.cam_rate]
         row[_R.belt_speed] = state[_S.belt_speed]
         row[_R.heel_normal], row[_R.heel_tangential], row[_R.toe_normal], row[_R.toe_tangential] = hn, ht, tn, tt

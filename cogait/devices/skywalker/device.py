@@ -102,9 +102,10 @@ class SimulatedSkywalker(DriveSwitch):
                 state[_S.belt_speed] = 0.0
             hip, knee = disturbance(t, self._pulses[i])
             before = self._counts[i]
-            new, self._counts[i] = period(state, t, self.control_period_s, self._command[i, _C.cam_torque],
-                                          self._command[i, _C.belt_speed], hip, knee, p.leg, p.heel, p.toe,
-                                          p.contact, p.profile, p.plant, self._logs[i], self._counts[i], self._sample)
+            new, self._counts[i], _, _ = period(state, t, self.control_period_s, self._command[i, _C.cam_torque],
+                                                self._command[i, _C.belt_speed], hip, knee, p.leg, p.heel, p.toe,
+                                                p.contact, p.profile, p.plant, self._logs[i], self._counts[i],
+                                                self._sample)
             if self._braked:  # the cam's brake holds it where it stopped
                 new[_S.cam], new[_S.cam_rate] = state[_S.cam], 0.0
             self._states[i] = new

@@ -162,7 +162,9 @@ def _refine(state, h, which, g0, g1, cam_torque, belt_command, tau_hip, tau_knee
 def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel, toe, contact, prof, plant, log,
            count, sample):
     """One control period of ``dt`` seconds from time ``t``: ``substeps`` substeps, each point's contact events
-    found and logged (refined to the substep's fraction) to ``log`` from row ``count``. (new state, new count)."""
+    found and logged (refined to the substep's fraction) to ``log`` from row ``count``. (new state, new count, its
+    :func:`kinematics`, its :func:`forces`): the last two are the last substep's, which the loop records instead of
+    computing them again."""
     n = int(plant[_Q.substeps])
     h = dt / n
     fixed = fixed_angles(leg, heel, toe)
@@ -182,4 +184,4 @@ def period(state, t, dt, cam_torque, belt_command, tau_hip, tau_knee, leg, heel,
                                 contact, prof, plant)
                 count = log_event(log, count, rising if up else falling, t0 + theta * h, sample)
         state, now, kin = after, then, kin_after
-    return state, count
+    return state, count, kin, now
