@@ -332,6 +332,53 @@ def test_the_device_driven_period_by_period_is_the_compiled_loop(seed, strides):
     assert device.events()[0].times("heel_lift").size == run.events.times("heel_lift").size
 
 
+def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later():
+    """With two legs, the Device's left side holds still for half a planned stride (its commands ignored) and then
+    walks the trial of seed + 1 on its own clock: started there (initial_state's start_s), its controller drives it
+    along the compiled loop's trial shifted by its start, to rounding (the clocks' sums differ in their last
+    bits), its first stride and the second's start; the right side is the loop's seed to the last bit."""
+    from cogait.devices.skywalker.channels import COMMAND, SENSORS
+    from cogait.devices.skywalker.controller import control
+    from cogait.devices.skywalker.device import SimulatedSkywalker, planned_stride_s
+    from cogait.devices.skywalker.simulate import initial_state
+
+    config = SkywalkerConfig(strides=2, seed=3)
+    right, left = simulate(config), simulate(dataclasses.replace(config, seed=4))
+    device = SimulatedSkywalker(config, legs=2)
+    dt, p = config.period_s, device.packed
+    start = device.start_s[1]
+    assert device.start_s[0] == 0.0 and start == pytest.approx(0.5 * planned_stride_s(config), abs=dt)
+    wait = int(round(start / dt))
+    cs = [initial_state(config, p, s)[1] for s in device.start_s]
+    device.enable()
+    seen = [[], []]
+    first = device.read_sensors()
+    for k in range(wait + len(left.rows)):
+        reading = device.read_sensors()
+        command = COMMAND.zeros(2)
+        for side in (0, 1):
+            if not device.started()[side]:
+                command[side] = 1e3  # ignored: the leg is held
+                continue
+            sensors = np.array([reading[name][side] for name in SENSORS.names])
+            seen[side].append(sensors[[SENSORS.ix.heel_x, SENSORS.ix.heel_z]])
+            out = control(k * dt, sensors, cs[side], p.controller, p.leg, p.heel, p.toe, p.profile)
+            command[side] = COMMAND.pack(cam_torque=out[0], belt_speed=out[1])
+        device.write_command(command)
+        device.step()
+        if k == wait - 1:
+            held = device.read_sensors()
+            for name in ("heel_x", "heel_z", "cam", "cam_rate", "belt_speed"):
+                assert held[name][1] == first[name][1], name  # the left leg held where it started
+    n = min(len(right.rows), len(seen[0]))
+    np.testing.assert_array_equal(np.array(seen[0])[:n], right.rows[:n, [R.heel_x_seen, R.heel_z_seen]])
+    # to the second stride's start: a landing's heel chatter after it turns the clocks' last bits into
+    # milliseconds of a bounce, as any difference in rounding would
+    m = int(np.searchsorted(left.rows[:, R.time], left.stride_starts[1]))
+    np.testing.assert_allclose(np.array(seen[1])[:m], left.rows[:m, [R.heel_x_seen, R.heel_z_seen]], atol=1e-9)
+    np.testing.assert_allclose(device.stride_starts[1][:2], left.stride_starts + start, atol=1e-9)
+
+
 def test_the_cli_writes_the_trials_figures(tmp_path):
     """`--figures DIR` writes the path (Fig. 9-like), the time series, the stick figures and the seed's Fig. 9 pair
     (no disturbance / three pulses) as PNGs."""

@@ -2,7 +2,8 @@
 time, without knowing that it is simulated.
 
 Both sides of the split treadmill are declared (:data:`SIDES`: two belts, two cams, two heel cameras); each side's
-leg is independent under the fixed hip (the seed simulates one). Per side, ``read_sensors`` gives every field of
+leg is independent under the fixed hip (the seed simulates one), and the left starts half a planned stride after the
+right (held until then), so that the legs walk out of phase. Per side, ``read_sensors`` gives every field of
 :data:`~cogait.devices.skywalker.channels.SENSORS` (the idealised 1 kHz heel marker, the encoders, the heel
 camera's last delivered frame, and the torque the cam's drive gave over the last period: 0 while disabled or
 braked, which the controller's load observer reads) and ``write_command`` takes
@@ -29,7 +30,7 @@ from cogait.devices.skywalker.config import SkywalkerConfig, pack
 from cogait.devices.skywalker.heel_camera import camera_step, initial_camera
 from cogait.devices.skywalker.plant import period
 from cogait.devices.skywalker.simulate import initial_state, stride_noise, stride_pulses
-from cogait.errors import ConfigError, ModelError
+from cogait.errors import ConfigError, ModelError, check_range
 from cogait.models.link_point import point_position
 
 #: the split treadmill's sides, in the order of every per-side array
@@ -49,29 +50,46 @@ _M = SENSORS.ix
 LOG_ROWS = 16384
 
 
+def planned_stride_s(config: SkywalkerConfig) -> float:
+    """The stride the config plans [s]: its stance and its swing's raise (a walked stride is longer: the heel
+    comes down onto the raised treadmill after the raise)."""
+    return config.shape.stance_s + config.the_geometry.raised_by_s
+
+
 class SimulatedSkywalker(DriveSwitch):
     """``legs`` sides of the simulated Skywalker of ``config`` (1: the right one), each starting at its first heel
-    strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled."""
+    strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled.
 
-    def __init__(self, config: SkywalkerConfig, legs: int = 1):
+    The left side's first heel strike is ``left_start_s`` [s] after the right's (None: half a planned stride,
+    rounded to a period), so that the two legs walk out of phase as a patient's do. Until then the left leg is
+    held where it starts (as the therapist holds it before its side starts): its plant is not stepped, it reads
+    its starting state, and its commands are ignored. :attr:`start_s` has each side's start, the time its
+    controller's clock starts from (``initial_state(config, packed, start_s)``)."""
+
+    def __init__(self, config: SkywalkerConfig, legs: int = 1, left_start_s: float | None = None):
         if legs not in (1, 2):
             raise ConfigError("legs", legs, "1 or 2")
         self.config = config
         self.sides = SIDES[:legs]
         self.packed = pack(config)
-        self.control_period_s = config.period_s
-        self._states = [initial_state(config, self.packed)[0] for _ in self.sides]
+        self.control_period_s = dt = config.period_s
+        left = 0.5 * planned_stride_s(config) if left_start_s is None else left_start_s
+        check_range("left_start_s", left, 0.0, 60.0, "s")
+        #: each side's first period, and its time [s]
+        self._start_periods = [0, int(round(left / dt))][:legs]
+        self.start_s = [k * dt for k in self._start_periods]
+        self._states = [initial_state(config, self.packed, start)[0] for start in self.start_s]
         self._command = COMMAND.zeros(legs)
-        self._cameras = [initial_camera(0.0) for _ in self.sides]
+        self._cameras = [initial_camera(start) for start in self.start_s]
         self._camera_readings = SENSORS.zeros(legs)
         # each side's sensor noise, a stride at a time (simulate.stride_noise), and its row for this period
         self._rngs = [np.random.default_rng(config.seed + i) for i in range(legs)]
         self._noise = [stride_noise(rng, config) for rng in self._rngs]
         self._row = [0] * legs
-        #: each side's strides' starts (their heel strikes) [s], the first at 0, and whether its toe left since
-        self.stride_starts = [[0.0] for _ in self.sides]
+        #: each side's strides' starts (their heel strikes) [s], the first at its start, and whether its toe left
+        self.stride_starts = [[start] for start in self.start_s]
         self._swung = [False] * legs
-        self._pulses = [stride_pulses(config.disturbances, 1, 0.0) for _ in self.sides]
+        self._pulses = [stride_pulses(config.disturbances, 1, start) for start in self.start_s]
         self._logs = [EVENTS.log(LOG_ROWS) for _ in self.sides]
         self._counts = [0] * legs
         self._sample = 0
@@ -91,12 +109,16 @@ class SimulatedSkywalker(DriveSwitch):
         speed [m/s]; nothing while disabled."""
         command = np.asarray(command, dtype=np.float64).reshape(len(self.sides), COMMAND.size)
         self._command[:] = command if self._enabled else 0.0
+        self._command[~self.started()] = 0.0
 
     def step(self) -> None:
         """One control period of each side's plant (braked: the cam and belt held still, the leg free)."""
         p = self.packed
         t = self._sample * self.control_period_s
+        started = self.started()
         for i, state in enumerate(self._states):
+            if not started[i]:
+                continue  # held where it starts
             if self._braked:
                 state[_S.cam_rate] = 0.0
                 state[_S.belt_speed] = 0.0
@@ -112,6 +134,11 @@ class SimulatedSkywalker(DriveSwitch):
             self._next_row(i, before)
         self._sample += 1
         self._take_frames()
+
+    def started(self) -> np.ndarray:
+        """Whether each side has started (its first period begun): a side not yet started ignores its command,
+        and its controller has nothing to do."""
+        return np.array([self._sample >= k for k in self._start_periods])
 
     def _next_row(self, side: int, before: int) -> None:
         """After a period: a stride begins where the heel struck after a swing (its noise drawn, its pulses

@@ -67,8 +67,10 @@ class Run:
         return trial_figures(self, folder)
 
 
-def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, np.ndarray]:
-    """(plant state, controller state) at the first heel strike (see the module docstring)."""
+def initial_state(config: SkywalkerConfig, packed: Packed, start_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(plant state, controller state) at the first heel strike (see the module docstring), which is at
+    ``start_s`` [s] on the controller's clock (a side of the Device that starts later: its stance plan and phase
+    begin there)."""
     geometry, shape = config.the_geometry, config.shape
     heel_z = geometry.strike_z_m - config.start_below_m
     # out of reach (the paper geometry's heel-strike point is), the leg starts at the nearest point it reaches
@@ -83,11 +85,12 @@ def initial_state(config: SkywalkerConfig, packed: Packed) -> tuple[np.ndarray, 
     state = PLANT_STATE.pack(hip=q1, knee=q2, hip_rate=rates[0], knee_rate=rates[1], cam=cam, cam_rate=0.0,
                              belt_position=0.0, belt_speed=speed, cam_torque=hold)
     cs = CONTROLLER_STATE.zeros()
-    cs[CONTROLLER_STATE.ix.phase] = HEEL_STRIKE
-    cs[CONTROLLER_STATE.ix.strikes] = 1.0
-    cs[CONTROLLER_STATE.ix.contact_vx] = -speed
     ix = CONTROLLER_STATE.ix
-    write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], 0.0, x_h, geometry.strike_z_m, shape.toe_off_x_m,
+    cs[ix.phase] = HEEL_STRIKE
+    cs[ix.phase_since] = start_s
+    cs[ix.strikes] = 1.0
+    cs[ix.contact_vx] = -speed
+    write_plan(cs[ix.plan_t0:ix.plan_a4 + 1], start_s, x_h, geometry.strike_z_m, shape.toe_off_x_m,
                shape.stance_s, shape.mid_rise_m, shape.toe_off_rise_m)
     return state, cs
 
@@ -145,13 +148,15 @@ def simulate(config: SkywalkerConfig, disturbances: tuple[Disturbance, ...] | No
     return Run(config, np.concatenate(chunks), EventLog.of(EVENTS, log, count), np.array(starts[:-1] if completed
                else starts), completed, time.perf_counter() - started, packed, compile_s)
 
-def tracking_state(config: SkywalkerConfig, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(camera state, estimate, its ring of past angles) at the trial's start from the plant's ``state``: the first
-    frame at t = 0, the estimate at the known starting posture (cogait.devices.skywalker.heel_estimate)."""
+def tracking_state(config: SkywalkerConfig, state: np.ndarray,
+                   start_s: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(camera state, estimate, its ring of past angles) at the trial's start, ``start_s`` [s], from the plant's
+    ``state``: the first frame then, the estimate at the known starting posture
+    (cogait.devices.skywalker.heel_estimate)."""
     camera = config.camera
     history = int(math.ceil((camera.latency_s + 2.0 / camera.fps_hz) / config.period_s)) + 4
     est, ring = initial_estimate(state[[_S.hip, _S.knee, _S.hip_rate, _S.knee_rate]], history)
-    return initial_camera(0.0), est, ring
+    return initial_camera(start_s), est, ring
 
 
 def _warm_up(config: SkywalkerConfig, packed: Packed) -> float:
