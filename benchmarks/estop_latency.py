@@ -8,7 +8,12 @@ the e-stop listener and by the dashboard's /api/command. The latency is the star
 on it (`safe_at_s` from the listener, `estop_safe_s` from the status) less the client's stamp. Then a reset once
 braked, and the next try. Prints each path's p50 / p99 / max beside the goal and the attack's and clients' counts.
 
-Usage: python benchmarks/estop_latency.py   (TRIES=40 CLIENTS=20 for a short run)
+The client here shares this machine's cores with the 100 clients it runs beside; a therapist's e-stop comes from a
+machine of its own. PROBER_FIFO=P runs the e-stop client alone at real-time priority P (SCHED_FIFO; below the
+listener's and the loop's), which stands for that machine: the difference between the two runs is the client's
+own wait for a core.
+
+Usage: python benchmarks/estop_latency.py   (TRIES=40 CLIENTS=20 for a short run; PROBER_FIFO=30)
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ TRIES = int(os.environ.get("TRIES", 200))
 CLIENTS = int(os.environ.get("CLIENTS", 100))
 PORT = int(os.environ.get("PORT", 8797))
 BODY_BYTES = 20 * 1024 * 1024
+PROBER_FIFO = int(os.environ.get("PROBER_FIFO", 0))
 
 
 def request(port: int, method: str, path: str, body: bytes | None = None, timeout: float = 10.0):
@@ -105,6 +111,8 @@ def main() -> int:
                  context.Process(target=attack, args=(token, stop, report), daemon=True)]
         for load in loads:
             load.start()
+        if PROBER_FIFO:  # this process alone, after the loads and the server have started at normal priority
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PROBER_FIFO))
         time.sleep(2.0)
         latencies: dict[str, list[float]] = {"listener": [], "api": []}
         arrival: list[float] = []  # the listener's own part: from the request's arrival to the loop's cycle
@@ -138,7 +146,9 @@ def main() -> int:
         stop.set()
         reports = dict(report.get(timeout=30) for _ in loads)
         frames, counts = reports["frames"], reports["attack"]
-        print(f"e-stop from the client's request to the loop's safe state, {TRIES} tries in {elapsed:.0f} s, under "
+        prober = f"the client at SCHED_FIFO {PROBER_FIFO}" if PROBER_FIFO else "the client at normal priority"
+        print(f"e-stop from the client's request to the loop's safe state ({prober}), {TRIES} tries in "
+              f"{elapsed:.0f} s, under "
               f"{CLIENTS} WebSocket clients ({np.mean(frames) / elapsed:.1f} frames/s each) and 20 MB bodies "
               f"({counts})")
         for path, values in latencies.items():
