@@ -32,18 +32,22 @@ def _finite(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def true_contact(rows: np.ndarray) -> np.ndarray:
-    """(n, 2): the true contact point each row's command was computed for: the heel, or the toe in toe-off, at the
-    period's start (the previous row's end; the first row's own). The controller's own ``contact_x``, ``contact_z``
-    are what it saw (the marker, or the camera's estimate) and would hide its sensing error."""
+def contact_point(rows: np.ndarray, on_toe: np.ndarray) -> np.ndarray:
+    """(n, 2): the foot's point the controller holds in each row, the heel or (where ``on_toe``) the toe, at the
+    period's start (the previous row's end; the first row's own)."""
     heel = rows[:, [_R.heel_x, _R.heel_z]]
     toe = rows[:, [_R.toe_x, _R.toe_z]]
-    point = np.where((rows[:, _R.phase] == TOE_OFF)[:, None], toe, heel)
-    out = point.copy()
+    out = np.where(on_toe[:, None], toe, heel)
     if len(rows) > 1:
-        previous = np.where((rows[1:, _R.phase] == TOE_OFF)[:, None], toe[:-1], heel[:-1])
-        out[1:] = previous
+        out[1:] = np.where(on_toe[1:, None], toe[:-1], heel[:-1])
     return out
+
+
+def true_contact(rows: np.ndarray) -> np.ndarray:
+    """(n, 2): the true contact point each row's command was computed for: the heel, or the toe in toe-off
+    (:func:`contact_point`). The controller's own ``contact_x``, ``contact_z`` are what it saw (the marker, or the
+    camera's estimate) and would hide its sensing error."""
+    return contact_point(rows, rows[:, _R.phase] == TOE_OFF)
 
 
 def contact_error(rows: np.ndarray) -> np.ndarray:
@@ -80,9 +84,8 @@ def recovery_from_undisturbed(run: Run, twin: Run, index: int) -> float | None:
     so both trials compare one point of the foot. This is the pulse's own effect: the gait's own transients, which
     :func:`recovery_times` counts against every pulse (a landing's, the toe's), are the twin's too and cancel."""
     n = min(len(run.rows), len(twin.rows))
-    on_toe = (twin.rows[:n, _R.phase] == TOE_OFF)[:, None]
-    here = np.where(on_toe, run.rows[:n][:, [_R.toe_x, _R.toe_z]], run.rows[:n][:, [_R.heel_x, _R.heel_z]])
-    there = np.where(on_toe, twin.rows[:n][:, [_R.toe_x, _R.toe_z]], twin.rows[:n][:, [_R.heel_x, _R.heel_z]])
+    on_toe = twin.rows[:n, _R.phase] == TOE_OFF
+    here, there = contact_point(run.rows[:n], on_toe), contact_point(twin.rows[:n], on_toe)
     order = pulse_order(run)
     rank = order.index(index)
     until = math.inf
