@@ -9,9 +9,9 @@ on it (`safe_at_s` from the listener, `estop_safe_s` from the status) less the c
 braked, and the next try. Prints each path's p50 / p99 / max beside the goal and the attack's and clients' counts.
 
 The client here shares this machine's cores with the 100 clients it runs beside; a therapist's e-stop comes from a
-machine of its own. PROBER_FIFO=P runs the e-stop client alone at real-time priority P (SCHED_FIFO; below the
-listener's and the loop's), which stands for that machine: the difference between the two runs is the client's
-own wait for a core.
+machine of its own. PROBER_FIFO=P (1-39) runs the e-stop client alone at real-time priority P (SCHED_FIFO, below
+the listener's 40 and the loop's 50), a client that does not wait for a core, though still on the loopback with no
+network between: the difference between the two runs is the client's own wait for a core.
 
 Usage: python benchmarks/estop_latency.py   (TRIES=40 CLIENTS=20 for a short run; PROBER_FIFO=30)
 """
@@ -36,6 +36,8 @@ CLIENTS = int(os.environ.get("CLIENTS", 100))
 PORT = int(os.environ.get("PORT", 8797))
 BODY_BYTES = 20 * 1024 * 1024
 PROBER_FIFO = int(os.environ.get("PROBER_FIFO", 0))
+#: the listener's real-time priority (cogait.dashboard.estop_listener): the prober must stay below it
+LISTENER_FIFO = 40
 
 
 def request(port: int, method: str, path: str, body: bytes | None = None, timeout: float = 10.0):
@@ -98,6 +100,9 @@ def state(token: str) -> str:
 
 
 def main() -> int:
+    if not 0 <= PROBER_FIFO < LISTENER_FIFO:
+        raise SystemExit(f"PROBER_FIFO: got {PROBER_FIFO}; allowed: 0 (normal priority) or 1-{LISTENER_FIFO - 1}, "
+                         "below the e-stop listener's")
     server = subprocess.Popen([sys.executable, "-m", "cogait.cli.main", "serve", "--port", str(PORT)],
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT)
     try:
@@ -112,7 +117,11 @@ def main() -> int:
         for load in loads:
             load.start()
         if PROBER_FIFO:  # this process alone, after the loads and the server have started at normal priority
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PROBER_FIFO))
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PROBER_FIFO))
+            except PermissionError:
+                raise SystemExit("PROBER_FIFO: this user may not set a real-time priority (needs CAP_SYS_NICE or "
+                                 "an RLIMIT_RTPRIO)") from None
         time.sleep(2.0)
         latencies: dict[str, list[float]] = {"listener": [], "api": []}
         arrival: list[float] = []  # the listener's own part: from the request's arrival to the loop's cycle

@@ -146,8 +146,11 @@ def test_the_recovery_after_a_pulse_is_measured_from_its_end():
     if recovery is None:  # then the error is over 2 mm somewhere after the pulse, until the stance's end
         after = (t > 0.2) & (run.rows[:, R.phase] != 0)
         assert np.nanmax(error[after]) > 0.002
-    else:  # from the pulse's end plus the recovery to the stance's end the error stays under 2 mm
-        later = (t >= 0.2 + recovery) & (run.rows[:, R.phase] != 0) & (t < run.events.times("stance_end")[0])
+    else:  # from the pulse's end plus the recovery to the stance's end the error stays under 2 mm (each row's
+        # error is of the point at its period's start, a period before the row's time)
+        start = t - config.period_s
+        later = ((start >= 0.2 + recovery) & (run.rows[:, R.phase] != 0)
+                 & (start < run.events.times("stance_end")[0]))
         assert np.nanmax(error[later]) <= 0.002
 
 
@@ -172,7 +175,7 @@ def test_the_recovery_from_the_undisturbed_trial_is_the_pulses_own():
 def test_a_later_pulse_is_measured_against_the_trial_with_the_earlier_ones():
     """Two such pulses in consecutive strides (given latest first): each is back within 0.1 s against the trial
     with only the pulses before it, which the CLI writes; against the trial with none, the second stride's pulse has
-    moved the third stride's heel strike, and the third's pulse seems to take twice as long."""
+    moved the third stride's heel strike, and the third's pulse seems to take twice as long, or never to recover."""
     pulses = (Disturbance(3, 0.4, 8.0, 4.0, 0.05), Disturbance(2, 0.4, 8.0, 4.0, 0.05))
     config = SkywalkerConfig(strides=4, disturbances=pulses)
     run = simulate(config)
@@ -181,7 +184,8 @@ def test_a_later_pulse_is_measured_against_the_trial_with_the_earlier_ones():
     none = simulate(dataclasses.replace(config, disturbances=()))
     assert recovery_from_undisturbed(run, none, 1) < 0.1
     assert recovery_from_undisturbed(run, first_only, 0) < 0.1
-    assert recovery_from_undisturbed(run, none, 0) > 2.0 * recovery_from_undisturbed(run, first_only, 0)
+    against_none = recovery_from_undisturbed(run, none, 0)
+    assert against_none is None or against_none > 2.0 * recovery_from_undisturbed(run, first_only, 0)
 
 
 def test_the_paper_geometry_asks_the_treadmill_to_pull():
@@ -332,27 +336,34 @@ def test_the_device_driven_period_by_period_is_the_compiled_loop(seed, strides):
     assert device.events()[0].times("heel_lift").size == run.events.times("heel_lift").size
 
 
-def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later():
-    """With two legs, the Device's left side holds still for half a planned stride (its commands ignored) and then
-    walks the trial of seed + 1 on its own clock: started there (initial_state's start_s), its controller drives it
-    along the compiled loop's trial shifted by its start, to rounding (the clocks' sums differ in their last
-    bits), its first stride and the second's start; the right side is the loop's seed to the last bit."""
+@pytest.mark.parametrize("left_start_s", [None, 0.334, 1.1])
+def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later(left_start_s):
+    """With two legs, the Device's left side holds still (at rest, its commands ignored) until its start, half a
+    planned stride by default, and then walks the trial of seed + 1 on its own clock: started there
+    (initial_state's start_s), its controller drives it along the compiled loop's trial shifted by its start, to
+    rounding (the clocks' sums differ in their last bits; the controller's deadlines allow for that), its first
+    stride with a torque pulse and its first camera frame at its start, and the second stride's start; the right
+    side is the loop's seed to the last bit."""
     from cogait.devices.skywalker.channels import COMMAND, SENSORS
     from cogait.devices.skywalker.controller import control
     from cogait.devices.skywalker.device import SimulatedSkywalker, planned_stride_s
     from cogait.devices.skywalker.simulate import initial_state
 
-    config = SkywalkerConfig(strides=2, seed=3)
+    config = SkywalkerConfig(strides=2, seed=3, disturbances=(
+        Disturbance(stride=1, t_s=0.3, hip_nm=8.0, knee_nm=4.0, duration_s=0.05),))
     right, left = simulate(config), simulate(dataclasses.replace(config, seed=4))
-    device = SimulatedSkywalker(config, legs=2)
+    device = SimulatedSkywalker(config, legs=2, left_start_s=left_start_s)
     dt, p = config.period_s, device.packed
     start = device.start_s[1]
-    assert device.start_s[0] == 0.0 and start == pytest.approx(0.5 * planned_stride_s(config), abs=dt)
+    wanted = 0.5 * planned_stride_s(config) if left_start_s is None else left_start_s
+    assert device.start_s[0] == 0.0 and start == pytest.approx(wanted, abs=0.5 * dt)
     wait = int(round(start / dt))
     cs = [initial_state(config, p, s)[1] for s in device.start_s]
     device.enable()
     seen = [[], []]
     first = device.read_sensors()
+    for name in ("heel_vx", "cam_rate", "belt_speed", "cam_torque"):
+        assert first[name][1] == 0.0, name  # held: at rest, its drive giving nothing
     for k in range(wait + len(left.rows)):
         reading = device.read_sensors()
         command = COMMAND.zeros(2)
@@ -368,8 +379,11 @@ def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later():
         device.step()
         if k == wait - 1:
             held = device.read_sensors()
-            for name in ("heel_x", "heel_z", "cam", "cam_rate", "belt_speed"):
+            for name in ("heel_x", "heel_z", "cam"):
                 assert held[name][1] == first[name][1], name  # the left leg held where it started
+            assert np.isnan(held["camera_t"][1])  # its camera not yet started
+        if k == wait + 60:  # the camera's latency (50 ms) after its first frame, before its second's
+            assert device.read_sensors()["camera_t"][1] == pytest.approx(start)  # its first frame, at its start
     n = min(len(right.rows), len(seen[0]))
     np.testing.assert_array_equal(np.array(seen[0])[:n], right.rows[:n, [R.heel_x_seen, R.heel_z_seen]])
     # to the second stride's start: a landing's heel chatter after it turns the clocks' last bits into
@@ -377,6 +391,23 @@ def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later():
     m = int(np.searchsorted(left.rows[:, R.time], left.stride_starts[1]))
     np.testing.assert_allclose(np.array(seen[1])[:m], left.rows[:m, [R.heel_x_seen, R.heel_z_seen]], atol=1e-9)
     np.testing.assert_allclose(device.stride_starts[1][:2], left.stride_starts + start, atol=1e-9)
+    assert np.any(left.rows[:m, R.hip_disturbance] != 0.0)  # the pulse fell in the compared stride
+
+
+def test_a_held_sides_command_is_not_kept_for_its_start():
+    """A command written to the Device's left side while it is held is dropped, not kept: a runtime that writes no
+    new command at the side's first period drives it with nothing (its cam drive reads 0 after that period)."""
+    from cogait.devices.skywalker.channels import COMMAND
+    from cogait.devices.skywalker.device import SimulatedSkywalker
+
+    device = SimulatedSkywalker(SkywalkerConfig(**QUIET), legs=2, left_start_s=0.005)
+    device.enable()
+    for _ in range(5):
+        device.write_command(np.full((2, COMMAND.size), -300.0))
+        device.step()
+    assert device.started()[1]
+    device.step()  # the left's first period, no new command written
+    assert device.read_sensors()["cam_torque"][1] == 0.0
 
 
 def test_the_cli_writes_the_trials_figures(tmp_path):

@@ -23,7 +23,7 @@ from cogait.devices.skywalker.channels import (
     SENSORS,
     SWING,
 )
-from cogait.devices.skywalker.controller import control
+from cogait.devices.skywalker.controller import CLOCK_TOLERANCE_S, control
 from cogait.devices.skywalker.heel_camera import camera_step
 from cogait.devices.skywalker.heel_estimate import correct, propagate, seen
 from cogait.devices.skywalker.plant import HEEL_STRIKE_EVENT, PLANT_EVENTS, TOE_OFF_EVENT, forces, period
@@ -68,10 +68,11 @@ def sense(state, heel, noise, sensors):
 
 @numba.njit(cache=True, nogil=True)
 def disturbance(t, pulses):
-    """(hip, knee) torque [N m] at ``t`` of the rectangular ``pulses`` (rows: start [s], end [s], hip, knee)."""
+    """(hip, knee) torque [N m] at ``t`` of the rectangular ``pulses`` (rows: start [s], end [s], hip, knee), a
+    pulse's edges met as the controller's deadlines are (within CLOCK_TOLERANCE_S)."""
     hip, knee = 0.0, 0.0
     for i in range(pulses.shape[0]):
-        if pulses[i, 0] <= t < pulses[i, 1]:
+        if pulses[i, 0] <= t + CLOCK_TOLERANCE_S < pulses[i, 1]:
             hip += pulses[i, 2]
             knee += pulses[i, 3]
     return hip, knee

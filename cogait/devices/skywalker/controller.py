@@ -82,6 +82,9 @@ from cogait.models.cartesian import damped_inverse, force_of_terms
 from cogait.models.link_point import point_inverse_kinematics
 
 _C = CONTROLLER.ix
+#: how far short of a phase's deadline [s] a period's time may fall and still reach it: times and deadlines are
+#: sums of periods, which differ in their last bits by where the clock started (a Device's side that starts later)
+CLOCK_TOLERANCE_S = 1e-9
 _X = CONTROLLER_STATE.ix
 _M = SENSORS.ix
 _P = PLAN.ix
@@ -161,19 +164,19 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
     phase = int(cs[_X.phase])
     plan = cs[_X.plan_t0:_X.plan_a4 + 1]
     if phase == SWING:
-        if t - cs[_X.swing_t0] >= cp[_C.min_swing_s] and hz - surface_z <= cp[_C.contact_tolerance]:
+        if t - cs[_X.swing_t0] >= cp[_C.min_swing_s] - CLOCK_TOLERANCE_S and hz - surface_z <= cp[_C.contact_tolerance]:
             write_plan(plan, t, hx, surface_z, cp[_C.toe_off_x], cp[_C.stance_s], cp[_C.mid_rise], cp[_C.toe_off_rise])
             cs[_X.contact_vx] = -sensors[_M.belt_speed]  # the belt's surface, which the heel now moves with
             phase = HEEL_STRIKE
             cs[_X.phase_since] = t
             cs[_X.strikes] += 1.0
-    if phase == HEEL_STRIKE and t - plan[_P.t0] >= cp[_C.heel_strike_s]:
+    if phase == HEEL_STRIKE and t - plan[_P.t0] >= cp[_C.heel_strike_s] - CLOCK_TOLERANCE_S:
         phase = STANCE
         cs[_X.phase_since] = t
     # the toe becomes the contact point once it is the sole's lowest point (the shank tilted back far enough for
     # the rigid foot to roll onto it), by the model's kinematics, or for the stance's last toe_share at the latest
     toe_x_now, toe_z_now = toe_point[0], toe_point[1]
-    into = t - plan[_P.t0]
+    into = t - plan[_P.t0] + CLOCK_TOLERANCE_S
     rolled = toe_z_now < hz and into >= cp[_C.heel_strike_s]
     if (phase == HEEL_STRIKE or phase == STANCE) and (rolled or into >= (1.0 - cp[_C.toe_share]) * plan[_P.t_f]):
         # the toe's target is the heel's plan carried by the toe's offset from the measured heel: the heel's error
@@ -181,7 +184,7 @@ def control(t, sensors, cs, cp, leg, heel, toe, prof):
         cs[_X.toe_dx], cs[_X.toe_dz] = toe_x_now - hx, toe_z_now - hz
         phase = TOE_OFF
         cs[_X.phase_since] = t
-    if phase != SWING and t >= plan[_P.t0] + plan[_P.t_f]:
+    if phase != SWING and t >= plan[_P.t0] + plan[_P.t_f] - CLOCK_TOLERANCE_S:
         phase = SWING
         cs[_X.swing_t0] = t
         cs[_X.swing_cam0] = theta

@@ -3,7 +3,7 @@ time, without knowing that it is simulated.
 
 Both sides of the split treadmill are declared (:data:`SIDES`: two belts, two cams, two heel cameras); each side's
 leg is independent under the fixed hip (the seed simulates one), and the left starts half a planned stride after the
-right (held until then), so that the legs walk out of phase. Per side, ``read_sensors`` gives every field of
+right (held until then), so that the legs do not walk in phase. Per side, ``read_sensors`` gives every field of
 :data:`~cogait.devices.skywalker.channels.SENSORS` (the idealised 1 kHz heel marker, the encoders, the heel
 camera's last delivered frame, and the torque the cam's drive gave over the last period: 0 while disabled or
 braked, which the controller's load observer reads) and ``write_command`` takes
@@ -60,11 +60,14 @@ class SimulatedSkywalker(DriveSwitch):
     """``legs`` sides of the simulated Skywalker of ``config`` (1: the right one), each starting at its first heel
     strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled.
 
-    The left side's first heel strike is ``left_start_s`` [s] after the right's (None: half a planned stride,
-    rounded to a period), so that the two legs walk out of phase as a patient's do. Until then the left leg is
-    held where it starts (as the therapist holds it before its side starts): its plant is not stepped, it reads
-    its starting state, and its commands are ignored. :attr:`start_s` has each side's start, the time its
-    controller's clock starts from (``initial_state(config, packed, start_s)``)."""
+    The left side's first heel strike is ``left_start_s`` [s] after the right's, rounded to a period (None: half a
+    planned stride, :func:`planned_stride_s`: 0.9 s by default, about 40 % of a walked stride of 2.27 s, as a
+    Device cannot know its strides before they are walked; ``--legs 2``, which can, shifts the left's times by
+    half the walked mean), so that the two legs do not walk in phase. Until then the left leg is held where it
+    starts (as the therapist holds it before its side starts): its plant is not stepped, it reads its starting
+    pose at rest (its rates, belt speed and cam torque 0), and its commands are ignored. :attr:`start_s` has
+    each side's start, the time its controller's clock starts from (``initial_state(config, packed,
+    start_s)``)."""
 
     def __init__(self, config: SkywalkerConfig, legs: int = 1, left_start_s: float | None = None):
         if legs not in (1, 2):
@@ -98,8 +101,12 @@ class SimulatedSkywalker(DriveSwitch):
     def read_sensors(self) -> dict[str, np.ndarray]:
         """Every SENSORS field as an array over the sides, and the reading's ``sequence`` number."""
         readings = SENSORS.zeros(len(self.sides))
+        started = self.started()
         for i, state in enumerate(self._states):
             sense(state, self.packed.heel, self._noise[i][self._row[i], :4], readings[i])
+            if not started[i]:  # held where it starts: at rest, its drives giving nothing
+                for name in ("heel_vx", "heel_vz", "cam_rate", "belt_speed", "cam_torque"):
+                    readings[i, SENSORS.index(name)] = 0.0
         camera = slice(_M.camera_x, _M.camera_t + 1)
         readings[:, camera] = self._camera_readings[:, camera]
         return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}

@@ -102,7 +102,8 @@ def _recovery(run: Run, distance: np.ndarray, stance: np.ndarray, pulse, until: 
     ``stance`` rows it falls in, up to the time ``until`` [s]."""
     if pulse.stride > len(run.stride_starts):
         return None
-    t = run.rows[:len(distance), _R.time]
+    # each row's distance is of the point at its period's start (contact_point), a period before the row's time
+    t = run.rows[:len(distance), _R.time] - run.config.period_s
     end = run.stride_starts[pulse.stride - 1] + pulse.t_s + pulse.duration_s
     k0 = int(np.searchsorted(t, end))
     k1 = k0
