@@ -279,12 +279,16 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, args):
 
 
 def test_animate_writes_a_gif(tmp_path):
-    """`cogait exoskeleton animate --out walk.gif` writes a GIF (its magic bytes)."""
-    out = tmp_path / "walk.gif"
+    """`cogait exoskeleton animate --out walk.gif` writes a GIF (its magic bytes), and with --json the walk's JSON
+    as simulate's (version, commit, config, the steps), naming the animation."""
+    out, summary = tmp_path / "walk.gif", tmp_path / "walk.json"
     run = _cli("animate", "--out", str(out), "--steps", "1", "--controller", "computed_torque", "--fps", "10",
-               cwd=tmp_path)
+               "--json", str(summary), cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     assert out.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    data = json.loads(summary.read_text())
+    assert {"cogait_version", "git_commit", "config", "zmp_margin_min_m", "events"} <= set(data)
+    assert data["animation"] == str(out) and data["steps"] == 1 and data["fps"] == 10.0
 
 
 def _double_support(nominal):

@@ -2,7 +2,7 @@
 (seed 001, sections III-VI), and its stick figure.
 
     cogait exoskeleton simulate --steps 6 --patient "Ds=0.54,Tc=0.86" --json sim.json
-    cogait exoskeleton animate --out walk.gif
+    cogait exoskeleton animate --out walk.gif [--json walk.json]
 
 ``simulate`` prints each step's gait, ZMP margin and tracking; ``--json`` writes ``zmp_margin_min_m``,
 ``tracking_rms_rad``, ``final`` {``Ds``, ``Tc``}, ``events`` (per step), ``steps``, ``simulated_s``, ``wall_s`` (the
@@ -126,10 +126,14 @@ def run_animate(args: argparse.Namespace) -> int:
         raise ConfigError("--out", str(args.out), "a .gif (no ffmpeg here for an .mp4)")
     if not 1.0 <= args.fps <= 100.0:
         raise ConfigError("--fps", args.fps, "1 to 100", "Hz")
-    check_output_paths(args.out)
+    check_output_paths(args.out, args.json)
     from cogait.devices.exoskeleton.body import table1_biped
     from cogait.devices.exoskeleton.walk_figures import animate
+    from cogait.provenance import stamp
 
-    result, _ = _walk(request)
-    print(f"wrote {animate(result, table1_biped(), args.out, args.fps)}")
+    output = JsonOutput(args.json)
+    result, summary = _walk(request)
+    path = animate(result, table1_biped(), args.out, args.fps)
+    output.show(f"wrote {path}")
+    output.write({**stamp(to_mapping(request)), "animation": str(path), "fps": args.fps, **summary})
     return 0
