@@ -109,6 +109,16 @@ def test_table1_allotment_fills_the_swing_at_full_cam_speed():
     assert check_spec(TABLE1)["meets_spec"]
 
 
+def test_a_swing_too_short_for_gravity_does_not_meet_the_spec():
+    """A 0.01 s swing fits the flanks into the time at full speed, but the lowering then needs more than g
+    downward: the treadmill, resting on the cam, would leave it, so the design does not meet the spec (Table 1's
+    does, 3.4 m/s^2 at full speed)."""
+    short = CamDesign(swing_s=0.01)
+    checks = check_spec(short)
+    assert checks["fits_swing"] and not checks["follower_kept"] and not checks["meets_spec"]
+    assert check_spec(TABLE1)["follower_kept"]
+
+
 def test_time_margin_matches_its_closed_form():
     """time margin = swing_s - (2 b + d) / (motor_speed / gear_ratio), for explicit flanks and a lowered dwell."""
     design = CamDesign(flank_angle_rad=0.55, lowered_dwell_rad=0.2, motor_speed_rad_s=30.0, gear_ratio=12.0)

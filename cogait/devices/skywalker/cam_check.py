@@ -136,7 +136,8 @@ def peaks(design: CamDesign, cam_speed_rad_s: float, mass_kg: float | None = Non
 
 
 def check_spec(design: CamDesign) -> dict:
-    """Each of Table 1's requirements, measured on the built profile, and ``meets_spec`` (all of them)."""
+    """Each of Table 1's requirements, measured on the built profile, and ``meets_spec`` (all of them): the
+    lowering and raising inside the swing at the motor's full speed includes the follower staying on the cam."""
     theta = np.linspace(0.0, 2.0 * math.pi, _GRID * design.lobes)
     theta = np.union1d(theta, design.junctions_rad())
     y, r = cam.f(design, theta), cam.radius(design, theta)
@@ -146,9 +147,12 @@ def check_spec(design: CamDesign) -> dict:
               "min_radius_ok": bool(abs(float(r.min()) - design.min_radius_m) <= 1e-9)}
     checks |= continuity(design)
     checks["fits_swing"] = bool(time_margin_s(design) >= -1e-12)
+    # the treadmill rests on the cam under gravity, which the cam can only push: a lowering at the motor's full
+    # speed that needs more than g downward leaves the follower behind, and the swing's timing is not the cam's
+    checks["follower_kept"] = peaks(design, design.cam_speed_rad_s)["contact_kept"]
     checks["stance_dwell_ok"] = bool(design.raised_dwell_rad >= design.raised_dwell_min_rad - 1e-12)
     checks["meets_spec"] = all(checks[k] for k in ("clearance_ok", "min_radius_ok", "c1_continuous", "fits_swing",
-                                                   "stance_dwell_ok"))
+                                                   "follower_kept", "stance_dwell_ok"))
     return checks
 
 
