@@ -427,3 +427,21 @@ def test_a_homing_starts_only_away_from_the_first_posture():
     assert session.state is State.RUNNING
     session.cycle()
     np.testing.assert_allclose(runtime.controller.reference, target, atol=1e-12)
+
+
+def test_the_warm_up_runs_a_strides_result_through_the_real_sessions_bounds(monkeypatch):
+    """process.warm_up rehearses a stride's end as the loop's session has it, with the device's default bounds,
+    so that the range-of-motion hold a result goes through (the coupling kernel) is compiled before the walk:
+    compiled at a walk's first result instead, it stalled the loop for 0.4 s (LOOP_STALL) on cold caches."""
+    from cogait.runtime import process
+
+    held = []
+    original = LokomatRuntime.hold_in_range
+
+    def hold(self, params):
+        held.append(params.copy())
+        return original(self, params)
+
+    monkeypatch.setattr(LokomatRuntime, "hold_in_range", hold)
+    process.warm_up("lokomat", _config())
+    assert held, "the warm-up never took a stride's result through the range-of-motion hold"

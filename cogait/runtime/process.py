@@ -113,7 +113,9 @@ def warm_up(device_name: str, config) -> None:
 
     LOG.disabled = True  # the rehearsal's faults are not the session's
     device = make_device(device_name, config)
-    session = Session(device, InlineAdaptation.for_device(device, config.algorithm))
+    # with the bounds the real session has: a stride's result goes through them and the device's range-of-motion
+    # hold (a coupling kernel that, compiled at the first result of a walk, stalled the loop for 0.4 s)
+    session = Session(device, InlineAdaptation.for_device(device, config.algorithm), bounds=device.default_bounds())
     session.start()
     for _ in range(4 * device.n_bins):  # a stride's end needs a sample in every phase bin
         session.cycle()
