@@ -30,14 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cogait.dashboard.estop_listener import LISTENER_PRIORITY
+
 ROOT = Path(__file__).resolve().parents[1]
 TRIES = int(os.environ.get("TRIES", 200))
 CLIENTS = int(os.environ.get("CLIENTS", 100))
 PORT = int(os.environ.get("PORT", 8797))
 BODY_BYTES = 20 * 1024 * 1024
 PROBER_FIFO = int(os.environ.get("PROBER_FIFO", 0))
-#: the listener's real-time priority (cogait.dashboard.estop_listener): the prober must stay below it
-LISTENER_FIFO = 40
 
 
 def request(port: int, method: str, path: str, body: bytes | None = None, timeout: float = 10.0):
@@ -100,8 +100,8 @@ def state(token: str) -> str:
 
 
 def main() -> int:
-    if not 0 <= PROBER_FIFO < LISTENER_FIFO:
-        raise SystemExit(f"PROBER_FIFO: got {PROBER_FIFO}; allowed: 0 (normal priority) or 1-{LISTENER_FIFO - 1}, "
+    if not 0 <= PROBER_FIFO < LISTENER_PRIORITY:
+        raise SystemExit(f"PROBER_FIFO: got {PROBER_FIFO}; allowed: 0 (normal priority) or 1-{LISTENER_PRIORITY - 1}, "
                          "below the e-stop listener's")
     server = subprocess.Popen([sys.executable, "-m", "cogait.cli.main", "serve", "--port", str(PORT)],
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT)

@@ -346,7 +346,7 @@ def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later(left_star
     side is the loop's seed to the last bit."""
     from cogait.devices.skywalker.channels import COMMAND, SENSORS
     from cogait.devices.skywalker.controller import control
-    from cogait.devices.skywalker.device import SimulatedSkywalker, planned_stride_s
+    from cogait.devices.skywalker.device import SimulatedSkywalker
     from cogait.devices.skywalker.simulate import initial_state
 
     config = SkywalkerConfig(strides=2, seed=3, disturbances=(
@@ -355,7 +355,7 @@ def test_the_devices_left_side_walks_its_own_trial_half_a_stride_later(left_star
     device = SimulatedSkywalker(config, legs=2, left_start_s=left_start_s)
     dt, p = config.period_s, device.packed
     start = device.start_s[1]
-    wanted = 0.5 * planned_stride_s(config) if left_start_s is None else left_start_s
+    wanted = 0.5 * config.planned_stride_s if left_start_s is None else left_start_s
     assert device.start_s[0] == 0.0 and start == pytest.approx(wanted, abs=0.5 * dt)
     wait = int(round(start / dt))
     cs = [initial_state(config, p, s)[1] for s in device.start_s]

@@ -153,7 +153,7 @@ def _mean_stride_s(run) -> float:
     """The trial's mean stride [s] (its planned stance and swing if it walked less than two strides)."""
     if len(run.stride_starts) >= 2:
         return float(np.mean(np.diff(run.stride_starts)))
-    return run.config.shape.stance_s + run.config.the_geometry.raised_by_s
+    return run.config.planned_stride_s
 
 
 def _shifted(events: list[dict], by_s: float) -> list[dict]:

@@ -268,6 +268,12 @@ class SkywalkerConfig:
     def the_gains(self) -> ImpedanceGains:
         return GAIN_SETS[self.gains]
 
+    @property
+    def planned_stride_s(self) -> float:
+        """The stride this config plans [s]: its stance and its swing's raise (a walked stride is longer: the heel
+        comes down onto the raised treadmill after the raise)."""
+        return self.shape.stance_s + self.the_geometry.raised_by_s
+
     def cam(self) -> CamDesign:
         """The cam of this geometry's stroke (Table 1's otherwise)."""
         return CamDesign(stroke_m=self.the_geometry.stroke_m)

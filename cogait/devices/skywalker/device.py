@@ -46,14 +46,10 @@ def sensor_rates_hz(config: SkywalkerConfig) -> dict[str, float]:
 _C = COMMAND.ix
 _S = PLANT_STATE.ix
 _M = SENSORS.ix
+#: what a side held before its start reads as 0: its rates, belt speed and cam drive's torque
+_AT_REST = [_M.heel_vx, _M.heel_vz, _M.cam_rate, _M.belt_speed, _M.cam_torque]
 #: each side's event log's rows (about a thousand strides)
 LOG_ROWS = 16384
-
-
-def planned_stride_s(config: SkywalkerConfig) -> float:
-    """The stride the config plans [s]: its stance and its swing's raise (a walked stride is longer: the heel
-    comes down onto the raised treadmill after the raise)."""
-    return config.shape.stance_s + config.the_geometry.raised_by_s
 
 
 class SimulatedSkywalker(DriveSwitch):
@@ -61,7 +57,7 @@ class SimulatedSkywalker(DriveSwitch):
     strike (:func:`cogait.devices.skywalker.simulate.initial_state`); the drives start disabled.
 
     The left side's first heel strike is ``left_start_s`` [s] after the right's, rounded to a period (None: half a
-    planned stride, :func:`planned_stride_s`: 0.9 s by default, about 40 % of a walked stride of 2.27 s, as a
+    planned stride, ``config.planned_stride_s``: 0.9 s by default, about 40 % of a walked stride of 2.27 s, as a
     Device cannot know its strides before they are walked; ``--legs 2``, which can, shifts the left's times by
     half the walked mean), so that the two legs do not walk in phase. Until then the left leg is held where it
     starts (as the therapist holds it before its side starts): its plant is not stepped, it reads its starting
@@ -76,7 +72,7 @@ class SimulatedSkywalker(DriveSwitch):
         self.sides = SIDES[:legs]
         self.packed = pack(config)
         self.control_period_s = dt = config.period_s
-        left = 0.5 * planned_stride_s(config) if left_start_s is None else left_start_s
+        left = 0.5 * config.planned_stride_s if left_start_s is None else left_start_s
         check_range("left_start_s", left, 0.0, 60.0, "s")
         #: each side's first period, and its time [s]
         self._start_periods = [0, int(round(left / dt))][:legs]
@@ -105,8 +101,7 @@ class SimulatedSkywalker(DriveSwitch):
         for i, state in enumerate(self._states):
             sense(state, self.packed.heel, self._noise[i][self._row[i], :4], readings[i])
             if not started[i]:  # held where it starts: at rest, its drives giving nothing
-                for name in ("heel_vx", "heel_vz", "cam_rate", "belt_speed", "cam_torque"):
-                    readings[i, SENSORS.index(name)] = 0.0
+                readings[i, _AT_REST] = 0.0
         camera = slice(_M.camera_x, _M.camera_t + 1)
         readings[:, camera] = self._camera_readings[:, camera]
         return {**{name: readings[:, k].copy() for k, name in enumerate(SENSORS.names)}, "sequence": self._sample}
